@@ -1,0 +1,43 @@
+//! One error type for the whole core, so the CLI and Python layers can map it once.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in planecal-core. Each variant names the item at fault.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// The kinematic model itself is malformed (zero-length axis, non-finite value, ...).
+    #[error("invalid model: {0}")]
+    Model(String),
+    /// A parameter name (or pattern) that matches nothing in the model.
+    #[error("unknown parameter `{0}` (see `KinematicModel::parameters` for the names)")]
+    UnknownParameter(String),
+    /// A joint vector whose length does not match the model.
+    #[error("joint vector {index} has {got} values, the model has {expected} joints")]
+    JointCount { index: usize, expected: usize, got: usize },
+    /// A non-finite number where a measurement or parameter is expected.
+    #[error("{what} is not finite ({value})")]
+    NonFinite { what: String, value: f64 },
+    /// A plane that is not a plane (zero or NaN normal, degenerate points).
+    #[error("invalid plane {name}: {reason}")]
+    Plane { name: String, reason: String },
+    /// A data set that is inconsistent with itself or the model.
+    #[error("invalid data: {0}")]
+    Data(String),
+    /// A numerical routine that could not produce a result.
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+    /// Bad input in a file: names the file, the line (1-based, 0 when unknown) and the field.
+    #[error("{}:{line}: {field}: {message}", path.display())]
+    Input { path: PathBuf, line: usize, field: String, message: String },
+    /// Reading or writing a file failed.
+    #[error("{}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+}
+
+/// Result alias of planecal-core.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Fails with [`Error::NonFinite`] when `value` is NaN or infinite.
+pub(crate) fn finite(what: impl FnOnce() -> String, value: f64) -> Result<f64> {
+    if value.is_finite() { Ok(value) } else { Err(Error::NonFinite { what: what(), value }) }
+}

@@ -1,0 +1,198 @@
+//! Levenberg–Marquardt on the active columns of a calibration problem.
+//!
+//! Each iteration factors `[J | r]` once (QR), so `R` and `Qᵀr` come together; trial steps for
+//! different damping then solve only the small `[R; √λ·D] δ = [−Qᵀr; 0]` — never `(JᵀJ)⁻¹`.
+//! `D` holds running maxima of the column norms (Moré's scaling), so the damping is unit-free.
+//! Damping follows Nielsen's gain-ratio rule.
+
+use faer::Mat;
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+use crate::linalg;
+use crate::measure::{ColumnKind, Estimate, Problem};
+
+/// Stopping rules. All tolerances are relative.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LmOptions {
+    /// Iteration cap.
+    pub max_iterations: usize,
+    /// Stop when both actual and predicted relative cost reductions fall below this.
+    pub cost_tolerance: f64,
+    /// Stop when the scaled step is below this fraction of the scaled estimate.
+    pub step_tolerance: f64,
+    /// Stop when the largest scaled gradient component, relative to the residual norm, is below this.
+    pub gradient_tolerance: f64,
+    /// A fit that moves a length further than this from the start (m) has run away.
+    pub max_length_change: f64,
+    /// A fit that moves an angle further than this from the start (rad) has run away.
+    pub max_angle_change: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        LmOptions {
+            max_iterations: 100,
+            cost_tolerance: 1e-14,
+            step_tolerance: 1e-12,
+            gradient_tolerance: 1e-12,
+            max_length_change: 0.25,
+            max_angle_change: 0.7,
+        }
+    }
+}
+
+/// Why the iteration stopped.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", content = "reason", rename_all = "snake_case")]
+pub enum Stop {
+    /// A stopping rule was met (which one in words).
+    Converged(String),
+    /// The iteration cap was reached.
+    IterationCap,
+    /// The estimate ran away or became non-finite.
+    Diverged(String),
+}
+
+/// Outcome of one LM run.
+#[derive(Clone, Debug)]
+pub(crate) struct LmRun {
+    pub estimate: Estimate,
+    pub stop: Stop,
+    pub iterations: usize,
+    pub cost_history: Vec<f64>,
+}
+
+/// Runs LM from `start`, moving only `active` columns, rows weighted by `sqrt_w` (or 1).
+pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, opt: &LmOptions) -> LmRun {
+    let (m, n_all, k) = (problem.n_rows(), problem.n_cols(), active.len());
+    let kinds = problem.layout.column_kinds(problem.model);
+    let names = problem.layout.column_names(problem.model, problem.data);
+    let mut rows = vec![0.0; m * n_all];
+    let mut r = vec![0.0; m];
+    let mut est = start.clone();
+    let mut dscale = vec![0.0f64; k];
+    let mut lambda: f64 = 1e-6;
+    let mut nu = 2.0;
+    let mut history = vec![];
+    let cost_of = |r: &[f64]| 0.5 * r.iter().enumerate().map(|(i, x)| sqrt_w.map_or(1.0, |w| w[i] * w[i]) * x * x).sum::<f64>();
+
+    // Total step per active column, for the run-away rule.
+    let mut moved = vec![0.0f64; k];
+    let mut iterations = 0;
+    loop {
+        problem.linearize(&est, &mut r, &mut rows);
+        let cost = cost_of(&r);
+        if !cost.is_finite() {
+            return LmRun { estimate: est, stop: Stop::Diverged("the residuals became non-finite".into()), iterations, cost_history: history };
+        }
+        history.push(cost);
+        if k == 0 {
+            return LmRun { estimate: est, stop: Stop::Converged("no unknown to estimate".into()), iterations, cost_history: history };
+        }
+        if iterations >= opt.max_iterations {
+            return LmRun { estimate: est, stop: Stop::IterationCap, iterations, cost_history: history };
+        }
+        iterations += 1;
+        // [J_active | r], weighted.
+        let aug = Mat::from_fn(m, k + 1, |i, j| {
+            let w = sqrt_w.map_or(1.0, |w| w[i]);
+            w * if j < k { rows[i * n_all + active[j]] } else { r[i] }
+        });
+        let rf = linalg::r_factor(aug.as_ref());
+        let rmat = DMatrix::from_fn(k, k, |i, j| rf[(i, j)]);
+        let qtr = DVector::from_fn(k, |i, _| rf[(i, k)]);
+        for j in 0..k {
+            let norm = rmat.column(j).norm();
+            dscale[j] = dscale[j].max(norm).max(1e-300);
+        }
+        let grad = rmat.transpose() * &qtr;
+        let rnorm = (2.0 * cost).sqrt();
+        let gmax = (0..k).map(|j| (grad[j] / dscale[j]).abs()).fold(0.0, f64::max);
+        if rnorm == 0.0 || gmax <= opt.gradient_tolerance * rnorm * dscale.iter().copied().fold(0.0, f64::max).max(1.0) {
+            return LmRun { estimate: est, stop: Stop::Converged("gradient below tolerance".into()), iterations, cost_history: history };
+        }
+        // Inner loop: find an accepted step.
+        loop {
+            let mut big = DMatrix::zeros(2 * k, k);
+            big.view_mut((0, 0), (k, k)).copy_from(&rmat);
+            for j in 0..k {
+                big[(k + j, j)] = lambda.sqrt() * dscale[j];
+            }
+            let mut rhs = DVector::zeros(2 * k);
+            rhs.rows_mut(0, k).copy_from(&(-&qtr));
+            let qr = big.qr();
+            let qtb = qr.q().transpose() * rhs;
+            let Some(delta) = qr.r().solve_upper_triangular(&qtb) else {
+                lambda *= nu;
+                nu *= 2.0;
+                if lambda > 1e20 {
+                    return LmRun { estimate: est, stop: Stop::Diverged("the damped step could not be solved".into()), iterations, cost_history: history };
+                }
+                continue;
+            };
+            let mut full = vec![0.0; n_all];
+            for (j, &c) in active.iter().enumerate() {
+                full[c] = delta[j];
+            }
+            let trial = est.step(problem.layout, &full);
+            let mut r_trial = vec![0.0; m];
+            problem.residuals(&trial, &mut r_trial);
+            let cost_trial = cost_of(&r_trial);
+            let pred_r = &rmat * &delta + &qtr;
+            let predicted = cost - 0.5 * pred_r.norm_squared();
+            let actual = cost - cost_trial;
+            let dnorm = (0..k).map(|j| (dscale[j] * delta[j]).powi(2)).sum::<f64>().sqrt();
+            let xnorm = active
+                .iter()
+                .enumerate()
+                .map(|(j, &c)| {
+                    let v = if c < problem.layout.robot.len() { est.values[problem.layout.robot[c]] } else { 0.0 };
+                    (dscale[j] * v).powi(2)
+                })
+                .sum::<f64>()
+                .sqrt();
+            if cost_trial.is_finite() && actual > 0.0 && predicted > 0.0 {
+                let rho = actual / predicted;
+                for j in 0..k {
+                    moved[j] += delta[j];
+                }
+                if let Some(why) = runaway(&moved, active, &kinds, &names, opt) {
+                    return LmRun { estimate: trial, stop: Stop::Diverged(why), iterations, cost_history: history };
+                }
+                est = trial;
+                lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
+                nu = 2.0;
+                if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
+                    history.push(cost_trial);
+                    return LmRun { estimate: est, stop: Stop::Converged("relative cost reduction below tolerance".into()), iterations, cost_history: history };
+                }
+                if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
+                    history.push(cost_trial);
+                    return LmRun { estimate: est, stop: Stop::Converged("step below tolerance".into()), iterations, cost_history: history };
+                }
+                break;
+            }
+            if !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > 1e16 {
+                // No decrease is possible any more: we sit at a minimum to working precision.
+                return LmRun { estimate: est, stop: Stop::Converged("no further decrease at working precision".into()), iterations, cost_history: history };
+            }
+            lambda *= nu;
+            nu *= 2.0;
+        }
+    }
+}
+
+fn runaway(moved: &[f64], active: &[usize], kinds: &[ColumnKind], names: &[String], opt: &LmOptions) -> Option<String> {
+    for (j, &c) in active.iter().enumerate() {
+        let (limit, unit) = match kinds[c] {
+            ColumnKind::Length | ColumnKind::PlaneOffset => (opt.max_length_change, "m"),
+            ColumnKind::Angle | ColumnKind::PlaneTilt => (opt.max_angle_change, "rad"),
+        };
+        if !moved[j].is_finite() || moved[j].abs() > limit {
+            return Some(format!("{} moved {:.3} {unit} from its start (limit {limit} {unit})", names[c], moved[j]));
+        }
+    }
+    None
+}

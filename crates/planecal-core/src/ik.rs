@@ -1,0 +1,135 @@
+//! Numerical inverse kinematics: damped least squares on the tool point and, optionally, the
+//! direction of the tool axis (the tool frame's z axis), within joint limits, from several starts.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use rand::Rng;
+
+use crate::model::KinematicModel;
+
+/// What the tool should do: be at `point`, with its z axis along `axis` if given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkTarget {
+    /// Tool point (m).
+    pub point: Vector3<f64>,
+    /// Unit direction of the tool's z axis, if constrained.
+    pub axis: Option<Vector3<f64>>,
+}
+
+/// Settings of the solver.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IkOptions {
+    /// Iterations per start.
+    pub max_iterations: usize,
+    /// Position tolerance (m); the axis tolerance is the same number in radians.
+    pub tolerance: f64,
+    /// Random starts tried after the seed.
+    pub restarts: usize,
+    /// Reject solutions whose joint Jacobian has a smallest singular value below this (the
+    /// rows of the axis constraint count in rad, the position rows in m).
+    pub min_singular_value: f64,
+}
+
+impl Default for IkOptions {
+    fn default() -> Self {
+        IkOptions { max_iterations: 200, tolerance: 1e-11, restarts: 12, min_singular_value: 0.02 }
+    }
+}
+
+/// A converged solution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IkSolution {
+    /// Joint values.
+    pub joints: Vec<f64>,
+    /// Remaining position error (m).
+    pub position_error: f64,
+    /// Smallest singular value of the constrained joint Jacobian at the solution.
+    pub min_singular_value: f64,
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    v.cross_matrix()
+}
+
+/// Constraint error and its Jacobian at `q`.
+fn linearize(model: &KinematicModel, values: &[f64], target: &IkTarget, q: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
+    let (pose, jac) = model.joint_jacobian_with(values, q);
+    let n = q.len();
+    let rows = if target.axis.is_some() { 6 } else { 3 };
+    let mut e = DVector::zeros(rows);
+    let mut a = DMatrix::zeros(rows, n);
+    e.fixed_rows_mut::<3>(0).copy_from(&(target.point - pose.translation));
+    a.view_mut((0, 0), (3, n)).copy_from(&jac.view((0, 0), (3, n)));
+    if let Some(axis) = target.axis {
+        let z = pose.rotation.column(2).into_owned();
+        // f = z × a → 0; ḟ = (ω × z) × a = [a]×[z]× ω.
+        e.fixed_rows_mut::<3>(3).copy_from(&(-z.cross(&axis)));
+        let m = skew(&axis) * skew(&z);
+        a.view_mut((3, 0), (3, n)).copy_from(&(m * jac.view((3, 0), (3, n))));
+    }
+    (e, a)
+}
+
+/// Solves from `seed` only. `values` are the model's parameter values to use.
+pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions) -> Option<IkSolution> {
+    let limits: Vec<(f64, f64)> = model.joints().iter().map(|j| j.limits).collect();
+    let clamp = |q: &mut [f64]| q.iter_mut().zip(&limits).for_each(|(v, l)| *v = v.clamp(l.0, l.1));
+    let mut q = seed.to_vec();
+    clamp(&mut q);
+    let (mut e, mut a) = linearize(model, values, target, &q);
+    let mut lambda = 1e-3;
+    for _ in 0..options.max_iterations {
+        if e.amax() < options.tolerance {
+            break;
+        }
+        let n = q.len();
+        let lhs = a.transpose() * &a + DMatrix::identity(n, n) * (lambda * lambda);
+        let step = lhs.cholesky()?.solve(&(a.transpose() * &e));
+        let mut trial: Vec<f64> = q.iter().zip(step.iter()).map(|(x, d)| x + d).collect();
+        clamp(&mut trial);
+        let (e2, a2) = linearize(model, values, target, &trial);
+        if e2.norm() < e.norm() {
+            (q, e, a) = (trial, e2, a2);
+            lambda = (lambda / 3.0).max(1e-9);
+        } else {
+            lambda *= 4.0;
+            if lambda > 1e3 {
+                break;
+            }
+        }
+    }
+    if e.amax() >= options.tolerance.max(1e-14) * 10.0 {
+        return None;
+    }
+    // The axis rows constrain two directions only (a spin about the axis leaves z × a alone),
+    // so the smallest structurally possible singular value is the one to judge by.
+    let mut sv: Vec<f64> = a.clone().singular_values().iter().copied().collect();
+    sv.sort_by(|x, y| y.total_cmp(x));
+    let constraints = if target.axis.is_some() { 5 } else { 3 };
+    let smin = sv.get(constraints.min(q.len()).saturating_sub(1)).copied().unwrap_or(0.0);
+    if smin < options.min_singular_value {
+        return None;
+    }
+    Some(IkSolution { position_error: e.fixed_rows::<3>(0).norm(), joints: q, min_singular_value: smin })
+}
+
+/// Solves from `seed`, then from random starts within the limits (±π for unlimited joints),
+/// returning the first converged, non-singular solution.
+pub fn solve(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions, rng: &mut impl Rng) -> Option<IkSolution> {
+    if let Some(s) = solve_from(model, values, target, seed, options) {
+        return Some(s);
+    }
+    for _ in 0..options.restarts {
+        let start: Vec<f64> = model
+            .joints()
+            .iter()
+            .map(|j| {
+                let (lo, hi) = (j.limits.0.max(-std::f64::consts::PI), j.limits.1.min(std::f64::consts::PI));
+                if lo < hi { rng.random_range(lo..hi) } else { lo }
+            })
+            .collect();
+        if let Some(s) = solve_from(model, values, target, &start, options) {
+            return Some(s);
+        }
+    }
+    None
+}

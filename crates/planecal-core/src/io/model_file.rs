@@ -1,0 +1,778 @@
+//! The planecal model file: a kinematic model in TOML or JSON (chosen by the extension).
+//!
+//! ```toml
+//! name = "my_arm"
+//! units = { length = "mm", angle = "deg" }   # or "m" / "rad"; required
+//! base = [0, 0, 0, 0, 0, 0]                  # optional: x y z roll pitch yaw (declared units)
+//! tool = [0, 0, 100, 0, 0, 0]                # optional, same layout
+//! free = ["link*.theta", "tool.x"]           # optional parameter patterns (`*` wildcards)
+//!
+//! [[link]]
+//! name = "link1"
+//! convention = "dh"          # dh | hayati | frame
+//! joint = "revolute"         # revolute | prismatic | fixed
+//! theta = 0
+//! d = 740
+//! a = 0
+//! alpha = -90
+//! limits = [-160, 160]       # optional: deg for revolute, mm for prismatic (declared units)
+//! ```
+//!
+//! Fields per convention (all required unless marked):
+//! - `dh`: `theta`, `d`, `a`, `alpha`.
+//! - `hayati`: `theta`, `a`, `alpha`, `beta`; the joint must be revolute.
+//! - `frame`: `xyz`, `rpy` (`[roll, pitch, yaw]`, URDF order), `axis` (moving joints; optional
+//!   and ignored for fixed ones), `offset` (optional, default 0; not allowed on fixed joints).
+//!
+//! A field of another convention is an error (it would be silently ignored otherwise), and so
+//! is `limits` on a fixed link. An open limit is written `inf`/`-inf` in TOML and `null` in JSON.
+//! The JSON form has the same keys (`"link": [ {…}, … ]`).
+//!
+//! [`save_model_file`] writes the model's current values in `m`/`rad` with the shortest
+//! representation that reads back to the same `f64`, and lists the free parameters by name, so
+//! saving and loading a calibrated model reproduces it exactly. Errors are [`Error::Input`] with
+//! the file, the line and the key (`link[link2].d`, `free`, `units`, …).
+
+use std::f64::consts::PI;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::{line_of_offset, read_text, write_atomic};
+use crate::error::{Error, Result};
+use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
+
+/// Serialization format of a model file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModelFormat {
+    /// `.toml`
+    Toml,
+    /// `.json`
+    Json,
+}
+
+impl ModelFormat {
+    /// The format named by the file's extension (`.toml` or `.json`, any case).
+    pub fn from_path(path: &Path) -> Result<Self> {
+        match path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase).as_deref() {
+            Some("toml") => Ok(ModelFormat::Toml),
+            Some("json") => Ok(ModelFormat::Json),
+            other => Err(Error::Input {
+                path: path.to_path_buf(),
+                line: 0,
+                field: "extension".into(),
+                message: format!(
+                    "a model file must end in .toml or .json, not {}",
+                    other.map_or("nothing".to_string(), |e| format!(".{e}"))
+                ),
+            }),
+        }
+    }
+}
+
+/// Loads a model file (`.toml` or `.json`).
+pub fn load_model_file(path: &Path) -> Result<KinematicModel> {
+    let format = ModelFormat::from_path(path)?;
+    let text = read_text(path)?;
+    match format {
+        ModelFormat::Toml => model_from_toml_str(&text, path),
+        ModelFormat::Json => model_from_json_str(&text, path),
+    }
+}
+
+/// Parses a TOML model file; `source` names it in error messages.
+pub fn model_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<KinematicModel> {
+    let ctx = Ctx { text, source: source.as_ref(), format: ModelFormat::Toml };
+    let file: FileModel = toml::from_str(text).map_err(|e| {
+        let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
+        ctx.parse_error(line, e.message())
+    })?;
+    ctx.build(file)
+}
+
+/// Parses a JSON model file; `source` names it in error messages.
+pub fn model_from_json_str(text: &str, source: impl AsRef<Path>) -> Result<KinematicModel> {
+    let ctx = Ctx { text, source: source.as_ref(), format: ModelFormat::Json };
+    let file: FileModel = serde_json::from_str(text).map_err(|e| {
+        let msg = e.to_string();
+        let suffix = format!(" at line {} column {}", e.line(), e.column());
+        let msg = msg.strip_suffix(&suffix).unwrap_or(&msg).to_string();
+        ctx.parse_error(e.line(), &msg)
+    })?;
+    // serde_json (without its `float_roundtrip` feature) may round a 17-digit number to a
+    // neighbouring f64; re-read the numbers exactly so a saved model loads back bit for bit.
+    let file = exact_json::parse(text).and_then(|v| serde_json::from_value::<FileModel>(v).ok()).unwrap_or(file);
+    ctx.build(file)
+}
+
+/// Writes `model` to `path` atomically, in the format of the extension (SI units, all current
+/// values, free flags).
+pub fn save_model_file(model: &KinematicModel, path: &Path) -> Result<()> {
+    let text = match ModelFormat::from_path(path)? {
+        ModelFormat::Toml => model_to_toml_string(model)?,
+        ModelFormat::Json => model_to_json_string(model)?,
+    };
+    write_atomic(path, text)
+}
+
+/// The model as a TOML model file (SI units).
+pub fn model_to_toml_string(model: &KinematicModel) -> Result<String> {
+    let f = FileModel::from_model(model)?;
+    let mut s = String::new();
+    let num = |v: f64| format!("{v:?}");
+    let arr = |v: &[f64]| format!("[{}]", v.iter().map(|&x| num(x)).collect::<Vec<_>>().join(", "));
+    let _ = writeln!(s, "# planecal model file (values in m and rad)");
+    let _ = writeln!(s, "name = {}", quote(&f.name));
+    let _ = writeln!(s, "units = {{ length = \"m\", angle = \"rad\" }}");
+    if let Some(b) = &f.base {
+        let _ = writeln!(s, "base = {}", arr(b));
+    }
+    if let Some(t) = &f.tool {
+        let _ = writeln!(s, "tool = {}", arr(t));
+    }
+    let _ = writeln!(s, "free = [{}]", f.free.iter().map(|p| quote(p)).collect::<Vec<_>>().join(", "));
+    for l in &f.links {
+        let _ = writeln!(s, "\n[[link]]");
+        let _ = writeln!(s, "name = {}", quote(&l.name));
+        let _ = writeln!(s, "convention = \"{}\"", l.convention.as_str());
+        let _ = writeln!(s, "joint = \"{}\"", joint_str(l.joint));
+        for (key, v) in [("theta", l.theta), ("d", l.d), ("a", l.a), ("alpha", l.alpha), ("beta", l.beta)] {
+            if let Some(v) = v {
+                let _ = writeln!(s, "{key} = {}", num(v));
+            }
+        }
+        for (key, v) in [("xyz", l.xyz), ("rpy", l.rpy), ("axis", l.axis)] {
+            if let Some(v) = v {
+                let _ = writeln!(s, "{key} = {}", arr(&v));
+            }
+        }
+        if let Some(v) = l.offset {
+            let _ = writeln!(s, "offset = {}", num(v));
+        }
+        if let Some([lo, hi]) = l.limits {
+            let _ = writeln!(s, "limits = {}", arr(&[lo.0, hi.0]));
+        }
+    }
+    Ok(s)
+}
+
+/// The model as a JSON model file (SI units).
+pub fn model_to_json_string(model: &KinematicModel) -> Result<String> {
+    let f = FileModel::from_model(model)?;
+    let mut s = serde_json::to_string_pretty(&f).map_err(|e| Error::Data(format!("cannot write the model as JSON: {e}")))?;
+    s.push('\n');
+    Ok(s)
+}
+
+// ---------------------------------------------------------------------------------------------
+// File schema.
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileModel {
+    name: String,
+    units: Units,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    base: Option<[f64; 6]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    tool: Option<[f64; 6]>,
+    #[serde(default)]
+    free: Vec<String>,
+    #[serde(rename = "link")]
+    links: Vec<FileLink>,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Units {
+    length: LengthUnit,
+    angle: AngleUnit,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+enum LengthUnit {
+    #[serde(rename = "m")]
+    M,
+    #[serde(rename = "mm")]
+    Mm,
+}
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+enum AngleUnit {
+    #[serde(rename = "rad")]
+    Rad,
+    #[serde(rename = "deg")]
+    Deg,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+enum Convention {
+    Dh,
+    Hayati,
+    Frame,
+}
+
+impl Convention {
+    fn as_str(self) -> &'static str {
+        match self {
+            Convention::Dh => "dh",
+            Convention::Hayati => "hayati",
+            Convention::Frame => "frame",
+        }
+    }
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileLink {
+    name: String,
+    convention: Convention,
+    joint: JointType,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    theta: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    d: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    a: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    alpha: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    beta: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    xyz: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rpy: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    axis: Option<[f64; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    offset: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    limits: Option<[Bound; 2]>,
+}
+
+/// A joint limit: a number, or (JSON) `null` for an open side. Serialized as a plain `f64`
+/// (TOML writes `inf`, serde_json writes `null` for an infinite value).
+#[derive(Clone, Copy, Debug, Serialize)]
+#[serde(transparent)]
+struct Bound(f64);
+
+impl<'de> Deserialize<'de> for Bound {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Bound;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number, or null for an open limit")
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<Bound, E> {
+                Ok(Bound(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<Bound, E> {
+                Ok(Bound(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<Bound, E> {
+                Ok(Bound(v as f64))
+            }
+            fn visit_unit<E>(self) -> std::result::Result<Bound, E> {
+                Ok(Bound(f64::NAN))
+            }
+            fn visit_none<E>(self) -> std::result::Result<Bound, E> {
+                Ok(Bound(f64::NAN))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+fn joint_str(j: JointType) -> &'static str {
+    match j {
+        JointType::Revolute => "revolute",
+        JointType::Prismatic => "prismatic",
+        JointType::Fixed => "fixed",
+    }
+}
+
+/// A TOML basic string (JSON string syntax is a subset of it).
+fn quote(s: &str) -> String {
+    serde_json::to_string(s).expect("strings serialize")
+}
+
+impl FileModel {
+    fn from_model(model: &KinematicModel) -> Result<Self> {
+        let v = |n: &str| model.value(n);
+        let frame = |seg: &str| -> Result<[f64; 6]> {
+            Ok([
+                v(&format!("{seg}.x"))?,
+                v(&format!("{seg}.y"))?,
+                v(&format!("{seg}.z"))?,
+                v(&format!("{seg}.roll"))?,
+                v(&format!("{seg}.pitch"))?,
+                v(&format!("{seg}.yaw"))?,
+            ])
+        };
+        let segments = model.segments();
+        let mut links = Vec::with_capacity(segments.len().saturating_sub(2));
+        for seg in &segments[1..segments.len() - 1] {
+            let n = seg.name.as_str();
+            let f = |field: &str| v(&format!("{n}.{field}"));
+            let mut l = FileLink {
+                name: n.to_string(),
+                convention: Convention::Dh,
+                joint: seg.link.joint,
+                theta: None,
+                d: None,
+                a: None,
+                alpha: None,
+                beta: None,
+                xyz: None,
+                rpy: None,
+                axis: None,
+                offset: None,
+                limits: None,
+            };
+            match seg.link.geometry {
+                LinkGeometry::Dh { .. } => {
+                    (l.theta, l.d, l.a, l.alpha) = (Some(f("theta")?), Some(f("d")?), Some(f("a")?), Some(f("alpha")?));
+                }
+                LinkGeometry::Hayati { .. } => {
+                    l.convention = Convention::Hayati;
+                    (l.theta, l.a, l.alpha, l.beta) = (Some(f("theta")?), Some(f("a")?), Some(f("alpha")?), Some(f("beta")?));
+                }
+                LinkGeometry::Frame { axis, .. } => {
+                    l.convention = Convention::Frame;
+                    l.xyz = Some([f("x")?, f("y")?, f("z")?]);
+                    l.rpy = Some([f("roll")?, f("pitch")?, f("yaw")?]);
+                    l.axis = Some(axis);
+                    if seg.link.joint != JointType::Fixed {
+                        l.offset = Some(f("offset")?);
+                    }
+                }
+            }
+            if let Some(j) = model.joints().iter().find(|j| j.name == seg.name) {
+                let (lo, hi) = j.limits;
+                if lo.is_finite() || hi.is_finite() {
+                    l.limits = Some([Bound(lo), Bound(hi)]);
+                }
+            }
+            links.push(l);
+        }
+        Ok(FileModel {
+            name: model.name().to_string(),
+            units: Units { length: LengthUnit::M, angle: AngleUnit::Rad },
+            base: Some(frame("base")?),
+            tool: Some(frame("tool")?),
+            free: model.parameters().iter().filter(|p| p.free).map(|p| p.name.clone()).collect(),
+            links,
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Building the model, with errors that point into the text.
+
+struct Ctx<'a> {
+    text: &'a str,
+    source: &'a Path,
+    format: ModelFormat,
+}
+
+impl Ctx<'_> {
+    fn err(&self, line: usize, field: impl Into<String>, message: impl Into<String>) -> Error {
+        Error::Input { path: self.source.to_path_buf(), line, field: field.into(), message: message.into() }
+    }
+
+    fn lines(&self) -> Vec<&str> {
+        self.text.lines().collect()
+    }
+
+    /// Whether `line` assigns `key` (`key = …` in TOML, `"key": …` in JSON or TOML inline tables).
+    fn assigns(line: &str, key: &str) -> bool {
+        let t = line.trim_start();
+        let bare = t.strip_prefix(key).is_some_and(|r| r.trim_start().starts_with('='));
+        let quoted = line.match_indices(&format!("\"{key}\"")).any(|(i, m)| {
+            let r = line[i + m.len()..].trim_start();
+            r.starts_with(':') || r.starts_with('=')
+        });
+        bare || quoted
+    }
+
+    /// 1-based lines where the links start (`[[link]]` headers in TOML, the `"name"` line of
+    /// each link in JSON), `None` where unknown.
+    fn link_lines(&self, names: &[&str]) -> Vec<Option<usize>> {
+        let lines = self.lines();
+        if self.format == ModelFormat::Toml {
+            let headers: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].trim() == "[[link]]").map(|i| i + 1).collect();
+            if headers.len() == names.len() {
+                return headers.into_iter().map(Some).collect();
+            }
+        }
+        let mut from = 0;
+        names
+            .iter()
+            .map(|n| {
+                let q = quote(n);
+                let found = (from..lines.len()).find(|&i| Self::assigns(lines[i], "name") && lines[i].contains(&q));
+                if let Some(i) = found {
+                    from = i + 1;
+                }
+                found.map(|i| i + 1)
+            })
+            .collect()
+    }
+
+    /// Line of `key` inside link `k` (between its start and the next link's), else the link's line.
+    fn field_line(&self, starts: &[Option<usize>], k: usize, key: &str) -> usize {
+        let Some(start) = starts[k] else { return 0 };
+        let lines = self.lines();
+        let end = starts[k + 1..].iter().flatten().next().copied().unwrap_or(lines.len() + 1);
+        (start..end.min(lines.len() + 1)).find(|&l| Self::assigns(lines[l - 1], key)).unwrap_or(start)
+    }
+
+    /// Line of a top-level key (the first assignment of it).
+    fn top_line(&self, key: &str) -> usize {
+        self.lines().iter().position(|l| Self::assigns(l, key)).map_or(0, |i| i + 1)
+    }
+
+    /// An error of the deserializer at `line`: finds the key from the message or the line, and
+    /// the link it belongs to.
+    fn parse_error(&self, line: usize, message: &str) -> Error {
+        let lines = self.lines();
+        let from_msg = ["unknown field `", "missing field `", "duplicate field `"]
+            .iter()
+            .find_map(|p| message.split_once(p).and_then(|(_, r)| r.split_once('`')).map(|(k, _)| k.to_string()));
+        let from_line = || -> Option<String> {
+            let l = lines.get(line.checked_sub(1)?)?;
+            let t = l.trim();
+            if t.starts_with("[[") || t.starts_with('[') && t.ends_with(']') && !t.contains('=') {
+                return Some(t.trim_matches(|c| c == '[' || c == ']').trim().to_string());
+            }
+            if self.format == ModelFormat::Json {
+                let (i, _) = l.match_indices("\":").last()?;
+                let k0 = l[..i].rfind('"')?;
+                return Some(l[k0 + 1..i].to_string());
+            }
+            let (k, _) = t.split_once('=')?;
+            Some(k.trim().trim_matches('"').to_string())
+        };
+        let key = from_msg.or_else(from_line).unwrap_or_default();
+        // The TOML link block the line falls in.
+        let mut field = key.clone();
+        if self.format == ModelFormat::Toml && line > 0 {
+            let headers: Vec<usize> = (0..lines.len().min(line)).filter(|&i| lines[i].trim() == "[[link]]").collect();
+            if let Some(&h) = headers.last() {
+                let name = lines[h + 1..]
+                    .iter()
+                    .take_while(|l| !l.trim_start().starts_with('['))
+                    .find_map(|l| l.trim().strip_prefix("name").and_then(|r| r.trim_start().strip_prefix('=')).map(|v| v.trim().trim_matches(['"', '\'']).to_string()));
+                let label = name.unwrap_or_else(|| headers.len().to_string());
+                field = if key.is_empty() || key == "link" { format!("link[{label}]") } else { format!("link[{label}].{key}") };
+            }
+        }
+        if field.is_empty() {
+            field = "file".into();
+        }
+        self.err(line, field, message.trim().to_string())
+    }
+
+    fn build(&self, file: FileModel) -> Result<KinematicModel> {
+        let ls = |v: f64| match file.units.length {
+            LengthUnit::M => v,
+            LengthUnit::Mm => v / 1000.0,
+        };
+        let an = |v: f64| match file.units.angle {
+            AngleUnit::Rad => v,
+            AngleUnit::Deg => v * (PI / 180.0),
+        };
+        let names: Vec<&str> = file.links.iter().map(|l| l.name.as_str()).collect();
+        let starts = self.link_lines(&names);
+
+        let frame6 = |key: &str, v: Option<[f64; 6]>| -> Result<[f64; 6]> {
+            let v = v.unwrap_or([0.0; 6]);
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                return Err(self.err(self.top_line(key), key, format!("value {x} is not finite")));
+            }
+            Ok([ls(v[0]), ls(v[1]), ls(v[2]), an(v[3]), an(v[4]), an(v[5])])
+        };
+        let base = frame6("base", file.base)?;
+        let tool = frame6("tool", file.tool)?;
+        if file.name.trim().is_empty() {
+            return Err(self.err(self.top_line("name"), "name", "the model name is empty"));
+        }
+        if file.links.is_empty() {
+            return Err(self.err(0, "link", "the model has no links"));
+        }
+
+        let mut links = Vec::with_capacity(file.links.len());
+        for (k, fl) in file.links.iter().enumerate() {
+            let label = format!("link[{}]", fl.name);
+            let at = |key: &str| self.field_line(&starts, k, key);
+            let bad = |key: &str, msg: String| self.err(at(key), format!("{label}.{key}"), msg);
+            let n = &fl.name;
+            if n.is_empty() || n.contains(['.', '*']) || n.contains(char::is_whitespace) {
+                return Err(bad("name", format!("link name `{n}` must be non-empty, without '.', '*' or spaces")));
+            }
+            if n == "base" || n == "tool" {
+                return Err(bad("name", format!("`{n}` is reserved for the model's {n} frame")));
+            }
+            if let Some(j) = names[..k].iter().position(|m| m == n) {
+                return Err(bad("name", format!("two links are named `{n}` (links {} and {})", j + 1, k + 1)));
+            }
+            let conv = fl.convention.as_str();
+            let allowed: &[&str] = match fl.convention {
+                Convention::Dh => &["theta", "d", "a", "alpha"],
+                Convention::Hayati => &["theta", "a", "alpha", "beta"],
+                Convention::Frame => &["xyz", "rpy", "axis", "offset"],
+            };
+            let present = [
+                ("theta", fl.theta.is_some()),
+                ("d", fl.d.is_some()),
+                ("a", fl.a.is_some()),
+                ("alpha", fl.alpha.is_some()),
+                ("beta", fl.beta.is_some()),
+                ("xyz", fl.xyz.is_some()),
+                ("rpy", fl.rpy.is_some()),
+                ("axis", fl.axis.is_some()),
+                ("offset", fl.offset.is_some()),
+            ];
+            for (key, there) in present {
+                if there && !allowed.contains(&key) {
+                    return Err(bad(key, format!("`{key}` is not a field of a {conv} link (its fields are {})", allowed.join(", "))));
+                }
+            }
+            let req = |key: &str, v: Option<f64>| -> Result<f64> {
+                let v = v.ok_or_else(|| self.err(starts[k].unwrap_or(0), format!("{label}.{key}"), format!("link `{n}` ({conv}) is missing `{key}`")))?;
+                if !v.is_finite() {
+                    return Err(bad(key, format!("value {v} is not finite")));
+                }
+                Ok(v)
+            };
+            let req3 = |key: &str, v: Option<[f64; 3]>| -> Result<[f64; 3]> {
+                let v = v.ok_or_else(|| self.err(starts[k].unwrap_or(0), format!("{label}.{key}"), format!("link `{n}` ({conv}) is missing `{key}`")))?;
+                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                    return Err(bad(key, format!("value {x} is not finite")));
+                }
+                Ok(v)
+            };
+            let mut link = match fl.convention {
+                Convention::Dh => Link::dh(n, fl.joint, an(req("theta", fl.theta)?), ls(req("d", fl.d)?), ls(req("a", fl.a)?), an(req("alpha", fl.alpha)?)),
+                Convention::Hayati => {
+                    if fl.joint != JointType::Revolute {
+                        return Err(bad("joint", format!("a hayati link must be revolute, `{n}` is {}", joint_str(fl.joint))));
+                    }
+                    Link::hayati(n, an(req("theta", fl.theta)?), ls(req("a", fl.a)?), an(req("alpha", fl.alpha)?), an(req("beta", fl.beta)?))
+                }
+                Convention::Frame => {
+                    let xyz = req3("xyz", fl.xyz)?;
+                    let rpy = req3("rpy", fl.rpy)?;
+                    let axis = if fl.joint == JointType::Fixed {
+                        if fl.offset.is_some() {
+                            return Err(bad("offset", format!("a fixed link has no joint offset; remove `offset` from `{n}`")));
+                        }
+                        match fl.axis {
+                            Some(_) => req3("axis", fl.axis)?,
+                            None => [0.0, 0.0, 1.0],
+                        }
+                    } else {
+                        let a = req3("axis", fl.axis)?;
+                        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+                        if norm.is_nan() || norm <= 1e-9 {
+                            return Err(bad("axis", format!("joint axis {a:?} has zero length")));
+                        }
+                        a
+                    };
+                    let offset = match fl.offset {
+                        None => 0.0,
+                        Some(_) => req("offset", fl.offset)?,
+                    };
+                    let offset = if fl.joint == JointType::Prismatic { ls(offset) } else { an(offset) };
+                    let mut l = Link::frame(n, fl.joint, [ls(xyz[0]), ls(xyz[1]), ls(xyz[2])], [an(rpy[0]), an(rpy[1]), an(rpy[2])], axis);
+                    if let LinkGeometry::Frame { offset: o, .. } = &mut l.geometry {
+                        *o = offset;
+                    }
+                    l
+                }
+            };
+            if let Some([Bound(lo), Bound(hi)]) = fl.limits {
+                if fl.joint == JointType::Fixed {
+                    return Err(bad("limits", format!("a fixed link has no joint limits; remove `limits` from `{n}`")));
+                }
+                let lo = if lo.is_nan() { f64::NEG_INFINITY } else { lo };
+                let hi = if hi.is_nan() { f64::INFINITY } else { hi };
+                let conv = |v: f64| if fl.joint == JointType::Prismatic { ls(v) } else { an(v) };
+                let (lo, hi) = (conv(lo), conv(hi));
+                if lo > hi {
+                    return Err(bad("limits", format!("limits [{lo}, {hi}] (SI) are not an interval: lower > upper")));
+                }
+                if lo.is_finite() || hi.is_finite() {
+                    link = link.with_limits(lo, hi);
+                }
+            }
+            links.push(link);
+        }
+
+        let mut model = KinematicModel::new(&file.name, base, links, tool).map_err(|e| self.err(0, "link", e.to_string()))?;
+        let patterns: Vec<&str> = file.free.iter().map(String::as_str).collect();
+        model.set_free_only(&patterns).map_err(|e| match e {
+            Error::UnknownParameter(p) => {
+                let mut some: Vec<&str> = model.parameters().iter().take(12).map(|p| p.name.as_str()).collect();
+                if model.n_params() > 12 {
+                    some.push("…");
+                }
+                self.err(self.top_line("free"), "free", format!("pattern `{p}` matches no parameter (parameters: {})", some.join(", ")))
+            }
+            other => other,
+        })?;
+        Ok(model)
+    }
+}
+
+/// A JSON reader whose numbers are parsed with Rust's correctly rounded `str::parse::<f64>`.
+/// Used only on text that serde_json has already accepted (serde_json reports the errors).
+mod exact_json {
+    use serde_json::{Map, Number, Value};
+
+    pub(super) fn parse(text: &str) -> Option<Value> {
+        let mut p = Parser { t: text, i: 0 };
+        let v = p.value()?;
+        p.ws();
+        (p.i == text.len()).then_some(v)
+    }
+
+    struct Parser<'a> {
+        t: &'a str,
+        i: usize,
+    }
+
+    impl Parser<'_> {
+        fn peek(&self) -> Option<u8> {
+            self.t.as_bytes().get(self.i).copied()
+        }
+
+        fn ws(&mut self) {
+            while matches!(self.peek(), Some(b' ' | b'\t' | b'\n' | b'\r')) {
+                self.i += 1;
+            }
+        }
+
+        fn eat(&mut self, c: u8) -> Option<()> {
+            self.ws();
+            (self.peek()? == c).then(|| self.i += 1)
+        }
+
+        fn value(&mut self) -> Option<Value> {
+            self.ws();
+            match self.peek()? {
+                b'{' => {
+                    self.i += 1;
+                    let mut map = Map::new();
+                    self.ws();
+                    if self.peek()? == b'}' {
+                        self.i += 1;
+                        return Some(Value::Object(map));
+                    }
+                    loop {
+                        self.ws();
+                        let key = self.string()?;
+                        self.eat(b':')?;
+                        let v = self.value()?;
+                        map.insert(key, v);
+                        self.ws();
+                        match self.peek()? {
+                            b',' => self.i += 1,
+                            b'}' => {
+                                self.i += 1;
+                                return Some(Value::Object(map));
+                            }
+                            _ => return None,
+                        }
+                    }
+                }
+                b'[' => {
+                    self.i += 1;
+                    let mut items = Vec::new();
+                    self.ws();
+                    if self.peek()? == b']' {
+                        self.i += 1;
+                        return Some(Value::Array(items));
+                    }
+                    loop {
+                        items.push(self.value()?);
+                        self.ws();
+                        match self.peek()? {
+                            b',' => self.i += 1,
+                            b']' => {
+                                self.i += 1;
+                                return Some(Value::Array(items));
+                            }
+                            _ => return None,
+                        }
+                    }
+                }
+                b'"' => self.string().map(Value::String),
+                b't' => self.literal("true", Value::Bool(true)),
+                b'f' => self.literal("false", Value::Bool(false)),
+                b'n' => self.literal("null", Value::Null),
+                _ => self.number(),
+            }
+        }
+
+        fn literal(&mut self, word: &str, v: Value) -> Option<Value> {
+            self.t[self.i..].starts_with(word).then(|| {
+                self.i += word.len();
+                v
+            })
+        }
+
+        fn string(&mut self) -> Option<String> {
+            let b = self.t.as_bytes();
+            if b.get(self.i) != Some(&b'"') {
+                return None;
+            }
+            let start = self.i;
+            let mut j = self.i + 1;
+            while j < b.len() && b[j] != b'"' {
+                j += if b[j] == b'\\' { 2 } else { 1 };
+            }
+            if j >= b.len() {
+                return None;
+            }
+            self.i = j + 1;
+            serde_json::from_str(&self.t[start..self.i]).ok()
+        }
+
+        fn number(&mut self) -> Option<Value> {
+            let start = self.i;
+            while matches!(self.peek(), Some(b'0'..=b'9' | b'-' | b'+' | b'.' | b'e' | b'E')) {
+                self.i += 1;
+            }
+            let tok = &self.t[start..self.i];
+            if !tok.contains(['.', 'e', 'E']) {
+                if let Ok(v) = tok.parse::<u64>() {
+                    return Some(Value::Number(v.into()));
+                }
+                if let Ok(v) = tok.parse::<i64>() {
+                    return Some(Value::Number(v.into()));
+                }
+            }
+            Number::from_f64(tok.parse::<f64>().ok()?).map(Value::Number)
+        }
+    }
+
+    #[cfg(test)]
+    mod tests {
+        #[test]
+        fn numbers_are_exact() {
+            let x = -0.00020931677588915498_f64;
+            let text = format!("{{\"a\": [{}, 1, -2, 1e-300, \"s\\\"q\"], \"b\": {{}}, \"c\": null, \"d\": true}}", serde_json::to_string(&x).unwrap());
+            let v = super::parse(&text).unwrap();
+            assert_eq!(v["a"][0].as_f64(), Some(x));
+            assert_eq!(v["a"][1].as_u64(), Some(1));
+            assert_eq!(v["a"][2].as_i64(), Some(-2));
+            assert_eq!(v["a"][4].as_str(), Some("s\"q"));
+            assert!(v["c"].is_null() && v["d"] == true);
+            assert!(super::parse("[1, 2").is_none());
+        }
+    }
+}

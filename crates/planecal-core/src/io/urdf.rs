@@ -1,0 +1,644 @@
+//! URDF import and export.
+//!
+//! **Import** ([`load_urdf`], [`urdf_from_str`]) walks the joint tree from the tip link up to the
+//! base link and turns every joint of that chain into a [`LinkGeometry::Frame`] link named after
+//! the joint (`.`, `*` and whitespace replaced by `_`; a joint called `base` or `tool` becomes
+//! `base_joint`/`tool_joint`, repeated names get `_2`, `_3`, …). URDF origin semantics
+//! `T(xyz) · Rz(yaw) · Ry(pitch) · Rx(roll)` followed by the joint motion are exactly those of
+//! `Frame`. The model's base frame is the identity (the base link is the reference frame), the
+//! tool frame is `[tool_point, 0, 0, 0]` in the tip link, and only the joint offsets
+//! (`<joint>.offset` of moving joints) are free.
+//!
+//! Rejected with an [`Error::Input`] naming the file, the line and the element: xacro files,
+//! mimic, floating, planar and spherical joints in the chain, unknown base or tip links, a tip
+//! that is not below the base, zero or non-finite axes and origins, and inverted limits.
+//! A `<limit>` without `velocity` (which urdf-rs refuses for URDF < 1.2) is accepted: the
+//! scanner adds `velocity="inf"` before parsing, which is what URDF 1.2 specifies for an omitted
+//! velocity (planecal never uses velocities). A revolute or prismatic `<limit>` that gives
+//! neither `lower` nor `upper` (or no `<limit>` at all) means an unlimited joint.
+//!
+//! **Export** ([`export_urdf`]) rewrites the original text: only the `<origin>` tags of the
+//! chain's joints change (every other byte, comments and unknown tags included, is kept), and a
+//! fixed joint `planecal_tool_joint` with the link [`TOOL_LINK`] is added at the tool frame.
+
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
+
+use super::xml_scan::{self, Element};
+use super::{line_of_offset, read_text, write_atomic};
+use crate::error::{Error, Result};
+use crate::kinematics::Pose;
+use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
+
+/// Name of the link [`export_urdf`] adds at the tool frame (its joint is `planecal_tool_joint`).
+pub const TOOL_LINK: &str = "planecal_tool";
+
+/// Loads the chain `base_link → tip_link` of a URDF file as a kinematic model whose measured
+/// point is `tool_point` (m, in the tip link's frame). See the [module docs](self).
+pub fn load_urdf(path: &Path, base_link: &str, tip_link: &str, tool_point: [f64; 3]) -> Result<KinematicModel> {
+    let text = read_text(path)?;
+    urdf_from_str(&text, path, base_link, tip_link, tool_point)
+}
+
+/// [`load_urdf`] from text; `source` names the text in error messages.
+pub fn urdf_from_str(
+    text: &str,
+    source: impl AsRef<Path>,
+    base_link: &str,
+    tip_link: &str,
+    tool_point: [f64; 3],
+) -> Result<KinematicModel> {
+    let doc = Doc::parse(text, source.as_ref())?;
+    let chain = doc.chain(base_link, tip_link)?;
+    let names = segment_names(&chain.iter().map(|&j| doc.robot.joints[j].name.as_str()).collect::<Vec<_>>());
+    let mut links = Vec::with_capacity(chain.len());
+    for (&j, name) in chain.iter().zip(&names) {
+        links.push(doc.link_of(j, name)?);
+    }
+    for (k, v) in tool_point.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(doc.err(0, "tool_point", format!("component {k} of the tool point is not finite ({v})")));
+        }
+    }
+    let name = if doc.robot.name.trim().is_empty() { "urdf" } else { doc.robot.name.as_str() };
+    let tool = [tool_point[0], tool_point[1], tool_point[2], 0.0, 0.0, 0.0];
+    let mut model = KinematicModel::new(name, [0.0; 6], links, tool).map_err(|e| doc.err(0, "model", e.to_string()))?;
+    model.set_free(&["*.offset"], true)?;
+    Ok(model)
+}
+
+/// Writes a URDF whose chain `base_link → tip_link` carries the model's current (calibrated)
+/// values, starting from `original_text` (the URDF the model was loaded from).
+///
+/// For each chain joint the new origin is `T(xyz) · R(rpy) · M(axis, offset)` with the model's
+/// `<joint>.x … .roll` and `.offset` (`M` a rotation about the axis for revolute joints, a
+/// translation along it for prismatic ones), re-expressed as `xyz` + `rpy`; the joint readings
+/// keep their meaning. A non-identity base frame is folded into the first chain joint's origin
+/// (exact, since the base link is the reference frame). The tool frame becomes the fixed joint
+/// `planecal_tool_joint` from the tip link to the new link [`TOOL_LINK`] (updated in place when
+/// the file already has it; names get a `_2`, `_3`, … suffix on a clash).
+///
+/// Everything else in the file is kept byte for byte. The result is parsed back and its forward
+/// kinematics compared with the model's before it is returned. Fails with [`Error::Input`] when
+/// the model's links are not this chain's joints.
+pub fn export_urdf(
+    model: &KinematicModel,
+    original_text: &str,
+    source: impl AsRef<Path>,
+    base_link: &str,
+    tip_link: &str,
+) -> Result<String> {
+    let source = source.as_ref();
+    let doc = Doc::parse(original_text, source)?;
+    let chain = doc.chain(base_link, tip_link)?;
+    let names = segment_names(&chain.iter().map(|&j| doc.robot.joints[j].name.as_str()).collect::<Vec<_>>());
+
+    let segments = model.segments();
+    let inner = &segments[1..segments.len() - 1];
+    if inner.len() != chain.len() {
+        return Err(doc.err(
+            0,
+            "model",
+            format!(
+                "model `{}` has {} links but the URDF chain `{base_link}` → `{tip_link}` has {} joints",
+                model.name(),
+                inner.len(),
+                chain.len()
+            ),
+        ));
+    }
+    let value = |name: &str, field: &str| model.value(&format!("{name}.{field}"));
+    let frame_of = |name: &str| -> Result<Pose> {
+        Ok(origin_pose(
+            [value(name, "x")?, value(name, "y")?, value(name, "z")?],
+            [value(name, "roll")?, value(name, "pitch")?, value(name, "yaw")?],
+        ))
+    };
+    let base = frame_of("base")?;
+    let tool = frame_of("tool")?;
+
+    let mut edits: Vec<(usize, usize, String)> = Vec::new();
+    for (k, ((&j, name), seg)) in chain.iter().zip(&names).zip(inner).enumerate() {
+        let joint = &doc.robot.joints[j];
+        let el = doc.joint_element(j);
+        let line = el.map_or(0, |e| doc.line(e));
+        let field = format!("joint `{}`", joint.name);
+        let kind = joint_kind(&joint.joint_type);
+        let mismatch = |what: String| doc.err(line, &field, format!("model `{}` does not match this URDF: {what}", model.name()));
+        if seg.name != *name {
+            return Err(mismatch(format!("its link {} is `{}`, expected `{name}`", k + 1, seg.name)));
+        }
+        let LinkGeometry::Frame { axis, .. } = seg.link.geometry else {
+            return Err(mismatch(format!("link `{name}` is not a URDF-style frame link")));
+        };
+        if Some(seg.link.joint) != kind {
+            return Err(mismatch(format!("link `{name}` is {:?}, the URDF joint is {:?}", seg.link.joint, joint.joint_type)));
+        }
+        let mut origin = frame_of(name)?;
+        if seg.link.joint != JointType::Fixed {
+            let a = Vector3::from(axis);
+            let u = Vector3::from(*joint.axis.xyz);
+            if !(a.norm() > 0.0 && u.norm() > 0.0 && (a.normalize() - u.normalize()).norm() < 1e-9) {
+                return Err(mismatch(format!("axis of `{name}` is {axis:?}, the URDF axis is {:?}", *joint.axis.xyz)));
+            }
+            let offset = value(name, "offset")?;
+            let unit = Unit::new_normalize(a);
+            let motion = if seg.link.joint == JointType::Revolute {
+                Pose { rotation: Rotation3::from_axis_angle(&unit, offset).into_inner(), translation: Vector3::zeros() }
+            } else {
+                Pose { rotation: Matrix3::identity(), translation: unit.into_inner() * offset }
+            };
+            origin = origin.compose(&motion);
+        }
+        if k == 0 {
+            origin = base.compose(&origin);
+        }
+        let tag = origin_tag(&origin);
+        let el = el.ok_or_else(|| doc.err(0, &field, "cannot locate the joint element in the text".into()))?;
+        match doc.child(el, "origin") {
+            Some(o) => edits.push((o.start, o.end, tag)),
+            None => edits.push((el.open_end, el.open_end, format!("\n{}  {tag}", doc.indent(el)))),
+        }
+    }
+
+    // The tool frame: update a previous export's tool joint, or add one.
+    let chain_set: HashSet<usize> = chain.iter().copied().collect();
+    let joint_names: HashSet<&str> = doc.robot.joints.iter().map(|j| j.name.as_str()).collect();
+    let link_names: HashSet<&str> = doc.robot.links.iter().map(|l| l.name.as_str()).collect();
+    let mut tool_link = None;
+    for k in 1.. {
+        let link = if k == 1 { TOOL_LINK.to_string() } else { format!("{TOOL_LINK}_{k}") };
+        let jname = format!("{link}_joint");
+        let existing = doc.robot.joints.iter().position(|j| j.name == jname);
+        if let Some(j) = existing {
+            let jt = &doc.robot.joints[j];
+            if !chain_set.contains(&j)
+                && jt.parent.link == tip_link
+                && jt.child.link == link
+                && jt.joint_type == urdf_rs::JointType::Fixed
+                && link_names.contains(link.as_str())
+            {
+                let el = doc.joint_element(j).ok_or_else(|| doc.err(0, &jname, "cannot locate the joint element".into()))?;
+                let tag = origin_tag(&tool);
+                match doc.child(el, "origin") {
+                    Some(o) => edits.push((o.start, o.end, tag)),
+                    None => edits.push((el.open_end, el.open_end, format!("\n{}  {tag}", doc.indent(el)))),
+                }
+                tool_link = Some(link);
+                break;
+            }
+            continue;
+        }
+        if link_names.contains(link.as_str()) || joint_names.contains(jname.as_str()) {
+            continue;
+        }
+        let root = &doc.elements[0];
+        let close = original_text[..root.end].rfind("</").ok_or_else(|| doc.err(0, "robot", "the <robot> element is empty".into()))?;
+        let block = format!(
+            "  <!-- planecal: tool frame of model `{}` -->\n  <joint name=\"{}\" type=\"fixed\">\n    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n    {}\n  </joint>\n  <link name=\"{}\"/>\n",
+            xml_scan::escape_attr(model.name()).replace("--", "- -"),
+            xml_scan::escape_attr(&jname),
+            xml_scan::escape_attr(tip_link),
+            xml_scan::escape_attr(&link),
+            origin_tag(&tool),
+            xml_scan::escape_attr(&link),
+        );
+        // Start the block on its own line.
+        let line_start = original_text[..close].rfind('\n').map_or(0, |p| p + 1);
+        if original_text[line_start..close].trim().is_empty() {
+            edits.push((line_start, line_start, block));
+        } else {
+            edits.push((close, close, format!("\n{block}")));
+        }
+        tool_link = Some(link);
+        break;
+    }
+    let tool_link = tool_link.expect("a free tool link name exists");
+
+    edits.sort_by_key(|e| std::cmp::Reverse(e.0));
+    let mut out = original_text.to_string();
+    for (start, end, text) in edits {
+        out.replace_range(start..end, &text);
+    }
+
+    // Self-check: the exported chain must reproduce the model.
+    let t = tool.translation;
+    let back = urdf_from_str(&out, source, base_link, tip_link, [t.x, t.y, t.z])
+        .map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))?;
+    let back_tool = urdf_from_str(&out, source, base_link, &tool_link, [0.0; 3])
+        .map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))?;
+    let n = model.n_joints();
+    for k in 0..4 {
+        let q: Vec<f64> = (0..n).map(|j| 0.7 * ((1.3 + j as f64) * (k as f64 + 0.4)).sin()).collect();
+        let want = model.tool_pose(&q)?;
+        let scale = 1.0 + want.translation.norm();
+        for got in [back.tool_pose(&q)?.translation, back_tool.tool_pose(&q)?.translation] {
+            let err = (got - want.translation).norm();
+            if err.is_nan() || err > 1e-9 * scale {
+                return Err(Error::Numerical(format!("the exported URDF reproduces the model only to {err:e} m")));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Reads the URDF at `urdf_path`, writes [`export_urdf`]'s result to `out_path` atomically.
+pub fn export_urdf_file(model: &KinematicModel, urdf_path: &Path, base_link: &str, tip_link: &str, out_path: &Path) -> Result<()> {
+    let text = read_text(urdf_path)?;
+    let out = export_urdf(model, &text, urdf_path, base_link, tip_link)?;
+    write_atomic(out_path, out)
+}
+
+/// `Rz(yaw) · Ry(pitch) · Rx(roll)` (the URDF convention), from `[roll, pitch, yaw]`.
+pub fn rpy_to_rotation(rpy: [f64; 3]) -> Matrix3<f64> {
+    let [r, p, y] = rpy;
+    (Rotation3::from_axis_angle(&Vector3::z_axis(), y)
+        * Rotation3::from_axis_angle(&Vector3::y_axis(), p)
+        * Rotation3::from_axis_angle(&Vector3::x_axis(), r))
+    .into_inner()
+}
+
+/// `[roll, pitch, yaw]` with `R = Rz(yaw) · Ry(pitch) · Rx(roll)`, pitch in `[-π/2, π/2]`.
+///
+/// Robust at and near gimbal lock (pitch = ±π/2): yaw is taken first, then pitch and roll are
+/// read off `Rz(yaw)ᵀ · R`, so the angles always reproduce `R` to rounding, even where they are
+/// not unique (at gimbal lock roll + yaw or roll − yaw is what matters; yaw = 0 is chosen when
+/// undetermined).
+pub fn rotation_to_rpy(r: &Matrix3<f64>) -> [f64; 3] {
+    let yaw = r[(1, 0)].atan2(r[(0, 0)]);
+    let (sy, cy) = yaw.sin_cos();
+    // M = Rz(-yaw) · R = Ry(pitch) · Rx(roll): M10 = 0, M00 = |cos pitch|.
+    let m00 = cy * r[(0, 0)] + sy * r[(1, 0)];
+    let m11 = -sy * r[(0, 1)] + cy * r[(1, 1)];
+    let m12 = -sy * r[(0, 2)] + cy * r[(1, 2)];
+    let pitch = (-r[(2, 0)]).atan2(m00);
+    let roll = (-m12).atan2(m11);
+    [roll, pitch, yaw]
+}
+
+fn origin_pose(xyz: [f64; 3], rpy: [f64; 3]) -> Pose {
+    Pose { rotation: rpy_to_rotation(rpy), translation: Vector3::from(xyz) }
+}
+
+fn origin_tag(pose: &Pose) -> String {
+    let t = pose.translation;
+    let [r, p, y] = rotation_to_rpy(&pose.rotation);
+    format!("<origin xyz=\"{:?} {:?} {:?}\" rpy=\"{:?} {:?} {:?}\"/>", t.x, t.y, t.z, clean(r), clean(p), clean(y))
+}
+
+/// Turns `-0.0` into `0.0` for tidier files (exactly the same rotation).
+fn clean(v: f64) -> f64 {
+    if v == 0.0 { 0.0 } else { v }
+}
+
+/// Model joint type of a URDF joint type; `None` for the types planecal cannot model.
+fn joint_kind(t: &urdf_rs::JointType) -> Option<JointType> {
+    match t {
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointType::Revolute),
+        urdf_rs::JointType::Prismatic => Some(JointType::Prismatic),
+        urdf_rs::JointType::Fixed => Some(JointType::Fixed),
+        urdf_rs::JointType::Floating | urdf_rs::JointType::Planar | urdf_rs::JointType::Spherical => None,
+    }
+}
+
+/// Model link names for URDF joint names: `.`, `*` and whitespace become `_`, `base`/`tool`
+/// get a `_joint` suffix (those names are the model's own frames), repeats get `_2`, `_3`, ….
+fn segment_names(joints: &[&str]) -> Vec<String> {
+    let mut used: HashSet<String> = ["base".to_string(), "tool".to_string()].into_iter().collect();
+    joints
+        .iter()
+        .map(|n| {
+            let mut s: String = n.chars().map(|c| if c == '.' || c == '*' || c.is_whitespace() { '_' } else { c }).collect();
+            if s.is_empty() {
+                s = "joint".into();
+            }
+            if s == "base" || s == "tool" {
+                s.push_str("_joint");
+            }
+            let mut cand = s.clone();
+            let mut k = 2;
+            while used.contains(&cand) {
+                cand = format!("{s}_{k}");
+                k += 1;
+            }
+            used.insert(cand.clone());
+            cand
+        })
+        .collect()
+}
+
+/// A parsed URDF: the urdf-rs robot plus the scanned elements of the original text.
+struct Doc<'t> {
+    text: &'t str,
+    source: PathBuf,
+    elements: Vec<Element>,
+    robot: urdf_rs::Robot,
+    /// For each `robot.joints[i]`, the index of its element.
+    joint_elements: Vec<Option<usize>>,
+}
+
+impl<'t> Doc<'t> {
+    fn parse(text: &'t str, source: &Path) -> Result<Self> {
+        let err = |line: usize, field: &str, message: String| Error::Input {
+            path: source.to_path_buf(),
+            line,
+            field: field.to_string(),
+            message,
+        };
+        const XACRO: &str = "xacro is not supported: run `xacro` first (`xacro robot.urdf.xacro > robot.urdf`)";
+        let elements = match xml_scan::scan(text) {
+            Ok(e) => e,
+            Err((offset, msg)) => {
+                if text.contains("${") || text.contains("<xacro:") {
+                    return Err(err(line_of_offset(text, offset), "xacro", XACRO.into()));
+                }
+                return Err(err(line_of_offset(text, offset), "xml", format!("not well-formed XML: {msg}")));
+            }
+        };
+        for el in &elements {
+            if el.name.starts_with("xacro:") {
+                return Err(err(line_of_offset(text, el.start), &format!("<{}>", el.name), XACRO.into()));
+            }
+            for (k, v) in &el.attrs {
+                if v.contains("${") || v.contains("$(") {
+                    return Err(err(line_of_offset(text, el.start), &format!("<{}> {k}", el.name), format!("`{v}`: {XACRO}")));
+                }
+            }
+        }
+        match elements.first() {
+            Some(root) if root.name == "robot" => {}
+            Some(root) => return Err(err(line_of_offset(text, root.start), &format!("<{}>", root.name), "the root element of a URDF must be <robot>".into())),
+            None => return Err(err(0, "robot", "no <robot> element: this is not a URDF".into())),
+        }
+        if text.contains("${") {
+            return Err(err(line_of_offset(text, text.find("${").unwrap_or(0)), "xacro", XACRO.into()));
+        }
+
+        // What urdf-rs would refuse without saying where.
+        for (i, el) in elements.iter().enumerate().filter(|(_, e)| e.depth == 1 && (e.name == "joint" || e.name == "link")) {
+            let line = line_of_offset(text, el.start);
+            let Some(name) = el.attr("name") else {
+                return Err(err(line, &format!("<{}>", el.name), format!("a <{}> without a name", el.name)));
+            };
+            if el.name == "link" {
+                continue;
+            }
+            let field = format!("joint `{name}`");
+            if el.attr("type").is_none() {
+                return Err(err(line, &field, format!("joint `{name}` has no type")));
+            }
+            for tag in ["parent", "child"] {
+                let found = elements.iter().find(|c| c.parent == Some(i) && c.name == tag);
+                match found {
+                    None => return Err(err(line, &field, format!("joint `{name}` has no <{tag} link=\"…\"/>"))),
+                    Some(c) if c.attr("link").is_none() => {
+                        return Err(err(line_of_offset(text, c.start), &field, format!("the <{tag}> of joint `{name}` has no `link` attribute")));
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+
+        // urdf-rs refuses a <limit> without velocity before URDF 1.2; planecal never uses it.
+        let joint_idx: Vec<usize> = (0..elements.len()).filter(|&i| elements[i].depth == 1 && elements[i].name == "joint").collect();
+        let mut inserts: Vec<usize> = elements
+            .iter()
+            .filter(|e| e.name == "limit" && e.depth == 2 && e.attr("velocity").is_none())
+            .filter(|e| e.parent.is_some_and(|p| elements[p].name == "joint"))
+            .map(|e| e.name_end)
+            .collect();
+        inserts.sort_unstable_by(|a, b| b.cmp(a));
+        let mut patched = text.to_string();
+        for at in inserts {
+            patched.insert_str(at, " velocity=\"inf\"");
+        }
+        let robot = urdf_rs::read_from_string(&patched).map_err(|e| {
+            let msg = e.to_string();
+            // Point at the joint urdf-rs names, if any ("joint [name]: ...").
+            let line = msg
+                .split_once("joint [")
+                .and_then(|(_, r)| r.split_once(']'))
+                .and_then(|(name, _)| joint_idx.iter().find(|&&i| elements[i].attr("name") == Some(name)))
+                .map_or(0, |&i| line_of_offset(text, elements[i].start));
+            err(line, "urdf", format!("urdf-rs cannot read this URDF: {msg}"))
+        })?;
+        let joint_elements = if joint_idx.len() == robot.joints.len() {
+            joint_idx.iter().map(|&i| Some(i)).collect()
+        } else {
+            robot.joints.iter().map(|j| joint_idx.iter().copied().find(|&i| elements[i].attr("name") == Some(j.name.as_str()))).collect()
+        };
+        Ok(Doc { text, source: source.to_path_buf(), elements, robot, joint_elements })
+    }
+
+    fn err(&self, line: usize, field: &str, message: String) -> Error {
+        Error::Input { path: self.source.clone(), line, field: field.to_string(), message }
+    }
+
+    fn line(&self, el: &Element) -> usize {
+        line_of_offset(self.text, el.start)
+    }
+
+    fn joint_element(&self, j: usize) -> Option<&Element> {
+        self.joint_elements[j].map(|i| &self.elements[i])
+    }
+
+    fn joint_line(&self, j: usize) -> usize {
+        self.joint_element(j).map_or(0, |e| self.line(e))
+    }
+
+    /// First child element called `name` of `el`.
+    fn child(&self, el: &Element, name: &str) -> Option<&Element> {
+        let idx = self.elements.iter().position(|e| std::ptr::eq(e, el))?;
+        self.elements.iter().find(|e| e.parent == Some(idx) && e.name == name)
+    }
+
+    /// Leading whitespace of the line `el` starts on.
+    fn indent(&self, el: &Element) -> &str {
+        let line_start = self.text[..el.start].rfind('\n').map_or(0, |p| p + 1);
+        let line = &self.text[line_start..el.start];
+        &line[..line.len() - line.trim_start().len()]
+    }
+
+    fn link_line(&self, name: &str) -> usize {
+        self.elements
+            .iter()
+            .find(|e| e.depth == 1 && e.name == "link" && e.attr("name") == Some(name))
+            .map_or(0, |e| self.line(e))
+    }
+
+    /// Joint indices of the chain from `base` down to `tip`, checked for what planecal supports.
+    fn chain(&self, base: &str, tip: &str) -> Result<Vec<usize>> {
+        let links: Vec<&str> = self.robot.links.iter().map(|l| l.name.as_str()).collect();
+        let listing = || {
+            let mut s = links.iter().take(30).map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ");
+            if links.len() > 30 {
+                s.push_str(", …");
+            }
+            s
+        };
+        for (field, name) in [("base_link", base), ("tip_link", tip)] {
+            if !links.contains(&name) {
+                return Err(self.err(0, field, format!("link `{name}` does not exist; the links are {}", listing())));
+            }
+        }
+        if base == tip {
+            return Err(self.err(self.link_line(tip), "tip_link", format!("base and tip are the same link `{base}`: the chain has no joint")));
+        }
+        let mut parents: HashMap<&str, Vec<usize>> = HashMap::new();
+        for (j, joint) in self.robot.joints.iter().enumerate() {
+            parents.entry(joint.child.link.as_str()).or_default().push(j);
+        }
+        let walk_up = |from: &'_ str, to: &str| -> std::result::Result<Vec<usize>, (String, Vec<usize>)> {
+            let mut path = vec![];
+            let mut cur = from.to_string();
+            while cur != to {
+                match parents.get(cur.as_str()).map(Vec::as_slice) {
+                    None | Some([]) => return Err((cur, path)),
+                    Some([j]) => {
+                        if path.len() > self.robot.joints.len() {
+                            return Err((cur, path));
+                        }
+                        path.push(*j);
+                        cur = self.robot.joints[*j].parent.link.clone();
+                    }
+                    Some(many) => return Err((cur, many.to_vec())),
+                }
+            }
+            path.reverse();
+            Ok(path)
+        };
+        let chain = match walk_up(tip, base) {
+            Ok(c) => c,
+            Err((cur, js)) => {
+                if let Some(true) = parents.get(cur.as_str()).map(|v| v.len() > 1) {
+                    let names: Vec<_> = js.iter().map(|&j| format!("`{}`", self.robot.joints[j].name)).collect();
+                    return Err(self.err(
+                        self.joint_line(js[1]),
+                        "joint tree",
+                        format!("link `{cur}` is the child of several joints ({}): the URDF is not a tree", names.join(", ")),
+                    ));
+                }
+                if js.len() > self.robot.joints.len() {
+                    return Err(self.err(0, "joint tree", format!("the joints above link `{tip}` form a cycle")));
+                }
+                let ends = if cur == tip { format!("`{tip}` is a root link") } else { format!("walking up from `{tip}` ends at the root `{cur}`") };
+                let hint = if walk_up(base, tip).is_ok() { format!(" (it is the other way round: `{base}` is below `{tip}`; swap them)") } else { String::new() };
+                return Err(self.err(
+                    self.link_line(tip),
+                    "tip_link",
+                    format!("base `{base}` and tip `{tip}` do not form a chain: `{tip}` is not a descendant of `{base}` ({ends}){hint}"),
+                ));
+            }
+        };
+
+        let mut seen: HashMap<&str, usize> = HashMap::new();
+        for &j in &chain {
+            let joint = &self.robot.joints[j];
+            let field = format!("joint `{}`", joint.name);
+            let el = self.joint_element(j);
+            if let Some(mimic) = el.and_then(|e| self.child(e, "mimic")) {
+                return Err(self.err(
+                    self.line(mimic),
+                    &field,
+                    format!(
+                        "joint `{}` mimics joint `{}`: mimic joints are not supported in the calibrated chain (give it its own reading or end the chain before it)",
+                        joint.name,
+                        mimic.attr("joint").unwrap_or("?")
+                    ),
+                ));
+            }
+            if joint_kind(&joint.joint_type).is_none() {
+                return Err(self.err(
+                    self.joint_line(j),
+                    &field,
+                    format!(
+                        "joint `{}` is {}: only revolute, continuous, prismatic and fixed joints are supported in the chain",
+                        joint.name,
+                        format!("{:?}", joint.joint_type).to_lowercase()
+                    ),
+                ));
+            }
+            if let Some(prev) = seen.insert(joint.name.as_str(), j) {
+                return Err(self.err(self.joint_line(j), &field, format!("two joints are named `{}` (lines {} and {})", joint.name, self.joint_line(prev), self.joint_line(j))));
+            }
+        }
+        if chain.iter().all(|&j| self.robot.joints[j].joint_type == urdf_rs::JointType::Fixed) {
+            return Err(self.err(self.link_line(tip), "tip_link", format!("the chain from `{base}` to `{tip}` has no moving joint")));
+        }
+        Ok(chain)
+    }
+
+    /// The model link of chain joint `j`, named `name`.
+    fn link_of(&self, j: usize, name: &str) -> Result<Link> {
+        let joint = &self.robot.joints[j];
+        let field = format!("joint `{}`", joint.name);
+        let el = self.joint_element(j);
+        let line_of = |child: &str| el.and_then(|e| self.child(e, child)).map_or(self.joint_line(j), |c| self.line(c));
+        let kind = joint_kind(&joint.joint_type).expect("checked by chain()");
+        let xyz = *joint.origin.xyz;
+        let rpy = *joint.origin.rpy;
+        if xyz.iter().chain(&rpy).any(|v| !v.is_finite()) {
+            return Err(self.err(line_of("origin"), &field, format!("origin xyz {xyz:?} rpy {rpy:?} is not finite")));
+        }
+        let axis = *joint.axis.xyz;
+        if kind != JointType::Fixed {
+            let n = Vector3::from(axis).norm();
+            if !(n.is_finite() && n > 1e-9) {
+                return Err(self.err(line_of("axis"), &field, format!("joint axis {axis:?} has zero length or is not finite")));
+            }
+        }
+        let mut link = Link::frame(name, kind, xyz, rpy, axis);
+        let limit_el = el.and_then(|e| self.child(e, "limit"));
+        let limited = matches!(joint.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic);
+        if let Some(le) = limit_el.filter(|le| limited && (le.attr("lower").is_some() || le.attr("upper").is_some())) {
+            let (lo, hi) = (joint.limit.lower, joint.limit.upper);
+            if lo.is_nan() || hi.is_nan() || lo > hi {
+                return Err(self.err(self.line(le), &format!("{field} <limit>"), format!("limits lower={lo} upper={hi} are not an interval")));
+            }
+            if lo.is_finite() || hi.is_finite() {
+                link = link.with_limits(lo, hi);
+            }
+        }
+        Ok(link)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: &Matrix3<f64>, b: &Matrix3<f64>, tol: f64) -> bool {
+        (a - b).abs().max() <= tol
+    }
+
+    #[test]
+    fn rpy_round_trip_including_gimbal_lock() {
+        use std::f64::consts::{FRAC_PI_2, PI};
+        let angles = [-3.1, -2.0, -0.7, -1e-9, 0.0, 1e-9, 0.4, 1.5, 2.9, PI];
+        let pitches = [-FRAC_PI_2, -FRAC_PI_2 + 1e-7, -1.2, -1e-12, 0.0, 0.3, FRAC_PI_2 - 1e-9, FRAC_PI_2 - 1e-13, FRAC_PI_2];
+        for r in angles {
+            for p in pitches {
+                for y in angles {
+                    let m = rpy_to_rotation([r, p, y]);
+                    let rpy = rotation_to_rpy(&m);
+                    assert!(close(&rpy_to_rotation(rpy), &m, 4e-16 * 8.0), "{r} {p} {y} -> {rpy:?}");
+                    assert!(rpy[1].abs() <= FRAC_PI_2);
+                    if p.abs() < 1.5 && r.abs() < 3.0 && y.abs() < 3.0 {
+                        assert!((rpy[0] - r).abs() < 1e-12 && (rpy[1] - p).abs() < 1e-12 && (rpy[2] - y).abs() < 1e-12);
+                    }
+                }
+            }
+        }
+        // Products of rotations that land exactly on gimbal lock.
+        let m = rpy_to_rotation([0.0, FRAC_PI_2, 0.0]) * Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3).into_inner();
+        assert!(close(&rpy_to_rotation(rotation_to_rpy(&m)), &m, 1e-15));
+    }
+
+    #[test]
+    fn names_are_sanitized_and_unique() {
+        let n = segment_names(&["a.b", "a_b", "tool", "x y*z", "base", ""]);
+        assert_eq!(n, ["a_b", "a_b_2", "tool_joint", "x_y_z", "base_joint", "joint"]);
+    }
+}

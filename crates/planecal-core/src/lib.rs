@@ -1,0 +1,21 @@
+//! planecal-core: robot kinematic calibration with planar constraints.
+//!
+//! The layers follow the theory: [`model`] (links and named parameters) → [`kinematics`]
+//! (FK and analytic Jacobians) → [`measure`] (planes, touches, points) → [`observe`]
+//! (what the data can identify) → [`identify`] (Levenberg–Marquardt) → [`ik`] and
+//! [`simulate`] (the reference study) → [`io`] (files).
+
+pub mod error;
+pub mod io;
+pub mod identify;
+pub mod ik;
+pub mod kinematics;
+mod linalg;
+pub mod measure;
+pub mod model;
+pub mod observe;
+pub mod simulate;
+
+pub use error::{Error, Result};
+pub use kinematics::{Pose, Scratch};
+pub use model::{KinematicModel, Link, JointType, LinkGeometry, ParamKind, Parameter};

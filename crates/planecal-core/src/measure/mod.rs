@@ -1,0 +1,9 @@
+//! Measurements: planes, touches and points, and the residual/Jacobian they define.
+
+mod dataset;
+mod plane;
+mod problem;
+
+pub use dataset::{DataSet, PlaneEntry};
+pub use plane::Plane;
+pub use problem::{ColumnKind, Estimate, Layout, Problem};

@@ -1,0 +1,221 @@
+//! Kinematic models of serial arms: a base frame, a chain of links, a tool frame, and the named
+//! parameter vector that calibration changes.
+
+mod builtin;
+mod link;
+mod params;
+
+pub use builtin::{puma560, scara_rrp, PumaOptions, PumaRow0, PUMA_STUDY_PARAMETERS};
+pub use link::{JointType, Link, LinkGeometry};
+pub use params::{matches_pattern, ParamKind, Parameter};
+
+pub(crate) use link::{Axis, Elementary};
+
+use crate::error::{Error, Result};
+
+/// A joint of the chain: its link's name, type and limits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Name of the link this joint drives.
+    pub name: String,
+    /// Revolute or prismatic.
+    pub kind: JointType,
+    /// `(lower, upper)`; infinite when unlimited.
+    pub limits: (f64, f64),
+}
+
+/// A contiguous group of parameters that belong to one link (or the base or the tool).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    /// The link's name.
+    pub name: String,
+    /// The input description of the link (its geometry values are the nominal ones).
+    pub link: Link,
+    /// Indices of the segment's parameters.
+    pub params: std::ops::Range<usize>,
+}
+
+/// An immutable serial-chain model: structure plus current parameter values.
+///
+/// The chain is `base · link₁(q₁) · … · linkₙ(qₙ) · tool`, and the measured point is the tool
+/// frame's origin. The base and tool are 6-parameter frames (`base.x … base.yaw`, `tool.x …
+/// tool.yaw`), fixed unless freed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KinematicModel {
+    name: String,
+    params: Vec<Parameter>,
+    pub(crate) motions: Vec<Elementary>,
+    segments: Vec<Segment>,
+    joints: Vec<Joint>,
+}
+
+impl KinematicModel {
+    /// Builds a model from base pose, links and tool pose (`[x, y, z, roll, pitch, yaw]`, SI).
+    /// Every parameter starts fixed; free them by name with [`KinematicModel::set_free`].
+    pub fn new(name: &str, base: [f64; 6], links: Vec<Link>, tool: [f64; 6]) -> Result<Self> {
+        let frame = |name: &str, p: [f64; 6]| {
+            Link::frame(name, JointType::Fixed, [p[0], p[1], p[2]], [p[3], p[4], p[5]], [0.0, 0.0, 1.0])
+        };
+        let mut all = Vec::with_capacity(links.len() + 2);
+        all.push(frame("base", base));
+        all.extend(links);
+        all.push(frame("tool", tool));
+
+        let mut model = KinematicModel { name: name.into(), params: vec![], motions: vec![], segments: vec![], joints: vec![] };
+        for link in all {
+            if model.segments.iter().any(|s| s.name == link.name) {
+                return Err(Error::Model(format!("two links are named `{}`", link.name)));
+            }
+            if link.name.is_empty() || link.name.contains(['.', '*', ' ']) {
+                return Err(Error::Model(format!("link name `{}` must be non-empty without '.', '*' or spaces", link.name)));
+            }
+            let joint = (link.joint != JointType::Fixed).then_some(model.joints.len());
+            let fields = link::expand(&link, joint).map_err(|e| Error::Model(format!("link `{}`: {e}", link.name)))?;
+            let start = model.params.len();
+            for f in fields {
+                let name = format!("{}.{}", link.name, f.suffix);
+                crate::error::finite(|| format!("parameter `{name}`"), f.value)?;
+                model.params.push(Parameter { name, kind: f.kind, value: f.value, free: false });
+                model.motions.push(f.motion);
+            }
+            if let Some(_) = joint {
+                let limits = link.limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
+                    return Err(Error::Model(format!("link `{}`: joint limits {limits:?} are not an interval", link.name)));
+                }
+                model.joints.push(Joint { name: link.name.clone(), kind: link.joint, limits });
+            }
+            let end = model.params.len();
+            model.segments.push(Segment { name: link.name.clone(), link, params: start..end });
+        }
+        Ok(model)
+    }
+
+    /// The model's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Number of joints (length of a joint vector).
+    pub fn n_joints(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Number of parameters (free and fixed).
+    pub fn n_params(&self) -> usize {
+        self.params.len()
+    }
+
+    /// The joints, in chain order.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+
+    /// The segments (base, links, tool) in chain order.
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+
+    /// All parameters in chain order.
+    pub fn parameters(&self) -> &[Parameter] {
+        &self.params
+    }
+
+    /// Current values of all parameters.
+    pub fn values(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.value).collect()
+    }
+
+    /// Replaces all parameter values (SI); rejects wrong length and non-finite values.
+    pub fn set_values(&mut self, values: &[f64]) -> Result<()> {
+        if values.len() != self.params.len() {
+            return Err(Error::Data(format!("{} parameter values given, the model has {}", values.len(), self.params.len())));
+        }
+        for (p, &v) in self.params.iter().zip(values) {
+            crate::error::finite(|| format!("parameter `{}`", p.name), v)?;
+        }
+        for (p, &v) in self.params.iter_mut().zip(values) {
+            p.value = v;
+        }
+        Ok(())
+    }
+
+    /// Index of the parameter called `name`.
+    pub fn param_index(&self, name: &str) -> Result<usize> {
+        self.params.iter().position(|p| p.name == name).ok_or_else(|| Error::UnknownParameter(name.into()))
+    }
+
+    /// Value of the parameter called `name`.
+    pub fn value(&self, name: &str) -> Result<f64> {
+        Ok(self.params[self.param_index(name)?].value)
+    }
+
+    /// Sets the value of the parameter called `name`.
+    pub fn set_value(&mut self, name: &str, value: f64) -> Result<()> {
+        let i = self.param_index(name)?;
+        self.params[i].value = crate::error::finite(|| format!("parameter `{name}`"), value)?;
+        Ok(())
+    }
+
+    /// Indices of the parameters matching any of `patterns` (`*` wildcards). A pattern that
+    /// matches nothing is an error, so typos do not silently select nothing.
+    pub fn select(&self, patterns: &[&str]) -> Result<Vec<usize>> {
+        let mut out = vec![];
+        for pat in patterns {
+            let before = out.len();
+            for (i, p) in self.params.iter().enumerate() {
+                if matches_pattern(pat, &p.name) && !out.contains(&i) {
+                    out.push(i);
+                }
+            }
+            if out.len() == before && !self.params.iter().any(|p| matches_pattern(pat, &p.name)) {
+                return Err(Error::UnknownParameter(pat.to_string()));
+            }
+        }
+        out.sort_unstable();
+        Ok(out)
+    }
+
+    /// Marks the parameters matching `patterns` as free (`true`) or fixed (`false`).
+    pub fn set_free(&mut self, patterns: &[&str], free: bool) -> Result<()> {
+        for i in self.select(patterns)? {
+            self.params[i].free = free;
+        }
+        Ok(())
+    }
+
+    /// Makes exactly the parameters matching `patterns` free.
+    pub fn set_free_only(&mut self, patterns: &[&str]) -> Result<()> {
+        let chosen = self.select(patterns)?;
+        for (i, p) in self.params.iter_mut().enumerate() {
+            p.free = chosen.contains(&i);
+        }
+        Ok(())
+    }
+
+    /// Indices of the free parameters, in chain order.
+    pub fn free_indices(&self) -> Vec<usize> {
+        (0..self.params.len()).filter(|&i| self.params[i].free).collect()
+    }
+
+    /// Rejects a joint vector of the wrong length or with non-finite values.
+    pub fn check_joints(&self, index: usize, q: &[f64]) -> Result<()> {
+        if q.len() != self.joints.len() {
+            return Err(Error::JointCount { index, expected: self.joints.len(), got: q.len() });
+        }
+        for (j, &v) in q.iter().enumerate() {
+            crate::error::finite(|| format!("joint `{}` of joint vector {index}", self.joints[j].name), v)?;
+        }
+        Ok(())
+    }
+
+    /// Whether `q` lies within the joint limits.
+    pub fn within_limits(&self, q: &[f64]) -> bool {
+        q.iter().zip(&self.joints).all(|(&v, j)| v >= j.limits.0 && v <= j.limits.1)
+    }
+
+    /// The segment that owns parameter `index`.
+    pub fn segment_of(&self, index: usize) -> &Segment {
+        self.segments.iter().find(|s| s.params.contains(&index)).expect("every parameter belongs to a segment")
+    }
+}

@@ -1,0 +1,247 @@
+//! Observability: what a data set can identify, read from the SVD of the column-scaled
+//! identification Jacobian, with the lost directions named in words.
+
+mod checks;
+mod explain;
+mod indices;
+
+pub use checks::{planes_meeting_point, Check, NORMALS_TOLERANCE};
+pub use explain::{LossKind, LostDirection};
+pub use indices::Indices;
+
+use faer::{Mat, MatRef};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::linalg;
+use crate::measure::{Estimate, Problem};
+
+/// Column scaling applied before the SVD. Every figure of a report says which one it used.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Scaling {
+    /// Columns in SI units (m, rad): the paper's convention for condition numbers.
+    #[default]
+    Si,
+    /// Every column scaled to unit Euclidean norm.
+    UnitColumns,
+}
+
+impl std::fmt::Display for Scaling {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Scaling::Si => "SI units (m, rad)",
+            Scaling::UnitColumns => "unit column norms",
+        })
+    }
+}
+
+/// Default relative rank tolerance: σ_k counts when σ_k > 1e-8·σ₁. Structural losses sit at
+/// round-off (≈1e-15·σ₁); the weakest real directions of the study are near 1e-3·σ₁.
+pub const DEFAULT_RANK_TOLERANCE: f64 = 1e-8;
+
+/// Settings of the analysis.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObserveOptions {
+    /// Column scaling.
+    pub scaling: Scaling,
+    /// Relative tolerance of the numerical rank.
+    pub rank_tolerance: f64,
+    /// Unknowns to keep first when choosing the identifiable set (names, in order).
+    pub prefer: Vec<String>,
+}
+
+impl Default for ObserveOptions {
+    fn default() -> Self {
+        ObserveOptions { scaling: Scaling::Si, rank_tolerance: DEFAULT_RANK_TOLERANCE, prefer: vec![] }
+    }
+}
+
+/// What the data can identify.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObservabilityReport {
+    /// Column scaling used for every number below.
+    pub scaling: Scaling,
+    /// Names of the unknowns (columns).
+    pub columns: Vec<String>,
+    /// Rows of the identification Jacobian.
+    pub rows: usize,
+    /// Singular values of the scaled Jacobian, non-increasing.
+    pub singular_values: Vec<f64>,
+    /// Relative rank tolerance used.
+    pub rank_tolerance: f64,
+    /// Numerical rank.
+    pub rank: usize,
+    /// σ₁/σ_L of all unknowns (infinite when rank-deficient).
+    pub condition_number_all: f64,
+    /// σ₁/σ_min of the identifiable unknowns only.
+    pub condition_number: f64,
+    /// Column indices of the identifiable unknowns, in selection order.
+    pub identifiable: Vec<usize>,
+    /// Column indices left out, with what each loses.
+    pub lost: Vec<LostDirection>,
+    /// Indices O1–O5 of the identifiable unknowns' scaled Jacobian.
+    pub indices: Indices,
+    /// The paper's conditions.
+    pub checks: Vec<Check>,
+}
+
+impl ObservabilityReport {
+    /// Whether every unknown is identifiable.
+    pub fn full_rank(&self) -> bool {
+        self.lost.is_empty()
+    }
+
+    /// Whether some lost direction really moves the tool (not a redundancy or a gauge).
+    pub fn has_unobservable(&self) -> bool {
+        self.lost.iter().any(|l| l.kind == LossKind::Unobservable)
+    }
+
+    /// Names of the identifiable unknowns.
+    pub fn identifiable_names(&self) -> Vec<&str> {
+        self.identifiable.iter().map(|&c| self.columns[c].as_str()).collect()
+    }
+
+    /// A few lines for people.
+    pub fn summary(&self) -> String {
+        let mut s = format!(
+            "{} rows, {} unknowns, rank {} (relative tolerance {:.0e}, columns in {})\n",
+            self.rows,
+            self.columns.len(),
+            self.rank,
+            self.rank_tolerance,
+            self.scaling
+        );
+        s += &format!("condition number of the identifiable set: {:.1}\n", self.condition_number);
+        s += &format!("identifiable: {}\n", self.identifiable_names().join(" "));
+        for l in &self.lost {
+            s += &format!("not identifiable: {} — {} ({})\n", l.parameter, l.description, l.kind);
+        }
+        for c in &self.checks {
+            s += &format!("[{}] {}\n", if c.passed { "ok" } else { "!!" }, c.message);
+        }
+        let i = &self.indices;
+        s += &format!("indices: O1 {:.3e} O2 {:.3e} O3 {:.3e} O4 {:.3e} O5 {:.3e}\n", i.o1, i.o2, i.o3, i.o4, i.o5);
+        s
+    }
+}
+
+/// Scales that multiply each column (and so divide each unknown).
+pub(crate) fn column_scales(jac: MatRef<'_, f64>, scaling: Scaling) -> Vec<f64> {
+    (0..jac.ncols())
+        .map(|c| match scaling {
+            Scaling::Si => 1.0,
+            Scaling::UnitColumns => {
+                let n = jac.col(c).norm_l2();
+                if n > 0.0 { 1.0 / n } else { 1.0 }
+            }
+        })
+        .collect()
+}
+
+/// The identification Jacobian at `est` as a faer matrix (and the residuals).
+pub(crate) fn jacobian(problem: &Problem<'_>, est: &Estimate) -> (Mat<f64>, Vec<f64>) {
+    let (m, l) = (problem.n_rows(), problem.n_cols());
+    let mut r = vec![0.0; m];
+    let mut rows = vec![0.0; m * l];
+    problem.linearize(est, &mut r, &mut rows);
+    (MatRef::from_row_major_slice(&rows, m, l).to_owned(), r)
+}
+
+/// Greedy column selection on `r` (same column geometry as the Jacobian): preferred columns
+/// first in the given order, then the largest remaining component each step (QR with column
+/// pivoting), ties to the lower index. Stops at `rank` columns.
+fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshold: f64) -> Vec<usize> {
+    let n = r.ncols();
+    let mut basis: Vec<Vec<f64>> = vec![];
+    let mut chosen: Vec<usize> = vec![];
+    let residual = |basis: &[Vec<f64>], c: usize| {
+        let mut v: Vec<f64> = r.col(c).iter().copied().collect();
+        for _ in 0..2 {
+            for b in basis {
+                let d: f64 = b.iter().zip(&v).map(|(x, y)| x * y).sum();
+                v.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+            }
+        }
+        v
+    };
+    let accept = |basis: &mut Vec<Vec<f64>>, chosen: &mut Vec<usize>, c: usize, v: Vec<f64>| {
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        basis.push(v.into_iter().map(|x| x / norm).collect());
+        chosen.push(c);
+    };
+    for &c in preferred {
+        if chosen.len() == rank || chosen.contains(&c) {
+            continue;
+        }
+        let v = residual(&basis, c);
+        if v.iter().map(|x| x * x).sum::<f64>().sqrt() > threshold {
+            accept(&mut basis, &mut chosen, c, v);
+        }
+    }
+    while chosen.len() < rank {
+        let mut best: Option<(usize, f64, Vec<f64>)> = None;
+        for c in (0..n).filter(|c| !chosen.contains(c)) {
+            let v = residual(&basis, c);
+            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if best.as_ref().is_none_or(|b| norm > b.1 * (1.0 + 1e-9)) {
+                best = Some((c, norm, v));
+            }
+        }
+        match best {
+            Some((c, norm, v)) if norm > threshold => accept(&mut basis, &mut chosen, c, v),
+            _ => break,
+        }
+    }
+    chosen
+}
+
+/// Analyses the data set at `est`: singular values, rank, identifiable set, lost directions
+/// in words, the paper's conditions and the indices.
+pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
+    if !(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0) {
+        return Err(Error::Data(format!("rank tolerance {} must lie in (0, 1)", options.rank_tolerance)));
+    }
+    let columns = problem.layout.column_names(problem.model, problem.data);
+    let (jac, _) = jacobian(problem, est);
+    let scales = column_scales(jac.as_ref(), options.scaling);
+    let scaled = Mat::from_fn(jac.nrows(), jac.ncols(), |i, j| jac[(i, j)] * scales[j]);
+    let r = linalg::r_factor(scaled.as_ref());
+    let (sv, _) = linalg::svd_values_vectors(r.as_ref())?;
+    let s1 = sv.first().copied().unwrap_or(0.0);
+    let threshold = options.rank_tolerance * s1;
+    let rank = sv.iter().filter(|&&s| s > threshold).count();
+    let mut preferred = vec![];
+    for name in &options.prefer {
+        match columns.iter().position(|c| c == name) {
+            Some(c) => preferred.push(c),
+            None => return Err(Error::UnknownParameter(name.clone())),
+        }
+    }
+    let identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
+    let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
+    let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values_vectors(sub.as_ref())?.0 };
+    let condition_number = match (sub_sv.first(), sub_sv.last()) {
+        (Some(a), Some(b)) if *b > 0.0 => a / b,
+        _ => f64::INFINITY,
+    };
+    let smin = sv.last().copied().unwrap_or(0.0);
+    let condition_number_all = if rank == sv.len() && smin > 0.0 { s1 / smin } else { f64::INFINITY };
+    let kinds = problem.layout.column_kinds(problem.model);
+    let lost = explain::lost_directions(problem, est, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
+    Ok(ObservabilityReport {
+        scaling: options.scaling,
+        columns,
+        rows: problem.n_rows(),
+        singular_values: sv,
+        rank_tolerance: options.rank_tolerance,
+        rank,
+        condition_number_all,
+        condition_number,
+        identifiable,
+        lost,
+        indices: Indices::from_singular_values(&sub_sv, problem.n_rows()),
+        checks: checks::run(problem, est),
+    })
+}

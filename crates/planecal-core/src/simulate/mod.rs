@@ -1,0 +1,9 @@
+//! Simulation: touch data from an "actual" robot, scenario files, and the reference study.
+
+mod sample;
+mod scenario;
+mod study;
+
+pub use sample::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, PlacedTouches, Sampling};
+pub use scenario::{NoiseSpec, PaperValues, PerturbationSpec, PlaneSpec, RobotSpec, SamplingSpec, Scenario, SetupSpec, PAPER_STUDY};
+pub use study::{run_study, Cell, Run, StudyReport};

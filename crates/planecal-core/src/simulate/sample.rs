@@ -1,0 +1,173 @@
+//! Touch data from an "actual" robot: sampling on plane patches with reachability and
+//! singularity rejection, tool tilt, plane roughness, joint noise and parameter perturbation.
+
+use nalgebra::{Rotation3, Unit, Vector3};
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::ik::{self, IkOptions, IkTarget};
+use crate::measure::Plane;
+use crate::model::{KinematicModel, ParamKind};
+
+/// Shape of the joint-reading noise.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NoiseShape {
+    /// Uniform with standard deviation = intensity (on ±√3·intensity): matches the paper best.
+    #[default]
+    UniformStd,
+    /// Uniform on ±intensity.
+    UniformHalfWidth,
+    /// Gaussian with standard deviation = intensity.
+    Gaussian,
+}
+
+/// Joint-reading noise.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct JointNoise {
+    /// Shape.
+    pub shape: NoiseShape,
+    /// Intensity (rad for revolute, m for prismatic joints).
+    pub intensity: f64,
+}
+
+impl JointNoise {
+    /// Checks that the intensity is a finite non-negative number.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.intensity.is_finite() && self.intensity >= 0.0) {
+            return Err(Error::Data(format!("joint noise intensity {} must be finite and ≥ 0", self.intensity)));
+        }
+        Ok(())
+    }
+
+    /// One noise draw.
+    pub fn draw(&self, rng: &mut impl Rng) -> f64 {
+        let s = self.intensity;
+        if s == 0.0 {
+            return 0.0;
+        }
+        match self.shape {
+            NoiseShape::UniformStd => rng.random_range(-1.0..1.0) * 3f64.sqrt() * s,
+            NoiseShape::UniformHalfWidth => rng.random_range(-1.0..1.0) * s,
+            NoiseShape::Gaussian => Normal::new(0.0, s).expect("finite σ").sample(rng),
+        }
+    }
+
+    /// A noisy copy of a joint reading.
+    pub fn apply(&self, q: &[f64], rng: &mut impl Rng) -> Vec<f64> {
+        q.iter().map(|v| v + self.draw(rng)).collect()
+    }
+}
+
+/// How touches are placed on a plane.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Sampling {
+    /// Patch size along the plane's two tangent directions (m), centred on the foot of the
+    /// first joint's axis.
+    pub patch: [f64; 2],
+    /// Largest tilt of the tool axis from the plane normal (rad); random spin about it.
+    pub max_tilt: f64,
+    /// Whether to constrain the tool axis at all (arms with fewer than 5 joints cannot).
+    pub constrain_axis: bool,
+    /// Draws allowed per requested touch before giving up.
+    pub attempts_per_touch: usize,
+    /// Roughness of the plane: uniform ± this along the normal (m).
+    pub roughness: f64,
+}
+
+impl Default for Sampling {
+    fn default() -> Self {
+        Sampling { patch: [0.8, 1.0], max_tilt: 30f64.to_radians(), constrain_axis: true, attempts_per_touch: 40, roughness: 10e-6 }
+    }
+}
+
+/// Touches placed on one plane: the true joint values and the true tool points.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlacedTouches {
+    /// True joint values (before reading noise).
+    pub joints: Vec<Vec<f64>>,
+    /// True tool points (on the rough plane).
+    pub points: Vec<Vector3<f64>>,
+}
+
+/// Places `n` touches of the actual robot on `plane`. Fails, saying how many could be placed,
+/// when the arm cannot reach enough of the patch.
+pub fn place_touches(actual: &KinematicModel, plane: &Plane, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+    let values = actual.values();
+    let zero = vec![0.0; actual.n_joints()];
+    let axes = actual.joint_axes(&zero)?;
+    let (w, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
+    let normal = plane.normal();
+    let denom = normal.dot(&w);
+    let centre = if denom.abs() > 1e-6 { o - w * (plane.signed_distance(&o) / denom) } else { plane.project(&o) };
+    // The tool points into the plane, away from the robot's first axis.
+    let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
+    let (u, v) = plane.tangent_basis();
+    let options = IkOptions::default();
+    let constrain = sampling.constrain_axis && actual.n_joints() >= 5;
+    let mut out = PlacedTouches { joints: vec![], points: vec![] };
+    let mut seed = zero.clone();
+    let attempts = n * sampling.attempts_per_touch.max(1);
+    for _ in 0..attempts {
+        if out.joints.len() == n {
+            break;
+        }
+        let a = rng.random_range(-0.5..0.5) * sampling.patch[0];
+        let b = rng.random_range(-0.5..0.5) * sampling.patch[1];
+        let rough = if sampling.roughness > 0.0 { rng.random_range(-1.0..1.0) * sampling.roughness } else { 0.0 };
+        let point = centre + u * a + v * b + normal * rough;
+        let axis = constrain.then(|| {
+            let tilt = rng.random_range(0.0..=sampling.max_tilt);
+            let spin = rng.random_range(0.0..std::f64::consts::TAU);
+            let about = Unit::new_normalize(u * spin.cos() + v * spin.sin());
+            Rotation3::from_axis_angle(&about, tilt) * (-towards_robot)
+        });
+        let target = IkTarget { point, axis };
+        if let Some(sol) = ik::solve(actual, &values, &target, &seed, &options, rng) {
+            seed.clone_from(&sol.joints);
+            out.joints.push(sol.joints);
+            out.points.push(point);
+        }
+    }
+    if out.joints.len() < n {
+        return Err(Error::Data(format!(
+            "only {} of {n} touches could be placed on the plane (n = {:?}, d = {:.4} m) in {attempts} attempts: the arm cannot reach enough of the {:.2} m × {:.2} m patch",
+            out.joints.len(),
+            normal.as_slice(),
+            plane.offset(),
+            sampling.patch[0],
+            sampling.patch[1]
+        )));
+    }
+    Ok(out)
+}
+
+/// A copy of `model` with the parameters `params` moved by uniform draws within
+/// ±`length` (m) or ±`angle` (rad) according to their kind: the "actual" robot.
+pub fn perturb(model: &KinematicModel, params: &[usize], length: f64, angle: f64, rng: &mut impl Rng) -> Result<KinematicModel> {
+    let mut values = model.values();
+    for &i in params {
+        let size = match model.parameters()[i].kind {
+            ParamKind::Length => length,
+            ParamKind::Angle => angle,
+        };
+        values[i] += rng.random_range(-1.0..=1.0) * size;
+    }
+    let mut out = model.clone();
+    out.set_values(&values)?;
+    Ok(out)
+}
+
+/// Seeds for independent streams: the same `(seed, stream)` always gives the same numbers,
+/// whatever the thread count.
+pub fn stream_rng(seed: u64, stream: &[u64]) -> rand_chacha::ChaCha8Rng {
+    use rand::SeedableRng;
+    let mut h = seed ^ 0x9E37_79B9_7F4A_7C15;
+    for &s in stream {
+        h = (h ^ s).wrapping_mul(0x100_0000_01B3).rotate_left(29) ^ 0xA24B_AED4_963E_E407;
+    }
+    rand_chacha::ChaCha8Rng::seed_from_u64(h)
+}

@@ -1,0 +1,924 @@
+//! File I/O: URDF import and export, the TOML/JSON model file, and their error messages.
+
+// The MATE values (1.5708, 3.14159) are the file's own, not approximations of π to fix.
+#![allow(clippy::approx_constant)]
+
+use std::f64::consts::{FRAC_PI_2, PI};
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use planecal_core::io::{
+    export_urdf, load_model_file, load_urdf, model_from_json_str, model_from_toml_str, model_to_json_string,
+    model_to_toml_string, rpy_to_rotation, save_model_file, urdf_from_str, TOOL_LINK,
+};
+use planecal_core::model::{puma560, scara_rrp, PumaOptions};
+use planecal_core::{Error, JointType, KinematicModel, ParamKind};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const DEG: f64 = PI / 180.0;
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data").join(rel)
+}
+
+fn mate_path() -> PathBuf {
+    data("mate/mate.urdf")
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("planecal-tests-io-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The fields of an `Error::Input`, or a panic naming what came instead.
+#[track_caller]
+fn input(e: Error) -> (PathBuf, usize, String, String) {
+    match e {
+        Error::Input { path, line, field, message } => (path, line, field, message),
+        other => panic!("expected an Input error, got {other:?}"),
+    }
+}
+
+#[track_caller]
+fn input_err<T: std::fmt::Debug>(r: planecal_core::Result<T>) -> (PathBuf, usize, String, String) {
+    input(r.expect_err("expected an error"))
+}
+
+fn random_q(rng: &mut ChaCha8Rng, model: &KinematicModel) -> Vec<f64> {
+    model
+        .joints()
+        .iter()
+        .map(|j| match j.kind {
+            JointType::Prismatic => rng.random_range(-0.2..0.2),
+            _ => rng.random_range(-PI..PI),
+        })
+        .collect()
+}
+
+/// Perturbs every parameter: lengths by ±`len` m, angles by ±`ang` rad.
+fn perturb(model: &mut KinematicModel, rng: &mut ChaCha8Rng, len: f64, ang: f64) {
+    let values: Vec<f64> = model
+        .parameters()
+        .iter()
+        .map(|p| {
+            p.value
+                + match p.kind {
+                    ParamKind::Length => rng.random_range(-len..len),
+                    ParamKind::Angle => rng.random_range(-ang..ang),
+                }
+        })
+        .collect();
+    model.set_values(&values).unwrap();
+}
+
+fn max_abs(m: &Matrix3<f64>) -> f64 {
+    m.abs().max()
+}
+
+// ---------------------------------------------------------------------------------------------
+// A hand-written URDF whose forward kinematics is derived by hand.
+
+/// world --j1 (continuous, z, at z=0.5)--> l1 --j2 (revolute, roll 90°, x=0.1)--> l2
+/// --j3 (prismatic along x, x=0.3)--> l3 --flange (fixed)--> flange. Plus a branch, a
+/// transmission, comments and a `<limit>` without velocity.
+const HAND: &str = r#"<?xml version="1.0"?>
+<!-- A 3-joint test arm. <joint name="in_comment"> must be ignored. -->
+<robot name="hand_arm">
+  <link name="world"/>
+  <link name="l1"/>
+  <link name="l2"/>
+  <link name="l3"/>
+  <link name="flange"/>
+  <link name="camera"/>
+  <joint name="j1" type="continuous">
+    <parent link="world"/>
+    <child link="l1"/>
+    <origin xyz="0 0 0.5" rpy="0 0 0"/>
+    <axis xyz="0 0 1"/>
+  </joint>
+  <joint name="j2" type="revolute">
+    <parent link="l1"/>
+    <child link="l2"/>
+    <origin xyz="0.1 0 0" rpy="1.5707963267948966 0 0"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-2" upper="2" effort="10"/>
+  </joint>
+  <joint name="j3" type="prismatic">
+    <parent link="l2"/>
+    <child link="l3"/>
+    <origin xyz="0.3 0 0"/>
+    <axis xyz="2 0 0"/>
+    <limit lower="0" upper="0.2" effort="10" velocity="1"/>
+  </joint>
+  <joint name="flange.joint" type="fixed">
+    <parent link="l3"/>
+    <child link="flange"/>
+    <origin xyz="0 0 0.01" rpy="0 0.5 0"/>
+  </joint>
+  <joint name="camera_joint" type="fixed">
+    <parent link="l1"/>
+    <child link="camera"/>
+    <origin xyz="0 0.2 0"/>
+  </joint>
+  <transmission name="t1">
+    <type>transmission_interface/SimpleTransmission</type>
+    <joint name="j1"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>
+  </transmission>
+</robot>
+"#;
+
+fn hand_point(q: &[f64], tool: [f64; 3]) -> Vector3<f64> {
+    // Tool point in l3: (tx + q3, ty, tz) with the prismatic axis along x.
+    let (s1, c1) = q[0].sin_cos();
+    let (s2, c2) = q[1].sin_cos();
+    let p3 = Vector3::new(0.3 + q[2] + tool[0], tool[1], tool[2]);
+    // Rz(q2): in l1's rolled frame.
+    let p2 = Vector3::new(c2 * p3.x - s2 * p3.y, s2 * p3.x + c2 * p3.y, p3.z);
+    // Rx(90°): (x, y, z) -> (x, -z, y); then the 0.1 offset along x.
+    let p1 = Vector3::new(0.1 + p2.x, -p2.z, p2.y);
+    Vector3::new(c1 * p1.x - s1 * p1.y, s1 * p1.x + c1 * p1.y, 0.5 + p1.z)
+}
+
+#[test]
+fn hand_written_urdf_matches_hand_derived_fk() {
+    let tool = [0.02, -0.01, 0.05];
+    let m = urdf_from_str(HAND, "hand.urdf", "world", "l3", tool).unwrap();
+    assert_eq!(m.name(), "hand_arm");
+    assert_eq!(m.n_joints(), 3);
+    let names: Vec<_> = m.joints().iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["j1", "j2", "j3"]);
+    let kinds: Vec<_> = m.joints().iter().map(|j| j.kind).collect();
+    assert_eq!(kinds, [JointType::Revolute, JointType::Revolute, JointType::Prismatic]);
+    assert_eq!(m.joints()[0].limits, (f64::NEG_INFINITY, f64::INFINITY), "continuous → unlimited");
+    assert_eq!(m.joints()[1].limits, (-2.0, 2.0), "limit without velocity is accepted");
+    assert_eq!(m.joints()[2].limits, (0.0, 0.2));
+    let free: Vec<_> = m.free_indices().into_iter().map(|i| m.parameters()[i].name.clone()).collect();
+    assert_eq!(free, ["j1.offset", "j2.offset", "j3.offset"]);
+    assert_eq!(m.value("tool.y").unwrap(), -0.01);
+    assert_eq!(m.value("base.z").unwrap(), 0.0);
+
+    let mut rng = ChaCha8Rng::seed_from_u64(1);
+    for _ in 0..50 {
+        let q = random_q(&mut rng, &m);
+        let got = m.tool_point(&q).unwrap();
+        let want = hand_point(&q, tool);
+        assert!((got - want).norm() < 1e-14, "q {q:?}: {got} vs {want}");
+    }
+
+    // The fixed flange joint becomes a fixed frame link named after the sanitized joint name.
+    let f = urdf_from_str(HAND, "hand.urdf", "world", "flange", [0.0; 3]).unwrap();
+    assert_eq!(f.n_joints(), 3);
+    assert!(f.segments().iter().any(|s| s.name == "flange_joint" && s.link.joint == JointType::Fixed));
+    assert!(f.param_index("flange_joint.offset").is_err(), "fixed joints have no offset");
+    let q = [0.3, -0.4, 0.1];
+    let want = f.tool_pose(&q).unwrap();
+    let flange_origin = Vector3::new(0.0, 0.0, 0.01);
+    let l3 = m.tool_pose(&q).unwrap(); // tool point of `m` is not zero: rebuild with zero tool
+    let m0 = urdf_from_str(HAND, "hand.urdf", "world", "l3", [0.0; 3]).unwrap();
+    let l3_0 = m0.tool_pose(&q).unwrap();
+    assert!((want.translation - l3_0.transform_point(&flange_origin)).norm() < 1e-14);
+    let r_flange = l3_0.rotation * Rotation3::from_axis_angle(&Vector3::y_axis(), 0.5).into_inner();
+    assert!(max_abs(&(want.rotation - r_flange)) < 1e-14);
+    assert!((l3.translation - hand_point(&q, tool)).norm() < 1e-14);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The MATE arm (FIGAROH, Apache-2.0; see tests/data/mate/NOTICE.md).
+
+/// Independent URDF FK of the MATE chain Base → end_effector (values copied from mate.urdf).
+fn mate_fk(q: [f64; 3]) -> Vector3<f64> {
+    let rz = |a: f64| Rotation3::from_axis_angle(&Vector3::z_axis(), a).into_inner();
+    let rx = |a: f64| Rotation3::from_axis_angle(&Vector3::x_axis(), a).into_inner();
+    let steps: [(Vector3<f64>, Matrix3<f64>); 7] = [
+        (Vector3::new(0.0, 0.0, 0.1065), rz(1.5708) * rz(q[0])),
+        (Vector3::zeros(), rx(-1.5708)),
+        (Vector3::new(0.0, 0.0, -0.0855), rz(-1.5708) * rz(q[1])),
+        (Vector3::new(0.220, 0.0, 0.0), rz(1.5708) * rz(q[2])),
+        (Vector3::zeros(), rx(1.5708)),
+        (Vector3::new(0.0, 0.0, 0.200), Matrix3::identity()),
+        (Vector3::new(0.0, 0.0, 0.0615), rz(-1.5708)),
+    ];
+    let (mut r, mut p) = (Matrix3::identity(), Vector3::zeros());
+    for (t, rot) in steps {
+        p += r * t;
+        r *= rot;
+    }
+    p
+}
+
+#[test]
+fn mate_urdf_loads_with_sensible_fk() {
+    let m = load_urdf(&mate_path(), "Base", "end_effector", [0.0; 3]).unwrap();
+    assert_eq!(m.name(), "robot_mate");
+    let names: Vec<_> = m.joints().iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["q_1", "q_2", "q_3"]);
+    assert_eq!(m.joints()[0].limits, (-3.14159, 3.14159));
+    assert_eq!(m.joints()[1].limits, (-1.57, 1.57));
+    assert_eq!(m.joints()[2].limits, (-1.6, 1.6));
+    let links: Vec<_> = m.segments().iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(links, ["base", "q_1", "q_2_intermediary", "q_2", "q_3", "q_4_tool_intermediary", "q_4_tool", "q_5", "tool"]);
+    assert_eq!(m.free_indices().len(), 3);
+
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    for _ in 0..20 {
+        let q = random_q(&mut rng, &m);
+        let got = m.tool_point(&q).unwrap();
+        let want = mate_fk([q[0], q[1], q[2]]);
+        assert!((got - want).norm() < 1e-14, "{got} vs {want}");
+    }
+    // Reach: base height 0.1065, arm 0.22 + 0.2615: the tool stays within that sphere.
+    let p0 = m.tool_point(&[0.0; 3]).unwrap();
+    assert!((p0 - mate_fk([0.0; 3])).norm() < 1e-15);
+    assert!((p0 - Vector3::new(0.0, 0.0, 0.1065)).norm() <= 0.0855 + 0.22 + 0.2615 + 1e-12);
+
+    // The measured touches on the plane z = -0.004 (data outside the project; skip if absent).
+    // Only this file of the three fits the nominal model's base frame: the x and y touches
+    // spread by centimetres along their normals (Pinocchio gives the same FK).
+    let csv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/mate_planes/10_points_z.csv");
+    if let Ok(text) = std::fs::read_to_string(&csv) {
+        let zs: Vec<f64> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').map(|s| s.trim().parse().unwrap()).collect();
+                m.tool_point(&[v[1] * DEG, v[2] * DEG, v[3] * DEG]).unwrap().z
+            })
+            .collect();
+        let mean = zs.iter().sum::<f64>() / zs.len() as f64;
+        let spread = zs.iter().map(|z| (z - mean).abs()).fold(0.0, f64::max);
+        // Nominal model, real robot: the touches lie on a horizontal plane to a few mm, near z = -0.004.
+        assert!((mean + 0.004).abs() < 0.03, "mean z {mean}");
+        assert!(spread < 0.005, "spread {spread}");
+    } else {
+        eprintln!("skipping the MATE plane check: {} not found", csv.display());
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Export.
+
+/// Exports a perturbed model, loads it back twice (tip + tool point, and the added tool link)
+/// and compares forward kinematics at random configurations.
+fn check_export(text: &str, base: &str, tip: &str, tool: [f64; 3], seed: u64) -> String {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut m = urdf_from_str(text, "in.urdf", base, tip, tool).unwrap();
+    perturb(&mut m, &mut rng, 0.01, 0.05);
+    let out = export_urdf(&m, text, "in.urdf", base, tip).unwrap();
+    let t = [m.value("tool.x").unwrap(), m.value("tool.y").unwrap(), m.value("tool.z").unwrap()];
+    let back = urdf_from_str(&out, "out.urdf", base, tip, t).unwrap();
+    let back_tool = urdf_from_str(&out, "out.urdf", base, TOOL_LINK, [0.0; 3]).unwrap();
+    assert_eq!(back.n_joints(), m.n_joints());
+    for p in back.parameters() {
+        if p.name.ends_with(".offset") {
+            assert_eq!(p.value, 0.0, "offsets are folded into the origins");
+        }
+    }
+    for _ in 0..30 {
+        let q = random_q(&mut rng, &m);
+        let want = m.tool_pose(&q).unwrap();
+        let got = back.tool_point(&q).unwrap();
+        assert!((got - want.translation).norm() < 1e-12, "{tip}: {got} vs {}", want.translation);
+        let full = back_tool.tool_pose(&q).unwrap();
+        assert!((full.translation - want.translation).norm() < 1e-12);
+        assert!(max_abs(&(full.rotation - want.rotation)) < 1e-12, "tool frame orientation");
+    }
+    // Joint limits survive.
+    for (a, b) in back.joints().iter().zip(m.joints()) {
+        assert_eq!(a.limits, b.limits);
+    }
+    out
+}
+
+#[test]
+fn export_round_trip_hand_arm() {
+    let out = check_export(HAND, "world", "l3", [0.02, -0.01, 0.05], 3);
+    // Everything outside the chain's origins is kept: comments, branch, transmission.
+    assert!(out.contains("<joint name=\"in_comment\">"));
+    assert!(out.contains("<origin xyz=\"0 0.2 0\"/>"), "the camera branch is untouched");
+    assert!(out.contains("SimpleTransmission"));
+    assert!(out.contains("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>"), "no velocity added to the output");
+    assert_eq!(out.matches("planecal_tool_joint").count(), 1);
+    // j3 has no rpy in the input: the exported origin has both.
+    let j3 = &out[out.find("<joint name=\"j3\"").unwrap()..];
+    let j3 = &j3[..j3.find("</joint>").unwrap()];
+    assert!(j3.contains("rpy=\""), "{j3}");
+
+    // Through the fixed flange joint, and with the tool at the origin.
+    check_export(HAND, "world", "flange", [0.0; 3], 4);
+}
+
+#[test]
+fn export_round_trip_mate() {
+    let text = std::fs::read_to_string(mate_path()).unwrap();
+    let out = check_export(&text, "Base", "end_effector", [0.0, 0.0, 0.03], 5);
+    assert!(out.contains("package://mate_description/meshes/Base.stl"));
+    assert!(out.contains("<!-- Definition de q2 -->"));
+}
+
+#[test]
+fn export_is_exact_without_calibration_and_updates_its_tool_in_place() {
+    let text = std::fs::read_to_string(mate_path()).unwrap();
+    let m = urdf_from_str(&text, "mate.urdf", "Base", "end_effector", [0.01, 0.0, 0.02]).unwrap();
+    let out = export_urdf(&m, &text, "mate.urdf", "Base", "end_effector").unwrap();
+    // Loading the export and exporting it again updates the tool joint instead of adding one.
+    let mut again = urdf_from_str(&out, "out.urdf", "Base", "end_effector", [0.05, 0.0, 0.0]).unwrap();
+    again.set_value("q_2.offset", 0.01).unwrap();
+    let out2 = export_urdf(&again, &out, "out.urdf", "Base", "end_effector").unwrap();
+    assert_eq!(out2.matches("<link name=\"planecal_tool\"/>").count(), 1);
+    assert_eq!(out2.matches("name=\"planecal_tool_joint\"").count(), 1);
+    let back = urdf_from_str(&out2, "out2.urdf", "Base", TOOL_LINK, [0.0; 3]).unwrap();
+    for q in [[0.1, 0.2, 0.3], [-1.0, 0.5, 1.2]] {
+        assert!((back.tool_point(&q).unwrap() - again.tool_point(&q).unwrap()).norm() < 1e-12);
+    }
+    // The unchanged joints keep their values exactly.
+    let back2 = urdf_from_str(&out, "out.urdf", "Base", "end_effector", [0.01, 0.0, 0.02]).unwrap();
+    assert_eq!(back2.values(), m.values());
+}
+
+/// Joints at pitch = ±90° (like the UR arms) with offsets about the same axis: the re-extracted
+/// rpy sits at gimbal lock.
+#[test]
+fn export_near_gimbal_lock() {
+    let text = r#"<robot name="gimbal">
+  <link name="a"/><link name="b"/><link name="c"/><link name="d"/>
+  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0.1 0" rpy="0 1.5707963267948966 0"/><axis xyz="0 1 0"/>
+    <limit lower="-6.3" upper="6.3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>
+    <origin xyz="0.2 0 0.4" rpy="0.3 -1.5707963267948966 0.2"/><axis xyz="0 0 1"/>
+    <limit lower="-6.3" upper="6.3" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="c"/><child link="d"/>
+    <origin xyz="0 0 0.3" rpy="0 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-6.3" upper="6.3" effort="1" velocity="1"/></joint>
+</robot>"#;
+    // No perturbation of the angles other than the offsets: j1's product stays at pitch ±π/2 ± offset.
+    let mut m = urdf_from_str(text, "g.urdf", "a", "d", [0.0, 0.0, 0.1]).unwrap();
+    for (name, v) in [("j1.offset", 1e-9), ("j3.offset", FRAC_PI_2), ("base.yaw", 0.3), ("j2.offset", -0.7)] {
+        m.set_value(name, v).unwrap();
+    }
+    let out = export_urdf(&m, text, "g.urdf", "a", "d").unwrap();
+    let back = urdf_from_str(&out, "o.urdf", "a", "d", [0.0, 0.0, 0.1]).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    for _ in 0..30 {
+        let q = random_q(&mut rng, &m);
+        assert!((back.tool_point(&q).unwrap() - m.tool_point(&q).unwrap()).norm() < 1e-12);
+    }
+    check_export(text, "a", "d", [0.0, 0.0, 0.1], 7);
+}
+
+#[test]
+fn export_rejects_a_model_of_another_chain() {
+    let text = std::fs::read_to_string(mate_path()).unwrap();
+    let puma = puma560(PumaOptions::default()).unwrap();
+    let (path, line, field, msg) = input_err(export_urdf(&puma, &text, "mate.urdf", "Base", "end_effector"));
+    assert_eq!(path, PathBuf::from("mate.urdf"));
+    assert_eq!(line, line_of(&text, "<joint name=\"q_1\""));
+    assert_eq!(field, "joint `q_1`");
+    assert!(msg.contains("puma560") && msg.contains("`link0`"), "{msg}");
+    let (_, _, field, msg) = input_err(export_urdf(&puma, &text, "mate.urdf", "Base", "upper_arm"));
+    assert_eq!(field, "model");
+    assert!(msg.contains("7 links") && msg.contains("4 joints"), "{msg}");
+    let hand = urdf_from_str(HAND, "hand.urdf", "world", "l3", [0.0; 3]).unwrap();
+    let (_, line, field, msg) = input_err(export_urdf(&hand, &text, "mate.urdf", "Base", "lower_arm"));
+    assert!(line > 0 && field.contains("q_1") && msg.contains("does not match"), "{line} {field} {msg}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad URDF input: clear Input errors, no panics.
+
+fn hand_with(old: &str, new: &str) -> String {
+    assert!(HAND.contains(old), "{old}");
+    HAND.replacen(old, new, 1)
+}
+
+fn line_of(text: &str, needle: &str) -> usize {
+    text[..text.find(needle).unwrap()].matches('\n').count() + 1
+}
+
+#[test]
+fn urdf_errors_are_clear() {
+    let load = |t: &str, base: &str, tip: &str| urdf_from_str(t, "arm.urdf", base, tip, [0.0; 3]);
+
+    // xacro.
+    let x = "<robot name=\"r\" xmlns:xacro=\"http://www.ros.org/wiki/xacro\">\n  <xacro:macro name=\"m\"/>\n</robot>";
+    let (path, line, _, msg) = input_err(load(x, "a", "b"));
+    assert_eq!(path, PathBuf::from("arm.urdf"));
+    assert_eq!(line, 2);
+    assert!(msg.contains("xacro is not supported: run `xacro` first"), "{msg}");
+    let x = hand_with("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"${len} 0 0\"/>");
+    let (_, line, _, msg) = input_err(load(&x, "world", "l3"));
+    assert_eq!(line, line_of(&x, "${len}"));
+    assert!(msg.contains("xacro is not supported"), "{msg}");
+
+    // Mimic joint in the chain (and accepted outside it).
+    let mimic = hand_with("<limit lower=\"0\" upper=\"0.2\"", "<mimic joint=\"j2\" multiplier=\"2\"/>\n    <limit lower=\"0\" upper=\"0.2\"");
+    let (_, line, field, msg) = input_err(load(&mimic, "world", "l3"));
+    assert_eq!(line, line_of(&mimic, "<mimic"));
+    assert!(field.contains("j3") && msg.contains("mimic") && msg.contains("`j2`"), "{field}: {msg}");
+    assert!(load(&mimic, "world", "l2").is_ok(), "mimic outside the chain is fine");
+
+    // Floating and planar joints in the chain.
+    for kind in ["floating", "planar"] {
+        let t = hand_with("name=\"j2\" type=\"revolute\"", &format!("name=\"j2\" type=\"{kind}\""));
+        let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+        assert_eq!(line, line_of(&t, "name=\"j2\""));
+        assert!(field.contains("j2") && msg.contains(kind), "{field}: {msg}");
+        assert!(load(&t, "world", "l1").is_ok());
+    }
+
+    // Links that do not exist.
+    let (_, _, field, msg) = input_err(load(HAND, "wrld", "l3"));
+    assert_eq!(field, "base_link");
+    assert!(msg.contains("`wrld` does not exist") && msg.contains("`world`"), "{msg}");
+    let (_, _, field, msg) = input_err(load(HAND, "world", "l9"));
+    assert_eq!(field, "tip_link");
+    assert!(msg.contains("`l9` does not exist"), "{msg}");
+
+    // Not a chain: siblings, and base/tip swapped.
+    let (_, _, _, msg) = input_err(load(HAND, "camera", "l3"));
+    assert!(msg.contains("do not form a chain") && msg.contains("not a descendant of `camera`"), "{msg}");
+    let (_, line, _, msg) = input_err(load(HAND, "l3", "world"));
+    assert!(msg.contains("swap them"), "{msg}");
+    assert_eq!(line, line_of(HAND, "<link name=\"world\""));
+    let (_, _, _, msg) = input_err(load(HAND, "l2", "l2"));
+    assert!(msg.contains("same link"), "{msg}");
+    let (_, _, _, msg) = input_err(load(HAND, "l3", "flange"));
+    assert!(msg.contains("no moving joint"), "{msg}");
+
+    // Bad numbers.
+    let t = hand_with("<axis xyz=\"2 0 0\"/>", "<axis xyz=\"0 0 0\"/>");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!(line, line_of(&t, "<axis xyz=\"0 0 0\"/>"));
+    assert!(field.contains("j3") && msg.contains("zero length"), "{field}: {msg}");
+    let t = hand_with("lower=\"-2\" upper=\"2\"", "lower=\"2\" upper=\"-2\"");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!(line, line_of(&t, "lower=\"2\""));
+    assert!(field.contains("j2") && msg.contains("not an interval"), "{field}: {msg}");
+    let t = hand_with("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"nan 0 0\"/>");
+    let (_, _, _, msg) = input_err(load(&t, "world", "l3"));
+    assert!(msg.contains("not finite"), "{msg}");
+    let (_, _, field, _) = input_err(urdf_from_str(HAND, "arm.urdf", "world", "l3", [f64::NAN, 0.0, 0.0]));
+    assert_eq!(field, "tool_point");
+
+    // Malformed XML and other roots.
+    let t = hand_with("</joint>", "</jiont>");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!((line, field.as_str()), (line_of(&t, "</jiont>"), "xml"));
+    assert!(msg.contains("does not match"), "{msg}");
+    let (_, _, _, msg) = input_err(load("<sdf version=\"1.6\"><model/></sdf>", "a", "b"));
+    assert!(msg.contains("<robot>"), "{msg}");
+    let (_, _, _, msg) = input_err(load("", "a", "b"));
+    assert!(msg.contains("not a URDF"), "{msg}");
+    // A joint without a child, at its line.
+    let t = hand_with("<child link=\"l2\"/>", "");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!((line, field.as_str()), (line_of(&t, "<joint name=\"j2\""), "joint `j2`"));
+    assert!(msg.contains("no <child"), "{msg}");
+    // What urdf-rs itself refuses is wrapped, with the joint's line when it names one.
+    let t = hand_with("lower=\"-2\"", "lower=\"-2\" velocity=\"fast\"");
+    let (_, _, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!(field, "urdf");
+    assert!(msg.contains("urdf-rs cannot read this URDF"), "{msg}");
+    let t = hand_with("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.2\">").replacen("lower=\"-2\"", "lower=\"x\"", 1);
+    let (_, line, _, msg) = input_err(load(&t, "world", "l3"));
+    assert!(msg.contains("joint [j2]") && line == line_of(&t, "<joint name=\"j2\""), "{line}: {msg}");
+    // A link that is the child of two joints.
+    let t = hand_with("<child link=\"camera\"/>", "<child link=\"l2\"/>");
+    let (_, _, _, msg) = input_err(load(&t, "world", "l3"));
+    assert!(msg.contains("not a tree"), "{msg}");
+
+    // The Display form names file and line.
+    let e = load(&mimic, "world", "l3").unwrap_err().to_string();
+    assert!(e.starts_with(&format!("arm.urdf:{}: joint `j3`", line_of(&mimic, "<mimic"))), "{e}");
+
+    // Files: a missing file is an Io error naming it.
+    match load_urdf(Path::new("/nonexistent/robot.urdf"), "a", "b", [0.0; 3]) {
+        Err(Error::Io { path, .. }) => assert_eq!(path, PathBuf::from("/nonexistent/robot.urdf")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn joint_names_are_sanitized() {
+    let t = HAND.replace("\"j2\"", "\"arm.joint 2*\"").replace("\"j3\"", "\"tool\"");
+    let m = urdf_from_str(&t, "t.urdf", "world", "l3", [0.0; 3]).unwrap();
+    let names: Vec<_> = m.joints().iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["j1", "arm_joint_2_", "tool_joint"]);
+    // Export maps the sanitized names back to the URDF joints.
+    let mut m2 = m.clone();
+    m2.set_value("tool_joint.x", 0.35).unwrap();
+    let out = export_urdf(&m2, &t, "t.urdf", "world", "l3").unwrap();
+    assert!(out.contains("<joint name=\"tool\" type=\"prismatic\">"));
+    let back = urdf_from_str(&out, "o.urdf", "world", "l3", [0.0; 3]).unwrap();
+    assert!((back.value("tool_joint.x").unwrap() - 0.35).abs() < 1e-15);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Real robots from example-robot-data, when installed (`pip install example-robot-data`).
+
+fn example_robot_data() -> Option<PathBuf> {
+    let out = std::process::Command::new("python3")
+        .args(["-c", "import site; print('\\n'.join(site.getsitepackages()))"])
+        .output()
+        .ok()?;
+    String::from_utf8(out.stdout)
+        .ok()?
+        .lines()
+        .map(|l| Path::new(l).join("cmeel.prefix/share/example-robot-data/robots"))
+        .find(|p| p.is_dir())
+}
+
+#[test]
+fn example_robot_data_ur5_and_panda() {
+    let Some(root) = example_robot_data() else {
+        eprintln!("skipping: example-robot-data is not installed");
+        return;
+    };
+    let ur5 = root.join("ur_description/urdf/ur5_robot.urdf");
+    let panda = root.join("panda_description/urdf/panda.urdf");
+    for (path, base, tip, n) in [(&ur5, "base_link", "tool0", 6), (&panda, "panda_link0", "panda_link8", 7)] {
+        let m = load_urdf(path, base, tip, [0.0, 0.0, 0.1]).unwrap();
+        assert_eq!(m.n_joints(), n, "{}", path.display());
+        let text = std::fs::read_to_string(path).unwrap();
+        check_export(&text, base, tip, [0.0, 0.0, 0.1], 8);
+    }
+    // UR5 at zero: the standard tool0 position (x = -(0.425 + 0.39225), y = -(0.10915 + 0.0823), z = 0.089159 - 0.09465).
+    let m = load_urdf(&ur5, "base_link", "tool0", [0.0; 3]).unwrap();
+    let p = m.tool_point(&[0.0; 6]).unwrap();
+    // ur5_robot.urdf's shoulder_lift has pitch 1.5707963 (arm along +x at zero).
+    let want = Vector3::new(0.81725, 0.19145, -0.005491);
+    assert!((p - want).norm() < 1e-5, "{p}");
+    // Panda's fingers: a chain through the mimic finger joint is rejected.
+    let (_, _, field, msg) = input_err(load_urdf(&panda, "panda_link0", "panda_rightfinger", [0.0; 3]));
+    assert!(field.contains("panda_finger_joint2") && msg.contains("mimic"), "{field}: {msg}");
+
+    // Optional oracle: FK from Pinocchio written by a script (see the io module tests notes).
+    if let Ok(oracle) = std::env::var("PLANECAL_PIN_ORACLE") {
+        let text = std::fs::read_to_string(&oracle).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        for (key, path, base, tip) in [("ur5", &ur5, "base_link", "tool0"), ("panda", &panda, "panda_link0", "panda_link8")] {
+            let m = load_urdf(path, base, tip, [0.0; 3]).unwrap();
+            for case in v[key].as_array().unwrap() {
+                let q: Vec<f64> = case["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                let p: Vec<f64> = case["p"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+                let got = m.tool_point(&q).unwrap();
+                let err = (got - Vector3::new(p[0], p[1], p[2])).norm();
+                assert!(err < 1e-12, "{key} q {q:?}: {got} vs {p:?} ({err:e})");
+            }
+        }
+        eprintln!("Pinocchio oracle matched");
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Model files.
+
+const PUMA_TOML: &str = r#"
+name = "puma560"
+units = { length = "mm", angle = "deg" }
+free = ["link0.d", "link0.a", "link0.theta", "link1.a", "link1.alpha", "link1.theta", "link2.*",
+        "link3.d", "link3.a", "link3.alpha", "link3.theta", "link4.d", "link4.a", "link4.alpha", "link4.theta",
+        "link5.d", "link5.a", "link5.alpha", "link5.theta", "link6.d", "link6.a"]
+
+[[link]]
+name = "link0"
+convention = "dh"
+joint = "fixed"
+theta = 90
+d = 740
+a = 0
+alpha = 0
+
+[[link]]
+name = "link1"
+convention = "dh"
+joint = "revolute"
+theta = 0
+d = 0
+a = 0
+alpha = -90
+limits = [-160, 160]
+
+[[link]]
+name = "link2"
+convention = "hayati"
+joint = "revolute"
+theta = 0
+a = 431.8
+alpha = 0
+beta = 0
+limits = [-225, 45]
+
+[[link]]
+name = "link3"
+convention = "dh"
+joint = "revolute"
+theta = 0
+d = 149.09
+a = -20.32
+alpha = 90
+limits = [-45, 225]
+
+[[link]]
+name = "link4"
+convention = "dh"
+joint = "revolute"
+theta = 0
+d = 433.07
+a = 0
+alpha = -90
+limits = [-110, 170]
+
+[[link]]
+name = "link5"
+convention = "dh"
+joint = "revolute"
+theta = 0
+d = 0
+a = 0
+alpha = 90
+limits = [-100, 100]
+
+[[link]]
+name = "link6"
+convention = "dh"
+joint = "revolute"
+theta = 0
+d = 100
+a = 50
+alpha = 0
+limits = [-266, 266]
+"#;
+
+fn assert_same_model(a: &KinematicModel, b: &KinematicModel, tol: f64) {
+    assert_eq!(a.name(), b.name());
+    assert_eq!(a.n_params(), b.n_params());
+    for (p, q) in a.parameters().iter().zip(b.parameters()) {
+        assert_eq!((&p.name, p.kind, p.free), (&q.name, q.kind, q.free));
+        assert!((p.value - q.value).abs() <= tol, "{}: {} vs {}", p.name, p.value, q.value);
+    }
+    assert_eq!(a.joints().len(), b.joints().len());
+    for (j, k) in a.joints().iter().zip(b.joints()) {
+        assert_eq!((&j.name, j.kind), (&k.name, k.kind));
+        assert!((j.limits.0 - k.limits.0).abs() <= tol || j.limits.0 == k.limits.0);
+        assert!((j.limits.1 - k.limits.1).abs() <= tol || j.limits.1 == k.limits.1);
+    }
+}
+
+#[test]
+fn toml_puma_in_mm_and_deg_equals_the_builtin() {
+    let file = model_from_toml_str(PUMA_TOML, "puma.toml").unwrap();
+    let builtin = puma560(PumaOptions::default()).unwrap();
+    assert_same_model(&file, &builtin, 1e-15);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    for _ in 0..10 {
+        let q = random_q(&mut rng, &builtin);
+        assert!((file.tool_point(&q).unwrap() - builtin.tool_point(&q).unwrap()).norm() < 1e-14);
+    }
+    // The same in JSON.
+    let json = r#"{
+      "name": "puma560",
+      "units": {"length": "m", "angle": "rad"},
+      "link": [
+        {"name": "link0", "convention": "dh", "joint": "fixed", "theta": 1.5707963267948966, "d": 0.74, "a": 0, "alpha": 0},
+        {"name": "link1", "convention": "dh", "joint": "revolute", "theta": 0, "d": 0, "a": 0, "alpha": -1.5707963267948966}
+      ]
+    }"#;
+    let m = model_from_json_str(json, "puma.json").unwrap();
+    assert_eq!(m.n_joints(), 1);
+    assert!(m.free_indices().is_empty(), "no `free` key: everything fixed");
+    assert_eq!(m.value("link0.d").unwrap(), 0.74);
+}
+
+fn round_trip(model: &KinematicModel, dir: &Path, stem: &str) {
+    for ext in ["toml", "json"] {
+        let path = dir.join(format!("{stem}.{ext}"));
+        save_model_file(model, &path).unwrap();
+        let back = load_model_file(&path).unwrap();
+        assert_same_model(model, &back, 0.0);
+        assert_eq!(back.values(), model.values(), "exact values ({ext})");
+        assert_eq!(back.joints(), model.joints());
+        let mut rng = ChaCha8Rng::seed_from_u64(10);
+        for _ in 0..5 {
+            let q = random_q(&mut rng, model);
+            assert_eq!(back.tool_pose(&q).unwrap(), model.tool_pose(&q).unwrap());
+        }
+        // Saving again gives the same bytes.
+        let text = std::fs::read_to_string(&path).unwrap();
+        save_model_file(&back, &path).unwrap();
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    }
+}
+
+#[test]
+fn model_files_round_trip_exactly() {
+    let dir = temp_dir("roundtrip");
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+
+    let mut puma = puma560(PumaOptions::default()).unwrap();
+    perturb(&mut puma, &mut rng, 1e-3, 1e-3);
+    puma.set_free(&["tool.*", "base.yaw"], true).unwrap();
+    round_trip(&puma, &dir, "puma");
+
+    let mut scara = scara_rrp().unwrap();
+    perturb(&mut scara, &mut rng, 1e-3, 1e-3);
+    round_trip(&scara, &dir, "scara");
+
+    // URDF-derived frame links with offsets, a continuous (unlimited) joint and fixed links.
+    let mut mate = load_urdf(&mate_path(), "Base", "end_effector", [0.0, 0.0, 0.05]).unwrap();
+    perturb(&mut mate, &mut rng, 1e-3, 1e-3);
+    round_trip(&mate, &dir, "mate");
+    let hand = urdf_from_str(HAND, "hand.urdf", "world", "flange", [0.0; 3]).unwrap();
+    round_trip(&hand, &dir, "hand");
+
+    // A model from a file is still exportable to its URDF.
+    let path = dir.join("mate.toml");
+    let loaded = load_model_file(&path).unwrap();
+    let text = std::fs::read_to_string(mate_path()).unwrap();
+    let out = export_urdf(&loaded, &text, mate_path(), "Base", "end_effector").unwrap();
+    let back = urdf_from_str(&out, "o.urdf", "Base", TOOL_LINK, [0.0; 3]).unwrap();
+    assert!((back.tool_point(&[0.1, 0.2, 0.3]).unwrap() - mate.tool_point(&[0.1, 0.2, 0.3]).unwrap()).norm() < 1e-12);
+
+    // Half-open limits: inf in TOML, null in JSON.
+    let toml = "name = \"p\"\nunits = { length = \"m\", angle = \"rad\" }\n[[link]]\nname = \"s\"\nconvention = \"frame\"\njoint = \"prismatic\"\nxyz = [0, 0, 0]\nrpy = [0, 0, 0]\naxis = [0, 0, 1]\nlimits = [0, inf]\n";
+    let m = model_from_toml_str(toml, "p.toml").unwrap();
+    assert_eq!(m.joints()[0].limits, (0.0, f64::INFINITY));
+    let json = model_to_json_string(&m).unwrap();
+    assert!(json.contains("null"), "{json}");
+    assert_eq!(model_from_json_str(&json, "p.json").unwrap().joints()[0].limits, (0.0, f64::INFINITY));
+    let toml = model_to_toml_string(&m).unwrap();
+    assert!(toml.contains("limits = [0.0, inf]"), "{toml}");
+    round_trip(&m, &dir, "halfopen");
+
+    // Unknown extensions are refused before anything is written.
+    let (_, _, field, msg) = input_err(save_model_file(&m, &dir.join("m.yaml")));
+    assert_eq!(field, "extension");
+    assert!(msg.contains(".yaml"));
+    assert!(!dir.join("m.yaml").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn model_file_errors_name_file_line_and_key() {
+    let toml = |t: &str| model_from_toml_str(t, "arm.toml");
+    let head = "name = \"arm\"\nunits = { length = \"mm\", angle = \"deg\" }\n";
+    let dh = "[[link]]\nname = \"link1\"\nconvention = \"dh\"\njoint = \"revolute\"\ntheta = 0\nd = 740\na = 0\nalpha = -90\n";
+
+    // Missing field of the convention: names the link and the field, at the link's line.
+    let t = format!("{head}{}", dh.replace("d = 740\n", ""));
+    let e = toml(&t).unwrap_err();
+    let s = e.to_string();
+    let (path, line, field, msg) = input(e);
+    assert_eq!((path, line, field.as_str()), (PathBuf::from("arm.toml"), 3, "link[link1].d"));
+    assert!(msg.contains("link1") && msg.contains("missing `d`"), "{msg}");
+    assert!(s.starts_with("arm.toml:3: link[link1].d:"), "{s}");
+
+    // A field of another convention, at its own line.
+    let t = format!("{head}{dh}beta = 1\n");
+    let (_, line, field, msg) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (11, "link[link1].beta"));
+    assert!(msg.contains("not a field of a dh link"), "{msg}");
+
+    // Unknown key (deny_unknown_fields), with the link it is in.
+    let t = format!("{head}{dh}lenght = 3\n");
+    let (_, line, field, msg) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (11, "link[link1].lenght"), "{msg}");
+    assert!(msg.contains("unknown field `lenght`"), "{msg}");
+    let t = format!("{head}colour = 3\n{dh}");
+    let (_, line, field, _) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (3, "colour"));
+
+    // Wrong type and unknown unit.
+    let t = format!("{head}{}", dh.replace("d = 740", "d = \"740\""));
+    let (_, line, field, _) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (6 + 2, "link[link1].d"));
+    let t = format!("{}{dh}", head.replace("\"mm\"", "\"cm\""));
+    let (_, line, field, msg) = input_err(toml(&t));
+    assert_eq!(line, 2);
+    assert!(field.contains("units") && msg.contains("cm"), "{field}: {msg}");
+    let t = format!("{}{dh}", head.replace("name = \"arm\"\n", ""));
+    let (_, _, field, msg) = input_err(toml(&t));
+    assert!(field == "name" && msg.contains("missing field `name`"), "{field}: {msg}");
+
+    // TOML syntax error.
+    let t = format!("{head}{dh}theta = = 3\n");
+    let (_, line, _, _) = input_err(toml(&t));
+    assert_eq!(line, 11);
+
+    // Bad free pattern, bad joint for Hayati, duplicate names, limits on a fixed link.
+    let t = format!("{head}free = [\"link1.thta\"]\n{dh}");
+    let (_, line, field, msg) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (3, "free"));
+    assert!(msg.contains("link1.thta") && msg.contains("link1.theta"), "{msg}");
+    let t = format!("{head}[[link]]\nname = \"h\"\nconvention = \"hayati\"\njoint = \"prismatic\"\ntheta = 0\na = 1\nalpha = 0\nbeta = 0\n");
+    let (_, line, field, msg) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (6, "link[h].joint"));
+    assert!(msg.contains("revolute"), "{msg}");
+    let t = format!("{head}{dh}{dh}");
+    let (_, line, field, msg) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (12, "link[link1].name"));
+    assert!(msg.contains("two links"), "{msg}");
+    let t = format!("{head}{}", dh.replace("revolute", "fixed") + "limits = [0, 1]\n");
+    let (_, line, field, _) = input_err(toml(&t));
+    assert_eq!((line, field.as_str()), (11, "link[link1].limits"));
+    let t = format!("{head}{}", dh.replace("\"link1\"", "\"tool\""));
+    let (_, _, _, msg) = input_err(toml(&t));
+    assert!(msg.contains("reserved"), "{msg}");
+    let t = format!("{head}{}limits = [10, -10]\n", dh);
+    let (_, _, _, msg) = input_err(toml(&t));
+    assert!(msg.contains("not an interval"), "{msg}");
+    // Frame links: axis required for a moving joint, zero axis refused.
+    let frame = "[[link]]\nname = \"f\"\nconvention = \"frame\"\njoint = \"revolute\"\nxyz = [0, 0, 1]\nrpy = [0, 0, 0]\n";
+    let (_, line, field, _) = input_err(toml(&format!("{head}{frame}")));
+    assert_eq!((line, field.as_str()), (3, "link[f].axis"));
+    let (_, line, field, _) = input_err(toml(&format!("{head}{frame}axis = [0, 0, 0]\n")));
+    assert_eq!((line, field.as_str()), (9, "link[f].axis"));
+
+    // JSON: syntax errors and type errors with their lines, semantic errors at the link's line.
+    let json = |t: &str| model_from_json_str(t, "arm.json");
+    let good = "{\n  \"name\": \"arm\",\n  \"units\": {\"length\": \"m\", \"angle\": \"rad\"},\n  \"link\": [\n    {\n      \"name\": \"l1\",\n      \"convention\": \"dh\",\n      \"joint\": \"revolute\",\n      \"theta\": 0,\n      \"d\": 0.5,\n      \"a\": 0,\n      \"alpha\": 0\n    }\n  ]\n}\n";
+    assert!(json(good).is_ok());
+    let (_, line, field, msg) = input_err(json(&good.replace("\"d\": 0.5", "\"d\": \"x\"")));
+    assert_eq!((line, field.as_str()), (10, "d"), "{msg}");
+    assert!(!msg.contains("at line"), "location is not repeated: {msg}");
+    let (_, line, field, _) = input_err(json(&good.replace("\"d\": 0.5,", "\"d\": 0.5,,")));
+    assert_eq!(line, 10, "{field}");
+    let (_, line, field, msg) = input_err(json(&good.replace("      \"d\": 0.5,\n", "")));
+    assert_eq!((line, field.as_str()), (6, "link[l1].d"), "{msg}");
+    let (_, line, field, msg) = input_err(json(&good.replace("\"theta\": 0", "\"thet\": 0")));
+    assert!(line == 9 && field == "thet" && msg.contains("unknown field"), "{line} {field} {msg}");
+    let e = json(&good.replace("\"theta\": 0", "\"thet\": 0")).unwrap_err().to_string();
+    assert!(e.starts_with("arm.json:9: thet:"), "{e}");
+
+    // Files: extension and missing files.
+    let (_, _, field, _) = input_err(load_model_file(Path::new("model.txt")));
+    assert_eq!(field, "extension");
+    match load_model_file(Path::new("/nonexistent/model.toml")) {
+        Err(Error::Io { path, .. }) => assert_eq!(path, PathBuf::from("/nonexistent/model.toml")),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn rpy_convention_is_urdf() {
+    // R = Rz(yaw) · Ry(pitch) · Rx(roll).
+    let (r, p, y) = (0.1, -0.2, 0.3);
+    let want = Rotation3::from_axis_angle(&Vector3::z_axis(), y).into_inner()
+        * Rotation3::from_axis_angle(&Vector3::y_axis(), p).into_inner()
+        * Rotation3::from_axis_angle(&Vector3::x_axis(), r).into_inner();
+    assert!(max_abs(&(rpy_to_rotation([r, p, y]) - want)) < 1e-16);
+}
+
+
+#[test]
+fn export_adds_a_missing_origin() {
+    let t = hand_with("    <origin xyz=\"0 0 0.5\" rpy=\"0 0 0\"/>\n", "");
+    let out = check_export(&t, "world", "l3", [0.0, 0.0, 0.05], 12);
+    let j1 = &out[out.find("<joint name=\"j1\"").unwrap()..];
+    assert!(j1[..j1.find("</joint>").unwrap()].contains("\n    <origin xyz="), "{out}");
+}
+
+/// Damaged files give errors, never panics.
+#[test]
+fn mutated_inputs_do_not_panic() {
+    let mut rng = ChaCha8Rng::seed_from_u64(13);
+    let toml = model_to_toml_string(&puma560(PumaOptions::default()).unwrap()).unwrap();
+    let json = model_to_json_string(&scara_rrp().unwrap()).unwrap();
+    let junk = ["<", ">", "/", "\"", "'", "=", "${", "<!--", "]]", "[[", "{", "}", ",", "é", "\n", "1e999", "nan", "-"];
+    for round in 0..600 {
+        let base = match round % 3 {
+            0 => HAND,
+            1 => toml.as_str(),
+            _ => json.as_str(),
+        };
+        let mut t = base.to_string();
+        for _ in 0..rng.random_range(1..4) {
+            let mut a = rng.random_range(0..t.len());
+            while !t.is_char_boundary(a) {
+                a -= 1;
+            }
+            let mut b = (a + rng.random_range(0..6)).min(t.len());
+            while !t.is_char_boundary(b) {
+                b -= 1;
+            }
+            let ins = if rng.random_bool(0.5) { junk[rng.random_range(0..junk.len())] } else { "" };
+            t.replace_range(a..b, ins);
+        }
+        match round % 3 {
+            0 => {
+                if let Ok(m) = urdf_from_str(&t, "m.urdf", "world", "l3", [0.0; 3]) {
+                    let _ = export_urdf(&m, &t, "m.urdf", "world", "l3");
+                }
+            }
+            1 => {
+                let _ = model_from_toml_str(&t, "m.toml");
+            }
+            _ => {
+                let _ = model_from_json_str(&t, "m.json");
+            }
+        }
+    }
+}
