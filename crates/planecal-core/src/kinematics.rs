@@ -73,7 +73,7 @@ impl Pose {
 }
 
 /// Reusable buffers of the Jacobian walk, so the hot path does not allocate.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Scratch {
     axes: Vec<Vector3<f64>>,
     origins: Vec<Vector3<f64>>,
@@ -147,6 +147,9 @@ impl KinematicModel {
     pub fn point_jacobian_into(&self, values: &[f64], q: &[f64], scratch: &mut Scratch, jac: &mut [f64]) -> Vector3<f64> {
         debug_assert_eq!(values.len(), self.n_params());
         debug_assert_eq!(jac.len(), 3 * self.n_params());
+        if scratch.axes.len() < self.n_params() {
+            *scratch = Scratch::new(self);
+        }
         let (axes, origins) = (&mut scratch.axes, &mut scratch.origins);
         let tip = self
             .walk(values, q, |k, pose| {

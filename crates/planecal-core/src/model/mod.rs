@@ -211,7 +211,8 @@ impl KinematicModel {
 
     /// Whether `q` lies within the joint limits.
     pub fn within_limits(&self, q: &[f64]) -> bool {
-        q.iter().zip(&self.joints).all(|(&v, j)| v >= j.limits.0 && v <= j.limits.1)
+        q.len() == self.joints.len()
+            && q.iter().zip(&self.joints).all(|(&v, j)| v >= j.limits.0 && v <= j.limits.1)
     }
 
     /// The segment that owns parameter `index`.

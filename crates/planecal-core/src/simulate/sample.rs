@@ -106,7 +106,8 @@ pub fn place_touches(actual: &KinematicModel, plane: &Plane, n: usize, sampling:
     // The tool points into the plane, away from the robot's first axis.
     let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
     let (u, v) = plane.tangent_basis();
-    let options = IkOptions::default();
+    // An unreachable draw is simply redrawn, so a few short tries per draw are enough.
+    let options = IkOptions { max_iterations: 60, restarts: 3, ..IkOptions::default() };
     let constrain = sampling.constrain_axis && actual.n_joints() >= 5;
     let mut out = PlacedTouches { joints: vec![], points: vec![] };
     let mut seed = zero.clone();

@@ -178,6 +178,9 @@ pub struct Scenario {
     /// The paper's values, if this scenario reproduces it.
     #[serde(default)]
     pub paper: Option<PaperValues>,
+    /// Where the scenario was read from and its text, to point errors at lines.
+    #[serde(skip)]
+    pub origin: Option<(std::path::PathBuf, String)>,
 }
 
 /// 1-based line of byte offset `at` in `text`.
@@ -188,14 +191,32 @@ fn line_of(text: &str, at: usize) -> usize {
 impl Scenario {
     /// Parses a scenario; errors name `source`, the line and the key.
     pub fn from_toml(text: &str, source: &Path) -> Result<Scenario> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| {
+        let mut scenario: Scenario = toml::from_str(text).map_err(|e| {
             let line = e.span().map_or(0, |s| line_of(text, s.start));
             let msg = e.message().to_string();
             let field = msg.split('`').nth(1).unwrap_or("").to_string();
             Error::Input { path: source.into(), line, field, message: msg }
         })?;
         scenario.validate(text, source)?;
+        scenario.origin = Some((source.into(), text.into()));
         Ok(scenario)
+    }
+
+    /// An input error about plane `plane` of set-up `setup` (`None`: the verification plane),
+    /// pointing at its line in the scenario file.
+    pub(crate) fn plane_error(&self, setup: Option<usize>, plane: &str, message: String) -> Error {
+        let Some((path, text)) = &self.origin else { return Error::Data(message) };
+        let from = match setup {
+            Some(si) => text.match_indices("[[setups]]").nth(si).map_or(0, |(at, _)| at),
+            None => text.find("[verification]").unwrap_or(0),
+        };
+        let needle = format!("name = \"{plane}\"");
+        let at = text[from..].find(&needle).map(|i| from + i);
+        let (line, field) = match setup {
+            Some(si) => (at.map_or(0, |a| line_of(text, a)), format!("setups[{si}].planes.{plane}")),
+            None => (at.map_or(0, |a| line_of(text, a)), "verification".to_string()),
+        };
+        Error::Input { path: path.clone(), line, field, message }
     }
 
     /// Reads and parses a scenario file.

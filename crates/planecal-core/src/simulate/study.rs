@@ -155,9 +155,12 @@ pub fn run_study(scenario: &Scenario, progress: &(dyn Fn() + Sync)) -> Result<St
             let actual = perturb(&nominal, &free, scenario.perturbation.length_mm * 1e-3, scenario.perturbation.angle_deg.to_radians(), &mut rng)?;
             let mut placed = vec![];
             for p in &setup.planes {
-                placed.push(place_touches(&actual, &p.plane(), p.touches, &sampling, &mut rng)?);
+                let touches = place_touches(&actual, &p.plane(), p.touches, &sampling, &mut rng)
+                    .map_err(|e| scenario.plane_error(Some(si), &p.name, e.to_string()))?;
+                placed.push(touches);
             }
-            let ver = place_touches(&actual, &scenario.verification.plane(), scenario.verification.touches, &sampling, &mut rng)?;
+            let v = &scenario.verification;
+            let ver = place_touches(&actual, &v.plane(), v.touches, &sampling, &mut rng).map_err(|e| scenario.plane_error(None, &v.name, e.to_string()))?;
             let order = round_robin(&setup.planes.iter().map(|p| p.touches).collect::<Vec<_>>());
             let full = order.len();
             let mut counts = vec![full];
