@@ -14,6 +14,7 @@ mod linalg;
 pub mod measure;
 pub mod model;
 pub mod observe;
+pub mod select;
 pub mod simulate;
 
 pub use error::{Error, Result};

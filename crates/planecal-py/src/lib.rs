@@ -1,1 +1,28 @@
+//! Python bindings of planecal (module `planecal._planecal`, re-exported by the `planecal`
+//! package). A thin layer: argument checking, numpy conversion, GIL release and error mapping;
+//! every computation is planecal-core's.
 
+mod analysis;
+mod arrays;
+mod errors;
+mod measure;
+mod model;
+mod study;
+
+use pyo3::prelude::*;
+
+/// Robot kinematic calibration with planar constraints (native module).
+#[pymodule]
+fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    errors::register(m)?;
+    m.add_class::<model::PyModel>()?;
+    m.add_class::<measure::PyPlane>()?;
+    m.add_class::<measure::PyDataSet>()?;
+    m.add_class::<analysis::PyObservabilityReport>()?;
+    m.add_class::<analysis::PyCalibration>()?;
+    m.add_function(wrap_pyfunction!(analysis::observe_py, m)?)?;
+    m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
+    study::register(m)?;
+    Ok(())
+}

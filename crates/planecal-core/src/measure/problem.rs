@@ -176,6 +176,9 @@ impl<'a> Problem<'a> {
     pub fn linearize(&self, est: &Estimate, r: &mut [f64], jac: &mut [f64]) {
         let (nt, nc) = (self.data.n_touches(), self.n_cols());
         debug_assert_eq!(jac.len(), self.n_rows() * nc);
+        if nc == 0 {
+            return self.residuals(est, r);
+        }
         let (touch_r, point_r) = r.split_at_mut(nt);
         let (touch_j, point_j) = jac.split_at_mut(nt * nc);
         let np = self.model.n_params();

@@ -198,6 +198,12 @@ impl KinematicModel {
         (0..self.params.len()).filter(|&i| self.params[i].free).collect()
     }
 
+    /// Indices of the joint offsets: the parameters each joint reading adds to (`θ` of a
+    /// revolute DH/Hayati link, `d` of a prismatic DH link, `offset` of a frame link).
+    pub fn joint_offset_indices(&self) -> Vec<usize> {
+        (0..self.motions.len()).filter(|&k| self.motions[k].joint.is_some()).collect()
+    }
+
     /// Rejects a joint vector of the wrong length or with non-finite values.
     pub fn check_joints(&self, index: usize, q: &[f64]) -> Result<()> {
         if q.len() != self.joints.len() {

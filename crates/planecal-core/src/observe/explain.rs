@@ -104,15 +104,112 @@ pub(super) fn lost_directions(
         .map(|(p, _)| p.plane.normal())
         .collect();
 
-    let mut out = vec![];
-    for &c in &dropped {
+    // FIX (classification of several lost directions at once): the per-column null vectors
+    // `z_c` (1 at dropped column c, 0 at the other dropped ones, kept columns solved for) mix
+    // the kinds of loss whenever dropped columns are related among themselves, e.g. with a free
+    // base and estimated planes `link0.theta` was written via the planes' rotation (gauge)
+    // because `base.yaw`, the parameter it is redundant with, was dropped too, and the gauge
+    // translations were described as "uniform scale" mixtures. The null space is therefore
+    // split into nested subspaces — no tool motion and no plane change (redundant) ⊆ rigid
+    // tool motion with no plane change ⊆ rigid tool motion ⊆ all — and each dropped column is
+    // assigned (by pivoting on the dropped coordinates) to exactly one vector of one layer.
+    let k = dropped.len();
+    let mut zmat = DMatrix::zeros(l, k);
+    for (jj, &c) in dropped.iter().enumerate() {
         let rc = DVector::from_fn(r.nrows(), |i, _| r[(i, c)]);
         let a = kept_svd.solve(&rc, 1e-12).unwrap_or_else(|_| DVector::zeros(identifiable.len()));
-        let mut z = vec![0.0; l];
-        z[c] = 1.0;
-        for (k, &j) in identifiable.iter().enumerate() {
-            z[j] = -a[k];
+        zmat[(c, jj)] = 1.0;
+        for (kk, &j) in identifiable.iter().enumerate() {
+            zmat[(j, jj)] = -a[kk];
         }
+    }
+    // Tool displacement (in yardsticks) and plane part of every per-column null vector.
+    let disp_of = |z: &DVector<f64>| &j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
+    let mut dmat = DMatrix::zeros(3 * n_read, k);
+    for jj in 0..k {
+        dmat.set_column(jj, &(disp_of(&zmat.column(jj).into_owned()) / yardstick));
+    }
+    let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
+    // Orthonormal basis of the rigid fields ω × r + v at the readings.
+    let rigid_basis = {
+        let svd = g.columns(1, 6).into_owned().svd(true, false);
+        let u = svd.u.expect("requested");
+        let top = svd.singular_values.max();
+        let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-9 * top).collect();
+        DMatrix::from_fn(u.nrows(), keep.len(), |i, j| u[(i, keep[j])])
+    };
+    let nonrigid = &dmat - &rigid_basis * (rigid_basis.transpose() * &dmat);
+    let layers = [
+        null_space(&stack_rows(&dmat, &pmat)),
+        null_space(&stack_rows(&nonrigid, &pmat)),
+        null_space(&nonrigid),
+        DMatrix::identity(k, k),
+    ];
+    // (layer, pivot = index into `dropped`, coefficient vector over the dropped coordinates)
+    let mut chosen: Vec<(usize, usize, DVector<f64>)> = vec![];
+    for (layer, basis) in layers.iter().enumerate() {
+        let mut e = basis.clone();
+        // Remove what earlier layers already account for: zero their pivot coordinates. The
+        // earlier vectors restricted to their pivots form a unit lower-triangular matrix.
+        if !chosen.is_empty() {
+            let piv = DMatrix::from_fn(chosen.len(), chosen.len(), |i, j| chosen[j].2[chosen[i].1]);
+            let prev = DMatrix::from_fn(k, chosen.len(), |i, j| chosen[j].2[i]);
+            let at = DMatrix::from_fn(chosen.len(), e.ncols(), |i, j| e[(chosen[i].1, j)]);
+            if let Some(c) = piv.lu().solve(&at) {
+                e -= &prev * c;
+            }
+        }
+        let want = basis.ncols().saturating_sub(chosen.len());
+        let mut used = vec![false; e.ncols()];
+        let mut new: Vec<(usize, DVector<f64>)> = vec![];
+        while new.len() < want {
+            // Gauss–Jordan with full pivoting on the coordinates not yet pivots.
+            let mut best: Option<(usize, usize, f64)> = None;
+            for j in (0..e.ncols()).filter(|&j| !used[j]) {
+                for i in (0..k).filter(|&i| !chosen.iter().any(|c| c.1 == i) && !new.iter().any(|n| n.0 == i)) {
+                    if best.is_none_or(|b| e[(i, j)].abs() > b.2 * (1.0 + 1e-9)) {
+                        best = Some((i, j, e[(i, j)].abs()));
+                    }
+                }
+            }
+            let Some((i, j, size)) = best else { break };
+            if size < 1e-9 {
+                break;
+            }
+            let col = e.column(j) / e[(i, j)];
+            for jj in (0..e.ncols()).filter(|&jj| jj != j) {
+                let f = e[(i, jj)];
+                e.column_mut(jj).axpy(-f, &col, 1.0);
+            }
+            for (_, v) in new.iter_mut() {
+                let f = v[i];
+                v.axpy(-f, &col, 1.0);
+            }
+            used[j] = true;
+            new.push((i, col));
+        }
+        chosen.extend(new.into_iter().map(|(i, v)| (layer, i, v)));
+    }
+    // Lost directions beyond the rigid ones: remove the rigid motion they carry (with rigid
+    // null vectors) so their words describe what is really lost (e.g. scale about a point).
+    let rigid_vectors: Vec<DVector<f64>> = chosen.iter().filter(|c| c.0 == 1 || c.0 == 2).map(|c| c.2.clone()).collect();
+    if !rigid_vectors.is_empty() {
+        let yg = DMatrix::from_columns(&rigid_vectors);
+        let dg = rigid_basis.transpose() * &dmat * &yg;
+        let dg_svd = dg.svd(true, true);
+        for c in chosen.iter_mut().filter(|c| c.0 == 3) {
+            let du = rigid_basis.transpose() * (&dmat * &c.2);
+            if let Ok(x) = dg_svd.solve(&du, 1e-9) {
+                c.2 -= &yg * x;
+            }
+        }
+    }
+    chosen.sort_by_key(|c| c.1);
+
+    let mut out = vec![];
+    for (layer, pivot, y) in &chosen {
+        let c = dropped[*pivot];
+        let z: Vec<f64> = (&zmat * y).iter().copied().collect();
         let zmax = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let delta: Vec<f64> = z.iter().zip(scales).map(|(x, s)| x / zmax * s).collect();
         let mut combination: Vec<(String, f64)> = (0..l)
@@ -126,7 +223,7 @@ pub(super) fn lost_directions(
         let has_plane_part = (n_robot..l).any(|j| (z[j] / zmax).abs() > 0.02);
         let moves = disp.norm() > 1e-6 * yardstick;
 
-        let (kind, description) = if !moves && !has_plane_part {
+        let (kind, description) = if *layer == 0 || (!moves && !has_plane_part) {
             (LossKind::Redundant, redundancy_words(&combination, kinds, columns))
         } else if !moves {
             (LossKind::Unobservable, format!("the touches do not fix the estimated plane coordinates {} (too few or collinear touches)", names.join(", ")))
@@ -135,8 +232,14 @@ pub(super) fn lost_directions(
             let fit = (&g * &coeffs - &disp).norm() / disp.norm();
             if fit < 1e-5 {
                 let (words, rigid) = similarity_words(&coeffs, &tips, meet.as_ref(), &known_normals);
-                if rigid && !known_datum && has_plane_part {
-                    (LossKind::Gauge, format!("{words} of the base together with the estimated planes ({})", names.join(", ")))
+                // FIX: a rigid motion that the estimated planes follow is a gauge even when a
+                // known plane is touched (it then keeps the known planes in place: the frame
+                // they leave free is a choice, paper-notes §6.4); before, any known plane made
+                // it "unobservable". A rigid motion the planes do not follow is a gauge only
+                // when nothing known pins the frame.
+                if rigid && *layer != 3 && (has_plane_part || !known_datum) {
+                    let keeping = if known_datum { ", keeping the known plane(s) in place" } else { "" };
+                    (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({})", names.join(", ")))
                 } else {
                     (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({})", names.join(", ")))
                 }
@@ -147,6 +250,25 @@ pub(super) fn lost_directions(
         out.push(LostDirection { parameter: columns[c].clone(), kind, description, combination });
     }
     Ok(out)
+}
+
+/// `[a; b]` (same column count).
+fn stack_rows(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(a.nrows() + b.nrows(), a.ncols());
+    out.rows_mut(0, a.nrows()).copy_from(a);
+    out.rows_mut(a.nrows(), b.nrows()).copy_from(b);
+    out
+}
+
+/// Orthonormal basis (columns) of the vectors `y` with `‖a·y‖ ≤ 1e-6·‖y‖`.
+fn null_space(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let k = a.ncols();
+    // Pad to at least k rows so the SVD returns all k right singular vectors.
+    let padded = if a.nrows() < k { stack_rows(a, &DMatrix::zeros(k - a.nrows(), k)) } else { a.clone() };
+    let svd = padded.svd(false, true);
+    let vt = svd.v_t.expect("requested");
+    let null: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] <= 1e-6).collect();
+    DMatrix::from_fn(k, null.len(), |i, j| vt[(null[j], i)])
 }
 
 fn redundancy_words(combination: &[(String, f64)], kinds: &[ColumnKind], columns: &[String]) -> String {

@@ -204,6 +204,22 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
         return Err(Error::Data(format!("rank tolerance {} must lie in (0, 1)", options.rank_tolerance)));
     }
     let columns = problem.layout.column_names(problem.model, problem.data);
+    if columns.is_empty() {
+        return Ok(ObservabilityReport {
+            scaling: options.scaling,
+            columns,
+            rows: problem.n_rows(),
+            singular_values: vec![],
+            rank_tolerance: options.rank_tolerance,
+            rank: 0,
+            condition_number_all: 1.0,
+            condition_number: 1.0,
+            identifiable: vec![],
+            lost: vec![],
+            indices: Indices::from_singular_values(&[], problem.n_rows()),
+            checks: checks::run(problem, est),
+        });
+    }
     let (jac, _) = jacobian(problem, est);
     let scales = column_scales(jac.as_ref(), options.scaling);
     let scaled = Mat::from_fn(jac.nrows(), jac.ncols(), |i, j| jac[(i, j)] * scales[j]);

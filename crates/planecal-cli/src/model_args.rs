@@ -1,0 +1,136 @@
+//! Arguments shared by the data subcommands: where the model comes from, which parameters are
+//! free, and which logs to read.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use planecal_core::io::{load_data, load_model_file, load_urdf, LoadedData};
+use planecal_core::model::{puma560, scara_rrp, PumaOptions};
+use planecal_core::{KinematicModel, Result};
+
+/// A built-in model.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Builtin {
+    /// The PUMA 560 of the reference study (its 24 study parameters free).
+    Puma560,
+    /// A 3-DOF SCARA (RRP), joint offsets free.
+    ScaraRrp,
+}
+
+/// Where the model comes from (exactly one) and which parameters are free.
+#[derive(Args, Debug, Clone)]
+#[group(skip)]
+#[command(group = clap::ArgGroup::new("model_source").required(true).multiple(false))]
+pub struct ModelArgs {
+    /// A built-in model.
+    #[arg(long, value_enum, group = "model_source", help_heading = "Model")]
+    pub builtin: Option<Builtin>,
+    /// A URDF file; needs --base and --tip. Joint offsets (`<joint>.offset`) are free by default.
+    #[arg(long, value_name = "FILE", group = "model_source", requires_all = ["base", "tip"], help_heading = "Model")]
+    pub urdf: Option<PathBuf>,
+    /// A planecal model file (.toml or .json), e.g. one written by `planecal calibrate --out`.
+    #[arg(long, value_name = "FILE", group = "model_source", help_heading = "Model")]
+    pub model: Option<PathBuf>,
+    /// URDF base link (the reference frame).
+    #[arg(long, value_name = "LINK", requires = "urdf", help_heading = "Model")]
+    pub base: Option<String>,
+    /// URDF tip link.
+    #[arg(long, value_name = "LINK", requires = "urdf", help_heading = "Model")]
+    pub tip: Option<String>,
+    /// Measured point in the tip link / last frame, `x,y,z` in metres (sets tool.x, tool.y, tool.z).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true, help_heading = "Model")]
+    pub tool_point: Option<[f64; 3]>,
+    /// Free exactly the parameters matching PATTERN (`*` wildcards, repeatable), e.g.
+    /// `--free 'base.*' --free '*.offset'`. Default: the model's own free set.
+    #[arg(long, value_name = "PATTERN", help_heading = "Model")]
+    pub free: Vec<String>,
+    /// Then fix the parameters matching PATTERN (repeatable).
+    #[arg(long, value_name = "PATTERN", help_heading = "Model")]
+    pub fix: Vec<String>,
+}
+
+/// The URDF a model was loaded from (needed to export a calibrated URDF).
+#[derive(Clone, Debug)]
+pub struct UrdfSource {
+    pub path: PathBuf,
+    pub base: String,
+    pub tip: String,
+}
+
+impl ModelArgs {
+    /// Loads the model and applies `--tool-point`, `--free` and `--fix`.
+    pub fn load(&self) -> Result<(KinematicModel, Option<UrdfSource>)> {
+        let tool = self.tool_point;
+        let (mut model, urdf) = if let Some(path) = &self.urdf {
+            let base = self.base.clone().unwrap_or_default();
+            let tip = self.tip.clone().unwrap_or_default();
+            let m = load_urdf(path, &base, &tip, tool.unwrap_or([0.0; 3]))?;
+            (m, Some(UrdfSource { path: path.clone(), base, tip }))
+        } else if let Some(path) = &self.model {
+            (load_model_file(path)?, None)
+        } else {
+            let m = match self.builtin {
+                Some(Builtin::Puma560) => puma560(PumaOptions::default())?,
+                Some(Builtin::ScaraRrp) => scara_rrp()?,
+                None => return Err(planecal_core::Error::Data("no model: give --builtin, --urdf or --model".into())),
+            };
+            (m, None)
+        };
+        if let (Some(t), None) = (tool, &urdf) {
+            for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(t) {
+                model.set_value(name, v)?;
+            }
+        }
+        if !self.free.is_empty() {
+            let pats: Vec<&str> = self.free.iter().map(String::as_str).collect();
+            model.set_free_only(&pats)?;
+        }
+        if !self.fix.is_empty() {
+            let pats: Vec<&str> = self.fix.iter().map(String::as_str).collect();
+            model.set_free(&pats, false)?;
+        }
+        Ok((model, urdf))
+    }
+}
+
+/// The measurement files.
+#[derive(Args, Debug, Clone)]
+#[group(skip)]
+pub struct DataArgs {
+    /// Planes file (TOML): known planes, or estimated ones with an optional initial guess.
+    #[arg(long, value_name = "FILE", help_heading = "Data")]
+    pub planes: Option<PathBuf>,
+    /// Touch log (CSV: `plane` + one column per joint; `# units:` line). Repeatable.
+    #[arg(long = "touches", value_name = "FILE", help_heading = "Data")]
+    pub touches: Vec<PathBuf>,
+    /// Point log (CSV: joint columns + `x,y,z`; `# units:` line), e.g. laser-tracker readings. Repeatable.
+    #[arg(long = "points", value_name = "FILE", help_heading = "Data")]
+    pub points: Vec<PathBuf>,
+}
+
+impl DataArgs {
+    /// Reads everything into a data set for `model`.
+    pub fn load(&self, model: &KinematicModel) -> Result<LoadedData> {
+        if self.touches.is_empty() && self.points.is_empty() {
+            return Err(planecal_core::Error::Data("no measurements: give --touches FILE and/or --points FILE".into()));
+        }
+        load_data(model, self.planes.as_deref(), &self.touches, &self.points)
+    }
+}
+
+/// `x,y,z` → three finite numbers.
+pub fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 3 {
+        return Err(format!("expected three comma-separated numbers `x,y,z`, got `{s}`"));
+    }
+    let mut out = [0.0; 3];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        let v: f64 = p.parse().map_err(|_| format!("`{p}` is not a number"))?;
+        if !v.is_finite() {
+            return Err(format!("`{p}` is not finite"));
+        }
+        *o = v;
+    }
+    Ok(out)
+}

@@ -1,0 +1,101 @@
+//! `planecal observe`: what a log (or a plan of touches) can identify, before any fit.
+
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use planecal_core::measure::{Estimate, Layout, Problem};
+use planecal_core::observe::{analyze, ObserveOptions, Scaling};
+use planecal_core::Result;
+use serde_json::json;
+
+use crate::model_args::{DataArgs, ModelArgs};
+use crate::output;
+
+/// Column scaling of the analysis.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum ScalingArg {
+    /// Columns in SI units (m, rad): condition numbers comparable with the literature.
+    Si,
+    /// Every column scaled to unit norm.
+    UnitColumns,
+}
+
+impl From<ScalingArg> for Scaling {
+    fn from(s: ScalingArg) -> Self {
+        match s {
+            ScalingArg::Si => Scaling::Si,
+            ScalingArg::UnitColumns => Scaling::UnitColumns,
+        }
+    }
+}
+
+/// Options of the observability analysis shared by `observe` and `calibrate`.
+#[derive(Args, Debug, Clone)]
+#[group(skip)]
+pub struct ObserveArgs {
+    /// Column scaling of the SVD.
+    #[arg(long, value_enum, default_value = "si", help_heading = "Analysis")]
+    pub scaling: ScalingArg,
+    /// Relative rank tolerance (σ_k counts when σ_k > tol·σ₁).
+    #[arg(long, default_value_t = planecal_core::observe::DEFAULT_RANK_TOLERANCE, help_heading = "Analysis")]
+    pub rank_tolerance: f64,
+    /// Unknowns to keep first when choosing the identifiable set (repeatable, exact names).
+    #[arg(long, value_name = "NAME", help_heading = "Analysis")]
+    pub prefer: Vec<String>,
+}
+
+impl ObserveArgs {
+    pub fn options(&self) -> ObserveOptions {
+        ObserveOptions { scaling: self.scaling.into(), rank_tolerance: self.rank_tolerance, prefer: self.prefer.clone() }
+    }
+}
+
+/// Arguments of `planecal observe`.
+#[derive(Args, Debug)]
+pub struct ObserveCmd {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub analysis: ObserveArgs,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: ObserveCmd) -> Result<ExitCode> {
+    let (model, _) = a.model.load()?;
+    let loaded = a.data.load(&model)?;
+    let layout = Layout::new(&loaded.data, model.free_indices());
+    let problem = Problem::new(&model, &loaded.data, &layout)?;
+    let est = Estimate::initial(&model, &loaded.data);
+    let report = analyze(&problem, &est, &a.analysis.options())?;
+    if a.json {
+        let v = json!({
+            "model": model.name(),
+            "free": model.free_indices().iter().map(|&i| model.parameters()[i].name.clone()).collect::<Vec<_>>(),
+            "touches": loaded.data.n_touches(),
+            "points": loaded.data.n_points(),
+            "planes": loaded.data.planes(),
+            "notes": loaded.notes,
+            "report": report,
+        });
+        println!("{}", output::json(&v));
+    } else {
+        println!("{}", output::model_line(&model));
+        print!("{}", output::data_lines(&loaded));
+        println!("\nobservability at the model's current values:");
+        for l in report.summary().lines() {
+            println!("  {l}");
+        }
+        if report.has_unobservable() {
+            println!("\nverdict: some directions are unobservable with these data; a fit would be incomplete (see `not identifiable`).");
+        } else if report.full_rank() {
+            println!("\nverdict: every free unknown is identifiable from these data.");
+        } else {
+            println!("\nverdict: the identifiable set is complete up to redundancies/gauge (held fixed without loss).");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,223 @@
+//! Simulation: the reference study and scenario files, and the two building blocks of
+//! simulated data (a perturbed "actual" robot, touches placed on a plane by IK).
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use numpy::PyArrayDyn;
+use planecal_core::simulate::{self, Cell, Run, Sampling, Scenario, StudyReport, PAPER_STUDY};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::arrays::out;
+use crate::errors::{data_err, run_core, OrPy};
+use crate::measure::PyPlane;
+use crate::model::{patterns, PyModel};
+
+fn cell<'py>(py: Python<'py>, c: &Cell) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("setup", &c.setup)?;
+    d.set_item("noise", &c.noise)?;
+    d.set_item("touches", c.touches)?;
+    d.set_item("runs", c.runs)?;
+    d.set_item("calibrated", c.calibrated)?;
+    d.set_item("rank_deficient", c.rank_deficient)?;
+    d.set_item("diverged", c.diverged)?;
+    d.set_item("mean_error", c.mean_error)?;
+    d.set_item("max_error", c.max_error)?;
+    d.set_item("rejected_mean_error", c.rejected_mean_error)?;
+    d.set_item("uncalibrated_mean", c.uncalibrated_mean)?;
+    d.set_item("rank", c.rank)?;
+    d.set_item("unknowns", c.unknowns)?;
+    d.set_item("condition_number", c.condition_number)?;
+    Ok(d)
+}
+
+fn run<'py>(py: Python<'py>, r: &Run) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("setup", &r.setup)?;
+    d.set_item("noise", &r.noise)?;
+    d.set_item("repetition", r.repetition)?;
+    d.set_item("touches", r.touches)?;
+    d.set_item("status", &r.status)?;
+    d.set_item("mean_error", r.mean_error)?;
+    d.set_item("max_error", r.max_error)?;
+    d.set_item("uncalibrated_mean", r.uncalibrated_mean)?;
+    d.set_item("rank", r.rank)?;
+    d.set_item("unknowns", r.unknowns)?;
+    d.set_item("condition_number", r.condition_number)?;
+    Ok(d)
+}
+
+fn report<'py>(py: Python<'py>, scenario: &Scenario, r: &StudyReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("scenario", &r.scenario)?;
+    d.set_item("repetitions", scenario.repetitions)?;
+    d.set_item("seed", scenario.seed)?;
+    let list = |cells: &[Cell]| -> PyResult<Bound<'py, PyList>> {
+        let l = PyList::empty(py);
+        for c in cells {
+            l.append(cell(py, c)?)?;
+        }
+        Ok(l)
+    };
+    d.set_item("table", list(&r.table)?)?;
+    d.set_item("figure", list(&r.figure)?)?;
+    let runs = PyList::empty(py);
+    for x in &r.runs {
+        runs.append(run(py, x)?)?;
+    }
+    d.set_item("runs", runs)?;
+    match &scenario.paper {
+        None => d.set_item("paper", py.None())?,
+        Some(p) => {
+            let pd = PyDict::new(py);
+            let t = PyDict::new(py);
+            for (k, v) in &p.table4_mm {
+                t.set_item(k, v)?;
+            }
+            pd.set_item("table4_mm", t)?;
+            pd.set_item("diverges", p.diverges.clone())?;
+            let n = PyDict::new(py);
+            for (k, v) in &p.noise_mm {
+                n.set_item(k, v)?;
+            }
+            pd.set_item("noise_mm", n)?;
+            pd.set_item("condition_number", p.condition_number.map(|c| c.to_vec()))?;
+            d.set_item("paper", pd)?;
+        }
+    }
+    Ok(d)
+}
+
+fn execute<'py>(py: Python<'py>, mut scenario: Scenario, seeds: Option<usize>, seed: Option<u64>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    if let Some(n) = seeds {
+        if n == 0 {
+            return Err(data_err("seeds (repetitions per set-up) must be at least 1"));
+        }
+        scenario.repetitions = n;
+    }
+    if let Some(s) = seed {
+        scenario.seed = s;
+    }
+    let total = scenario.setups.len() * scenario.repetitions;
+    let done = AtomicUsize::new(0);
+    let callback_error: Mutex<Option<PyErr>> = Mutex::new(None);
+    let tick = || {
+        let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some(cb) = &progress {
+            Python::attach(|py| {
+                if let Err(e) = cb.call1(py, (k, total)) {
+                    let mut slot = callback_error.lock().unwrap_or_else(|p| p.into_inner());
+                    slot.get_or_insert(e);
+                }
+            });
+        }
+    };
+    let sc = &scenario;
+    let result = run_core(py, || simulate::run_study(sc, &tick))?;
+    if let Some(e) = callback_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+        return Err(e);
+    }
+    report(py, &scenario, &result)
+}
+
+/// Runs a built-in study ("paper") and returns its report as dicts.
+#[pyfunction]
+#[pyo3(signature = (name = "paper", seeds = None, *, seed = None, progress = None))]
+pub(crate) fn run_study<'py>(py: Python<'py>, name: &str, seeds: Option<usize>, seed: Option<u64>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    if name != "paper" {
+        return Err(data_err(format!("unknown study `{name}` (known: paper)")));
+    }
+    let scenario = Scenario::from_toml(PAPER_STUDY, Path::new("<built-in paper study>")).or_py()?;
+    execute(py, scenario, seeds, seed, progress)
+}
+
+/// Runs a scenario file (TOML) and returns its report as dicts.
+#[pyfunction]
+#[pyo3(signature = (path, seeds = None, *, seed = None, progress = None))]
+pub(crate) fn run_scenario<'py>(py: Python<'py>, path: PathBuf, seeds: Option<usize>, seed: Option<u64>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+    let scenario = Scenario::load(&path).or_py()?;
+    execute(py, scenario, seeds, seed, progress)
+}
+
+/// A copy of `model` with parameters moved by uniform draws within ±length (m) / ±angle (rad).
+#[pyfunction]
+#[pyo3(signature = (model, length, angle, *, seed = 0, params = None))]
+pub(crate) fn perturb(model: PyRef<'_, PyModel>, length: f64, angle: f64, seed: u64, params: Option<&Bound<'_, PyAny>>) -> PyResult<PyModel> {
+    if !(length.is_finite() && angle.is_finite() && length >= 0.0 && angle >= 0.0) {
+        return Err(data_err("length and angle must be finite and ≥ 0"));
+    }
+    let m = &model.inner;
+    let idx = match params {
+        None => m.free_indices(),
+        Some(p) => {
+            let p = patterns(p)?;
+            let p: Vec<&str> = p.iter().map(String::as_str).collect();
+            m.select(&p).or_py()?
+        }
+    };
+    let mut rng = simulate::stream_rng(seed, &[]);
+    Ok(PyModel::new(simulate::perturb(m, &idx, length, angle, &mut rng).or_py()?))
+}
+
+/// Places n touches of `actual` on `plane` by IK; returns (joints (n, n_joints), points (n, 3)).
+#[pyfunction]
+#[pyo3(signature = (actual, plane, n, *, patch = None, max_tilt = None, roughness = None, constrain_axis = true, attempts_per_touch = None, seed = 0))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn place_touches<'py>(
+    py: Python<'py>,
+    actual: PyRef<'py, PyModel>,
+    plane: PyRef<'py, PyPlane>,
+    n: usize,
+    patch: Option<(f64, f64)>,
+    max_tilt: Option<f64>,
+    roughness: Option<f64>,
+    constrain_axis: bool,
+    attempts_per_touch: Option<usize>,
+    seed: u64,
+) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    let mut s = Sampling::default();
+    if let Some((a, b)) = patch {
+        if !(a.is_finite() && b.is_finite() && a >= 0.0 && b >= 0.0) {
+            return Err(data_err("patch sizes must be finite and ≥ 0"));
+        }
+        s.patch = [a, b];
+    }
+    if let Some(t) = max_tilt {
+        if !(t.is_finite() && (0.0..std::f64::consts::FRAC_PI_2).contains(&t)) {
+            return Err(data_err("max_tilt must lie in [0, π/2) rad"));
+        }
+        s.max_tilt = t;
+    }
+    if let Some(r) = roughness {
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(data_err("roughness must be finite and ≥ 0"));
+        }
+        s.roughness = r;
+    }
+    s.constrain_axis = constrain_axis;
+    if let Some(a) = attempts_per_touch {
+        s.attempts_per_touch = a;
+    }
+    let (m, p) = (&actual.inner, plane.inner);
+    let nj = m.n_joints();
+    let placed = run_core(py, || {
+        let mut rng = simulate::stream_rng(seed, &[]);
+        simulate::place_touches(m, &p, n, &s, &mut rng)
+    })?;
+    let q: Vec<f64> = placed.joints.iter().flatten().copied().collect();
+    let x: Vec<f64> = placed.points.iter().flat_map(|v| [v.x, v.y, v.z]).collect();
+    Ok((out(py, q, &[n, nj])?, out(py, x, &[n, 3])?))
+}
+
+/// Registers the simulation functions and constants.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(run_study, m)?)?;
+    m.add_function(wrap_pyfunction!(run_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(perturb, m)?)?;
+    m.add_function(wrap_pyfunction!(place_touches, m)?)?;
+    m.add("PAPER_STUDY", PAPER_STUDY)?;
+    Ok(())
+}
