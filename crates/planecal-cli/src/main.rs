@@ -1,6 +1,16 @@
 //! `planecal`: the command-line front end. Thin: every computation lives in planecal-core.
+//!
+//! Exit codes: 0 success; 1 the command ran but the result is not usable (not a complete
+//! calibration, nothing written; a base fit that did not converge); 2 bad input or another error
+//! (one message on stderr naming the file, the line and the column or key).
 
+mod calibrate;
+mod export;
+mod model_args;
+mod observe;
+mod output;
 mod study;
+mod verify;
 
 use std::process::ExitCode;
 
@@ -20,6 +30,15 @@ enum Command {
     Study(study::StudyArgs),
     /// Run any scenario file (TOML).
     Simulate(study::SimulateArgs),
+    /// Observability report of a touch/point log (or a plan of touches) before any fit.
+    Observe(observe::ObserveCmd),
+    /// Calibrate a model from touch/point logs; print the report, write the calibrated model.
+    Calibrate(calibrate::CalibrateCmd),
+    /// Apply a model to held-out logs: plane residuals, or point errors (optionally after
+    /// fitting the measurement frame).
+    Verify(verify::VerifyCmd),
+    /// Export a calibrated URDF and the parameters as JSON.
+    Export(export::ExportCmd),
 }
 
 fn main() -> ExitCode {
@@ -27,6 +46,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Study(a) => study::study(a),
         Command::Simulate(a) => study::simulate(a),
+        Command::Observe(a) => observe::run(a),
+        Command::Calibrate(a) => calibrate::run(a),
+        Command::Verify(a) => verify::run(a),
+        Command::Export(a) => export::run(a),
     };
     match result {
         Ok(code) => code,

@@ -46,6 +46,9 @@ pub struct IkSolution {
     pub min_singular_value: f64,
 }
 
+/// Largest joint change of one iteration (rad or m).
+const MAX_JOINT_STEP: f64 = 0.4;
+
 fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     v.cross_matrix()
 }
@@ -84,7 +87,9 @@ pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, see
         let n = q.len();
         let lhs = a.transpose() * &a + DMatrix::identity(n, n) * (lambda * lambda);
         let step = lhs.cholesky()?.solve(&(a.transpose() * &e));
-        let mut trial: Vec<f64> = q.iter().zip(step.iter()).map(|(x, d)| x + d).collect();
+        // Far from the solution the linear model is poor: cap the largest joint move.
+        let shrink = (MAX_JOINT_STEP / step.amax()).min(1.0);
+        let mut trial: Vec<f64> = q.iter().zip(step.iter()).map(|(x, d)| x + shrink * d).collect();
         clamp(&mut trial);
         let (e2, a2) = linearize(model, values, target, &trial);
         if e2.norm() < e.norm() {
@@ -92,7 +97,7 @@ pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, see
             lambda = (lambda / 3.0).max(1e-9);
         } else {
             lambda *= 4.0;
-            if lambda > 1e3 {
+            if lambda > 1e6 {
                 break;
             }
         }

@@ -5,6 +5,7 @@
 //! (what the data can identify) → [`identify`] (Levenberg–Marquardt) → [`ik`] and
 //! [`simulate`] (the reference study) → [`io`] (files).
 
+pub mod compensate;
 pub mod error;
 pub mod io;
 pub mod identify;

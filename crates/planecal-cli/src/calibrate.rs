@@ -1,0 +1,237 @@
+//! `planecal calibrate`: fit the free parameters (and estimated planes) to recorded logs, print
+//! the report, write the calibrated model atomically.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, ValueEnum};
+use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
+use planecal_core::io::{export_urdf, model_to_json_string, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
+use planecal_core::{Error, KinematicModel, Result};
+use serde_json::json;
+
+use crate::model_args::{DataArgs, ModelArgs, UrdfSource};
+use crate::observe::ObserveArgs;
+use crate::output::{self, Outputs};
+
+/// Loss of the fit.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LossArg {
+    /// Least squares.
+    Squared,
+    /// Huber (k = 1.345).
+    Huber,
+    /// Cauchy (k = 2.385).
+    Cauchy,
+}
+
+/// Arguments of `planecal calibrate`.
+#[derive(Args, Debug)]
+pub struct CalibrateCmd {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub data: DataArgs,
+    #[command(flatten)]
+    pub analysis: ObserveArgs,
+    /// Write the calibrated model file here (.toml or .json; SI units).
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    pub out: Option<PathBuf>,
+    /// Also write a calibrated URDF (only for --urdf models).
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    pub urdf_out: Option<PathBuf>,
+    /// Also write the planes after the fit as a planes file (all known, in m).
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    pub planes_out: Option<PathBuf>,
+    /// Also write the full report as JSON.
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    pub report_out: Option<PathBuf>,
+    /// Write the outputs even when the result is not a complete calibration (rank-deficient or
+    /// at the iteration cap; never for a diverged fit).
+    #[arg(long, help_heading = "Output")]
+    pub accept_incomplete: bool,
+    /// Print JSON instead of text.
+    #[arg(long, help_heading = "Output")]
+    pub json: bool,
+    /// Loss function (robust losses reweight; outliers are listed).
+    #[arg(long, value_enum, default_value = "squared", help_heading = "Fit")]
+    pub loss: LossArg,
+    /// Drop touches whose standardized residual exceeds this (robust losses only), then refit.
+    #[arg(long, value_name = "K", help_heading = "Fit")]
+    pub drop_beyond: Option<f64>,
+    /// Levenberg–Marquardt iteration cap.
+    #[arg(long, default_value_t = 100, help_heading = "Fit")]
+    pub max_iterations: usize,
+}
+
+pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
+    let (model, urdf) = a.model.load()?;
+    if a.urdf_out.is_some() && urdf.is_none() {
+        return Err(Error::Data("--urdf-out needs a model loaded with --urdf (the URDF to rewrite)".into()));
+    }
+    if let Some(out) = &a.out {
+        ModelFormat::from_path(out)?;
+    }
+    let loaded = a.data.load(&model)?;
+    let mut options = FitOptions { observe: a.analysis.options(), ..FitOptions::default() };
+    options.lm.max_iterations = a.max_iterations;
+    options.loss = match a.loss {
+        LossArg::Squared => Loss::Squared,
+        LossArg::Huber => Loss::Huber { k: 1.345 },
+        LossArg::Cauchy => Loss::Cauchy { k: 2.385 },
+    };
+    options.drop_beyond = a.drop_beyond;
+    let cal = calibrate(&model, &loaded.data, &options)?;
+    let calibrated = cal.calibrated_model();
+
+    let writable = match &cal.termination {
+        Termination::Converged(_) => true,
+        Termination::RankDeficient(_) | Termination::IterationCap => a.accept_incomplete,
+        Termination::Diverged(_) => false,
+    };
+    let mut outputs = Outputs::default();
+    if let Some(out) = &a.out {
+        let text = match ModelFormat::from_path(out)? {
+            ModelFormat::Toml => model_to_toml_string(calibrated)?,
+            ModelFormat::Json => model_to_json_string(calibrated)?,
+        };
+        outputs.add(out.clone(), text);
+    }
+    if let (Some(out), Some(src)) = (&a.urdf_out, &urdf) {
+        outputs.add(out.clone(), urdf_text(calibrated, src)?);
+    }
+    if let Some(out) = &a.planes_out {
+        let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
+        outputs.add(out.clone(), planes_to_toml_string(&cal.planes, &comment));
+    }
+    let report = report_json(&model, &loaded, &cal);
+    if let Some(out) = &a.report_out {
+        outputs.add(out.clone(), output::json(&report) + "\n");
+    }
+    let written = writable && !outputs.is_empty();
+    if written {
+        outputs.write()?;
+    }
+
+    if a.json {
+        let mut v = report;
+        v["written"] = json!(if written { outputs.paths() } else { vec![] });
+        println!("{}", output::json(&v));
+    } else {
+        print_report(&model, &loaded, &cal);
+        if written {
+            println!("\nwrote {}", outputs.paths().join(", "));
+        }
+    }
+    if !writable {
+        let why = match &cal.termination {
+            Termination::Diverged(w) => format!("the fit diverged ({w})"),
+            Termination::IterationCap => "the iteration cap was reached (raise --max-iterations)".into(),
+            Termination::RankDeficient(w) => format!("the data cannot determine some motion of the tool: {w}"),
+            Termination::Converged(_) => unreachable!("converged results are writable"),
+        };
+        let hint = if matches!(cal.termination, Termination::Diverged(_)) { "" } else { "; fix those parameters (--fix) or pass --accept-incomplete" };
+        eprintln!(
+            "planecal: not a calibration: {why}{}{hint}",
+            if outputs.is_empty() { "" } else { "; no output file written" }
+        );
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The calibrated URDF text (the original file with new joint origins and the tool joint).
+pub fn urdf_text(model: &KinematicModel, src: &UrdfSource) -> Result<String> {
+    let text = std::fs::read_to_string(&src.path).map_err(|source| Error::Io { path: src.path.clone(), source })?;
+    export_urdf(model, &text, &src.path, &src.base, &src.tip)
+}
+
+fn report_json(model: &KinematicModel, loaded: &LoadedData, cal: &Calibration) -> serde_json::Value {
+    let outliers: Vec<_> = cal
+        .outliers
+        .iter()
+        .map(|o| json!({ "touch": o.touch, "source": loaded.touch_source(o.touch), "residual": o.residual, "weight": o.weight, "dropped": o.dropped }))
+        .collect();
+    let changes: Vec<_> = model
+        .parameters()
+        .iter()
+        .zip(cal.calibrated_model().parameters())
+        .filter(|(a, _)| a.free)
+        .map(|(a, b)| json!({ "name": a.name, "kind": a.kind, "nominal": a.value, "calibrated": b.value, "change": b.value - a.value }))
+        .collect();
+    json!({
+        "model": model.name(),
+        "units": "SI (m, rad)",
+        "touches": loaded.data.n_touches(),
+        "points": loaded.data.n_points(),
+        "notes": loaded.notes,
+        "is_calibration": cal.is_calibration(),
+        "parameters": changes,
+        "outlier_sources": outliers,
+        "calibration": cal,
+    })
+}
+
+fn print_report(model: &KinematicModel, loaded: &LoadedData, cal: &Calibration) {
+    println!("{}", output::model_line(model));
+    print!("{}", output::data_lines(loaded));
+    println!("\nobservability at the start:");
+    for l in cal.observability.summary().lines() {
+        println!("  {l}");
+    }
+    let status = match &cal.termination {
+        Termination::Converged(w) => format!("converged ({w})"),
+        Termination::IterationCap => "stopped at the iteration cap".into(),
+        Termination::RankDeficient(w) => format!("converged, but NOT a complete calibration: {w}"),
+        Termination::Diverged(w) => format!("diverged: {w}"),
+    };
+    println!("\nfit: {status}; {} iterations", cal.iterations);
+    println!("\nresiduals (touches: signed distance to the plane; points: error norm), mm:");
+    print!("{}", output::residual_table(Some(&cal.residuals_before), &cal.residuals_after, "after"));
+
+    let calibrated = cal.calibrated_model();
+    let std: std::collections::HashMap<&str, f64> = cal
+        .uncertainty
+        .as_ref()
+        .map(|u| u.names.iter().map(String::as_str).zip(u.std_dev.iter().copied()).collect())
+        .unwrap_or_default();
+    println!("\nestimated parameters (calibrated value, change from the start, 1σ):");
+    for name in &cal.estimated {
+        let Ok(i) = model.param_index(name) else { continue };
+        let (p0, p1) = (&model.parameters()[i], &calibrated.parameters()[i]);
+        let sd = std.get(name.as_str()).map_or(String::new(), |s| format!("  ± {}", output::value(p0.kind, *s).trim_start_matches('+')));
+        println!("  {:<24} {:>18}  {:>18}{sd}", name, output::value(p0.kind, p1.value), output::delta(p0.kind, p1.value - p0.value));
+    }
+    if let Some(u) = &cal.uncertainty {
+        println!("  noise estimate σ̂ = {} mm", output::mm(u.sigma));
+        for (a, b, r) in u.correlated.iter().take(5) {
+            println!("  strongly correlated: {a} ~ {b} ({r:+.3})");
+        }
+    }
+    if !cal.fixed.is_empty() {
+        println!("\nheld fixed (not identifiable from these data):");
+        for (n, why) in &cal.fixed {
+            println!("  {n}: {why}");
+        }
+    }
+    let est: Vec<_> = cal.planes.iter().filter(|p| p.estimated).collect();
+    if !est.is_empty() {
+        println!("\nestimated planes (n·x + d = 0):");
+        for p in est {
+            let n = p.plane.normal();
+            println!("  {:<16} n = ({:+.6}, {:+.6}, {:+.6})  d = {} mm", p.name, n.x, n.y, n.z, output::mm(p.plane.offset()));
+        }
+    }
+    if !cal.outliers.is_empty() {
+        println!("\noutliers (standardized residual above the threshold):");
+        for o in &cal.outliers {
+            println!(
+                "  {}: {} mm, weight {:.3}{}",
+                loaded.touch_source(o.touch),
+                output::mm(o.residual),
+                o.weight,
+                if o.dropped { ", dropped" } else { "" }
+            );
+        }
+    }
+}

@@ -1,0 +1,580 @@
+"""Type stubs of the native module ``planecal._planecal`` (re-exported by ``planecal``).
+
+Conventions
+-----------
+* SI units everywhere: metres and radians.
+* Arrays are returned as new ``numpy.float64`` arrays. Array arguments accept anything
+  ``numpy.asarray(x, dtype=float)`` accepts (lists, tuples, arrays of any numeric dtype).
+* Batched functions take one joint vector ``q`` of shape ``(n,)`` or ``N`` of them, ``(N, n)``,
+  and return the unbatched or batched shape accordingly.
+* Errors: every failure raises a subclass of :class:`PlanecalError` (itself a ``ValueError``)
+  with planecal-core's message; wrong array shapes raise :class:`DataError`.
+* Long computations (batched kinematics, ``observe``, ``calibrate``, the studies, file loading,
+  IK) release the GIL.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Literal, Optional, Sequence, Tuple, TypedDict, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+FloatArray = npt.NDArray[np.float64]
+PathLike = Union[str, "os.PathLike[str]"]
+Patterns = Union[str, Sequence[str]]
+
+__version__: str
+
+PAPER_STUDY: str
+"""The TOML text of the built-in reference study (``run_study("paper")``)."""
+
+# ----------------------------------------------------------------------------------------------
+# Errors
+# ----------------------------------------------------------------------------------------------
+
+class PlanecalError(ValueError):
+    """Base class of every error planecal raises."""
+
+class ModelError(PlanecalError):
+    """The kinematic model is malformed, or a parameter name or pattern matches nothing."""
+
+class DataError(PlanecalError):
+    """Measurements, joint vectors, planes or array arguments are invalid (wrong shape,
+    wrong joint count, non-finite numbers, degenerate planes, inconsistent data sets)."""
+
+class InputError(PlanecalError):
+    """Bad input in a file (URDF, model file, scenario), or a file that cannot be read/written."""
+
+    path: Optional[str]
+    """The file at fault."""
+    line: int
+    """1-based line of the problem, 0 when unknown."""
+    field: Optional[str]
+    """The key or element at fault (None for I/O failures)."""
+
+class NumericalError(PlanecalError):
+    """A numerical routine could not produce a result."""
+
+# ----------------------------------------------------------------------------------------------
+# Model
+# ----------------------------------------------------------------------------------------------
+
+class DhRow(TypedDict, total=False):
+    """One row of :meth:`Model.from_dh` in dict form."""
+
+    name: str
+    """Link name (prefix of its parameter names); default ``link{i+1}``."""
+    joint: Literal["revolute", "prismatic", "fixed"]
+    """Joint type, default ``"revolute"``."""
+    convention: Literal["dh", "hayati"]
+    """``"dh"`` (theta, d, a, alpha; default) or ``"hayati"`` (theta, a, alpha, beta; revolute)."""
+    theta: float
+    d: float
+    a: float
+    alpha: float
+    beta: float
+    limits: Optional[Tuple[float, float]]
+    """Joint limits (rad or m); None = unlimited."""
+
+class Model:
+    """A serial-arm kinematic model: ``base · link₁(q₁) · … · linkₙ(qₙ) · tool``.
+
+    Every geometric quantity is a named parameter (``link2.theta``, ``base.z``, ``tool.x`` …)
+    that is free (calibrated) or fixed. The measured point is the tool frame's origin. Models
+    are mutable (``set_value``, ``set_free``); ``copy()`` makes an independent copy. Models
+    compare equal when structure, values and free flags are equal, and pickle (via JSON).
+    """
+
+    @staticmethod
+    def puma560(row0: Literal["d740", "a740"] = "d740", tool_d: float = 0.1, tool_a: float = 0.05) -> Model:
+        """The PUMA 560 of the reference study (row 0 fixed, six joints, link 2 in Hayati form).
+
+        ``row0`` chooses the reading of the study's ambiguous row 0 (``d0 = 0.74 m`` or
+        ``a0 = 0.74 m``); ``tool_d``/``tool_a`` are the tool offsets along/off joint 6's axis (m).
+        The study's 24 parameters are free.
+        """
+    @staticmethod
+    def scara_rrp() -> Model:
+        """A 3-DOF SCARA (revolute, revolute, prismatic along the vertical).
+        ``link1.theta``, ``link2.theta`` and ``link3.d`` are free."""
+    @staticmethod
+    def from_urdf(path: PathLike, base_link: str, tip_link: str, tool_point: Optional[ArrayLike] = None) -> Model:
+        """The chain ``base_link → tip_link`` of a URDF file.
+
+        Each joint becomes a ``frame`` link named after the joint with parameters
+        ``<joint>.x/.y/.z/.roll/.pitch/.yaw`` and, for moving joints, ``<joint>.offset``.
+        ``tool_point`` is the measured point in the tip link's frame (m, default origin).
+        Only the joint offsets are free. Raises :class:`InputError` (with file, line and element)
+        for xacro files, unsupported joints, unknown links, etc.
+        """
+    @staticmethod
+    def from_file(path: PathLike) -> Model:
+        """A planecal model file (``.toml`` or ``.json``; see planecal_core::io::model_file)."""
+    @staticmethod
+    def from_toml(text: str, source: str = "<string>") -> Model:
+        """A model from TOML model-file text; ``source`` names it in error messages."""
+    @staticmethod
+    def from_json(text: str, source: str = "<string>") -> Model:
+        """A model from JSON model-file text; ``source`` names it in error messages."""
+    @staticmethod
+    def from_dh(
+        rows: Union[Sequence[DhRow], ArrayLike],
+        joint_types: Optional[Sequence[str]] = None,
+        *,
+        name: str = "dh",
+        base: Optional[ArrayLike] = None,
+        tool: Optional[ArrayLike] = None,
+        free: Optional[Patterns] = None,
+        limits: Optional[Sequence[Optional[Tuple[float, float]]]] = None,
+        names: Optional[Sequence[str]] = None,
+    ) -> Model:
+        """A model from a DH table (standard DH ``Rz(θ+q)·Tz(d+q)·Tx(a)·Rx(α)``).
+
+        ``rows`` is either a list of dicts (:class:`DhRow`: keys ``theta, d, a, alpha`` and
+        optionally ``name, joint, convention, beta, limits``; unknown keys are an error) or an
+        ``(n, 4)`` array of ``theta, d, a, alpha`` with ``joint_types`` (default all revolute),
+        ``limits`` and ``names`` given alongside. ``base``/``tool`` are
+        ``[x, y, z, roll, pitch, yaw]`` frames (default identity). Every parameter starts
+        fixed unless ``free`` patterns are given (e.g. ``"link*.*"``).
+        """
+    @property
+    def name(self) -> str: ...
+    @property
+    def n_joints(self) -> int: ...
+    @property
+    def n_params(self) -> int:
+        """Number of parameters, free and fixed (the columns of :meth:`point_jacobian`)."""
+    @property
+    def parameter_names(self) -> list[str]:
+        """Names of all parameters in chain order."""
+    @property
+    def parameter_kinds(self) -> list[Literal["length", "angle"]]: ...
+    @property
+    def parameters(self) -> list[dict[str, Any]]:
+        """Every parameter as ``{"name", "kind", "value", "free"}``."""
+    @property
+    def values(self) -> FloatArray:
+        """Current values of all parameters, shape ``(n_params,)`` (a copy). Assignable."""
+    @values.setter
+    def values(self, values: ArrayLike) -> None: ...
+    def set_values(self, values: ArrayLike) -> None:
+        """Replaces all parameter values (shape ``(n_params,)``, finite)."""
+    @property
+    def free(self) -> list[str]:
+        """Names of the free parameters in chain order."""
+    def set_free(self, patterns: Patterns, free: bool = True) -> None:
+        """Frees (or with ``free=False`` fixes) the parameters matching the patterns
+        (``*`` wildcards). A pattern matching nothing raises :class:`ModelError`."""
+    def set_free_only(self, patterns: Patterns) -> None:
+        """Makes exactly the parameters matching the patterns free."""
+    def set_value(self, name: str, value: float) -> None: ...
+    def value(self, name: str) -> float: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def joint_types(self) -> list[Literal["revolute", "prismatic"]]: ...
+    @property
+    def joint_limits(self) -> FloatArray:
+        """Joint limits, shape ``(n_joints, 2)`` (lower, upper; ±inf when unlimited)."""
+    def within_limits(self, q: ArrayLike) -> Union[bool, npt.NDArray[np.bool_]]:
+        """Whether ``q (n,)`` lies within the joint limits, or a bool array ``(N,)`` for ``q (N, n)``."""
+    def fk(self, q: ArrayLike) -> FloatArray:
+        """Tool point: ``q (n,) → (3,)``, ``q (N, n) → (N, 3)`` (batched in parallel)."""
+    def fk_pose(self, q: ArrayLike) -> FloatArray:
+        """Tool pose as homogeneous matrices: ``(4, 4)`` or ``(N, 4, 4)``."""
+    def point_jacobian(self, q: ArrayLike, free_only: bool = False) -> FloatArray:
+        """Analytic parameter Jacobian ``∂r/∂p`` of the tool point: ``(3, n_params)`` or
+        ``(N, 3, n_params)``, columns in :attr:`parameter_names` order; with
+        ``free_only=True`` only the free parameters' columns (in :attr:`free` order)."""
+    def joint_jacobian(self, q: ArrayLike) -> FloatArray:
+        """Geometric joint Jacobian ``(6, n_joints)`` (or ``(N, 6, n_joints)``): rows 0–2 the
+        linear velocity of the tool point, rows 3–5 the angular velocity of the tool frame,
+        both in the reference (base) frame."""
+    def joint_axes(self, q: ArrayLike) -> Tuple[FloatArray, FloatArray]:
+        """World direction and a point of every joint axis at ``q (n,)``: two ``(n_joints, 3)``."""
+    def ik(
+        self,
+        point: ArrayLike,
+        axis: Optional[ArrayLike] = None,
+        seed: Optional[ArrayLike] = None,
+        *,
+        restarts: Optional[int] = None,
+        tolerance: Optional[float] = None,
+        max_iterations: Optional[int] = None,
+        min_singular_value: Optional[float] = None,
+        rng_seed: int = 0,
+    ) -> Optional[FloatArray]:
+        """Numerical IK (planecal_core::ik::solve): joints ``(n,)`` that put the tool point at
+        ``point`` and, if ``axis`` is given, the tool's z axis along it; within joint limits,
+        from ``seed`` (default zeros) then random restarts (deterministic for ``rng_seed``).
+        Returns ``None`` when no converged, non-singular solution is found. Defaults: 12
+        restarts, tolerance 1e-11, 200 iterations, min singular value 0.02."""
+    def to_toml(self) -> str:
+        """The model as TOML model-file text (SI, exact round trip)."""
+    def to_json(self) -> str:
+        """The model as JSON model-file text (SI, exact round trip)."""
+    def save(self, path: PathLike) -> None:
+        """Writes the model file (format by extension ``.toml``/``.json``), atomically."""
+    def export_urdf(self, urdf_path: PathLike, base_link: str, tip_link: str, out_path: PathLike) -> None:
+        """Writes a copy of the URDF this model was loaded from carrying the current values
+        (only the chain's ``<origin>`` tags change; a ``planecal_tool`` link marks the tool)."""
+    def copy(self) -> Model: ...
+    def __copy__(self) -> Model: ...
+    def __deepcopy__(self, memo: Any) -> Model: ...
+    def __eq__(self, other: object) -> bool: ...
+
+# ----------------------------------------------------------------------------------------------
+# Planes and data
+# ----------------------------------------------------------------------------------------------
+
+class Plane:
+    """A plane ``nᵀx + d = 0`` with unit normal ``n`` (its side carries no meaning).
+    Immutable; compares by value; picklable."""
+
+    def __init__(self, normal: ArrayLike, offset: float) -> None:
+        """From any non-zero finite normal; normal and offset are both divided by ``|normal|``."""
+    @staticmethod
+    def from_points(a: ArrayLike, b: ArrayLike, c: ArrayLike) -> Plane:
+        """The plane through three points (DataError when they are collinear)."""
+    @staticmethod
+    def fit(points: ArrayLike) -> Tuple[Plane, float]:
+        """Total-least-squares plane through ``points (N, 3)``, N ≥ 3: ``(plane, rms distance)``."""
+    @staticmethod
+    def from_height_and_tilts(h: float, ax: float, ay: float) -> Plane:
+        """The study's set-up: the ``z = 0`` plane of ``Tz(h)·Rx(ax)·Ry(ay)`` (m, rad)."""
+    @staticmethod
+    def from_frame(frame: ArrayLike) -> Plane:
+        """The ``z = 0`` plane of a frame given as a ``(4, 4)`` homogeneous transform."""
+    @property
+    def normal(self) -> FloatArray:
+        """Unit normal, shape ``(3,)``."""
+    @property
+    def offset(self) -> float:
+        """Offset ``d`` (m)."""
+    def signed_distance(self, points: ArrayLike) -> Union[float, FloatArray]:
+        """``nᵀx + d``: a point ``(3,)`` → float; points ``(N, 3)`` → ``(N,)``."""
+    def project(self, points: ArrayLike) -> FloatArray:
+        """Orthogonal projection onto the plane, ``(3,)`` or ``(N, 3)``."""
+    def tangent_basis(self) -> Tuple[FloatArray, FloatArray]:
+        """Orthonormal in-plane directions ``(u, v)`` (the chart of an estimated plane)."""
+    def transformed(self, t: ArrayLike) -> Plane:
+        """The same plane in another frame: if ``x_new = T·x_old`` (``T`` 4 × 4), the plane in ``x_new``."""
+
+class DataSet:
+    """Touches (a joint reading on a plane) and point measurements (a joint reading with a
+    measured tool point). Planes are known, or estimated together with the robot."""
+
+    def __init__(
+        self,
+        n_joints: int,
+        planes: Sequence[Plane],
+        names: Optional[Sequence[str]] = None,
+        estimated: Union[None, bool, Sequence[bool]] = None,
+    ) -> None:
+        """``names`` default ``plane0, plane1, …``; ``estimated`` one flag for all planes or
+        one per plane (default: all known). An estimated plane's value is its initial guess."""
+    def add_touches(self, plane: Union[int, str], q: ArrayLike) -> None:
+        """Adds touches of one plane (index or name): ``q (n,)`` or ``(N, n)``. All rows are
+        validated first; on error nothing is added."""
+    def add_points(self, q: ArrayLike, targets: ArrayLike) -> None:
+        """Adds point measurements: ``q (n,)`` with ``targets (3,)``, or ``q (N, n)`` with ``targets (N, 3)``."""
+    @property
+    def n_joints(self) -> int: ...
+    @property
+    def n_touches(self) -> int: ...
+    @property
+    def n_points(self) -> int: ...
+    @property
+    def n_rows(self) -> int:
+        """Residual rows: one per touch, three per point."""
+    @property
+    def planes(self) -> list[Plane]: ...
+    def set_planes(self, planes: Sequence[Plane]) -> None:
+        """Replaces the planes (same count), keeping names and estimated flags."""
+    @property
+    def plane_names(self) -> list[str]: ...
+    @property
+    def estimated(self) -> list[bool]: ...
+    @property
+    def touches_per_plane(self) -> list[int]: ...
+    def touches(self) -> Tuple[npt.NDArray[np.int64], FloatArray]:
+        """``(plane index per touch (N,), joint readings (N, n))``."""
+    def points(self) -> Tuple[FloatArray, FloatArray]:
+        """``(joint readings (M, n), measured points (M, 3))``."""
+    def subset(self, touches: Sequence[int], points: Optional[Sequence[int]] = None) -> DataSet:
+        """A data set with only the chosen touches and points (e.g. for hold-out validation)."""
+    def copy(self) -> DataSet: ...
+
+# ----------------------------------------------------------------------------------------------
+# Observability and calibration
+# ----------------------------------------------------------------------------------------------
+
+class LostDirection(TypedDict):
+    parameter: str
+    """The unknown held fixed."""
+    kind: Literal["redundant", "gauge", "unobservable"]
+    """``redundant``: no tool motion (harmless); ``gauge``: a choice of frame;
+    ``unobservable``: a tool motion these measurements cannot see (calibration incomplete)."""
+    description: str
+    """The lost direction in words."""
+    combination: dict[str, float]
+    """The lost direction as ``{unknown: coefficient}`` (SI), largest first."""
+
+class Check(TypedDict):
+    name: str
+    passed: bool
+    message: str
+
+class ResidualStats(TypedDict):
+    name: str
+    """Plane name, or ``"points"``."""
+    count: int
+    rms: float
+    """Root mean square (m); for points, of the error norms."""
+    max: float
+    """Largest absolute value (m)."""
+
+class Outlier(TypedDict):
+    touch: int
+    residual: float
+    weight: float
+    dropped: bool
+
+class ObservabilityReport:
+    """What a data set can identify: SVD of the column-scaled identification Jacobian, the
+    identifiable set, the lost directions in words, the paper's conditions, indices O1–O5."""
+
+    @property
+    def scaling(self) -> Literal["si", "unit"]: ...
+    @property
+    def columns(self) -> list[str]:
+        """Unknowns: free parameters, then ``<plane>.tilt_u/.tilt_v/.d`` of estimated planes."""
+    @property
+    def rows(self) -> int: ...
+    @property
+    def singular_values(self) -> FloatArray:
+        """Singular values of the scaled Jacobian, non-increasing."""
+    @property
+    def rank_tolerance(self) -> float: ...
+    @property
+    def rank(self) -> int: ...
+    @property
+    def condition_number(self) -> float:
+        """σ₁/σ_min of the identifiable unknowns."""
+    @property
+    def condition_number_all(self) -> float:
+        """σ₁/σ_L of all unknowns (inf when rank-deficient)."""
+    @property
+    def identifiable(self) -> list[str]: ...
+    @property
+    def identifiable_indices(self) -> list[int]: ...
+    @property
+    def lost(self) -> list[LostDirection]: ...
+    @property
+    def checks(self) -> list[Check]: ...
+    @property
+    def indices(self) -> dict[str, float]:
+        """``{"o1", …, "o5"}`` of the identifiable set."""
+    @property
+    def full_rank(self) -> bool: ...
+    @property
+    def has_unobservable(self) -> bool: ...
+    def summary(self) -> str:
+        """A few lines for people (also ``str(report)``)."""
+    def to_json(self) -> str:
+        """The report as JSON (non-finite numbers become null)."""
+
+def observe(
+    model: Model,
+    data: DataSet,
+    scaling: Literal["si", "unit"] = "si",
+    rank_tolerance: float = 1e-8,
+    prefer: Optional[Sequence[str]] = None,
+) -> ObservabilityReport:
+    """Observability of the model's free parameters (and the estimated planes) from ``data``,
+    at the model's current values. ``scaling="si"`` keeps columns in m/rad (the paper's
+    condition numbers), ``"unit"`` scales them to unit norm. ``prefer`` lists unknowns to keep
+    first when choosing the identifiable set."""
+
+class Calibration:
+    """The result of :func:`calibrate`. Only ``termination == "converged"``
+    (``is_calibration``) is a calibration to use."""
+
+    @property
+    def termination(self) -> Literal["converged", "iteration_cap", "rank_deficient", "diverged"]: ...
+    @property
+    def reason(self) -> Optional[str]:
+        """Why it ended, in words (None for the iteration cap)."""
+    @property
+    def is_calibration(self) -> bool: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def cost_history(self) -> FloatArray:
+        """Cost ½Σwr² after each accepted step of the last LM run."""
+    @property
+    def model(self) -> Model:
+        """The calibrated model (a new copy at each access)."""
+    @property
+    def values(self) -> dict[str, float]:
+        """All parameter values after the fit, by name (SI)."""
+    @property
+    def planes(self) -> list[Plane]:
+        """Planes after the fit (known ones unchanged)."""
+    @property
+    def plane_names(self) -> list[str]: ...
+    @property
+    def estimated(self) -> list[str]:
+        """Unknowns that were estimated."""
+    @property
+    def fixed(self) -> dict[str, str]:
+        """Unknowns held fixed, with the reason."""
+    @property
+    def observability(self) -> ObservabilityReport:
+        """The analysis (at the start) that chose the estimated set."""
+    @property
+    def residuals_before(self) -> list[ResidualStats]: ...
+    @property
+    def residuals_after(self) -> list[ResidualStats]: ...
+    @property
+    def sigma(self) -> Optional[float]:
+        """Estimated measurement noise σ̂ (m); None without residual degrees of freedom."""
+    @property
+    def covariance(self) -> Optional[FloatArray]:
+        """σ̂²(JᵀJ)⁻¹ of the estimated unknowns, ``(k, k)`` in :attr:`covariance_names` order."""
+    @property
+    def covariance_names(self) -> list[str]: ...
+    @property
+    def std_dev(self) -> dict[str, float]: ...
+    @property
+    def correlated(self) -> list[Tuple[str, str, float]]:
+        """Pairs with |correlation| ≥ 0.9, strongest first."""
+    @property
+    def outliers(self) -> list[Outlier]: ...
+    def predicted_point_covariance(self, q: ArrayLike) -> FloatArray:
+        """Predicted covariance of the tool point from the parameter covariance:
+        ``(3, 3)`` or ``(N, 3, 3)``. NumericalError without uncertainty."""
+    def to_json(self) -> str:
+        """The calibration as JSON (without the model; non-finite numbers become null)."""
+
+def calibrate(
+    model: Model,
+    data: DataSet,
+    loss: Literal["squared", "huber", "cauchy"] = "squared",
+    k: Optional[float] = None,
+    drop_beyond: Optional[float] = None,
+    *,
+    outlier_threshold: float = 3.0,
+    scaling: Literal["si", "unit"] = "si",
+    rank_tolerance: float = 1e-8,
+    prefer: Optional[Sequence[str]] = None,
+    max_iterations: Optional[int] = None,
+    cost_tolerance: Optional[float] = None,
+    step_tolerance: Optional[float] = None,
+    gradient_tolerance: Optional[float] = None,
+    max_length_change: Optional[float] = None,
+    max_angle_change: Optional[float] = None,
+) -> Calibration:
+    """Levenberg–Marquardt identification of the model's free parameters (and the estimated
+    planes) from ``data``, starting at the model's values.
+
+    The observability analysis at the start fixes what the data cannot identify; a lost
+    direction that moves the tool makes the result ``rank_deficient``. Robust losses run IRLS
+    with tuning constant ``k`` (defaults: Huber 1.345, Cauchy 2.385); ``drop_beyond`` (robust
+    losses only) drops touches whose standardized residual exceeds it and refits. LM settings
+    default to planecal-core's (100 iterations, tolerances 1e-14/1e-12/1e-12, run-away limits
+    0.25 m / 0.7 rad).
+    """
+
+# ----------------------------------------------------------------------------------------------
+# Simulation
+# ----------------------------------------------------------------------------------------------
+
+def perturb(model: Model, length: float, angle: float, *, seed: int = 0, params: Optional[Patterns] = None) -> Model:
+    """A copy of ``model`` with the chosen parameters (default: the free ones) moved by
+    uniform draws within ±``length`` (m) or ±``angle`` (rad) by kind: an "actual" robot."""
+
+def place_touches(
+    actual: Model,
+    plane: Plane,
+    n: int,
+    *,
+    patch: Optional[Tuple[float, float]] = None,
+    max_tilt: Optional[float] = None,
+    roughness: Optional[float] = None,
+    constrain_axis: bool = True,
+    attempts_per_touch: Optional[int] = None,
+    seed: int = 0,
+) -> Tuple[FloatArray, FloatArray]:
+    """Places ``n`` touches of ``actual`` on ``plane`` by IK: ``(joints (n, n_joints), points (n, 3))``.
+
+    Points are drawn on a ``patch`` (m, default 0.8 × 1.0) centred on the foot of the first joint
+    axis, the tool axis tilted up to ``max_tilt`` (rad, default 30°) from the normal (arms with
+    5+ joints, when ``constrain_axis``), the plane rough by ±``roughness`` (m, default 10 µm).
+    DataError when the arm cannot reach enough of the patch. Deterministic for ``seed``.
+    """
+
+class Cell(TypedDict):
+    setup: str
+    noise: str
+    touches: int
+    runs: int
+    calibrated: int
+    rank_deficient: int
+    diverged: int
+    mean_error: float
+    max_error: float
+    rejected_mean_error: float
+    uncalibrated_mean: float
+    rank: int
+    unknowns: int
+    condition_number: float
+
+class Run(TypedDict):
+    setup: str
+    noise: str
+    repetition: int
+    touches: int
+    status: str
+    mean_error: float
+    max_error: float
+    uncalibrated_mean: float
+    rank: int
+    unknowns: int
+    condition_number: float
+
+class StudyReport(TypedDict):
+    scenario: str
+    repetitions: int
+    seed: int
+    table: list[Cell]
+    """Set-up × noise at the full touch count."""
+    figure: list[Cell]
+    """Figure set-up × touch count × noise."""
+    runs: list[Run]
+    paper: Optional[dict[str, Any]]
+    """The paper's values from the scenario (table4_mm, diverges, noise_mm, condition_number)."""
+
+def run_study(
+    name: str = "paper",
+    seeds: Optional[int] = None,
+    *,
+    seed: Optional[int] = None,
+    progress: Optional[Callable[[int, int], Any]] = None,
+) -> StudyReport:
+    """Runs a built-in study (``"paper"``) in parallel. ``seeds`` overrides the repetitions per
+    set-up (the CLI's ``--seeds``), ``seed`` the base RNG seed. ``progress(done, total)`` is
+    called after each repetition (from worker threads; an exception it raises is re-raised at
+    the end). Errors are in m; NaN where a cell has no calibrated run."""
+
+def run_scenario(
+    path: PathLike,
+    seeds: Optional[int] = None,
+    *,
+    seed: Optional[int] = None,
+    progress: Optional[Callable[[int, int], Any]] = None,
+) -> StudyReport:
+    """Runs a scenario file (TOML, same format as the built-in ``PAPER_STUDY``)."""
