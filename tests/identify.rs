@@ -19,7 +19,7 @@ use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, No
 use rand::seq::index::sample;
 
 const DEG: f64 = PI / 180.0;
-const SEED: u64 = 7;
+const SEED: u64 = 1999;
 
 /// The study's calibration planes (paper-notes §2).
 fn setup_planes(setup: &str) -> Vec<Plane> {

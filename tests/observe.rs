@@ -19,7 +19,7 @@ use planecal_core::Error;
 use rand::Rng;
 
 const DEG: f64 = PI / 180.0;
-const SEED: u64 = 7;
+const SEED: u64 = 1999;
 
 // ----------------------------------------------------------------------------------------------
 // Helpers

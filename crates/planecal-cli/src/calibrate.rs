@@ -59,6 +59,14 @@ pub struct CalibrateCmd {
     /// Drop touches whose standardized residual exceeds this (robust losses only), then refit.
     #[arg(long, value_name = "K", help_heading = "Fit")]
     pub drop_beyond: Option<f64>,
+    /// A fit that moves a length further than this from its start has run away, in mm
+    /// (default 250).
+    #[arg(long, value_name = "MM", help_heading = "Fit")]
+    pub max_length_change: Option<f64>,
+    /// A fit that moves an angle further than this from its start has run away, in deg
+    /// (default 0.7 rad ≈ 40.1).
+    #[arg(long, value_name = "DEG", help_heading = "Fit")]
+    pub max_angle_change: Option<f64>,
     /// Levenberg–Marquardt iteration cap.
     #[arg(long, default_value_t = 100, help_heading = "Fit")]
     pub max_iterations: usize,
@@ -75,6 +83,12 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let loaded = a.data.load(&model)?;
     let mut options = FitOptions { observe: a.analysis.options(), ..FitOptions::default() };
     options.lm.max_iterations = a.max_iterations;
+    if let Some(v) = a.max_length_change {
+        options.lm.max_length_change = v * 1e-3;
+    }
+    if let Some(v) = a.max_angle_change {
+        options.lm.max_angle_change = v.to_radians();
+    }
     options.loss = match a.loss {
         LossArg::Squared => Loss::Squared,
         LossArg::Huber => Loss::Huber { k: 1.345 },

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 use planecal_core::io::{load_data, load_model_file, load_urdf, LoadedData};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions};
-use planecal_core::{KinematicModel, Result};
+use planecal_core::{KinematicModel, ParamKind, Result};
 
 /// A built-in model.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -14,6 +14,7 @@ pub enum Builtin {
     /// The PUMA 560 of the reference study (its 24 study parameters free).
     Puma560,
     /// A 3-DOF SCARA (RRP), joint offsets free.
+    #[value(name = "scara_rrp", alias = "scara-rrp")]
     ScaraRrp,
 }
 
@@ -40,6 +41,11 @@ pub struct ModelArgs {
     /// Measured point in the tip link / last frame, `x,y,z` in metres (sets tool.x, tool.y, tool.z).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_vec3, allow_hyphen_values = true, help_heading = "Model")]
     pub tool_point: Option<[f64; 3]>,
+    /// Set a parameter before anything else, `NAME=VALUE` with an optional unit suffix
+    /// (`mm`, `m`, `deg`, `rad`; none = SI), e.g. `--set base.yaw=90deg` (repeatable). Use it to
+    /// give the fit a starting point, e.g. the base pose in the planes' frame.
+    #[arg(long = "set", value_name = "NAME=VALUE", value_parser = parse_assignment, allow_hyphen_values = true, help_heading = "Model")]
+    pub set: Vec<(String, f64, Option<ParamKind>)>,
     /// Free exactly the parameters matching PATTERN (`*` wildcards, repeatable), e.g.
     /// `--free 'base.*' --free '*.offset'`. Default: the model's own free set.
     #[arg(long, value_name = "PATTERN", help_heading = "Model")]
@@ -80,6 +86,17 @@ impl ModelArgs {
             for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(t) {
                 model.set_value(name, v)?;
             }
+        }
+        for (name, v, unit_kind) in &self.set {
+            let i = model.param_index(name)?;
+            let kind = model.parameters()[i].kind;
+            if unit_kind.is_some_and(|k| k != kind) {
+                return Err(planecal_core::Error::Data(format!(
+                    "--set {name}: `{name}` is {}, the value's unit is not",
+                    if kind == ParamKind::Length { "a length (mm or m)" } else { "an angle (deg or rad)" }
+                )));
+            }
+            model.set_value(name, *v)?;
         }
         if !self.free.is_empty() {
             let pats: Vec<&str> = self.free.iter().map(String::as_str).collect();
@@ -133,4 +150,26 @@ pub fn parse_vec3(s: &str) -> std::result::Result<[f64; 3], String> {
         *o = v;
     }
     Ok(out)
+}
+
+/// `NAME=VALUE[unit]` → name, SI value, kind implied by the unit (if any).
+pub fn parse_assignment(s: &str) -> std::result::Result<(String, f64, Option<ParamKind>), String> {
+    let (name, v) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, got `{s}`"))?;
+    let v = v.trim();
+    let (num, factor, kind) = if let Some(x) = v.strip_suffix("mm") {
+        (x, 1e-3, Some(ParamKind::Length))
+    } else if let Some(x) = v.strip_suffix("deg") {
+        (x, std::f64::consts::PI / 180.0, Some(ParamKind::Angle))
+    } else if let Some(x) = v.strip_suffix("rad") {
+        (x, 1.0, Some(ParamKind::Angle))
+    } else if let Some(x) = v.strip_suffix('m') {
+        (x, 1.0, Some(ParamKind::Length))
+    } else {
+        (v, 1.0, None)
+    };
+    let x: f64 = num.trim().parse().map_err(|_| format!("`{v}` is not a number with an optional unit (mm, m, deg, rad)"))?;
+    if !x.is_finite() {
+        return Err(format!("`{v}` is not finite"));
+    }
+    Ok((name.trim().to_string(), x * factor, kind))
 }

@@ -46,25 +46,41 @@ impl Pose {
         self.rotation * p + self.translation
     }
 
-    /// Right-multiplies by one elementary motion of size `v` about/along `axis`.
+    /// The world direction of a local axis.
     #[inline(always)]
-    fn apply(&mut self, rotation: bool, axis: Axis, v: f64) {
-        if !rotation {
-            self.translation += self.rotation * axis.vector() * v;
+    fn world_axis(&self, axis: Axis) -> Vector3<f64> {
+        match axis {
+            Axis::X => self.rotation.column(0).into_owned(),
+            Axis::Y => self.rotation.column(1).into_owned(),
+            Axis::Z => self.rotation.column(2).into_owned(),
+            Axis::Unit(u) => self.rotation * u,
+        }
+    }
+
+    /// Right-multiplies by a translation of `v` along the local `axis`.
+    #[inline(always)]
+    fn translate(&mut self, axis: Axis, v: f64) {
+        self.translation += self.world_axis(axis) * v;
+    }
+
+    /// Right-multiplies by a rotation about the local `axis` with sine `s` and cosine `c`.
+    #[inline(always)]
+    fn rotate(&mut self, axis: Axis, s: f64, c: f64) {
+        if s == 0.0 && c == 1.0 {
             return;
         }
-        let (s, c) = v.sin_cos();
         let r = &mut self.rotation;
         let (i, j) = match axis {
             Axis::X => (1, 2),
             Axis::Y => (2, 0),
             Axis::Z => (0, 1),
             Axis::Unit(u) => {
-                *r *= nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(u), v).into_inner();
+                // Rodrigues: c·I + s·[u]× + (1 − c)·u·uᵀ.
+                *r *= Matrix3::identity() * c + u.cross_matrix() * s + u * u.transpose() * (1.0 - c);
                 return;
             }
         };
-        // R · R_k(v): columns i, j rotate in their plane; the axis column is unchanged.
+        // R · R_k: columns i, j rotate in their plane; the axis column is unchanged.
         let ci = r.column(i).into_owned();
         let cj = r.column(j).into_owned();
         r.set_column(i, &(ci * c + cj * s));
@@ -77,13 +93,26 @@ impl Pose {
 pub struct Scratch {
     axes: Vec<Vector3<f64>>,
     origins: Vec<Vector3<f64>>,
+    /// Sine and cosine of every constant rotation, for the parameter values in `trig_of`:
+    /// they change once per fit iteration, not per touch.
+    trig: Vec<(f64, f64)>,
+    trig_of: Vec<f64>,
 }
 
 impl Scratch {
     /// Buffers sized for `model`.
     pub fn new(model: &KinematicModel) -> Self {
         let n = model.n_params();
-        Scratch { axes: vec![Vector3::zeros(); n], origins: vec![Vector3::zeros(); n] }
+        Scratch { axes: vec![Vector3::zeros(); n], origins: vec![Vector3::zeros(); n], trig: vec![(0.0, 1.0); n], trig_of: vec![f64::NAN; n] }
+    }
+
+    /// Brings the cached sines and cosines up to date with `values`.
+    fn refresh(&mut self, values: &[f64]) {
+        if self.trig_of.as_slice() != values {
+            self.trig.iter_mut().zip(values).for_each(|(t, v)| *t = v.sin_cos());
+            self.trig_of.clear();
+            self.trig_of.extend_from_slice(values);
+        }
     }
 }
 
@@ -91,7 +120,7 @@ impl KinematicModel {
     /// Walks the chain with parameter values `values` and joints `q`; `visit(k, &pose)` sees
     /// the pose before motion `k`. Returns the tool pose. Inputs are assumed checked.
     #[inline(always)]
-    fn walk(&self, values: &[f64], q: &[f64], mut visit: impl FnMut(usize, &Pose)) -> Pose {
+    fn walk(&self, values: &[f64], q: &[f64], trig: Option<&[(f64, f64)]>, mut visit: impl FnMut(usize, &Pose)) -> Pose {
         let mut pose = Pose::identity();
         for (k, (m, &v)) in self.motions.iter().zip(values).enumerate() {
             visit(k, &pose);
@@ -100,7 +129,15 @@ impl KinematicModel {
                 Some(j) => v + q[j],
                 None => v,
             };
-            pose.apply(rotation, axis, v);
+            if !rotation {
+                pose.translate(axis, v);
+            } else {
+                let (s, c) = match (joint, trig) {
+                    (None, Some(t)) => t[k],
+                    _ => v.sin_cos(),
+                };
+                pose.rotate(axis, s, c);
+            }
         }
         pose
     }
@@ -108,7 +145,7 @@ impl KinematicModel {
     /// Tool pose at joints `q` with the model's own parameter values.
     pub fn tool_pose(&self, q: &[f64]) -> Result<Pose> {
         self.check_joints(0, q)?;
-        Ok(self.walk(&self.values(), q, |_, _| {}))
+        Ok(self.walk(&self.values(), q, None, |_, _| {}))
     }
 
     /// Tool point (origin of the tool frame) at joints `q`.
@@ -121,7 +158,7 @@ impl KinematicModel {
         let n = self.n_joints().max(1);
         self.check_batch(joints)?;
         let values = self.values();
-        Ok(joints.par_chunks(n).with_min_len(1024).map(|q| self.walk(&values, q, |_, _| {})).collect())
+        Ok(joints.par_chunks(n).with_min_len(1024).map(|q| self.walk(&values, q, None, |_, _| {})).collect())
     }
 
     /// Tool points of a batch of joint vectors stored row-major (`N × n_joints`), in parallel.
@@ -150,10 +187,11 @@ impl KinematicModel {
         if scratch.axes.len() < self.n_params() {
             *scratch = Scratch::new(self);
         }
-        let (axes, origins) = (&mut scratch.axes, &mut scratch.origins);
+        scratch.refresh(values);
+        let Scratch { axes, origins, trig, .. } = scratch;
         let tip = self
-            .walk(values, q, |k, pose| {
-                axes[k] = pose.rotation * self.motions[k].axis.vector();
+            .walk(values, q, Some(trig), |k, pose| {
+                axes[k] = pose.world_axis(self.motions[k].axis);
                 origins[k] = pose.translation;
             })
             .translation;
@@ -185,9 +223,9 @@ impl KinematicModel {
     pub(crate) fn joint_jacobian_with(&self, values: &[f64], q: &[f64]) -> (Pose, nalgebra::DMatrix<f64>) {
         let mut jac = nalgebra::DMatrix::zeros(6, self.n_joints());
         let mut at: Vec<(usize, bool, Vector3<f64>, Vector3<f64>)> = Vec::with_capacity(self.n_joints());
-        let pose = self.walk(values, q, |k, pose| {
+        let pose = self.walk(values, q, None, |k, pose| {
             if let Some(j) = self.motions[k].joint {
-                at.push((j, self.motions[k].rotation, pose.rotation * self.motions[k].axis.vector(), pose.translation));
+                at.push((j, self.motions[k].rotation, pose.world_axis(self.motions[k].axis), pose.translation));
             }
         });
         for (j, rotation, w, o) in at {
@@ -206,9 +244,9 @@ impl KinematicModel {
     pub fn joint_axes(&self, q: &[f64]) -> Result<Vec<(Vector3<f64>, Vector3<f64>)>> {
         self.check_joints(0, q)?;
         let mut out = Vec::with_capacity(self.n_joints());
-        self.walk(&self.values(), q, |k, pose| {
+        self.walk(&self.values(), q, None, |k, pose| {
             if self.motions[k].joint.is_some() {
-                out.push((pose.rotation * self.motions[k].axis.vector(), pose.translation));
+                out.push((pose.world_axis(self.motions[k].axis), pose.translation));
             }
         });
         Ok(out)
@@ -216,6 +254,6 @@ impl KinematicModel {
 
     /// Tool pose with explicit parameter values, unchecked (internal hot paths).
     pub(crate) fn tool_pose_with(&self, values: &[f64], q: &[f64]) -> Pose {
-        self.walk(values, q, |_, _| {})
+        self.walk(values, q, None, |_, _| {})
     }
 }

@@ -124,10 +124,22 @@ impl PyPlane {
         format!("Plane(normal=[{:.6}, {:.6}, {:.6}], offset={:.6})", n.x, n.y, n.z, self.inner.offset())
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Vec<f64>, f64))> {
+    /// Rebuilds a plane bit for bit (pickling): unit normal and offset, not renormalised.
+    #[staticmethod]
+    fn _from_parts(normal: [f64; 3], offset: f64) -> PyResult<Self> {
+        let norm = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+        if !(offset.is_finite() && (norm - 1.0).abs() < 1e-12) {
+            return Err(data_err("_from_parts needs a unit normal and a finite offset"));
+        }
+        let value = serde_json::json!({ "normal": normal, "offset": offset });
+        let inner: Plane = serde_json::from_value(value).map_err(|e| data_err(e.to_string()))?;
+        Ok(PyPlane { inner })
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ([f64; 3], f64))> {
         let p = slf.borrow().inner;
         let n = p.normal();
-        Ok((slf.get_type().into_any(), (vec![n.x, n.y, n.z], p.offset())))
+        Ok((slf.get_type().getattr("_from_parts")?, ([n.x, n.y, n.z], p.offset())))
     }
 }
 

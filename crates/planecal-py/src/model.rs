@@ -16,8 +16,8 @@ use crate::arrays::{arr, out, row_major, rows, shape_str, vec3, vector};
 use crate::errors::{data_err, guard, run_core, ModelError, OrPy};
 
 /// A serial-arm kinematic model: base frame, links, tool frame, and named parameters.
-#[pyclass(module = "planecal", name = "Model", eq)]
-#[derive(Clone, PartialEq)]
+#[pyclass(module = "planecal", name = "Model")]
+#[derive(Clone)]
 pub struct PyModel {
     pub(crate) inner: KinematicModel,
 }
@@ -614,6 +614,15 @@ impl PyModel {
         let text = slf.borrow().to_json()?;
         let ctor = slf.get_type().getattr("from_json")?;
         Ok((ctor, PyTuple::new(slf.py(), [text])?))
+    }
+
+    /// Equal when both write the same model file: same structure, current values and free
+    /// flags (the nominal values a model was built with do not count).
+    fn __eq__(&self, other: PyRef<'_, Self>) -> bool {
+        match (io::model_to_json_string(&self.inner), io::model_to_json_string(&other.inner)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => self.inner == other.inner,
+        }
     }
 
     fn __repr__(&self) -> String {

@@ -27,7 +27,15 @@ def test_paper_study_with_one_seed():
     assert r["paper"]["table4_mm"]["I"] > 0
     # Deterministic for a seed.
     again = pc.run_study("paper", seeds=1)
-    assert again["table"] == r["table"] or any(math.isnan(c["mean_error"]) for c in r["table"])
+    assert same(again["table"], r["table"]) and same(again["runs"], r["runs"])
+
+
+def same(a, b):
+    """Lists of dicts equal, NaN equal to NaN."""
+    def eq(x, y):
+        return x == y or (isinstance(x, float) and isinstance(y, float) and math.isnan(x) and math.isnan(y))
+
+    return len(a) == len(b) and all(d.keys() == e.keys() and all(eq(d[k], e[k]) for k in d) for d, e in zip(a, b))
 
 
 def test_seed_override_changes_the_draws():

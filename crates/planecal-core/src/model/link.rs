@@ -81,17 +81,6 @@ pub(crate) enum Axis {
     Unit(Vector3<f64>),
 }
 
-impl Axis {
-    pub(crate) fn vector(self) -> Vector3<f64> {
-        match self {
-            Axis::X => Vector3::x(),
-            Axis::Y => Vector3::y(),
-            Axis::Z => Vector3::z(),
-            Axis::Unit(v) => v,
-        }
-    }
-}
-
 /// One elementary motion: rotation about or translation along `axis` by `value(param) + q(joint)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Elementary {
