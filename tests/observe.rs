@@ -237,8 +237,11 @@ fn puma_one_plane_is_rank_deficient_and_names_the_lost_motions() {
     let report = report_of(nominal, &data);
     assert_eq!(report.columns.len(), 24);
     assert!(report.rank < 23, "{}", report.summary());
-    assert_eq!(report.identifiable.len(), report.rank);
-    assert_eq!(report.lost.len(), 24 - report.rank);
+    // Plane I passes through the origin of the reference frame, so scaling the robot about the
+    // origin keeps every touch on it: that loss is found on top of the rank deficiency.
+    assert_eq!(report.identifiable.len(), report.rank - 1, "{}", report.summary());
+    assert_eq!(report.lost.len(), 24 - report.identifiable.len());
+    assert!(report.lost.iter().any(|l| l.description.starts_with("uniform scale about (0.0, 0.0, 0.0) mm")), "{}", report.summary());
     assert!(report.has_unobservable(), "{}", report.summary());
     // Plane I is z = 0: a turn about the vertical joint-1 axis and a horizontal shift of the arm
     // (link0.a moves it along y) are invisible to its normal.
@@ -693,4 +696,37 @@ fn preferred_unknowns_are_kept_first() {
     let layout = Layout::new(data, nominal.free_indices());
     let problem = Problem::new(nominal, data, &layout).unwrap();
     assert!(matches!(analyze(&problem, &Estimate::initial(nominal, data), &bad), Err(Error::UnknownParameter(_))));
+}
+
+/// With real (perturbed, noisy) data the scale direction is no longer an exact null vector —
+/// its image is the residual itself — yet it must still be reported lost, and `calibrate` must
+/// not call the result a calibration; a fourth plane with no common point fixes it.
+#[test]
+fn complete_base_scale_is_found_on_noisy_data_from_a_perturbed_robot() {
+    use planecal_core::identify::{calibrate, FitOptions, Termination};
+    use planecal_core::simulate::{perturb, JointNoise, NoiseShape};
+    let (nominal, _) = puma_setup_i();
+    let model = complete_base(nominal);
+    let mut rng = stream_rng(77, &[]);
+    let actual = perturb(nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng).unwrap();
+    let mut planes = setup_planes("I");
+    planes.push(fourth_plane());
+    let joints = place(&actual, &planes, 30, &Sampling::default(), 78);
+    let noise = JointNoise { shape: NoiseShape::UniformStd, intensity: 50e-6 };
+    let noisy: Vec<Vec<Vec<f64>>> = joints.iter().map(|p| p.iter().map(|q| noise.apply(q, &mut rng)).collect()).collect();
+
+    let three = dataset(6, &planes[..3], &[false; 3], &noisy[..3]);
+    let report = report_of(&model, &three);
+    let scale: Vec<&LostDirection> = report.lost.iter().filter(|l| l.description.starts_with("uniform scale")).collect();
+    assert_eq!(scale.len(), 1, "{}", report.summary());
+    assert_eq!(scale[0].kind, LossKind::Unobservable);
+    assert!(scale[0].description.contains("the point where the planes meet"), "{}", scale[0].description);
+    let cal = calibrate(&model, &three, &FitOptions::default()).unwrap();
+    assert!(matches!(cal.termination, Termination::RankDeficient(_)), "{:?}", cal.termination);
+
+    let four = dataset(6, &planes, &[false; 4], &noisy);
+    let report = report_of(&model, &four);
+    assert!(!report.lost.iter().any(|l| l.description.contains("scale")), "{}", report.summary());
+    let cal = calibrate(&model, &four, &FitOptions::default()).unwrap();
+    assert!(cal.is_calibration(), "{:?}", cal.termination);
 }

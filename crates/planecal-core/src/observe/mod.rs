@@ -4,6 +4,7 @@
 mod checks;
 mod explain;
 mod indices;
+mod scale;
 
 pub use checks::{planes_meeting_point, Check, NORMALS_TOLERANCE};
 pub use explain::{LossKind, LostDirection};
@@ -197,6 +198,48 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
     chosen
 }
 
+/// The scale direction when the SVD cannot see it: its image `J·δ` equals the residual vector,
+/// so away from an exact fit it looks identifiable although its only signal is the misfit itself.
+/// Holds one length of the identifiable set fixed (the last chosen link length) and says why.
+fn hidden_scale(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    jac: MatRef<'_, f64>,
+    resid: &[f64],
+    identifiable: &mut Vec<usize>,
+    columns: &[String],
+    kinds: &[crate::measure::ColumnKind],
+) -> Option<LostDirection> {
+    let (delta, centre) = scale::scale_direction(problem, est)?;
+    let image: Vec<f64> = (0..jac.nrows()).map(|i| (0..jac.ncols()).map(|j| jac[(i, j)] * delta[j]).sum()).collect();
+    let norm = image.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let misfit = image.iter().zip(resid).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    // An exact fit (image ≈ 0) leaves the scale to the rank test, which then sees it.
+    if !(norm > 1e-12 && misfit <= 1e-6 * norm) {
+        return None;
+    }
+    let pos = identifiable
+        .iter()
+        .rposition(|&c| kinds[c] == crate::measure::ColumnKind::Length && delta[c] != 0.0 && !columns[c].starts_with("base."))?;
+    let held = identifiable.remove(pos);
+    let mut combination: Vec<(String, f64)> = (0..columns.len()).filter(|&c| delta[c] != 0.0).map(|c| (columns[c].clone(), delta[c])).collect();
+    combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
+    let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
+    Some(LostDirection {
+        parameter: columns[held].clone(),
+        kind: LossKind::Unobservable,
+        description: format!(
+            "uniform scale about ({:.1}, {:.1}, {:.1}) mm{}: every touch stays on its plane, so the touches cannot fix the robot's size; add a plane with no common point or hold a known length (here {} is held)",
+            centre.x * 1e3,
+            centre.y * 1e3,
+            centre.z * 1e3,
+            if on_planes { ", the point where the planes meet" } else { "" },
+            columns[held]
+        ),
+        combination,
+    })
+}
+
 /// Analyses the data set at `est`: singular values, rank, identifiable set, lost directions
 /// in words, the paper's conditions and the indices.
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
@@ -220,7 +263,7 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
             checks: checks::run(problem, est),
         });
     }
-    let (jac, _) = jacobian(problem, est);
+    let (jac, resid) = jacobian(problem, est);
     let scales = column_scales(jac.as_ref(), options.scaling);
     let scaled = Mat::from_fn(jac.nrows(), jac.ncols(), |i, j| jac[(i, j)] * scales[j]);
     let r = linalg::r_factor(scaled.as_ref());
@@ -235,7 +278,12 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
             None => return Err(Error::UnknownParameter(name.clone())),
         }
     }
-    let identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
+    let mut identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
+    let kinds = problem.layout.column_kinds(problem.model);
+    let mut lost = explain::lost_directions(problem, est, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
+    if let Some(l) = hidden_scale(problem, est, jac.as_ref(), &resid, &mut identifiable, &columns, &kinds) {
+        lost.push(l);
+    }
     let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
     let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values_vectors(sub.as_ref())?.0 };
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
@@ -244,8 +292,6 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
     };
     let smin = sv.last().copied().unwrap_or(0.0);
     let condition_number_all = if rank == sv.len() && smin > 0.0 { s1 / smin } else { f64::INFINITY };
-    let kinds = problem.layout.column_kinds(problem.model);
-    let lost = explain::lost_directions(problem, est, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
     Ok(ObservabilityReport {
         scaling: options.scaling,
         columns,
