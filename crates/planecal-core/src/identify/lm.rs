@@ -5,11 +5,9 @@
 //! `D` holds running maxima of the column norms (Moré's scaling), so the damping is unit-free.
 //! Damping follows Nielsen's gain-ratio rule.
 
-use faer::Mat;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::linalg;
 use crate::measure::{ColumnKind, Estimate, Problem};
 
 /// Stopping rules. All tolerances are relative.
@@ -69,8 +67,6 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
     let (m, n_all, k) = (problem.n_rows(), problem.n_cols(), active.len());
     let kinds = problem.layout.column_kinds(problem.model);
     let names = problem.layout.column_names(problem.model, problem.data);
-    let mut rows = vec![0.0; m * n_all];
-    let mut r = vec![0.0; m];
     let mut est = start.clone();
     let mut dscale = vec![0.0f64; k];
     let mut lambda: f64 = 1e-6;
@@ -82,8 +78,8 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
     let mut moved = vec![0.0f64; k];
     let mut iterations = 0;
     loop {
-        problem.linearize(&est, &mut r, &mut rows);
-        let cost = cost_of(&r);
+        let reduced = problem.reduce(&est, active, None, sqrt_w);
+        let cost = reduced.cost;
         if !cost.is_finite() {
             return LmRun { estimate: est, stop: Stop::Diverged("the residuals became non-finite".into()), iterations, cost_history: history };
         }
@@ -95,14 +91,8 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             return LmRun { estimate: est, stop: Stop::IterationCap, iterations, cost_history: history };
         }
         iterations += 1;
-        // [J_active | r], weighted.
-        let aug = Mat::from_fn(m, k + 1, |i, j| {
-            let w = sqrt_w.map_or(1.0, |w| w[i]);
-            w * if j < k { rows[i * n_all + active[j]] } else { r[i] }
-        });
-        let rf = linalg::r_factor(aug.as_ref());
-        let rmat = DMatrix::from_fn(k, k, |i, j| rf[(i, j)]);
-        let qtr = DVector::from_fn(k, |i, _| rf[(i, k)]);
+        // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
+        let (rmat, qtr) = (reduced.r, reduced.qtr);
         for j in 0..k {
             let norm = rmat.column(j).norm();
             dscale[j] = dscale[j].max(norm).max(1e-300);

@@ -7,7 +7,7 @@ mod lm;
 pub use lm::{LmOptions, Stop};
 pub use loss::{robust_scale, Loss};
 
-use nalgebra::{DMatrix, Matrix3};
+use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -289,13 +289,9 @@ fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: 
     if k == 0 || m <= k {
         return None;
     }
-    let (jac, r) = observe::jacobian(problem, est);
-    let w = |i: usize| sqrt_w.map_or(1.0, |w| w[i]);
-    let ja = faer::Mat::from_fn(m, k, |i, j| w(i) * jac[(i, active[j])]);
-    let rf = crate::linalg::r_factor(ja.as_ref());
-    let rmat = DMatrix::from_fn(k, k, |i, j| rf[(i, j)]);
-    let rinv = rmat.try_inverse()?;
-    let ssr: f64 = r.iter().enumerate().map(|(i, x)| (w(i) * x).powi(2)).sum();
+    let reduced = problem.reduce(est, active, None, sqrt_w);
+    let rinv = reduced.r.try_inverse()?;
+    let ssr = 2.0 * reduced.cost;
     let sigma2 = ssr / (m - k) as f64;
     let cov = &rinv * rinv.transpose() * sigma2;
     let std_dev: Vec<f64> = (0..k).map(|i| cov[(i, i)].sqrt()).collect();

@@ -6,4 +6,4 @@ mod problem;
 
 pub use dataset::{DataSet, PlaneEntry};
 pub use plane::Plane;
-pub use problem::{ColumnKind, Estimate, Layout, Problem};
+pub use problem::{ColumnKind, Estimate, Layout, Problem, Reduced};

@@ -121,6 +121,21 @@ impl Estimate {
 
 /// Touches per parallel work item: small problems stay on one thread.
 const PAR_CHUNK: usize = 2048;
+/// Observations per block of the streamed reduction.
+const REDUCE_BLOCK: usize = 512;
+/// Blocks per independently reduced group (the unit of parallel work).
+const REDUCE_GROUP: usize = 32;
+
+/// The reduced least-squares problem: `R` (k × k upper triangular), `Qᵀr` and the cost ½‖W r‖².
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reduced {
+    /// Triangular factor of the weighted, scaled active Jacobian.
+    pub r: nalgebra::DMatrix<f64>,
+    /// `Qᵀ·(W r)`, the residual in the factor's basis.
+    pub qtr: nalgebra::DVector<f64>,
+    /// ½ Σ wᵢ rᵢ².
+    pub cost: f64,
+}
 
 /// A calibration problem: model structure, data and the unknowns' layout.
 #[derive(Clone, Copy, Debug)]
@@ -172,51 +187,140 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// Number of observations: touches, then point measurements.
+    fn n_obs(&self) -> usize {
+        self.data.n_touches() + self.data.n_points()
+    }
+
+    /// First residual row of observation `o`.
+    fn row_of(&self, o: usize) -> usize {
+        let nt = self.data.n_touches();
+        if o <= nt { o } else { nt + 3 * (o - nt) }
+    }
+
+    /// Residuals and Jacobian rows (row-major, `n_cols` wide) of observations `obs`, into the
+    /// front of `r` and `jac`, which must hold that many rows.
+    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, ws: &mut (Scratch, Vec<f64>), r: &mut [f64], jac: &mut [f64]) {
+        let (nt, nc) = (self.data.n_touches(), self.n_cols());
+        let (scratch, tip_jac) = ws;
+        let mut row = 0;
+        for o in obs {
+            if o < nt {
+                let (s, q) = self.data.touch(o);
+                let tip = self.model.point_jacobian_into(&est.values, q, scratch, tip_jac);
+                let plane = &est.planes[s];
+                let n = plane.normal();
+                r[row] = plane.signed_distance(&tip);
+                let out = &mut jac[row * nc..(row + 1) * nc];
+                out.fill(0.0);
+                for (c, &p) in self.layout.robot.iter().enumerate() {
+                    let d = &tip_jac[3 * p..3 * p + 3];
+                    out[c] = n.x * d[0] + n.y * d[1] + n.z * d[2];
+                }
+                if let Some(c) = self.layout.plane_columns[s] {
+                    let (u, v) = plane.tangent_basis();
+                    out[c] = u.dot(&tip);
+                    out[c + 1] = v.dot(&tip);
+                    out[c + 2] = 1.0;
+                }
+                row += 1;
+            } else {
+                let (q, target) = self.data.point(o - nt);
+                let tip = self.model.point_jacobian_into(&est.values, q, scratch, tip_jac);
+                r[row..row + 3].copy_from_slice((tip - target).as_slice());
+                let out = &mut jac[row * nc..(row + 3) * nc];
+                out.fill(0.0);
+                for (c, &p) in self.layout.robot.iter().enumerate() {
+                    for a in 0..3 {
+                        out[a * nc + c] = tip_jac[3 * p + a];
+                    }
+                }
+                row += 3;
+            }
+        }
+    }
+
+    fn workspace(&self) -> (Scratch, Vec<f64>) {
+        (Scratch::new(self.model), vec![0.0; 3 * self.model.n_params()])
+    }
+
     /// Residuals into `r` and the identification Jacobian, row-major `n_rows × n_cols`, into `jac`.
     pub fn linearize(&self, est: &Estimate, r: &mut [f64], jac: &mut [f64]) {
-        let (nt, nc) = (self.data.n_touches(), self.n_cols());
+        let nc = self.n_cols();
         debug_assert_eq!(jac.len(), self.n_rows() * nc);
         if nc == 0 {
             return self.residuals(est, r);
         }
-        let (touch_r, point_r) = r.split_at_mut(nt);
-        let (touch_j, point_j) = jac.split_at_mut(nt * nc);
-        let np = self.model.n_params();
-        let init = || (Scratch::new(self.model), vec![0.0; 3 * np]);
-        touch_r.par_chunks_mut(PAR_CHUNK).zip(touch_j.par_chunks_mut(PAR_CHUNK * nc)).enumerate().for_each_init(
-            init,
-            |(scratch, tip_jac), (chunk, (rs, rows))| {
-                for (k, (e, row)) in rs.iter_mut().zip(rows.chunks_exact_mut(nc)).enumerate() {
-                    let (s, q) = self.data.touch(chunk * PAR_CHUNK + k);
-                    let tip = self.model.point_jacobian_into(&est.values, q, scratch, tip_jac);
-                    let plane = &est.planes[s];
-                    let n = plane.normal();
-                    *e = plane.signed_distance(&tip);
-                    row.fill(0.0);
-                    for (c, &p) in self.layout.robot.iter().enumerate() {
-                        let d = &tip_jac[3 * p..3 * p + 3];
-                        row[c] = n.x * d[0] + n.y * d[1] + n.z * d[2];
+        // Split rows at observation boundaries into chunks that threads fill independently.
+        let mut parts = vec![];
+        let (mut r_rest, mut j_rest) = (r, jac);
+        for start in (0..self.n_obs()).step_by(PAR_CHUNK) {
+            let obs = start..(start + PAR_CHUNK).min(self.n_obs());
+            let rows = self.row_of(obs.end) - self.row_of(obs.start);
+            let (rh, rt) = std::mem::take(&mut r_rest).split_at_mut(rows);
+            let (jh, jt) = std::mem::take(&mut j_rest).split_at_mut(rows * nc);
+            (r_rest, j_rest) = (rt, jt);
+            parts.push((obs, rh, jh));
+        }
+        parts.into_par_iter().for_each_init(|| self.workspace(), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
+    }
+
+    /// The triangular factor of the weighted, column-scaled active Jacobian augmented by the
+    /// residual: `[W·J_A·S | W·r] = Q·T`, accumulated over row blocks so that the full Jacobian
+    /// never exists (memory grows with the block, not with the touches). Blocks are grouped in a
+    /// fixed way, so the result does not depend on the thread count.
+    pub fn reduce(&self, est: &Estimate, active: &[usize], scales: Option<&[f64]>, sqrt_w: Option<&[f64]>) -> Reduced {
+        let (k, nc) = (active.len(), self.n_cols());
+        let n_obs = self.n_obs();
+        let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
+        let groups: Vec<std::ops::Range<usize>> = (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
+        let reduce_group = |obs: std::ops::Range<usize>| {
+            let mut ws = self.workspace();
+            let mut t = faer::Mat::<f64>::zeros(0, k + 1);
+            let mut cost = 0.0;
+            let mut r = vec![0.0; 3 * REDUCE_BLOCK];
+            let mut jac = vec![0.0; 3 * REDUCE_BLOCK * nc];
+            for start in obs.clone().step_by(REDUCE_BLOCK) {
+                let block = start..(start + REDUCE_BLOCK).min(obs.end);
+                let (row0, rows) = (self.row_of(block.start), self.row_of(block.end) - self.row_of(block.start));
+                self.fill(est, block, &mut ws, &mut r, &mut jac);
+                let tr = t.nrows();
+                let stacked = faer::Mat::from_fn(tr + rows, k + 1, |i, j| {
+                    if i < tr {
+                        return t[(i, j)];
                     }
-                    if let Some(c) = self.layout.plane_columns[s] {
-                        let (u, v) = plane.tangent_basis();
-                        row[c] = u.dot(&tip);
-                        row[c + 1] = v.dot(&tip);
-                        row[c + 2] = 1.0;
+                    let row = i - tr;
+                    let w = sqrt_w.map_or(1.0, |w| w[row0 + row]);
+                    if j < k {
+                        w * jac[row * nc + active[j]] * scales.map_or(1.0, |s| s[j])
+                    } else {
+                        w * r[row]
                     }
+                });
+                for row in 0..rows {
+                    cost += 0.5 * (sqrt_w.map_or(1.0, |w| w[row0 + row]) * r[row]).powi(2);
                 }
-            },
-        );
-        let (mut scratch, mut tip_jac) = init();
-        for (i, (e, rows)) in point_r.chunks_exact_mut(3).zip(point_j.chunks_exact_mut(3 * nc)).enumerate() {
-            let (q, target) = self.data.point(i);
-            let tip = self.model.point_jacobian_into(&est.values, q, &mut scratch, &mut tip_jac);
-            e.copy_from_slice((tip - target).as_slice());
-            rows.fill(0.0);
-            for (c, &p) in self.layout.robot.iter().enumerate() {
-                for a in 0..3 {
-                    rows[a * nc + c] = tip_jac[3 * p + a];
-                }
+                t = crate::linalg::r_factor(stacked.as_ref());
             }
+            (t, cost)
+        };
+        let parts: Vec<(faer::Mat<f64>, f64)> =
+            if groups.len() > 1 { groups.into_par_iter().map(reduce_group).collect() } else { groups.into_iter().map(reduce_group).collect() };
+        let mut t = faer::Mat::<f64>::zeros(k + 1, k + 1);
+        let mut cost = 0.0;
+        for (i, (part, c)) in parts.into_iter().enumerate() {
+            cost += c;
+            t = if i == 0 {
+                part
+            } else {
+                let tr = t.nrows();
+                crate::linalg::r_factor(faer::Mat::from_fn(tr + part.nrows(), k + 1, |a, b| if a < tr { t[(a, b)] } else { part[(a - tr, b)] }).as_ref())
+            };
+        }
+        Reduced {
+            r: nalgebra::DMatrix::from_fn(k, k, |i, j| if i < t.nrows() { t[(i, j)] } else { 0.0 }),
+            qtr: nalgebra::DVector::from_fn(k, |i, _| if i < t.nrows() { t[(i, k)] } else { 0.0 }),
+            cost,
         }
     }
 
@@ -227,19 +331,20 @@ impl<'a> Problem<'a> {
         touches.chain(points).map(|q| self.model.tool_pose_with(&est.values, q).translation).collect()
     }
 
-    /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every reading, stacked
-    /// row-major (`3·(n_touches + n_points) × n_robot`): what a point sensor would see.
-    pub fn point_jacobian_stack(&self, est: &Estimate) -> Vec<f64> {
+    /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every `stride`-th reading
+    /// (touches, then points), stacked row-major (`3·readings × n_robot`): what a point sensor
+    /// would see.
+    pub fn point_jacobian_stack(&self, est: &Estimate, stride: usize) -> Vec<f64> {
         let nr = self.layout.robot.len();
-        let n = self.data.n_touches() + self.data.n_points();
-        let mut out = vec![0.0; 3 * n * nr];
-        let (mut scratch, mut tip_jac) = (Scratch::new(self.model), vec![0.0; 3 * self.model.n_params()]);
-        for i in 0..n {
+        let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
+        let mut out = vec![0.0; 3 * readings.len() * nr];
+        let (mut scratch, mut tip_jac) = self.workspace();
+        for (row, &i) in readings.iter().enumerate() {
             let q = if i < self.data.n_touches() { self.data.touch(i).1 } else { self.data.point(i - self.data.n_touches()).0 };
             self.model.point_jacobian_into(&est.values, q, &mut scratch, &mut tip_jac);
             for (c, &p) in self.layout.robot.iter().enumerate() {
                 for a in 0..3 {
-                    out[(3 * i + a) * nr + c] = tip_jac[3 * p + a];
+                    out[(3 * row + a) * nr + c] = tip_jac[3 * p + a];
                 }
             }
         }

@@ -15,6 +15,9 @@ use super::checks::planes_meeting_point;
 use crate::error::Result;
 use crate::measure::{ColumnKind, Estimate, Problem};
 
+/// Readings used to classify lost directions (every k-th one beyond this).
+const EXPLAIN_READINGS: usize = 4000;
+
 /// How harmful a lost direction is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -75,10 +78,12 @@ pub(super) fn lost_directions(
     let kept = DMatrix::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
     let kept_svd = kept.clone().svd(true, true);
     let n_robot = problem.layout.robot.len();
-    let stack = problem.point_jacobian_stack(est);
+    // A few thousand readings describe the motions as well as a million do.
+    let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
+    let stack = problem.point_jacobian_stack(est, stride);
     let n_read = stack.len() / (3 * n_robot.max(1));
     let j3 = DMatrix::from_row_slice(3 * n_read, n_robot, &stack[..3 * n_read * n_robot]);
-    let tips = problem.tool_points(est);
+    let tips: Vec<Vector3<f64>> = problem.tool_points(est).into_iter().step_by(stride.max(1)).collect();
     // Typical tool motion per unit (scaled) change of an unknown, the yardstick of "no motion".
     let yardstick = (0..n_robot).map(|c| j3.column(c).norm() * scales[c]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
     // Similarity fields: D_i = s·r_i + ω × r_i + v.

@@ -128,26 +128,18 @@ impl ObservabilityReport {
     }
 }
 
-/// Scales that multiply each column (and so divide each unknown).
-pub(crate) fn column_scales(jac: MatRef<'_, f64>, scaling: Scaling) -> Vec<f64> {
-    (0..jac.ncols())
+/// Scales that multiply each column (and so divide each unknown), from the triangular factor
+/// `R` of the Jacobian (same column norms: `‖J e_c‖ = ‖R e_c‖`).
+fn column_scales(r: &nalgebra::DMatrix<f64>, scaling: Scaling) -> Vec<f64> {
+    (0..r.ncols())
         .map(|c| match scaling {
             Scaling::Si => 1.0,
             Scaling::UnitColumns => {
-                let n = jac.col(c).norm_l2();
+                let n = r.column(c).norm();
                 if n > 0.0 { 1.0 / n } else { 1.0 }
             }
         })
         .collect()
-}
-
-/// The identification Jacobian at `est` as a faer matrix (and the residuals).
-pub(crate) fn jacobian(problem: &Problem<'_>, est: &Estimate) -> (Mat<f64>, Vec<f64>) {
-    let (m, l) = (problem.n_rows(), problem.n_cols());
-    let mut r = vec![0.0; m];
-    let mut rows = vec![0.0; m * l];
-    problem.linearize(est, &mut r, &mut rows);
-    (MatRef::from_row_major_slice(&rows, m, l).to_owned(), r)
 }
 
 /// Greedy column selection on `r` (same column geometry as the Jacobian): preferred columns
@@ -204,16 +196,17 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
-    jac: MatRef<'_, f64>,
-    resid: &[f64],
+    raw: &crate::measure::Reduced,
     identifiable: &mut Vec<usize>,
     columns: &[String],
     kinds: &[crate::measure::ColumnKind],
 ) -> Option<LostDirection> {
     let (delta, centre) = scale::scale_direction(problem, est)?;
-    let image: Vec<f64> = (0..jac.nrows()).map(|i| (0..jac.ncols()).map(|j| jac[(i, j)] * delta[j]).sum()).collect();
-    let norm = image.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let misfit = image.iter().zip(resid).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+    // ‖Jδ‖ = ‖Rδ‖ and ‖Jδ − r‖² = ‖Rδ − Qᵀr‖² + (‖r‖² − ‖Qᵀr‖²).
+    let image = &raw.r * nalgebra::DVector::from_column_slice(&delta);
+    let norm = image.norm();
+    let outside = (2.0 * raw.cost - raw.qtr.norm_squared()).max(0.0);
+    let misfit = ((&image - &raw.qtr).norm_squared() + outside).sqrt();
     // An exact fit (image ≈ 0) leaves the scale to the rank test, which then sees it.
     if !(norm > 1e-12 && misfit <= 1e-6 * norm) {
         return None;
@@ -263,10 +256,10 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
             checks: checks::run(problem, est),
         });
     }
-    let (jac, resid) = jacobian(problem, est);
-    let scales = column_scales(jac.as_ref(), options.scaling);
-    let scaled = Mat::from_fn(jac.nrows(), jac.ncols(), |i, j| jac[(i, j)] * scales[j]);
-    let r = linalg::r_factor(scaled.as_ref());
+    let all: Vec<usize> = (0..columns.len()).collect();
+    let raw = problem.reduce(est, &all, None, None);
+    let scales = column_scales(&raw.r, options.scaling);
+    let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
     let (sv, _) = linalg::svd_values_vectors(r.as_ref())?;
     let s1 = sv.first().copied().unwrap_or(0.0);
     let threshold = options.rank_tolerance * s1;
@@ -281,7 +274,7 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
     let mut identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
     let kinds = problem.layout.column_kinds(problem.model);
     let mut lost = explain::lost_directions(problem, est, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
-    if let Some(l) = hidden_scale(problem, est, jac.as_ref(), &resid, &mut identifiable, &columns, &kinds) {
+    if let Some(l) = hidden_scale(problem, est, &raw, &mut identifiable, &columns, &kinds) {
         lost.push(l);
     }
     let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
