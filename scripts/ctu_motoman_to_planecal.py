@@ -16,6 +16,7 @@ OUTSIDE the project (default /tmp/planecal-ctu):
   touches_leica.csv    held-out touches: leica_{wall,higher,lower}_table{1,2}_5x5 (unique pose_id).
   grid_right.csv       laser-tracker grid leica_right_hand_6x6x6 (unique pose_id; poses without a
                        tracker reading dropped): joints + x,y,z of the reflector in the tracker frame.
+  grid_right_updated.csv  the larger tracker set updated_leica_dataset (right arm, same columns).
   leica_tool_point.txt the reflector point (tool LR1) in the flange frame, `x,y,z` in m, for
                        `planecal verify --tool-point`.
 
@@ -126,18 +127,21 @@ def main(src, out):
             f.write(f'\n[[plane]]\nname = "{p}"\nestimated = true\n')
     nt = write_touches(os.path.join(out, "touches.csv"), src, "no_leica_", "CTU Motoman MA1400 right arm, plane contacts without tracker (no_leica_*), one row per pose")
     nl = write_touches(os.path.join(out, "touches_leica.csv"), src, "leica_", "CTU Motoman MA1400 right arm, plane contacts with tracker (leica_*), one row per pose")
-    grid = unique_poses(os.path.join(src, "leica_right_hand_6x6x6_dataset.csv"))
-    kept = [v for v in grid if not any(x.lower() == "nan" for x in v[7:])]
-    with open(os.path.join(out, "grid_right.csv"), "w", newline="") as f:
-        f.write(f"# CTU Motoman MA1400 right arm, laser-tracker grid leica_right_hand_6x6x6 ({len(kept)} of {len(grid)} poses have a reading)\n")
-        f.write("# units: angle=rad, length=m\n")
-        w = csv.writer(f, lineterminator="\n")
-        w.writerow([j for j, _ in JOINTS] + ["x", "y", "z"])
-        w.writerows(kept)
+    counts = []
+    for src_name, out_name in (("leica_right_hand_6x6x6_dataset.csv", "grid_right.csv"), ("updated_leica_dataset.csv", "grid_right_updated.csv")):
+        grid = unique_poses(os.path.join(src, src_name))
+        kept = [v for v in grid if not any(x.lower() == "nan" for x in v[7:])]
+        with open(os.path.join(out, out_name), "w", newline="") as f:
+            f.write(f"# CTU Motoman MA1400 right arm, laser-tracker readings {src_name} ({len(kept)} of {len(grid)} poses have a reading)\n")
+            f.write("# units: angle=rad, length=m\n")
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow([j for j, _ in JOINTS] + ["x", "y", "z"])
+            w.writerows(kept)
+        counts.append(len(kept))
     tp = tool_frame(leica)
     with open(os.path.join(out, "leica_tool_point.txt"), "w") as f:
         f.write(f"{tp[0]!r},{tp[1]!r},{tp[2]!r}\n")
-    print(f"wrote {out}: model, 3 estimated planes, {nt} touches, {nl} held-out touches, {len(kept)} grid points; Leica tool point {tp[0]:.6f},{tp[1]:.6f},{tp[2]:.6f} m")
+    print(f"wrote {out}: model, 3 estimated planes, {nt} touches, {nl} held-out touches, {counts[0]} + {counts[1]} tracker points; Leica tool point {tp[0]:.6f},{tp[1]:.6f},{tp[2]:.6f} m")
 
 
 if __name__ == "__main__":

@@ -107,8 +107,25 @@ impl Outputs {
         self.files.iter().map(|(p, _)| p.display().to_string()).collect()
     }
 
-    /// Writes every file atomically (each one is complete or untouched).
+    /// Writes every file atomically (each one is complete or untouched). Every target is
+    /// checked first, so a bad second path does not leave the first file written alone.
     pub fn write(&self) -> Result<()> {
+        for (p, _) in &self.files {
+            let dir = match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+                _ => PathBuf::from("."),
+            };
+            let problem = if !dir.is_dir() {
+                Some(format!("the directory {} does not exist", dir.display()))
+            } else if p.is_dir() {
+                Some("is a directory".to_string())
+            } else {
+                None
+            };
+            if let Some(m) = problem {
+                return Err(planecal_core::Error::Io { path: p.clone(), source: std::io::Error::new(std::io::ErrorKind::NotFound, m) });
+            }
+        }
         for (p, t) in &self.files {
             write_atomic(p, t)?;
         }

@@ -6,11 +6,12 @@
 use std::process::ExitCode;
 
 use clap::Args;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::Vector3;
 use planecal_core::identify::{calibrate, residual_stats, FitOptions, ResidualStats, Termination};
-use planecal_core::io::{rotation_to_rpy, rpy_to_rotation, LoadedData};
+use planecal_core::io::LoadedData;
+use planecal_core::register::register_base;
 use planecal_core::measure::{Estimate, Layout, Problem};
-use planecal_core::{KinematicModel, Result};
+use planecal_core::Result;
 use serde::Serialize;
 use serde_json::json;
 
@@ -65,15 +66,9 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
     let data = &loaded.data;
 
     let mut base_fit = None;
-    if a.fit_base {
-        if data.n_points() >= 3 {
-            initial_base(&mut model, &loaded)?;
-        }
-        model.set_free_only(&["base.*"])?;
-    }
     let any_estimated = data.planes().iter().zip(data.touches_per_plane()).any(|(p, n)| p.estimated && n > 0);
     let (final_model, planes) = if a.fit_base || any_estimated {
-        let cal = calibrate(&model, data, &FitOptions::default())?;
+        let cal = if a.fit_base { register_base(&model, data, &FitOptions::default())? } else { calibrate(&model, data, &FitOptions::default())? };
         let m = cal.calibrated_model().clone();
         if a.fit_base {
             let v = |n: &str| m.value(n).expect("base parameters exist");
@@ -168,11 +163,9 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
             }
         }
     }
-    if let Some(b) = &base_fit {
-        if !matches!(b.termination, Termination::Converged(_)) {
-            eprintln!("planecal: the base-frame fit did not converge to a unique transform: {:?}", b.termination);
-            return Ok(ExitCode::from(1));
-        }
+    if let Some(b) = base_fit.as_ref().filter(|b| !matches!(b.termination, Termination::Converged(_))) {
+        eprintln!("planecal: the base-frame fit did not converge to a unique transform: {:?}", b.termination);
+        return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -194,47 +187,4 @@ fn point_stats(e: &[Vector3<f64>], loaded: &LoadedData) -> PointStats {
         max_source: loaded.point_source(imax),
         rms_per_axis: [axis(0), axis(1), axis(2)],
     }
-}
-
-/// Closed-form start of the base fit: the rigid transform (Kabsch/Horn) that best maps the
-/// model's tool points onto the measured points, composed into the model's base frame.
-fn initial_base(model: &mut KinematicModel, loaded: &LoadedData) -> Result<()> {
-    let d = &loaded.data;
-    let mut p = Vec::with_capacity(d.n_points());
-    let mut q = Vec::with_capacity(d.n_points());
-    for i in 0..d.n_points() {
-        let (joints, target) = d.point(i);
-        p.push(model.tool_point(joints)?);
-        q.push(target);
-    }
-    let Some((r, t)) = rigid_fit(&p, &q) else { return Ok(()) };
-    let v = |n: &str| model.value(n);
-    let rb = rpy_to_rotation([v("base.roll")?, v("base.pitch")?, v("base.yaw")?]);
-    let tb = Vector3::new(v("base.x")?, v("base.y")?, v("base.z")?);
-    let (r2, t2) = (r * rb, r * tb + t);
-    let rpy = rotation_to_rpy(&r2);
-    for (n, x) in ["base.x", "base.y", "base.z", "base.roll", "base.pitch", "base.yaw"].iter().zip([t2.x, t2.y, t2.z, rpy[0], rpy[1], rpy[2]]) {
-        model.set_value(n, x)?;
-    }
-    Ok(())
-}
-
-/// `q ≈ R p + t` in the least-squares sense; `None` when the points are degenerate.
-fn rigid_fit(p: &[Vector3<f64>], q: &[Vector3<f64>]) -> Option<(Matrix3<f64>, Vector3<f64>)> {
-    let n = p.len() as f64;
-    let cp = p.iter().sum::<Vector3<f64>>() / n;
-    let cq = q.iter().sum::<Vector3<f64>>() / n;
-    let h: Matrix3<f64> = p.iter().zip(q).map(|(a, b)| (a - cp) * (b - cq).transpose()).sum();
-    let svd = h.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
-    let mut s = Matrix3::identity();
-    if (vt.transpose() * u.transpose()).determinant() < 0.0 {
-        s[(2, 2)] = -1.0;
-    }
-    let r = vt.transpose() * s * u.transpose();
-    let sv = svd.singular_values;
-    if !(sv[1] > 1e-12 * sv[0].max(f64::MIN_POSITIVE)) || !r.iter().all(|x| x.is_finite()) {
-        return None;
-    }
-    Some((r, cq - r * cp))
 }

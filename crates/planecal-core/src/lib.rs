@@ -14,6 +14,7 @@ pub mod kinematics;
 mod linalg;
 pub mod measure;
 pub mod model;
+pub mod register;
 pub mod observe;
 pub mod select;
 pub mod simulate;
