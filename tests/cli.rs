@@ -640,3 +640,84 @@ fn ctu_motoman_planes_and_tracker() {
     // Recorded, not judged here: see docs/real-data.md (the planes-only fit does not improve it).
     eprintln!("CTU grid RMS: nominal {:.3} mm, plane-calibrated {:.3} mm", n * 1e3, c * 1e3);
 }
+
+// ---------------------------------------------------------------------------------------------
+// calibrate --select and compensate
+
+#[test]
+fn calibrate_select_chooses_the_offsets_and_the_guard_refuses_a_useless_model() {
+    let d = temp_dir("select");
+    let out = d.join("cal.toml");
+    let args = ["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--select", "--folds", "5"];
+    let mut with_out: Vec<&str> = args.to_vec();
+    let out_s = s(&out);
+    with_out.extend(["--out", &out_s]);
+    let text = ok(&with_out);
+    assert!(text.contains("model selection (5-fold over touches)") && text.contains("chosen: joint offsets"), "{text}");
+    assert!(out.exists());
+
+    // The nominal model set to the actual offsets: no candidate can beat it, the guard fires,
+    // exit code 3, nothing written; --force writes it.
+    let _ = std::fs::remove_file(&out);
+    let mut truth: Vec<&str> = with_out.clone();
+    truth.extend(["--set", "link1.theta=0.8deg", "--set", "link2.theta=-0.5deg", "--set", "link3.d=103mm"]);
+    let o = run(&truth);
+    assert_eq!(o.status.code(), Some(3), "stdout:\n{}\nstderr:\n{}", stdout(&o), stderr(&o));
+    assert!(stderr(&o).contains("not shipped") && stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert!(!out.exists());
+    truth.push("--force");
+    ok(&truth);
+    assert!(out.exists());
+}
+
+fn write(path: &Path, text: &str) {
+    std::fs::write(path, text).unwrap();
+}
+
+#[test]
+fn compensate_reaches_targets_and_reports_unreachable_ones() {
+    let d = temp_dir("comp");
+    let cal = d.join("cal.toml");
+    let cal_s = s(&cal);
+    ok(&["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--out", &cal_s]);
+    let targets = d.join("targets.csv");
+    write(&targets, "# units: length=mm\nx,y,z\n500,100,200\n400,-200,150\n2000,0,0\n");
+    let out = d.join("joints.csv");
+    let o = run(&["compensate", "--builtin", "scara_rrp", "--calibrated", &cal_s, "--targets", &s(&targets), "--home", "0.3,0.5,0.1", "--out", &s(&out)]);
+    assert_eq!(o.status.code(), Some(1), "one target is out of reach: {}", stdout(&o));
+    assert!(stdout(&o).contains("targets.csv:5"), "{}", stdout(&o));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    assert!(rows[1].split(',').nth(2) == Some("ok") && rows[3].split(',').nth(2) == Some("failed"), "{csv}");
+    // The calibrated model at the compensated joints is on the target.
+    let m = load_model_file(&cal).unwrap();
+    let q: Vec<f64> = rows[1].split(',').skip(3).take(3).map(|v| v.parse().unwrap()).collect();
+    let p = m.tool_point(&q).unwrap();
+    assert!((p - nalgebra::Vector3::new(0.5, 0.1, 0.2)).norm() < 1e-9, "{p}");
+
+    // Round trip: the nominal model as the "calibrated" one returns the targets unchanged.
+    let nominal = d.join("nominal.toml");
+    planecal_core::io::save_model_file(&planecal_core::model::scara_rrp().unwrap(), &nominal).unwrap();
+    write(&targets, "# units: length=mm\nx,y,z\n500,100,200\n400,-200,150\n");
+    ok(&["compensate", "--builtin", "scara_rrp", "--calibrated", &s(&nominal), "--targets", &s(&targets), "--home", "0.3,0.5,0.1", "--out", &s(&out)]);
+    let csv = std::fs::read_to_string(&out).unwrap();
+    for (row, want) in csv.lines().skip(1).zip([[500.0, 100.0, 200.0], [400.0, -200.0, 150.0]]) {
+        let xyz: Vec<f64> = row.split(',').skip(6).take(3).map(|v| v.parse().unwrap()).collect();
+        for a in 0..3 {
+            assert!((xyz[a] - want[a]).abs() < 1e-6, "{row}");
+        }
+    }
+}
+
+#[test]
+fn compensate_bad_targets_name_file_line_and_column() {
+    let d = temp_dir("comp-bad");
+    let nominal = d.join("nominal.toml");
+    planecal_core::io::save_model_file(&planecal_core::model::scara_rrp().unwrap(), &nominal).unwrap();
+    let targets = d.join("targets.csv");
+    write(&targets, "# units: length=mm\nx,y,z\n500,abc,200\n");
+    let o = run(&["compensate", "--builtin", "scara_rrp", "--calibrated", &s(&nominal), "--targets", &s(&targets)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("targets.csv:3: y:"), "{}", stderr(&o));
+}

@@ -7,6 +7,7 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
 use planecal_core::io::{export_urdf, model_to_json_string, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
+use planecal_core::select::{default_candidates, select_model, Candidate, Folds, Selection};
 use planecal_core::{Error, KinematicModel, Result};
 use serde_json::json;
 
@@ -70,7 +71,36 @@ pub struct CalibrateCmd {
     /// Levenberg–Marquardt iteration cap.
     #[arg(long, default_value_t = 100, help_heading = "Fit")]
     pub max_iterations: usize,
+    /// Choose the parameter set by held-out validation among candidates from small to large
+    /// (joint offsets → + tool point → + link lengths → the free set, or --candidate lists).
+    #[arg(long, help_heading = "Model selection")]
+    pub select: bool,
+    /// A candidate parameter set, as comma-separated names or patterns; repeat, from small to
+    /// large. Implies --select.
+    #[arg(long = "candidate", value_name = "PATTERNS", help_heading = "Model selection")]
+    pub candidates: Vec<String>,
+    /// How touches are held out: k-fold over touches or leave-one-plane-out.
+    #[arg(long, value_enum, default_value = "kfold", help_heading = "Model selection")]
+    pub holdout: HoldoutArg,
+    /// Folds of --holdout kfold.
+    #[arg(long, default_value_t = 10, help_heading = "Model selection")]
+    pub folds: usize,
+    /// Write the chosen model even when the guard says it is not better than the nominal one.
+    #[arg(long, help_heading = "Model selection")]
+    pub force: bool,
 }
+
+/// Held-out scheme.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum HoldoutArg {
+    /// k folds over the touches, stratified by plane.
+    Kfold,
+    /// Each plane in turn.
+    Lopo,
+}
+
+/// Exit code when the model-selection guard fires: nothing beats the nominal model.
+pub const GUARD_EXIT: u8 = 3;
 
 pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let (model, urdf) = a.model.load()?;
@@ -95,11 +125,16 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         LossArg::Cauchy => Loss::Cauchy { k: 2.385 },
     };
     options.drop_beyond = a.drop_beyond;
-    let cal = calibrate(&model, &loaded.data, &options)?;
+    let selection = if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
+    let cal = match &selection {
+        Some(sel) => sel.calibration.clone().expect("select_model returns the chosen fit"),
+        None => calibrate(&model, &loaded.data, &options)?,
+    };
     let calibrated = cal.calibrated_model();
+    let guard = selection.as_ref().and_then(|s| s.guard.clone());
 
     let writable = match &cal.termination {
-        Termination::Converged(_) => true,
+        Termination::Converged(_) => guard.is_none() || a.force,
         Termination::RankDeficient(_) | Termination::IterationCap => a.accept_incomplete,
         Termination::Diverged(_) => false,
     };
@@ -118,7 +153,10 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
         outputs.add(out.clone(), planes_to_toml_string(&cal.planes, &comment));
     }
-    let report = report_json(&model, &loaded, &cal);
+    let mut report = report_json(&model, &loaded, &cal);
+    if let Some(sel) = &selection {
+        report["selection"] = json!(sel);
+    }
     if let Some(out) = &a.report_out {
         outputs.add(out.clone(), output::json(&report) + "\n");
     }
@@ -133,9 +171,16 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         println!("{}", output::json(&v));
     } else {
         print_report(&model, &loaded, &cal);
+        if let Some(sel) = &selection {
+            print_selection(sel);
+        }
         if written {
             println!("\nwrote {}", outputs.paths().join(", "));
         }
+    }
+    if let (Some(g), false) = (&guard, writable) {
+        eprintln!("planecal: the calibrated model is not shipped: {g}{}; pass --force to write it anyway", if outputs.is_empty() { "" } else { "; no output file written" });
+        return Ok(ExitCode::from(GUARD_EXIT));
     }
     if !writable {
         let why = match &cal.termination {
@@ -152,6 +197,51 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the model selection: the user's candidate lists or the default ladder.
+fn select(a: &CalibrateCmd, model: &KinematicModel, loaded: &LoadedData, options: &FitOptions) -> Result<Selection> {
+    let candidates = if a.candidates.is_empty() {
+        default_candidates(model)
+    } else {
+        let mut out = vec![];
+        for (i, list) in a.candidates.iter().enumerate() {
+            let pats: Vec<&str> = list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
+            let names = model.select(&pats)?.into_iter().map(|i| model.parameters()[i].name.clone()).collect();
+            out.push(Candidate { name: format!("candidate {}", i + 1), parameters: names });
+        }
+        out
+    };
+    let folds = match a.holdout {
+        HoldoutArg::Kfold => Folds::KFold { k: a.folds, seed: 0 },
+        HoldoutArg::Lopo => Folds::LeaveOnePlaneOut,
+    };
+    select_model(model, &loaded.data, &candidates, folds, options, None)
+}
+
+fn print_selection(sel: &Selection) {
+    println!("
+model selection ({}):", match sel.folds {
+        Folds::KFold { k, .. } => format!("{k}-fold over touches"),
+        Folds::LeaveOnePlaneOut => "leave one plane out".into(),
+    });
+    for line in &sel.explanation {
+        println!("  {line}");
+    }
+    println!("  held-out RMS per plane, mm (in-sample beside it):");
+    for s in &sel.scores {
+        let planes: Vec<String> = s.planes.iter().map(|p| format!("{} {} ({})", p.plane, output::mm(p.held_out_rms), output::mm(p.in_sample_rms))).collect();
+        println!("    {:<16} {}", s.candidate.name, planes.join("  "));
+    }
+    if let Some(p) = &sel.predicted {
+        println!(
+            "  predicted accuracy over {} workspace configurations: {} mm RMS (max {}) against a correction of {} mm RMS from nominal",
+            p.points,
+            output::mm(p.rms_std),
+            output::mm(p.max_std),
+            output::mm(p.rms_correction)
+        );
+    }
 }
 
 /// The calibrated URDF text (the original file with new joint origins and the tool joint).

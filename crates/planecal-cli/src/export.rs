@@ -85,7 +85,7 @@ pub fn run(a: ExportCmd) -> Result<ExitCode> {
 }
 
 /// The nominal model with the calibrated file's values, which must have the same parameters.
-fn apply_values(nominal: &KinematicModel, calibrated: &KinematicModel, path: &std::path::Path) -> Result<KinematicModel> {
+pub(crate) fn apply_values(nominal: &KinematicModel, calibrated: &KinematicModel, path: &std::path::Path) -> Result<KinematicModel> {
     let a: Vec<&str> = nominal.parameters().iter().map(|p| p.name.as_str()).collect();
     let b: Vec<&str> = calibrated.parameters().iter().map(|p| p.name.as_str()).collect();
     if a != b {

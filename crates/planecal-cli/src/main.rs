@@ -1,10 +1,13 @@
 //! `planecal`: the command-line front end. Thin: every computation lives in planecal-core.
 //!
 //! Exit codes: 0 success; 1 the command ran but the result is not usable (not a complete
-//! calibration, nothing written; a base fit that did not converge); 2 bad input or another error
-//! (one message on stderr naming the file, the line and the column or key).
+//! calibration, nothing written; a base fit that did not converge; a target that could not be
+//! compensated); 2 bad input or another error (one message on stderr naming the file, the line
+//! and the column or key); 3 the model-selection guard fired (no candidate beats the nominal
+//! model; nothing written without --force).
 
 mod calibrate;
+mod compensate;
 mod export;
 mod model_args;
 mod observe;
@@ -39,6 +42,8 @@ enum Command {
     Verify(verify::VerifyCmd),
     /// Export a calibrated URDF and the parameters as JSON.
     Export(export::ExportCmd),
+    /// Joints and corrected targets that bring the calibrated robot's tool onto targets.
+    Compensate(compensate::CompensateCmd),
 }
 
 fn main() -> ExitCode {
@@ -50,6 +55,7 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => calibrate::run(a),
         Command::Verify(a) => verify::run(a),
         Command::Export(a) => export::run(a),
+        Command::Compensate(a) => compensate::run(a),
     };
     match result {
         Ok(code) => code,

@@ -41,6 +41,9 @@ pub struct Candidate {
 /// lowers the held-out RMS by more than this fraction.
 pub const TIE_MARGIN: f64 = 0.05;
 
+/// Absolute part of the tie rule (m): held-out differences below a nanometre are round-off.
+pub const TIE_FLOOR: f64 = 1e-9;
+
 /// Held-out and in-sample figures of one plane for one candidate.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlaneScore {
@@ -356,7 +359,7 @@ pub fn select_model(
             s.problem.as_ref().map_or(String::new(), |p| format!(" — not usable: {p}"))
         );
         explanation.push(line);
-        if s.usable && s.held_out_rms < scores[chosen].held_out_rms * (1.0 - TIE_MARGIN) {
+        if s.usable && s.held_out_rms < scores[chosen].held_out_rms * (1.0 - TIE_MARGIN) - TIE_FLOOR {
             chosen = i;
         }
     }

@@ -530,6 +530,58 @@ pub fn point_log_from_str(text: &str, source: impl AsRef<Path>, model: &Kinemati
     Ok(PointLog { path: csv.path, points, notes })
 }
 
+/// One target of a target log: the tool point and, optionally, the tool axis direction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetRecord {
+    /// The target (SI).
+    pub target: crate::ik::IkTarget,
+    /// Line of the row.
+    pub line: usize,
+}
+
+/// Reads a target log: columns `x, y, z` (declared length unit) and optionally `ax, ay, az`
+/// (the tool axis direction; any non-zero length). Errors name file, line and column.
+pub fn read_target_log(path: &Path) -> Result<Vec<TargetRecord>> {
+    let text = read_text(path)?;
+    target_log_from_str(&text, path)
+}
+
+/// [`read_target_log`] from text; `source` names the text in errors.
+pub fn target_log_from_str(text: &str, source: impl AsRef<Path>) -> Result<Vec<TargetRecord>> {
+    let csv = parse_csv(text, source.as_ref())?;
+    let xyz = [csv.require("x", "target x")?, csv.require("y", "target y")?, csv.require("z", "target z")?];
+    let axis_cols: Vec<Option<usize>> = ["ax", "ay", "az"].iter().map(|n| csv.column(n)).collect();
+    let axis_cols = match axis_cols.as_slice() {
+        [Some(a), Some(b), Some(c)] => Some([*a, *b, *c]),
+        [None, None, None] => None,
+        _ => return Err(input_err(&csv.path, csv.header_line, "ax", "give all three of ax, ay, az (the tool axis) or none")),
+    };
+    let length = csv.length_unit("a target log has x, y, z columns")?;
+    let mut out = Vec::with_capacity(csv.rows.len());
+    for (line, row) in &csv.rows {
+        csv.check_row_length(*line, row)?;
+        let mut p = Vector3::zeros();
+        for (a, &c) in xyz.iter().enumerate() {
+            p[a] = csv.number(*line, row, c)? * length;
+        }
+        let axis = match axis_cols {
+            Some(cols) => {
+                let mut v = Vector3::zeros();
+                for (a, &c) in cols.iter().enumerate() {
+                    v[a] = csv.number(*line, row, c)?;
+                }
+                if v.norm() < 1e-12 {
+                    return Err(input_err(&csv.path, *line, "ax", "the tool axis (ax, ay, az) has zero length"));
+                }
+                Some(v.normalize())
+            }
+            None => None,
+        };
+        out.push(TargetRecord { target: crate::ik::IkTarget { point: p, axis }, line: *line });
+    }
+    Ok(out)
+}
+
 // ---------------------------------------------------------------------------------------------
 // Planes file.
 
