@@ -48,7 +48,7 @@ fn compensated_targets_are_reached_within_the_verification_error() {
         }
     }
     let cal = calibrate(&nominal, &data, &FitOptions::default()).unwrap();
-    assert!(cal.is_calibration());
+    assert!(cal.is_calibration(), "{:?}", cal.termination);
     let calibrated = cal.calibrated_model();
 
     // Verification error of the calibration on the study's verification plane.
