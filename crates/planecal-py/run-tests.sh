@@ -12,9 +12,13 @@
 #   PLANECAL_WITH_PLOT  1 (default) installs matplotlib for the plot tests; 0 skips them.
 #   PYTHON              interpreter that creates the venv (default: python3).
 #   PLANECAL_PIP_ARGS   extra arguments for every `pip install` (e.g. an index URL).
+#   PLANECAL_CARGO_TARGET_DIR
+#                       cargo target directory of the build (default: the workspace's `target/`,
+#                       shared with cargo: another build holding the lock just makes this wait).
 #
-# The Rust build goes to the workspace's target directory (shared with cargo; another build
-# holding the lock just makes this wait). Cold: ≈3–5 min on 2 cores; warm: well under a minute.
+# Cold build ≈3–5 min on 2 cores; warm well under a minute. A cargo build of the workspace that
+# relinks the extension while maturin packs it can corrupt the wheel: the installed module is
+# imported right away and the build retried once when that fails.
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -60,10 +64,20 @@ if [[ "$with_pin" == 1 ]]; then
     fi
 fi
 
-step "building and installing planecal from $here"
-start=$SECONDS
-"${pip[@]}" --force-reinstall --no-deps "$here" || fail "building the planecal package failed"
-step "planecal built and installed in $((SECONDS - start)) s"
+if [[ -n "${PLANECAL_CARGO_TARGET_DIR:-}" ]]; then
+    export CARGO_TARGET_DIR="$PLANECAL_CARGO_TARGET_DIR"
+fi
+installed() { (cd "$venv" && "$py" -c "import planecal, numpy; planecal.Model.puma560().fk(numpy.zeros(6))") >/dev/null 2>&1; }
+for attempt in 1 2; do
+    step "building and installing planecal from $here (attempt $attempt)"
+    start=$SECONDS
+    if "${pip[@]}" --force-reinstall --no-deps --no-cache-dir "$here" && installed; then
+        step "planecal built and installed in $((SECONDS - start)) s"
+        break
+    fi
+    [[ $attempt == 2 ]] && fail "building or importing the planecal package failed"
+    echo "run-tests.sh: the build or the import failed; retrying once" >&2
+done
 
 # Run from outside the source tree so `import planecal` is the installed package, and keep
 # pytest's cache out of the checkout.

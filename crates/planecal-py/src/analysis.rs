@@ -8,9 +8,12 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::arrays::{out, row_major3, rows};
-use crate::errors::{data_err, run_core, OrPy};
+use crate::errors::{OrPy, data_err, run_core};
 use crate::measure::{PyDataSet, PyPlane};
 use crate::model::PyModel;
+
+// The signatures below spell the core's default rank tolerance out, so Python shows it.
+const _: () = assert!(observe::DEFAULT_RANK_TOLERANCE == 1e-8);
 
 fn scaling_of(s: &str) -> PyResult<Scaling> {
     match s.to_ascii_lowercase().as_str() {
@@ -192,7 +195,7 @@ impl PyObservabilityReport {
 
 /// Observability analysis of `data` for `model`'s free parameters (and the estimated planes).
 #[pyfunction(name = "observe")]
-#[pyo3(signature = (model, data, scaling = "si", rank_tolerance = observe::DEFAULT_RANK_TOLERANCE, prefer = None))]
+#[pyo3(signature = (model, data, scaling = "si", rank_tolerance = 1e-8, prefer = None))]
 pub(crate) fn observe_py(
     py: Python<'_>,
     model: PyRef<'_, PyModel>,
@@ -417,9 +420,7 @@ impl PyCalibration {
     }
 
     fn __repr__(&self) -> String {
-        let rms = |s: &[identify::ResidualStats]| {
-            s.iter().map(|r| format!("{}: {:.3e}", r.name, r.rms)).collect::<Vec<_>>().join(", ")
-        };
+        let rms = |s: &[identify::ResidualStats]| s.iter().map(|r| format!("{}: {:.3e}", r.name, r.rms)).collect::<Vec<_>>().join(", ");
         format!(
             "Calibration(termination={:?}, estimated={}, fixed={}, rms_before=[{}], rms_after=[{}])",
             self.termination(),
@@ -435,7 +436,7 @@ impl PyCalibration {
 #[pyfunction]
 #[pyo3(signature = (
     model, data, loss = "squared", k = None, drop_beyond = None, *, outlier_threshold = 3.0,
-    scaling = "si", rank_tolerance = observe::DEFAULT_RANK_TOLERANCE, prefer = None,
+    scaling = "si", rank_tolerance = 1e-8, prefer = None,
     max_iterations = None, cost_tolerance = None, step_tolerance = None, gradient_tolerance = None,
     max_length_change = None, max_angle_change = None
 ))]

@@ -7,7 +7,12 @@ use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedA
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
-use crate::errors::{data_err, PlanecalError};
+use crate::errors::{PlanecalError, data_err};
+
+/// A numpy float array handed to Python.
+pub(crate) type NdArray<'py> = Bound<'py, PyArrayDyn<f64>>;
+/// Two of them (a pair of results).
+pub(crate) type NdPair<'py> = (NdArray<'py>, NdArray<'py>);
 
 /// A float array copied out of Python: row-major data and shape.
 pub(crate) struct Arr {
@@ -59,10 +64,7 @@ pub(crate) fn rows(obj: &Bound<'_, PyAny>, width: usize, what: &str) -> PyResult
     match a.shape.as_slice() {
         [w] if *w == width => Ok((a.data, None)),
         [n, w] if *w == width => Ok((a.data, Some(*n))),
-        _ => Err(data_err(format!(
-            "{what} must have shape ({width},) or (N, {width}), got {}",
-            shape_str(&a.shape)
-        ))),
+        _ => Err(data_err(format!("{what} must have shape ({width},) or (N, {width}), got {}", shape_str(&a.shape)))),
     }
 }
 

@@ -9,12 +9,12 @@
 //!     └── NumericalError  (a numerical routine could not produce a result)
 //! ```
 
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 
 use planecal_core::Error;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::{create_exception, PyErr, Python};
+use pyo3::{PyErr, Python, create_exception};
 
 create_exception!(planecal, PlanecalError, PyValueError, "Base class of every error planecal raises.");
 create_exception!(planecal, ModelError, PlanecalError, "The kinematic model is malformed, or a parameter name or pattern matches nothing.");
@@ -39,9 +39,7 @@ pub(crate) fn to_py(e: Error) -> PyErr {
         Error::Plane { ref name, ref reason } if name.is_empty() => DataError::new_err(format!("invalid plane: {reason}")),
         Error::JointCount { .. } | Error::NonFinite { .. } | Error::Plane { .. } | Error::Data(_) => DataError::new_err(e.to_string()),
         Error::Numerical(_) => NumericalError::new_err(e.to_string()),
-        Error::Input { ref path, line, ref field, .. } => {
-            input_error(e.to_string(), path.display().to_string(), line, Some(field.clone()))
-        }
+        Error::Input { ref path, line, ref field, .. } => input_error(e.to_string(), path.display().to_string(), line, Some(field.clone())),
         Error::Io { ref path, .. } => input_error(e.to_string(), path.display().to_string(), 0, None),
     }
 }

@@ -6,8 +6,11 @@ use planecal_core::measure::{DataSet, Plane, PlaneEntry};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
-use crate::arrays::{arr, out, pose, rows, shape_str};
-use crate::errors::{data_err, guard, OrPy};
+use crate::arrays::{NdArray, NdPair, arr, out, pose, rows, shape_str};
+
+/// What a plane pickles to: unit normal and offset.
+type PlaneParts = ([f64; 3], f64);
+use crate::errors::{OrPy, data_err, guard};
 
 /// A plane nᵀx + d = 0 with unit normal n.
 #[pyclass(module = "planecal", name = "Plane", eq)]
@@ -98,10 +101,13 @@ impl PyPlane {
     /// Orthogonal projection onto the plane: (3,) → (3,), (N, 3) → (N, 3).
     fn project<'py>(&self, py: Python<'py>, points: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (pts, batch) = self::points(points, "points")?;
-        let v: Vec<f64> = pts.iter().flat_map(|p| {
-            let x = self.inner.project(p);
-            [x.x, x.y, x.z]
-        }).collect();
+        let v: Vec<f64> = pts
+            .iter()
+            .flat_map(|p| {
+                let x = self.inner.project(p);
+                [x.x, x.y, x.z]
+            })
+            .collect();
         match batch {
             None => out(py, v, &[3]),
             Some(n) => out(py, v, &[n, 3]),
@@ -109,7 +115,7 @@ impl PyPlane {
     }
 
     /// Orthonormal basis (u, v) of the plane's directions.
-    fn tangent_basis<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    fn tangent_basis<'py>(&self, py: Python<'py>) -> PyResult<NdPair<'py>> {
         let (u, v) = self.inner.tangent_basis();
         Ok((out(py, vec![u.x, u.y, u.z], &[3])?, out(py, vec![v.x, v.y, v.z], &[3])?))
     }
@@ -127,21 +133,30 @@ impl PyPlane {
     /// Rebuilds a plane bit for bit (pickling): unit normal and offset, not renormalised.
     #[staticmethod]
     fn _from_parts(normal: [f64; 3], offset: f64) -> PyResult<Self> {
-        let norm = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
-        if !(offset.is_finite() && (norm - 1.0).abs() < 1e-12) {
-            return Err(data_err("_from_parts needs a unit normal and a finite offset"));
-        }
-        let value = serde_json::json!({ "normal": normal, "offset": offset });
-        let inner: Plane = serde_json::from_value(value).map_err(|e| data_err(e.to_string()))?;
-        Ok(PyPlane { inner })
+        Ok(PyPlane { inner: plane_from_parts(normal, offset)? })
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ([f64; 3], f64))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, PlaneParts)> {
         let p = slf.borrow().inner;
         let n = p.normal();
         Ok((slf.get_type().getattr("_from_parts")?, ([n.x, n.y, n.z], p.offset())))
     }
 }
+
+/// A plane with exactly this unit normal and offset (no renormalisation: pickling is bit-exact).
+fn plane_from_parts(normal: [f64; 3], offset: f64) -> PyResult<Plane> {
+    let norm = (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt();
+    if !(offset.is_finite() && (norm - 1.0).abs() < 1e-12) {
+        return Err(data_err("a stored plane needs a unit normal and a finite offset"));
+    }
+    // serde_json::Value holds the f64s as they are (no text round trip).
+    let value = serde_json::json!({ "normal": normal, "offset": offset });
+    serde_json::from_value(value).map_err(|e| data_err(e.to_string()))
+}
+
+/// The pickled state of a data set: n_joints, planes, names, estimated flags, touch planes,
+/// touch joints (flat), point joints (flat), point targets (flat).
+type DataSetState = (usize, Vec<PlaneParts>, Vec<String>, Vec<bool>, Vec<usize>, Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Touches (joint reading + plane) and point measurements (joint reading + measured point).
 #[pyclass(module = "planecal", name = "DataSet")]
@@ -174,7 +189,12 @@ impl PyDataSet {
     /// An empty data set for arms with n_joints joints over the given planes.
     #[new]
     #[pyo3(signature = (n_joints, planes, names = None, estimated = None))]
-    fn py_new(n_joints: usize, planes: Vec<PyRef<'_, PyPlane>>, names: Option<Vec<String>>, estimated: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    fn py_new(
+        n_joints: usize,
+        planes: Vec<PyRef<'_, PyPlane>>,
+        names: Option<Vec<String>>,
+        estimated: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let k = planes.len();
         let names = match names {
             None => (0..k).map(|i| format!("plane{i}")).collect(),
@@ -200,12 +220,8 @@ impl PyDataSet {
                 }
             }
         };
-        let entries = planes
-            .iter()
-            .zip(names)
-            .zip(est)
-            .map(|((p, name), estimated)| PlaneEntry { name, plane: p.inner, estimated })
-            .collect();
+        let entries =
+            planes.iter().zip(names).zip(est).map(|((p, name), estimated)| PlaneEntry { name, plane: p.inner, estimated }).collect();
         Ok(PyDataSet { inner: DataSet::new(n_joints, entries) })
     }
 
@@ -304,7 +320,7 @@ impl PyDataSet {
     }
 
     /// (plane index per touch (N,) int64, joint readings (N, n)).
-    fn touches<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<i64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    fn touches<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<i64>>, NdArray<'py>)> {
         let nt = self.inner.n_touches();
         let mut planes = Vec::with_capacity(nt);
         let mut q = Vec::with_capacity(nt * self.inner.n_joints());
@@ -317,7 +333,7 @@ impl PyDataSet {
     }
 
     /// (joint readings (M, n), measured points (M, 3)).
-    fn points<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    fn points<'py>(&self, py: Python<'py>) -> PyResult<NdPair<'py>> {
         let np = self.inner.n_points();
         let mut q = Vec::with_capacity(np * self.inner.n_joints());
         let mut t = Vec::with_capacity(np * 3);
@@ -361,12 +377,63 @@ impl PyDataSet {
         self.clone()
     }
 
+    /// Rebuilds a data set from its pickled state (validated like any input).
+    #[staticmethod]
+    fn _from_state(state: DataSetState) -> PyResult<Self> {
+        let (n, planes, names, estimated, touch_planes, touch_joints, point_joints, point_targets) = state;
+        if names.len() != planes.len() || estimated.len() != planes.len() {
+            return Err(data_err("inconsistent data set state"));
+        }
+        let entries = planes
+            .into_iter()
+            .zip(names)
+            .zip(estimated)
+            .map(|(((normal, offset), name), estimated)| Ok(PlaneEntry { name, plane: plane_from_parts(normal, offset)?, estimated }))
+            .collect::<PyResult<Vec<_>>>()?;
+        let mut d = DataSet::new(n, entries);
+        if touch_joints.len() != touch_planes.len() * n || point_joints.len() * 3 != point_targets.len() * n {
+            return Err(data_err("inconsistent data set state"));
+        }
+        for (i, &s) in touch_planes.iter().enumerate() {
+            d.add_touch(s, &touch_joints[i * n..(i + 1) * n]).or_py()?;
+        }
+        for (i, t) in point_targets.chunks_exact(3).enumerate() {
+            d.add_point(&point_joints[i * n..(i + 1) * n], Vector3::new(t[0], t[1], t[2])).or_py()?;
+        }
+        Ok(PyDataSet { inner: d })
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (DataSetState,))> {
+        let d = &slf.borrow().inner;
+        let planes = d.planes().iter().map(|p| ([p.plane.normal().x, p.plane.normal().y, p.plane.normal().z], p.plane.offset())).collect();
+        let names = d.planes().iter().map(|p| p.name.clone()).collect();
+        let estimated = d.planes().iter().map(|p| p.estimated).collect();
+        let (mut tp, mut tj, mut pj, mut pt) = (vec![], vec![], vec![], vec![]);
+        for i in 0..d.n_touches() {
+            let (s, q) = d.touch(i);
+            tp.push(s);
+            tj.extend_from_slice(q);
+        }
+        for i in 0..d.n_points() {
+            let (q, t) = d.point(i);
+            pj.extend_from_slice(q);
+            pt.extend_from_slice(t.as_slice());
+        }
+        let state = (d.n_joints(), planes, names, estimated, tp, tj, pj, pt);
+        Ok((slf.get_type().getattr("_from_state")?, (state,)))
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "DataSet({} joints, {} planes [{}], {} touches, {} points)",
             self.inner.n_joints(),
             self.inner.planes().len(),
-            self.inner.planes().iter().map(|p| if p.estimated { format!("{}*", p.name) } else { p.name.clone() }).collect::<Vec<_>>().join(", "),
+            self.inner
+                .planes()
+                .iter()
+                .map(|p| if p.estimated { format!("{}*", p.name) } else { p.name.clone() })
+                .collect::<Vec<_>>()
+                .join(", "),
             self.inner.n_touches(),
             self.inner.n_points()
         )

@@ -12,8 +12,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use rayon::prelude::*;
 
-use crate::arrays::{arr, out, row_major, rows, shape_str, vec3, vector};
-use crate::errors::{data_err, guard, run_core, ModelError, OrPy};
+use crate::arrays::{NdPair, arr, out, row_major, rows, shape_str, vec3, vector};
+use crate::errors::{ModelError, OrPy, data_err, guard, run_core};
 
 /// A serial-arm kinematic model: base frame, links, tool frame, and named parameters.
 #[pyclass(module = "planecal", name = "Model")]
@@ -236,7 +236,12 @@ impl PyModel {
             let n = match a.shape.as_slice() {
                 [n, 4] => *n,
                 [0] => 0,
-                _ => return Err(data_err(format!("rows must be a list of dicts or an (n, 4) array of theta, d, a, alpha; got shape {}", shape_str(&a.shape)))),
+                _ => {
+                    return Err(data_err(format!(
+                        "rows must be a list of dicts or an (n, 4) array of theta, d, a, alpha; got shape {}",
+                        shape_str(&a.shape)
+                    )));
+                }
             };
             let types: Vec<JointType> = match joint_types {
                 None => vec![JointType::Revolute; n],
@@ -502,7 +507,7 @@ impl PyModel {
     }
 
     /// World direction and a point of every joint axis at q: two (n_joints, 3) arrays.
-    fn joint_axes<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    fn joint_axes<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<NdPair<'py>> {
         let q = vector(q, self.n(), "q")?;
         let axes = self.inner.joint_axes(&q).or_py()?;
         let n = axes.len();

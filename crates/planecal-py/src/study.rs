@@ -2,18 +2,17 @@
 //! simulated data (a perturbed "actual" robot, touches placed on a plane by IK).
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
-use numpy::PyArrayDyn;
-use planecal_core::simulate::{self, Cell, Run, Sampling, Scenario, StudyReport, PAPER_STUDY};
+use planecal_core::simulate::{self, Cell, PAPER_STUDY, Run, Sampling, Scenario, StudyReport};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
-use crate::arrays::out;
-use crate::errors::{data_err, run_core, OrPy};
+use crate::arrays::{NdPair, out};
+use crate::errors::{OrPy, data_err, run_core};
 use crate::measure::PyPlane;
-use crate::model::{patterns, PyModel};
+use crate::model::{PyModel, patterns};
 
 fn cell<'py>(py: Python<'py>, c: &Cell) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -91,7 +90,13 @@ fn report<'py>(py: Python<'py>, scenario: &Scenario, r: &StudyReport) -> PyResul
     Ok(d)
 }
 
-fn execute<'py>(py: Python<'py>, mut scenario: Scenario, seeds: Option<usize>, seed: Option<u64>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+fn execute<'py>(
+    py: Python<'py>,
+    mut scenario: Scenario,
+    seeds: Option<usize>,
+    seed: Option<u64>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
     if let Some(n) = seeds {
         if n == 0 {
             return Err(data_err("seeds (repetitions per set-up) must be at least 1"));
@@ -126,7 +131,13 @@ fn execute<'py>(py: Python<'py>, mut scenario: Scenario, seeds: Option<usize>, s
 /// Runs a built-in study ("paper") and returns its report as dicts.
 #[pyfunction]
 #[pyo3(signature = (name = "paper", seeds = None, *, seed = None, progress = None))]
-pub(crate) fn run_study<'py>(py: Python<'py>, name: &str, seeds: Option<usize>, seed: Option<u64>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn run_study<'py>(
+    py: Python<'py>,
+    name: &str,
+    seeds: Option<usize>,
+    seed: Option<u64>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
     if name != "paper" {
         return Err(data_err(format!("unknown study `{name}` (known: paper)")));
     }
@@ -137,7 +148,13 @@ pub(crate) fn run_study<'py>(py: Python<'py>, name: &str, seeds: Option<usize>, 
 /// Runs a scenario file (TOML) and returns its report as dicts.
 #[pyfunction]
 #[pyo3(signature = (path, seeds = None, *, seed = None, progress = None))]
-pub(crate) fn run_scenario<'py>(py: Python<'py>, path: PathBuf, seeds: Option<usize>, seed: Option<u64>, progress: Option<Py<PyAny>>) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn run_scenario<'py>(
+    py: Python<'py>,
+    path: PathBuf,
+    seeds: Option<usize>,
+    seed: Option<u64>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
     let scenario = Scenario::load(&path).or_py()?;
     execute(py, scenario, seeds, seed, progress)
 }
@@ -145,7 +162,13 @@ pub(crate) fn run_scenario<'py>(py: Python<'py>, path: PathBuf, seeds: Option<us
 /// A copy of `model` with parameters moved by uniform draws within ±length (m) / ±angle (rad).
 #[pyfunction]
 #[pyo3(signature = (model, length, angle, *, seed = 0, params = None))]
-pub(crate) fn perturb(model: PyRef<'_, PyModel>, length: f64, angle: f64, seed: u64, params: Option<&Bound<'_, PyAny>>) -> PyResult<PyModel> {
+pub(crate) fn perturb(
+    model: PyRef<'_, PyModel>,
+    length: f64,
+    angle: f64,
+    seed: u64,
+    params: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyModel> {
     if !(length.is_finite() && angle.is_finite() && length >= 0.0 && angle >= 0.0) {
         return Err(data_err("length and angle must be finite and ≥ 0"));
     }
@@ -177,7 +200,7 @@ pub(crate) fn place_touches<'py>(
     constrain_axis: bool,
     attempts_per_touch: Option<usize>,
     seed: u64,
-) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+) -> PyResult<NdPair<'py>> {
     let mut s = Sampling::default();
     if let Some((a, b)) = patch {
         if !(a.is_finite() && b.is_finite() && a >= 0.0 && b >= 0.0) {

@@ -113,3 +113,16 @@ def test_dataset_rejects_bad_input_atomically():
         pc.DataSet(3, [pc.Plane([0, 0, 1], 0.0)] * 2, names=["a", "a"])
     with pytest.raises(pc.DataError, match="estimated flags"):
         pc.DataSet(3, [pc.Plane([0, 0, 1], 0.0)], estimated=[True, False])
+
+
+def test_dataset_pickles_exactly(rng):
+    planes = [pc.Plane([0.1, 0.2, 1.0], -0.3), pc.Plane.from_height_and_tilts(0.2, 0.1, -0.05)]
+    d = pc.DataSet(6, planes, names=["a", "b"], estimated=[False, True])
+    d.add_touches("a", rng.uniform(-1, 1, size=(7, 6)))
+    d.add_touches("b", rng.uniform(-1, 1, size=(3, 6)))
+    d.add_points(rng.uniform(-1, 1, size=(2, 6)), rng.uniform(-1, 1, size=(2, 3)))
+    e = pickle.loads(pickle.dumps(d))
+    assert (e.plane_names, e.estimated, e.n_touches, e.n_points) == (d.plane_names, d.estimated, 10, 2)
+    assert e.planes == d.planes
+    for x, y in zip(d.touches() + d.points(), e.touches() + e.points()):
+        np.testing.assert_array_equal(x, y)

@@ -10,21 +10,23 @@ Conventions
 * Errors: every failure raises a subclass of :class:`PlanecalError` (itself a ``ValueError``)
   with planecal-core's message; wrong array shapes raise :class:`DataError`.
 * Long computations (batched kinematics, ``observe``, ``calibrate``, the studies, file loading,
-  IK) release the GIL.
+  IK) release the GIL, so threads run them in parallel. A model or data set in use by such a
+  call cannot be modified from another thread meanwhile (that raises ``RuntimeError: Already
+  borrowed``); work on ``copy()``s instead. Ctrl-C is seen only when the call returns.
 """
 
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Literal, Optional, Sequence, Tuple, TypedDict, Union
+from typing import Any, Callable, Literal, Optional, Sequence, Tuple, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
 
-ArrayLike = npt.ArrayLike
-FloatArray = npt.NDArray[np.float64]
-PathLike = Union[str, "os.PathLike[str]"]
-Patterns = Union[str, Sequence[str]]
+_ArrayLike = npt.ArrayLike
+_FloatArray = npt.NDArray[np.float64]
+_PathLike = Union[str, "os.PathLike[str]"]
+_Patterns = Union[str, Sequence[str]]
 
 __version__: str
 
@@ -79,6 +81,7 @@ class DhRow(TypedDict, total=False):
     limits: Optional[Tuple[float, float]]
     """Joint limits (rad or m); None = unlimited."""
 
+@final
 class Model:
     """A serial-arm kinematic model: ``base · link₁(q₁) · … · linkₙ(qₙ) · tool``.
 
@@ -101,7 +104,7 @@ class Model:
         """A 3-DOF SCARA (revolute, revolute, prismatic along the vertical).
         ``link1.theta``, ``link2.theta`` and ``link3.d`` are free."""
     @staticmethod
-    def from_urdf(path: PathLike, base_link: str, tip_link: str, tool_point: Optional[ArrayLike] = None) -> Model:
+    def from_urdf(path: _PathLike, base_link: str, tip_link: str, tool_point: Optional[_ArrayLike] = None) -> Model:
         """The chain ``base_link → tip_link`` of a URDF file.
 
         Each joint becomes a ``frame`` link named after the joint with parameters
@@ -111,7 +114,7 @@ class Model:
         for xacro files, unsupported joints, unknown links, etc.
         """
     @staticmethod
-    def from_file(path: PathLike) -> Model:
+    def from_file(path: _PathLike) -> Model:
         """A planecal model file (``.toml`` or ``.json``; see planecal_core::io::model_file)."""
     @staticmethod
     def from_toml(text: str, source: str = "<string>") -> Model:
@@ -121,13 +124,13 @@ class Model:
         """A model from JSON model-file text; ``source`` names it in error messages."""
     @staticmethod
     def from_dh(
-        rows: Union[Sequence[DhRow], ArrayLike],
+        rows: Union[Sequence[DhRow], _ArrayLike],
         joint_types: Optional[Sequence[str]] = None,
         *,
         name: str = "dh",
-        base: Optional[ArrayLike] = None,
-        tool: Optional[ArrayLike] = None,
-        free: Optional[Patterns] = None,
+        base: Optional[_ArrayLike] = None,
+        tool: Optional[_ArrayLike] = None,
+        free: Optional[_Patterns] = None,
         limits: Optional[Sequence[Optional[Tuple[float, float]]]] = None,
         names: Optional[Sequence[str]] = None,
     ) -> Model:
@@ -156,19 +159,19 @@ class Model:
     def parameters(self) -> list[dict[str, Any]]:
         """Every parameter as ``{"name", "kind", "value", "free"}``."""
     @property
-    def values(self) -> FloatArray:
+    def values(self) -> _FloatArray:
         """Current values of all parameters, shape ``(n_params,)`` (a copy). Assignable."""
     @values.setter
-    def values(self, values: ArrayLike) -> None: ...
-    def set_values(self, values: ArrayLike) -> None:
+    def values(self, values: _ArrayLike) -> None: ...
+    def set_values(self, values: _ArrayLike) -> None:
         """Replaces all parameter values (shape ``(n_params,)``, finite)."""
     @property
     def free(self) -> list[str]:
         """Names of the free parameters in chain order."""
-    def set_free(self, patterns: Patterns, free: bool = True) -> None:
+    def set_free(self, patterns: _Patterns, free: bool = True) -> None:
         """Frees (or with ``free=False`` fixes) the parameters matching the patterns
         (``*`` wildcards). A pattern matching nothing raises :class:`ModelError`."""
-    def set_free_only(self, patterns: Patterns) -> None:
+    def set_free_only(self, patterns: _Patterns) -> None:
         """Makes exactly the parameters matching the patterns free."""
     def set_value(self, name: str, value: float) -> None: ...
     def value(self, name: str) -> float: ...
@@ -177,36 +180,36 @@ class Model:
     @property
     def joint_types(self) -> list[Literal["revolute", "prismatic"]]: ...
     @property
-    def joint_limits(self) -> FloatArray:
+    def joint_limits(self) -> _FloatArray:
         """Joint limits, shape ``(n_joints, 2)`` (lower, upper; ±inf when unlimited)."""
-    def within_limits(self, q: ArrayLike) -> Union[bool, npt.NDArray[np.bool_]]:
+    def within_limits(self, q: _ArrayLike) -> Union[bool, npt.NDArray[np.bool_]]:
         """Whether ``q (n,)`` lies within the joint limits, or a bool array ``(N,)`` for ``q (N, n)``."""
-    def fk(self, q: ArrayLike) -> FloatArray:
+    def fk(self, q: _ArrayLike) -> _FloatArray:
         """Tool point: ``q (n,) → (3,)``, ``q (N, n) → (N, 3)`` (batched in parallel)."""
-    def fk_pose(self, q: ArrayLike) -> FloatArray:
+    def fk_pose(self, q: _ArrayLike) -> _FloatArray:
         """Tool pose as homogeneous matrices: ``(4, 4)`` or ``(N, 4, 4)``."""
-    def point_jacobian(self, q: ArrayLike, free_only: bool = False) -> FloatArray:
+    def point_jacobian(self, q: _ArrayLike, free_only: bool = False) -> _FloatArray:
         """Analytic parameter Jacobian ``∂r/∂p`` of the tool point: ``(3, n_params)`` or
         ``(N, 3, n_params)``, columns in :attr:`parameter_names` order; with
         ``free_only=True`` only the free parameters' columns (in :attr:`free` order)."""
-    def joint_jacobian(self, q: ArrayLike) -> FloatArray:
+    def joint_jacobian(self, q: _ArrayLike) -> _FloatArray:
         """Geometric joint Jacobian ``(6, n_joints)`` (or ``(N, 6, n_joints)``): rows 0–2 the
         linear velocity of the tool point, rows 3–5 the angular velocity of the tool frame,
         both in the reference (base) frame."""
-    def joint_axes(self, q: ArrayLike) -> Tuple[FloatArray, FloatArray]:
+    def joint_axes(self, q: _ArrayLike) -> Tuple[_FloatArray, _FloatArray]:
         """World direction and a point of every joint axis at ``q (n,)``: two ``(n_joints, 3)``."""
     def ik(
         self,
-        point: ArrayLike,
-        axis: Optional[ArrayLike] = None,
-        seed: Optional[ArrayLike] = None,
+        point: _ArrayLike,
+        axis: Optional[_ArrayLike] = None,
+        seed: Optional[_ArrayLike] = None,
         *,
         restarts: Optional[int] = None,
         tolerance: Optional[float] = None,
         max_iterations: Optional[int] = None,
         min_singular_value: Optional[float] = None,
         rng_seed: int = 0,
-    ) -> Optional[FloatArray]:
+    ) -> Optional[_FloatArray]:
         """Numerical IK (planecal_core::ik::solve): joints ``(n,)`` that put the tool point at
         ``point`` and, if ``axis`` is given, the tool's z axis along it; within joint limits,
         from ``seed`` (default zeros) then random restarts (deterministic for ``rng_seed``).
@@ -216,70 +219,72 @@ class Model:
         """The model as TOML model-file text (SI, exact round trip)."""
     def to_json(self) -> str:
         """The model as JSON model-file text (SI, exact round trip)."""
-    def save(self, path: PathLike) -> None:
+    def save(self, path: _PathLike) -> None:
         """Writes the model file (format by extension ``.toml``/``.json``), atomically."""
-    def export_urdf(self, urdf_path: PathLike, base_link: str, tip_link: str, out_path: PathLike) -> None:
+    def export_urdf(self, urdf_path: _PathLike, base_link: str, tip_link: str, out_path: _PathLike) -> None:
         """Writes a copy of the URDF this model was loaded from carrying the current values
         (only the chain's ``<origin>`` tags change; a ``planecal_tool`` link marks the tool)."""
     def copy(self) -> Model: ...
     def __copy__(self) -> Model: ...
     def __deepcopy__(self, memo: Any) -> Model: ...
-    def __eq__(self, other: object) -> bool: ...
+    def __eq__(self, other: object, /) -> bool: ...
 
 # ----------------------------------------------------------------------------------------------
 # Planes and data
 # ----------------------------------------------------------------------------------------------
 
+@final
 class Plane:
     """A plane ``nᵀx + d = 0`` with unit normal ``n`` (its side carries no meaning).
     Immutable; compares by value; picklable."""
 
-    def __init__(self, normal: ArrayLike, offset: float) -> None:
+    def __new__(cls, normal: _ArrayLike, offset: float) -> Plane:
         """From any non-zero finite normal; normal and offset are both divided by ``|normal|``."""
     @staticmethod
-    def from_points(a: ArrayLike, b: ArrayLike, c: ArrayLike) -> Plane:
+    def from_points(a: _ArrayLike, b: _ArrayLike, c: _ArrayLike) -> Plane:
         """The plane through three points (DataError when they are collinear)."""
     @staticmethod
-    def fit(points: ArrayLike) -> Tuple[Plane, float]:
+    def fit(points: _ArrayLike) -> Tuple[Plane, float]:
         """Total-least-squares plane through ``points (N, 3)``, N ≥ 3: ``(plane, rms distance)``."""
     @staticmethod
     def from_height_and_tilts(h: float, ax: float, ay: float) -> Plane:
         """The study's set-up: the ``z = 0`` plane of ``Tz(h)·Rx(ax)·Ry(ay)`` (m, rad)."""
     @staticmethod
-    def from_frame(frame: ArrayLike) -> Plane:
+    def from_frame(frame: _ArrayLike) -> Plane:
         """The ``z = 0`` plane of a frame given as a ``(4, 4)`` homogeneous transform."""
     @property
-    def normal(self) -> FloatArray:
+    def normal(self) -> _FloatArray:
         """Unit normal, shape ``(3,)``."""
     @property
     def offset(self) -> float:
         """Offset ``d`` (m)."""
-    def signed_distance(self, points: ArrayLike) -> Union[float, FloatArray]:
+    def signed_distance(self, points: _ArrayLike) -> Union[float, _FloatArray]:
         """``nᵀx + d``: a point ``(3,)`` → float; points ``(N, 3)`` → ``(N,)``."""
-    def project(self, points: ArrayLike) -> FloatArray:
+    def project(self, points: _ArrayLike) -> _FloatArray:
         """Orthogonal projection onto the plane, ``(3,)`` or ``(N, 3)``."""
-    def tangent_basis(self) -> Tuple[FloatArray, FloatArray]:
+    def tangent_basis(self) -> Tuple[_FloatArray, _FloatArray]:
         """Orthonormal in-plane directions ``(u, v)`` (the chart of an estimated plane)."""
-    def transformed(self, t: ArrayLike) -> Plane:
+    def transformed(self, t: _ArrayLike) -> Plane:
         """The same plane in another frame: if ``x_new = T·x_old`` (``T`` 4 × 4), the plane in ``x_new``."""
 
+@final
 class DataSet:
     """Touches (a joint reading on a plane) and point measurements (a joint reading with a
     measured tool point). Planes are known, or estimated together with the robot."""
 
-    def __init__(
-        self,
+    def __new__(
+        cls,
         n_joints: int,
         planes: Sequence[Plane],
         names: Optional[Sequence[str]] = None,
         estimated: Union[None, bool, Sequence[bool]] = None,
-    ) -> None:
+    ) -> DataSet:
         """``names`` default ``plane0, plane1, …``; ``estimated`` one flag for all planes or
         one per plane (default: all known). An estimated plane's value is its initial guess."""
-    def add_touches(self, plane: Union[int, str], q: ArrayLike) -> None:
+    def add_touches(self, plane: Union[int, str], q: _ArrayLike) -> None:
         """Adds touches of one plane (index or name): ``q (n,)`` or ``(N, n)``. All rows are
         validated first; on error nothing is added."""
-    def add_points(self, q: ArrayLike, targets: ArrayLike) -> None:
+    def add_points(self, q: _ArrayLike, targets: _ArrayLike) -> None:
         """Adds point measurements: ``q (n,)`` with ``targets (3,)``, or ``q (N, n)`` with ``targets (N, 3)``."""
     @property
     def n_joints(self) -> int: ...
@@ -300,13 +305,15 @@ class DataSet:
     def estimated(self) -> list[bool]: ...
     @property
     def touches_per_plane(self) -> list[int]: ...
-    def touches(self) -> Tuple[npt.NDArray[np.int64], FloatArray]:
+    def touches(self) -> Tuple[npt.NDArray[np.int64], _FloatArray]:
         """``(plane index per touch (N,), joint readings (N, n))``."""
-    def points(self) -> Tuple[FloatArray, FloatArray]:
+    def points(self) -> Tuple[_FloatArray, _FloatArray]:
         """``(joint readings (M, n), measured points (M, 3))``."""
     def subset(self, touches: Sequence[int], points: Optional[Sequence[int]] = None) -> DataSet:
         """A data set with only the chosen touches and points (e.g. for hold-out validation)."""
     def copy(self) -> DataSet: ...
+    def __copy__(self) -> DataSet: ...
+    def __deepcopy__(self, memo: Any) -> DataSet: ...
 
 # ----------------------------------------------------------------------------------------------
 # Observability and calibration
@@ -343,6 +350,7 @@ class Outlier(TypedDict):
     weight: float
     dropped: bool
 
+@final
 class ObservabilityReport:
     """What a data set can identify: SVD of the column-scaled identification Jacobian, the
     identifiable set, the lost directions in words, the paper's conditions, indices O1–O5."""
@@ -355,7 +363,7 @@ class ObservabilityReport:
     @property
     def rows(self) -> int: ...
     @property
-    def singular_values(self) -> FloatArray:
+    def singular_values(self) -> _FloatArray:
         """Singular values of the scaled Jacobian, non-increasing."""
     @property
     def rank_tolerance(self) -> float: ...
@@ -399,6 +407,7 @@ def observe(
     condition numbers), ``"unit"`` scales them to unit norm. ``prefer`` lists unknowns to keep
     first when choosing the identifiable set."""
 
+@final
 class Calibration:
     """The result of :func:`calibrate`. Only ``termination == "converged"``
     (``is_calibration``) is a calibration to use."""
@@ -413,7 +422,7 @@ class Calibration:
     @property
     def iterations(self) -> int: ...
     @property
-    def cost_history(self) -> FloatArray:
+    def cost_history(self) -> _FloatArray:
         """Cost ½Σwr² after each accepted step of the last LM run."""
     @property
     def model(self) -> Model:
@@ -443,7 +452,7 @@ class Calibration:
     def sigma(self) -> Optional[float]:
         """Estimated measurement noise σ̂ (m); None without residual degrees of freedom."""
     @property
-    def covariance(self) -> Optional[FloatArray]:
+    def covariance(self) -> Optional[_FloatArray]:
         """σ̂²(JᵀJ)⁻¹ of the estimated unknowns, ``(k, k)`` in :attr:`covariance_names` order."""
     @property
     def covariance_names(self) -> list[str]: ...
@@ -454,7 +463,7 @@ class Calibration:
         """Pairs with |correlation| ≥ 0.9, strongest first."""
     @property
     def outliers(self) -> list[Outlier]: ...
-    def predicted_point_covariance(self, q: ArrayLike) -> FloatArray:
+    def predicted_point_covariance(self, q: _ArrayLike) -> _FloatArray:
         """Predicted covariance of the tool point from the parameter covariance:
         ``(3, 3)`` or ``(N, 3, 3)``. NumericalError without uncertainty."""
     def to_json(self) -> str:
@@ -493,7 +502,7 @@ def calibrate(
 # Simulation
 # ----------------------------------------------------------------------------------------------
 
-def perturb(model: Model, length: float, angle: float, *, seed: int = 0, params: Optional[Patterns] = None) -> Model:
+def perturb(model: Model, length: float, angle: float, *, seed: int = 0, params: Optional[_Patterns] = None) -> Model:
     """A copy of ``model`` with the chosen parameters (default: the free ones) moved by
     uniform draws within ±``length`` (m) or ±``angle`` (rad) by kind: an "actual" robot."""
 
@@ -508,7 +517,7 @@ def place_touches(
     constrain_axis: bool = True,
     attempts_per_touch: Optional[int] = None,
     seed: int = 0,
-) -> Tuple[FloatArray, FloatArray]:
+) -> Tuple[_FloatArray, _FloatArray]:
     """Places ``n`` touches of ``actual`` on ``plane`` by IK: ``(joints (n, n_joints), points (n, 3))``.
 
     Points are drawn on a ``patch`` (m, default 0.8 × 1.0) centred on the foot of the first joint
@@ -571,7 +580,7 @@ def run_study(
     the end). Errors are in m; NaN where a cell has no calibrated run."""
 
 def run_scenario(
-    path: PathLike,
+    path: _PathLike,
     seeds: Optional[int] = None,
     *,
     seed: Optional[int] = None,
