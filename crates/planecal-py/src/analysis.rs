@@ -217,7 +217,7 @@ pub(crate) fn observe_py(
 /// The result of a calibration (planecal_core::identify::Calibration).
 #[pyclass(module = "planecal", name = "Calibration", frozen)]
 pub struct PyCalibration {
-    inner: Calibration,
+    pub(crate) inner: Calibration,
 }
 
 fn stats_list<'py>(py: Python<'py>, s: &[identify::ResidualStats]) -> PyResult<Bound<'py, PyList>> {

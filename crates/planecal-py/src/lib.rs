@@ -7,6 +7,7 @@ mod arrays;
 mod errors;
 mod measure;
 mod model;
+mod select;
 mod study;
 
 use pyo3::prelude::*;
@@ -23,6 +24,8 @@ fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<analysis::PyCalibration>()?;
     m.add_function(wrap_pyfunction!(analysis::observe_py, m)?)?;
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(select::select_model, m)?)?;
+    m.add_function(wrap_pyfunction!(select::compensate, m)?)?;
     study::register(m)?;
     Ok(())
 }

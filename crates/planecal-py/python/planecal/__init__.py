@@ -38,11 +38,13 @@ from ._planecal import (
     PlanecalError,
     __version__,
     calibrate,
+    compensate,
     observe,
     perturb,
     place_touches,
     run_scenario,
     run_study,
+    select_model,
 )
 
 __all__ = [
@@ -59,9 +61,11 @@ __all__ = [
     "PlanecalError",
     "__version__",
     "calibrate",
+    "compensate",
     "observe",
     "perturb",
     "place_touches",
     "run_scenario",
     "run_study",
+    "select_model",
 ]

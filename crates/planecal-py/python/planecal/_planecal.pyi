@@ -587,3 +587,31 @@ def run_scenario(
     progress: Optional[Callable[[int, int], Any]] = None,
 ) -> StudyReport:
     """Runs a scenario file (TOML, same format as the built-in ``PAPER_STUDY``)."""
+
+def select_model(
+    model: Model,
+    data: DataSet,
+    candidates: Optional[Sequence[Sequence[str]]] = None,
+    holdout: Literal["kfold", "lopo"] = "kfold",
+    folds: int = 10,
+    seed: int = 0,
+    predict_at: Optional[_ArrayLike] = None,
+) -> tuple[dict[str, Any], Calibration]:
+    """Held-out model selection over candidate parameter sets, small to large (default: joint
+    offsets → + tool point → + link lengths → the model's free set). Returns the report (scores
+    per candidate and plane, the choice, its explanation, predicted accuracy at ``predict_at``
+    joint configurations or over the workspace, and ``guard``: a reason not to ship the model,
+    or None) and the chosen calibration."""
+
+def compensate(
+    nominal: Model,
+    calibrated: Model,
+    points: _ArrayLike,
+    axes: Optional[_ArrayLike] = None,
+    home: Optional[_ArrayLike] = None,
+) -> dict[str, Any]:
+    """Joints that put the calibrated tool on each target point (N, 3) (with the tool axis
+    along ``axes`` if given), found on the nominal solution's branch, and the corrected targets
+    for a controller that uses the nominal model. Keys: ``joints``, ``nominal_joints`` (N, n),
+    ``corrected_points``, ``corrected_axes`` (N, 3), ``residual`` (N,) — NaN where a target could
+    not be compensated — and ``problems`` (a reason or None per target)."""

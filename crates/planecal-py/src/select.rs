@@ -1,0 +1,123 @@
+//! Model selection (`select_model`) and compensation (`compensate`): thin wrappers over
+//! planecal_core::select and planecal_core::compensate.
+
+use numpy::PyArrayDyn;
+use planecal_core::identify::FitOptions;
+use planecal_core::ik::{IkOptions, IkTarget};
+use planecal_core::select::{self, Candidate, Folds};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::analysis::PyCalibration;
+use crate::arrays::{out, rows, vector};
+use crate::errors::{data_err, guard, run_core};
+use crate::measure::PyDataSet;
+use crate::model::PyModel;
+
+fn json_to_py<'py>(py: Python<'py>, value: &select::Selection) -> PyResult<Bound<'py, PyAny>> {
+    let text = serde_json::to_string(value).map_err(|e| data_err(e.to_string()))?;
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+/// Held-out model selection. `candidates`: list of lists of parameter names/patterns, small to
+/// large (default: joint offsets → + tool point → + link lengths → the free set). Returns
+/// `(report: dict, calibration: Calibration)` for the chosen set; `report["guard"]` is set when
+/// no calibrated model should be shipped.
+#[pyfunction]
+#[pyo3(signature = (model, data, candidates = None, holdout = "kfold", folds = 10, seed = 0, predict_at = None))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn select_model<'py>(
+    py: Python<'py>,
+    model: PyRef<'_, PyModel>,
+    data: PyRef<'_, PyDataSet>,
+    candidates: Option<Vec<Vec<String>>>,
+    holdout: &str,
+    folds: usize,
+    seed: u64,
+    predict_at: Option<Bound<'py, PyAny>>,
+) -> PyResult<(Bound<'py, PyAny>, PyCalibration)> {
+    let m = &model.inner;
+    let cands = match candidates {
+        None => select::default_candidates(m),
+        Some(lists) => {
+            let mut out = vec![];
+            for (i, pats) in lists.iter().enumerate() {
+                let pats: Vec<&str> = pats.iter().map(String::as_str).collect();
+                let names = guard(|| m.select(&pats))?.into_iter().map(|k| m.parameters()[k].name.clone()).collect();
+                out.push(Candidate { name: format!("candidate {}", i + 1), parameters: names });
+            }
+            out
+        }
+    };
+    let folds = match holdout {
+        "kfold" => Folds::KFold { k: folds, seed },
+        "lopo" => Folds::LeaveOnePlaneOut,
+        other => return Err(data_err(format!("holdout must be \"kfold\" or \"lopo\", not {other:?}"))),
+    };
+    let at: Option<Vec<Vec<f64>>> = match predict_at {
+        None => None,
+        Some(q) => {
+            let (flat, _) = rows(&q, m.n_joints(), "predict_at")?;
+            Some(flat.chunks(m.n_joints()).map(<[f64]>::to_vec).collect())
+        }
+    };
+    let d = &data.inner;
+    let sel = run_core(py, || select::select_model(m, d, &cands, folds, &FitOptions::default(), at.as_deref()))?;
+    let calibration = sel.calibration.clone().ok_or_else(|| data_err("the selection returned no calibration"))?;
+    Ok((json_to_py(py, &sel)?, PyCalibration { inner: calibration }))
+}
+
+/// Compensation of target points (N, 3) (and tool axes (N, 3), optional): returns a dict with
+/// `joints` (N, n; NaN where not compensated), `nominal_joints`, `corrected_points` (N, 3; NaN
+/// where the Cartesian correction is unsafe), `corrected_axes`, `residual` (N,), and `problems`
+/// (list of str or None).
+#[pyfunction]
+#[pyo3(signature = (nominal, calibrated, points, axes = None, home = None))]
+pub(crate) fn compensate<'py>(
+    py: Python<'py>,
+    nominal: PyRef<'_, PyModel>,
+    calibrated: PyRef<'_, PyModel>,
+    points: Bound<'py, PyAny>,
+    axes: Option<Bound<'py, PyAny>>,
+    home: Option<Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (nm, cm) = (&nominal.inner, &calibrated.inner);
+    let n = nm.n_joints();
+    let (pts, _) = rows(&points, 3, "points")?;
+    let count = pts.len() / 3;
+    let ax = match &axes {
+        Some(a) => {
+            let (v, _) = rows(a, 3, "axes")?;
+            if v.len() != pts.len() {
+                return Err(data_err(format!("axes has {} rows, points has {count}", v.len() / 3)));
+            }
+            Some(v)
+        }
+        None => None,
+    };
+    let home = match &home {
+        Some(h) => vector(h, n, "home")?,
+        None => vec![0.0; n],
+    };
+    let targets: Vec<IkTarget> = (0..count)
+        .map(|i| IkTarget {
+            point: nalgebra::Vector3::new(pts[3 * i], pts[3 * i + 1], pts[3 * i + 2]),
+            axis: ax.as_ref().map(|a| nalgebra::Vector3::new(a[3 * i], a[3 * i + 1], a[3 * i + 2]).normalize()),
+        })
+        .collect();
+    let result = run_core(py, || planecal_core::compensate::compensate(nm, cm, &targets, &home, &IkOptions::default()))?;
+    let nan = f64::NAN;
+    let joints: Vec<f64> = result.iter().flat_map(|c| c.joints.clone().unwrap_or(vec![nan; n])).collect();
+    let nominal_joints: Vec<f64> = result.iter().flat_map(|c| c.nominal_joints.clone().unwrap_or(vec![nan; n])).collect();
+    let cp: Vec<f64> = result.iter().flat_map(|c| c.corrected_point.map_or([nan; 3], |p| [p.x, p.y, p.z])).collect();
+    let ca: Vec<f64> = result.iter().flat_map(|c| c.corrected_axis.map_or([nan; 3], |p| [p.x, p.y, p.z])).collect();
+    let dict = PyDict::new(py);
+    let arr = |data: Vec<f64>, shape: &[usize]| -> PyResult<Bound<'py, PyArrayDyn<f64>>> { out(py, data, shape) };
+    dict.set_item("joints", arr(joints, &[count, n])?)?;
+    dict.set_item("nominal_joints", arr(nominal_joints, &[count, n])?)?;
+    dict.set_item("corrected_points", arr(cp, &[count, 3])?)?;
+    dict.set_item("corrected_axes", arr(ca, &[count, 3])?)?;
+    dict.set_item("residual", arr(result.iter().map(|c| c.residual).collect(), &[count])?)?;
+    dict.set_item("problems", result.iter().map(|c| c.problem.clone()).collect::<Vec<_>>())?;
+    Ok(dict)
+}

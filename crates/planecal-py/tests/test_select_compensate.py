@@ -1,0 +1,46 @@
+"""Model selection and compensation from Python: thin calls into planecal-core."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import planecal as pc
+
+DEG = np.pi / 180.0
+
+
+def setup_data(actual, n=30, seed=0, noise=50e-6):
+    planes = [
+        pc.Plane.from_height_and_tilts(0.0, 0.0, 0.0),
+        pc.Plane.from_height_and_tilts(0.3, 10 * DEG, 0.0),
+        pc.Plane.from_height_and_tilts(0.5, -10 * DEG, 5 * DEG),
+    ]
+    rng = np.random.default_rng(seed)
+    data = pc.DataSet(actual.n_joints, planes, names=["I", "II", "III"])
+    for i, p in enumerate(planes):
+        q, _ = pc.place_touches(actual, p, n, seed=seed + i)
+        data.add_touches(i, q + rng.normal(0.0, noise, q.shape))
+    return data
+
+
+def test_select_model_chooses_a_set_and_the_guard_fires_for_a_nominal_robot():
+    nominal = pc.Model.puma560()
+    actual = pc.perturb(nominal, 1e-3, 0.1 * DEG, seed=4)
+    report, cal = pc.select_model(nominal, setup_data(actual), folds=5)
+    chosen = report["scores"][report["chosen"]]
+    assert chosen["candidate"]["name"] == "full" and report["guard"] is None, report["explanation"]
+    assert cal.is_calibration and report["predicted"]["rms_std"] < report["predicted"]["rms_correction"]
+
+    report, _ = pc.select_model(nominal, setup_data(nominal, seed=7), holdout="lopo")
+    assert report["guard"] is not None, report["explanation"]
+
+
+def test_compensate_round_trip_and_unreachable_targets():
+    nominal = pc.Model.puma560()
+    q, x = pc.place_touches(nominal, pc.Plane.from_height_and_tilts(0.25, 0.0, 0.0), 5, seed=3, roughness=0.0)
+    axes = nominal.fk_pose(q)[:, :3, 2]
+    targets = np.vstack([x, [[3.0, 0.0, 0.5]]])
+    out = pc.compensate(nominal, nominal, targets, np.vstack([axes, [[0.0, 0.0, -1.0]]]), home=q[0])
+    np.testing.assert_allclose(out["corrected_points"][:5], x, atol=1e-9)
+    assert out["problems"][:5] == [None] * 5
+    assert out["problems"][5] is not None and np.isnan(out["joints"][5]).all()
