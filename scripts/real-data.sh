@@ -60,3 +60,95 @@ for m in motoman_right cal_offsets cal_full; do
   $P verify --model "$C/$m.toml" --tool-point "$TP" --points "$C/grid_right.csv" --fit-base
   $P verify --model "$C/$m.toml" --tool-point "$TP" --points "$C/grid_right_updated.csv" --fit-base
 done
+
+# ---------------------------------------------------------------------------------------------
+# Model selection on the CTU plane contacts, checked on the laser tracker (docs/model-selection.md).
+# `calibrate --select` exits with 3 when the guard fires (nothing written); the exit codes are
+# printed, not treated as failures. --force writes the chosen model anyway, for the tracker check.
+echo "### CTU selection: candidate ladder (gauge S.theta S.d E.*, scale L.a, tool length tool.z T.d held out)"
+OFF="L.theta,U.theta,R.theta,B.theta,T.theta"
+TOOL="$OFF,tool.x,tool.y"
+LEN="$TOOL,S.a,U.a,U.d,R.a,R.d,B.a,B.d"
+FULLSET="$LEN,S.alpha,L.alpha,L.beta,U.alpha,R.alpha,B.alpha"
+LADDER="--candidate $OFF --candidate $TOOL --candidate $LEN --candidate $FULLSET"
+for h in kfold lopo; do
+  echo "### CTU selection: --holdout $h"
+  rc=0; $P calibrate --model "$C/motoman_right.toml" $CDATA $LADDER --holdout $h --out "$C/select_$h.toml" || rc=$?
+  echo "exit code $rc (3: the guard fired, nothing written)"
+  $P calibrate --model "$C/motoman_right.toml" $CDATA $LADDER --holdout $h --force --out "$C/select_${h}_forced.toml" > /dev/null
+done
+echo "### CTU selection: the ladder stopped at + tool (k-fold ships it, leave-one-plane-out does not)"
+for h in kfold lopo; do
+  rc=0; $P calibrate --model "$C/motoman_right.toml" $CDATA --candidate "$OFF" --candidate "$TOOL" --holdout $h --out "$C/select2_$h.toml" || rc=$?
+  echo "exit code $rc"
+done
+echo "### CTU selection: the default ladder of the free set, gauge/scale/tool length held (--fix)"
+HOLD="--fix S.theta --fix S.d --fix L.a --fix tool.z --fix T.d"
+for h in kfold lopo; do
+  rc=0; $P calibrate --model "$C/motoman_right.toml" $CDATA $FREE $HOLD --select --holdout $h || rc=$?
+  echo "exit code $rc"
+done
+$P calibrate --model "$C/motoman_right.toml" $CDATA $FREE $HOLD --select --force --out "$C/select_default_forced.toml" > /dev/null
+echo "### CTU selection: the default ladder with nothing held, at the default rank tolerance and at 1e-4"
+for tol in 1e-8 1e-4; do
+  for h in kfold lopo; do
+    rc=0; $P calibrate --model "$C/motoman_right.toml" $CDATA $FREE --select --holdout $h --rank-tolerance $tol || rc=$?
+    echo "exit code $rc"
+  done
+done
+$P calibrate --model "$C/motoman_right.toml" $CDATA $FREE --select --force --out "$C/select_nothing_held.toml" > /dev/null
+echo "### CTU selection: every candidate fitted on all touches"
+i=0
+for set in "$OFF" "$TOOL" "$LEN" "$FULLSET"; do
+  i=$((i + 1))
+  $P calibrate --model "$C/motoman_right.toml" $CDATA $(echo "--free $set" | sed 's/,/ --free /g') --out "$C/cand$i.toml" > "$C/cand$i.txt"
+  grep '^fit:' "$C/cand$i.txt"
+done
+echo "### CTU selection: gross outliers of the updated tracker set (nominal model registered; > 5x median; repeated until none)"
+python3 - "$P" "$C" "$TP" <<'PY'
+import json, statistics, subprocess, sys
+p, c, tp = sys.argv[1:]
+lines = open(f"{c}/grid_right_updated.csv").read().splitlines()
+head, body = lines[:3], lines[3:]
+keep = list(range(len(body)))
+while True:
+    out = f"{c}/grid_right_updated_clean.csv"
+    open(out, "w").write("\n".join(head + [body[i] for i in keep]) + "\n")
+    d = json.loads(subprocess.run([p, "verify", "--model", f"{c}/motoman_right.toml", "--tool-point", tp, "--points", out, "--fit-base", "--json"], capture_output=True, text=True, check=True).stdout)
+    e = [q["norm"] for q in d["points"]]
+    limit = 5 * statistics.median(e)
+    bad = [(k, x) for k, x in zip(keep, e) if x > limit]
+    if not bad:
+        break
+    for k, x in bad:
+        print(f"dropped grid_right_updated.csv:{k + 4}: {x * 1e3:.3f} mm > 5 x median {limit / 5 * 1e3:.3f} mm")
+    keep = [k for k in keep if k not in {b for b, _ in bad}]
+print(f"kept {len(keep)} of {len(body)} points -> {out}")
+PY
+for m in motoman_right cand1 cand2 cand3 cand4 select_kfold_forced select_lopo_forced select2_kfold select_default_forced select_nothing_held; do
+  [ -f "$C/$m.toml" ] || { echo "### CTU selection: $m.toml not written"; continue; }
+  echo "### CTU selection: tracker check of $m (6x6x6 grid, then the cleaned updated set)"
+  $P verify --model "$C/$m.toml" --tool-point "$TP" --points "$C/grid_right.csv" --fit-base --worst 0 | grep -A2 '^point errors'
+  $P verify --model "$C/$m.toml" --tool-point "$TP" --points "$C/grid_right_updated_clean.csv" --fit-base --worst 0 | grep -A2 '^point errors'
+done
+echo "### CTU selection: reference, a tracker calibration (base, reflector, offsets + lengths on the odd poses of the cleaned updated set, checked on the even ones)"
+python3 - "$P" "$C" "$TP" <<'PY'
+import json, subprocess, sys
+p, c, tp = sys.argv[1:]
+lines = open(f"{c}/grid_right_updated_clean.csv").read().splitlines()
+head, body = lines[:3], lines[3:]
+open(f"{c}/tracker_fit.csv", "w").write("\n".join(head + body[0::2]) + "\n")
+open(f"{c}/tracker_check.csv", "w").write("\n".join(head + body[1::2]) + "\n")
+run = lambda *a: json.loads(subprocess.run([p, *a, "--json"], capture_output=True, text=True, check=True).stdout)
+base = run("verify", "--model", f"{c}/motoman_right.toml", "--tool-point", tp, "--points", f"{c}/tracker_fit.csv", "--fit-base")["fit_base"]["base"]
+start = sum((["--set", f"base.{n}={v!r}"] for n, v in zip(["x", "y", "z", "roll", "pitch", "yaw"], base)), [])
+for name, free in (("offsets", "L.theta U.theta R.theta B.theta"), ("offsets + lengths", "L.theta U.theta R.theta B.theta S.a L.a U.a U.d R.a R.d B.a B.d")):
+    args = sum((["--free", f] for f in free.split() + ["base.*", "tool.x", "tool.y", "tool.z"]), [])
+    d = run("calibrate", "--model", f"{c}/motoman_right.toml", "--tool-point", tp, *start, "--points", f"{c}/tracker_fit.csv", *args, "--out", f"{c}/tracker_cal.toml")
+    ch = {q["name"]: q["change"] for q in d["parameters"]}
+    held = run("verify", "--model", f"{c}/tracker_cal.toml", "--points", f"{c}/tracker_check.csv", "--fit-base")["point_errors"]["rms"]
+    grid = run("verify", "--model", f"{c}/tracker_cal.toml", "--points", f"{c}/grid_right.csv", "--fit-base")["point_errors"]["rms"]
+    nom = run("verify", "--model", f"{c}/motoman_right.toml", "--tool-point", tp, "--points", f"{c}/tracker_check.csv", "--fit-base")["point_errors"]["rms"]
+    offs = ", ".join(f"{k} {ch[k] * 57.29578:+.3f} deg" for k in free.split() if k.endswith("theta"))
+    print(f"{name}: fit RMS {d['calibration']['residuals_after'][0]['rms'] * 1e3:.3f} mm; even poses {held * 1e3:.3f} mm (nominal {nom * 1e3:.3f}); 6x6x6 grid {grid * 1e3:.3f} mm; {offs}")
+PY

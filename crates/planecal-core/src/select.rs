@@ -93,13 +93,33 @@ pub struct PredictedAccuracy {
     /// RMS over the points of how far the calibration moves the tool from nominal (m): the
     /// nominal model's error if the calibration is right.
     pub rms_correction: f64,
+    /// The nominal model's error that the held-out touches attest (m), set by
+    /// [`select_model`]: [`NORMAL_TO_SPACE`] × √(h₀² − h²) with h₀, h the held-out RMS of the
+    /// nominal and the chosen model. `None` when only the correction is known.
+    #[serde(default)]
+    pub attested_nominal_error: Option<f64>,
 }
 
+/// A touch measures only the component of the tool-point error along its plane's normal. An
+/// error with no preferred direction has √3 times that RMS in space: the factor that turns the
+/// held-out residual reduction (along normals) into a spatial error comparable with
+/// [`PredictedAccuracy::rms_std`] (the square root of a 3 × 3 covariance's trace).
+pub const NORMAL_TO_SPACE: f64 = 1.732_050_807_568_877_2;
+
 impl PredictedAccuracy {
-    /// The calibration is predicted to help when its own uncertainty is below the correction
-    /// it makes.
+    /// The calibration is predicted to help when its own uncertainty is below the nominal
+    /// model's error: below the correction it makes and, when known, below the error the
+    /// held-out touches attest.
+    ///
+    /// Why both (issue 9, CTU Motoman MA1400 with three estimated planes): the correction is
+    /// the fit's own claim of how wrong the nominal model is, so a fit that moves the arm a lot
+    /// in directions the touches barely see passes the first test however uncertain it is.
+    /// There, "+ link lengths" lowered the held-out RMS from 1.000 to 0.394 mm but moved the
+    /// tool by 39.65 mm RMS (U.d −35 mm, R.d +16 mm) with a predicted error of 7.96 mm RMS;
+    /// the touches attest only √3·√(1.000² − 0.394²) = 1.59 mm, and the laser tracker found
+    /// the model 11× worse than nominal (0.336 → 3.874 mm RMS on its 6×6×6 grid).
     pub fn predicts_improvement(&self) -> bool {
-        self.rms_std < self.rms_correction
+        self.rms_std < self.rms_correction && self.attested_nominal_error.is_none_or(|a| self.rms_std < a)
     }
 }
 
@@ -263,7 +283,7 @@ pub fn predicted_accuracy(nominal: &KinematicModel, cal: &Calibration, joints: &
         stds.push(c.trace().max(0.0).sqrt());
         corr.push((cal.calibrated_model().tool_point(q)? - nominal.tool_point(q)?).norm());
     }
-    Ok(PredictedAccuracy { points: joints.len(), rms_std: rms(&stds), max_std: stds.iter().copied().fold(0.0, f64::max), rms_correction: rms(&corr) })
+    Ok(PredictedAccuracy { points: joints.len(), rms_std: rms(&stds), max_std: stds.iter().copied().fold(0.0, f64::max), rms_correction: rms(&corr), attested_nominal_error: None })
 }
 
 /// `n` configurations drawn uniformly within the joint limits (±π where unlimited).
@@ -366,7 +386,20 @@ pub fn select_model(
     let mut guard = None;
     let mut predicted = None;
     if chosen == 0 {
-        guard = Some("no candidate beats the nominal model on held-out touches by more than 5 %".into());
+        // Say when better-scoring candidates were passed over because their fits were not
+        // calibrations (on the CTU data at --rank-tolerance 1e-4 every candidate beats the
+        // nominal model's held-out RMS, but each is rank-deficient or diverged).
+        let better_unusable: Vec<&str> =
+            scores.iter().skip(1).filter(|s| !s.usable && s.held_out_rms < scores[0].held_out_rms * (1.0 - TIE_MARGIN) - TIE_FLOOR).map(|s| s.candidate.name.as_str()).collect();
+        guard = Some(if better_unusable.is_empty() {
+            "no candidate beats the nominal model on held-out touches by more than 5 %".into()
+        } else {
+            format!(
+                "no usable candidate beats the nominal model on held-out touches by more than 5 % ({} did, but {} not a calibration: see above)",
+                better_unusable.join(", "),
+                if better_unusable.len() == 1 { "its fit is" } else { "their fits are" }
+            )
+        });
     } else {
         let samples;
         let at = match predict_at {
@@ -376,14 +409,35 @@ pub fn select_model(
                 &samples
             }
         };
-        let p = predicted_accuracy(model, &fits[chosen], at)?;
-        if !p.predicts_improvement() {
+        let mut p = predicted_accuracy(model, &fits[chosen], at)?;
+        // The nominal model's error as the held-out touches see it (see `predicts_improvement`).
+        let (h0, h) = (scores[0].held_out_rms, scores[chosen].held_out_rms);
+        let attested = NORMAL_TO_SPACE * (h0 * h0 - h * h).max(0.0).sqrt();
+        p.attested_nominal_error = Some(attested);
+        if p.rms_std >= p.rms_correction {
             guard = Some(format!(
                 "the chosen model's predicted error ({:.4} mm RMS) is not below the correction it makes ({:.4} mm RMS): it is not predicted to be more accurate than the nominal model",
                 p.rms_std * 1e3,
                 p.rms_correction * 1e3
             ));
+        } else if p.rms_std >= attested {
+            guard = Some(format!(
+                "the chosen model's predicted error ({:.4} mm RMS) is not below the nominal model's error that the held-out touches attest ({:.4} mm RMS = √3 × √({:.4}² − {:.4}²) mm): its correction of {:.4} mm RMS is not supported by the touches, so it is not predicted to be more accurate than the nominal model",
+                p.rms_std * 1e3,
+                attested * 1e3,
+                h0 * 1e3,
+                h * 1e3,
+                p.rms_correction * 1e3
+            ));
         }
+        explanation.push(format!(
+            "predicted error of {}: {:.4} mm RMS over {} configurations; correction from nominal {:.4} mm RMS; nominal error attested by the held-out touches {:.4} mm RMS",
+            scores[chosen].candidate.name,
+            p.rms_std * 1e3,
+            p.points,
+            p.rms_correction * 1e3,
+            attested * 1e3
+        ));
         predicted = Some(p);
     }
     explanation.push(match (&guard, chosen) {

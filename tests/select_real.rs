@@ -1,0 +1,312 @@
+//! Model selection on real data (issue 9): the CTU Motoman MA1400 right arm touching three
+//! unknown planes (the `no_leica_*` contact files), with the chosen model checked against the
+//! laser tracker (`leica_right_hand_6x6x6`, `updated_leica_dataset`). See docs/model-selection.md.
+//!
+//! The data states no licence: it is read from ../shared/data/ctu_motoman_ma1400 (relative to
+//! the workspace root) at run time, converted into a temporary directory, never copied into
+//! the project. Without it the test prints a note and passes.
+//!
+//! What it asserts is what the runs showed: every candidate lowers the held-out plane
+//! residuals, yet every one makes the robot less accurate on the tracker; the selection's
+//! guard fires (k-fold and leave-one-plane-out), so planecal's prediction and the tracker agree.
+//! It also pins why the guard needs the attested nominal error: the fit's own correction
+//! (39.6 mm RMS) is larger than its predicted error (8 mm RMS), so that test alone would ship it.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use planecal_core::identify::{calibrate, FitOptions, Termination};
+use planecal_core::io::{load_data, load_model_file};
+use planecal_core::measure::DataSet;
+use planecal_core::register::register_base;
+use planecal_core::select::{predicted_accuracy, select_model, Candidate, Folds, Selection};
+use planecal_core::KinematicModel;
+
+fn data_dir() -> Option<PathBuf> {
+    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/ctu_motoman_ma1400");
+    d.join("nominal_dh_from_repo.txt").exists().then_some(d)
+}
+
+/// The candidate ladder of docs/model-selection.md. Held out of every candidate: the gauge of
+/// three estimated planes (`S.theta`, `S.d`, the torso `E.*`), the scale (`L.a`), the tool length
+/// (`tool.z`, `T.d`, degenerate with the plane offsets) and the parameters that are redundant
+/// with the on-axis EE1 tip (`T.a` ~ `tool.x`, `T.alpha` ~ `tool.y`).
+const OFFSETS: &[&str] = &["L.theta", "U.theta", "R.theta", "B.theta", "T.theta"];
+const TOOL: &[&str] = &["tool.x", "tool.y"];
+const LENGTHS: &[&str] = &["S.a", "U.a", "U.d", "R.a", "R.d", "B.a", "B.d"];
+const TWISTS: &[&str] = &["S.alpha", "L.alpha", "L.beta", "U.alpha", "R.alpha", "B.alpha"];
+
+fn ladder() -> Vec<Candidate> {
+    let mut out = vec![];
+    let mut names: Vec<String> = vec![];
+    for (label, add) in [("joint offsets", OFFSETS), ("+ tool", TOOL), ("+ link lengths", LENGTHS), ("full", TWISTS)] {
+        names.extend(add.iter().map(|s| s.to_string()));
+        out.push(Candidate { name: label.into(), parameters: names.clone() });
+    }
+    out
+}
+
+/// `15*pi/180`, `-pi/2`, `0.354`.
+fn eval(expr: &str) -> f64 {
+    let e = expr.trim();
+    let (sign, e) = if let Some(r) = e.strip_prefix('-') { (-1.0, r) } else { (1.0, e) };
+    let mut value = 1.0;
+    let mut div = false;
+    for tok in e.split_inclusive(['*', '/']) {
+        let (t, op) = match tok.chars().last() {
+            Some(c @ ('*' | '/')) => (&tok[..tok.len() - 1], Some(c)),
+            _ => (tok, None),
+        };
+        let x = if t.trim() == "pi" { PI } else { t.trim().parse::<f64>().unwrap_or_else(|_| panic!("`{expr}`")) };
+        value = if div { value / x } else { value * x };
+        div = op == Some('/');
+    }
+    sign * value
+}
+
+/// Same conversion as scripts/ctu_motoman_to_planecal.py: model (nominal standard DH, link L in
+/// Hayati form, tool EE1), three estimated planes, the `no_leica_*` touches (one row per
+/// pose_id) and both tracker sets (poses without a reading dropped). Returns the Leica
+/// reflector point LR1 in the flange frame.
+fn convert(src: &Path, out: &Path) -> [f64; 3] {
+    let text = std::fs::read_to_string(src.join("nominal_dh_from_repo.txt")).unwrap();
+    let (mut rows, mut leica, mut section) = (Vec::<Vec<f64>>::new(), vec![], false);
+    for line in text.lines().map(str::trim) {
+        if line.starts_with("rightArm (loadMotoman.m)") {
+            section = true;
+            continue;
+        }
+        if line.starts_with("leftArm") {
+            section = false;
+        }
+        let inner = |l: &str| l[l.find('[').unwrap() + 1..l.find(']').unwrap()].split(',').map(eval).collect::<Vec<f64>>();
+        if line.starts_with("rightArm LR1:") {
+            leica = inner(line);
+        } else if section && line.starts_with('[') {
+            rows.push(inner(line));
+        }
+    }
+    assert_eq!(rows.len(), 8, "nominal_dh_from_repo.txt: right-arm rows");
+    let mut m = String::from("name = \"motoman_ma1400_right\"\nunits = { length = \"m\", angle = \"rad\" }\n");
+    let (a, d, alpha, theta) = (rows[7][0], rows[7][1], rows[7][2], rows[7][3]);
+    m += &format!("tool = [{:?}, {:?}, {d:?}, {alpha:?}, 0.0, {theta:?}]\nfree = []\n", a * theta.cos(), a * theta.sin());
+    for (name, r) in ["E", "S", "L", "U", "R", "B", "T"].iter().zip(&rows) {
+        let (a, d, alpha, theta) = (r[0], r[1], r[2], r[3]);
+        m += &if *name == "L" {
+            assert_eq!(d, 0.0);
+            format!("\n[[link]]\nname = \"L\"\njoint = \"revolute\"\nconvention = \"hayati\"\ntheta = {theta:?}\na = {a:?}\nalpha = {alpha:?}\nbeta = 0.0\n")
+        } else {
+            format!("\n[[link]]\nname = \"{name}\"\njoint = \"revolute\"\nconvention = \"dh\"\ntheta = {theta:?}\nd = {d:?}\na = {a:?}\nalpha = {alpha:?}\n")
+        };
+    }
+    std::fs::write(out.join("model.toml"), m).unwrap();
+    let mut p = String::from("units = { length = \"m\" }\n");
+    for name in ["wall", "higher_table", "lower_table"] {
+        p += &format!("[[plane]]\nname = \"{name}\"\nestimated = true\n");
+    }
+    std::fs::write(out.join("planes.toml"), p).unwrap();
+    let cols = ["E_rad", "R_S", "R_L", "R_U", "R_R", "R_B", "R_T", "leica_x_m", "leica_y_m", "leica_z_m"];
+    let unique = |file: &str| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(src.join(file)).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let idx: Vec<usize> = cols.iter().map(|c| header.iter().position(|h| h == c).unwrap()).collect();
+        let id = header.iter().position(|h| *h == "pose_id").unwrap();
+        let mut seen = std::collections::HashMap::new();
+        let mut order = vec![];
+        for l in lines {
+            let f: Vec<&str> = l.split(',').collect();
+            let vals: Vec<String> = idx.iter().map(|&i| f[i].to_string()).collect();
+            match seen.get(f[id]) {
+                Some(prev) => assert_eq!(prev, &vals, "{file}: pose {} differs between its rows", f[id]),
+                None => {
+                    seen.insert(f[id].to_string(), vals.clone());
+                    order.push(vals);
+                }
+            }
+        }
+        order
+    };
+    let mut t = String::from("# units: angle=rad\nplane,E,S,L,U,R,B,T\n");
+    for (plane, stem) in [("wall", "wall_table"), ("higher_table", "higher_table"), ("lower_table", "lower_table")] {
+        for k in [1, 2] {
+            for v in unique(&format!("no_leica_{stem}{k}_5x5_dataset.csv")) {
+                t += &format!("{plane},{}\n", v[..7].join(","));
+            }
+        }
+    }
+    std::fs::write(out.join("touches.csv"), t).unwrap();
+    for (src_name, out_name) in [("leica_right_hand_6x6x6_dataset.csv", "grid.csv"), ("updated_leica_dataset.csv", "updated.csv")] {
+        let mut g = String::from("# units: angle=rad, length=m\nE,S,L,U,R,B,T,x,y,z\n");
+        for v in unique(src_name).iter().filter(|v| !v[7..].iter().any(|x| x.eq_ignore_ascii_case("nan"))) {
+            g += &format!("{}\n", v.join(","));
+        }
+        std::fs::write(out.join(out_name), g).unwrap();
+    }
+    let (a, d, theta) = (leica[0], leica[1], leica[3]);
+    [a * theta.cos(), a * theta.sin(), d]
+}
+
+/// Tracker points: joints and the measured reflector position (tracker frame).
+struct Points(Vec<(Vec<f64>, Vector3<f64>)>);
+
+impl Points {
+    fn load(model: &KinematicModel, path: &Path) -> Points {
+        let data = load_data(model, None, &[], &[path.to_path_buf()]).unwrap().data;
+        Points((0..data.n_points()).map(|i| { let (q, t) = data.point(i); (q.to_vec(), t) }).collect())
+    }
+    fn subset(&self, keep: &[usize]) -> Points {
+        Points(keep.iter().map(|&i| self.0[i].clone()).collect())
+    }
+}
+
+/// Error norms |measured − model| of the reflector after fitting the tracker-to-base rigid
+/// transform (robot fixed), as `planecal verify --tool-point LR1 --fit-base` does.
+fn tracker_errors(model: &KinematicModel, lr1: [f64; 3], pts: &Points) -> Vec<f64> {
+    let mut m = model.clone();
+    for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(lr1) {
+        m.set_value(name, v).unwrap();
+    }
+    m.set_free_only(&[]).unwrap();
+    let mut data = DataSet::new(m.n_joints(), vec![]);
+    for (q, t) in &pts.0 {
+        data.add_point(q, *t).unwrap();
+    }
+    let reg = register_base(&m, &data, &FitOptions::default()).unwrap();
+    assert!(matches!(reg.termination, Termination::Converged(_)), "tracker registration: {:?}", reg.termination);
+    let fitted = reg.calibrated_model();
+    pts.0.iter().map(|(q, t)| (fitted.tool_point(q).unwrap() - t).norm()).collect()
+}
+
+/// (RMS, mean, max) in m.
+fn summary(e: &[f64]) -> (f64, f64, f64) {
+    let n = e.len() as f64;
+    ((e.iter().map(|x| x * x).sum::<f64>() / n).sqrt(), e.iter().sum::<f64>() / n, e.iter().copied().fold(0.0, f64::max))
+}
+
+fn median(e: &[f64]) -> f64 {
+    let mut s = e.to_vec();
+    s.sort_by(f64::total_cmp);
+    let k = s.len() / 2;
+    if s.len() % 2 == 1 { s[k] } else { 0.5 * (s[k - 1] + s[k]) }
+}
+
+/// The outlier rule of docs/model-selection.md: with the nominal model registered, drop the
+/// points whose error exceeds 5× the median error; re-register on the rest; repeat until none.
+fn drop_gross_outliers(nominal: &KinematicModel, lr1: [f64; 3], pts: &Points) -> Vec<usize> {
+    let mut keep: Vec<usize> = (0..pts.0.len()).collect();
+    loop {
+        let e = tracker_errors(nominal, lr1, &pts.subset(&keep));
+        let limit = 5.0 * median(&e);
+        let next: Vec<usize> = keep.iter().zip(&e).filter(|&(_, &x)| x <= limit).map(|(&i, _)| i).collect();
+        if next.len() == keep.len() {
+            return keep;
+        }
+        keep = next;
+    }
+}
+
+fn with_free(model: &KinematicModel, names: &[String]) -> KinematicModel {
+    let mut m = model.clone();
+    let pats: Vec<&str> = names.iter().map(String::as_str).collect();
+    m.set_free_only(&pats).unwrap();
+    m
+}
+
+fn mm(x: f64) -> String {
+    format!("{:.3}", x * 1e3)
+}
+
+#[test]
+fn ctu_selection_guard_agrees_with_the_laser_tracker() {
+    let Some(src) = data_dir() else {
+        eprintln!("skipped: ../shared/data/ctu_motoman_ma1400 is not there (the CTU data is read at run time, never copied)");
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("planecal-select-real-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let lr1 = convert(&src, &dir);
+    let nominal = load_model_file(&dir.join("model.toml")).unwrap();
+    let data = load_data(&nominal, Some(&dir.join("planes.toml")), &[dir.join("touches.csv")], &[]).unwrap().data;
+    assert_eq!(data.n_touches(), 552);
+    let grid = Points::load(&nominal, &dir.join("grid.csv"));
+    let updated_all = Points::load(&nominal, &dir.join("updated.csv"));
+    assert_eq!((grid.0.len(), updated_all.0.len()), (212, 587));
+    let keep = drop_gross_outliers(&nominal, lr1, &updated_all);
+    let dropped = updated_all.0.len() - keep.len();
+    assert!((1..=5).contains(&dropped), "{dropped} gross outliers dropped from the updated set");
+    let updated = updated_all.subset(&keep);
+
+    let nom_grid = summary(&tracker_errors(&nominal, lr1, &grid));
+    let nom_upd = summary(&tracker_errors(&nominal, lr1, &updated));
+    eprintln!("updated set: {dropped} of {} points dropped (> 5× median after registration)", updated_all.0.len());
+    eprintln!("nominal: 6x6x6 grid RMS/mean/max {} / {} / {} mm; updated {} / {} / {} mm", mm(nom_grid.0), mm(nom_grid.1), mm(nom_grid.2), mm(nom_upd.0), mm(nom_upd.1), mm(nom_upd.2));
+    assert!((0.30e-3..0.37e-3).contains(&nom_grid.0), "nominal grid RMS {}", nom_grid.0);
+
+    // Every candidate fitted on all touches, checked on the tracker (the figures of the doc).
+    let fit = FitOptions::default();
+    let cands = ladder();
+    let workspace = planecal_core::select::workspace_samples(&nominal, 500, 0);
+    for c in &cands {
+        let cal = calibrate(&with_free(&nominal, &c.parameters), &data, &fit).unwrap();
+        let g = summary(&tracker_errors(cal.calibrated_model(), lr1, &grid));
+        let u = summary(&tracker_errors(cal.calibrated_model(), lr1, &updated));
+        let p = predicted_accuracy(&nominal, &cal, &workspace).unwrap();
+        // How much of the correction is a rigid motion (which any registration absorbs).
+        for (label, joints) in [("workspace", workspace.clone()), ("grid", grid.0.iter().map(|(q, _)| q.clone()).collect::<Vec<_>>())] {
+            let a: Vec<Vector3<f64>> = joints.iter().map(|q| nominal.tool_point(q).unwrap()).collect();
+            let b: Vec<Vector3<f64>> = joints.iter().map(|q| cal.calibrated_model().tool_point(q).unwrap()).collect();
+            let t = planecal_core::register::rigid_fit(&b, &a).unwrap();
+            let e: Vec<f64> = a.iter().zip(&b).map(|(x, y)| (t.rotation * y + t.translation - x).norm()).collect();
+            eprintln!("    {label}: correction modulo a rigid motion {} mm RMS", mm(summary(&e).0));
+        }
+        eprintln!(
+            "{:<15} {:?}: grid {} / {} / {} mm, updated {} / {} / {} mm; predicted {} mm RMS vs correction {} mm RMS",
+            c.name,
+            cal.termination,
+            mm(g.0),
+            mm(g.1),
+            mm(g.2),
+            mm(u.0),
+            mm(u.1),
+            mm(u.2),
+            mm(p.rms_std),
+            mm(p.rms_correction)
+        );
+        // The tracker: no planes-only candidate is more accurate than the nominal model.
+        assert!(g.0 > nom_grid.0 && u.0 > nom_upd.0, "{}: grid {} vs {}, updated {} vs {}", c.name, g.0, nom_grid.0, u.0, nom_upd.0);
+    }
+
+    for folds in [Folds::KFold { k: 10, seed: 0 }, Folds::LeaveOnePlaneOut] {
+        let sel: Selection = select_model(&nominal, &data, &cands, folds, &fit, None).unwrap();
+        for line in &sel.explanation {
+            eprintln!("  {folds:?}: {line}");
+        }
+        let chosen = &sel.scores[sel.chosen];
+        // The plane data say "better": a candidate beats the nominal model on held-out touches.
+        assert_ne!(sel.chosen, 0, "{:#?}", sel.explanation);
+        assert!(chosen.held_out_rms < 0.6 * sel.scores[0].held_out_rms, "{:#?}", sel.explanation);
+        // The tracker says "worse" for the chosen fit.
+        let cal = sel.calibration.as_ref().unwrap().calibrated_model();
+        let (g, u) = (summary(&tracker_errors(cal, lr1, &grid)), summary(&tracker_errors(cal, lr1, &updated)));
+        eprintln!("  {folds:?}: chosen `{}`: tracker grid RMS {} mm (nominal {}), updated {} mm (nominal {})", chosen.candidate.name, mm(g.0), mm(nom_grid.0), mm(u.0), mm(nom_upd.0));
+        let tracker_says_worse = g.0 > nom_grid.0 && u.0 > nom_upd.0;
+        // Agreement: the guard fires exactly when the tracker finds the calibration worse.
+        assert_eq!(sel.guard.is_some(), tracker_says_worse, "guard {:?}; {:#?}", sel.guard, sel.explanation);
+        assert!(tracker_says_worse);
+        // Why: the predicted error is below the fit's own correction (that test alone would ship
+        // it) but above the nominal error that the held-out touches attest.
+        let p = sel.predicted.as_ref().unwrap();
+        let calib = sel.calibration.as_ref().unwrap();
+        for (label, pts) in [("grid", &grid), ("updated", &updated)] {
+            let joints: Vec<Vec<f64>> = pts.0.iter().map(|(q, _)| q.clone()).collect();
+            let at = predicted_accuracy(&nominal, calib, &joints).unwrap();
+            eprintln!("  {folds:?}: at the {label} poses (EE1 tip): predicted {} mm RMS, correction {} mm RMS", mm(at.rms_std), mm(at.rms_correction));
+        }
+        let attested = p.attested_nominal_error.unwrap();
+        assert!(p.rms_std < p.rms_correction && p.rms_std >= attested, "{p:?}");
+        assert!(sel.guard.as_ref().unwrap().contains("attest"), "{:?}", sel.guard);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
