@@ -4,6 +4,7 @@
     python benches/compare_peers.py                       # everything installed
     python benches/compare_peers.py --sizes 120 --skip figaroh
     python benches/compare_peers.py --json out.json       # also write the figures as JSON
+    python benches/compare_peers.py --skip jacobian scipy --sizes 1000 --joint-noise 0   # exact readings
 
 Set-up (one venv)::
 
@@ -167,7 +168,7 @@ def random_q(rng, n):
 
 
 def noisy(rng, q):
-    return q + rng.uniform(-1.0, 1.0, q.shape) * np.sqrt(3.0) * NOISE
+    return q + rng.uniform(-1.0, 1.0, q.shape) * np.sqrt(3.0) * NOISE  # drawn even when NOISE = 0
 
 
 def point_errors(pred, truth):
@@ -248,7 +249,9 @@ def section_jacobian(pc, pin, args, results, tmp):
     print("\n== 1. Per-touch Jacobian (UR5) ==")
     rng = np.random.default_rng(1)
     Q = random_q(rng, args.jac_n)
-    if pc is not None:
+    if pc is None:
+        print("  [skip] planecal is not importable (`pip install ./crates/planecal-py`)")
+    else:
         nominal, _ = planecal_models(pc, tmp)
         t, J = timed(lambda: nominal.point_jacobian(Q), args.repeats)
         t1, _ = timed(lambda: nominal.point_jacobian(Q[0]), 2000 if args.repeats > 1 else 1)
@@ -266,6 +269,7 @@ def section_jacobian(pc, pin, args, results, tmp):
         except (OSError, KeyError, ValueError):
             print(f"  (no criterion result at {est}: run `cargo bench -p planecal-core --bench peers_rust -- per_touch` for the Rust figure)")
     if pin is None:
+        print("  [skip] Pinocchio is not installed (`pip install pin`)")
         return
     model = pinocchio_model(pin)
     data = model.createData()
@@ -324,8 +328,10 @@ def pinocchio_model(pin):
 def section_scipy(pc, scipy_opt, args, results, tmp):
     print("\n== 2. Plane problem: planecal.calibrate vs scipy.optimize.least_squares (UR5, 4 known planes) ==")
     if pc is None:
-        print("  [skip] needs planecal (the model, the data and one of the Jacobians come from it)")
+        print("  [skip] needs planecal (the model, the data and one of the Jacobians come from it): `pip install ./crates/planecal-py`")
         return
+    if scipy_opt is None:
+        print("  [skip] scipy is not installed (`pip install scipy`): only planecal.calibrate is timed")
     nominal, actual = planecal_models(pc, tmp)
     pls = planes(pc)
     rng_val = np.random.default_rng(777)
@@ -462,8 +468,10 @@ def pinocchio_model_quiet(pin):
 def section_figaroh(pc, pin, figaroh_cal, args, results, tmp):
     print("\n== 3. Point-measurement calibration: planecal vs FIGAROH (UR5, probe on ee_link) ==")
     if pc is None:
-        print("  [skip] needs planecal for the actual robot and the data")
+        print("  [skip] needs planecal for the actual robot and the data: `pip install ./crates/planecal-py`")
         return
+    if figaroh_cal is None or pin is None:
+        print("  [skip] FIGAROH needs `pip install figaroh pin` (and example-robot-data for the UR5 URDF): only planecal.calibrate is timed")
     nominal, actual = planecal_models(pc, tmp)
     rng_val = np.random.default_rng(778)
     Qv = random_q(rng_val, N_VALIDATION)
@@ -509,6 +517,7 @@ def section_figaroh(pc, pin, figaroh_cal, args, results, tmp):
 
 
 def main():
+    global NOISE
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[120, 10_000], help="touch / point counts (default 120 10000)")
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure after a warm-up (default 5)")
@@ -517,12 +526,14 @@ def main():
     ap.add_argument("--pin-n", type=int, default=2000, help="configurations for the Pinocchio loop")
     ap.add_argument("--fd-max", type=int, default=10_000, help="largest size for the finite-difference scipy fit")
     ap.add_argument("--skip", nargs="*", default=[], choices=["jacobian", "scipy", "figaroh"], help="sections to skip")
+    ap.add_argument("--joint-noise", type=float, default=NOISE, help="σ of the uniform joint-reading noise, rad (default 50e-6; 0 = exact readings)")
     ap.add_argument("--json", type=pathlib.Path, help="also write the figures to this JSON file")
     args = ap.parse_args()
+    NOISE = args.joint_noise
     logging.disable(logging.WARNING)
     sys.stdout.reconfigure(line_buffering=True)  # progress shows through pipes
 
-    print(f"compare_peers: {platform.python_implementation()} {platform.python_version()}, {platform.machine()}; {load_avg()}")
+    print(f"compare_peers: {platform.python_implementation()} {platform.python_version()}, {platform.machine()}; {load_avg()}; joint noise σ = {NOISE * 1e6:g} µrad")
     print("peers:")
     pc = load("planecal", "./crates/planecal-py")
     pin = load("pinocchio", "pin")
@@ -550,12 +561,8 @@ def main():
         if "jacobian" not in args.skip:
             section_jacobian(pc, pin, args, results, tmp)
         if "scipy" not in args.skip:
-            if scipy_opt is None:
-                print("\n== 2. scipy least_squares: [skip] scipy is not installed (`pip install scipy`) ==")
             section_scipy(pc, scipy_opt, args, results, tmp)
         if "figaroh" not in args.skip:
-            if figaroh_cal is None:
-                print("\n== 3. FIGAROH: [skip] figaroh is not installed or does not import (`pip install figaroh`) ==")
             section_figaroh(pc, pin, figaroh_cal, args, results, tmp)
     results["load_end"] = os.getloadavg()
     print(f"\ndone; {load_avg()}")
