@@ -252,6 +252,13 @@ impl KinematicModel {
         Ok(out)
     }
 
+    /// Tool point with parameter values `values`, reusing `scratch`'s cached sines of the
+    /// constant rotations (hot path of residual evaluation; unchecked).
+    pub(crate) fn tool_point_cached(&self, values: &[f64], q: &[f64], scratch: &mut Scratch) -> Vector3<f64> {
+        scratch.refresh(values);
+        self.walk(values, q, Some(&scratch.trig), |_, _| {}).translation
+    }
+
     /// Tool pose with explicit parameter values, unchecked (internal hot paths).
     pub(crate) fn tool_pose_with(&self, values: &[f64], q: &[f64]) -> Pose {
         self.walk(values, q, None, |_, _| {})

@@ -122,9 +122,9 @@ impl Estimate {
 /// Touches per parallel work item: small problems stay on one thread.
 const PAR_CHUNK: usize = 2048;
 /// Observations per block of the streamed reduction.
-const REDUCE_BLOCK: usize = 512;
+const REDUCE_BLOCK: usize = 256;
 /// Blocks per independently reduced group (the unit of parallel work).
-const REDUCE_GROUP: usize = 32;
+const REDUCE_GROUP: usize = 8;
 
 /// The reduced least-squares problem: `R` (k × k upper triangular), `Qᵀr` and the cost ½‖W r‖².
 #[derive(Clone, Debug, PartialEq)]
@@ -175,16 +175,24 @@ impl<'a> Problem<'a> {
     pub fn residuals(&self, est: &Estimate, r: &mut [f64]) {
         let (nt, model, data) = (self.data.n_touches(), self.model, self.data);
         let (touch_r, point_r) = r.split_at_mut(nt);
-        touch_r.par_chunks_mut(PAR_CHUNK).enumerate().for_each(|(chunk, out)| {
-            for (k, e) in out.iter_mut().enumerate() {
-                let (s, q) = data.touch(chunk * PAR_CHUNK + k);
-                *e = est.planes[s].signed_distance(&model.tool_pose_with(&est.values, q).translation);
-            }
-        });
-        for (i, e) in point_r.chunks_exact_mut(3).enumerate() {
-            let (q, target) = data.point(i);
-            e.copy_from_slice((model.tool_pose_with(&est.values, q).translation - target).as_slice());
-        }
+        touch_r.par_chunks_mut(PAR_CHUNK).enumerate().for_each_init(
+            || Scratch::new(model),
+            |scratch, (chunk, out)| {
+                for (k, e) in out.iter_mut().enumerate() {
+                    let (s, q) = data.touch(chunk * PAR_CHUNK + k);
+                    *e = est.planes[s].signed_distance(&model.tool_point_cached(&est.values, q, scratch));
+                }
+            },
+        );
+        point_r.par_chunks_mut(3 * PAR_CHUNK).enumerate().for_each_init(
+            || Scratch::new(model),
+            |scratch, (chunk, out)| {
+                for (k, e) in out.chunks_exact_mut(3).enumerate() {
+                    let (q, target) = data.point(chunk * PAR_CHUNK + k);
+                    e.copy_from_slice((model.tool_point_cached(&est.values, q, scratch) - target).as_slice());
+                }
+            },
+        );
     }
 
     /// Number of observations: touches, then point measurements.
@@ -324,11 +332,21 @@ impl<'a> Problem<'a> {
         }
     }
 
-    /// Tool points at every touch and point reading (touch order, then points), at `est`.
-    pub fn tool_points(&self, est: &Estimate) -> Vec<nalgebra::Vector3<f64>> {
-        let touches = (0..self.data.n_touches()).map(|i| self.data.touch(i).1);
-        let points = (0..self.data.n_points()).map(|i| self.data.point(i).0);
-        touches.chain(points).map(|q| self.model.tool_pose_with(&est.values, q).translation).collect()
+    /// Tool points at every `stride`-th reading (touches, then points), at `est`.
+    pub fn tool_points(&self, est: &Estimate, stride: usize) -> Vec<nalgebra::Vector3<f64>> {
+        let nt = self.data.n_touches();
+        let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
+        readings
+            .par_iter()
+            .with_min_len(PAR_CHUNK)
+            .map_init(
+                || Scratch::new(self.model),
+                |scratch, &i| {
+                    let q = if i < nt { self.data.touch(i).1 } else { self.data.point(i - nt).0 };
+                    self.model.tool_point_cached(&est.values, q, scratch)
+                },
+            )
+            .collect()
     }
 
     /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every `stride`-th reading

@@ -150,7 +150,17 @@ pub(crate) fn expand(link: &Link, joint: Option<usize>) -> Result<Vec<Field>, St
                 if !(norm.is_finite() && norm > 1e-9) {
                     return Err(format!("joint axis {axis:?} has zero length or is not finite"));
                 }
-                let unit = Axis::Unit(v / norm);
+                // Exact principal axes take the cheap column-rotation path of the walk.
+                let u = v / norm;
+                let unit = if u == Vector3::x() {
+                    Axis::X
+                } else if u == Vector3::y() {
+                    Axis::Y
+                } else if u == Vector3::z() {
+                    Axis::Z
+                } else {
+                    Axis::Unit(u)
+                };
                 fields.push(if revolute {
                     angle("offset", offset, on(rot(unit)))
                 } else {

@@ -75,14 +75,16 @@ pub fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
             None => out.push(check("planes_meet", false, "the planes do not meet in a single point".into())),
         }
     }
-    let tips = problem.tool_points(est);
+    // Tool points are needed only for the collinearity check of estimated planes.
+    let tips = if data.planes().iter().any(|p| p.estimated) { problem.tool_points(est, 1) } else { vec![] };
+    let touched = data.touches_per_plane();
     for (s, entry) in data.planes().iter().enumerate() {
-        let pts: Vec<Vector3<f64>> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).map(|i| tips[i]).collect();
-        if pts.is_empty() {
+        if touched[s] == 0 {
             out.push(check("plane_touched", false, format!("plane `{}` has no touches", entry.name)));
             continue;
         }
         if entry.estimated {
+            let pts: Vec<Vector3<f64>> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).map(|i| tips[i]).collect();
             let spread = spread_across_line(&pts);
             let passed = pts.len() >= 3 && spread > 1e-6;
             out.push(check(

@@ -83,7 +83,7 @@ pub(super) fn lost_directions(
     let stack = problem.point_jacobian_stack(est, stride);
     let n_read = stack.len() / (3 * n_robot.max(1));
     let j3 = DMatrix::from_row_slice(3 * n_read, n_robot, &stack[..3 * n_read * n_robot]);
-    let tips: Vec<Vector3<f64>> = problem.tool_points(est).into_iter().step_by(stride.max(1)).collect();
+    let tips: Vec<Vector3<f64>> = problem.tool_points(est, stride);
     // Typical tool motion per unit (scaled) change of an unknown, the yardstick of "no motion".
     let yardstick = (0..n_robot).map(|c| j3.column(c).norm() * scales[c]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
     // Similarity fields: D_i = s·r_i + ω × r_i + v.
