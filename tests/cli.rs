@@ -14,6 +14,9 @@ use planecal_core::io::{load_model_file, load_urdf, TOOL_LINK};
 use planecal_core::KinematicModel;
 use serde_json::Value;
 
+#[path = "common/ctu.rs"]
+mod ctu;
+
 const BIN: &str = env!("CARGO_BIN_EXE_planecal");
 
 fn root() -> PathBuf {
@@ -479,122 +482,15 @@ fn study_and_simulate_are_still_there() {
 // ---------------------------------------------------------------------------------------------
 // The CTU Motoman MA1400 data (read from ../shared at run time, never copied; skipped when absent).
 
-fn ctu_dir() -> Option<PathBuf> {
-    let d = root().join("../shared/data/ctu_motoman_ma1400");
-    d.join("nominal_dh_from_repo.txt").exists().then_some(d)
-}
-
-/// `15*pi/180`, `-pi/2`, `0.354`: a product/quotient of numbers and `pi`.
-fn eval(expr: &str) -> f64 {
-    let e = expr.trim();
-    let (sign, e) = if let Some(r) = e.strip_prefix('-') { (-1.0, r) } else { (1.0, e) };
-    let mut value = 1.0;
-    let mut div = false;
-    for tok in e.split_inclusive(['*', '/']) {
-        let (t, op) = match tok.chars().last() {
-            Some(c @ ('*' | '/')) => (&tok[..tok.len() - 1], Some(c)),
-            _ => (tok, None),
-        };
-        let x = if t.trim() == "pi" { PI } else { t.trim().parse::<f64>().unwrap_or_else(|_| panic!("`{expr}`")) };
-        value = if div { value / x } else { value * x };
-        div = op == Some('/');
-    }
-    sign * value
-}
-
-/// The Rust twin of scripts/ctu_motoman_to_planecal.py (model, planes, touches, grid).
-fn convert_ctu(src: &Path, out: &Path) -> String {
-    let text = std::fs::read_to_string(src.join("nominal_dh_from_repo.txt")).unwrap();
-    let mut rows: Vec<Vec<f64>> = vec![];
-    let mut leica = vec![];
-    let mut section = false;
-    for line in text.lines().map(str::trim) {
-        if line.starts_with("rightArm (loadMotoman.m)") {
-            section = true;
-            continue;
-        }
-        if line.starts_with("leftArm") {
-            section = false;
-        }
-        let inner = |l: &str| l[l.find('[').unwrap() + 1..l.find(']').unwrap()].split(',').map(eval).collect::<Vec<f64>>();
-        if line.starts_with("rightArm LR1:") {
-            leica = inner(line);
-        } else if section && line.starts_with('[') {
-            rows.push(inner(line));
-        }
-    }
-    assert_eq!(rows.len(), 8);
-    let names = ["E", "S", "L", "U", "R", "B", "T"];
-    let mut m = String::from("name = \"motoman_ma1400_right\"\nunits = { length = \"m\", angle = \"rad\" }\n");
-    let (a, d, alpha, theta) = (rows[7][0], rows[7][1], rows[7][2], rows[7][3]);
-    m += &format!("tool = [{:?}, {:?}, {d:?}, {alpha:?}, 0.0, {theta:?}]\n", a * theta.cos(), a * theta.sin());
-    for (name, r) in names.iter().zip(&rows) {
-        let (a, d, alpha, theta) = (r[0], r[1], r[2], r[3]);
-        if *name == "L" {
-            assert_eq!(d, 0.0);
-            m += &format!("\n[[link]]\nname = \"L\"\njoint = \"revolute\"\nconvention = \"hayati\"\ntheta = {theta:?}\na = {a:?}\nalpha = {alpha:?}\nbeta = 0.0\n");
-        } else {
-            m += &format!("\n[[link]]\nname = \"{name}\"\njoint = \"revolute\"\nconvention = \"dh\"\ntheta = {theta:?}\nd = {d:?}\na = {a:?}\nalpha = {alpha:?}\n");
-        }
-    }
-    std::fs::write(out.join("model.toml"), m).unwrap();
-    std::fs::write(
-        out.join("planes.toml"),
-        "units = { length = \"m\" }\n[[plane]]\nname = \"wall\"\nestimated = true\n[[plane]]\nname = \"higher_table\"\nestimated = true\n[[plane]]\nname = \"lower_table\"\nestimated = true\n",
-    )
-    .unwrap();
-    let cols = ["E_rad", "R_S", "R_L", "R_U", "R_R", "R_B", "R_T", "leica_x_m", "leica_y_m", "leica_z_m"];
-    let unique = |file: &str| -> Vec<Vec<String>> {
-        let text = std::fs::read_to_string(src.join(file)).unwrap();
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let idx: Vec<usize> = cols.iter().map(|c| header.iter().position(|h| h == c).unwrap()).collect();
-        let id = header.iter().position(|h| *h == "pose_id").unwrap();
-        let mut seen = std::collections::BTreeMap::new();
-        let mut order = vec![];
-        for l in lines {
-            let f: Vec<&str> = l.split(',').collect();
-            let vals: Vec<String> = idx.iter().map(|&i| f[i].to_string()).collect();
-            match seen.get(f[id]) {
-                Some(prev) => assert_eq!(prev, &vals, "{file}: pose {} differs between its rows", f[id]),
-                None => {
-                    seen.insert(f[id].to_string(), vals.clone());
-                    order.push(vals);
-                }
-            }
-        }
-        order
-    };
-    for (out_name, prefix) in [("touches.csv", "no_leica_"), ("touches_leica.csv", "leica_")] {
-        let mut t = String::from("# units: angle=rad\nplane,E,S,L,U,R,B,T\n");
-        for (plane, stem) in [("wall", "wall_table"), ("higher_table", "higher_table"), ("lower_table", "lower_table")] {
-            for k in [1, 2] {
-                for v in unique(&format!("{prefix}{stem}{k}_5x5_dataset.csv")) {
-                    t += &format!("{plane},{}\n", v[..7].join(","));
-                }
-            }
-        }
-        std::fs::write(out.join(out_name), t).unwrap();
-    }
-    let mut g = String::from("# units: angle=rad, length=m\nE,S,L,U,R,B,T,x,y,z\n");
-    for v in unique("leica_right_hand_6x6x6_dataset.csv") {
-        if !v[7..].iter().any(|x| x.eq_ignore_ascii_case("nan")) {
-            g += &format!("{}\n", v.join(","));
-        }
-    }
-    std::fs::write(out.join("grid.csv"), g).unwrap();
-    let (a, d, theta) = (leica[0], leica[1], leica[3]);
-    format!("{:?},{:?},{d:?}", a * theta.cos(), a * theta.sin())
-}
-
 #[test]
 fn ctu_motoman_planes_and_tracker() {
-    let Some(src) = ctu_dir() else {
+    let Some(src) = ctu::data_dir() else {
         eprintln!("skipped: ../shared/data/ctu_motoman_ma1400 is not there");
         return;
     };
     let d = temp_dir("ctu");
-    let tool = convert_ctu(&src, &d);
+    let [x, y, z] = ctu::convert(&src, &d);
+    let tool = format!("{x:?},{y:?},{z:?}");
     let (model, planes, touches) = (s(&d.join("model.toml")), s(&d.join("planes.toml")), s(&d.join("touches.csv")));
     let free = [
         "--free", "S.*", "--free", "L.*", "--free", "U.*", "--free", "R.*", "--free", "B.*", "--free", "T.*", "--free", "tool.x",

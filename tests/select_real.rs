@@ -12,8 +12,10 @@
 //! It also pins why the guard needs the attested nominal error: the fit's own correction
 //! (39.6 mm RMS) is larger than its predicted error (8 mm RMS), so that test alone would ship it.
 
-use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
+
+#[path = "common/ctu.rs"]
+mod ctu;
 
 use nalgebra::Vector3;
 use planecal_core::identify::{calibrate, FitOptions, Termination};
@@ -23,10 +25,7 @@ use planecal_core::register::register_base;
 use planecal_core::select::{predicted_accuracy, select_model, Candidate, Folds, Selection};
 use planecal_core::KinematicModel;
 
-fn data_dir() -> Option<PathBuf> {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/ctu_motoman_ma1400");
-    d.join("nominal_dh_from_repo.txt").exists().then_some(d)
-}
+use ctu::{convert, data_dir};
 
 /// The candidate ladder of docs/model-selection.md. Held out of every candidate: the gauge of
 /// three estimated planes (`S.theta`, `S.d`, the torso `E.*`), the scale (`L.a`), the tool length
@@ -45,107 +44,6 @@ fn ladder() -> Vec<Candidate> {
         out.push(Candidate { name: label.into(), parameters: names.clone() });
     }
     out
-}
-
-/// `15*pi/180`, `-pi/2`, `0.354`.
-fn eval(expr: &str) -> f64 {
-    let e = expr.trim();
-    let (sign, e) = if let Some(r) = e.strip_prefix('-') { (-1.0, r) } else { (1.0, e) };
-    let mut value = 1.0;
-    let mut div = false;
-    for tok in e.split_inclusive(['*', '/']) {
-        let (t, op) = match tok.chars().last() {
-            Some(c @ ('*' | '/')) => (&tok[..tok.len() - 1], Some(c)),
-            _ => (tok, None),
-        };
-        let x = if t.trim() == "pi" { PI } else { t.trim().parse::<f64>().unwrap_or_else(|_| panic!("`{expr}`")) };
-        value = if div { value / x } else { value * x };
-        div = op == Some('/');
-    }
-    sign * value
-}
-
-/// Same conversion as scripts/ctu_motoman_to_planecal.py: model (nominal standard DH, link L in
-/// Hayati form, tool EE1), three estimated planes, the `no_leica_*` touches (one row per
-/// pose_id) and both tracker sets (poses without a reading dropped). Returns the Leica
-/// reflector point LR1 in the flange frame.
-fn convert(src: &Path, out: &Path) -> [f64; 3] {
-    let text = std::fs::read_to_string(src.join("nominal_dh_from_repo.txt")).unwrap();
-    let (mut rows, mut leica, mut section) = (Vec::<Vec<f64>>::new(), vec![], false);
-    for line in text.lines().map(str::trim) {
-        if line.starts_with("rightArm (loadMotoman.m)") {
-            section = true;
-            continue;
-        }
-        if line.starts_with("leftArm") {
-            section = false;
-        }
-        let inner = |l: &str| l[l.find('[').unwrap() + 1..l.find(']').unwrap()].split(',').map(eval).collect::<Vec<f64>>();
-        if line.starts_with("rightArm LR1:") {
-            leica = inner(line);
-        } else if section && line.starts_with('[') {
-            rows.push(inner(line));
-        }
-    }
-    assert_eq!(rows.len(), 8, "nominal_dh_from_repo.txt: right-arm rows");
-    let mut m = String::from("name = \"motoman_ma1400_right\"\nunits = { length = \"m\", angle = \"rad\" }\n");
-    let (a, d, alpha, theta) = (rows[7][0], rows[7][1], rows[7][2], rows[7][3]);
-    m += &format!("tool = [{:?}, {:?}, {d:?}, {alpha:?}, 0.0, {theta:?}]\nfree = []\n", a * theta.cos(), a * theta.sin());
-    for (name, r) in ["E", "S", "L", "U", "R", "B", "T"].iter().zip(&rows) {
-        let (a, d, alpha, theta) = (r[0], r[1], r[2], r[3]);
-        m += &if *name == "L" {
-            assert_eq!(d, 0.0);
-            format!("\n[[link]]\nname = \"L\"\njoint = \"revolute\"\nconvention = \"hayati\"\ntheta = {theta:?}\na = {a:?}\nalpha = {alpha:?}\nbeta = 0.0\n")
-        } else {
-            format!("\n[[link]]\nname = \"{name}\"\njoint = \"revolute\"\nconvention = \"dh\"\ntheta = {theta:?}\nd = {d:?}\na = {a:?}\nalpha = {alpha:?}\n")
-        };
-    }
-    std::fs::write(out.join("model.toml"), m).unwrap();
-    let mut p = String::from("units = { length = \"m\" }\n");
-    for name in ["wall", "higher_table", "lower_table"] {
-        p += &format!("[[plane]]\nname = \"{name}\"\nestimated = true\n");
-    }
-    std::fs::write(out.join("planes.toml"), p).unwrap();
-    let cols = ["E_rad", "R_S", "R_L", "R_U", "R_R", "R_B", "R_T", "leica_x_m", "leica_y_m", "leica_z_m"];
-    let unique = |file: &str| -> Vec<Vec<String>> {
-        let text = std::fs::read_to_string(src.join(file)).unwrap();
-        let mut lines = text.lines();
-        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-        let idx: Vec<usize> = cols.iter().map(|c| header.iter().position(|h| h == c).unwrap()).collect();
-        let id = header.iter().position(|h| *h == "pose_id").unwrap();
-        let mut seen = std::collections::HashMap::new();
-        let mut order = vec![];
-        for l in lines {
-            let f: Vec<&str> = l.split(',').collect();
-            let vals: Vec<String> = idx.iter().map(|&i| f[i].to_string()).collect();
-            match seen.get(f[id]) {
-                Some(prev) => assert_eq!(prev, &vals, "{file}: pose {} differs between its rows", f[id]),
-                None => {
-                    seen.insert(f[id].to_string(), vals.clone());
-                    order.push(vals);
-                }
-            }
-        }
-        order
-    };
-    let mut t = String::from("# units: angle=rad\nplane,E,S,L,U,R,B,T\n");
-    for (plane, stem) in [("wall", "wall_table"), ("higher_table", "higher_table"), ("lower_table", "lower_table")] {
-        for k in [1, 2] {
-            for v in unique(&format!("no_leica_{stem}{k}_5x5_dataset.csv")) {
-                t += &format!("{plane},{}\n", v[..7].join(","));
-            }
-        }
-    }
-    std::fs::write(out.join("touches.csv"), t).unwrap();
-    for (src_name, out_name) in [("leica_right_hand_6x6x6_dataset.csv", "grid.csv"), ("updated_leica_dataset.csv", "updated.csv")] {
-        let mut g = String::from("# units: angle=rad, length=m\nE,S,L,U,R,B,T,x,y,z\n");
-        for v in unique(src_name).iter().filter(|v| !v[7..].iter().any(|x| x.eq_ignore_ascii_case("nan"))) {
-            g += &format!("{}\n", v.join(","));
-        }
-        std::fs::write(out.join(out_name), g).unwrap();
-    }
-    let (a, d, theta) = (leica[0], leica[1], leica[3]);
-    [a * theta.cos(), a * theta.sin(), d]
 }
 
 /// Tracker points: joints and the measured reflector position (tracker frame).
