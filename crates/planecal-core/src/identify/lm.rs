@@ -113,8 +113,9 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             let mut rhs = DVector::zeros(2 * k);
             rhs.rows_mut(0, k).copy_from(&(-&qtr));
             let qr = big.qr();
-            let qtb = qr.q().transpose() * rhs;
-            let Some(delta) = qr.r().solve_upper_triangular(&qtb) else {
+            let mut qtb = rhs;
+            qr.q_tr_mul(&mut qtb); // Qᵀb from the Householder reflectors, without forming Q
+            let Some(delta) = qr.r().solve_upper_triangular(&qtb.rows(0, k).into_owned()) else {
                 lambda *= nu;
                 nu *= 2.0;
                 if lambda > 1e20 {
