@@ -109,12 +109,11 @@ pub(super) fn lost_directions(
         .map(|(p, _)| p.plane.normal())
         .collect();
 
-    // FIX (classification of several lost directions at once): the per-column null vectors
-    // `z_c` (1 at dropped column c, 0 at the other dropped ones, kept columns solved for) mix
-    // the kinds of loss whenever dropped columns are related among themselves, e.g. with a free
-    // base and estimated planes `link0.theta` was written via the planes' rotation (gauge)
-    // because `base.yaw`, the parameter it is redundant with, was dropped too, and the gauge
-    // translations were described as "uniform scale" mixtures. The null space is therefore
+    // Several lost directions at once: the per-column null vectors `z_c` (1 at dropped column c,
+    // 0 at the other dropped ones, kept columns solved for) mix the kinds of loss whenever dropped
+    // columns are related among themselves (with a free base and estimated planes, `link0.theta`
+    // would read as a rotation of the planes because `base.yaw`, which it is redundant with, is
+    // dropped too, and gauge translations as "uniform scale" mixtures). The null space is therefore
     // split into nested subspaces — no tool motion and no plane change (redundant) ⊆ rigid
     // tool motion with no plane change ⊆ rigid tool motion ⊆ all — and each dropped column is
     // assigned (by pivoting on the dropped coordinates) to exactly one vector of one layer.
@@ -237,7 +236,7 @@ pub(super) fn lost_directions(
             let fit = (&g * &coeffs - &disp).norm() / disp.norm();
             if fit < 1e-5 {
                 let (words, rigid) = similarity_words(&coeffs, &tips, meet.as_ref(), &known_normals);
-                // FIX: a rigid motion that the estimated planes follow is a gauge even when a
+                // A rigid motion that the estimated planes follow is a gauge even when a
                 // known plane is touched (it then keeps the known planes in place: the frame
                 // they leave free is a choice, paper-notes §6.4); before, any known plane made
                 // it "unobservable". A rigid motion the planes do not follow is a gauge only
