@@ -238,8 +238,7 @@ pub(super) fn lost_directions(
                 let (words, rigid) = similarity_words(&coeffs, &tips, meet.as_ref(), &known_normals);
                 // A rigid motion that the estimated planes follow is a gauge even when a
                 // known plane is touched (it then keeps the known planes in place: the frame
-                // they leave free is a choice, paper-notes §6.4); before, any known plane made
-                // it "unobservable". A rigid motion the planes do not follow is a gauge only
+                // they leave free is a choice, paper-notes §6.4). A rigid motion the planes do not follow is a gauge only
                 // when nothing known pins the frame.
                 if rigid && *layer != 3 && (has_plane_part || !known_datum) {
                     let keeping = if known_datum { ", keeping the known plane(s) in place" } else { "" };
