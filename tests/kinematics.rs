@@ -993,3 +993,22 @@ fn scara_matches_closed_form() {
         check_param_jacobian(&model, &q).unwrap();
     }
 }
+
+/// The column-selected hot path equals the full Jacobian's chosen columns, in the given order.
+#[test]
+fn selected_columns_equal_the_full_jacobians_columns() {
+    let model = planecal_core::model::puma560(planecal_core::model::PumaOptions::default()).unwrap();
+    let values = model.values();
+    let mut scratch = planecal_core::Scratch::new(&model);
+    let cols = [30usize, 2, 17, 5, 39];
+    for q in [[0.1, -0.4, 0.9, 0.2, 0.7, -1.1], [1.2, -2.9, 0.3, -0.5, 0.4, 2.0]] {
+        let mut full = vec![0.0; 3 * model.n_params()];
+        let tip = model.point_jacobian_into(&values, &q, &mut scratch, &mut full);
+        let mut some = vec![0.0; 3 * cols.len()];
+        let tip2 = model.point_jacobian_columns_into(&values, &q, &mut scratch, &cols, &mut some);
+        assert_eq!(tip, tip2);
+        for (j, &c) in cols.iter().enumerate() {
+            assert_eq!(&some[3 * j..3 * j + 3], &full[3 * c..3 * c + 3]);
+        }
+    }
+}

@@ -177,6 +177,28 @@ impl KinematicModel {
         Ok(())
     }
 
+    /// Walks the chain recording every motion's world axis and origin; returns the tool point.
+    #[inline(always)]
+    fn record(&self, values: &[f64], q: &[f64], scratch: &mut Scratch) -> Vector3<f64> {
+        if scratch.axes.len() < self.n_params() {
+            *scratch = Scratch::new(self);
+        }
+        scratch.refresh(values);
+        let Scratch { axes, origins, trig, .. } = scratch;
+        self.walk(values, q, Some(trig), |k, pose| {
+            axes[k] = pose.world_axis(self.motions[k].axis);
+            origins[k] = pose.translation;
+        })
+        .translation
+    }
+
+    /// `∂r/∂p_k` from the recorded axis and origin of motion `k`.
+    #[inline(always)]
+    fn column(&self, scratch: &Scratch, tip: &Vector3<f64>, k: usize) -> Vector3<f64> {
+        let w = scratch.axes[k];
+        if self.motions[k].rotation { w.cross(&(tip - scratch.origins[k])) } else { w }
+    }
+
     /// Tool point and the parameter Jacobian `∂r/∂p` (3 × n_params, column-major into `jac`)
     /// at joints `q`, with parameter values `values`. Hot path: no allocation, no checks beyond
     /// debug assertions; use [`KinematicModel::point_jacobian`] for checked input.
@@ -184,21 +206,21 @@ impl KinematicModel {
     pub fn point_jacobian_into(&self, values: &[f64], q: &[f64], scratch: &mut Scratch, jac: &mut [f64]) -> Vector3<f64> {
         debug_assert_eq!(values.len(), self.n_params());
         debug_assert_eq!(jac.len(), 3 * self.n_params());
-        if scratch.axes.len() < self.n_params() {
-            *scratch = Scratch::new(self);
-        }
-        scratch.refresh(values);
-        let Scratch { axes, origins, trig, .. } = scratch;
-        let tip = self
-            .walk(values, q, Some(trig), |k, pose| {
-                axes[k] = pose.world_axis(self.motions[k].axis);
-                origins[k] = pose.translation;
-            })
-            .translation;
+        let tip = self.record(values, q, scratch);
         for (k, col) in jac.chunks_exact_mut(3).enumerate() {
-            let w = axes[k];
-            let d = if self.motions[k].rotation { w.cross(&(tip - origins[k])) } else { w };
-            col.copy_from_slice(d.as_slice());
+            col.copy_from_slice(self.column(scratch, &tip, k).as_slice());
+        }
+        tip
+    }
+
+    /// [`KinematicModel::point_jacobian_into`] for the parameters `columns` only (3 ×
+    /// columns.len(), column-major): a fit needs only its free parameters' columns.
+    #[inline]
+    pub fn point_jacobian_columns_into(&self, values: &[f64], q: &[f64], scratch: &mut Scratch, columns: &[usize], jac: &mut [f64]) -> Vector3<f64> {
+        debug_assert_eq!(jac.len(), 3 * columns.len());
+        let tip = self.record(values, q, scratch);
+        for (&k, col) in columns.iter().zip(jac.chunks_exact_mut(3)) {
+            col.copy_from_slice(self.column(scratch, &tip, k).as_slice());
         }
         tip
     }

@@ -215,14 +215,13 @@ impl<'a> Problem<'a> {
         for o in obs {
             if o < nt {
                 let (s, q) = self.data.touch(o);
-                let tip = self.model.point_jacobian_into(&est.values, q, scratch, tip_jac);
+                let tip = self.model.point_jacobian_columns_into(&est.values, q, scratch, &self.layout.robot, tip_jac);
                 let plane = &est.planes[s];
                 let n = plane.normal();
                 r[row] = plane.signed_distance(&tip);
                 let out = &mut jac[row * nc..(row + 1) * nc];
                 out.fill(0.0);
-                for (c, &p) in self.layout.robot.iter().enumerate() {
-                    let d = &tip_jac[3 * p..3 * p + 3];
+                for (c, d) in tip_jac.chunks_exact(3).enumerate() {
                     out[c] = n.x * d[0] + n.y * d[1] + n.z * d[2];
                 }
                 if let Some(c) = self.layout.plane_columns[s] {
@@ -234,13 +233,13 @@ impl<'a> Problem<'a> {
                 row += 1;
             } else {
                 let (q, target) = self.data.point(o - nt);
-                let tip = self.model.point_jacobian_into(&est.values, q, scratch, tip_jac);
+                let tip = self.model.point_jacobian_columns_into(&est.values, q, scratch, &self.layout.robot, tip_jac);
                 r[row..row + 3].copy_from_slice((tip - target).as_slice());
                 let out = &mut jac[row * nc..(row + 3) * nc];
                 out.fill(0.0);
-                for (c, &p) in self.layout.robot.iter().enumerate() {
+                for (c, d) in tip_jac.chunks_exact(3).enumerate() {
                     for a in 0..3 {
-                        out[a * nc + c] = tip_jac[3 * p + a];
+                        out[a * nc + c] = d[a];
                     }
                 }
                 row += 3;
@@ -248,8 +247,9 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// Buffers of one thread: the walk's scratch and the robot columns of one reading.
     fn workspace(&self) -> (Scratch, Vec<f64>) {
-        (Scratch::new(self.model), vec![0.0; 3 * self.model.n_params()])
+        (Scratch::new(self.model), vec![0.0; 3 * self.layout.robot.len()])
     }
 
     /// Residuals into `r` and the identification Jacobian, row-major `n_rows × n_cols`, into `jac`.
@@ -359,10 +359,10 @@ impl<'a> Problem<'a> {
         let (mut scratch, mut tip_jac) = self.workspace();
         for (row, &i) in readings.iter().enumerate() {
             let q = if i < self.data.n_touches() { self.data.touch(i).1 } else { self.data.point(i - self.data.n_touches()).0 };
-            self.model.point_jacobian_into(&est.values, q, &mut scratch, &mut tip_jac);
-            for (c, &p) in self.layout.robot.iter().enumerate() {
+            self.model.point_jacobian_columns_into(&est.values, q, &mut scratch, &self.layout.robot, &mut tip_jac);
+            for (c, d) in tip_jac.chunks_exact(3).enumerate() {
                 for a in 0..3 {
-                    out[(3 * row + a) * nr + c] = tip_jac[3 * p + a];
+                    out[(3 * row + a) * nr + c] = d[a];
                 }
             }
         }
