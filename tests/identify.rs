@@ -7,6 +7,9 @@
 //! (paper-notes §1, §3) and touches are placed by IK of that actual robot, so every expected
 //! value is known independently of the identifier.
 
+#[path = "common/setups.rs"]
+mod setups;
+use setups::setup_planes;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
@@ -22,18 +25,6 @@ const DEG: f64 = PI / 180.0;
 const SEED: u64 = 1999;
 
 /// The study's calibration planes (paper-notes §2).
-fn setup_planes(setup: &str) -> Vec<Plane> {
-    let (a, b, c) = match setup {
-        "I" => (10.0, -10.0, 5.0),
-        "IV" => (0.0, 0.0, 0.0),
-        _ => unreachable!("unknown set-up {setup}"),
-    };
-    vec![
-        Plane::from_height_and_tilts(0.0, 0.0, 0.0),
-        Plane::from_height_and_tilts(0.3, a * DEG, 0.0),
-        Plane::from_height_and_tilts(0.5, b * DEG, c * DEG),
-    ]
-}
 
 fn entries(planes: &[Plane], estimated: &[bool]) -> Vec<PlaneEntry> {
     planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: ["I", "II", "III"][s].into(), plane: *p, estimated: estimated[s] }).collect()

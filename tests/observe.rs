@@ -6,6 +6,9 @@
 //! for each case, and the numbers (singular values, condition number, indices) are recomputed
 //! independently from the Jacobian with nalgebra or worked out in closed form.
 
+#[path = "common/setups.rs"]
+mod setups;
+use setups::setup_planes;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
@@ -26,20 +29,6 @@ const SEED: u64 = 1999;
 // ----------------------------------------------------------------------------------------------
 
 /// The study's calibration planes (paper-notes §2): the z = 0 plane of Tz(h)·Rx(ax)·Ry(ay).
-fn setup_planes(setup: &str) -> Vec<Plane> {
-    let (a, b, c) = match setup {
-        "I" => (10.0, -10.0, 5.0),
-        "II" => (20.0, -20.0, 10.0),
-        "III" => (2.0, -2.0, 1.0),
-        "IV" => (0.0, 0.0, 0.0),
-        _ => unreachable!("unknown set-up {setup}"),
-    };
-    vec![
-        Plane::from_height_and_tilts(0.0, 0.0, 0.0),
-        Plane::from_height_and_tilts(0.3, a * DEG, 0.0),
-        Plane::from_height_and_tilts(0.5, b * DEG, c * DEG),
-    ]
-}
 
 /// Joint readings of `n` touches per plane placed by IK of `model` (true joints, no noise).
 fn place(model: &KinematicModel, planes: &[Plane], n: usize, sampling: &Sampling, seed: u64) -> Vec<Vec<Vec<f64>>> {

@@ -188,13 +188,7 @@ fn training_set(data: &DataSet, touches: &[usize]) -> Result<(DataSet, Vec<usize
 fn with_free(model: &KinematicModel, names: &[String]) -> Result<KinematicModel> {
     let mut m = model.clone();
     let pats: Vec<&str> = names.iter().map(String::as_str).collect();
-    for p in m.free_indices() {
-        let name = m.parameters()[p].name.clone();
-        m.set_free(&[&name], false)?;
-    }
-    if !pats.is_empty() {
-        m.set_free(&pats, true)?;
-    }
+    m.set_free_only(&pats)?;
     Ok(m)
 }
 
