@@ -11,7 +11,8 @@
 //! Groups (ids are `group/function`):
 //! - `per_touch/<arm>_<n>p`: one `KinematicModel::point_jacobian_into` (tool point + the full
 //!   3 × n_params Jacobian, every parameter), reused `Scratch`, one core; the joint vector cycles
-//!   through 1024 random configurations within the limits.
+//!   through 1024 random configurations within the limits. `per_touch/<arm>_<n>p_plane_row`:
+//!   one touch's identification row `nᵀ ∂r/∂p` (`projected_jacobian_into`), every parameter.
 //! - `linearize/<arm>_{known_planes,estimated_planes,points}`: `measure::Problem::linearize` on
 //!   1000 touches (4 planes) or 1000 point measurements, every model parameter a column (plus
 //!   3 per estimated plane); throughput is per touch / per point (a point is 3 rows), so
@@ -66,6 +67,18 @@ fn per_touch(c: &mut Criterion) {
                 i = i.wrapping_add(1);
                 let tip = model.point_jacobian_into(black_box(&values), black_box(q), &mut scratch, &mut jac);
                 black_box((tip, &jac));
+            })
+        });
+        // One touch's identification row: nᵀ ∂r/∂p for every parameter.
+        let normal = nalgebra::Vector3::new(0.3, -0.5, 0.8).normalize();
+        let mut row = vec![0.0; model.n_params()];
+        group.bench_function(format!("{name}_{}p_plane_row", model.n_params()), |b| {
+            let mut i = 0usize;
+            b.iter(|| {
+                let q = &qs[i & 1023];
+                i = i.wrapping_add(1);
+                let tip = model.projected_jacobian_into(black_box(&values), black_box(q), black_box(&normal), &mut scratch, &mut row);
+                black_box((tip, &row));
             })
         });
     }

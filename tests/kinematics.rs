@@ -305,10 +305,15 @@ fn fail(e: Error) -> TestCaseError {
     TestCaseError::fail(format!("unexpected error: {e}"))
 }
 
-/// `point_jacobian` at `q` equals central finite differences of `tool_point` in every parameter.
+/// `point_jacobian` at `q`, and the projection `projected_jacobian_into` along an oblique
+/// direction, equal central finite differences of `tool_point` in every parameter.
 fn check_param_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCaseError> {
     let n = model.n_params();
     let (tip, jac) = model.point_jacobian(q).map_err(fail)?;
+    let direction = Vector3::new(0.3, -0.5, 0.8).normalize();
+    let mut projected = vec![f64::NAN; n];
+    let ptip = model.projected_jacobian_into(&model.values(), q, &direction, &mut Scratch::new(model), &mut projected);
+    prop_assert!((ptip - tip).norm() <= 1e-13, "projected_jacobian_into tip {ptip:?} != {tip:?}");
     let r = model.tool_point(q).map_err(fail)?;
     prop_assert!((tip - r).norm() <= 1e-13, "point_jacobian tip {tip:?} != tool_point {r:?}");
     prop_assert_eq!(jac.shape(), (3, n));
@@ -332,6 +337,14 @@ fn check_param_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCas
             err <= FD_TOL * fd.norm().max(1.0),
             "parameter `{}` (#{i}) at q = {q:?}: analytic {an:?} vs finite difference {fd:?} (error {err:e})",
             model.parameters()[i].name
+        );
+        let perr = (projected[i] - direction.dot(&fd)).abs();
+        prop_assert!(
+            perr <= FD_TOL * fd.norm().max(1.0),
+            "projected column of `{}` at q = {q:?}: {} vs finite difference {} (error {perr:e})",
+            model.parameters()[i].name,
+            projected[i],
+            direction.dot(&fd)
         );
     }
     Ok(())
@@ -381,6 +394,21 @@ fn check_hot_path(model: &KinematicModel, values: &[f64], q: &[f64], scratch: &m
     prop_assert!((tip - tip2).norm() <= 1e-14);
     let d = jac.iter().zip(jac2.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     prop_assert!(d <= 1e-14, "point_jacobian_into differs from point_jacobian by {d:e}");
+    // The same scratch, now fresh for `values`, serves the column subset and the projection.
+    let subset: Vec<usize> = (0..model.n_params()).rev().step_by(3).collect();
+    let mut sub = vec![f64::NAN; 3 * subset.len()];
+    model.point_jacobian_columns_into(values, q, scratch, &subset, &mut sub);
+    for (c, &k) in subset.iter().enumerate() {
+        prop_assert!((0..3).all(|a| sub[3 * c + a] == jac[3 * k + a]), "column subset differs at parameter {k}");
+    }
+    let direction = Vector3::new(-0.6, 0.0, 0.8);
+    let mut row = vec![f64::NAN; model.n_params()];
+    let ptip = model.projected_jacobian_into(values, q, &direction, scratch, &mut row);
+    prop_assert!((ptip - tip).norm() <= 1e-14);
+    for k in 0..model.n_params() {
+        let expect = direction.dot(&Vector3::new(jac[3 * k], jac[3 * k + 1], jac[3 * k + 2]));
+        prop_assert!((row[k] - expect).abs() <= 1e-14, "projected column {k}: {} vs {expect}", row[k]);
+    }
     Ok(())
 }
 

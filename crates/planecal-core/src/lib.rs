@@ -12,6 +12,7 @@ pub mod identify;
 pub mod ik;
 pub mod kinematics;
 mod linalg;
+mod trig;
 pub mod measure;
 pub mod model;
 pub mod register;

@@ -178,18 +178,20 @@ impl<'a> Problem<'a> {
         touch_r.par_chunks_mut(PAR_CHUNK).enumerate().for_each_init(
             || Scratch::new(model),
             |scratch, (chunk, out)| {
+                scratch.refresh(model, &est.values);
                 for (k, e) in out.iter_mut().enumerate() {
                     let (s, q) = data.touch(chunk * PAR_CHUNK + k);
-                    *e = est.planes[s].signed_distance(&model.tool_point_cached(&est.values, q, scratch));
+                    *e = est.planes[s].signed_distance(&model.tool_point_fresh(&est.values, q, scratch));
                 }
             },
         );
         point_r.par_chunks_mut(3 * PAR_CHUNK).enumerate().for_each_init(
             || Scratch::new(model),
             |scratch, (chunk, out)| {
+                scratch.refresh(model, &est.values);
                 for (k, e) in out.chunks_exact_mut(3).enumerate() {
                     let (q, target) = data.point(chunk * PAR_CHUNK + k);
-                    e.copy_from_slice((model.tool_point_cached(&est.values, q, scratch) - target).as_slice());
+                    e.copy_from_slice((model.tool_point_fresh(&est.values, q, scratch) - target).as_slice());
                 }
             },
         );
@@ -208,22 +210,23 @@ impl<'a> Problem<'a> {
 
     /// Residuals and Jacobian rows (row-major, `n_cols` wide) of observations `obs`, into the
     /// front of `r` and `jac`, which must hold that many rows.
-    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, ws: &mut (Scratch, Vec<f64>), r: &mut [f64], jac: &mut [f64]) {
+    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, scratch: &mut Scratch, r: &mut [f64], jac: &mut [f64]) {
         let (nt, nc) = (self.data.n_touches(), self.n_cols());
-        let (scratch, tip_jac) = ws;
+        let robot = &self.layout.robot;
+        scratch.refresh(self.model, &est.values);
         let mut row = 0;
         for o in obs {
             if o < nt {
                 let (s, q) = self.data.touch(o);
-                let tip = self.model.point_jacobian_columns_into(&est.values, q, scratch, &self.layout.robot, tip_jac);
                 let plane = &est.planes[s];
-                let n = plane.normal();
+                let tip = self.model.projected_fresh(&est.values, q, &plane.normal(), scratch);
                 r[row] = plane.signed_distance(&tip);
                 let out = &mut jac[row * nc..(row + 1) * nc];
-                out.fill(0.0);
-                for (c, d) in tip_jac.chunks_exact(3).enumerate() {
-                    out[c] = n.x * d[0] + n.y * d[1] + n.z * d[2];
+                let columns = scratch.columns(0);
+                for (c, &k) in robot.iter().enumerate() {
+                    out[c] = columns[k];
                 }
+                out[robot.len()..].fill(0.0);
                 if let Some(c) = self.layout.plane_columns[s] {
                     let (u, v) = plane.tangent_basis();
                     out[c] = u.dot(&tip);
@@ -233,23 +236,19 @@ impl<'a> Problem<'a> {
                 row += 1;
             } else {
                 let (q, target) = self.data.point(o - nt);
-                let tip = self.model.point_jacobian_columns_into(&est.values, q, scratch, &self.layout.robot, tip_jac);
+                let tip = self.model.point_fresh(&est.values, q, scratch);
                 r[row..row + 3].copy_from_slice((tip - target).as_slice());
                 let out = &mut jac[row * nc..(row + 3) * nc];
                 out.fill(0.0);
-                for (c, d) in tip_jac.chunks_exact(3).enumerate() {
-                    for a in 0..3 {
-                        out[a * nc + c] = d[a];
+                for a in 0..3 {
+                    let columns = scratch.columns(a);
+                    for (c, &k) in robot.iter().enumerate() {
+                        out[a * nc + c] = columns[k];
                     }
                 }
                 row += 3;
             }
         }
-    }
-
-    /// Buffers of one thread: the walk's scratch and the robot columns of one reading.
-    fn workspace(&self) -> (Scratch, Vec<f64>) {
-        (Scratch::new(self.model), vec![0.0; 3 * self.layout.robot.len()])
     }
 
     /// Residuals into `r` and the identification Jacobian, row-major `n_rows × n_cols`, into `jac`.
@@ -270,7 +269,7 @@ impl<'a> Problem<'a> {
             (r_rest, j_rest) = (rt, jt);
             parts.push((obs, rh, jh));
         }
-        parts.into_par_iter().for_each_init(|| self.workspace(), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
+        parts.into_par_iter().for_each_init(|| Scratch::new(self.model), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
     }
 
     /// The triangular factor of the weighted, column-scaled active Jacobian augmented by the
@@ -283,7 +282,7 @@ impl<'a> Problem<'a> {
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
         let groups: Vec<std::ops::Range<usize>> = (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
         let reduce_group = |obs: std::ops::Range<usize>| {
-            let mut ws = self.workspace();
+            let mut ws = Scratch::new(self.model);
             let mut t = faer::Mat::<f64>::zeros(0, k + 1);
             let mut cost = 0.0;
             let mut r = vec![0.0; 3 * REDUCE_BLOCK];
@@ -340,10 +339,14 @@ impl<'a> Problem<'a> {
             .par_iter()
             .with_min_len(PAR_CHUNK)
             .map_init(
-                || Scratch::new(self.model),
+                || {
+                    let mut scratch = Scratch::new(self.model);
+                    scratch.refresh(self.model, &est.values);
+                    scratch
+                },
                 |scratch, &i| {
                     let q = if i < nt { self.data.touch(i).1 } else { self.data.point(i - nt).0 };
-                    self.model.tool_point_cached(&est.values, q, scratch)
+                    self.model.tool_point_fresh(&est.values, q, scratch)
                 },
             )
             .collect()
@@ -356,13 +359,15 @@ impl<'a> Problem<'a> {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
         let mut out = vec![0.0; 3 * readings.len() * nr];
-        let (mut scratch, mut tip_jac) = self.workspace();
+        let mut scratch = Scratch::new(self.model);
+        scratch.refresh(self.model, &est.values);
         for (row, &i) in readings.iter().enumerate() {
             let q = if i < self.data.n_touches() { self.data.touch(i).1 } else { self.data.point(i - self.data.n_touches()).0 };
-            self.model.point_jacobian_columns_into(&est.values, q, &mut scratch, &self.layout.robot, &mut tip_jac);
-            for (c, d) in tip_jac.chunks_exact(3).enumerate() {
-                for a in 0..3 {
-                    out[(3 * row + a) * nr + c] = d[a];
+            self.model.point_fresh(&est.values, q, &mut scratch);
+            for a in 0..3 {
+                let columns = scratch.columns(a);
+                for (c, &k) in self.layout.robot.iter().enumerate() {
+                    out[(3 * row + a) * nr + c] = columns[k];
                 }
             }
         }
