@@ -8,7 +8,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use crate::measure::{ColumnKind, Estimate, Problem};
+use crate::measure::{ColumnKind, Estimate, Problem, Reduced};
 
 /// Stopping rules. All tolerances are relative.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,10 +60,14 @@ pub(crate) struct LmRun {
     pub stop: Stop,
     pub iterations: usize,
     pub cost_history: Vec<f64>,
+    /// The reduction at `estimate` when the run ended without moving after computing it (the
+    /// gradient test): the covariance needs no further pass over the data then.
+    pub factor: Option<Reduced>,
 }
 
 /// Runs LM from `start`, moving only `active` columns, rows weighted by `sqrt_w` (or 1).
-pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, opt: &LmOptions) -> LmRun {
+/// `first`, if given, is the reduction at `start` with these columns and weights.
+pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, first: Option<Reduced>, opt: &LmOptions) -> LmRun {
     let (m, n_all, k) = (problem.n_rows(), problem.n_cols(), active.len());
     let kinds = problem.layout.column_kinds(problem.model);
     let names = problem.layout.column_names(problem.model, problem.data);
@@ -77,18 +81,19 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
     // Total step per active column, for the run-away rule.
     let mut moved = vec![0.0f64; k];
     let mut iterations = 0;
+    let mut first = first;
     loop {
-        let reduced = problem.reduce(&est, active, None, sqrt_w);
+        let reduced = first.take().unwrap_or_else(|| problem.reduce(&est, active, None, sqrt_w));
         let cost = reduced.cost;
         if !cost.is_finite() {
-            return LmRun { estimate: est, stop: Stop::Diverged("the residuals became non-finite".into()), iterations, cost_history: history };
+            return LmRun { estimate: est, stop: Stop::Diverged("the residuals became non-finite".into()), iterations, cost_history: history, factor: None };
         }
         history.push(cost);
         if k == 0 {
-            return LmRun { estimate: est, stop: Stop::Converged("no unknown to estimate".into()), iterations, cost_history: history };
+            return LmRun { estimate: est, stop: Stop::Converged("no unknown to estimate".into()), iterations, cost_history: history, factor: None };
         }
         if iterations >= opt.max_iterations {
-            return LmRun { estimate: est, stop: Stop::IterationCap, iterations, cost_history: history };
+            return LmRun { estimate: est, stop: Stop::IterationCap, iterations, cost_history: history, factor: Some(reduced) };
         }
         iterations += 1;
         // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
@@ -101,7 +106,8 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
         let rnorm = (2.0 * cost).sqrt();
         let gmax = (0..k).map(|j| (grad[j] / dscale[j]).abs()).fold(0.0, f64::max);
         if rnorm == 0.0 || gmax <= opt.gradient_tolerance * rnorm * dscale.iter().copied().fold(0.0, f64::max).max(1.0) {
-            return LmRun { estimate: est, stop: Stop::Converged("gradient below tolerance".into()), iterations, cost_history: history };
+            let factor = Some(Reduced { r: rmat, qtr, cost });
+            return LmRun { estimate: est, stop: Stop::Converged("gradient below tolerance".into()), iterations, cost_history: history, factor };
         }
         // Inner loop: find an accepted step.
         loop {
@@ -119,7 +125,7 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
                 lambda *= nu;
                 nu *= 2.0;
                 if lambda > 1e20 {
-                    return LmRun { estimate: est, stop: Stop::Diverged("the damped step could not be solved".into()), iterations, cost_history: history };
+                    return LmRun { estimate: est, stop: Stop::Diverged("the damped step could not be solved".into()), iterations, cost_history: history, factor: None };
                 }
                 continue;
             };
@@ -150,24 +156,25 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
                     moved[j] += delta[j];
                 }
                 if let Some(why) = runaway(&moved, active, &kinds, &names, opt) {
-                    return LmRun { estimate: trial, stop: Stop::Diverged(why), iterations, cost_history: history };
+                    return LmRun { estimate: trial, stop: Stop::Diverged(why), iterations, cost_history: history, factor: None };
                 }
                 est = trial;
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
                 if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
                     history.push(cost_trial);
-                    return LmRun { estimate: est, stop: Stop::Converged("relative cost reduction below tolerance".into()), iterations, cost_history: history };
+                    return LmRun { estimate: est, stop: Stop::Converged("relative cost reduction below tolerance".into()), iterations, cost_history: history, factor: None };
                 }
                 if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
                     history.push(cost_trial);
-                    return LmRun { estimate: est, stop: Stop::Converged("step below tolerance".into()), iterations, cost_history: history };
+                    return LmRun { estimate: est, stop: Stop::Converged("step below tolerance".into()), iterations, cost_history: history, factor: None };
                 }
                 break;
             }
             if !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > 1e16 {
                 // No decrease is possible any more: we sit at a minimum to working precision.
-                return LmRun { estimate: est, stop: Stop::Converged("no further decrease at working precision".into()), iterations, cost_history: history };
+                let factor = Some(Reduced { r: rmat, qtr, cost });
+                return LmRun { estimate: est, stop: Stop::Converged("no further decrease at working precision".into()), iterations, cost_history: history, factor };
             }
             lambda *= nu;
             nu *= 2.0;

@@ -11,7 +11,7 @@ use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem};
+use crate::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem, Reduced};
 use crate::model::KinematicModel;
 use crate::observe::{self, LossKind, ObservabilityReport, ObserveOptions};
 
@@ -183,9 +183,11 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
-    let report = observe::analyze(&problem, &start, &options.observe)?;
+    let (report, all_columns) = observe::analyze_factored(&problem, &start, &options.observe)?;
     let mut active = report.identifiable.clone();
     active.sort_unstable();
+    // The analysis reduced every column at the start: the first LM iteration needs only the active ones.
+    let first = all_columns.map(|f| f.restrict(&active));
     let names = report.columns.clone();
 
     let mut r0 = vec![0.0; problem.n_rows()];
@@ -193,7 +195,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     let residuals_before = residual_stats(data, &r0);
 
     let mut weights: Option<Vec<f64>> = None;
-    let mut run = lm::run(&problem, &start, &active, None, &options.lm);
+    let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
     let mut iterations = run.iterations;
     let mut outliers = vec![];
     let mut working = data.clone();
@@ -209,7 +211,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
             if change < 1e-6 {
                 break;
             }
-            run = lm::run(&problem, &run.estimate, &active, weights.as_deref(), &options.lm);
+            run = lm::run(&problem, &run.estimate, &active, weights.as_deref(), None, &options.lm);
             iterations += run.iterations;
             if !matches!(run.stop, Stop::Converged(_)) {
                 break;
@@ -234,7 +236,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     let problem = if kept.len() != data.n_touches() {
         final_problem = Problem::new(model, &working, &layout)?;
         let start_again = run.estimate.clone();
-        run = lm::run(&final_problem, &start_again, &active, None, &options.lm);
+        run = lm::run(&final_problem, &start_again, &active, None, None, &options.lm);
         iterations += run.iterations;
         &final_problem
     } else {
@@ -253,7 +255,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     let mut r = vec![0.0; data.n_rows()];
     Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
     let residuals_after = residual_stats(data, &r);
-    let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), &names);
+    let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), run.factor.take(), &names);
 
     let mut calibrated = model.clone();
     calibrated.set_values(&run.estimate.values)?;
@@ -283,13 +285,14 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     })
 }
 
-/// σ̂²(JᵀJ)⁻¹ on the active columns, from the R factor of the (weighted) Jacobian.
-fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, names: &[String]) -> Option<Uncertainty> {
+/// σ̂²(JᵀJ)⁻¹ on the active columns, from the R factor of the (weighted) Jacobian at `est`
+/// (`factor`, if the fit left it, else a new reduction).
+fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, factor: Option<Reduced>, names: &[String]) -> Option<Uncertainty> {
     let (m, k) = (problem.n_rows(), active.len());
     if k == 0 || m <= k {
         return None;
     }
-    let reduced = problem.reduce(est, active, None, sqrt_w);
+    let reduced = factor.unwrap_or_else(|| problem.reduce(est, active, None, sqrt_w));
     let rinv = reduced.r.try_inverse()?;
     let ssr = 2.0 * reduced.cost;
     let sigma2 = ssr / (m - k) as f64;

@@ -137,6 +137,18 @@ pub struct Reduced {
     pub cost: f64,
 }
 
+impl Reduced {
+    /// The reduction of the columns `keep` only (indices into this one's columns), without a
+    /// new pass over the data: `[R | Qᵀr]` restricted to them and re-triangularised spans the
+    /// same column geometry, so it equals a fresh reduction up to the signs of its rows.
+    pub fn restrict(&self, keep: &[usize]) -> Reduced {
+        let (l, k) = (self.r.nrows(), keep.len());
+        let t = faer::Mat::from_fn(l, k + 1, |i, j| if j < k { self.r[(i, keep[j])] } else { self.qtr[i] });
+        let f = crate::linalg::r_factor(t.as_ref());
+        Reduced { r: nalgebra::DMatrix::from_fn(k, k, |i, j| f[(i, j)]), qtr: nalgebra::DVector::from_fn(k, |i, _| f[(i, k)]), cost: self.cost }
+    }
+}
+
 /// A calibration problem: model structure, data and the unknowns' layout.
 #[derive(Clone, Copy, Debug)]
 pub struct Problem<'a> {

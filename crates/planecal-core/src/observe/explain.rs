@@ -15,8 +15,10 @@ use super::checks::planes_meeting_point;
 use crate::error::Result;
 use crate::measure::{ColumnKind, Estimate, Problem};
 
-/// Readings used to classify lost directions (every k-th one beyond this).
-const EXPLAIN_READINGS: usize = 4000;
+/// Readings used to classify lost directions (every k-th one beyond this). The classification
+/// reads model motions at the readings' joints, not the noisy measurements, so a few hundred
+/// spread readings see the same structure as a million; beyond that only the SVDs grow.
+const EXPLAIN_READINGS: usize = 500;
 
 /// How harmful a lost direction is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -78,7 +80,6 @@ pub(super) fn lost_directions(
     let kept = DMatrix::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
     let kept_svd = kept.clone().svd(true, true);
     let n_robot = problem.layout.robot.len();
-    // A few thousand readings describe the motions as well as a million do.
     let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
     let stack = problem.point_jacobian_stack(est, stride);
     let n_read = stack.len() / (3 * n_robot.max(1));

@@ -15,7 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::linalg;
-use crate::measure::{Estimate, Problem};
+use crate::measure::{Estimate, Problem, Reduced};
 
 /// Column scaling applied before the SVD. Every figure of a report says which one it used.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -144,46 +144,52 @@ fn column_scales(r: &nalgebra::DMatrix<f64>, scaling: Scaling) -> Vec<f64> {
 
 /// Greedy column selection on `r` (same column geometry as the Jacobian): preferred columns
 /// first in the given order, then the largest remaining component each step (QR with column
-/// pivoting), ties to the lower index. Stops at `rank` columns.
+/// pivoting), ties to the lower index. Stops at `rank` columns. Every column's component
+/// orthogonal to the chosen ones is kept up to date (modified Gram–Schmidt), and a chosen one is
+/// orthogonalised once more before it joins the basis.
 fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshold: f64) -> Vec<usize> {
     let n = r.ncols();
+    let mut residual: Vec<Vec<f64>> = (0..n).map(|c| r.col(c).iter().copied().collect()).collect();
     let mut basis: Vec<Vec<f64>> = vec![];
     let mut chosen: Vec<usize> = vec![];
-    let residual = |basis: &[Vec<f64>], c: usize| {
-        let mut v: Vec<f64> = r.col(c).iter().copied().collect();
-        for _ in 0..2 {
-            for b in basis {
-                let d: f64 = b.iter().zip(&v).map(|(x, y)| x * y).sum();
-                v.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let project_out = |v: &mut [f64], b: &[f64]| {
+        let d: f64 = b.iter().zip(v.iter()).map(|(x, y)| x * y).sum();
+        v.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+    };
+    let accept = |residual: &mut Vec<Vec<f64>>, basis: &mut Vec<Vec<f64>>, chosen: &mut Vec<usize>, c: usize| {
+        let mut v = std::mem::take(&mut residual[c]);
+        for b in basis.iter() {
+            project_out(&mut v, b);
+        }
+        let len = norm(&v);
+        v.iter_mut().for_each(|x| *x /= len);
+        for (j, other) in residual.iter_mut().enumerate() {
+            if !chosen.contains(&j) && j != c {
+                project_out(other, &v);
             }
         }
-        v
-    };
-    let accept = |basis: &mut Vec<Vec<f64>>, chosen: &mut Vec<usize>, c: usize, v: Vec<f64>| {
-        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        basis.push(v.into_iter().map(|x| x / norm).collect());
+        basis.push(v);
         chosen.push(c);
     };
     for &c in preferred {
         if chosen.len() == rank || chosen.contains(&c) {
             continue;
         }
-        let v = residual(&basis, c);
-        if v.iter().map(|x| x * x).sum::<f64>().sqrt() > threshold {
-            accept(&mut basis, &mut chosen, c, v);
+        if norm(&residual[c]) > threshold {
+            accept(&mut residual, &mut basis, &mut chosen, c);
         }
     }
     while chosen.len() < rank {
-        let mut best: Option<(usize, f64, Vec<f64>)> = None;
+        let mut best: Option<(usize, f64)> = None;
         for c in (0..n).filter(|c| !chosen.contains(c)) {
-            let v = residual(&basis, c);
-            let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-            if best.as_ref().is_none_or(|b| norm > b.1 * (1.0 + 1e-9)) {
-                best = Some((c, norm, v));
+            let len = norm(&residual[c]);
+            if best.is_none_or(|b| len > b.1 * (1.0 + 1e-9)) {
+                best = Some((c, len));
             }
         }
         match best {
-            Some((c, norm, v)) if norm > threshold => accept(&mut basis, &mut chosen, c, v),
+            Some((c, len)) if len > threshold => accept(&mut residual, &mut basis, &mut chosen, c),
             _ => break,
         }
     }
@@ -196,7 +202,7 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
-    raw: &crate::measure::Reduced,
+    raw: &Reduced,
     identifiable: &mut Vec<usize>,
     columns: &[String],
     kinds: &[crate::measure::ColumnKind],
@@ -236,12 +242,19 @@ fn hidden_scale(
 /// Analyses the data set at `est`: singular values, rank, identifiable set, lost directions
 /// in words, the paper's conditions and the indices.
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
+    Ok(analyze_factored(problem, est, options)?.0)
+}
+
+/// [`analyze`], also returning the unweighted, unscaled reduction of all columns at `est` it
+/// was computed from (none without columns), so a fit can start from it instead of streaming
+/// the Jacobian again.
+pub(crate) fn analyze_factored(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<(ObservabilityReport, Option<Reduced>)> {
     if !(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0) {
         return Err(Error::Data(format!("rank tolerance {} must lie in (0, 1)", options.rank_tolerance)));
     }
     let columns = problem.layout.column_names(problem.model, problem.data);
     if columns.is_empty() {
-        return Ok(ObservabilityReport {
+        let report = ObservabilityReport {
             scaling: options.scaling,
             columns,
             rows: problem.n_rows(),
@@ -254,7 +267,8 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
             lost: vec![],
             indices: Indices::from_singular_values(&[], problem.n_rows()),
             checks: checks::run(problem, est),
-        });
+        };
+        return Ok((report, None));
     }
     let all: Vec<usize> = (0..columns.len()).collect();
     let raw = problem.reduce(est, &all, None, None);
@@ -285,7 +299,7 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
     };
     let smin = sv.last().copied().unwrap_or(0.0);
     let condition_number_all = if rank == sv.len() && smin > 0.0 { s1 / smin } else { f64::INFINITY };
-    Ok(ObservabilityReport {
+    let report = ObservabilityReport {
         scaling: options.scaling,
         columns,
         rows: problem.n_rows(),
@@ -298,5 +312,6 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
         lost,
         indices: Indices::from_singular_values(&sub_sv, problem.n_rows()),
         checks: checks::run(problem, est),
-    })
+    };
+    Ok((report, Some(raw)))
 }
