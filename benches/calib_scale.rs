@@ -52,10 +52,10 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "calibrate: median {:.3} s, min {:.3} s, max {:.3} s over {repeats} runs; peak RSS {:.0} MB",
-        times[times.len() / 2],
-        times[0],
-        times[times.len() - 1],
+        "calibrate: median {:.3} ms, min {:.3} ms, max {:.3} ms over {repeats} runs; peak RSS {:.0} MB",
+        times[times.len() / 2] * 1e3,
+        times[0] * 1e3,
+        times[times.len() - 1] * 1e3,
         vm_hwm_mb()
     );
     common::describe(name, n, &nominal, &actual, &data);

@@ -137,8 +137,7 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             let mut r_trial = vec![0.0; m];
             problem.residuals(&trial, &mut r_trial);
             let cost_trial = cost_of(&r_trial);
-            let pred_r = &rmat * &delta + &qtr;
-            let predicted = cost - 0.5 * pred_r.norm_squared();
+            let predicted = predicted_decrease(&rmat, &qtr, &delta);
             let actual = cost - cost_trial;
             let dnorm = (0..k).map(|j| (dscale[j] * delta[j]).powi(2)).sum::<f64>().sqrt();
             let xnorm = active
@@ -171,7 +170,11 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
                 }
                 break;
             }
-            if !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > 1e16 {
+            // A rejected step whose predicted and actual changes are both round-off: the
+            // minimum is reached (MINPACK's test on every trial); raising λ further only
+            // repeats it.
+            let at_minimum = cost_trial.is_finite() && predicted.abs() <= opt.cost_tolerance * cost && actual.abs() <= opt.cost_tolerance * cost;
+            if at_minimum || !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > 1e16 {
                 // No decrease is possible any more: we sit at a minimum to working precision.
                 let factor = Some(Reduced { r: rmat, qtr, cost });
                 return LmRun { estimate: est, stop: Stop::Converged("no further decrease at working precision".into()), iterations, cost_history: history, factor };
@@ -180,6 +183,13 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             nu *= 2.0;
         }
     }
+}
+
+/// Decrease of the cost ½‖J δ + r‖² predicted by the linear model, from `R` and `Qᵀr`:
+/// ½‖Qᵀr‖² − ½‖Rδ + Qᵀr‖². Only the part of the residual in the columns' range can be
+/// reduced; the rest of the cost is out of reach of any step and must not enter the gain ratio.
+fn predicted_decrease(r: &DMatrix<f64>, qtr: &DVector<f64>, delta: &DVector<f64>) -> f64 {
+    0.5 * (qtr.norm_squared() - (r * delta + qtr).norm_squared())
 }
 
 fn runaway(moved: &[f64], active: &[usize], kinds: &[ColumnKind], names: &[String], opt: &LmOptions) -> Option<String> {
@@ -193,4 +203,27 @@ fn runaway(moved: &[f64], active: &[usize], kinds: &[ColumnKind], names: &[Strin
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The prediction equals the exact decrease of the linear model, also when the residual has
+    /// a part outside the columns' range (then ½‖r‖² − ½‖Rδ + Qᵀr‖² would overstate it).
+    #[test]
+    fn predicted_decrease_is_that_of_the_linear_model() {
+        let j = DMatrix::from_fn(9, 3, |i, c| ((i * 7 + c * 3) % 5) as f64 - 1.7 + 0.1 * (i * c) as f64);
+        let r = DVector::from_fn(9, |i, _| (i as f64 * 0.37).sin());
+        let qr = j.clone().qr();
+        let mut qtr = r.clone();
+        qr.q_tr_mul(&mut qtr);
+        let (rmat, qtr) = (qr.r(), qtr.rows(0, 3).into_owned());
+        let delta = DVector::from_vec(vec![0.2, -0.1, 0.05]);
+        let exact = 0.5 * (r.norm_squared() - (&j * &delta + &r).norm_squared());
+        let predicted = predicted_decrease(&rmat, &qtr, &delta);
+        assert!((predicted - exact).abs() <= 1e-12 * r.norm_squared(), "{predicted} vs {exact}");
+        let outside = r.norm_squared() - qtr.norm_squared();
+        assert!(outside > 0.1, "the residual must reach outside the range for this test to bite ({outside})");
+    }
 }
