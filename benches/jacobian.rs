@@ -1,6 +1,7 @@
-//! Time per touch of the identification hot path: the PUMA 560's tool point with its full
-//! parameter Jacobian (`point_jacobian_into`, reused `Scratch`, no allocation), and plain FK
-//! (`tool_point`, checked).
+//! Time per touch of the identification hot path on the PUMA 560: a touch's identification
+//! row `nᵀ ∂r/∂p` (`projected_jacobian_into`), the tool point with its full 3-D parameter
+//! Jacobian (`point_jacobian_into`), both over all 40 parameters with a reused `Scratch` and no
+//! allocation, and plain FK (`tool_point`, checked).
 //!
 //! Run: `cargo bench -p planecal-core --bench jacobian` (add `-- --quick` for a short run).
 //! Each iteration is one touch: the joint vector cycles through 1024 pre-drawn configurations
@@ -44,6 +45,18 @@ fn per_touch(c: &mut Criterion) {
             i = i.wrapping_add(1);
             let tip = model.point_jacobian_into(black_box(&values), black_box(q), &mut scratch, &mut jac);
             black_box((tip, &jac));
+        })
+    });
+
+    let normal = nalgebra::Vector3::new(0.3, -0.5, 0.8).normalize();
+    let mut row = vec![0.0; n_params];
+    group.bench_function(format!("plane_row_all_{n_params}_params"), |b| {
+        let mut i = 0usize;
+        b.iter(|| {
+            let q = &qs[i & (N_CONFIGS - 1)];
+            i = i.wrapping_add(1);
+            let tip = model.projected_jacobian_into(black_box(&values), black_box(q), black_box(&normal), &mut scratch, &mut row);
+            black_box((tip, &row));
         })
     });
 

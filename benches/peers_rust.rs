@@ -16,7 +16,7 @@
 //! - `linearize/<arm>_{known_planes,estimated_planes,points}`: `measure::Problem::linearize` on
 //!   1000 touches (4 planes) or 1000 point measurements, every model parameter a column (plus
 //!   3 per estimated plane); throughput is per touch / per point (a point is 3 rows), so
-//!   criterion's "elem/s" is touches per second. 1000 < the problem's parallel chunk (2048):
+//!   criterion's "elem/s" is touches per second. 1000 < the problem's parallel chunk (1024):
 //!   one core.
 //! - `calibrate/…`: the whole `identify::calibrate` (observability analysis, LM, covariance)
 //!   from the nominal model on data made by a perturbed "actual" robot (1 mm / 0.1°) with

@@ -33,6 +33,59 @@ pub(crate) fn r_factor(a: MatRef<'_, f64>) -> Mat<f64> {
     r
 }
 
+/// Streamed triangularisation: a `(cols + max_block) × cols` buffer whose top `cols` rows hold
+/// the running factor `T` and whose rows below receive each new block; [`Triangularizer::fold`]
+/// re-factors `[T; block]` in place. Buffers are allocated once, not per block.
+pub(crate) struct Triangularizer {
+    work: Mat<f64>,
+    coeff: Mat<f64>,
+    buf: MemBuffer,
+    /// Rows of `work` currently holding `T` (0 before the first block).
+    t_rows: usize,
+}
+
+impl Triangularizer {
+    /// For `cols` columns and blocks of at most `max_block` rows.
+    pub(crate) fn new(cols: usize, max_block: usize) -> Self {
+        let rows = cols + max_block;
+        let bs = qr::recommended_block_size::<f64>(rows, cols);
+        let scratch = qr::qr_in_place_scratch::<f64>(rows, cols, bs, Par::Seq, Default::default());
+        Triangularizer { work: Mat::zeros(rows, cols), coeff: Mat::zeros(bs, cols), buf: MemBuffer::new(scratch), t_rows: 0 }
+    }
+
+    /// The rows below `T` that the next block fills (`rows` of them, all columns).
+    pub(crate) fn block_mut(&mut self, rows: usize) -> faer::MatMut<'_, f64> {
+        let (t, n) = (self.t_rows, self.work.ncols());
+        self.work.as_mut().submatrix_mut(t, 0, rows, n)
+    }
+
+    /// Folds the `rows` rows just written by [`Triangularizer::block_mut`] into `T`.
+    pub(crate) fn fold(&mut self, rows: usize) {
+        let n = self.work.ncols();
+        // Fewer rows than columns: pad with zero rows so `T` stays square.
+        let total = (self.t_rows + rows).max(n);
+        for i in self.t_rows + rows..total {
+            self.work.as_mut().row_mut(i).fill(0.0);
+        }
+        let bs = self.coeff.nrows();
+        let coeff = self.coeff.as_mut().submatrix_mut(0, 0, bs.min(qr::recommended_block_size::<f64>(total, n)), n);
+        qr::qr_in_place(self.work.as_mut().submatrix_mut(0, 0, total, n), coeff, Par::Seq, MemStack::new(&mut self.buf), Default::default());
+        // Keep R; the reflectors stored below its diagonal are not needed.
+        for j in 0..n {
+            for i in j + 1..n {
+                self.work[(i, j)] = 0.0;
+            }
+        }
+        self.t_rows = n;
+    }
+
+    /// The factor `T` (`cols × cols`, upper triangular; zero before any block).
+    pub(crate) fn factor(&self) -> MatRef<'_, f64> {
+        let n = self.work.ncols();
+        self.work.as_ref().submatrix(0, 0, n, n)
+    }
+}
+
 /// Singular values (non-increasing) and right singular vectors (columns of `V`) of `a`.
 pub(crate) fn svd_values_vectors(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>)> {
     let (m, n) = a.shape();

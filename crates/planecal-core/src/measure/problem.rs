@@ -120,11 +120,11 @@ impl Estimate {
 }
 
 /// Touches per parallel work item: small problems stay on one thread.
-const PAR_CHUNK: usize = 2048;
+const PAR_CHUNK: usize = 1024;
 /// Observations per block of the streamed reduction.
 const REDUCE_BLOCK: usize = 256;
 /// Blocks per independently reduced group (the unit of parallel work).
-const REDUCE_GROUP: usize = 8;
+const REDUCE_GROUP: usize = 4;
 
 /// The reduced least-squares problem: `R` (k × k upper triangular), `Qᵀr` and the cost ½‖W r‖².
 #[derive(Clone, Debug, PartialEq)]
@@ -293,9 +293,10 @@ impl<'a> Problem<'a> {
         let n_obs = self.n_obs();
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
         let groups: Vec<std::ops::Range<usize>> = (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
+        let col_scale: Vec<f64> = (0..k).map(|j| scales.map_or(1.0, |s| s[j])).collect();
         let reduce_group = |obs: std::ops::Range<usize>| {
             let mut ws = Scratch::new(self.model);
-            let mut t = faer::Mat::<f64>::zeros(0, k + 1);
+            let mut tri = crate::linalg::Triangularizer::new(k + 1, 3 * REDUCE_BLOCK);
             let mut cost = 0.0;
             let mut r = vec![0.0; 3 * REDUCE_BLOCK];
             let mut jac = vec![0.0; 3 * REDUCE_BLOCK * nc];
@@ -303,25 +304,19 @@ impl<'a> Problem<'a> {
                 let block = start..(start + REDUCE_BLOCK).min(obs.end);
                 let (row0, rows) = (self.row_of(block.start), self.row_of(block.end) - self.row_of(block.start));
                 self.fill(est, block, &mut ws, &mut r, &mut jac);
-                let tr = t.nrows();
-                let stacked = faer::Mat::from_fn(tr + rows, k + 1, |i, j| {
-                    if i < tr {
-                        return t[(i, j)];
-                    }
-                    let row = i - tr;
-                    let w = sqrt_w.map_or(1.0, |w| w[row0 + row]);
-                    if j < k {
-                        w * jac[row * nc + active[j]] * scales.map_or(1.0, |s| s[j])
-                    } else {
-                        w * r[row]
-                    }
-                });
+                let mut out = tri.block_mut(rows);
                 for row in 0..rows {
-                    cost += 0.5 * (sqrt_w.map_or(1.0, |w| w[row0 + row]) * r[row]).powi(2);
+                    let w = sqrt_w.map_or(1.0, |w| w[row0 + row]);
+                    let jrow = &jac[row * nc..(row + 1) * nc];
+                    for (j, (&c, &sc)) in active.iter().zip(&col_scale).enumerate() {
+                        out[(row, j)] = w * jrow[c] * sc;
+                    }
+                    out[(row, k)] = w * r[row];
+                    cost += 0.5 * (w * r[row]).powi(2);
                 }
-                t = crate::linalg::r_factor(stacked.as_ref());
+                tri.fold(rows);
             }
-            (t, cost)
+            (tri.factor().to_owned(), cost)
         };
         let parts: Vec<(faer::Mat<f64>, f64)> =
             if groups.len() > 1 { groups.into_par_iter().map(reduce_group).collect() } else { groups.into_iter().map(reduce_group).collect() };
