@@ -267,17 +267,17 @@ fn axis_vector(axis: Axis) -> Vector3<f64> {
 }
 
 impl KinematicModel {
-    /// Walks the chain with parameter values `values` and joints `q`; `visit(k, &pose)` sees
+    /// Walks the chain with parameter values `value(k)` and joints `q`; `visit(k, &pose)` sees
     /// the pose before motion `k`. Returns the tool pose. Inputs are assumed checked.
     #[inline(always)]
-    fn walk(&self, values: &[f64], q: &[f64], mut visit: impl FnMut(usize, &Pose)) -> Pose {
+    fn walk(&self, value: impl Fn(usize) -> f64, q: &[f64], mut visit: impl FnMut(usize, &Pose)) -> Pose {
         let mut pose = Pose::identity();
-        for (k, (m, &v)) in self.motions.iter().zip(values).enumerate() {
+        for (k, m) in self.motions.iter().enumerate() {
             visit(k, &pose);
             let Elementary { rotation, axis, joint } = *m;
             let v = match joint {
-                Some(j) => v + q[j],
-                None => v,
+                Some(j) => value(k) + q[j],
+                None => value(k),
             };
             if !rotation {
                 pose.translate(axis, v);
@@ -287,6 +287,12 @@ impl KinematicModel {
             }
         }
         pose
+    }
+
+    /// The model's own value of parameter `k` (a walk without copying the values).
+    #[inline(always)]
+    fn own(&self) -> impl Fn(usize) -> f64 + '_ {
+        |k| self.parameters()[k].value
     }
 
     /// Tool point with `scratch` fresh for `values` (hot path of residual evaluation; unchecked).
@@ -316,7 +322,7 @@ impl KinematicModel {
     /// Tool pose at joints `q` with the model's own parameter values.
     pub fn tool_pose(&self, q: &[f64]) -> Result<Pose> {
         self.check_joints(0, q)?;
-        Ok(self.walk(&self.values(), q, |_, _| {}))
+        Ok(self.walk(self.own(), q, |_, _| {}))
     }
 
     /// Tool point (origin of the tool frame) at joints `q`.
@@ -328,8 +334,7 @@ impl KinematicModel {
     pub fn tool_poses(&self, joints: &[f64]) -> Result<Vec<Pose>> {
         let n = self.n_joints().max(1);
         self.check_batch(joints)?;
-        let values = self.values();
-        Ok(joints.par_chunks(n).with_min_len(1024).map(|q| self.walk(&values, q, |_, _| {})).collect())
+        Ok(joints.par_chunks(n).with_min_len(1024).map(|q| self.walk(self.own(), q, |_, _| {})).collect())
     }
 
     /// Tool points of a batch of joint vectors stored row-major (`N × n_joints`), in parallel.
@@ -410,7 +415,7 @@ impl KinematicModel {
     pub(crate) fn joint_jacobian_with(&self, values: &[f64], q: &[f64]) -> (Pose, nalgebra::DMatrix<f64>) {
         let mut jac = nalgebra::DMatrix::zeros(6, self.n_joints());
         let mut at: Vec<(usize, bool, Vector3<f64>, Vector3<f64>)> = Vec::with_capacity(self.n_joints());
-        let pose = self.walk(values, q, |k, pose| {
+        let pose = self.walk(|k| values[k], q, |k, pose| {
             if let Some(j) = self.motions[k].joint {
                 at.push((j, self.motions[k].rotation, pose.world_axis(self.motions[k].axis), pose.translation));
             }
@@ -431,7 +436,7 @@ impl KinematicModel {
     pub fn joint_axes(&self, q: &[f64]) -> Result<Vec<(Vector3<f64>, Vector3<f64>)>> {
         self.check_joints(0, q)?;
         let mut out = Vec::with_capacity(self.n_joints());
-        self.walk(&self.values(), q, |k, pose| {
+        self.walk(self.own(), q, |k, pose| {
             if self.motions[k].joint.is_some() {
                 out.push((pose.world_axis(self.motions[k].axis), pose.translation));
             }
@@ -441,6 +446,6 @@ impl KinematicModel {
 
     /// Tool pose with explicit parameter values, unchecked (internal hot paths).
     pub(crate) fn tool_pose_with(&self, values: &[f64], q: &[f64]) -> Pose {
-        self.walk(values, q, |_, _| {})
+        self.walk(|k| values[k], q, |_, _| {})
     }
 }
