@@ -485,6 +485,61 @@ impl PyModel {
         }
     }
 
+    /// Identification rows of touches: dᵀ ∂r/∂p, the parameter Jacobian of the tool point's
+    /// component along `direction` (a plane normal). q (n_joints,) → (n_params,); q (N, n_joints)
+    /// → (N, n_params) with direction (3,) for all or (N, 3) per row; free_only as in
+    /// point_jacobian. Cheaper than point_jacobian followed by the product with the normals.
+    #[pyo3(signature = (q, direction, free_only = false))]
+    fn projected_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, direction: &Bound<'py, PyAny>, free_only: bool) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let (data, batch) = self.joint_rows(q)?;
+        self.check_all(&data)?;
+        let (dirs, per_row) = rows(direction, 3, "direction")?;
+        match (batch, per_row) {
+            (_, None) => {}
+            (Some(n), Some(d)) if n == d => {}
+            (b, Some(d)) => {
+                return Err(data_err(format!("direction has {d} rows; give one (shape (3,)) or one per joint vector ({})", b.map_or("q is a single vector".into(), |n| format!("{n} rows")))));
+            }
+        }
+        if let Some(i) = dirs.iter().position(|x| !x.is_finite()) {
+            return Err(data_err(format!("direction row {} is not finite", i / 3)));
+        }
+        let m = &self.inner;
+        let np = m.n_params();
+        let cols: Vec<usize> = if free_only { m.free_indices() } else { (0..np).collect() };
+        let nc = cols.len();
+        let nr = batch.unwrap_or(1);
+        let nj = self.n();
+        let values = m.values();
+        let direction_of = |i: usize| {
+            let d = if per_row.is_some() { &dirs[3 * i..3 * i + 3] } else { &dirs[..3] };
+            nalgebra::Vector3::new(d[0], d[1], d[2])
+        };
+        let work = || -> planecal_core::Result<Vec<f64>> {
+            let mut o = vec![0.0; nr * nc];
+            if nc == 0 {
+                return Ok(o);
+            }
+            let init = || (Scratch::new(m), vec![0.0; np]);
+            let fill = |(scratch, row): &mut (Scratch, Vec<f64>), (i, (o, q)): (usize, (&mut [f64], &[f64]))| {
+                m.projected_jacobian_into(&values, q, &direction_of(i), scratch, row);
+                for (c, &p) in cols.iter().enumerate() {
+                    o[c] = row[p];
+                }
+            };
+            if nj == 0 {
+                fill(&mut init(), (0, (&mut o, &[])));
+            } else {
+                o.par_chunks_mut(nc).zip(data.par_chunks(nj)).enumerate().with_min_len(256).for_each_init(init, fill);
+            }
+            Ok(o)
+        };
+        match batch {
+            None => out(py, guard(work)?, &[nc]),
+            Some(n) => out(py, run_core(py, work)?, &[n, nc]),
+        }
+    }
+
     /// Geometric joint Jacobian (linear velocity of the tool point over angular velocity of the
     /// tool frame): (6, n_joints) or (N, 6, n_joints).
     fn joint_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {

@@ -78,6 +78,25 @@ def test_batched_equals_single(puma, rng):
     np.testing.assert_array_equal(puma.point_jacobian(q, free_only=True), J[:, :, free])
 
 
+def test_projected_jacobian_is_the_normal_component_of_the_point_jacobian(puma, rng):
+    q = random_configs(puma, 6, rng)
+    normals = rng.normal(size=(6, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    J = puma.point_jacobian(q)
+    rows = puma.projected_jacobian(q, normals)
+    assert rows.shape == (6, puma.n_params)
+    np.testing.assert_allclose(rows, np.einsum("ij,ijk->ik", normals, J), atol=1e-14)
+    # One direction for every row, a single configuration, and the free columns only.
+    np.testing.assert_allclose(puma.projected_jacobian(q, normals[0]), normals[0] @ J, atol=1e-14)
+    np.testing.assert_allclose(puma.projected_jacobian(q[2], normals[2]), normals[2] @ J[2], atol=1e-14)
+    free = [puma.parameter_names.index(n) for n in puma.free]
+    np.testing.assert_array_equal(puma.projected_jacobian(q, normals, free_only=True), rows[:, free])
+    with pytest.raises(pc.DataError, match="direction has 2 rows"):
+        puma.projected_jacobian(q, normals[:2])
+    with pytest.raises(pc.DataError, match="not finite"):
+        puma.projected_jacobian(q[0], [np.nan, 0.0, 1.0])
+
+
 def test_point_jacobian_matches_finite_differences(puma, rng):
     names = puma.parameter_names
     for q in random_configs(puma, 3, rng):

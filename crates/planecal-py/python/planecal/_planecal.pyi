@@ -192,6 +192,10 @@ class Model:
         """Analytic parameter Jacobian ``∂r/∂p`` of the tool point: ``(3, n_params)`` or
         ``(N, 3, n_params)``, columns in :attr:`parameter_names` order; with
         ``free_only=True`` only the free parameters' columns (in :attr:`free` order)."""
+    def projected_jacobian(self, q: _ArrayLike, direction: _ArrayLike, free_only: bool = False) -> _FloatArray:
+        """Identification rows of touches, ``dᵀ ∂r/∂p`` (``direction`` = the plane normal):
+        ``q (n,), direction (3,) → (n_params,)``; ``q (N, n)`` with ``direction (3,)`` or
+        ``(N, 3)`` → ``(N, n_params)``; ``free_only`` as in :meth:`point_jacobian`."""
     def joint_jacobian(self, q: _ArrayLike) -> _FloatArray:
         """Geometric joint Jacobian ``(6, n_joints)`` (or ``(N, 6, n_joints)``): rows 0–2 the
         linear velocity of the tool point, rows 3–5 the angular velocity of the tool frame,
