@@ -19,11 +19,16 @@ use std::time::Instant;
 
 use planecal_core::identify::{calibrate, FitOptions};
 
-fn vm_hwm_mb() -> f64 {
+/// A line of /proc/self/status in MB (`VmHWM:` peak, `VmRSS:` current).
+fn status_mb(key: &str) -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
+        .and_then(|s| s.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
         .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn vm_hwm_mb() -> f64 {
+    status_mb("VmHWM:")
 }
 
 fn main() {
@@ -36,12 +41,15 @@ fn main() {
     let t = Instant::now();
     let (nominal, actual, data) = common::setup(name, n);
     println!(
-        "{name}: {} rows, {} joints/reading; data made in {:.2} s ({threads} threads); peak RSS after data {:.0} MB",
+        "{name}: {} rows, {} joints/reading; data made in {:.2} s ({threads} threads); peak RSS after data {:.0} MB, resident {:.0} MB",
         data.n_rows(),
         data.n_joints(),
         t.elapsed().as_secs_f64(),
-        vm_hwm_mb()
+        vm_hwm_mb(),
+        status_mb("VmRSS:")
     );
+    // Reset the peak (Linux ≥ 4.0), so the peak below is the calibrations' own.
+    let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
     let options = FitOptions::default();
     let mut times = vec![];
     for _ in 0..repeats {
@@ -52,11 +60,12 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "calibrate: median {:.3} ms, min {:.3} ms, max {:.3} ms over {repeats} runs; peak RSS {:.0} MB",
+        "calibrate: median {:.3} ms, min {:.3} ms, max {:.3} ms over {repeats} runs; peak RSS {:.0} MB{}",
         times[times.len() / 2] * 1e3,
         times[0] * 1e3,
         times[times.len() - 1] * 1e3,
-        vm_hwm_mb()
+        vm_hwm_mb(),
+        if reset { " (during the calibrations)" } else { " (the process's, peak reset unavailable)" }
     );
     common::describe(name, n, &nominal, &actual, &data);
 }

@@ -196,10 +196,13 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
 
     let mut weights: Option<Vec<f64>> = None;
     let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
+    // The row weights of the last LM run: its final factor serves the covariance only if the
+    // covariance uses the same weights.
+    let mut run_weights: Option<Vec<f64>> = None;
     let mut iterations = run.iterations;
     let mut outliers = vec![];
-    let mut working = data.clone();
-    let mut kept: Vec<usize> = (0..data.n_touches()).collect();
+    // The data set without the dropped touches, only when a robust fit drops some.
+    let mut working: Option<DataSet> = None;
     if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
         let mut r = vec![0.0; problem.n_rows()];
         for _round in 0..20 {
@@ -212,6 +215,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
                 break;
             }
             run = lm::run(&problem, &run.estimate, &active, weights.as_deref(), None, &options.lm);
+            run_weights.clone_from(&weights);
             iterations += run.iterations;
             if !matches!(run.stop, Stop::Converged(_)) {
                 break;
@@ -226,17 +230,20 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
             }
         }
         if let Some(t) = options.drop_beyond {
-            kept = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
-            let points: Vec<usize> = (0..data.n_points()).collect();
-            working = data.subset(&kept, &points);
+            let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
+            if kept.len() != data.n_touches() {
+                let points: Vec<usize> = (0..data.n_points()).collect();
+                working = Some(data.subset(&kept, &points));
+            }
             weights = None;
         }
     }
     let final_problem;
-    let problem = if kept.len() != data.n_touches() {
-        final_problem = Problem::new(model, &working, &layout)?;
+    let problem = if let Some(working) = &working {
+        final_problem = Problem::new(model, working, &layout)?;
         let start_again = run.estimate.clone();
         run = lm::run(&final_problem, &start_again, &active, None, None, &options.lm);
+        run_weights = None;
         iterations += run.iterations;
         &final_problem
     } else {
@@ -255,7 +262,8 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     let mut r = vec![0.0; data.n_rows()];
     Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
     let residuals_after = residual_stats(data, &r);
-    let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), run.factor.take(), &names);
+    let factor = if run_weights == weights { run.factor.take() } else { None };
+    let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), factor, &names);
 
     let mut calibrated = model.clone();
     calibrated.set_values(&run.estimate.values)?;
