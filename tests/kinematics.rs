@@ -1040,3 +1040,29 @@ fn selected_columns_equal_the_full_jacobians_columns() {
         }
     }
 }
+
+/// A `Scratch` carries a model compiled for one parameter vector; handing it to another model
+/// with the same parameter count and values (here: one joint axis reversed, as in a sign
+/// diagnostic) must recompile, not reuse the first model's axes.
+#[test]
+fn a_scratch_reused_across_models_follows_the_model() {
+    let (base, mut links, tool) = every_kind_chain();
+    let first = KinematicModel::new("first", base, links.clone(), tool).unwrap();
+    if let LinkGeometry::Frame { axis, .. } = &mut links[3].geometry {
+        *axis = [-axis[0], -axis[1], -axis[2]];
+    }
+    let second = KinematicModel::new("second", base, links, tool).unwrap();
+    assert_eq!(first.n_params(), second.n_params());
+    let (values, q) = (first.values(), [0.3, 0.05, -0.4, 0.7, 0.02, -0.2]);
+    assert_eq!(values, second.values());
+    let mut scratch = Scratch::new(&first);
+    let mut jac = vec![0.0; 3 * first.n_params()];
+    let tip_first = first.point_jacobian_into(&values, &q, &mut scratch, &mut jac);
+    let tip = second.point_jacobian_into(&values, &q, &mut scratch, &mut jac);
+    let (tip_fresh, jac_fresh) = second.point_jacobian(&q).unwrap();
+    assert!((tip_first - tip).norm() > 1e-3, "the reversed axis must move the tool for this test to bite");
+    assert!((tip - tip_fresh).norm() < 1e-14);
+    assert!(jac.iter().zip(jac_fresh.as_slice()).all(|(a, b)| (a - b).abs() < 1e-14), "stale Jacobian from the other model");
+    // Clones share the structure: equal models, and the scratch stays valid for both.
+    assert_eq!(second.clone(), second);
+}

@@ -116,7 +116,8 @@ struct Span {
 /// wrench `(p × n, n)`, the same for all motions of the span.
 #[derive(Clone, Debug)]
 pub struct Scratch {
-    /// The parameter values the compiled spans and lines belong to.
+    /// The model structure and parameter values the compiled spans and lines belong to.
+    structure: u64,
     compiled_for: Vec<f64>,
     spans: Vec<Span>,
     /// Plücker lines, one array per coordinate (`w.x, w.y, w.z, m.x, m.y, m.z`).
@@ -134,6 +135,7 @@ impl Scratch {
     pub fn new(model: &KinematicModel) -> Self {
         let (n, spans) = (model.n_params(), model.n_joints() + 1);
         Scratch {
+            structure: model.structure,
             compiled_for: vec![f64::NAN; n],
             spans: Vec::with_capacity(spans),
             lines: std::array::from_fn(|_| vec![0.0; n]),
@@ -146,7 +148,7 @@ impl Scratch {
     /// Compiles `model` at `values` unless already done (a bitwise comparison, cheap enough to
     /// run per reading; hot loops call it once per parameter vector).
     pub(crate) fn refresh(&mut self, model: &KinematicModel, values: &[f64]) {
-        if self.points.len() != model.n_joints() + 1 || self.columns[0].len() != model.n_params() {
+        if self.structure != model.structure || self.points.len() != model.n_joints() + 1 || self.columns[0].len() != model.n_params() {
             *self = Scratch::new(model);
         }
         let changed = self.compiled_for.iter().zip(values).fold(0u64, |acc, (a, b)| acc | (a.to_bits() ^ b.to_bits()));

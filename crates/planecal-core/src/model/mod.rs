@@ -40,14 +40,27 @@ pub struct Segment {
 /// The chain is `base · link₁(q₁) · … · linkₙ(qₙ) · tool`, and the measured point is the tool
 /// frame's origin. The base and tool are 6-parameter frames (`base.x … base.yaw`, `tool.x …
 /// tool.yaw`), fixed unless freed.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct KinematicModel {
     name: String,
     params: Vec<Parameter>,
     pub(crate) motions: Vec<Elementary>,
     segments: Vec<Segment>,
     joints: Vec<Joint>,
+    /// Identifies the structure (the motions), shared by clones: a [`crate::Scratch`] compiled for
+    /// one structure must not be taken as fresh for another with equal parameter values.
+    pub(crate) structure: u64,
 }
+
+/// Models are equal when their contents are; the structure id is bookkeeping.
+impl PartialEq for KinematicModel {
+    fn eq(&self, other: &Self) -> bool {
+        self.name == other.name && self.params == other.params && self.motions == other.motions && self.segments == other.segments && self.joints == other.joints
+    }
+}
+
+/// Source of structure ids: every built model gets a new one.
+static NEXT_STRUCTURE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl KinematicModel {
     /// Builds a model from base pose, links and tool pose (`[x, y, z, roll, pitch, yaw]`, SI).
@@ -61,7 +74,8 @@ impl KinematicModel {
         all.extend(links);
         all.push(frame("tool", tool));
 
-        let mut model = KinematicModel { name: name.into(), params: vec![], motions: vec![], segments: vec![], joints: vec![] };
+        let structure = NEXT_STRUCTURE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut model = KinematicModel { name: name.into(), params: vec![], motions: vec![], segments: vec![], joints: vec![], structure };
         for link in all {
             if model.segments.iter().any(|s| s.name == link.name) {
                 return Err(Error::Model(format!("two links are named `{}`", link.name)));
