@@ -60,8 +60,8 @@ pub(crate) struct LmRun {
     pub stop: Stop,
     pub iterations: usize,
     pub cost_history: Vec<f64>,
-    /// The reduction at `estimate` when the run ended without moving after computing it (the
-    /// gradient test): the covariance needs no further pass over the data then.
+    /// The reduction at `estimate`, when the run ended at the point it last reduced (gradient
+    /// test, no further decrease, iteration cap): the covariance needs no further pass then.
     pub factor: Option<Reduced>,
 }
 
