@@ -136,6 +136,11 @@ impl PyModel {
         Ok((data, batch))
     }
 
+    /// Parameter indices of the Jacobian columns: all, or the free ones.
+    fn jacobian_columns(&self, free_only: bool) -> Vec<usize> {
+        if free_only { self.inner.free_indices() } else { (0..self.inner.n_params()).collect() }
+    }
+
     fn check_all(&self, data: &[f64]) -> PyResult<()> {
         let n = self.n().max(1);
         for (i, q) in data.chunks(n).enumerate() {
@@ -451,11 +456,9 @@ impl PyModel {
         let (data, batch) = self.joint_rows(q)?;
         self.check_all(&data)?;
         let m = &self.inner;
-        let np = m.n_params();
-        let cols: Vec<usize> = if free_only { m.free_indices() } else { (0..np).collect() };
+        let (np, nj, nr) = (m.n_params(), self.n(), batch.unwrap_or(1));
+        let cols = self.jacobian_columns(free_only);
         let nc = cols.len();
-        let nr = batch.unwrap_or(1);
-        let nj = self.n();
         let values = m.values();
         let work = || -> planecal_core::Result<Vec<f64>> {
             let mut o = vec![0.0; nr * 3 * nc];
@@ -505,11 +508,9 @@ impl PyModel {
             return Err(data_err(format!("direction row {} is not finite", i / 3)));
         }
         let m = &self.inner;
-        let np = m.n_params();
-        let cols: Vec<usize> = if free_only { m.free_indices() } else { (0..np).collect() };
+        let (np, nj, nr) = (m.n_params(), self.n(), batch.unwrap_or(1));
+        let cols = self.jacobian_columns(free_only);
         let nc = cols.len();
-        let nr = batch.unwrap_or(1);
-        let nj = self.n();
         let values = m.values();
         let direction_of = |i: usize| {
             let d = if per_row.is_some() { &dirs[3 * i..3 * i + 3] } else { &dirs[..3] };
