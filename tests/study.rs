@@ -75,7 +75,7 @@ fn unknown_key_is_named_with_its_line() {
 
 #[test]
 fn missing_field_is_named() {
-    let text = PAPER_STUDY.replace("repetitions = 20\n", "");
+    let text = PAPER_STUDY.replace("repetitions = 100\n", "");
     let (_, field, message) = input_error(&text);
     assert_eq!(field, "repetitions", "{message}");
 }

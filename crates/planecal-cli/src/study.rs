@@ -16,7 +16,7 @@ use planecal_core::Result;
 pub struct StudyArgs {
     /// Which study (`paper`).
     name: String,
-    /// Repetitions (seeds) per set-up; default: the study's (20).
+    /// Repetitions (seeds) per set-up; default: the study's (100 for `paper`).
     #[arg(long)]
     seeds: Option<usize>,
     /// Directory for `NAME.json` and `NAME-table.csv`, `NAME-figure.csv`, `NAME-runs.csv`.
