@@ -6,12 +6,21 @@ numpy, finite differences of planecal's own FK), never by calling the function u
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 import planecal as pc
 
 DEG = np.pi / 180.0
+
+
+def paper_study_with_repetitions(n: int) -> str:
+    """The shipped paper scenario with its `repetitions` line set to `n`."""
+    text, count = re.subn(r"(?m)^repetitions = \d+$", f"repetitions = {n}", pc.PAPER_STUDY)
+    assert count == 1, "the paper scenario must have exactly one `repetitions` line"
+    return text
 
 
 def rot(axis: str, t: float) -> np.ndarray:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import planecal as pc
+from conftest import paper_study_with_repetitions
 
 
 def test_hierarchy():
@@ -84,7 +85,7 @@ def test_input_errors_carry_file_line_and_field(tmp_path):
     with pytest.raises(pc.InputError):
         pc.run_scenario(tmp_path / "nothing.toml")
     sc = tmp_path / "s.toml"
-    sc.write_text(pc.PAPER_STUDY.replace("repetitions = 20", "repetitions = 0"))
+    sc.write_text(paper_study_with_repetitions(0))
     with pytest.raises(pc.InputError, match="repetitions") as e:
         pc.run_scenario(sc)
     assert e.value.field == "repetitions" and e.value.line > 0

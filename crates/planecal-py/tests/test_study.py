@@ -7,6 +7,7 @@ import math
 import pytest
 
 import planecal as pc
+from conftest import paper_study_with_repetitions
 
 
 def test_paper_study_with_one_seed():
@@ -47,7 +48,7 @@ def test_seed_override_changes_the_draws():
 
 def test_run_scenario_from_file(tmp_path):
     path = tmp_path / "small.toml"
-    path.write_text(pc.PAPER_STUDY.replace("repetitions = 20", "repetitions = 2"))
+    path.write_text(paper_study_with_repetitions(2))
     r = pc.run_scenario(path)
     assert r["repetitions"] == 2
     assert all(c["runs"] == 2 for c in r["table"])
