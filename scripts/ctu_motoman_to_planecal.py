@@ -14,6 +14,9 @@ OUTSIDE the project (default /tmp/planecal-ctu):
                        planecal fits the initial guess through the touches).
   touches.csv          calibration touches: no_leica_{wall,higher,lower}_table{1,2}_5x5 (unique pose_id).
   touches_leica.csv    held-out touches: leica_{wall,higher,lower}_table{1,2}_5x5 (unique pose_id).
+                       Both have a `pose` column: consecutive touches whose S, L, U joints agree
+                       within POSE_TOLERANCE share a pose (one point of the 5x5 pattern, touched
+                       with the T joint turned), so held-out folds keep them together.
   grid_right.csv       laser-tracker grid leica_right_hand_6x6x6 (unique pose_id; poses without a
                        tracker reading dropped): joints + x,y,z of the reflector in the tracker frame.
   grid_right_updated.csv  the larger tracker set updated_leica_dataset (right arm, same columns).
@@ -33,6 +36,9 @@ import sys
 
 JOINTS = [("E", "E_rad"), ("S", "R_S"), ("L", "R_L"), ("U", "R_U"), ("R", "R_R"), ("B", "R_B"), ("T", "R_T")]
 PLANES = ["wall", "higher_table", "lower_table"]
+# rad: touches at one point of a 5x5 pattern differ in S, L, U by < 1e-3 rad (the T joint turns
+# by ~1.26 rad between them); neighbouring points differ by > 0.04 rad.
+POSE_TOLERANCE = 0.01
 FILE_STEM = {"wall": "wall_table", "higher_table": "higher_table", "lower_table": "lower_table"}
 
 
@@ -106,12 +112,16 @@ def write_touches(path, src, prefix, note):
     with open(path, "w", newline="") as f:
         f.write(f"# {note}\n# units: angle=rad\n")
         w = csv.writer(f, lineterminator="\n")
-        w.writerow(["plane"] + [j for j, _ in JOINTS] + ["source"])
+        w.writerow(["plane"] + [j for j, _ in JOINTS] + ["source", "pose"])
         for plane in PLANES:
             for k in (1, 2):
                 name = f"{prefix}{FILE_STEM[plane]}{k}_5x5_dataset.csv"
-                for vals in unique_poses(os.path.join(src, name)):
-                    w.writerow([plane] + vals[:7] + [name])
+                first = None
+                for i, vals in enumerate(unique_poses(os.path.join(src, name))):
+                    arm = [float(v) for v in vals[1:4]]
+                    if first is None or max(abs(a - b) for a, b in zip(arm, first[1])) >= POSE_TOLERANCE:
+                        first = (i, arm)
+                    w.writerow([plane] + vals[:7] + [name, f"{name}:{first[0]}"])
                     n += 1
     return n
 

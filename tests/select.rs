@@ -48,7 +48,7 @@ fn the_reference_study_chooses_the_identifiable_set() {
     let nominal = puma560(PumaOptions::default()).unwrap();
     let sim = simulate(&SETUP_I, 40, 10e-6, &nominal.free_indices(), 3);
     let cands = default_candidates(&sim.nominal);
-    let sel = select_model(&sim.nominal, &sim.data, &cands, Folds::KFold { k: 10, seed: 1 }, &FitOptions::default(), None).unwrap();
+    let sel = select_model(&sim.nominal, &sim.data, &cands, Folds::KFold { k: 10, seed: 1 }, None, &FitOptions::default(), None).unwrap();
     let chosen = &sel.scores[sel.chosen];
     assert_eq!(chosen.candidate.name, "full", "{:#?}", sel.explanation);
     assert_eq!(chosen.identified, 23);
@@ -66,7 +66,7 @@ fn thin_rough_data_gets_a_smaller_set_and_the_full_set_would_have_been_worse() {
     let offsets: Vec<usize> = nominal.joint_offset_indices();
     let sim = simulate(&SETUP_I[..2], 15, 20e-6, &offsets, 11);
     let cands = default_candidates(&sim.nominal);
-    let sel = select_model(&sim.nominal, &sim.data, &cands, Folds::KFold { k: 5, seed: 2 }, &FitOptions::default(), None).unwrap();
+    let sel = select_model(&sim.nominal, &sim.data, &cands, Folds::KFold { k: 5, seed: 2 }, None, &FitOptions::default(), None).unwrap();
     let chosen = &sel.scores[sel.chosen];
     assert_ne!(chosen.candidate.name, "full", "{:#?}", sel.explanation);
     // The full set fitted to the same touches, checked on the verification plane.
@@ -85,6 +85,6 @@ fn the_guard_fires_when_nothing_beats_the_nominal_model() {
     // The actual robot is the nominal one: no candidate can beat it on held-out touches.
     let sim = simulate(&SETUP_I, 20, 10e-6, &[], 5);
     let cands = default_candidates(&sim.nominal);
-    let sel = select_model(&sim.nominal, &sim.data, &cands, Folds::LeaveOnePlaneOut, &FitOptions::default(), None).unwrap();
+    let sel = select_model(&sim.nominal, &sim.data, &cands, Folds::LeaveOnePlaneOut, None, &FitOptions::default(), None).unwrap();
     assert!(sel.guard.is_some(), "{:#?}", sel.explanation);
 }

@@ -5,11 +5,18 @@
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
-/// `../shared/data/ctu_motoman_ma1400` beside the checkout, if present.
+/// `../shared/data/ctu_motoman_ma1400` beside the checkout, if present; `PLANECAL_CTU_DATA`
+/// names another place (a worktree that is not beside `../shared`).
 pub fn data_dir() -> Option<PathBuf> {
-    let d = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/ctu_motoman_ma1400");
+    let d = std::env::var_os("PLANECAL_CTU_DATA")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/ctu_motoman_ma1400"));
     d.join("nominal_dh_from_repo.txt").exists().then_some(d)
 }
+
+/// rad: touches at one point of a 5×5 pattern differ in S, L, U by < 1e-3 rad (the T joint
+/// turns by ~1.26 rad between them), neighbouring points by > 0.04 rad: within this, one pose.
+pub const POSE_TOLERANCE: f64 = 0.01;
 
 /// `15*pi/180`, `-pi/2`, `0.354`: a product/quotient of numbers and `pi`.
 fn eval(expr: &str) -> f64 {
@@ -31,7 +38,8 @@ fn eval(expr: &str) -> f64 {
 
 /// Same conversion as scripts/ctu_motoman_to_planecal.py: `model.toml` (nominal standard DH, link
 /// L in Hayati form, tool EE1), `planes.toml` (three estimated planes), `touches.csv` (the
-/// `no_leica_*` touches, one row per pose_id), `touches_leica.csv` (the `leica_*` touches, held
+/// `no_leica_*` touches, one row per pose_id, with a `pose` column: consecutive touches whose
+/// S, L, U agree within [`POSE_TOLERANCE`] share a pose), `touches_leica.csv` (the `leica_*` touches, held
 /// out), `grid.csv` and `updated.csv` (the tracker sets, poses without a reading dropped).
 /// Returns the Leica reflector point LR1 in the flange frame.
 pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
@@ -94,11 +102,17 @@ pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
         order
     };
     for (out_name, prefix) in [("touches.csv", "no_leica_"), ("touches_leica.csv", "leica_")] {
-        let mut t = String::from("# units: angle=rad\nplane,E,S,L,U,R,B,T\n");
+        let mut t = String::from("# units: angle=rad\nplane,E,S,L,U,R,B,T,pose\n");
         for (plane, stem) in [("wall", "wall_table"), ("higher_table", "higher_table"), ("lower_table", "lower_table")] {
             for k in [1, 2] {
-                for v in unique(&format!("{prefix}{stem}{k}_5x5_dataset.csv")) {
-                    t += &format!("{plane},{}\n", v[..7].join(","));
+                let file = format!("{prefix}{stem}{k}_5x5_dataset.csv");
+                let mut first: Option<(usize, Vec<f64>)> = None;
+                for (i, v) in unique(&file).iter().enumerate() {
+                    let arm: Vec<f64> = v[1..4].iter().map(|x| x.parse().unwrap()).collect();
+                    if first.as_ref().is_none_or(|(_, f)| f.iter().zip(&arm).any(|(a, b)| (a - b).abs() >= POSE_TOLERANCE)) {
+                        first = Some((i, arm));
+                    }
+                    t += &format!("{plane},{},{file}:{}\n", v[..7].join(","), first.as_ref().unwrap().0);
                 }
             }
         }

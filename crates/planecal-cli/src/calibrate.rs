@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::{Args, ValueEnum};
 use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
 use planecal_core::io::{export_urdf, model_to_json_string, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
-use planecal_core::select::{default_candidates, select_model, Candidate, Folds, Selection};
+use planecal_core::select::{default_candidates, holdout_words, pose_ids, select_model, Candidate, Folds, Selection};
 use planecal_core::{Error, KinematicModel, Result};
 use serde_json::json;
 
@@ -79,7 +79,9 @@ pub struct CalibrateCmd {
     /// large. Implies --select.
     #[arg(long = "candidate", value_name = "PATTERNS", help_heading = "Model selection")]
     pub candidates: Vec<String>,
-    /// How touches are held out: k-fold over touches or leave-one-plane-out.
+    /// How measurements are held out for the choice: k-fold over poses (a `pose` column of the
+    /// touch log keeps a pose's touches together) or leave-one-plane-out. The guard also asks
+    /// the other scheme wherever it applies.
     #[arg(long, value_enum, default_value = "kfold", help_heading = "Model selection")]
     pub holdout: HoldoutArg,
     /// Folds of --holdout kfold.
@@ -93,7 +95,7 @@ pub struct CalibrateCmd {
 /// Held-out scheme.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum HoldoutArg {
-    /// k folds over the touches, stratified by plane.
+    /// k folds over poses, stratified by plane.
     Kfold,
     /// Each plane in turn.
     Lopo,
@@ -216,22 +218,22 @@ fn select(a: &CalibrateCmd, model: &KinematicModel, loaded: &LoadedData, options
         HoldoutArg::Kfold => Folds::KFold { k: a.folds, seed: 0 },
         HoldoutArg::Lopo => Folds::LeaveOnePlaneOut,
     };
-    select_model(model, &loaded.data, &candidates, folds, options, None)
+    // A `pose` label is local to its log: equal labels in two logs are two poses.
+    let labelled = loaded.touch_origins.iter().any(|o| o.pose.is_some());
+    let poses = labelled.then(|| pose_ids(loaded.touch_origins.iter().map(|o| o.pose.clone().map(|p| (o.file, p)))));
+    select_model(model, &loaded.data, &candidates, folds, poses.as_deref(), options, None)
 }
 
 fn print_selection(sel: &Selection) {
-    println!("
-model selection ({}):", match sel.folds {
-        Folds::KFold { k, .. } => format!("{k}-fold over touches"),
-        Folds::LeaveOnePlaneOut => "leave one plane out".into(),
-    });
+    println!("\nmodel selection ({}):", holdout_words(sel.folds));
     for line in &sel.explanation {
         println!("  {line}");
     }
     println!("  held-out RMS per plane, mm (in-sample beside it):");
     for s in &sel.scores {
         let planes: Vec<String> = s.planes.iter().map(|p| format!("{} {} ({})", p.plane, output::mm(p.held_out_rms), output::mm(p.in_sample_rms))).collect();
-        println!("    {:<16} {}", s.candidate.name, planes.join("  "));
+        let points = s.point_held_out_rms.map_or(String::new(), |r| format!("  points {}", output::mm(r)));
+        println!("    {:<16} {}{points}", s.candidate.name, planes.join("  "));
     }
     if let Some(p) = &sel.predicted {
         println!(

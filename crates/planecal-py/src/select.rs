@@ -22,9 +22,10 @@ fn json_to_py<'py>(py: Python<'py>, value: &select::Selection) -> PyResult<Bound
 /// Held-out model selection. `candidates`: list of lists of parameter names/patterns, small to
 /// large (default: joint offsets → + tool point → + link lengths → the free set). Returns
 /// `(report: dict, calibration: Calibration)` for the chosen set; `report["guard"]` is set when
-/// no calibrated model should be shipped.
+/// no calibrated model should be shipped. `touch_poses`: one label (or None) per touch; touches
+/// with the same label were recorded at one pose and are held out together.
 #[pyfunction]
-#[pyo3(signature = (model, data, candidates = None, holdout = "kfold", folds = 10, seed = 0, predict_at = None))]
+#[pyo3(signature = (model, data, candidates = None, holdout = "kfold", folds = 10, seed = 0, predict_at = None, touch_poses = None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn select_model<'py>(
     py: Python<'py>,
@@ -35,6 +36,7 @@ pub(crate) fn select_model<'py>(
     folds: usize,
     seed: u64,
     predict_at: Option<Bound<'py, PyAny>>,
+    touch_poses: Option<Vec<Option<String>>>,
 ) -> PyResult<(Bound<'py, PyAny>, PyCalibration)> {
     let m = &model.inner;
     let cands = match candidates {
@@ -62,7 +64,8 @@ pub(crate) fn select_model<'py>(
         }
     };
     let d = &data.inner;
-    let sel = run_core(py, || select::select_model(m, d, &cands, folds, &FitOptions::default(), at.as_deref()))?;
+    let poses = touch_poses.map(select::pose_ids);
+    let sel = run_core(py, || select::select_model(m, d, &cands, folds, poses.as_deref(), &FitOptions::default(), at.as_deref()))?;
     let calibration = sel.calibration.clone().ok_or_else(|| data_err("the selection returned no calibration"))?;
     Ok((json_to_py(py, &sel)?, PyCalibration { inner: calibration }))
 }

@@ -19,8 +19,9 @@
 //!   refused, so degrees are never read as radians.
 //! - The first other line is the header. One row per touch: the column `plane` names a plane of
 //!   the planes file, and there is one column per joint of the model, named after the joint
-//!   ([`KinematicModel::joints`]`()[i].name`), in any order. Other columns are ignored, with a
-//!   note returned to the caller.
+//!   ([`KinematicModel::joints`]`()[i].name`), in any order. An optional column `pose` (any
+//!   text) says which touches were recorded at one pose of the robot: held-out validation keeps
+//!   them together. Other columns are ignored, with a note returned to the caller.
 //! - Fields are separated by commas; a field may be double-quoted (`""` is a quote inside).
 //!
 //! # Point log (CSV)
@@ -264,7 +265,11 @@ enum Col {
     Joint(usize),
     Plane,
     Coord(usize),
+    Pose,
 }
+
+/// The optional touch-log column naming the pose a touch was recorded at.
+const POSE_COLUMN: &str = "pose";
 
 impl Csv {
     fn column(&self, name: &str) -> Option<usize> {
@@ -295,6 +300,11 @@ impl Csv {
                 ));
             }
             cols.push((self.require(name, what)?, *col));
+        }
+        if matches!(extra.first(), Some((_, Col::Plane, _))) {
+            if let Some(c) = self.column(POSE_COLUMN).filter(|_| !model.joints().iter().any(|j| j.name == POSE_COLUMN)) {
+                cols.push((c, Col::Pose));
+            }
         }
         let missing: Vec<&str> =
             model.joints().iter().map(|j| j.name.as_str()).filter(|n| self.column(n).is_none()).collect();
@@ -408,6 +418,8 @@ pub struct TouchRecord {
     pub q: Vec<f64>,
     /// 1-based line in the log.
     pub line: usize,
+    /// The log's `pose` field, if it has that column: touches with the same value share a pose.
+    pub pose: Option<String>,
 }
 
 /// A parsed touch log.
@@ -486,7 +498,8 @@ pub fn touch_log_from_str(text: &str, source: impl AsRef<Path>, model: &Kinemati
             )
         })?;
         let q = csv.joints(model, &cols, *line, row, &units)?;
-        touches.push(TouchRecord { plane, q, line: *line });
+        let pose = cols.iter().find(|(_, c)| matches!(c, Col::Pose)).map(|&(c, _)| csv.field(*line, row, c).map(str::to_string)).transpose()?;
+        touches.push(TouchRecord { plane, q, line: *line, pose });
     }
     if touches.is_empty() {
         notes.push(format!("{}: the log has a header but no touches", csv.path.display()));
@@ -770,6 +783,8 @@ pub struct RowOrigin {
     pub file: usize,
     /// 1-based line.
     pub line: usize,
+    /// The touch log's `pose` field (None for points and for logs without the column).
+    pub pose: Option<String>,
 }
 
 /// A data set assembled from logs, with the notes for the user and each row's origin.
@@ -854,14 +869,14 @@ pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[
         files.push(log.path.clone());
         for t in &log.touches {
             data.add_touch(t.plane, &t.q).map_err(|e| input_err(&log.path, t.line, "row", e.to_string()))?;
-            touch_origins.push(RowOrigin { file: files.len() - 1, line: t.line });
+            touch_origins.push(RowOrigin { file: files.len() - 1, line: t.line, pose: t.pose.clone() });
         }
     }
     for log in points {
         files.push(log.path.clone());
         for p in &log.points {
             data.add_point(&p.q, p.point).map_err(|e| input_err(&log.path, p.line, "row", e.to_string()))?;
-            point_origins.push(RowOrigin { file: files.len() - 1, line: p.line });
+            point_origins.push(RowOrigin { file: files.len() - 1, line: p.line, pose: None });
         }
     }
     Ok(LoadedData { data, notes, files, touch_origins, point_origins })

@@ -600,12 +600,15 @@ def select_model(
     folds: int = 10,
     seed: int = 0,
     predict_at: Optional[_ArrayLike] = None,
+    touch_poses: Optional[Sequence[Optional[str]]] = None,
 ) -> tuple[dict[str, Any], Calibration]:
     """Held-out model selection over candidate parameter sets, small to large (default: joint
-    offsets → + tool point → + link lengths → the model's free set). Returns the report (scores
-    per candidate and plane, the choice, its explanation, predicted accuracy at ``predict_at``
-    joint configurations or over the workspace, and ``guard``: a reason not to ship the model,
-    or None) and the chosen calibration."""
+    offsets → + tool point → + link lengths → the model's free set), on touches, points or both.
+    k-fold folds are over poses: ``touch_poses`` gives one label (or None) per touch, equal
+    labels share a pose; each point is a pose. Returns the report (scores per candidate and
+    plane, the choice, its explanation, ``votes``: how each hold-out judged the chosen set,
+    predicted accuracy at ``predict_at`` joint configurations or over the workspace, and
+    ``guard``: a reason not to ship the model, or None) and the chosen calibration."""
 
 def compensate(
     nominal: Model,
