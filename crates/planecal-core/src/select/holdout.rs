@@ -207,3 +207,75 @@ pub(crate) fn held_out(m: &KinematicModel, data: &DataSet, folds: &[Fold], lopo:
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::PlaneEntry;
+    use proptest::prelude::*;
+
+    fn data(planes_of_touches: &[usize], points: usize) -> DataSet {
+        let planes = (0..3).map(|s| PlaneEntry { name: format!("P{s}"), plane: Plane::from_height_and_tilts(s as f64, 0.0, 0.0), estimated: false }).collect();
+        let mut d = DataSet::new(1, planes);
+        for &s in planes_of_touches {
+            d.add_touch(s, &[0.0]).unwrap();
+        }
+        for _ in 0..points {
+            d.add_point(&[0.0], Vector3::zeros()).unwrap();
+        }
+        d
+    }
+
+    proptest! {
+        /// Every touch and point is held out exactly once, a pose's touches always in the same
+        /// fold, and the folds' pose counts differ by at most one.
+        #[test]
+        fn kfold_folds_partition_the_data_and_keep_poses_together(
+            touches in prop::collection::vec((0usize..3, 0usize..12), 4..60),
+            points in 0usize..15,
+            k in 2usize..8,
+            seed in 0u64..1000,
+        ) {
+            let d = data(&touches.iter().map(|t| t.0).collect::<Vec<_>>(), points);
+            let poses: Vec<usize> = touches.iter().map(|t| t.1).collect();
+            let n = n_poses(&d, Some(&poses));
+            let folds = match kfold_over_poses(&d, k, seed, Some(&poses)) {
+                Ok(f) => f,
+                Err(_) => { prop_assert!(k > n); return Ok(()); }
+            };
+            prop_assert!(k <= n);
+            let mut seen_t = vec![0; d.n_touches()];
+            let mut seen_p = vec![0; d.n_points()];
+            let mut pose_fold: HashMap<usize, usize> = HashMap::new();
+            let mut units_per_fold = vec![];
+            for (f, fold) in folds.iter().enumerate() {
+                let mut units: Vec<usize> = fold.touches.iter().map(|&i| poses[i]).collect();
+                units.sort_unstable();
+                units.dedup();
+                units_per_fold.push(units.len() + fold.points.len());
+                for &i in &fold.touches {
+                    seen_t[i] += 1;
+                    prop_assert_eq!(*pose_fold.entry(poses[i]).or_insert(f), f, "pose {} split across folds", poses[i]);
+                }
+                for &j in &fold.points {
+                    seen_p[j] += 1;
+                }
+            }
+            prop_assert!(seen_t.iter().chain(&seen_p).all(|&c| c == 1));
+            let (lo, hi) = (units_per_fold.iter().min().unwrap(), units_per_fold.iter().max().unwrap());
+            prop_assert!(hi - lo <= 1, "poses per fold {:?}", units_per_fold);
+        }
+    }
+
+    #[test]
+    fn unlabelled_touches_are_poses_of_their_own() {
+        assert_eq!(pose_ids([Some("a"), None, Some("b"), Some("a"), None]), vec![0, 1, 2, 0, 3]);
+    }
+
+    #[test]
+    fn too_many_folds_name_the_poses() {
+        let d = data(&[0, 0, 1, 1], 0);
+        let e = kfold_over_poses(&d, 3, 0, Some(&[0, 0, 1, 1])).unwrap_err().to_string();
+        assert!(e.contains("3 folds for 2 poses"), "{e}");
+    }
+}

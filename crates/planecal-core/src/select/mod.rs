@@ -17,6 +17,7 @@ use crate::error::Result;
 use crate::identify::{calibrate, Calibration, FitOptions};
 use crate::measure::DataSet;
 use crate::model::{KinematicModel, ParamKind};
+use crate::register::register_base;
 use crate::simulate::stream_rng;
 
 pub use guard::{holdout_words, Vote};
@@ -306,13 +307,17 @@ pub fn select_model(
     let schemes = schemes(data, folds, touch_poses)?;
     let registration = shared_registration(model, candidates);
     let nominal_name = if registration.is_empty() { "nominal".to_string() } else { format!("nominal (registration {} free)", registration.join(", ")) };
+    // Point measurements in a tracker's frame: the nominal arm may sit metres from them,
+    // farther than the run-away guard lets a fit move. Every fit starts from the closed-form
+    // registration of the nominal model (a start point only: each fit moves it freely).
+    let start = if !registration.is_empty() && data.n_points() >= 3 { register_base(model, data, fit)?.calibrated_model().clone() } else { model.clone() };
     let mut all = vec![Candidate { name: nominal_name, parameters: registration }];
     all.extend(candidates.iter().cloned());
     let mut scores = vec![];
     let mut fits = vec![];
     let mut nominal_held: Vec<HeldOut> = vec![];
     for (c, cand) in all.iter().enumerate() {
-        let m = with_free(model, &cand.parameters)?;
+        let m = with_free(&start, &cand.parameters)?;
         let full = calibrate(&m, data, fit)?;
         let (in_t, in_p) = in_sample(data, &full)?;
         let held: Vec<HeldOut> = schemes.iter().map(|(f, folds)| held_out(&m, data, folds, matches!(f, Folds::LeaveOnePlaneOut), fit)).collect::<Result<_>>()?;
