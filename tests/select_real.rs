@@ -11,6 +11,11 @@
 //! guard fires (k-fold and leave-one-plane-out), so planecal's prediction and the tracker agree.
 //! It also pins why the guard needs the attested nominal error: the fit's own correction
 //! (39.6 mm RMS) is larger than its predicted error (8 mm RMS), so that test alone would ship it.
+//!
+//! Issue 15: the ladder that stops at "+ tool" (k-fold) used to ship a model the tracker finds
+//! worse; the leave-one-plane-out vote now refuses it. And the tracker grid itself is point data
+//! that gets a selection (k-fold over poses) whose held-out RMS matches an independent tracker
+//! calibration's, and a guard that refuses to extrapolate the grid fit to the workspace.
 
 use std::path::Path;
 
@@ -22,7 +27,7 @@ use planecal_core::identify::{calibrate, FitOptions, Termination};
 use planecal_core::io::{load_data, load_model_file};
 use planecal_core::measure::DataSet;
 use planecal_core::register::register_base;
-use planecal_core::select::{predicted_accuracy, select_model, Candidate, Folds, Selection};
+use planecal_core::select::{pose_ids, predicted_accuracy, select_model, Candidate, Folds, Selection};
 use planecal_core::KinematicModel;
 
 use ctu::{convert, data_dir};
@@ -126,8 +131,14 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
     std::fs::create_dir_all(&dir).unwrap();
     let lr1 = convert(&src, &dir);
     let nominal = load_model_file(&dir.join("model.toml")).unwrap();
-    let data = load_data(&nominal, Some(&dir.join("planes.toml")), &[dir.join("touches.csv")], &[]).unwrap().data;
+    let loaded = load_data(&nominal, Some(&dir.join("planes.toml")), &[dir.join("touches.csv")], &[]).unwrap();
+    let data = loaded.data.clone();
     assert_eq!(data.n_touches(), 552);
+    // The converter's `pose` column: one pose per point of each 5×5 pattern.
+    let poses = pose_ids(loaded.touch_origins.iter().map(|o| o.pose.clone()));
+    let n_poses = poses.iter().max().unwrap() + 1;
+    eprintln!("{n_poses} poses for {} touches", data.n_touches());
+    assert!((100..400).contains(&n_poses), "{n_poses} poses");
     let grid = Points::load(&nominal, &dir.join("grid.csv"));
     let updated_all = Points::load(&nominal, &dir.join("updated.csv"));
     assert_eq!((grid.0.len(), updated_all.0.len()), (212, 587));
@@ -177,7 +188,7 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
     }
 
     for folds in [Folds::KFold { k: 10, seed: 0 }, Folds::LeaveOnePlaneOut] {
-        let sel: Selection = select_model(&nominal, &data, &cands, folds, &fit, None).unwrap();
+        let sel: Selection = select_model(&nominal, &data, &cands, folds, Some(&poses), &fit, None).unwrap();
         for line in &sel.explanation {
             eprintln!("  {folds:?}: {line}");
         }
@@ -205,6 +216,82 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
         let attested = p.attested_nominal_error.unwrap();
         assert!(p.rms_std < p.rms_correction && p.rms_std >= attested, "{p:?}");
         assert!(sel.guard.as_ref().unwrap().contains("attest"), "{:?}", sel.guard);
+        assert_eq!(sel.votes.len(), 2, "both schemes vote: {:#?}", sel.votes);
     }
+
+    // The ladder that stops at "+ tool", chosen under k-fold: the tracker finds it worse, and
+    // the leave-one-plane-out vote refuses it (k-fold over touches alone shipped it).
+    let short: Vec<Candidate> = cands[..2].to_vec();
+    let sel = select_model(&nominal, &data, &short, Folds::KFold { k: 10, seed: 0 }, Some(&poses), &fit, None).unwrap();
+    for line in &sel.explanation {
+        eprintln!("  short ladder: {line}");
+    }
+    assert_eq!(sel.scores[sel.chosen].candidate.name, "+ tool", "{:#?}", sel.explanation);
+    let cal = sel.calibration.as_ref().unwrap().calibrated_model();
+    let (g, u) = (summary(&tracker_errors(cal, lr1, &grid)), summary(&tracker_errors(cal, lr1, &updated)));
+    eprintln!("  short ladder: chosen `+ tool`: tracker grid RMS {} mm (nominal {}), updated {} mm (nominal {})", mm(g.0), mm(nom_grid.0), mm(u.0), mm(nom_upd.0));
+    assert!(g.0 > nom_grid.0 && u.0 > nom_upd.0);
+    let guard = sel.guard.as_deref().unwrap_or_else(|| panic!("shipped: {:#?}", sel.explanation));
+    assert!(guard.contains("leave one plane out"), "{guard}");
+    let p = sel.predicted.as_ref().unwrap();
+    let kfold = &sel.votes[0];
+    assert!(p.rms_std < kfold.attested_nominal_error, "k-fold alone would ship it: {p:?} {kfold:?}");
+
+    grid_point_selection(&nominal, lr1, &grid, &updated);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Point data: the 6×6×6 tracker grid (a pure translation cube, constant orientation) with the
+/// tool at the reflector LR1. Every candidate frees the base (the tracker frame), so the nominal
+/// model is registered too. `T.theta` and the tool point are left out: with one orientation
+/// they move the reflector like the base translation does.
+fn grid_point_selection(nominal: &KinematicModel, lr1: [f64; 3], grid: &Points, updated: &Points) {
+    let mut m = nominal.clone();
+    for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(lr1) {
+        m.set_value(name, v).unwrap();
+    }
+    let mut data = DataSet::new(m.n_joints(), vec![]);
+    for (q, t) in &grid.0 {
+        data.add_point(q, *t).unwrap();
+    }
+    let base = ["base.x", "base.y", "base.z", "base.yaw", "base.pitch", "base.roll"];
+    let steps: [(&str, &[&str]); 4] = [
+        ("offsets", &["L.theta", "U.theta", "R.theta", "B.theta"]),
+        ("+ arm lengths", &["S.a", "U.a", "U.d", "R.a", "R.d"]),
+        ("+ wrist lengths", &["B.a", "B.d"]),
+        ("+ twists", TWISTS),
+    ];
+    let mut names: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    let mut cands = vec![];
+    for (label, add) in steps {
+        names.extend(add.iter().map(|s| s.to_string()));
+        cands.push(Candidate { name: label.into(), parameters: names.clone() });
+    }
+    let fit = FitOptions::default();
+    let sel = select_model(&m, &data, &cands, Folds::KFold { k: 10, seed: 0 }, None, &fit, None).unwrap();
+    for line in &sel.explanation {
+        eprintln!("  grid points: {line}");
+    }
+    let chosen = &sel.scores[sel.chosen];
+    // What an independent tracker calibration of the same grid reaches held out: 0.075 mm.
+    assert!((0.8 * 0.075e-3..1.2 * 0.075e-3).contains(&chosen.held_out_rms), "{:#?}", sel.explanation);
+    let cal = sel.calibration.as_ref().unwrap();
+    let (g, u) = (summary(&tracker_errors(cal.calibrated_model(), lr1, grid)), summary(&tracker_errors(cal.calibrated_model(), lr1, updated)));
+    let nom_u = summary(&tracker_errors(nominal, lr1, updated));
+    let joints: Vec<Vec<f64>> = grid.0.iter().map(|(q, _)| q.clone()).collect();
+    // Only the predicted error: the correction from an unregistered model means nothing here.
+    let at_grid = predicted_accuracy(&m, cal, &joints).unwrap();
+    eprintln!(
+        "  grid points: chosen `{}`: grid RMS {} mm (in-sample), updated set {} mm (nominal {}); predicted at the grid poses {} mm RMS",
+        chosen.candidate.name,
+        mm(g.0),
+        mm(u.0),
+        mm(nom_u.0),
+        mm(at_grid.rms_std)
+    );
+    // A grid fit does not carry over to the workspace: the updated set finds it worse, and the
+    // guard refuses it on the predicted workspace error.
+    assert!(u.0 > nom_u.0);
+    let guard = sel.guard.as_deref().unwrap_or_else(|| panic!("shipped: {:#?}", sel.explanation));
+    assert!(guard.contains("attest"), "{guard}");
 }
