@@ -549,7 +549,7 @@ fn calibrate_select_chooses_the_offsets_and_the_guard_refuses_a_useless_model() 
     let out_s = s(&out);
     with_out.extend(["--out", &out_s]);
     let text = ok(&with_out);
-    assert!(text.contains("model selection (5-fold over touches)") && text.contains("chosen: joint offsets"), "{text}");
+    assert!(text.contains("model selection (5-fold over poses)") && text.contains("chosen: joint offsets"), "{text}");
     assert!(out.exists());
 
     // The nominal model set to the actual offsets: no candidate can beat it, the guard fires,
