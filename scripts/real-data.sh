@@ -77,7 +77,7 @@ for h in kfold lopo; do
   echo "exit code $rc (3: the guard fired, nothing written)"
   $P calibrate --model "$C/motoman_right.toml" $CDATA $LADDER --holdout $h --force --out "$C/select_${h}_forced.toml" > /dev/null
 done
-echo "### CTU selection: the ladder stopped at + tool (k-fold ships it, leave-one-plane-out does not)"
+echo "### CTU selection: the ladder stopped at + tool (refused under both schemes: the leave-one-plane-out vote attests too little)"
 for h in kfold lopo; do
   rc=0; $P calibrate --model "$C/motoman_right.toml" $CDATA --candidate "$OFF" --candidate "$TOOL" --holdout $h --out "$C/select2_$h.toml" || rc=$?
   echo "exit code $rc"
@@ -97,6 +97,12 @@ for tol in 1e-8 1e-4; do
   done
 done
 $P calibrate --model "$C/motoman_right.toml" $CDATA $FREE --select --force --out "$C/select_nothing_held.toml" > /dev/null
+echo "### CTU selection on point data: the 6x6x6 tracker grid, reflector LR1 as the tool, base free in every candidate, 10-fold over poses"
+GB="base.*"; GOFF="$GB,L.theta,U.theta,R.theta,B.theta"; GARM="$GOFF,S.a,U.a,U.d,R.a,R.d"; GWR="$GARM,B.a,B.d"
+GTW="$GWR,S.alpha,L.alpha,L.beta,U.alpha,R.alpha,B.alpha"
+rc=0; $P calibrate --model "$C/motoman_right.toml" --tool-point "$TP" --points "$C/grid_right.csv" \
+  --candidate "$GOFF" --candidate "$GARM" --candidate "$GWR" --candidate "$GTW" --force --out "$C/select_grid_forced.toml" || rc=$?
+echo "exit code $rc"
 echo "### CTU selection: every candidate fitted on all touches"
 i=0
 for set in "$OFF" "$TOOL" "$LEN" "$FULLSET"; do
@@ -125,7 +131,7 @@ while True:
     keep = [k for k in keep if k not in {b for b, _ in bad}]
 print(f"kept {len(keep)} of {len(body)} points -> {out}")
 PY
-for m in motoman_right cand1 cand2 cand3 cand4 select_kfold_forced select_lopo_forced select2_kfold select_default_forced select_nothing_held; do
+for m in motoman_right cand1 cand2 cand3 cand4 select_kfold_forced select_lopo_forced select2_kfold select_default_forced select_nothing_held select_grid_forced; do
   [ -f "$C/$m.toml" ] || { echo "### CTU selection: $m.toml not written"; continue; }
   echo "### CTU selection: tracker check of $m (6x6x6 grid, then the cleaned updated set)"
   $P verify --model "$C/$m.toml" --tool-point "$TP" --points "$C/grid_right.csv" --fit-base --worst 0 | grep -A2 '^point errors'

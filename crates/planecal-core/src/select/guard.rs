@@ -20,7 +20,7 @@ pub struct Vote {
     pub counted_folds: usize,
     /// Folds of the scheme.
     pub total_folds: usize,
-    /// Held-out RMS of the candidate over the counted folds (m).
+    /// Held-out RMS of the candidate over the counted folds (over all folds when none counts) (m).
     pub held_out_rms: f64,
     /// Held-out RMS of the nominal model over the same measurements (m).
     pub nominal_rms: f64,
@@ -81,6 +81,11 @@ pub(crate) fn vote(holdout: Folds, folds: &[Fold], nominal: &HeldOut, cand: &Hel
         }
     }
     let counted = folds.len() - warnings.len();
+    if counted == 0 {
+        // No vote; the figures over every fold still say how the candidate did.
+        touches = folds.iter().flat_map(|f| f.touches.iter().copied()).collect();
+        points = folds.iter().flat_map(|f| f.points.iter().copied()).collect();
+    }
     let (h, h0) = (rms_over(cand, &touches, &points), rms_over(nominal, &touches, &points));
     Vote {
         holdout,
@@ -90,7 +95,7 @@ pub(crate) fn vote(holdout: Folds, folds: &[Fold], nominal: &HeldOut, cand: &Hel
         held_out_rms: h,
         nominal_rms: h0,
         beats_nominal: counted > 0 && clearly_below(h, h0),
-        attested_nominal_error: attested_error(nominal, cand, &touches, &points),
+        attested_nominal_error: if counted > 0 { attested_error(nominal, cand, &touches, &points) } else { 0.0 },
         warnings,
     }
 }
