@@ -35,6 +35,24 @@ def test_select_model_chooses_a_set_and_the_guard_fires_for_a_nominal_robot():
     assert report["guard"] is not None, report["explanation"]
 
 
+def test_select_model_holds_out_poses_and_reports_the_votes():
+    nominal = pc.Model.puma560()
+    actual = pc.perturb(nominal, 1e-3, 0.1 * DEG, seed=4)
+    data = setup_data(actual)
+    # Pairs of touches share a pose label; some touches have none (a pose of their own).
+    poses = [f"p{i // 2}" if i % 5 else None for i in range(data.n_touches)]
+    report, _ = pc.select_model(nominal, data, folds=5, touch_poses=poses)
+    assert report["guard"] is None, report["explanation"]
+    schemes = [v["holdout"]["type"] for v in report["votes"]]
+    assert schemes == ["k_fold", "leave_one_plane_out"], report["votes"]
+    try:
+        pc.select_model(nominal, data, folds=5, touch_poses=poses[:-1])
+    except ValueError as e:
+        assert "pose labels" in str(e)
+    else:
+        raise AssertionError("a pose list of the wrong length was accepted")
+
+
 def test_compensate_round_trip_and_unreachable_targets():
     nominal = pc.Model.puma560()
     q, x = pc.place_touches(nominal, pc.Plane.from_height_and_tilts(0.25, 0.0, 0.0), 5, seed=3, roughness=0.0)
