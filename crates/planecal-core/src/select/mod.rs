@@ -64,7 +64,8 @@ pub struct PlaneScore {
     pub plane: String,
     /// In-sample residual RMS of the fit on all data (m).
     pub in_sample_rms: f64,
-    /// Held-out residual RMS (m).
+    /// Held-out residual RMS (m), over every fold (leave-one-plane-out: also a fold that does
+    /// not identify the candidate, so a plane's figure is always shown).
     pub held_out_rms: f64,
     /// Largest held-out residual (m).
     pub held_out_max: f64,
@@ -231,7 +232,6 @@ pub fn workspace_samples(model: &KinematicModel, n: usize, seed: u64) -> Vec<Vec
         .collect()
 }
 
-
 /// The registration every candidate frees: the model's base-pose parameters that all of
 /// them contain. Point measurements in a tracker's frame need it even for the nominal model
 /// (the nominal arm in an unknown place is not a fair reference); with none in common
@@ -331,14 +331,13 @@ pub fn select_model(
         let kfold_problem = schemes.iter().zip(&held).find(|((f, _), _)| matches!(f, Folds::KFold { .. })).and_then(|(_, h)| h.problems.iter().flatten().next().cloned());
         let problem = fit_problem(&full).or(kfold_problem).or_else(|| (!votes[0].voted).then(|| "no leave-one-plane-out training fold identifies it".to_string()));
         let primary = &held[0];
-        let counted = |i: usize| !primary.touch[i].is_nan();
         let planes = data
             .planes()
             .iter()
             .enumerate()
             .map(|(s, p)| {
                 let on = |i: &usize| data.touch(*i).0 == s;
-                let h: Vec<f64> = (0..data.n_touches()).filter(on).filter(|&i| counted(i)).map(|i| primary.touch[i]).collect();
+                let h: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| primary.touch[i]).collect();
                 let ins: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| in_t[i]).collect();
                 PlaneScore { plane: p.name.clone(), in_sample_rms: rms(&ins), held_out_rms: rms(&h), held_out_max: h.iter().fold(0.0, |m, x| f64::max(m, x.abs())) }
             })
@@ -357,7 +356,8 @@ pub fn select_model(
             in_sample_sigma: (ssr / dof as f64 * rows as f64 / in_all.len().max(1) as f64).sqrt(),
             held_out_rms: votes[0].held_out_rms,
             held_out_max: held_all.iter().fold(0.0, |m, x| f64::max(m, x.abs())),
-            point_held_out_rms: (data.n_points() > 0).then(|| rms(&primary.point)),
+            // Leave-one-plane-out never holds a point out.
+            point_held_out_rms: (data.n_points() > 0 && primary.point.iter().all(|x| !x.is_nan())).then(|| rms(&primary.point)),
             planes,
             votes,
         });
