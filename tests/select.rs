@@ -134,14 +134,18 @@ fn leave_one_plane_out_vetoes_a_model_that_bends_the_arm_to_a_misplaced_plane() 
 }
 
 /// Readings at random workspace configurations, their tool points measured in a tracker frame
-/// 2 m away and turned by 30° (20 µm noise per coordinate), plus the verification points.
+/// 2 m away and turned by 30° (20 µm noise per coordinate).
 fn points_in_a_tracker_frame(actual: &KinematicModel, n: usize, seed: u64) -> Vec<(Vec<f64>, Vector3<f64>)> {
+    tracked_points(actual, planecal_core::select::workspace_samples(actual, n, seed), seed)
+}
+
+fn tracked_points(actual: &KinematicModel, joints: Vec<Vec<f64>>, seed: u64) -> Vec<(Vec<f64>, Vector3<f64>)> {
     let mut rng = stream_rng(seed, &[2]);
     let mut tracked = actual.clone();
     for (name, v) in [("base.x", 2.0), ("base.y", -0.5), ("base.z", 0.3), ("base.yaw", 30f64.to_radians())] {
         tracked.set_value(name, v).unwrap();
     }
-    planecal_core::select::workspace_samples(actual, n, seed)
+    joints
         .into_iter()
         .map(|q| {
             let noise = Vector3::from_fn(|_, _| rand::Rng::random_range(&mut rng, -1.0..1.0) * 3f64.sqrt() * 20e-6);
@@ -230,4 +234,34 @@ fn the_touch_log_pose_column_groups_touches() {
     assert_eq!(poses, vec![Some("a"), Some("b"), Some("a")]);
     assert!(log.notes.iter().all(|n| !n.contains("ignored")), "{:?}", log.notes);
     assert_eq!(planecal_core::select::pose_ids(poses), vec![0, 1, 0]);
+}
+
+#[test]
+fn points_from_one_corner_of_the_workspace_do_not_vouch_for_the_rest() {
+    // The prediction rules on point data: the full set beats the registered nominal model on
+    // held-out points from a neighbourhood of one configuration, yet over the workspace its
+    // predicted error is above the correction it makes (±0.05 rad per joint) or, with the
+    // correction larger, above the nominal error the held-out points attest (±0.12 rad).
+    let nominal = puma560(PumaOptions::default()).unwrap();
+    let mut all: Vec<&str> = vec!["base.*"];
+    let free: Vec<String> = nominal.free_indices().iter().map(|&i| nominal.parameters()[i].name.clone()).collect();
+    all.extend(free.iter().map(String::as_str));
+    let cands = vec![candidate("offsets", &nominal, &["base.*", "*.theta"]), candidate("full", &nominal, &all)];
+    for (spread, rule) in [(0.05, "not below the correction it makes"), (0.12, "attest")] {
+        let mut rng = stream_rng(13, &[1]);
+        let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng).unwrap();
+        let home = planecal_core::select::workspace_samples(&nominal, 1, 13).remove(0);
+        let joints: Vec<Vec<f64>> = (0..60).map(|_| home.iter().map(|q| q + rand::Rng::random_range(&mut rng, -spread..spread)).collect()).collect();
+        let mut data = DataSet::new(6, vec![]);
+        for (q, p) in tracked_points(&actual, joints, 13) {
+            data.add_point(&q, p).unwrap();
+        }
+        let sel = select_model(&nominal, &data, &cands, Folds::KFold { k: 10, seed: 0 }, None, &FitOptions::default(), None).unwrap();
+        assert_eq!(sel.scores[sel.chosen].candidate.name, "full", "{:#?}", sel.explanation);
+        assert!(sel.votes[0].beats_nominal, "{:#?}", sel.votes);
+        let p = sel.predicted.as_ref().unwrap();
+        assert!(p.rms_std >= p.attested_nominal_error.unwrap(), "{p:?}");
+        let guard = sel.guard.as_deref().unwrap_or_else(|| panic!("shipped: {:#?}", sel.explanation));
+        assert!(guard.contains(rule), "±{spread} rad: {guard}");
+    }
 }
