@@ -265,3 +265,28 @@ fn points_from_one_corner_of_the_workspace_do_not_vouch_for_the_rest() {
         assert!(guard.contains(rule), "±{spread} rad: {guard}");
     }
 }
+
+#[test]
+fn the_default_ladder_registers_a_free_base_in_every_candidate() {
+    let mut nominal = puma560(PumaOptions::default()).unwrap();
+    let mut free: Vec<String> = nominal.free_indices().iter().map(|&i| nominal.parameters()[i].name.clone()).collect();
+    free.push("base.*".into());
+    nominal.set_free_only(&free.iter().map(String::as_str).collect::<Vec<_>>()).unwrap();
+    let cands = default_candidates(&nominal);
+    assert_eq!(cands[0].name, "joint offsets");
+    for c in &cands {
+        for b in ["base.x", "base.y", "base.z", "base.yaw", "base.pitch", "base.roll"] {
+            assert!(c.parameters.iter().any(|p| p == b), "{} lacks {b}: {:?}", c.name, c.parameters);
+        }
+    }
+    // Points in a tracker frame with the default ladder: the nominal model is registered.
+    let mut rng = stream_rng(7, &[1]);
+    let actual = perturb(&nominal, &nominal.joint_offset_indices(), 1e-3, 0.1f64.to_radians(), &mut rng).unwrap();
+    let mut data = DataSet::new(6, vec![]);
+    for (q, p) in points_in_a_tracker_frame(&actual, 60, 7) {
+        data.add_point(&q, p).unwrap();
+    }
+    let sel = select_model(&nominal, &data, &cands, Folds::KFold { k: 10, seed: 0 }, None, &FitOptions::default(), None).unwrap();
+    assert!(sel.scores[0].candidate.name.contains("registration") && sel.scores[0].held_out_rms < 0.05, "{:#?}", sel.explanation);
+    assert_ne!(sel.chosen, 0, "{:#?}", sel.explanation);
+}

@@ -229,7 +229,7 @@ fn print_selection(sel: &Selection) {
     for line in &sel.explanation {
         println!("  {line}");
     }
-    println!("  held-out RMS per plane, mm (in-sample beside it):");
+    println!("  held-out RMS per plane (and of the point error norms), mm (in-sample beside it):");
     for s in &sel.scores {
         let planes: Vec<String> = s.planes.iter().map(|p| format!("{} {} ({})", p.plane, output::mm(p.held_out_rms), output::mm(p.in_sample_rms))).collect();
         let points = s.point_held_out_rms.map_or(String::new(), |r| format!("  points {}", output::mm(r)));

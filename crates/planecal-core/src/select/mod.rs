@@ -26,6 +26,9 @@ pub use holdout::pose_ids;
 use guard::{clearly_below, vote, vote_line};
 use holdout::{fit_problem, held_out, kfold_over_poses, leave_one_plane_out, n_poses, Fold, HeldOut};
 
+/// The model segment whose parameters place the robot in the data's frame.
+const BASE_SEGMENT: &str = "base";
+
 /// Folds of the k-fold vote when the user chose leave-one-plane-out for the selection.
 pub const GUARD_FOLDS: usize = 10;
 
@@ -170,11 +173,14 @@ pub struct Selection {
 }
 
 /// Default candidates, each a superset of the previous, all within the model's free set:
-/// joint offsets → + tool point → + link lengths → the full free set.
+/// joint offsets → + tool point → + link lengths → the full free set. The free base-pose
+/// parameters (the registration of the data's frame, e.g. a tracker's) are in every one, so
+/// the nominal model is registered too and compared fairly.
 pub fn default_candidates(model: &KinematicModel) -> Vec<Candidate> {
     let free = model.free_indices();
     let params = model.parameters();
-    let offsets: Vec<usize> = model.joint_offset_indices().into_iter().filter(|i| free.contains(i)).collect();
+    let registration: Vec<usize> = free.iter().copied().filter(|&i| model.segment_of(i).name == BASE_SEGMENT).collect();
+    let offsets: Vec<usize> = registration.iter().copied().chain(model.joint_offset_indices().into_iter().filter(|i| free.contains(i))).collect();
     let last_link = model.segments().iter().rev().find(|s| s.link.joint != crate::model::JointType::Fixed).map(|s| s.name.clone());
     let is_tool = |i: usize| {
         let seg = &model.segment_of(i).name;
@@ -184,7 +190,7 @@ pub fn default_candidates(model: &KinematicModel) -> Vec<Candidate> {
     let lengths: Vec<usize> = free.iter().copied().filter(|&i| tool.contains(&i) || params[i].kind == ParamKind::Length).collect();
     let mut out: Vec<Candidate> = vec![];
     for (name, set) in [("joint offsets", offsets), ("+ tool point", tool), ("+ link lengths", lengths), ("full", free)] {
-        if set.is_empty() || out.last().is_some_and(|c| c.parameters.len() == set.len()) {
+        if set.len() == registration.len() || out.last().is_some_and(|c| c.parameters.len() == set.len()) {
             continue;
         }
         out.push(Candidate { name: name.into(), parameters: set.iter().map(|&i| params[i].name.clone()).collect() });
@@ -241,7 +247,7 @@ fn shared_registration(model: &KinematicModel, candidates: &[Candidate]) -> Vec<
     first
         .parameters
         .iter()
-        .filter(|p| model.param_index(p).is_ok_and(|i| model.segment_of(i).name == "base"))
+        .filter(|p| model.param_index(p).is_ok_and(|i| model.segment_of(i).name == BASE_SEGMENT))
         .filter(|p| candidates.iter().all(|c| c.parameters.contains(p)))
         .cloned()
         .collect()
