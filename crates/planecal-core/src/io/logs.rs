@@ -301,10 +301,10 @@ impl Csv {
             }
             cols.push((self.require(name, what)?, *col));
         }
-        if matches!(extra.first(), Some((_, Col::Plane, _))) {
-            if let Some(c) = self.column(POSE_COLUMN).filter(|_| !model.joints().iter().any(|j| j.name == POSE_COLUMN)) {
-                cols.push((c, Col::Pose));
-            }
+        // A touch log's optional `pose` column (unless a joint has that name).
+        let is_touch_log = matches!(extra.first(), Some((_, Col::Plane, _)));
+        if let Some(c) = self.column(POSE_COLUMN).filter(|_| is_touch_log && !model.joints().iter().any(|j| j.name == POSE_COLUMN)) {
+            cols.push((c, Col::Pose));
         }
         let missing: Vec<&str> =
             model.joints().iter().map(|j| j.name.as_str()).filter(|n| self.column(n).is_none()).collect();

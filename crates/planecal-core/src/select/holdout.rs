@@ -69,10 +69,8 @@ pub(crate) fn n_poses(data: &DataSet, touch_poses: Option<&[usize]>) -> usize {
 /// group of touch `i` (`None`: every touch is its own pose).
 pub(crate) fn kfold_over_poses(data: &DataSet, k: usize, seed: u64, touch_poses: Option<&[usize]>) -> Result<Vec<Fold>> {
     let nt = data.n_touches();
-    if let Some(p) = touch_poses {
-        if p.len() != nt {
-            return Err(Error::Data(format!("{} pose labels for {nt} touches", p.len())));
-        }
+    if let Some(p) = touch_poses.filter(|p| p.len() != nt) {
+        return Err(Error::Data(format!("{} pose labels for {nt} touches", p.len())));
     }
     // Units of hold-out: (stratum, touches, points).
     let mut units: Vec<(usize, Vec<usize>, Vec<usize>)> = vec![];
