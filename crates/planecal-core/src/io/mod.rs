@@ -1,7 +1,8 @@
 //! Files: URDF import/export ([`urdf`]), the planecal model file in TOML or JSON
-//! ([`model_file`]), and [`write_atomic`], which every writer of the crate uses so that a crash
-//! or a full disk never leaves a half-written file behind.
+//! ([`model_file`]), and all-or-nothing output ([`atomic`]: [`write_atomic`], which every
+//! writer of the crate uses, and [`write_all_atomic`] for a set of files written as one).
 
+pub mod atomic;
 pub mod logs; pub use logs::*;
 pub mod model_file;
 pub mod urdf;
@@ -11,64 +12,13 @@ pub use model_file::{
     load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string,
     save_model_file, ModelFormat,
 };
+pub use atomic::{same_file, stage, write_all_atomic, write_atomic, Staged};
 pub use urdf::{export_urdf, export_urdf_file, load_urdf, rotation_to_rpy, rpy_to_rotation, urdf_from_str, TOOL_LINK};
 
-use std::fs::{self, File, OpenOptions};
-use std::io::Write;
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::fs;
+use std::path::Path;
 
 use crate::error::{Error, Result};
-
-/// Writes `bytes` to `path` atomically: the data goes to a temporary file in the same directory,
-/// which is flushed to disk (`fsync`) and then renamed over `path`. Readers see either the old
-/// file or the complete new one, never a partial write; on any error the temporary file is
-/// removed and `path` is untouched. Errors are [`Error::Io`] naming `path`.
-pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<()> {
-    let path = path.as_ref();
-    let io_err = |source: std::io::Error| Error::Io { path: path.to_path_buf(), source };
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| io_err(std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path does not name a file")))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let (tmp, mut file) = loop {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let mut name = std::ffi::OsString::from(".");
-        name.push(file_name);
-        name.push(format!(".{}.{n}.tmp", std::process::id()));
-        let tmp = dir.join(name);
-        match OpenOptions::new().write(true).create_new(true).open(&tmp) {
-            Ok(f) => break (tmp, f),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
-            Err(e) => return Err(io_err(e)),
-        }
-    };
-
-    let result = (|| -> std::io::Result<()> {
-        file.write_all(bytes.as_ref())?;
-        file.sync_all()?;
-        drop(file);
-        // Keep the permissions of the file being replaced, if any.
-        if let Ok(meta) = fs::metadata(path) {
-            let _ = fs::set_permissions(&tmp, meta.permissions());
-        }
-        fs::rename(&tmp, path)
-    })();
-    if let Err(e) = result {
-        let _ = fs::remove_file(&tmp);
-        return Err(io_err(e));
-    }
-    // Make the rename itself durable (best effort: not every platform can open a directory).
-    if let Ok(d) = File::open(&dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
-}
 
 /// Reads a whole text file, mapping failures to [`Error::Io`].
 pub(crate) fn read_text(path: &Path) -> Result<String> {
@@ -87,45 +37,6 @@ pub(crate) fn line_of_offset(text: &str, offset: usize) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn temp_dir(tag: &str) -> PathBuf {
-        let d = std::env::temp_dir().join(format!("planecal-io-{tag}-{}", std::process::id()));
-        let _ = fs::remove_dir_all(&d);
-        fs::create_dir_all(&d).unwrap();
-        d
-    }
-
-    #[test]
-    fn write_atomic_replaces_and_leaves_no_temporaries() {
-        let d = temp_dir("atomic");
-        let p = d.join("out.txt");
-        write_atomic(&p, b"first").unwrap();
-        write_atomic(&p, "second").unwrap();
-        assert_eq!(fs::read_to_string(&p).unwrap(), "second");
-        let names: Vec<_> = fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
-        assert_eq!(names, vec![std::ffi::OsString::from("out.txt")]);
-        fs::remove_dir_all(&d).unwrap();
-    }
-
-    #[test]
-    fn write_atomic_errors_name_the_path() {
-        let d = temp_dir("atomic-err");
-        let p = d.join("missing-dir").join("out.txt");
-        let err = write_atomic(&p, b"x").unwrap_err();
-        match &err {
-            Error::Io { path, .. } => assert_eq!(path, &p),
-            other => panic!("unexpected error {other:?}"),
-        }
-        assert!(err.to_string().contains("out.txt"));
-        // A directory cannot be replaced by a file: the rename fails, the temporary is removed.
-        let sub = d.join("sub");
-        fs::create_dir(&sub).unwrap();
-        fs::write(sub.join("keep"), b"k").unwrap();
-        assert!(write_atomic(&sub, b"x").is_err());
-        let names: Vec<_> = fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
-        assert_eq!(names, vec![std::ffi::OsString::from("sub")]);
-        fs::remove_dir_all(&d).unwrap();
-    }
 
     #[test]
     fn lines_of_offsets() {
