@@ -10,7 +10,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::ik::{self, IkOptions, IkTarget};
 use crate::model::KinematicModel;
 
@@ -41,8 +41,13 @@ pub struct Compensation {
 /// target's nominal solution (as a controller moving along the targets would), the first from
 /// `seed` (e.g. the robot's home pose).
 pub fn compensate(nominal: &KinematicModel, calibrated: &KinematicModel, targets: &[IkTarget], seed: &[f64], options: &IkOptions) -> Result<Vec<Compensation>> {
+    options.validate()?;
     nominal.check_joints(0, seed)?;
     calibrated.check_joints(0, seed)?;
+    // A target the solver cannot use is an error, never a row of seed joints.
+    for (i, t) in targets.iter().enumerate() {
+        t.validate().map_err(|(field, why)| Error::Data(format!("target {i} ({field}): {why}")))?;
+    }
     let (vn, vc) = (nominal.values(), calibrated.values());
     let mut rng = crate::simulate::stream_rng(0, &[0xC0]);
     let strict = IkOptions { restarts: 0, ..*options };

@@ -32,6 +32,10 @@ pub enum Error {
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
     Io { path: PathBuf, source: std::io::Error },
+    /// A long computation stopped early because its caller asked it to (a cancellation hook
+    /// returned true, e.g. after Ctrl-C in Python).
+    #[error("cancelled")]
+    Cancelled,
 }
 
 /// Result alias of planecal-core.

@@ -4,6 +4,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::Rng;
 
+use crate::error::{Error, Result};
 use crate::model::KinematicModel;
 
 /// What the tool should do: be at `point`, with its z axis along `axis` if given.
@@ -13,6 +14,34 @@ pub struct IkTarget {
     pub point: Vector3<f64>,
     /// Unit direction of the tool's z axis, if constrained.
     pub axis: Option<Vector3<f64>>,
+}
+
+/// Largest deviation from unit length accepted for a target axis (a direction read from a
+/// file with a few decimals is not exactly unit; a vector this far off is not a direction).
+pub const AXIS_NORM_TOLERANCE: f64 = 1e-3;
+
+impl IkTarget {
+    /// Checks that the target can be solved for: a finite point and, if given, a finite unit
+    /// axis. A NaN target would make every comparison of the solver false and end at the
+    /// seed, reported as a solution. Errors name the field (`x`…`az`) and say why.
+    pub fn validate(&self) -> std::result::Result<(), (&'static str, String)> {
+        for (field, v) in ["x", "y", "z"].into_iter().zip(self.point.iter()) {
+            if !v.is_finite() {
+                return Err((field, format!("the target point is not finite ({v})")));
+            }
+        }
+        if let Some(a) = self.axis {
+            for (field, v) in ["ax", "ay", "az"].into_iter().zip(a.iter()) {
+                if !v.is_finite() {
+                    return Err((field, format!("the target axis is not finite ({v})")));
+                }
+            }
+            if (a.norm() - 1.0).abs() > AXIS_NORM_TOLERANCE {
+                return Err(("ax", format!("the target axis is not a unit vector (norm {:.6})", a.norm())));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Settings of the solver.
@@ -32,6 +61,25 @@ pub struct IkOptions {
 impl Default for IkOptions {
     fn default() -> Self {
         IkOptions { max_iterations: 200, tolerance: 1e-11, restarts: 12, min_singular_value: 0.02 }
+    }
+}
+
+impl IkOptions {
+    /// Refuses settings that switch a test off silently: a NaN tolerance or singular-value
+    /// floor compares false with everything (a NaN floor would accept singular solutions), a
+    /// zero or negative tolerance can never be met, zero iterations never move.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |field: &str, v: f64, rule: &str| Error::Data(format!("invalid IK option `{field}` = {v}: it must be {rule}"));
+        if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
+            return Err(bad("tolerance", self.tolerance, "a positive finite number (m)"));
+        }
+        if !(self.min_singular_value.is_finite() && self.min_singular_value >= 0.0) {
+            return Err(bad("min_singular_value", self.min_singular_value, "a finite number ≥ 0"));
+        }
+        if self.max_iterations == 0 {
+            return Err(bad("max_iterations", 0.0, "at least 1"));
+        }
+        Ok(())
     }
 }
 
@@ -74,6 +122,19 @@ fn linearize(model: &KinematicModel, values: &[f64], target: &IkTarget, q: &[f64
 
 /// Solves from `seed` only. `values` are the model's parameter values to use.
 pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions) -> Option<IkSolution> {
+    solve_from_cancellable(model, values, target, seed, options, &|| false).unwrap_or(None)
+}
+
+/// [`solve_from`] that asks `cancelled` before every iteration and stops with
+/// [`Error::Cancelled`] when it says yes.
+fn solve_from_cancellable(
+    model: &KinematicModel,
+    values: &[f64],
+    target: &IkTarget,
+    seed: &[f64],
+    options: &IkOptions,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<IkSolution>> {
     let limits: Vec<(f64, f64)> = model.joints().iter().map(|j| j.limits).collect();
     let clamp = |q: &mut [f64]| q.iter_mut().zip(&limits).for_each(|(v, l)| *v = v.clamp(l.0, l.1));
     let mut q = seed.to_vec();
@@ -81,12 +142,16 @@ pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, see
     let (mut e, mut a) = linearize(model, values, target, &q);
     let mut lambda = 1e-3;
     for _ in 0..options.max_iterations {
+        if cancelled() {
+            return Err(Error::Cancelled);
+        }
         if e.amax() < options.tolerance {
             break;
         }
         let n = q.len();
         let lhs = a.transpose() * &a + DMatrix::identity(n, n) * (lambda * lambda);
-        let step = lhs.cholesky()?.solve(&(a.transpose() * &e));
+        let Some(chol) = lhs.cholesky() else { return Ok(None) };
+        let step = chol.solve(&(a.transpose() * &e));
         // Far from the solution the linear model is poor: cap the largest joint move.
         let shrink = (MAX_JOINT_STEP / step.amax()).min(1.0);
         let mut trial: Vec<f64> = q.iter().zip(step.iter()).map(|(x, d)| x + shrink * d).collect();
@@ -102,8 +167,10 @@ pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, see
             }
         }
     }
-    if e.amax() >= options.tolerance.max(1e-14) * 10.0 {
-        return None;
+    // Written so that a NaN error (a non-finite target or model) fails the test too.
+    let accept = options.tolerance.max(1e-14) * 10.0;
+    if !e.iter().all(|x| x.abs() < accept) {
+        return Ok(None);
     }
     // The axis rows constrain two directions only (a spin about the axis leaves z × a alone),
     // so the smallest structurally possible singular value is the one to judge by.
@@ -112,16 +179,31 @@ pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, see
     let constraints = if target.axis.is_some() { 5 } else { 3 };
     let smin = sv.get(constraints.min(q.len()).saturating_sub(1)).copied().unwrap_or(0.0);
     if smin < options.min_singular_value {
-        return None;
+        return Ok(None);
     }
-    Some(IkSolution { position_error: e.fixed_rows::<3>(0).norm(), joints: q, min_singular_value: smin })
+    Ok(Some(IkSolution { position_error: e.fixed_rows::<3>(0).norm(), joints: q, min_singular_value: smin }))
 }
 
 /// Solves from `seed`, then from random starts within the limits (±π for unlimited joints),
 /// returning the first converged, non-singular solution.
 pub fn solve(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions, rng: &mut impl Rng) -> Option<IkSolution> {
-    if let Some(s) = solve_from(model, values, target, seed, options) {
-        return Some(s);
+    // Never cancelled, so the only error cannot occur.
+    solve_cancellable(model, values, target, seed, options, rng, &|| false).unwrap_or(None)
+}
+
+/// [`solve`] that asks `cancelled` before every iteration of every start (a long search —
+/// many restarts or iterations — stays interruptible) and stops with [`Error::Cancelled`].
+pub fn solve_cancellable(
+    model: &KinematicModel,
+    values: &[f64],
+    target: &IkTarget,
+    seed: &[f64],
+    options: &IkOptions,
+    rng: &mut impl Rng,
+    cancelled: &dyn Fn() -> bool,
+) -> Result<Option<IkSolution>> {
+    if let Some(s) = solve_from_cancellable(model, values, target, seed, options, cancelled)? {
+        return Ok(Some(s));
     }
     for _ in 0..options.restarts {
         let start: Vec<f64> = model
@@ -132,9 +214,9 @@ pub fn solve(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[
                 if lo < hi { rng.random_range(lo..hi) } else { lo }
             })
             .collect();
-        if let Some(s) = solve_from(model, values, target, &start, options) {
-            return Some(s);
+        if let Some(s) = solve_from_cancellable(model, values, target, &start, options, cancelled)? {
+            return Ok(Some(s));
         }
     }
-    None
+    Ok(None)
 }

@@ -37,6 +37,53 @@ impl Default for FitOptions {
     }
 }
 
+/// A number that must be finite and positive: NaN compares false with everything, so a NaN
+/// guard (`change > max`) would never fire and a negative one would fire on every step.
+fn positive(field: &str, value: f64, unit: &str) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Data(format!("invalid fit option `{field}` = {value}: it must be a positive finite number{unit}")))
+    }
+}
+
+impl FitOptions {
+    /// Refuses settings that would silently switch a rule off or make it meaningless: a NaN,
+    /// infinite, zero or negative guard, tolerance, tuning constant or threshold, no iteration
+    /// at all, or `drop_beyond` with the squared loss (which standardizes no residuals and so
+    /// has no outliers to drop). Every front (CLI, Python) and [`calibrate`] itself call it.
+    pub fn validate(&self) -> Result<()> {
+        let lm = &self.lm;
+        if lm.max_iterations == 0 {
+            return Err(Error::Data("invalid fit option `max_iterations` = 0: the fit needs at least one iteration".into()));
+        }
+        for (field, v) in [("cost_tolerance", lm.cost_tolerance), ("step_tolerance", lm.step_tolerance), ("gradient_tolerance", lm.gradient_tolerance)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::Data(format!("invalid fit option `{field}` = {v}: it must be a finite number ≥ 0")));
+            }
+        }
+        positive("max_length_change", lm.max_length_change, " (m)")?;
+        positive("max_angle_change", lm.max_angle_change, " (rad)")?;
+        let tol = self.observe.rank_tolerance;
+        if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+            return Err(Error::Data(format!("invalid fit option `rank_tolerance` = {tol}: it must lie strictly between 0 and 1")));
+        }
+        if let Loss::Huber { k } | Loss::Cauchy { k } = self.loss {
+            positive("k", k, " (the loss's tuning constant)")?;
+        }
+        positive("outlier_threshold", self.outlier_threshold, " (standardized residual)")?;
+        if let Some(t) = self.drop_beyond {
+            positive("drop_beyond", t, " (standardized residual)")?;
+            if !self.loss.is_robust() {
+                return Err(Error::Data(format!(
+                    "invalid fit option `drop_beyond` = {t}: dropping needs a robust loss (huber or cauchy); the squared loss finds no outliers to drop"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// How the calibration ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", content = "reason", rename_all = "snake_case")]
@@ -180,6 +227,7 @@ fn stats(name: &str, v: &[f64]) -> ResidualStats {
 /// The observability analysis at the start fixes what the data cannot identify; a lost
 /// direction that moves the tool makes the result [`Termination::RankDeficient`].
 pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
+    options.validate()?;
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
@@ -231,6 +279,13 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
         }
         if let Some(t) = options.drop_beyond {
             let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
+            if kept.is_empty() && data.n_points() == 0 {
+                return Err(Error::Data(format!(
+                    "drop_beyond = {t} drops all {} touches: it is a standardized residual (residual / robust σ̂ = {:.3} mm); values near 3 drop gross outliers only",
+                    data.n_touches(),
+                    s * 1e3
+                )));
+            }
             if kept.len() != data.n_touches() {
                 let points: Vec<usize> = (0..data.n_points()).collect();
                 working = Some(data.subset(&kept, &points));

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::sample::{perturb, place_touches, stream_rng, JointNoise};
 use super::scenario::Scenario;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::identify::{calibrate, FitOptions, Termination};
 use crate::measure::{DataSet, PlaneEntry};
 use crate::model::KinematicModel;
@@ -141,6 +141,13 @@ fn verification_errors(model: &KinematicModel, readings: &[Vec<f64>], truth: &[V
 /// Runs every set-up × repetition of `scenario` in parallel; `progress` is called once per
 /// finished repetition. The result does not depend on the thread count.
 pub fn run_study(scenario: &Scenario, progress: &(dyn Fn() + Sync)) -> Result<StudyReport> {
+    run_study_cancellable(scenario, progress, &|| false)
+}
+
+/// [`run_study`] that asks `cancelled` before every calibration (each takes milliseconds) and
+/// stops with [`Error::Cancelled`] when it says yes: the jobs not started return at once, so
+/// the whole study stops within about one calibration per thread.
+pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), cancelled: &(dyn Fn() -> bool + Sync)) -> Result<StudyReport> {
     let nominal = scenario.model()?;
     let sampling = scenario.sampling();
     let free = nominal.free_indices();
@@ -150,6 +157,9 @@ pub fn run_study(scenario: &Scenario, progress: &(dyn Fn() + Sync)) -> Result<St
     let results: Vec<Result<Vec<Run>>> = jobs
         .par_iter()
         .map(|&(si, rep)| {
+            if cancelled() {
+                return Err(Error::Cancelled);
+            }
             let setup = &scenario.setups[si];
             let mut rng = stream_rng(scenario.seed, &[si as u64, rep as u64]);
             let actual = perturb(&nominal, &free, scenario.perturbation.length_mm * 1e-3, scenario.perturbation.angle_deg.to_radians(), &mut rng)?;
@@ -177,6 +187,9 @@ pub fn run_study(scenario: &Scenario, progress: &(dyn Fn() + Sync)) -> Result<St
                 let ver_readings: Vec<Vec<f64>> = ver.joints.iter().map(|q| jn.apply(q, &mut nrng)).collect();
                 let (uncal_mean, _) = verification_errors(&nominal, &ver_readings, &ver.points)?;
                 for &n in &counts {
+                    if cancelled() {
+                        return Err(Error::Cancelled);
+                    }
                     let mut data = DataSet::new(nominal.n_joints(), planes.clone());
                     for (&(s, _), q) in order.iter().zip(&readings).take(n) {
                         data.add_touch(s, q)?;
