@@ -13,7 +13,8 @@ use serde_json::json;
 
 use crate::model_args::{DataArgs, ModelArgs, UrdfSource};
 use crate::observe::ObserveArgs;
-use crate::output::{self, Outputs};
+use crate::flags;
+use crate::output::{self, Outputs, Target};
 
 /// Loss of the fit.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -58,18 +59,18 @@ pub struct CalibrateCmd {
     #[arg(long, value_enum, default_value = "squared", help_heading = "Fit")]
     pub loss: LossArg,
     /// Drop touches whose standardized residual exceeds this (robust losses only), then refit.
-    #[arg(long, value_name = "K", help_heading = "Fit")]
+    #[arg(long, value_name = "K", value_parser = flags::positive, help_heading = "Fit")]
     pub drop_beyond: Option<f64>,
     /// A fit that moves a length further than this from its start has run away, in mm
     /// (default 250).
-    #[arg(long, value_name = "MM", help_heading = "Fit")]
+    #[arg(long, value_name = "MM", value_parser = flags::positive, help_heading = "Fit")]
     pub max_length_change: Option<f64>,
     /// A fit that moves an angle further than this from its start has run away, in deg
     /// (default 0.7 rad ≈ 40.1).
-    #[arg(long, value_name = "DEG", help_heading = "Fit")]
+    #[arg(long, value_name = "DEG", value_parser = flags::positive, help_heading = "Fit")]
     pub max_angle_change: Option<f64>,
     /// Levenberg–Marquardt iteration cap.
-    #[arg(long, default_value_t = 100, help_heading = "Fit")]
+    #[arg(long, default_value_t = 100, value_parser = flags::at_least_one, help_heading = "Fit")]
     pub max_iterations: usize,
     /// Choose the parameter set by held-out validation among candidates from small to large
     /// (joint offsets → + tool point → + link lengths → the free set, or --candidate lists).
@@ -99,10 +100,19 @@ pub enum HoldoutArg {
     Lopo,
 }
 
+/// What usually makes a fit run away, said after "the fit diverged".
+const DIVERGED_HINT: &str = "; check the units of the logs (the `# units:` line: deg or rad, mm or m), the joint order and conventions, and the start (--set, e.g. the base pose in the planes' frame); the run-away guards are --max-length-change and --max-angle-change";
+
 /// Exit code when the model-selection guard fires: nothing beats the nominal model.
 pub const GUARD_EXIT: u8 = 3;
 
 pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
+    let inputs = [a.model.inputs(), a.data.inputs()].concat();
+    let targets: Vec<Target<'_>> = [("--out", &a.out), ("--urdf-out", &a.urdf_out), ("--planes-out", &a.planes_out), ("--report-out", &a.report_out)]
+        .into_iter()
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .collect();
+    let mut outputs = Outputs::plan(&inputs, &targets)?;
     let (model, urdf) = a.model.load()?;
     if a.urdf_out.is_some() && urdf.is_none() {
         return Err(Error::Data("--urdf-out needs a model loaded with --urdf (the URDF to rewrite)".into()));
@@ -110,7 +120,6 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     if let Some(out) = &a.out {
         ModelFormat::from_path(out)?;
     }
-    let loaded = a.data.load(&model)?;
     let mut options = FitOptions { observe: a.analysis.options(), ..FitOptions::default() };
     options.lm.max_iterations = a.max_iterations;
     if let Some(v) = a.max_length_change {
@@ -125,6 +134,11 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         LossArg::Cauchy => Loss::Cauchy { k: 2.385 },
     };
     options.drop_beyond = a.drop_beyond;
+    if a.drop_beyond.is_some() && matches!(a.loss, LossArg::Squared) {
+        return Err(Error::Data("--drop-beyond needs a robust loss (--loss huber or --loss cauchy): the squared loss finds no outliers to drop".into()));
+    }
+    options.validate()?;
+    let loaded = a.data.load(&model)?;
     let selection = if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
     let cal = match &selection {
         Some(sel) => sel.calibration.clone().expect("select_model returns the chosen fit"),
@@ -138,22 +152,24 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         Termination::RankDeficient(_) | Termination::IterationCap => a.accept_incomplete,
         Termination::Diverged(_) => false,
     };
-    let mut outputs = Outputs::default();
+    let run_id = outputs.run_id().to_string();
     if let Some(out) = &a.out {
+        // The JSON model file has a closed schema: its run is told by the report's run_id.
         let text = match ModelFormat::from_path(out)? {
-            ModelFormat::Toml => model_to_toml_string(calibrated)?,
+            ModelFormat::Toml => output::stamp_comment(&model_to_toml_string(calibrated)?, &run_id, false),
             ModelFormat::Json => model_to_json_string(calibrated)?,
         };
         outputs.add(out.clone(), text);
     }
     if let (Some(out), Some(src)) = (&a.urdf_out, &urdf) {
-        outputs.add(out.clone(), urdf_text(calibrated, src)?);
+        outputs.add(out.clone(), output::stamp_comment(&urdf_text(calibrated, src)?, &run_id, true));
     }
     if let Some(out) = &a.planes_out {
         let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
-        outputs.add(out.clone(), planes_to_toml_string(&cal.planes, &comment));
+        outputs.add(out.clone(), output::stamp_comment(&planes_to_toml_string(&cal.planes, &comment), &run_id, false));
     }
     let mut report = report_json(&model, &loaded, &cal);
+    report["run_id"] = json!(run_id);
     if let Some(sel) = &selection {
         report["selection"] = json!(sel);
     }
@@ -185,11 +201,15 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     if !writable {
         let why = match &cal.termination {
             Termination::Diverged(w) => format!("the fit diverged ({w})"),
-            Termination::IterationCap => "the iteration cap was reached (raise --max-iterations)".into(),
+            Termination::IterationCap => "the iteration cap was reached".into(),
             Termination::RankDeficient(w) => format!("the data cannot determine some motion of the tool: {w}"),
             Termination::Converged(_) => unreachable!("converged results are writable"),
         };
-        let hint = if matches!(cal.termination, Termination::Diverged(_)) { "" } else { "; fix those parameters (--fix) or pass --accept-incomplete" };
+        let hint = match cal.termination {
+            Termination::Diverged(_) => DIVERGED_HINT,
+            Termination::IterationCap => "; raise --max-iterations or pass --accept-incomplete",
+            _ => "; fix those parameters (--fix) or pass --accept-incomplete",
+        };
         eprintln!(
             "planecal: not a calibration: {why}{}{hint}",
             if outputs.is_empty() { "" } else { "; no output file written" }

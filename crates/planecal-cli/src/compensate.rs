@@ -8,13 +8,13 @@ use std::process::ExitCode;
 use clap::Args;
 use planecal_core::compensate::compensate;
 use planecal_core::ik::IkOptions;
-use planecal_core::io::{load_model_file, read_target_log, write_atomic};
+use planecal_core::io::{load_model_file, read_target_log};
 use planecal_core::{Error, Result};
 use serde_json::json;
 
 use crate::export::apply_values;
 use crate::model_args::ModelArgs;
-use crate::output;
+use crate::output::{self, Outputs, Target};
 
 /// Arguments of `planecal compensate`.
 #[derive(Args, Debug)]
@@ -42,9 +42,16 @@ pub struct CompensateCmd {
 }
 
 pub fn run(a: CompensateCmd) -> Result<ExitCode> {
+    let mut inputs = a.model.inputs();
+    inputs.extend([("--calibrated", a.calibrated.as_path()), ("--targets", a.targets.as_path())]);
+    let targets: Vec<Target<'_>> = a.out.as_deref().map(|p| ("--out", p)).into_iter().collect();
+    let mut outputs = Outputs::plan(&inputs, &targets)?;
     let (nominal, _) = a.model.load()?;
     let calibrated = apply_values(&nominal, &load_model_file(&a.calibrated)?, &a.calibrated)?;
     let records = read_target_log(&a.targets)?;
+    for r in &records {
+        r.target.validate().map_err(|(field, message)| Error::Input { path: a.targets.clone(), line: r.line, field: field.into(), message })?;
+    }
     let home = if a.home.is_empty() { vec![0.0; nominal.n_joints()] } else { a.home.clone() };
     if home.len() != nominal.n_joints() {
         return Err(Error::Data(format!("--home has {} values, the model has {} joints", home.len(), nominal.n_joints())));
@@ -54,6 +61,7 @@ pub fn run(a: CompensateCmd) -> Result<ExitCode> {
     let failed = result.iter().filter(|c| c.problem.is_some()).count();
 
     let names: Vec<&str> = nominal.joints().iter().map(|j| j.name.as_str()).collect();
+    // One file, so no mixed set to tell apart: no run-id line, the CSV stays plain.
     let mut csv = format!("target,line,status,{},x_mm,y_mm,z_mm,ax,ay,az,residual_mm,problem\n", names.join(","));
     for (c, r) in result.iter().zip(&records) {
         let joints = c.joints.as_ref().map_or(vec![String::new(); names.len()], |q| q.iter().map(|v| format!("{v:.12}")).collect());
@@ -73,7 +81,8 @@ pub fn run(a: CompensateCmd) -> Result<ExitCode> {
         );
     }
     if let Some(out) = &a.out {
-        write_atomic(out, &csv)?;
+        outputs.add(out.clone(), csv);
+        outputs.write()?;
     }
     if a.json {
         println!("{}", output::json(&json!({ "targets": result, "failed": failed })));

@@ -11,7 +11,7 @@ use serde_json::json;
 
 use crate::calibrate::urdf_text;
 use crate::model_args::ModelArgs;
-use crate::output::{self, Outputs};
+use crate::output::{self, Outputs, Target};
 
 /// Arguments of `planecal export`.
 #[derive(Args, Debug)]
@@ -35,6 +35,13 @@ pub struct ExportCmd {
 }
 
 pub fn run(a: ExportCmd) -> Result<ExitCode> {
+    let mut inputs = a.model.inputs();
+    inputs.extend(a.calibrated.as_deref().map(|p| ("--calibrated", p)));
+    let targets: Vec<Target<'_>> = [("--urdf-out", &a.urdf_out), ("--params-out", &a.params_out)]
+        .into_iter()
+        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .collect();
+    let mut outputs = Outputs::plan(&inputs, &targets)?;
     let (nominal, urdf) = a.model.load()?;
     if a.urdf_out.is_some() && urdf.is_none() {
         return Err(Error::Data("--urdf-out needs the nominal model given with --urdf FILE --base LINK --tip LINK".into()));
@@ -43,10 +50,10 @@ pub fn run(a: ExportCmd) -> Result<ExitCode> {
         Some(path) => apply_values(&nominal, &load_model_file(path)?, path)?,
         None => nominal.clone(),
     };
-    let params = params_json(&nominal, &calibrated);
-    let mut outputs = Outputs::default();
+    let mut params = params_json(&nominal, &calibrated);
+    params["run_id"] = json!(outputs.run_id());
     if let (Some(out), Some(src)) = (&a.urdf_out, &urdf) {
-        outputs.add(out.clone(), urdf_text(&calibrated, src)?);
+        outputs.add(out.clone(), output::stamp_comment(&urdf_text(&calibrated, src)?, outputs.run_id(), true));
     }
     if let Some(out) = &a.params_out {
         outputs.add(out.clone(), output::json(&params) + "\n");

@@ -6,9 +6,23 @@
 //! and the column or key); 3 the model-selection guard fired (no candidate beats the nominal
 //! model; nothing written without --force).
 
+/// Every `print!`/`println!` of the commands goes through [`output::print_stdout`], which
+/// turns a closed pipe into a quiet end of output instead of std's panic (exit 101).
+/// Declared before the modules so that it shadows std's macros in all of them.
+macro_rules! print {
+    ($($arg:tt)*) => { $crate::output::print_stdout(format_args!($($arg)*)) };
+}
+
+/// See [`print!`].
+macro_rules! println {
+    () => { $crate::output::print_stdout(format_args!("\n")) };
+    ($($arg:tt)*) => { $crate::output::print_stdout(format_args!("{}\n", format_args!($($arg)*))) };
+}
+
 mod calibrate;
 mod compensate;
 mod export;
+mod flags;
 mod model_args;
 mod observe;
 mod output;

@@ -8,6 +8,8 @@ use planecal_core::io::{load_data, load_model_file, load_urdf, LoadedData};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions};
 use planecal_core::{KinematicModel, ParamKind, Result};
 
+use crate::output::Target;
+
 /// A built-in model.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum Builtin {
@@ -64,6 +66,11 @@ pub struct UrdfSource {
 }
 
 impl ModelArgs {
+    /// The files this model is read from (for [`crate::output::Outputs::plan`]).
+    pub fn inputs(&self) -> Vec<Target<'_>> {
+        [("--urdf", &self.urdf), ("--model", &self.model)].into_iter().filter_map(|(f, p)| p.as_deref().map(|p| (f, p))).collect()
+    }
+
     /// Loads the model and applies `--tool-point`, `--free` and `--fix`.
     pub fn load(&self) -> Result<(KinematicModel, Option<UrdfSource>)> {
         let tool = self.tool_point;
@@ -127,6 +134,14 @@ pub struct DataArgs {
 
 impl DataArgs {
     /// Reads everything into a data set for `model`.
+    /// The files read (for [`crate::output::Outputs::plan`]).
+    pub fn inputs(&self) -> Vec<Target<'_>> {
+        let mut v: Vec<Target<'_>> = self.planes.as_deref().map(|p| ("--planes", p)).into_iter().collect();
+        v.extend(self.touches.iter().map(|p| ("--touches", p.as_path())));
+        v.extend(self.points.iter().map(|p| ("--points", p.as_path())));
+        v
+    }
+
     pub fn load(&self, model: &KinematicModel) -> Result<LoadedData> {
         if self.touches.is_empty() && self.points.is_empty() {
             return Err(planecal_core::Error::Data("no measurements: give --touches FILE and/or --points FILE".into()));

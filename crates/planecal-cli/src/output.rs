@@ -2,11 +2,13 @@
 //! atomically, so a failure never leaves a partial file).
 
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
-use planecal_core::identify::ResidualStats;
-use planecal_core::io::{write_atomic, LoadedData};
-use planecal_core::{KinematicModel, ParamKind, Result};
+use planecal_core::identify::{ResidualStats, Termination};
+use planecal_core::io::{same_file, write_all_atomic, LoadedData};
+use planecal_core::{Error, KinematicModel, ParamKind, Result};
 
 /// Length in mm with three decimals.
 pub fn mm(x: f64) -> String {
@@ -26,6 +28,16 @@ pub fn delta(kind: ParamKind, v: f64) -> String {
     match kind {
         ParamKind::Length => format!("{:+.4} mm", v * 1e3),
         ParamKind::Angle => format!("{:+.5} deg", v.to_degrees()),
+    }
+}
+
+/// How a fit ended, in words (never Rust debug text).
+pub fn termination(t: &Termination) -> String {
+    match t {
+        Termination::Converged(w) => format!("converged ({w})"),
+        Termination::IterationCap => "stopped at the iteration cap".into(),
+        Termination::RankDeficient(w) => format!("converged, but NOT a complete calibration: {w}"),
+        Termination::Diverged(w) => format!("diverged: {w}"),
     }
 }
 
@@ -88,13 +100,51 @@ pub fn residual_table(before: Option<&[ResidualStats]>, after: &[ResidualStats],
     s
 }
 
-/// Output files, prepared in memory and written together at the end.
-#[derive(Default)]
+/// Output files of one run: their targets are checked before any work ([`Outputs::plan`]),
+/// their texts prepared in memory, and all of them written as one at the end
+/// ([`write_all_atomic`]: every temporary first, then the renames).
 pub struct Outputs {
+    run_id: String,
     files: Vec<(PathBuf, String)>,
 }
 
+/// A command-line option and the path it names.
+pub type Target<'a> = (&'a str, &'a Path);
+
 impl Outputs {
+    /// Refuses, before any work: an output that is one of the inputs (the same file, also
+    /// through a symbolic or hard link: planecal never writes its inputs), two outputs on one
+    /// file, and an output whose directory is missing or that is a directory.
+    pub fn plan(inputs: &[Target<'_>], outputs: &[Target<'_>]) -> Result<Outputs> {
+        for (i, &(flag, path)) in outputs.iter().enumerate() {
+            let refuse = |message: String| Err(Error::Io { path: path.to_path_buf(), source: std::io::Error::new(std::io::ErrorKind::InvalidInput, message) });
+            if let Some((input, _)) = inputs.iter().find(|(_, p)| same_file(path, p)) {
+                return refuse(format!("{flag} names the input given with {input}: planecal never overwrites its inputs; choose another output path"));
+            }
+            if let Some((other, _)) = outputs[..i].iter().find(|(_, p)| same_file(path, p)) {
+                return refuse(format!("{flag} and {other} name the same file: each output needs its own path"));
+            }
+            let dir = match path.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if !dir.is_dir() {
+                return refuse(format!("{flag}: the directory {} does not exist", dir.display()));
+            }
+            if path.is_dir() {
+                return refuse(format!("{flag}: is a directory"));
+            }
+        }
+        Ok(Outputs { run_id: new_run_id(), files: vec![] })
+    }
+
+    /// The identifier written into every output of this run, so a reader can tell a set of
+    /// files from one run from a mixed one.
+    pub fn run_id(&self) -> &str {
+        &self.run_id
+    }
+
+    /// Adds a file; `text` should already carry [`Outputs::run_id`] (see [`stamp_comment`]).
     pub fn add(&mut self, path: PathBuf, text: String) {
         self.files.push((path, text));
     }
@@ -107,28 +157,52 @@ impl Outputs {
         self.files.iter().map(|(p, _)| p.display().to_string()).collect()
     }
 
-    /// Writes every file atomically (each one is complete or untouched). Every target is
-    /// checked first, so a bad second path does not leave the first file written alone.
+    /// Writes every file, all or nothing (an error replaces none of them and leaves no
+    /// temporary behind).
     pub fn write(&self) -> Result<()> {
-        for (p, _) in &self.files {
-            let dir = match p.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-                _ => PathBuf::from("."),
-            };
-            let problem = if !dir.is_dir() {
-                Some(format!("the directory {} does not exist", dir.display()))
-            } else if p.is_dir() {
-                Some("is a directory".to_string())
-            } else {
-                None
-            };
-            if let Some(m) = problem {
-                return Err(planecal_core::Error::Io { path: p.clone(), source: std::io::Error::new(std::io::ErrorKind::NotFound, m) });
-            }
+        write_all_atomic(&self.files)
+    }
+}
+
+/// Seconds and nanoseconds since the epoch and the process id: unique per run on one machine.
+fn new_run_id() -> String {
+    let t = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    format!("{}.{:09}-{}", t.as_secs(), t.subsec_nanos(), std::process::id())
+}
+
+/// `text` with a first comment line naming the run: `# …` for TOML and CSV, `<!-- … -->` after
+/// the XML declaration for URDF.
+pub fn stamp_comment(text: &str, run_id: &str, xml: bool) -> String {
+    if !xml {
+        return format!("# planecal run-id: {run_id}\n{text}");
+    }
+    let comment = format!("<!-- planecal run-id: {run_id} -->\n");
+    let declaration_end = if text.starts_with("<?xml") { text.find("?>").map(|i| i + 2) } else { None };
+    match declaration_end {
+        Some(end) => {
+            let (decl, body) = text.split_at(end);
+            format!("{decl}\n{comment}{}", body.trim_start_matches(['\r', '\n']))
         }
-        for (p, t) in &self.files {
-            write_atomic(p, t)?;
+        None => format!("{comment}{text}"),
+    }
+}
+
+/// Set once stdout is a closed pipe (`planecal … | head -1`): further output is dropped so the
+/// command ends normally, with its own exit code and without a message (as grep and ripgrep
+/// do). Output files are written before anything is printed, so none is affected.
+static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// What `print!`/`println!` do in this crate (see the macros in main.rs). Any other write error
+/// of stdout (a full disk behind a redirect) is reported once on stderr, then output stops.
+pub fn print_stdout(args: std::fmt::Arguments<'_>) {
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args) {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+        if e.kind() != std::io::ErrorKind::BrokenPipe {
+            eprintln!("planecal: cannot write to stdout: {e}");
         }
-        Ok(())
     }
 }

@@ -2,14 +2,61 @@
 //! with the paper's values beside ours, write JSON and CSV.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use planecal_core::io::write_atomic;
 use planecal_core::simulate::{run_study, Cell, Scenario, StudyReport, PAPER_STUDY};
 use planecal_core::Result;
+
+use crate::flags;
+use crate::output::{self, Outputs, Target};
+
+/// Progress of a study: a bar on a terminal; elsewhere (a log file, CI) one line every
+/// `every`, so a long run shows it is alive without flooding the log.
+struct Ticker {
+    bar: Option<ProgressBar>,
+    done: AtomicU64,
+    total: u64,
+    every: Duration,
+    started: Instant,
+    last_line: Mutex<Instant>,
+}
+
+impl Ticker {
+    fn new(total: u64, every: Duration) -> Ticker {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = ProgressBar::new(total);
+            b.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} repetitions, {elapsed}").expect("static template"));
+            b
+        });
+        let now = Instant::now();
+        Ticker { bar, done: AtomicU64::new(0), total, every, started: now, last_line: Mutex::new(now) }
+    }
+
+    fn tick(&self) {
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some(b) = &self.bar {
+            b.inc(1);
+            return;
+        }
+        let mut last = self.last_line.lock().unwrap_or_else(|p| p.into_inner());
+        if last.elapsed() >= self.every && done < self.total {
+            *last = Instant::now();
+            eprintln!("planecal: {done}/{} repetitions, {:.0} s", self.total, self.started.elapsed().as_secs_f64());
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish_and_clear();
+        }
+    }
+}
 
 /// Arguments of `planecal study`.
 #[derive(Args)]
@@ -25,6 +72,17 @@ pub struct StudyArgs {
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    progress: ProgressArgs,
+}
+
+/// How progress is shown.
+#[derive(Args)]
+pub struct ProgressArgs {
+    /// Seconds between progress lines on stderr when it is not a terminal (a log file, CI);
+    /// a terminal shows a progress bar instead.
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0, value_parser = flags::positive)]
+    progress_every: f64,
 }
 
 /// Arguments of `planecal simulate`.
@@ -41,6 +99,8 @@ pub struct SimulateArgs {
     /// Print the report as JSON instead of tables.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    progress: ProgressArgs,
 }
 
 pub fn study(a: StudyArgs) -> Result<ExitCode> {
@@ -48,35 +108,51 @@ pub fn study(a: StudyArgs) -> Result<ExitCode> {
         return Err(planecal_core::Error::Data(format!("unknown study `{}` (known: paper)", a.name)));
     }
     let scenario = Scenario::from_toml(PAPER_STUDY, std::path::Path::new("<built-in paper study>"))?;
-    run(scenario, a.seeds, &a.out, a.json)
+    run(scenario, a.seeds, &a.out, a.json, &a.progress, &[])
 }
 
 pub fn simulate(a: SimulateArgs) -> Result<ExitCode> {
     let scenario = Scenario::load(&a.scenario)?;
-    run(scenario, a.seeds, &a.out, a.json)
+    run(scenario, a.seeds, &a.out, a.json, &a.progress, &[("the scenario", &a.scenario)])
 }
 
-fn run(mut scenario: Scenario, seeds: Option<usize>, out: &std::path::Path, json: bool) -> Result<ExitCode> {
+/// The four output files of a study, by suffix.
+const OUTPUT_SUFFIXES: [&str; 4] = [".json", "-table.csv", "-figure.csv", "-runs.csv"];
+
+fn run(mut scenario: Scenario, seeds: Option<usize>, out: &Path, json: bool, progress: &ProgressArgs, inputs: &[Target<'_>]) -> Result<ExitCode> {
     if let Some(n) = seeds {
         if n == 0 {
             return Err(planecal_core::Error::Data("--seeds must be at least 1".into()));
         }
         scenario.repetitions = n;
     }
+    let name = scenario.name.clone();
+    let paths: Vec<PathBuf> = OUTPUT_SUFFIXES.iter().map(|s| out.join(format!("{name}{s}"))).collect();
+    // The directory may not exist yet (it is created after the run): check the files in it then.
+    if out.is_dir() {
+        let targets: Vec<Target<'_>> = paths.iter().map(|p| ("--out", p.as_path())).collect();
+        Outputs::plan(inputs, &targets)?;
+    } else if out.exists() {
+        return Err(planecal_core::Error::Io { path: out.into(), source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "--out must be a directory") });
+    }
     let jobs = (scenario.setups.len() * scenario.repetitions) as u64;
-    let bar = if std::io::stderr().is_terminal() { ProgressBar::new(jobs) } else { ProgressBar::hidden() };
-    bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} repetitions, {elapsed}").expect("static template"));
-    let started = std::time::Instant::now();
-    let report = run_study(&scenario, &|| bar.inc(1))?;
-    bar.finish_and_clear();
+    let started = Instant::now();
+    let ticker = Ticker::new(jobs, Duration::from_secs_f64(progress.progress_every));
+    let report = run_study(&scenario, &|| ticker.tick())?;
+    ticker.finish();
     let elapsed = started.elapsed().as_secs_f64();
     std::fs::create_dir_all(out).map_err(|source| planecal_core::Error::Io { path: out.into(), source })?;
-    let name = &scenario.name;
-    let text = serde_json::to_string_pretty(&report).expect("report serialises");
-    write_atomic(out.join(format!("{name}.json")), &text)?;
-    write_atomic(out.join(format!("{name}-table.csv")), cells_csv(&report.table))?;
-    write_atomic(out.join(format!("{name}-figure.csv")), cells_csv(&report.figure))?;
-    write_atomic(out.join(format!("{name}-runs.csv")), runs_csv(&report))?;
+    let targets: Vec<Target<'_>> = paths.iter().map(|p| ("--out", p.as_path())).collect();
+    let mut outputs = Outputs::plan(inputs, &targets)?;
+    let run_id = outputs.run_id().to_string();
+    let mut value = serde_json::to_value(&report).expect("report serialises");
+    value["run_id"] = serde_json::json!(run_id);
+    let text = serde_json::to_string_pretty(&value).expect("report serialises");
+    let texts = [text.clone(), cells_csv(&report.table), cells_csv(&report.figure), runs_csv(&report)];
+    for (i, (p, t)) in paths.into_iter().zip(texts).enumerate() {
+        outputs.add(p, if i == 0 { t } else { output::stamp_comment(&t, &run_id, false) });
+    }
+    outputs.write()?;
     if json {
         println!("{text}");
     } else {

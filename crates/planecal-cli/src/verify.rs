@@ -121,10 +121,7 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         println!("{}", output::model_line(&final_model));
         print!("{}", output::data_lines(&loaded));
         if let Some(b) = &base_fit {
-            let status = match &b.termination {
-                Termination::Converged(_) => "converged".to_string(),
-                other => format!("{other:?}"),
-            };
+            let status = output::termination(&b.termination);
             println!(
                 "\nbase frame fitted to the measurements ({status}, {} iterations): x {} mm, y {} mm, z {} mm, roll {:.4} deg, pitch {:.4} deg, yaw {:.4} deg",
                 b.iterations,
@@ -164,7 +161,7 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         }
     }
     if let Some(b) = base_fit.as_ref().filter(|b| !matches!(b.termination, Termination::Converged(_))) {
-        eprintln!("planecal: the base-frame fit did not converge to a unique transform: {:?}", b.termination);
+        eprintln!("planecal: the base-frame fit did not converge to a unique transform: {}", output::termination(&b.termination));
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
