@@ -459,9 +459,6 @@ pub(crate) fn calibrate(
     max_length_change: Option<f64>,
     max_angle_change: Option<f64>,
 ) -> PyResult<PyCalibration> {
-    let positive = |what: &str, v: f64| -> PyResult<f64> {
-        if v.is_finite() && v > 0.0 { Ok(v) } else { Err(data_err(format!("{what} must be a positive finite number, not {v}"))) }
-    };
     let loss = match loss.to_ascii_lowercase().as_str() {
         "squared" | "l2" | "least_squares" => {
             if k.is_some() {
@@ -469,29 +466,23 @@ pub(crate) fn calibrate(
             }
             Loss::Squared
         }
-        "huber" => Loss::Huber { k: positive("k", k.unwrap_or(1.345))? },
-        "cauchy" => Loss::Cauchy { k: positive("k", k.unwrap_or(2.385))? },
+        "huber" => Loss::Huber { k: k.unwrap_or(1.345) },
+        "cauchy" => Loss::Cauchy { k: k.unwrap_or(2.385) },
         other => return Err(data_err(format!("loss must be \"squared\", \"huber\" or \"cauchy\", not {other:?}"))),
     };
-    if let Some(t) = drop_beyond {
-        positive("drop_beyond", t)?;
-        if !loss.is_robust() {
-            return Err(data_err("drop_beyond needs a robust loss (loss=\"huber\" or \"cauchy\")"));
-        }
-    }
     let mut lm = LmOptions::default();
     if let Some(v) = max_iterations {
         lm.max_iterations = v;
     }
-    for (slot, v, what) in [
-        (&mut lm.cost_tolerance, cost_tolerance, "cost_tolerance"),
-        (&mut lm.step_tolerance, step_tolerance, "step_tolerance"),
-        (&mut lm.gradient_tolerance, gradient_tolerance, "gradient_tolerance"),
-        (&mut lm.max_length_change, max_length_change, "max_length_change"),
-        (&mut lm.max_angle_change, max_angle_change, "max_angle_change"),
+    for (slot, v) in [
+        (&mut lm.cost_tolerance, cost_tolerance),
+        (&mut lm.step_tolerance, step_tolerance),
+        (&mut lm.gradient_tolerance, gradient_tolerance),
+        (&mut lm.max_length_change, max_length_change),
+        (&mut lm.max_angle_change, max_angle_change),
     ] {
         if let Some(v) = v {
-            *slot = positive(what, v)?;
+            *slot = v;
         }
     }
     let options = FitOptions {
@@ -499,8 +490,10 @@ pub(crate) fn calibrate(
         lm,
         loss,
         drop_beyond,
-        outlier_threshold: positive("outlier_threshold", outlier_threshold)?,
+        outlier_threshold,
     };
+    // The same rules as the CLI's: no NaN, negative or zero guard, drop_beyond only with a robust loss.
+    options.validate().or_py()?;
     let (m, d) = (&model.inner, &data.inner);
     let inner = run_core(py, || identify::calibrate(m, d, &options))?;
     // `calibrate` always sets the model; make the invariant explicit instead of panicking later.

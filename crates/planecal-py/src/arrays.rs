@@ -3,11 +3,22 @@
 
 use nalgebra::{DMatrix, Matrix3, Vector3};
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{AllowTypeChange, IntoPyArray, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
+use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
 use crate::errors::{PlanecalError, data_err};
+
+/// Loads numpy's C API at module import. rust-numpy loads it lazily, on the first array in or
+/// out, by importing numpy's multiarray module; a KeyboardInterrupt pending at that moment (Ctrl-C
+/// during the first long call) fails the import and rust-numpy panics (`PanicException: Failed
+/// to access NumPy array API capsule`), which `except KeyboardInterrupt` does not catch. Loaded
+/// here, an interrupted import is an ordinary exception of `import planecal`.
+pub(crate) fn load_numpy_api(py: Python<'_>) -> PyResult<()> {
+    py.import("numpy")?;
+    let _ = PyArray1::<f64>::zeros(py, 0, false);
+    Ok(())
+}
 
 /// A numpy float array handed to Python.
 pub(crate) type NdArray<'py> = Bound<'py, PyArrayDyn<f64>>;

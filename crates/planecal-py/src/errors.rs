@@ -10,9 +10,12 @@
 //! ```
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
 
 use planecal_core::Error;
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::{PyErr, Python, create_exception};
 
@@ -41,6 +44,9 @@ pub(crate) fn to_py(e: Error) -> PyErr {
         Error::Numerical(_) => NumericalError::new_err(e.to_string()),
         Error::Input { ref path, line, ref field, .. } => input_error(e.to_string(), path.display().to_string(), line, Some(field.clone())),
         Error::Io { ref path, .. } => input_error(e.to_string(), path.display().to_string(), 0, None),
+        // Only the interruptible calls pass a cancellation hook, and they raise the pending
+        // KeyboardInterrupt themselves; this is the fallback should one reach here.
+        Error::Cancelled => PyKeyboardInterrupt::new_err("planecal: cancelled"),
     }
 }
 
@@ -91,6 +97,55 @@ where
     F: Send + FnOnce() -> planecal_core::Result<T>,
 {
     let outcome = py.detach(move || catch_unwind(AssertUnwindSafe(f)).map_err(|p| panic_message(&*p)));
+    match outcome {
+        Ok(result) => result.or_py(),
+        Err(msg) => Err(PlanecalError::new_err(format!("internal error in planecal-core (please report): {msg}"))),
+    }
+}
+
+/// How often a long call looks for a pending signal (Ctrl-C): short against the 1 s a user
+/// waits for, long against the microseconds the check costs.
+const SIGNAL_POLL: Duration = Duration::from_millis(50);
+
+/// Like [`run_core`], for long calls that must stop on Ctrl-C: `f` runs on a worker thread
+/// with a cancellation hook, while this (the main) thread — the only one on which Python runs
+/// signal handlers — checks for signals every [`SIGNAL_POLL`]. A signal whose handler raises
+/// (KeyboardInterrupt) sets the hook, the core stops at its next check, and that exception is
+/// what the caller gets.
+pub(crate) fn run_core_interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
+where
+    T: Send,
+    F: Send + FnOnce(&(dyn Fn() -> bool + Sync)) -> planecal_core::Result<T>,
+{
+    let cancel = AtomicBool::new(false);
+    let mut interrupt: Option<PyErr> = None;
+    let outcome = py.detach(|| {
+        std::thread::scope(|scope| {
+            let (done, finished) = mpsc::channel();
+            let cancelled = || cancel.load(Ordering::Relaxed);
+            scope.spawn(move || {
+                let result = catch_unwind(AssertUnwindSafe(|| f(&cancelled))).map_err(|p| panic_message(&*p));
+                // The receiver outlives the scope's threads: the send cannot fail.
+                let _ = done.send(result);
+            });
+            loop {
+                match finished.recv_timeout(SIGNAL_POLL) {
+                    Ok(result) => return result,
+                    Err(mpsc::RecvTimeoutError::Timeout) if interrupt.is_none() => {
+                        if let Err(e) = Python::attach(|py| py.check_signals()) {
+                            interrupt = Some(e);
+                            cancel.store(true, Ordering::Relaxed);
+                        }
+                    }
+                    Err(mpsc::RecvTimeoutError::Timeout) => {}
+                    Err(mpsc::RecvTimeoutError::Disconnected) => return Err("the worker thread ended without a result".to_string()),
+                }
+            }
+        })
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
     match outcome {
         Ok(result) => result.or_py(),
         Err(msg) => Err(PlanecalError::new_err(format!("internal error in planecal-core (please report): {msg}"))),

@@ -16,6 +16,7 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    arrays::load_numpy_api(m.py())?;
     errors::register(m)?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<measure::PyPlane>()?;

@@ -13,7 +13,7 @@ use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 use rayon::prelude::*;
 
 use crate::arrays::{NdPair, arr, out, row_major, rows, shape_str, vec3, vector};
-use crate::errors::{ModelError, OrPy, data_err, guard, run_core};
+use crate::errors::{ModelError, OrPy, data_err, guard, run_core, run_core_interruptible};
 
 /// A serial-arm kinematic model: base frame, links, tool frame, and named parameters.
 #[pyclass(module = "planecal", name = "Model")]
@@ -617,9 +617,6 @@ impl PyModel {
             options.restarts = r;
         }
         if let Some(t) = tolerance {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(data_err("tolerance must be positive"));
-            }
             options.tolerance = t;
         }
         if let Some(k) = max_iterations {
@@ -630,9 +627,10 @@ impl PyModel {
         }
         let m = &self.inner;
         let target = IkTarget { point, axis };
-        let sol = run_core(py, || {
+        options.validate().or_py()?;
+        let sol = run_core_interruptible(py, |cancelled| {
             let mut rng = stream_rng(rng_seed, &[]);
-            Ok(ik::solve(m, &m.values(), &target, &seed, &options, &mut rng))
+            ik::solve_cancellable(m, &m.values(), &target, &seed, &options, &mut rng, cancelled)
         })?;
         sol.map(|s| out(py, s.joints, &[n])).transpose()
     }

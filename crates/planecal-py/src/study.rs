@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 use crate::arrays::{NdPair, out};
-use crate::errors::{OrPy, data_err, run_core};
+use crate::errors::{OrPy, data_err, run_core, run_core_interruptible};
 use crate::measure::PyPlane;
 use crate::model::{PyModel, patterns};
 
@@ -121,7 +121,7 @@ fn execute<'py>(
         }
     };
     let sc = &scenario;
-    let result = run_core(py, || simulate::run_study(sc, &tick))?;
+    let result = run_core_interruptible(py, |cancelled| simulate::run_study_cancellable(sc, &tick, cancelled))?;
     if let Some(e) = callback_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(e);
     }

@@ -1,0 +1,119 @@
+"""Hostile use of the Python front: Ctrl-C during long calls, and settings that would switch a
+guard off silently (NaN, negative) — the same rules as the CLI's, from the core's validators.
+
+The interrupt tests run a fresh interpreter (so the long call is also the first call that
+touches numpy arrays), send it SIGINT once it is inside the call, and require a
+KeyboardInterrupt — not a PanicException, not minutes of waiting — within a generous 10 s;
+the measured latency is printed (docs/cli.md quotes it).
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+import planecal as pc
+
+# Generous against the < 1 s measured, so a loaded CI machine does not fail it.
+INTERRUPT_BOUND_S = 10.0
+# Time given to the child to enter the long call after it says it is about to.
+SETTLE_S = 1.0
+
+
+def interrupt_latency(call: str) -> float:
+    """Runs `call` in a fresh interpreter, sends SIGINT after SETTLE_S, returns the seconds
+    from the signal to the child's exit; asserts it raised KeyboardInterrupt."""
+    script = textwrap.dedent(
+        f"""
+        import sys
+        import numpy as np
+        import planecal as pc
+        print("calling", flush=True)
+        try:
+            {call}
+        except KeyboardInterrupt:
+            print("KeyboardInterrupt", flush=True)
+            sys.exit(0)
+        except BaseException as e:
+            print("other:", type(e).__name__, e, flush=True)
+            sys.exit(3)
+        print("returned", flush=True)
+        sys.exit(4)
+        """
+    )
+    child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "calling"
+        time.sleep(SETTLE_S)
+        assert child.poll() is None, "the call ended before the signal: make it longer"
+        sent = time.monotonic()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=INTERRUPT_BOUND_S)
+        latency = time.monotonic() - sent
+    except subprocess.TimeoutExpired:
+        child.kill()
+        child.communicate()
+        pytest.fail(f"SIGINT ignored for {INTERRUPT_BOUND_S} s during `{call}`")
+    assert child.returncode == 0 and out.strip() == "KeyboardInterrupt", f"{out}\n{err}"
+    print(f"SIGINT → KeyboardInterrupt in {latency:.3f} s: {call}")
+    return latency
+
+
+def test_ctrl_c_stops_a_long_study():
+    assert interrupt_latency("pc.run_study(seeds=2000)") < INTERRUPT_BOUND_S
+
+
+def test_ctrl_c_stops_a_long_ik_that_is_the_first_array_call():
+    # Out of reach: every one of the restarts runs to its iteration cap.
+    call = "pc.Model.puma560().ik(np.array([5.0, 0.0, 0.0]), restarts=10**8)"
+    assert interrupt_latency(call) < INTERRUPT_BOUND_S
+
+
+def test_a_study_that_is_not_interrupted_is_unchanged():
+    # The worker thread and its signal polling do not change a result.
+    a = pc.run_study(seeds=1, seed=5)
+    b = pc.run_study(seeds=1, seed=5)
+    assert a["table"] == b["table"] and len(a["runs"]) > 0
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"max_angle_change": float("nan")},
+        {"max_angle_change": -0.1},
+        {"max_length_change": float("nan")},
+        {"max_length_change": 0.0},
+        {"cost_tolerance": float("nan")},
+        {"rank_tolerance": float("nan")},
+        {"outlier_threshold": float("nan")},
+        {"loss": "huber", "k": float("nan")},
+        {"loss": "huber", "drop_beyond": float("nan")},
+        {"loss": "cauchy", "drop_beyond": -3.0},
+        {"drop_beyond": 3.0},
+        {"max_iterations": 0},
+    ],
+)
+def test_calibrate_refuses_settings_that_switch_a_guard_off(kwargs):
+    m = pc.Model.scara_rrp()
+    data = pc.DataSet(3, [pc.Plane.from_height_and_tilts(0.1, 0.0, 0.0)])
+    data.add_touches(0, np.array([[0.1, 0.2, 0.05], [0.3, -0.2, 0.05], [-0.4, 0.5, 0.05], [0.6, 0.1, 0.05]]))
+    with pytest.raises(pc.DataError, match=next(iter(set(kwargs) - {"loss"}))):
+        pc.calibrate(m, data, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs", [{"min_singular_value": float("nan")}, {"tolerance": float("nan")}, {"tolerance": -1e-9}, {"max_iterations": 0}])
+def test_ik_refuses_settings_that_switch_a_test_off(kwargs):
+    with pytest.raises(pc.DataError, match=next(iter(kwargs))):
+        pc.Model.puma560().ik(np.array([0.5, 0.1, 0.2]), **kwargs)
+
+
+def test_compensate_refuses_non_finite_targets():
+    m = pc.Model.puma560()
+    with pytest.raises(pc.DataError, match="target 1"):
+        pc.compensate(m, m, np.array([[0.5, 0.1, 0.2], [np.nan, 0.1, 0.2]]))
