@@ -59,18 +59,18 @@ pub struct CalibrateCmd {
     #[arg(long, value_enum, default_value = "squared", help_heading = "Fit")]
     pub loss: LossArg,
     /// Drop touches whose standardized residual exceeds this (robust losses only), then refit.
-    #[arg(long, value_name = "K", value_parser = flags::positive, help_heading = "Fit")]
+    #[arg(long, value_name = "K", value_parser = flags::positive, allow_negative_numbers = true, help_heading = "Fit")]
     pub drop_beyond: Option<f64>,
     /// A fit that moves a length further than this from its start has run away, in mm
     /// (default 250).
-    #[arg(long, value_name = "MM", value_parser = flags::positive, help_heading = "Fit")]
+    #[arg(long, value_name = "MM", value_parser = flags::positive, allow_negative_numbers = true, help_heading = "Fit")]
     pub max_length_change: Option<f64>,
     /// A fit that moves an angle further than this from its start has run away, in deg
     /// (default 0.7 rad ≈ 40.1).
-    #[arg(long, value_name = "DEG", value_parser = flags::positive, help_heading = "Fit")]
+    #[arg(long, value_name = "DEG", value_parser = flags::positive, allow_negative_numbers = true, help_heading = "Fit")]
     pub max_angle_change: Option<f64>,
     /// Levenberg–Marquardt iteration cap.
-    #[arg(long, default_value_t = 100, value_parser = flags::at_least_one, help_heading = "Fit")]
+    #[arg(long, default_value_t = 100, value_parser = flags::at_least_one, allow_negative_numbers = true, help_heading = "Fit")]
     pub max_iterations: usize,
     /// Choose the parameter set by held-out validation among candidates from small to large
     /// (joint offsets → + tool point → + link lengths → the free set, or --candidate lists).

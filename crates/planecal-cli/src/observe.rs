@@ -37,7 +37,7 @@ pub struct ObserveArgs {
     #[arg(long, value_enum, default_value = "si", help_heading = "Analysis")]
     pub scaling: ScalingArg,
     /// Relative rank tolerance (σ_k counts when σ_k > tol·σ₁).
-    #[arg(long, default_value_t = planecal_core::observe::DEFAULT_RANK_TOLERANCE, value_parser = crate::flags::fraction, help_heading = "Analysis")]
+    #[arg(long, default_value_t = planecal_core::observe::DEFAULT_RANK_TOLERANCE, value_parser = crate::flags::fraction, allow_negative_numbers = true, help_heading = "Analysis")]
     pub rank_tolerance: f64,
     /// Unknowns to keep first when choosing the identifiable set (repeatable, exact names).
     #[arg(long, value_name = "NAME", help_heading = "Analysis")]

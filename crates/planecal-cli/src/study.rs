@@ -81,7 +81,7 @@ pub struct StudyArgs {
 pub struct ProgressArgs {
     /// Seconds between progress lines on stderr when it is not a terminal (a log file, CI);
     /// a terminal shows a progress bar instead.
-    #[arg(long, value_name = "SECONDS", default_value_t = 10.0, value_parser = flags::positive)]
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0, value_parser = flags::positive, allow_negative_numbers = true)]
     progress_every: f64,
 }
 
