@@ -86,3 +86,25 @@ pub fn compensate(nominal: &KinematicModel, calibrated: &KinematicModel, targets
     }
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_finite_target_is_an_error_naming_it_never_seed_joints() {
+        let m = crate::model::scara_rrp().unwrap();
+        let ok = IkTarget { point: Vector3::new(0.5, 0.1, 0.2), axis: None };
+        for bad in [
+            IkTarget { point: Vector3::new(f64::NAN, 0.1, 0.2), axis: None },
+            IkTarget { point: Vector3::new(0.5, f64::INFINITY, 0.2), axis: None },
+            IkTarget { point: Vector3::new(0.5, 0.1, 0.2), axis: Some(Vector3::new(0.0, f64::NAN, 1.0)) },
+            IkTarget { point: Vector3::new(0.5, 0.1, 0.2), axis: Some(Vector3::new(0.0, 0.0, 2.0)) },
+        ] {
+            let err = compensate(&m, &m, &[ok, bad], &[0.3, 0.5, 0.1], &IkOptions::default()).unwrap_err().to_string();
+            assert!(err.contains("target 1"), "{err}");
+        }
+        let nan_options = IkOptions { min_singular_value: f64::NAN, ..IkOptions::default() };
+        assert!(compensate(&m, &m, &[ok], &[0.3, 0.5, 0.1], &nan_options).is_err());
+    }
+}

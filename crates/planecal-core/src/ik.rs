@@ -220,3 +220,48 @@ pub fn solve_cancellable(
     }
     Ok(None)
 }
+
+#[cfg(test)]
+mod tests {
+    use std::cell::Cell;
+
+    use super::*;
+
+    #[test]
+    fn a_nan_target_has_no_solution() {
+        let m = crate::model::scara_rrp().unwrap();
+        let t = IkTarget { point: Vector3::new(f64::NAN, 0.1, 0.2), axis: None };
+        assert_eq!(solve_from(&m, &m.values(), &t, &[0.3, 0.5, 0.1], &IkOptions::default()), None);
+    }
+
+    #[test]
+    fn a_cancelled_search_stops_at_the_next_iteration() {
+        let m = crate::model::puma560(crate::model::PumaOptions::default()).unwrap();
+        // Out of reach: every restart would run.
+        let t = IkTarget { point: Vector3::new(5.0, 0.0, 0.0), axis: None };
+        let options = IkOptions { restarts: 1_000_000, ..IkOptions::default() };
+        let calls = Cell::new(0usize);
+        let cancelled = || {
+            calls.set(calls.get() + 1);
+            calls.get() > 50
+        };
+        let mut rng = crate::simulate::stream_rng(0, &[]);
+        let r = solve_cancellable(&m, &m.values(), &t, &[0.0; 6], &options, &mut rng, &cancelled);
+        assert!(matches!(r, Err(Error::Cancelled)), "{r:?}");
+        assert_eq!(calls.get(), 51);
+    }
+
+    #[test]
+    fn nan_or_non_positive_options_are_refused() {
+        for o in [
+            IkOptions { tolerance: f64::NAN, ..IkOptions::default() },
+            IkOptions { tolerance: 0.0, ..IkOptions::default() },
+            IkOptions { min_singular_value: f64::NAN, ..IkOptions::default() },
+            IkOptions { min_singular_value: -1.0, ..IkOptions::default() },
+            IkOptions { max_iterations: 0, ..IkOptions::default() },
+        ] {
+            assert!(o.validate().is_err(), "{o:?}");
+        }
+        assert!(IkOptions::default().validate().is_ok());
+    }
+}

@@ -79,7 +79,8 @@ def test_a_study_that_is_not_interrupted_is_unchanged():
     # The worker thread and its signal polling do not change a result.
     a = pc.run_study(seeds=1, seed=5)
     b = pc.run_study(seeds=1, seed=5)
-    assert a["table"] == b["table"] and len(a["runs"]) > 0
+    # repr: the cells hold NaN (no rejected runs), which == would call different.
+    assert repr(a["table"]) == repr(b["table"]) and len(a["runs"]) > 0
 
 
 @pytest.mark.parametrize(

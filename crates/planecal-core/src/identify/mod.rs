@@ -379,3 +379,65 @@ fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: 
         correlated,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A value that would switch a rule off or make it meaningless.
+    fn bad_value() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0), Just(-0.0), -1e3..-1e-12f64]
+    }
+
+    /// Sets field `which` of robust fit options to `v`; returns its name.
+    fn corrupt(o: &mut FitOptions, which: usize, v: f64) -> &'static str {
+        match which {
+            0 => (o.lm.max_length_change = v, "max_length_change").1,
+            1 => (o.lm.max_angle_change = v, "max_angle_change").1,
+            2 => (o.observe.rank_tolerance = v, "rank_tolerance").1,
+            3 => (o.outlier_threshold = v, "outlier_threshold").1,
+            4 => (o.drop_beyond = Some(v), "drop_beyond").1,
+            _ => (o.loss = Loss::Cauchy { k: v }, "`k`").1,
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn any_nan_negative_or_zero_setting_is_refused_by_name(which in 0usize..6, v in bad_value()) {
+            let mut o = FitOptions { loss: Loss::Huber { k: 1.345 }, drop_beyond: Some(3.0), ..FitOptions::default() };
+            prop_assert!(o.validate().is_ok());
+            let field = corrupt(&mut o, which, v);
+            let err = o.validate().unwrap_err().to_string();
+            prop_assert!(err.contains(field), "{}", err);
+        }
+
+        #[test]
+        fn tolerances_must_be_finite_and_not_negative(which in 0usize..3, v in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), -1.0..-1e-300f64]) {
+            let mut o = FitOptions::default();
+            let slot = [&mut o.lm.cost_tolerance, &mut o.lm.step_tolerance, &mut o.lm.gradient_tolerance];
+            *slot.into_iter().nth(which).unwrap() = v;
+            prop_assert!(o.validate().is_err());
+        }
+    }
+
+    #[test]
+    fn drop_beyond_needs_a_robust_loss_and_no_iteration_is_refused() {
+        let o = FitOptions { drop_beyond: Some(3.0), ..FitOptions::default() };
+        assert!(o.validate().unwrap_err().to_string().contains("robust loss"));
+        let mut o = FitOptions::default();
+        o.lm.max_iterations = 0;
+        assert!(o.validate().unwrap_err().to_string().contains("max_iterations"));
+        assert!(FitOptions::default().validate().is_ok());
+    }
+
+    #[test]
+    fn calibrate_itself_refuses_a_nan_guard() {
+        let model = crate::model::scara_rrp().unwrap();
+        let data = DataSet::new(model.n_joints(), vec![]);
+        let mut o = FitOptions::default();
+        o.lm.max_angle_change = f64::NAN;
+        let err = calibrate(&model, &data, &o).unwrap_err().to_string();
+        assert!(err.contains("max_angle_change"), "{err}");
+    }
+}

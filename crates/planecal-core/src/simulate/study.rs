@@ -246,3 +246,26 @@ pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), 
     }
     Ok(StudyReport { scenario: scenario.name.clone(), table, figure, runs })
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use super::*;
+    use crate::simulate::PAPER_STUDY;
+
+    #[test]
+    fn a_cancelled_study_stops_with_cancelled() {
+        let mut s = Scenario::from_toml(PAPER_STUDY, std::path::Path::new("paper")).unwrap();
+        s.repetitions = 1000;
+        let asked = AtomicUsize::new(0);
+        // Cancel after a few calibrations: the rest of the 4000 jobs must not run.
+        let cancelled = || asked.fetch_add(1, Ordering::Relaxed) > 5;
+        let done = AtomicUsize::new(0);
+        let r = run_study_cancellable(&s, &|| {
+            done.fetch_add(1, Ordering::Relaxed);
+        }, &cancelled);
+        assert!(matches!(r, Err(Error::Cancelled)), "{:?}", r.map(|_| ()));
+        assert!(done.load(Ordering::Relaxed) < 20, "{} repetitions ran after the cancel", done.load(Ordering::Relaxed));
+    }
+}
