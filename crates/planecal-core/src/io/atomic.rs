@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 /// target. [`Staged::commit`] renames it into place; dropping it uncommitted removes the
 /// temporary, so no error path leaves one behind.
 #[derive(Debug)]
-pub struct Staged {
+struct Staged {
     path: PathBuf,
     tmp: PathBuf,
     dir: PathBuf,
@@ -40,7 +40,7 @@ fn parent_dir(path: &Path) -> PathBuf {
 /// Writes `bytes` to a fresh temporary file beside `path` (`.NAME.PID.N.tmp`) and syncs it.
 /// Fails, leaving nothing behind, when the directory is missing or not writable or `path` is a
 /// directory.
-pub fn stage(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<Staged> {
+fn stage(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<Staged> {
     let path = path.as_ref();
     let file_name = path
         .file_name()
@@ -75,14 +75,9 @@ pub fn stage(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<Staged> 
 }
 
 impl Staged {
-    /// The target path.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// Renames the temporary over the target and syncs the directory (best effort: not every
     /// platform can open a directory).
-    pub fn commit(mut self) -> Result<()> {
+    fn commit(mut self) -> Result<()> {
         fs::rename(&self.tmp, &self.path).map_err(|e| io_error(&self.path, e))?;
         self.committed = true;
         if let Ok(d) = File::open(&self.dir) {

@@ -12,7 +12,7 @@ pub use model_file::{
     load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string,
     save_model_file, ModelFormat,
 };
-pub use atomic::{same_file, stage, write_all_atomic, write_atomic, Staged};
+pub use atomic::{same_file, write_all_atomic, write_atomic};
 pub use urdf::{export_urdf, export_urdf_file, load_urdf, rotation_to_rpy, rpy_to_rotation, urdf_from_str, TOOL_LINK};
 
 use std::fs;
