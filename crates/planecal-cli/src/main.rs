@@ -4,7 +4,8 @@
 //! calibration, nothing written; a base fit that did not converge; a target that could not be
 //! compensated); 2 bad input or another error (one message on stderr naming the file, the line
 //! and the column or key); 3 the model-selection guard fired (no candidate beats the nominal
-//! model; nothing written without --force).
+//! model; nothing written without --force); 101 only for a bug (a Rust panic: please report).
+//! docs/cli.md, "What planecal guarantees", says what the outputs and inputs can rely on.
 
 /// Every `print!`/`println!` of the commands goes through [`output::print_stdout`], which
 /// turns a closed pipe into a quiet end of output instead of std's panic (exit 101).
