@@ -10,7 +10,7 @@
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::ik::{self, IkOptions, IkTarget};
 use crate::model::KinematicModel;
 
@@ -41,8 +41,13 @@ pub struct Compensation {
 /// target's nominal solution (as a controller moving along the targets would), the first from
 /// `seed` (e.g. the robot's home pose).
 pub fn compensate(nominal: &KinematicModel, calibrated: &KinematicModel, targets: &[IkTarget], seed: &[f64], options: &IkOptions) -> Result<Vec<Compensation>> {
+    options.validate()?;
     nominal.check_joints(0, seed)?;
     calibrated.check_joints(0, seed)?;
+    // A target the solver cannot use is an error, never a row of seed joints.
+    for (i, t) in targets.iter().enumerate() {
+        t.validate().map_err(|(field, why)| Error::Data(format!("target {i} ({field}): {why}")))?;
+    }
     let (vn, vc) = (nominal.values(), calibrated.values());
     let mut rng = crate::simulate::stream_rng(0, &[0xC0]);
     let strict = IkOptions { restarts: 0, ..*options };
@@ -80,4 +85,26 @@ pub fn compensate(nominal: &KinematicModel, calibrated: &KinematicModel, targets
         out.push(c);
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_non_finite_target_is_an_error_naming_it_never_seed_joints() {
+        let m = crate::model::scara_rrp().unwrap();
+        let ok = IkTarget { point: Vector3::new(0.5, 0.1, 0.2), axis: None };
+        for bad in [
+            IkTarget { point: Vector3::new(f64::NAN, 0.1, 0.2), axis: None },
+            IkTarget { point: Vector3::new(0.5, f64::INFINITY, 0.2), axis: None },
+            IkTarget { point: Vector3::new(0.5, 0.1, 0.2), axis: Some(Vector3::new(0.0, f64::NAN, 1.0)) },
+            IkTarget { point: Vector3::new(0.5, 0.1, 0.2), axis: Some(Vector3::new(0.0, 0.0, 2.0)) },
+        ] {
+            let err = compensate(&m, &m, &[ok, bad], &[0.3, 0.5, 0.1], &IkOptions::default()).unwrap_err().to_string();
+            assert!(err.contains("target 1"), "{err}");
+        }
+        let nan_options = IkOptions { min_singular_value: f64::NAN, ..IkOptions::default() };
+        assert!(compensate(&m, &m, &[ok], &[0.3, 0.5, 0.1], &nan_options).is_err());
+    }
 }

@@ -37,6 +37,53 @@ impl Default for FitOptions {
     }
 }
 
+/// A number that must be finite and positive: NaN compares false with everything, so a NaN
+/// guard (`change > max`) would never fire and a negative one would fire on every step.
+fn positive(field: &str, value: f64, unit: &str) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::Data(format!("invalid fit option `{field}` = {value}: it must be a positive finite number{unit}")))
+    }
+}
+
+impl FitOptions {
+    /// Refuses settings that would silently switch a rule off or make it meaningless: a NaN,
+    /// infinite, zero or negative guard, tolerance, tuning constant or threshold, no iteration
+    /// at all, or `drop_beyond` with the squared loss (which standardizes no residuals and so
+    /// has no outliers to drop). Every front (CLI, Python) and [`calibrate`] itself call it.
+    pub fn validate(&self) -> Result<()> {
+        let lm = &self.lm;
+        if lm.max_iterations == 0 {
+            return Err(Error::Data("invalid fit option `max_iterations` = 0: the fit needs at least one iteration".into()));
+        }
+        for (field, v) in [("cost_tolerance", lm.cost_tolerance), ("step_tolerance", lm.step_tolerance), ("gradient_tolerance", lm.gradient_tolerance)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::Data(format!("invalid fit option `{field}` = {v}: it must be a finite number ≥ 0")));
+            }
+        }
+        positive("max_length_change", lm.max_length_change, " (m)")?;
+        positive("max_angle_change", lm.max_angle_change, " (rad)")?;
+        let tol = self.observe.rank_tolerance;
+        if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+            return Err(Error::Data(format!("invalid fit option `rank_tolerance` = {tol}: it must lie strictly between 0 and 1")));
+        }
+        if let Loss::Huber { k } | Loss::Cauchy { k } = self.loss {
+            positive("k", k, " (the loss's tuning constant)")?;
+        }
+        positive("outlier_threshold", self.outlier_threshold, " (standardized residual)")?;
+        if let Some(t) = self.drop_beyond {
+            positive("drop_beyond", t, " (standardized residual)")?;
+            if !self.loss.is_robust() {
+                return Err(Error::Data(format!(
+                    "invalid fit option `drop_beyond` = {t}: dropping needs a robust loss (huber or cauchy); the squared loss finds no outliers to drop"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// How the calibration ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", content = "reason", rename_all = "snake_case")]
@@ -180,6 +227,7 @@ fn stats(name: &str, v: &[f64]) -> ResidualStats {
 /// The observability analysis at the start fixes what the data cannot identify; a lost
 /// direction that moves the tool makes the result [`Termination::RankDeficient`].
 pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
+    options.validate()?;
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
@@ -231,6 +279,13 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
         }
         if let Some(t) = options.drop_beyond {
             let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
+            if kept.is_empty() && data.n_points() == 0 {
+                return Err(Error::Data(format!(
+                    "drop_beyond = {t} drops all {} touches: it is a standardized residual (residual / robust σ̂ = {:.3} mm); values near 3 drop gross outliers only",
+                    data.n_touches(),
+                    s * 1e3
+                )));
+            }
             if kept.len() != data.n_touches() {
                 let points: Vec<usize> = (0..data.n_points()).collect();
                 working = Some(data.subset(&kept, &points));
@@ -323,4 +378,66 @@ fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: 
         std_dev,
         correlated,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A value that would switch a rule off or make it meaningless.
+    fn bad_value() -> impl Strategy<Value = f64> {
+        prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0), Just(-0.0), -1e3..-1e-12f64]
+    }
+
+    /// Sets field `which` of robust fit options to `v`; returns its name.
+    fn corrupt(o: &mut FitOptions, which: usize, v: f64) -> &'static str {
+        match which {
+            0 => (o.lm.max_length_change = v, "max_length_change").1,
+            1 => (o.lm.max_angle_change = v, "max_angle_change").1,
+            2 => (o.observe.rank_tolerance = v, "rank_tolerance").1,
+            3 => (o.outlier_threshold = v, "outlier_threshold").1,
+            4 => (o.drop_beyond = Some(v), "drop_beyond").1,
+            _ => (o.loss = Loss::Cauchy { k: v }, "`k`").1,
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn any_nan_negative_or_zero_setting_is_refused_by_name(which in 0usize..6, v in bad_value()) {
+            let mut o = FitOptions { loss: Loss::Huber { k: 1.345 }, drop_beyond: Some(3.0), ..FitOptions::default() };
+            prop_assert!(o.validate().is_ok());
+            let field = corrupt(&mut o, which, v);
+            let err = o.validate().unwrap_err().to_string();
+            prop_assert!(err.contains(field), "{}", err);
+        }
+
+        #[test]
+        fn tolerances_must_be_finite_and_not_negative(which in 0usize..3, v in prop_oneof![Just(f64::NAN), Just(f64::INFINITY), -1.0..-1e-300f64]) {
+            let mut o = FitOptions::default();
+            let slot = [&mut o.lm.cost_tolerance, &mut o.lm.step_tolerance, &mut o.lm.gradient_tolerance];
+            *slot.into_iter().nth(which).unwrap() = v;
+            prop_assert!(o.validate().is_err());
+        }
+    }
+
+    #[test]
+    fn drop_beyond_needs_a_robust_loss_and_no_iteration_is_refused() {
+        let o = FitOptions { drop_beyond: Some(3.0), ..FitOptions::default() };
+        assert!(o.validate().unwrap_err().to_string().contains("robust loss"));
+        let mut o = FitOptions::default();
+        o.lm.max_iterations = 0;
+        assert!(o.validate().unwrap_err().to_string().contains("max_iterations"));
+        assert!(FitOptions::default().validate().is_ok());
+    }
+
+    #[test]
+    fn calibrate_itself_refuses_a_nan_guard() {
+        let model = crate::model::scara_rrp().unwrap();
+        let data = DataSet::new(model.n_joints(), vec![]);
+        let mut o = FitOptions::default();
+        o.lm.max_angle_change = f64::NAN;
+        let err = calibrate(&model, &data, &o).unwrap_err().to_string();
+        assert!(err.contains("max_angle_change"), "{err}");
+    }
 }
