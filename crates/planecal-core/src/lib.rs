@@ -6,6 +6,7 @@
 //! [`simulate`] (the reference study) → [`io`] (files).
 
 pub mod compensate;
+pub mod diagnose;
 pub mod error;
 pub mod io;
 pub mod identify;

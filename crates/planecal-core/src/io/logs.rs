@@ -419,6 +419,8 @@ pub struct TouchLog {
     pub touches: Vec<TouchRecord>,
     /// Remarks for the user (ignored columns, …).
     pub notes: Vec<String>,
+    /// The units its `# units:` line declared (joint conventions convert relative to them).
+    pub units: LogUnits,
 }
 
 /// One reading of a point log: joints (SI), measured point (m), source line.
@@ -441,6 +443,8 @@ pub struct PointLog {
     pub points: Vec<PointRecord>,
     /// Remarks for the user (ignored columns, …).
     pub notes: Vec<String>,
+    /// The units its `# units:` line declared (joint conventions convert relative to them).
+    pub units: LogUnits,
 }
 
 /// Reads a touch log (see the [module docs](self)) against a model and a planes file.
@@ -491,7 +495,7 @@ pub fn touch_log_from_str(text: &str, source: impl AsRef<Path>, model: &Kinemati
     if touches.is_empty() {
         notes.push(format!("{}: the log has a header but no touches", csv.path.display()));
     }
-    Ok(TouchLog { path: csv.path, touches, notes })
+    Ok(TouchLog { path: csv.path, touches, notes, units: csv.units })
 }
 
 /// Reads a point log (joint columns plus `x`, `y`, `z`; see the [module docs](self)).
@@ -527,7 +531,7 @@ pub fn point_log_from_str(text: &str, source: impl AsRef<Path>, model: &Kinemati
     if points.is_empty() {
         notes.push(format!("{}: the log has a header but no readings", csv.path.display()));
     }
-    Ok(PointLog { path: csv.path, points, notes })
+    Ok(PointLog { path: csv.path, points, notes, units: csv.units })
 }
 
 /// One target of a target log: the tool point and, optionally, the tool axis direction.
@@ -733,7 +737,7 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
 }
 
 /// The key assigned on 1-based `line` of a TOML text, if any (for parse-error messages).
-fn key_at_line(text: &str, line: usize) -> Option<String> {
+pub(crate) fn key_at_line(text: &str, line: usize) -> Option<String> {
     let l = text.lines().nth(line.checked_sub(1)?)?;
     let (k, _) = l.split_once('=')?;
     let k = k.trim();
@@ -869,9 +873,24 @@ pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[
 
 /// Reads the planes file and the logs and assembles the data set: the one call a front end needs.
 pub fn load_data(model: &KinematicModel, planes: Option<&Path>, touch_logs: &[PathBuf], point_logs: &[PathBuf]) -> Result<LoadedData> {
+    load_data_with_conventions(model, planes, touch_logs, point_logs, None)
+}
+
+/// [`load_data`] with the user's joint conventions applied to every reading before the data
+/// set is assembled (the one place they apply; see [`super::conventions`]).
+pub fn load_data_with_conventions(
+    model: &KinematicModel,
+    planes: Option<&Path>,
+    touch_logs: &[PathBuf],
+    point_logs: &[PathBuf],
+    conventions: Option<&super::conventions::Conventions>,
+) -> Result<LoadedData> {
     let planes = planes.map(load_planes_file).transpose()?;
-    let touches = touch_logs.iter().map(|p| read_touch_log(p, model, planes.as_ref())).collect::<Result<Vec<_>>>()?;
-    let points = point_logs.iter().map(|p| read_point_log(p, model)).collect::<Result<Vec<_>>>()?;
+    let mut touches = touch_logs.iter().map(|p| read_touch_log(p, model, planes.as_ref())).collect::<Result<Vec<_>>>()?;
+    let mut points = point_logs.iter().map(|p| read_point_log(p, model)).collect::<Result<Vec<_>>>()?;
+    if let Some(c) = conventions {
+        c.apply_to_logs(model, &mut touches, &mut points);
+    }
     assemble(model, planes.as_ref(), &touches, &points)
 }
 

@@ -2,6 +2,7 @@
 //! ([`model_file`]), and [`write_atomic`], which every writer of the crate uses so that a crash
 //! or a full disk never leaves a half-written file behind.
 
+pub mod conventions;
 pub mod logs; pub use logs::*;
 pub mod model_file;
 pub mod urdf;
