@@ -6,6 +6,9 @@
 use std::path::{Path, PathBuf};
 
 use planecal_core::diagnose::{diagnose, Diagnosis, Hypothesis, Verdict};
+use planecal_core::simulate::stream_rng;
+use rand::Rng;
+use rayon::prelude::*;
 use planecal_core::io::{load_data, load_urdf};
 use planecal_core::measure::DataSet;
 use planecal_core::KinematicModel;
@@ -53,10 +56,116 @@ fn mate_unconverted_log_names_q1_reversed() {
     let d = repo().join("tests/data/mate");
     let loaded = load_data(&m, Some(&d.join("planes.toml")), &[d.join("touches.csv")], &[]).unwrap();
     let diag = diagnose(&m, &loaded.data).unwrap();
-    for t in &diag.trials {
-        eprintln!("{:<50} {:?} {:?} {}", t.description, t.rms.map(|r| r * 1e3), t.verdict, t.reason);
-    }
-    eprintln!("declared {}", diag.declared_rms * 1e3);
     assert_eq!(named(&diag), Some(&Hypothesis::Reversed { joint: "q_1".into() }));
     assert_eq!(diag.finding().unwrap().declaration, vec!["joint.q_1 = { sign = -1 }".to_string()]);
+}
+
+/// One simulated case: the clean log and the log with one injected convention error.
+struct Case {
+    arm: &'static str,
+    injected: Hypothesis,
+    clean: Diagnosis,
+    corrupted: Diagnosis,
+}
+
+impl Case {
+    /// Whether the data can show the injected error under the stated rule: it raises the RMS
+    /// after the base registration ≥ 3× and by ≥ 1 mm, and it is not a first-joint zero offset
+    /// (a rigid motion of the base). Judged on the data, not on the diagnosis's verdicts.
+    fn distinguishable(&self, model: &KinematicModel) -> bool {
+        let first = &model.joints()[0].name;
+        let absorbed = matches!(&self.injected, Hypothesis::ZeroOffset { joint, .. } if joint == first);
+        let (c, x) = (self.clean.declared_rms, self.corrupted.declared_rms);
+        !absorbed && x >= 3.0 * c && x - c >= 1e-3
+    }
+
+    /// Whether the diagnosis named the injected error (or a hypothesis it lists as equivalent).
+    fn named_right(&self) -> bool {
+        self.corrupted.finding().is_some_and(|f| f.hypothesis == self.injected)
+            || (self.corrupted.finding.is_some() && self.corrupted.with_verdict(Verdict::Equivalent).any(|t| t.hypothesis == self.injected))
+    }
+}
+
+/// Case `seed` of `arm`: actual = nominal ± 1 mm / 0.1°, 3 or 4 known planes, `per_plane`
+/// touches each with 50 µrad joint noise, one random convention error (a joint reversed, a ±90°
+/// zero shift, a column in degrees declared rad).
+fn case(arm: &'static str, nominal: &KinematicModel, seed: u64, per_plane: usize) -> Case {
+    let mut rng = stream_rng(seed, &[15]);
+    let mut planes = peers::planes(1.0, false);
+    planes.truncate(rng.random_range(3..=4));
+    let n = per_plane * planes.len();
+    let actual = peers::actual_of(nominal, seed);
+    let data = peers::touches(&actual, planes, n, seed);
+    let joint = nominal.joints()[rng.random_range(0..nominal.n_joints())].name.clone();
+    let injected = match rng.random_range(0..3) {
+        0 => Hypothesis::Reversed { joint },
+        1 => Hypothesis::ZeroOffset { joint, offset: if rng.random_bool(0.5) { 90f64 } else { -90f64 }.to_radians() },
+        _ => Hypothesis::DegreesDeclaredRadians { joint: Some(joint) },
+    };
+    let clean = diagnose(nominal, &data).unwrap();
+    let corrupted = diagnose(nominal, &inject(nominal, &data, &injected)).unwrap();
+    Case { arm, injected, clean, corrupted }
+}
+
+fn arms() -> Vec<(&'static str, KinematicModel)> {
+    vec![("UR5", peers::ur5()), ("Panda", peers::panda()), ("PUMA", peers::puma())]
+}
+
+#[test]
+fn each_injected_kind_is_named_and_a_clean_log_names_none() {
+    // Debug-mode sized: the rates over 300 cases are the release test below.
+    let (_, ur5) = arms().remove(0);
+    let actual = peers::actual_of(&ur5, 7);
+    let data = peers::touches(&actual, peers::planes(1.0, false), 48, 7);
+    let clean = diagnose(&ur5, &data).unwrap();
+    assert!(clean.finding.is_none(), "clean log: {:?}", clean.finding().map(|t| &t.description));
+    assert!(clean.not_tested.iter().all(|s| s.contains("degrees")), "{:?}", clean.not_tested);
+    let cases = [
+        Hypothesis::Reversed { joint: "elbow_joint".into() },
+        Hypothesis::ZeroOffset { joint: "wrist_1_joint".into(), offset: 90f64.to_radians() },
+        Hypothesis::DegreesDeclaredRadians { joint: Some("shoulder_lift_joint".into()) },
+    ];
+    for h in cases {
+        let d = diagnose(&ur5, &inject(&ur5, &data, &h)).unwrap();
+        let f = d.finding().unwrap_or_else(|| panic!("{h:?} not named"));
+        assert_eq!(f.hypothesis, h);
+        assert!(d.declared_rms > 3.0 * f.rms.unwrap() && !f.declaration.is_empty());
+    }
+    // A first-joint zero shift is a base rotation: indistinguishable, never a finding.
+    let shifted = inject(&ur5, &data, &Hypothesis::ZeroOffset { joint: "shoulder_pan_joint".into(), offset: 90f64.to_radians() });
+    let d = diagnose(&ur5, &shifted).unwrap();
+    assert!(d.finding.is_none());
+    assert!(d.with_verdict(Verdict::Indistinguishable).any(|t| t.description.contains("shoulder_pan_joint") && t.description.contains("+90")));
+}
+
+/// The Must-show rates, release mode (`scripts/test-all` runs it):
+/// `cargo test --release -p planecal-core --test diagnose -- --ignored`.
+#[test]
+#[ignore = "release-mode rate test; run by scripts/test-all with --release -- --ignored"]
+fn diagnosis_rates_over_100_random_cases_per_arm() {
+    const CASES: u64 = 100;
+    let start = std::time::Instant::now();
+    for (arm, model) in arms() {
+        let cases: Vec<Case> = (0..CASES).into_par_iter().map(|seed| case(arm, &model, 1000 + seed, 40)).collect();
+        let clean_none = cases.iter().filter(|c| c.clean.finding.is_none()).count();
+        let distinguishable: Vec<&Case> = cases.iter().filter(|c| c.distinguishable(&model)).collect();
+        let right = distinguishable.iter().filter(|c| c.named_right()).count();
+        let absorbed_named = cases.iter().filter(|c| !c.distinguishable(&model) && c.corrupted.finding.is_some() && !c.named_right()).count();
+        eprintln!(
+            "{}: clean logs naming none {clean_none}/{CASES}; injected: {} distinguishable, named right {right}; {} not distinguishable ({absorbed_named} with a wrong name)",
+            cases[0].arm,
+            distinguishable.len(),
+            cases.len() - distinguishable.len()
+        );
+        for c in distinguishable.iter().filter(|c| !c.named_right()) {
+            eprintln!("  missed {:?}: named {:?}", c.injected, c.corrupted.finding().map(|t| &t.description));
+        }
+        assert!(clean_none >= 95, "{arm}: {clean_none} of {CASES} clean logs name nothing");
+        assert!(distinguishable.len() >= 60, "{arm}: only {} distinguishable cases", distinguishable.len());
+        assert!(right * 100 >= 95 * distinguishable.len(), "{arm}: {right} of {} named right", distinguishable.len());
+        assert!(absorbed_named <= 5, "{arm}: {absorbed_named} indistinguishable cases named a wrong hypothesis");
+    }
+    let secs = start.elapsed().as_secs_f64();
+    eprintln!("300 cases in {secs:.1} s");
+    assert!(secs < 120.0, "the rate test took {secs:.1} s (budget 120 s)");
 }
