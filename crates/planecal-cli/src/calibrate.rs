@@ -11,6 +11,7 @@ use planecal_core::select::{default_candidates, select_model, Candidate, Folds, 
 use planecal_core::{Error, KinematicModel, Result};
 use serde_json::json;
 
+use crate::checks::{self, BeforeFit, DiagnosisArgs};
 use crate::model_args::{DataArgs, ModelArgs, UrdfSource};
 use crate::observe::ObserveArgs;
 use crate::output::{self, Outputs};
@@ -35,6 +36,8 @@ pub struct CalibrateCmd {
     pub data: DataArgs,
     #[command(flatten)]
     pub analysis: ObserveArgs,
+    #[command(flatten)]
+    pub diagnosis: DiagnosisArgs,
     /// Write the calibrated model file here (.toml or .json; SI units).
     #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub out: Option<PathBuf>,
@@ -110,7 +113,8 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     if let Some(out) = &a.out {
         ModelFormat::from_path(out)?;
     }
-    let loaded = a.data.load(&model)?;
+    let (loaded, conventions) = a.data.load_with_conventions(&model)?;
+    let before = BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
     let mut options = FitOptions { observe: a.analysis.options(), ..FitOptions::default() };
     options.lm.max_iterations = a.max_iterations;
     if let Some(v) = a.max_length_change {
@@ -131,6 +135,7 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         None => calibrate(&model, &loaded.data, &options)?,
     };
     let calibrated = cal.calibrated_model();
+    let after = planecal_core::sanity::check_fit(&model, &loaded.data, &cal, &options)?;
     let guard = selection.as_ref().and_then(|s| s.guard.clone());
 
     let writable = match &cal.termination {
@@ -157,6 +162,8 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     if let Some(sel) = &selection {
         report["selection"] = json!(sel);
     }
+    report["checks_before_fit"] = before.json(&loaded);
+    report["checks_after_fit"] = checks::after_fit_json(&loaded, &after);
     if let Some(out) = &a.report_out {
         outputs.add(out.clone(), output::json(&report) + "\n");
     }
@@ -171,6 +178,8 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         println!("{}", output::json(&v));
     } else {
         print_report(&model, &loaded, &cal);
+        before.print(&model, &loaded);
+        checks::print_after_fit(&loaded, &after);
         if let Some(sel) = &selection {
             print_selection(sel);
         }

@@ -7,6 +7,7 @@
 //! model; nothing written without --force).
 
 mod calibrate;
+mod checks;
 mod compensate;
 mod export;
 mod model_args;

@@ -4,7 +4,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use planecal_core::io::{load_data, load_model_file, load_urdf, LoadedData};
+use planecal_core::io::conventions::Conventions;
+use planecal_core::io::{load_data_with_conventions, load_model_file, load_urdf, LoadedData};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions};
 use planecal_core::{KinematicModel, ParamKind, Result};
 
@@ -123,15 +124,26 @@ pub struct DataArgs {
     /// Point log (CSV: joint columns + `x,y,z`; `# units:` line), e.g. laser-tracker readings. Repeatable.
     #[arg(long = "points", value_name = "FILE", help_heading = "Data")]
     pub points: Vec<PathBuf>,
+    /// Joint conventions of the logs (TOML: per joint `sign`, `scale`, `offset`, `unit`; see
+    /// docs/cli.md): q_model = sign·scale·q_log + offset, applied to every log.
+    #[arg(long, value_name = "FILE", help_heading = "Data")]
+    pub joints: Option<PathBuf>,
 }
 
 impl DataArgs {
     /// Reads everything into a data set for `model`.
     pub fn load(&self, model: &KinematicModel) -> Result<LoadedData> {
+        Ok(self.load_with_conventions(model)?.0)
+    }
+
+    /// [`DataArgs::load`], and the `--joints` conventions it applied (for the report).
+    pub fn load_with_conventions(&self, model: &KinematicModel) -> Result<(LoadedData, Option<Conventions>)> {
         if self.touches.is_empty() && self.points.is_empty() {
             return Err(planecal_core::Error::Data("no measurements: give --touches FILE and/or --points FILE".into()));
         }
-        load_data(model, self.planes.as_deref(), &self.touches, &self.points)
+        let conventions = self.joints.as_deref().map(|p| Conventions::load(p, model)).transpose()?;
+        let loaded = load_data_with_conventions(model, self.planes.as_deref(), &self.touches, &self.points, conventions.as_ref())?;
+        Ok((loaded, conventions))
     }
 }
 

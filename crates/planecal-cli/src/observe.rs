@@ -59,6 +59,8 @@ pub struct ObserveCmd {
     pub data: DataArgs,
     #[command(flatten)]
     pub analysis: ObserveArgs,
+    #[command(flatten)]
+    pub diagnosis: crate::checks::DiagnosisArgs,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -66,7 +68,8 @@ pub struct ObserveCmd {
 
 pub fn run(a: ObserveCmd) -> Result<ExitCode> {
     let (model, _) = a.model.load()?;
-    let loaded = a.data.load(&model)?;
+    let (loaded, conventions) = a.data.load_with_conventions(&model)?;
+    let before = crate::checks::BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
     let layout = Layout::new(&loaded.data, model.free_indices());
     let problem = Problem::new(&model, &loaded.data, &layout)?;
     let est = Estimate::initial(&model, &loaded.data);
@@ -80,6 +83,7 @@ pub fn run(a: ObserveCmd) -> Result<ExitCode> {
             "planes": loaded.data.planes(),
             "notes": loaded.notes,
             "report": report,
+            "checks_before_fit": before.json(&loaded),
         });
         println!("{}", output::json(&v));
     } else {
@@ -89,6 +93,7 @@ pub fn run(a: ObserveCmd) -> Result<ExitCode> {
         for l in report.summary().lines() {
             println!("  {l}");
         }
+        before.print(&model, &loaded);
         if report.has_unobservable() {
             println!("\nverdict: some directions are unobservable with these data; a fit would be incomplete (see `not identifiable`).");
         } else if report.full_rank() {

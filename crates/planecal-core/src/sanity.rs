@@ -1,0 +1,179 @@
+//! Sanity checks with words: what a calibration report must say about the data and the fit even
+//! when the fit "converges".
+//!
+//! - **Readings outside the model's joint limits** (a warning: a real robot cannot be there, so
+//!   the log's conventions or units are probably not the model's).
+//! - **Duplicated rows** (the same plane, or the same point, at identical joint readings): a
+//!   copy-paste or a logger that repeats itself counts a touch twice.
+//! - **Touches beyond k·σ̂ under the squared loss**: least squares lets one gross error pull every
+//!   parameter; they are listed with the hint to use a robust loss (which lists its own).
+//! - **Near-degenerate estimated directions**: |correlation| ≥ [`DEGENERATE_CORRELATION`], or a
+//!   standard deviation beyond what a calibration corrects ([`LARGE_LENGTH_STD`],
+//!   [`LARGE_ANGLE_STD`]): such a parameter is not determined by the data, whatever it converged to.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::Result;
+use crate::identify::{Calibration, FitOptions, Loss};
+use crate::measure::DataSet;
+use crate::model::{KinematicModel, ParamKind};
+
+/// |correlation| from which two estimated unknowns are near-degenerate: the data determine
+/// (almost) only their combination.
+pub const DEGENERATE_CORRELATION: f64 = 0.99;
+/// A length whose 1σ is at least this (m) is not calibrated: calibration corrects tenths of a
+/// millimetre.
+pub const LARGE_LENGTH_STD: f64 = 1e-3;
+/// An angle whose 1σ is at least this (rad, 0.1°) is not calibrated.
+pub const LARGE_ANGLE_STD: f64 = 0.1 * std::f64::consts::PI / 180.0;
+
+/// A touch or a point measurement of a data set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", content = "index", rename_all = "snake_case")]
+pub enum Reading {
+    /// Touch `i` (data-set order).
+    Touch(usize),
+    /// Point measurement `i` (data-set order).
+    Point(usize),
+}
+
+/// A reading outside a joint's limits.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct OutsideLimits {
+    /// Which reading.
+    pub reading: Reading,
+    /// The joint.
+    pub joint: String,
+    /// The value (SI).
+    pub value: f64,
+    /// The model's limits (SI).
+    pub limits: (f64, f64),
+}
+
+/// A row that repeats an earlier one exactly.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Duplicate {
+    /// The first occurrence.
+    pub first: Reading,
+    /// The repetition.
+    pub repeated: Reading,
+}
+
+/// A touch whose residual under the squared loss is beyond k·σ̂.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LargeResidual {
+    /// Touch index (data-set order).
+    pub touch: usize,
+    /// Signed distance to its plane after the fit (m).
+    pub residual: f64,
+    /// |residual| / σ̂.
+    pub standardized: f64,
+}
+
+/// An estimated direction the data barely determine.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Degenerate {
+    /// Two unknowns with |correlation| ≥ [`DEGENERATE_CORRELATION`].
+    Correlated { a: String, b: String, correlation: f64 },
+    /// An unknown whose 1σ is beyond what a calibration corrects.
+    LargeStdDev { name: String, std_dev: f64, is_angle: bool },
+}
+
+/// The checks of the data (before any fit).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DataChecks {
+    /// Readings outside the model's joint limits.
+    pub outside_limits: Vec<OutsideLimits>,
+    /// Rows that repeat an earlier row.
+    pub duplicates: Vec<Duplicate>,
+}
+
+/// The checks of a fit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FitChecks {
+    /// The k of k·σ̂.
+    pub k: f64,
+    /// Touches beyond k·σ̂ (only under the squared loss; robust losses list their outliers).
+    pub large_residuals: Vec<LargeResidual>,
+    /// Near-degenerate estimated directions.
+    pub degenerate: Vec<Degenerate>,
+}
+
+impl FitChecks {
+    /// The hint that goes with large residuals.
+    pub const ROBUST_HINT: &'static str = "least squares lets these pull every parameter: refit with a robust loss (--loss huber or cauchy), which down-weights and lists them";
+}
+
+/// Readings outside the limits and duplicated rows.
+pub fn check_data(model: &KinematicModel, data: &DataSet) -> DataChecks {
+    let mut out = DataChecks::default();
+    let readings: Vec<(Reading, &[f64])> =
+        (0..data.n_touches()).map(|i| (Reading::Touch(i), data.touch(i).1)).chain((0..data.n_points()).map(|i| (Reading::Point(i), data.point(i).0))).collect();
+    for (reading, q) in &readings {
+        for (&v, joint) in q.iter().zip(model.joints()) {
+            if v < joint.limits.0 || v > joint.limits.1 {
+                out.outside_limits.push(OutsideLimits { reading: *reading, joint: joint.name.clone(), value: v, limits: joint.limits });
+            }
+        }
+    }
+    // Exact repetitions: a row key of the bit patterns (a logger that repeats itself repeats
+    // every digit; near-equal readings are legitimate repeated touches).
+    let key = |r: Reading| -> Vec<u64> {
+        match r {
+            Reading::Touch(i) => {
+                let (s, q) = data.touch(i);
+                std::iter::once(s as u64).chain(q.iter().map(|v| v.to_bits())).collect()
+            }
+            Reading::Point(i) => {
+                let (q, p) = data.point(i);
+                std::iter::once(u64::MAX).chain(q.iter().chain(p.iter()).map(|v| v.to_bits())).collect()
+            }
+        }
+    };
+    let mut seen = std::collections::HashMap::new();
+    for (reading, _) in &readings {
+        match seen.entry(key(*reading)) {
+            std::collections::hash_map::Entry::Occupied(e) => out.duplicates.push(Duplicate { first: *e.get(), repeated: *reading }),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(*reading);
+            }
+        }
+    }
+    out
+}
+
+/// Large residuals under the squared loss and near-degenerate estimated directions of `cal`,
+/// a calibration of `model` on `data` with `options`.
+pub fn check_fit(model: &KinematicModel, data: &DataSet, cal: &Calibration, options: &FitOptions) -> Result<FitChecks> {
+    let k = options.outlier_threshold;
+    let mut out = FitChecks { k, ..Default::default() };
+    let Some(u) = &cal.uncertainty else { return Ok(out) };
+    if matches!(options.loss, Loss::Squared) && u.sigma > 0.0 {
+        let fitted = cal.calibrated_model();
+        for i in 0..data.n_touches() {
+            let (s, q) = data.touch(i);
+            let residual = cal.planes[s].plane.signed_distance(&fitted.tool_point(q)?);
+            let standardized = residual.abs() / u.sigma;
+            if standardized > k {
+                out.large_residuals.push(LargeResidual { touch: i, residual, standardized });
+            }
+        }
+    }
+    for (a, b, r) in &u.correlated {
+        if r.abs() >= DEGENERATE_CORRELATION {
+            out.degenerate.push(Degenerate::Correlated { a: a.clone(), b: b.clone(), correlation: *r });
+        }
+    }
+    for (name, &sd) in u.names.iter().zip(&u.std_dev) {
+        let is_angle = match model.param_index(name) {
+            Ok(i) => model.parameters()[i].kind == ParamKind::Angle,
+            // Plane unknowns: the tilts are angles, the offset `.d` a length.
+            Err(_) => !name.ends_with(".d"),
+        };
+        if sd >= if is_angle { LARGE_ANGLE_STD } else { LARGE_LENGTH_STD } {
+            out.degenerate.push(Degenerate::LargeStdDev { name: name.clone(), std_dev: sd, is_angle });
+        }
+    }
+    Ok(out)
+}
