@@ -36,9 +36,20 @@ d = json.load(sys.stdin); n = [p["plane"]["normal"] for p in d["planes"]]
 ang = lambda a, b: math.degrees(math.acos(min(1.0, abs(sum(x * y for x, y in zip(a, b))))))
 print("planarity RMS mm:", [round(r["rms"] * 1e3, 3) for r in d["plane_residuals"]])
 print("angles between normals deg: xy %.1f xz %.1f yz %.1f" % (ang(n[0], n[1]), ang(n[0], n[2]), ang(n[1], n[2])))'
-echo "### MATE: diagnostic, joint q_1 axis reversed in a scratch copy of the URDF"
-awk '/<joint name="q_1"/{f=1} f&&/<axis xyz="0 0 1"\/>/{sub(/0 0 1/,"0 0 -1");f=0} {print}' $M/mate.urdf > "$OUT/mate_q1_reversed.urdf"
-$P calibrate --urdf "$OUT/mate_q1_reversed.urdf" --base Base --tip end_effector $MDATA --free 'base.*' --max-length-change 1000
+echo "### MATE: the diagnosis of the joint conventions (names q_1 reversed)"
+$P observe $URDF $MDATA
+J="--joints $M/joints.toml"
+echo "### MATE: with the declared convention: base only, base + joint offsets"
+$P calibrate $URDF $MDATA $J --free 'base.*'
+$P calibrate $URDF $MDATA $J --free 'base.*' --free '*.offset'
+echo "### MATE: with the declared convention, hold-out (7 to fit, 3 to check) and the nominal on the check touches"
+$P calibrate $URDF --planes $M/planes.toml --touches "$OUT/mate_fit.csv" $J --free 'base.*' --free '*.offset' \
+   --out "$OUT/mate_conv_fit.toml"
+$P verify --model "$OUT/mate_conv_fit.toml" --planes $M/planes.toml --touches "$OUT/mate_check.csv" $J
+$P verify $URDF --planes $M/planes.toml --touches "$OUT/mate_check.csv" $J
+echo "### MATE: with the declared convention, model selection and guard (lopo: exit 3 expected; kfold)"
+$P calibrate $URDF $MDATA $J --free 'base.*' --free '*.offset' --select --holdout lopo || echo "exit $?"
+$P calibrate $URDF $MDATA $J --free 'base.*' --free '*.offset' --select --holdout kfold
 
 C=$OUT/ctu
 python3 scripts/ctu_motoman_to_planecal.py ../shared/data/ctu_motoman_ma1400 "$C"
