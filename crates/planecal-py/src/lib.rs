@@ -4,6 +4,7 @@
 
 mod analysis;
 mod arrays;
+mod conventions;
 mod errors;
 mod measure;
 mod model;
@@ -26,6 +27,9 @@ fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(select::select_model, m)?)?;
     m.add_function(wrap_pyfunction!(select::compensate, m)?)?;
+    m.add_class::<conventions::PyJointConventions>()?;
+    m.add_function(wrap_pyfunction!(conventions::diagnose, m)?)?;
+    m.add_function(wrap_pyfunction!(conventions::sanity_checks, m)?)?;
     study::register(m)?;
     Ok(())
 }

@@ -10,6 +10,7 @@ use crate::arrays::{NdArray, NdPair, arr, out, pose, rows, shape_str};
 
 /// What a plane pickles to: unit normal and offset.
 type PlaneParts = ([f64; 3], f64);
+use crate::conventions::PyJointConventions;
 use crate::errors::{OrPy, data_err, guard};
 
 /// A plane nᵀx + d = 0 with unit normal n.
@@ -225,11 +226,16 @@ impl PyDataSet {
         Ok(PyDataSet { inner: DataSet::new(n_joints, entries) })
     }
 
-    /// Adds touches of one plane (index or name): q (n,) or (N, n). All or nothing.
-    fn add_touches(&mut self, plane: &Bound<'_, PyAny>, q: &Bound<'_, PyAny>) -> PyResult<()> {
+    /// Adds touches of one plane (index or name): q (n,) or (N, n), converted by the log's
+    /// joint conventions `joints` if given. All or nothing.
+    #[pyo3(signature = (plane, q, joints = None))]
+    fn add_touches(&mut self, plane: &Bound<'_, PyAny>, q: &Bound<'_, PyAny>, joints: Option<PyRef<'_, PyJointConventions>>) -> PyResult<()> {
         let s = self.plane_index(plane)?;
         let n = self.inner.n_joints();
-        let (data, batch) = rows(q, n, "q")?;
+        let (mut data, batch) = rows(q, n, "q")?;
+        if let Some(c) = &joints {
+            c.apply_rows(&mut data, n)?;
+        }
         let mut next = self.inner.clone();
         for i in 0..batch.unwrap_or(1) {
             next.add_touch(s, &data[i * n..(i + 1) * n]).or_py()?;
@@ -238,10 +244,15 @@ impl PyDataSet {
         Ok(())
     }
 
-    /// Adds point measurements: q (n,) with targets (3,), or q (N, n) with targets (N, 3). All or nothing.
-    fn add_points(&mut self, q: &Bound<'_, PyAny>, targets: &Bound<'_, PyAny>) -> PyResult<()> {
+    /// Adds point measurements: q (n,) with targets (3,), or q (N, n) with targets (N, 3); q
+    /// converted by the log's joint conventions `joints` if given. All or nothing.
+    #[pyo3(signature = (q, targets, joints = None))]
+    fn add_points(&mut self, q: &Bound<'_, PyAny>, targets: &Bound<'_, PyAny>, joints: Option<PyRef<'_, PyJointConventions>>) -> PyResult<()> {
         let n = self.inner.n_joints();
-        let (data, qb) = rows(q, n, "q")?;
+        let (mut data, qb) = rows(q, n, "q")?;
+        if let Some(c) = &joints {
+            c.apply_rows(&mut data, n)?;
+        }
         let (t, tb) = points(targets, "targets")?;
         let nq = qb.unwrap_or(1);
         if qb.is_some() != tb.is_some() || nq != t.len() {

@@ -285,11 +285,13 @@ class DataSet:
     ) -> DataSet:
         """``names`` default ``plane0, plane1, …``; ``estimated`` one flag for all planes or
         one per plane (default: all known). An estimated plane's value is its initial guess."""
-    def add_touches(self, plane: Union[int, str], q: _ArrayLike) -> None:
-        """Adds touches of one plane (index or name): ``q (n,)`` or ``(N, n)``. All rows are
-        validated first; on error nothing is added."""
-    def add_points(self, q: _ArrayLike, targets: _ArrayLike) -> None:
-        """Adds point measurements: ``q (n,)`` with ``targets (3,)``, or ``q (N, n)`` with ``targets (N, 3)``."""
+    def add_touches(self, plane: Union[int, str], q: _ArrayLike, joints: Optional[JointConventions] = None) -> None:
+        """Adds touches of one plane (index or name): ``q (n,)`` or ``(N, n)``, converted from the
+        log's conventions by ``joints`` if given. All rows are validated first; on error nothing
+        is added."""
+    def add_points(self, q: _ArrayLike, targets: _ArrayLike, joints: Optional[JointConventions] = None) -> None:
+        """Adds point measurements: ``q (n,)`` with ``targets (3,)``, or ``q (N, n)`` with
+        ``targets (N, 3)``; ``q`` converted by ``joints`` if given."""
     @property
     def n_joints(self) -> int: ...
     @property
@@ -619,3 +621,47 @@ def compensate(
     for a controller that uses the nominal model. Keys: ``joints``, ``nominal_joints`` (N, n),
     ``corrected_points``, ``corrected_axes`` (N, 3), ``residual`` (N,) — NaN where a target could
     not be compensated — and ``problems`` (a reason or None per target)."""
+
+class _JointConventionDict(TypedDict, total=False):
+    sign: float
+    scale: float
+    offset: float
+    unit: Literal["rad", "deg", "m", "mm"]
+
+@final
+class JointConventions:
+    """A log's joint conventions for one model: ``q_model = sign·scale·u·q_log + offset``, with
+    ``u`` the SI factor of the joint's ``unit`` (SI when not given) and ``offset`` in deg for a
+    revolute joint, mm for a prismatic one (the format of ``planecal calibrate --joints``)."""
+    def __init__(self, model: Model, joints: dict[str, _JointConventionDict]) -> None:
+        """``{joint: {"sign": -1, "scale": 1.0, "offset": 90.0, "unit": "deg"}}``, every key
+        optional; a joint the model lacks, a sign other than ±1, a zero scale or an unknown
+        unit raises :class:`InputError` naming the joint and key."""
+    @staticmethod
+    def load(path: _PathLike, model: Model) -> JointConventions:
+        """Loads a conventions file (TOML); errors name file, line and key."""
+    def apply(self, q: _ArrayLike) -> _FloatArray:
+        """Model joint values from logged ones: ``q (n,)`` or ``(N, n)`` → the same shape."""
+    def declarations(self) -> list[str]:
+        """The conventions-file lines of the entries that differ from the identity."""
+
+def diagnose(model: Model, data: DataSet) -> dict[str, Any]:
+    """Tests the cheap convention hypotheses (each joint reversed, ±90°/180° zero offsets, a
+    column in degrees declared rad, mm declared m) by the residual RMS after the best base
+    registration; never applies one. Keys: ``rule``, ``declared_rms`` (m), ``finding`` (index
+    into ``trials`` or None), ``trials`` (``description``, ``rms``, ``verdict`` — finding,
+    equivalent, ambiguous, indistinguishable, rejected — ``reason``, ``declaration``: the
+    conventions-file lines), ``not_tested``."""
+
+def sanity_checks(
+    model: Model,
+    data: DataSet,
+    calibration: Optional[Calibration] = None,
+    *,
+    loss: Literal["squared", "huber", "cauchy"] = "squared",
+    k: float = 3.0,
+) -> dict[str, Any]:
+    """``{"data": {"outside_limits", "duplicates"}, "fit": None or {"k", "large_residuals",
+    "degenerate"}}``: readings outside the joint limits, repeated rows, and for a calibration
+    (made with ``loss``) touches beyond k·σ̂ under the squared loss and near-degenerate
+    estimated directions (|correlation| ≥ 0.99, 1σ ≥ 1 mm or ≥ 0.1°)."""
