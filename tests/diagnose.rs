@@ -22,21 +22,24 @@ fn repo() -> PathBuf {
 
 /// The log re-recorded under a convention error: the inverse of the hypothesis that fixes it.
 fn inject(model: &KinematicModel, data: &DataSet, error: &Hypothesis) -> DataSet {
-    let index = |j: &str| model.joints().iter().position(|x| x.name == j).expect("a joint of the model");
-    let (j, f): (usize, Box<dyn Fn(f64) -> f64>) = match error {
+    let index = |j: &str| vec![model.joints().iter().position(|x| x.name == j).expect("a joint of the model")];
+    let (js, f): (Vec<usize>, Box<dyn Fn(f64) -> f64>) = match error {
         Hypothesis::Reversed { joint } => (index(joint), Box::new(|q| -q)),
         Hypothesis::ZeroOffset { joint, offset } => {
             let o = *offset;
             (index(joint), Box::new(move |q| q - o))
         }
         Hypothesis::DegreesDeclaredRadians { joint: Some(joint) } => (index(joint), Box::new(|q: f64| q.to_degrees())),
+        Hypothesis::DegreesDeclaredRadians { joint: None } => ((0..model.n_joints()).collect(), Box::new(|q: f64| q.to_degrees())),
         other => panic!("not injected here: {other:?}"),
     };
     let mut out = DataSet::new(data.n_joints(), data.planes().to_vec());
     for i in 0..data.n_touches() {
         let (s, q) = data.touch(i);
         let mut q = q.to_vec();
-        q[j] = f(q[j]);
+        for &j in &js {
+            q[j] = f(q[j]);
+        }
         out.add_touch(s, &q).unwrap();
     }
     out
@@ -124,6 +127,8 @@ fn each_injected_kind_is_named_and_a_clean_log_names_none() {
         Hypothesis::Reversed { joint: "elbow_joint".into() },
         Hypothesis::ZeroOffset { joint: "wrist_1_joint".into(), offset: 90f64.to_radians() },
         Hypothesis::DegreesDeclaredRadians { joint: Some("shoulder_lift_joint".into()) },
+        // A whole log in degrees declared rad (the issue: it only gave "fit diverged").
+        Hypothesis::DegreesDeclaredRadians { joint: None },
     ];
     for h in cases {
         let d = diagnose(&ur5, &inject(&ur5, &data, &h)).unwrap();
