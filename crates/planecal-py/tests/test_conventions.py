@@ -37,7 +37,7 @@ def test_conventions_formula_and_declarations():
 
 @pytest.mark.parametrize(
     "joints, words",
-    [({"q_9": {"sign": -1}}, "no joint"), ({"q_1": {"scale": 0}}, "non-zero"), ({"q_1": {"sign": 2}}, "+1 or -1"),
+    [({"q_9": {"sign": -1}}, "no joint"), ({"q_1": {"scale": 0}}, "non-zero"), ({"q_1": {"sign": 2}}, "sign must be"),
      ({"q_1": {"unit": "gon"}}, "unknown unit"), ({"q_1": {"sgn": -1}}, "unknown key")],
 )
 def test_bad_conventions_raise_naming_the_key(joints, words):
