@@ -162,6 +162,9 @@ fn diagnosis_rates_over_100_random_cases_per_arm() {
             distinguishable.len(),
             cases.len() - distinguishable.len()
         );
+        for c in cases.iter().filter(|c| !c.distinguishable(&model)) {
+            eprintln!("  not distinguishable: {:?} ({:.3} mm clean, {:.3} mm injected)", c.injected, c.clean.declared_rms * 1e3, c.corrupted.declared_rms * 1e3);
+        }
         for c in distinguishable.iter().filter(|c| !c.named_right()) {
             eprintln!("  missed {:?}: named {:?}", c.injected, c.corrupted.finding().map(|t| &t.description));
         }
