@@ -21,6 +21,7 @@ macro_rules! println {
 }
 
 mod calibrate;
+mod checks;
 mod compensate;
 mod export;
 mod flags;

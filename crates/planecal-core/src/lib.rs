@@ -6,6 +6,7 @@
 //! [`simulate`] (the reference study) → [`io`] (files).
 
 pub mod compensate;
+pub mod diagnose;
 pub mod error;
 pub mod io;
 pub mod identify;
@@ -16,6 +17,7 @@ mod trig;
 pub mod measure;
 pub mod model;
 pub mod register;
+pub mod sanity;
 pub mod observe;
 pub mod select;
 pub mod simulate;

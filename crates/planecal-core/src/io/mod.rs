@@ -3,6 +3,7 @@
 //! writer of the crate uses, and [`write_all_atomic`] for a set of files written as one).
 
 pub mod atomic;
+pub mod conventions;
 pub mod logs; pub use logs::*;
 pub mod model_file;
 pub mod urdf;
