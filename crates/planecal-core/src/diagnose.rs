@@ -294,12 +294,17 @@ pub fn overall_rms(stats: &[ResidualStats]) -> f64 {
     (stats.iter().map(|s| s.count as f64 * s.rms * s.rms).sum::<f64>() / n as f64).sqrt()
 }
 
-/// Residuals after the best base registration of `data` with `model` (only `base.*` free, no
-/// run-away limit: a log's frame may be metres and turns away from the model's).
+/// Run-away limits of the registration: far beyond any robot cell (a log's frame may be metres
+/// and turns away from the model's), yet finite, as `FitOptions::validate` demands of a guard.
+const REGISTRATION_MAX_LENGTH_CHANGE: f64 = 1e3;
+const REGISTRATION_MAX_ANGLE_CHANGE: f64 = 1e3;
+
+/// Residuals after the best base registration of `data` with `model` (only `base.*` free,
+/// practically no run-away limit).
 fn registered(model: &KinematicModel, data: &DataSet) -> Result<Vec<ResidualStats>> {
     let mut options = FitOptions::default();
-    options.lm.max_length_change = f64::INFINITY;
-    options.lm.max_angle_change = f64::INFINITY;
+    options.lm.max_length_change = REGISTRATION_MAX_LENGTH_CHANGE;
+    options.lm.max_angle_change = REGISTRATION_MAX_ANGLE_CHANGE;
     let data = with_fresh_plane_guesses(model, data);
     Ok(register_base(model, &data, &options)?.residuals_after)
 }
