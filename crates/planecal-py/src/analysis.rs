@@ -34,6 +34,8 @@ fn loss_kind_name(k: LossKind) -> &'static str {
     match k {
         LossKind::Redundant => "redundant",
         LossKind::Gauge => "gauge",
+        LossKind::Scale => "scale",
+        LossKind::MissingReference => "missing_reference",
         LossKind::Unobservable => "unobservable",
     }
 }

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem, Reduced};
 use crate::model::KinematicModel;
-use crate::observe::{self, LossKind, ObservabilityReport, ObserveOptions};
+use crate::observe::{self, ObservabilityReport, ObserveOptions};
 
 /// Settings of a calibration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -254,7 +254,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
         Stop::Diverged(why) => Termination::Diverged(why.clone()),
         Stop::IterationCap => Termination::IterationCap,
         Stop::Converged(why) => {
-            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind == LossKind::Unobservable).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
+            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
             if lost.is_empty() { Termination::Converged(why.clone()) } else { Termination::RankDeficient(lost.join("; ")) }
         }
     };

@@ -120,3 +120,48 @@ fn spread_across_line(pts: &[Vector3<f64>]) -> f64 {
     ev.sort_by(f64::total_cmp);
     (ev[1].max(0.0) / pts.len() as f64).sqrt()
 }
+
+/// Angle between an estimated plane's guess and the plane through its touches beyond which the
+/// guess is refused: the chart of an estimated plane is a local one (tilts about the guess),
+/// and a guess this far off (a wall entered as a floor) is a data error, not a start.
+pub const GUESS_MAX_TILT_DEG: f64 = 45.0;
+
+/// Refuses estimated-plane guesses the touches contradict: a normal more than
+/// [`GUESS_MAX_TILT_DEG`] from the plane through the touches, or a plane that lies beyond every
+/// touch by more than the touches' own extent (all of them behind it). Names the plane.
+pub fn check_plane_guesses(problem: &Problem<'_>, est: &Estimate) -> crate::error::Result<()> {
+    let data = problem.data;
+    if !data.planes().iter().any(|p| p.estimated) {
+        return Ok(());
+    }
+    let tips = problem.tool_points(est, 1);
+    for (s, entry) in data.planes().iter().enumerate().filter(|(_, p)| p.estimated) {
+        let pts: Vec<Vector3<f64>> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).map(|i| tips[i]).collect();
+        // Collinear or too few touches: the collinearity check reports them.
+        let Ok((through, _)) = crate::measure::Plane::fit(&pts) else { continue };
+        let guess = &est.planes[s];
+        let cos = guess.normal().dot(&through.normal()).abs().min(1.0);
+        let tilt = cos.acos().to_degrees();
+        let refuse = |reason: String| Err(crate::error::Error::Plane { name: format!("`{}`", entry.name), reason });
+        if tilt > GUESS_MAX_TILT_DEG {
+            return refuse(format!(
+                "the guess is {tilt:.1}° off the plane through its {} touches (more than {GUESS_MAX_TILT_DEG}°): check the guessed normal",
+                pts.len()
+            ));
+        }
+        let distances: Vec<f64> = pts.iter().map(|p| guess.signed_distance(p)).collect();
+        let nearest = distances.iter().fold(f64::INFINITY, |m, d| m.min(d.abs()));
+        let same_side = distances.iter().all(|d| *d > 0.0) || distances.iter().all(|d| *d < 0.0);
+        let centroid = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+        let extent = (pts.iter().map(|p| (p - centroid).norm_squared()).sum::<f64>() / pts.len() as f64).sqrt();
+        if same_side && nearest > extent {
+            return refuse(format!(
+                "every one of its {} touches lies on one side of the guess, the nearest {:.1} mm away (more than the touches' extent of {:.1} mm): check the guessed offset and the sign of the normal",
+                pts.len(),
+                nearest * 1e3,
+                extent * 1e3
+            ));
+        }
+    }
+    Ok(())
+}

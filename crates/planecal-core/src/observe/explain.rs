@@ -1,11 +1,16 @@
 //! Naming what is lost: each unknown left out of the identifiable set is written as a
 //! combination of the kept ones, and the tool-point motion of that combination is classified.
 //!
-//! The classification uses the full 3-D point Jacobian at the same readings:
-//! - no motion of the tool at all → a redundancy of the parameterisation (harmless to fix);
-//! - a rigid motion (of the base together with estimated planes, with no known datum) → the gauge;
-//! - a similarity motion otherwise (translation, rotation, uniform scale) or any other motion the
-//!   planes cannot see → unobservable: the calibration cannot be complete.
+//! The classification uses the full 3-D point Jacobian `J_tool` at the same readings (not the
+//! identification Jacobian, whose null space holds every lost direction by construction), and
+//! every direction is measured (`‖J_tool v‖ / (‖J_tool‖·‖v‖)`, [`MOTION_TOLERANCE`]) before it
+//! is put in words (docs/observability.md):
+//! - no motion of the tool (below the tolerance) → a redundancy of the parameterisation;
+//! - the motion of a change of the base (the parameters up to the first joint) that the
+//!   estimated planes follow → the gauge, a choice of frame;
+//! - a uniform scaling → scale (fix one length or add a known plane);
+//! - a robot parameter moved against an estimated plane's parameters → a missing reference;
+//! - any other motion the planes cannot see → unobservable.
 
 use faer::MatRef;
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -20,6 +25,20 @@ use crate::measure::{ColumnKind, Estimate, Problem};
 /// spread readings see the same structure as a million; beyond that only the SVDs grow.
 const EXPLAIN_READINGS: usize = 500;
 
+/// Relative tool motion `‖J_tool v‖ / (‖J_tool‖₂·‖v‖)` (scaled columns) at or below which a lost
+/// direction counts as moving nothing. A direction this weak changes the tool by at most 0.1 %
+/// of what the strongest unit change does: holding it at its current value (θ0/θ1 with a
+/// calibrated `link0.a` of 0.1 mm moves the tool by ~1e-4 of that) costs far less than the
+/// noise. Structural losses of tool-moving kinds sit at 1e-2 and above (a translation or a
+/// scale of a metre-sized arm).
+pub const MOTION_TOLERANCE: f64 = 1e-3;
+
+/// Relative size below which a coefficient of a lost combination is numerical noise and left out
+/// (the combination is otherwise reported in full, so `J_tool v` can be checked from it).
+const COEFFICIENT_FLOOR: f64 = 1e-9;
+/// Relative size above which a coefficient is named in the words of a description.
+const NAMED_COEFFICIENT: f64 = 0.02;
+
 /// How harmful a lost direction is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -28,8 +47,22 @@ pub enum LossKind {
     Redundant,
     /// A rigid motion of the base with the estimated planes: a choice of frame.
     Gauge,
+    /// A uniform scaling of the robot (with the estimated planes' offsets): the touches cannot
+    /// fix its size.
+    Scale,
+    /// A robot parameter moved against an estimated plane's parameters: the plane was the only
+    /// reference for it.
+    MissingReference,
     /// The combination moves the tool in a way these measurements cannot see.
     Unobservable,
+}
+
+impl LossKind {
+    /// Whether a direction of this kind leaves the calibration incomplete (it moves the tool, or
+    /// leaves an estimated plane undetermined): everything except redundancies and the gauge.
+    pub fn is_incomplete(self) -> bool {
+        !matches!(self, LossKind::Redundant | LossKind::Gauge)
+    }
 }
 
 impl std::fmt::Display for LossKind {
@@ -37,6 +70,8 @@ impl std::fmt::Display for LossKind {
         f.write_str(match self {
             LossKind::Redundant => "redundant: fixed without loss",
             LossKind::Gauge => "gauge: a choice of frame",
+            LossKind::Scale => "scale: the calibration is incomplete",
+            LossKind::MissingReference => "missing reference: the calibration is incomplete",
             LossKind::Unobservable => "unobservable: the calibration is incomplete",
         })
     }
@@ -51,8 +86,12 @@ pub struct LostDirection {
     pub kind: LossKind,
     /// The lost direction in words.
     pub description: String,
-    /// The lost direction as `(unknown, coefficient)` in SI units, largest first.
+    /// The lost direction as `(unknown, coefficient)` in SI units, largest first, in full (only
+    /// coefficients below 1e-9 of the largest are left out).
     pub combination: Vec<(String, f64)>,
+    /// Checked tool motion of the direction `v`: `‖J_tool v‖ / (‖J_tool‖₂·‖v‖)` in the report's
+    /// column scaling, with `J_tool` the stacked tool-point Jacobian at the readings.
+    pub tool_motion: f64,
 }
 
 fn fmt_dir(v: &Vector3<f64>) -> String {
@@ -60,6 +99,31 @@ fn fmt_dir(v: &Vector3<f64>) -> String {
 }
 fn fmt_mm(v: &Vector3<f64>) -> String {
     format!("({:.1}, {:.1}, {:.1}) mm", v.x * 1e3, v.y * 1e3, v.z * 1e3)
+}
+
+/// The tool-point Jacobians (`3·readings × robot columns`, SI) and tool points at the readings
+/// used to classify lost directions (every k-th one beyond [`EXPLAIN_READINGS`]).
+pub(super) fn tool_jacobian(problem: &Problem<'_>, est: &Estimate) -> (DMatrix<f64>, Vec<Vector3<f64>>) {
+    let n_robot = problem.layout.robot.len();
+    let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
+    let stack = problem.point_jacobian_stack(est, stride);
+    let n_read = stack.len() / (3 * n_robot.max(1));
+    let j3 = DMatrix::from_row_slice(3 * n_read, n_robot, &stack[..3 * n_read * n_robot]);
+    (j3, problem.tool_points(est, stride))
+}
+
+/// Robot columns that move the whole arm as one body: the parameters up to and including the
+/// first joint's own motion (a change of the base, the choice of frame a gauge may shift).
+pub(super) fn base_columns(problem: &Problem<'_>) -> Vec<usize> {
+    let motions = &problem.model.motions;
+    let first_joint = motions.iter().position(|m| m.joint.is_some()).unwrap_or(motions.len());
+    problem.layout.robot.iter().enumerate().filter(|(_, i)| **i <= first_joint).map(|(c, _)| c).collect()
+}
+
+/// Spectral norm of the column-scaled tool Jacobian, the yardstick of [`MOTION_TOLERANCE`].
+pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
+    let scaled = DMatrix::from_fn(j3.nrows(), j3.ncols(), |i, j| j3[(i, j)] * scales[j]);
+    scaled.singular_values().max().max(f64::MIN_POSITIVE)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -80,13 +144,9 @@ pub(super) fn lost_directions(
     let kept = DMatrix::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
     let kept_svd = kept.clone().svd(true, true);
     let n_robot = problem.layout.robot.len();
-    let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
-    let stack = problem.point_jacobian_stack(est, stride);
-    let n_read = stack.len() / (3 * n_robot.max(1));
-    let j3 = DMatrix::from_row_slice(3 * n_read, n_robot, &stack[..3 * n_read * n_robot]);
-    let tips: Vec<Vector3<f64>> = problem.tool_points(est, stride);
-    // Typical tool motion per unit (scaled) change of an unknown, the yardstick of "no motion".
-    let yardstick = (0..n_robot).map(|c| j3.column(c).norm() * scales[c]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let (j3, tips) = tool_jacobian(problem, est);
+    let n_read = tips.len();
+    let yardstick = tool_norm(&j3, scales);
     // Similarity fields: D_i = s·r_i + ω × r_i + v.
     let g = DMatrix::from_fn(3 * n_read, 7, |row, col| {
         let (i, a) = (row / 3, row % 3);
@@ -115,8 +175,8 @@ pub(super) fn lost_directions(
     // columns are related among themselves (with a free base and estimated planes, `link0.theta`
     // would read as a rotation of the planes because `base.yaw`, which it is redundant with, is
     // dropped too, and gauge translations as "uniform scale" mixtures). The null space is therefore
-    // split into nested subspaces — no tool motion and no plane change (redundant) ⊆ rigid
-    // tool motion with no plane change ⊆ rigid tool motion ⊆ all — and each dropped column is
+    // split into nested subspaces — no tool motion and no plane change (redundant) ⊆ a motion of
+    // the base with no plane change ⊆ a motion of the base ⊆ all — and each dropped column is
     // assigned (by pivoting on the dropped coordinates) to exactly one vector of one layer.
     let k = dropped.len();
     let mut zmat = DMatrix::zeros(l, k);
@@ -128,26 +188,32 @@ pub(super) fn lost_directions(
             zmat[(j, jj)] = -a[kk];
         }
     }
-    // Tool displacement (in yardsticks) and plane part of every per-column null vector.
+    // Tool displacement (in units of ‖J_tool‖) and plane part of every per-column null vector.
     let disp_of = |z: &DVector<f64>| &j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
     let mut dmat = DMatrix::zeros(3 * n_read, k);
     for jj in 0..k {
         dmat.set_column(jj, &(disp_of(&zmat.column(jj).into_owned()) / yardstick));
     }
     let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
-    // Orthonormal basis of the rigid fields ω × r + v at the readings.
-    let rigid_basis = {
-        let svd = g.columns(1, 6).into_owned().svd(true, false);
-        let u = svd.u.expect("requested");
-        let top = svd.singular_values.max();
-        let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-9 * top).collect();
-        DMatrix::from_fn(u.nrows(), keep.len(), |i, j| u[(i, keep[j])])
+    // Orthonormal basis of the tool fields a change of the base can make (rigid motions).
+    let base = base_columns(problem);
+    let base_basis = {
+        let fields = DMatrix::from_fn(3 * n_read, base.len(), |i, j| j3[(i, base[j])] * scales[base[j]]);
+        if base.is_empty() {
+            DMatrix::zeros(3 * n_read, 0)
+        } else {
+            let svd = fields.svd(true, false);
+            let u = svd.u.expect("requested");
+            let top = svd.singular_values.max();
+            let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-9 * top).collect();
+            DMatrix::from_fn(u.nrows(), keep.len(), |i, j| u[(i, keep[j])])
+        }
     };
-    let nonrigid = &dmat - &rigid_basis * (rigid_basis.transpose() * &dmat);
+    let off_base = &dmat - &base_basis * (base_basis.transpose() * &dmat);
     let layers = [
-        null_space(&stack_rows(&dmat, &pmat)),
-        null_space(&stack_rows(&nonrigid, &pmat)),
-        null_space(&nonrigid),
+        null_space(&stack_rows(&dmat, &pmat), MOTION_TOLERANCE),
+        null_space(&stack_rows(&off_base, &pmat), EXACT_NULL),
+        null_space(&off_base, EXACT_NULL),
         DMatrix::identity(k, k),
     ];
     // (layer, pivot = index into `dropped`, coefficient vector over the dropped coordinates)
@@ -195,15 +261,15 @@ pub(super) fn lost_directions(
         }
         chosen.extend(new.into_iter().map(|(i, v)| (layer, i, v)));
     }
-    // Lost directions beyond the rigid ones: remove the rigid motion they carry (with rigid
-    // null vectors) so their words describe what is really lost (e.g. scale about a point).
-    let rigid_vectors: Vec<DVector<f64>> = chosen.iter().filter(|c| c.0 == 1 || c.0 == 2).map(|c| c.2.clone()).collect();
-    if !rigid_vectors.is_empty() {
-        let yg = DMatrix::from_columns(&rigid_vectors);
-        let dg = rigid_basis.transpose() * &dmat * &yg;
+    // Lost directions beyond the base motions: remove the motion of base + planes they carry
+    // (with the gauge vectors) so their words describe what is really lost (e.g. scale).
+    let base_vectors: Vec<DVector<f64>> = chosen.iter().filter(|c| c.0 == 1 || c.0 == 2).map(|c| c.2.clone()).collect();
+    if !base_vectors.is_empty() {
+        let yg = DMatrix::from_columns(&base_vectors);
+        let dg = base_basis.transpose() * &dmat * &yg;
         let dg_svd = dg.svd(true, true);
         for c in chosen.iter_mut().filter(|c| c.0 == 3) {
-            let du = rigid_basis.transpose() * (&dmat * &c.2);
+            let du = base_basis.transpose() * (&dmat * &c.2);
             if let Ok(x) = dg_svd.solve(&du, 1e-9) {
                 c.2 -= &yg * x;
             }
@@ -218,43 +284,66 @@ pub(super) fn lost_directions(
         let zmax = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let delta: Vec<f64> = z.iter().zip(scales).map(|(x, s)| x / zmax * s).collect();
         let mut combination: Vec<(String, f64)> = (0..l)
-            .filter(|&j| (z[j] / zmax).abs() > 0.02)
+            .filter(|&j| (z[j] / zmax).abs() > COEFFICIENT_FLOOR)
             .map(|j| (columns[j].clone(), delta[j]))
             .collect();
         combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
-        let names: Vec<&str> = combination.iter().map(|x| x.0.as_str()).collect();
+        let named: Vec<(String, f64)> = (0..l).filter(|&j| (z[j] / zmax).abs() > NAMED_COEFFICIENT).map(|j| (columns[j].clone(), delta[j])).collect();
+        let mut named = named;
+        named.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
+        let names: Vec<&str> = named.iter().map(|x| x.0.as_str()).collect();
         let robot_delta = DVector::from_fn(n_robot, |i, _| delta[i]);
         let disp = &j3 * &robot_delta;
-        let has_plane_part = (n_robot..l).any(|j| (z[j] / zmax).abs() > 0.02);
-        let moves = disp.norm() > 1e-6 * yardstick;
+        // The checked motion, in the scaled coordinates the tolerance is stated in.
+        let z_norm = z.iter().map(|x| (x / zmax).powi(2)).sum::<f64>().sqrt();
+        let tool_motion = disp.norm() / (yardstick * z_norm);
+        let has_plane_part = (n_robot..l).any(|j| (z[j] / zmax).abs() > NAMED_COEFFICIENT);
+        let moves = tool_motion > MOTION_TOLERANCE;
 
-        let (kind, description) = if *layer == 0 || (!moves && !has_plane_part) {
-            (LossKind::Redundant, redundancy_words(&combination, kinds, columns))
+        let (kind, description) = if !moves && (*layer == 0 || !has_plane_part) {
+            let mut words = redundancy_words(&named, kinds, columns);
+            if tool_motion > EXACT_NULL {
+                words += &format!(" (nearly: it moves the tool by {tool_motion:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})");
+            }
+            (LossKind::Redundant, words)
         } else if !moves {
             (LossKind::Unobservable, format!("the touches do not fix the estimated plane coordinates {} (too few or collinear touches)", names.join(", ")))
         } else {
             let coeffs = g_svd.solve(&disp, 1e-12).unwrap_or_else(|_| DVector::zeros(7));
             let fit = (&g * &coeffs - &disp).norm() / disp.norm();
+            let against_plane = if has_plane_part { " against the estimated plane(s): they were its only reference; touch a known plane, or fix one of them" } else { "" };
             if fit < 1e-5 {
-                let (words, rigid) = similarity_words(&coeffs, &tips, meet.as_ref(), &known_normals);
-                // A rigid motion that the estimated planes follow is a gauge even when a
-                // known plane is touched (it then keeps the known planes in place: the frame
-                // they leave free is a choice, paper-notes §6.4). A rigid motion the planes do not follow is a gauge only
-                // when nothing known pins the frame.
-                if rigid && *layer != 3 && (has_plane_part || !known_datum) {
-                    let keeping = if known_datum { ", keeping the known plane(s) in place" } else { "" };
-                    (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({})", names.join(", ")))
-                } else {
-                    (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({})", names.join(", ")))
+                let (words, motion) = similarity_words(&coeffs, &tips, meet.as_ref(), &known_normals);
+                match motion {
+                    Similarity::Scale => (
+                        LossKind::Scale,
+                        format!("{words}: every touch stays on its plane, so the touches cannot fix the robot's size; fix one length, or add a known plane that does not pass through the centre ({})", names.join(", ")),
+                    ),
+                    // A motion of the base that the estimated planes follow is a gauge even when
+                    // a known plane is touched (it then keeps the known planes in place: the frame
+                    // they leave free is a choice). A motion the planes do not follow is a gauge
+                    // only when nothing known pins the frame.
+                    Similarity::Rigid if *layer != 3 && (has_plane_part || !known_datum) => {
+                        let keeping = if known_datum { ", keeping the known plane(s) in place" } else { "" };
+                        (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({})", names.join(", ")))
+                    }
+                    Similarity::Rigid if has_plane_part => (LossKind::MissingReference, format!("{words} of the tool by robot parameters{against_plane} ({})", names.join(", "))),
+                    Similarity::Rigid => (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({})", names.join(", "))),
                 }
+            } else if has_plane_part {
+                (LossKind::MissingReference, format!("a motion of the tool{against_plane} ({})", names.join(", ")))
             } else {
                 (LossKind::Unobservable, format!("a motion of the tool parallel to the planes, invisible to their normals ({})", names.join(", ")))
             }
         };
-        out.push(LostDirection { parameter: columns[c].clone(), kind, description, combination });
+        out.push(LostDirection { parameter: columns[c].clone(), kind, description, combination, tool_motion });
     }
     Ok(out)
 }
+
+/// Relative size at which a direction counts as an exact null vector of a layer (round-off of
+/// structural losses sits near 1e-12).
+const EXACT_NULL: f64 = 1e-6;
 
 /// `[a; b]` (same column count).
 fn stack_rows(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
@@ -264,14 +353,14 @@ fn stack_rows(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     out
 }
 
-/// Orthonormal basis (columns) of the vectors `y` with `‖a·y‖ ≤ 1e-6·‖y‖`.
-fn null_space(a: &DMatrix<f64>) -> DMatrix<f64> {
+/// Orthonormal basis (columns) of the vectors `y` with `‖a·y‖ ≤ tol·‖y‖`.
+fn null_space(a: &DMatrix<f64>, tol: f64) -> DMatrix<f64> {
     let k = a.ncols();
     // Pad to at least k rows so the SVD returns all k right singular vectors.
     let padded = if a.nrows() < k { stack_rows(a, &DMatrix::zeros(k - a.nrows(), k)) } else { a.clone() };
     let svd = padded.svd(false, true);
     let vt = svd.v_t.expect("requested");
-    let null: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] <= 1e-6).collect();
+    let null: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] <= tol).collect();
     DMatrix::from_fn(k, null.len(), |i, j| vt[(null[j], i)])
 }
 
@@ -298,8 +387,16 @@ fn redundancy_words(combination: &[(String, f64)], kinds: &[ColumnKind], columns
     }
 }
 
-/// Words for the similarity field `s·r + ω × r + v`; the flag says whether it is rigid.
-fn similarity_words(a: &DVector<f64>, tips: &[Vector3<f64>], meet: Option<&Vector3<f64>>, normals: &[Vector3<f64>]) -> (String, bool) {
+/// What a similarity field `s·r + ω × r + v` is.
+enum Similarity {
+    /// A uniform scaling (`s` dominates).
+    Scale,
+    /// A rotation or translation.
+    Rigid,
+}
+
+/// Words for the similarity field `s·r + ω × r + v`, and which kind of field it is.
+fn similarity_words(a: &DVector<f64>, tips: &[Vector3<f64>], meet: Option<&Vector3<f64>>, normals: &[Vector3<f64>]) -> (String, Similarity) {
     let s = a[0];
     let w = Vector3::new(a[1], a[2], a[3]);
     let v = Vector3::new(a[4], a[5], a[6]);
@@ -314,7 +411,7 @@ fn similarity_words(a: &DVector<f64>, tips: &[Vector3<f64>], meet: Option<&Vecto
             fmt_mm(&centre),
             if at_meet { ", the point where the planes meet" } else { "" }
         );
-        (words, false)
+        (words, Similarity::Scale)
     } else if mw >= 1e-3 * top {
         let u = w.normalize();
         let through = w.cross(&v) / w.norm_squared();
@@ -325,10 +422,10 @@ fn similarity_words(a: &DVector<f64>, tips: &[Vector3<f64>], meet: Option<&Vecto
             fmt_mm(&through),
             if about_normal { " (about a plane normal)" } else { "" }
         );
-        (words, true)
+        (words, Similarity::Rigid)
     } else {
         let u = v.normalize();
         let parallel = !normals.is_empty() && normals.iter().all(|n| n.dot(&u).abs() < 1e-6);
-        (format!("translation along {}{}", fmt_dir(&u), if parallel { ", parallel to every known plane" } else { "" }), true)
+        (format!("translation along {}{}", fmt_dir(&u), if parallel { ", parallel to every known plane" } else { "" }), Similarity::Rigid)
     }
 }

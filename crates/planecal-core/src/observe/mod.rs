@@ -6,8 +6,8 @@ mod explain;
 mod indices;
 mod scale;
 
-pub use checks::{planes_meeting_point, Check, NORMALS_TOLERANCE};
-pub use explain::{LossKind, LostDirection};
+pub use checks::{check_plane_guesses, planes_meeting_point, Check, GUESS_MAX_TILT_DEG, NORMALS_TOLERANCE};
+pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
 pub use indices::Indices;
 
 use faer::{Mat, MatRef};
@@ -94,9 +94,10 @@ impl ObservabilityReport {
         self.lost.is_empty()
     }
 
-    /// Whether some lost direction really moves the tool (not a redundancy or a gauge).
+    /// Whether some lost direction leaves the calibration incomplete: every kind that moves the
+    /// tool (scale, missing reference, unobservable), never a redundancy or the gauge.
     pub fn has_unobservable(&self) -> bool {
-        self.lost.iter().any(|l| l.kind == LossKind::Unobservable)
+        self.lost.iter().any(|l| l.kind.is_incomplete())
     }
 
     /// Names of the identifiable unknowns.
@@ -197,38 +198,54 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 }
 
 /// The scale direction when the SVD cannot see it: its image `J·δ` equals the residual vector,
-/// so away from an exact fit it looks identifiable although its only signal is the misfit itself.
-/// Holds one length of the identifiable set fixed (the last chosen link length) and says why.
+/// so away from an exact fit it looks identifiable although its only signal is the misfit itself
+/// (and the cost falls as the arm shrinks). Holds one length of the identifiable set fixed (the
+/// last chosen robot length the scale moves) and says why, so the fit never runs along it.
+#[allow(clippy::too_many_arguments)]
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
     raw: &Reduced,
+    scales: &[f64],
+    threshold: f64,
     identifiable: &mut Vec<usize>,
     columns: &[String],
     kinds: &[crate::measure::ColumnKind],
 ) -> Option<LostDirection> {
-    let (delta, centre) = scale::scale_direction(problem, est)?;
+    let (j3, tips) = explain::tool_jacobian(problem, est);
+    let (delta, centre) = scale::scale_direction(problem, est, &j3, &tips)?;
     // ‖Jδ‖ = ‖Rδ‖ and ‖Jδ − r‖² = ‖Rδ − Qᵀr‖² + (‖r‖² − ‖Qᵀr‖²).
     let image = &raw.r * nalgebra::DVector::from_column_slice(&delta);
     let norm = image.norm();
-    let outside = (2.0 * raw.cost - raw.qtr.norm_squared()).max(0.0);
-    let misfit = ((&image - &raw.qtr).norm_squared() + outside).sqrt();
-    // An exact fit (image ≈ 0) leaves the scale to the rank test, which then sees it.
-    if !(norm > 1e-12 && misfit <= 1e-6 * norm) {
+    let scaled_norm = delta.iter().zip(scales).map(|(d, s)| (d / s).powi(2)).sum::<f64>().sqrt();
+    // Inside the numerical null space the rank test already lost it and the explanation named it.
+    if norm <= threshold * scaled_norm {
         return None;
     }
+    let outside = (2.0 * raw.cost - raw.qtr.norm_squared()).max(0.0);
+    let misfit = ((&image - &raw.qtr).norm_squared() + outside).sqrt();
+    if misfit > 1e-6 * norm {
+        return None;
+    }
+    let n_robot = problem.layout.robot.len();
+    let base = explain::base_columns(problem);
+    let largest = (0..n_robot).filter(|&c| kinds[c] == crate::measure::ColumnKind::Length).map(|c| delta[c].abs()).fold(0.0, f64::max);
+    // Holding a length blocks the scale only if the scale really moves it.
     let pos = identifiable
         .iter()
-        .rposition(|&c| kinds[c] == crate::measure::ColumnKind::Length && delta[c] != 0.0 && !columns[c].starts_with("base."))?;
+        .rposition(|&c| c < n_robot && kinds[c] == crate::measure::ColumnKind::Length && delta[c].abs() > 1e-3 * largest && !base.contains(&c))?;
     let held = identifiable.remove(pos);
-    let mut combination: Vec<(String, f64)> = (0..columns.len()).filter(|&c| delta[c] != 0.0).map(|c| (columns[c].clone(), delta[c])).collect();
+    let dmax = delta.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut combination: Vec<(String, f64)> = (0..columns.len()).filter(|&c| delta[c].abs() > 1e-9 * dmax).map(|c| (columns[c].clone(), delta[c])).collect();
     combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
     let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
+    let robot = nalgebra::DVector::from_column_slice(&delta[..n_robot]);
+    let tool_motion = (&j3 * robot).norm() / (explain::tool_norm(&j3, scales) * scaled_norm);
     Some(LostDirection {
         parameter: columns[held].clone(),
-        kind: LossKind::Unobservable,
+        kind: LossKind::Scale,
         description: format!(
-            "uniform scale about ({:.1}, {:.1}, {:.1}) mm{}: every touch stays on its plane, so the touches cannot fix the robot's size; add a plane with no common point or hold a known length (here {} is held)",
+            "uniform scale about ({:.1}, {:.1}, {:.1}) mm{}: every touch stays on its plane, so the touches cannot fix the robot's size (the cost even falls as the arm shrinks); fix one length, or add a known plane that does not pass through the centre (here {} is held)",
             centre.x * 1e3,
             centre.y * 1e3,
             centre.z * 1e3,
@@ -236,6 +253,7 @@ fn hidden_scale(
             columns[held]
         ),
         combination,
+        tool_motion,
     })
 }
 
@@ -252,6 +270,7 @@ pub(crate) fn analyze_factored(problem: &Problem<'_>, est: &Estimate, options: &
     if !(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0) {
         return Err(Error::Data(format!("rank tolerance {} must lie in (0, 1)", options.rank_tolerance)));
     }
+    checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
     if columns.is_empty() {
         let report = ObservabilityReport {
@@ -288,7 +307,7 @@ pub(crate) fn analyze_factored(problem: &Problem<'_>, est: &Estimate, options: &
     let mut identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
     let kinds = problem.layout.column_kinds(problem.model);
     let mut lost = explain::lost_directions(problem, est, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
-    if let Some(l) = hidden_scale(problem, est, &raw, &mut identifiable, &columns, &kinds) {
+    if let Some(l) = hidden_scale(problem, est, &raw, &scales, threshold, &mut identifiable, &columns, &kinds) {
         lost.push(l);
     }
     let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);

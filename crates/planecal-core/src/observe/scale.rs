@@ -1,51 +1,61 @@
-//! The scale direction (paper-notes §6.3): scaling the whole robot about a point that lies on
-//! every known plane keeps each touch exactly where its plane is — its only trace in the data is
-//! the residual itself (`J·δ = e`). At noisy data the SVD sees it as a weak but finite direction,
-//! so it is detected here by construction rather than by rank.
+//! The scale direction (docs/observability.md, "Scale"): scaling the whole robot by `1 + ε`
+//! about a point `c` that lies on every known plane, with every estimated plane's offset
+//! following (`δd = d + n·c`), keeps each touch on its plane — every residual is multiplied by
+//! `1 + ε`, so its only trace in the data is the residual itself (`J·δ = e`). At noisy data the
+//! SVD sees it as a weak but finite direction along which the cost even falls as the arm
+//! shrinks, so it is constructed here rather than found by rank.
+//!
+//! The construction does not assume which parameters are lengths: it asks the free robot
+//! columns for the tool field `r_i − c` at every reading (least squares, `c` free within the
+//! known planes' common points). The symmetry exists only when that field is reproduced
+//! exactly; a prismatic joint, a fixed non-zero length or a point measurement breaks it.
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use crate::measure::{Estimate, Problem};
-use crate::model::{JointType, ParamKind};
 
-/// The scale direction in column space (unscaled units) and its centre, when the free
-/// unknowns can express it: an all-revolute arm whose non-zero lengths are all free, the base
-/// translation free where the centre demands, and no point measurement (a tracker fixes scale).
-pub(super) fn scale_direction(problem: &Problem<'_>, est: &Estimate) -> Option<(Vec<f64>, Vector3<f64>)> {
-    let (model, data, layout) = (problem.model, problem.data, problem.layout);
-    if data.n_points() > 0 || model.joints().iter().any(|j| j.kind == JointType::Prismatic) {
-        return None;
+/// Relative least-squares misfit below which the scale field counts as exactly reproduced.
+/// An exact symmetry leaves round-off (≈1e-14); the nearest non-symmetries (a fixed tool
+/// length of millimetres on a metre-sized arm) leave 1e-3 and more.
+const EXACT_FIELD: f64 = 1e-8;
+
+/// The scale direction in column space (SI units, `ε = 1`) and its centre, when the free
+/// unknowns can express it; `j3` and `tips` are the tool Jacobian and points at the readings.
+pub(super) fn scale_direction(problem: &Problem<'_>, est: &Estimate, j3: &DMatrix<f64>, tips: &[Vector3<f64>]) -> Option<(Vec<f64>, Vector3<f64>)> {
+    let (data, layout) = (problem.data, problem.layout);
+    if data.n_points() > 0 || tips.is_empty() {
+        return None; // a measured point fixes the size
     }
     let touched = data.touches_per_plane();
     let known: Vec<usize> = (0..data.planes().len()).filter(|&s| !data.planes()[s].estimated && touched[s] > 0).collect();
-    // Centre: the least-norm point on every known plane (the origin when none is known).
-    let centre = if known.is_empty() {
-        Vector3::zeros()
+    // Centres allowed: c = c0 + N·w, every point common to the known planes.
+    let (c0, free) = if known.is_empty() {
+        (Vector3::zeros(), DMatrix::identity(3, 3))
     } else {
         let a = DMatrix::from_fn(known.len(), 3, |i, j| est.planes[known[i]].normal()[j]);
         let b = DVector::from_fn(known.len(), |i, _| -est.planes[known[i]].offset());
-        let c = a.clone().svd(true, true).solve(&b, 1e-9).ok()?;
+        let svd = a.clone().svd(true, true);
+        let c = svd.solve(&b, 1e-9).ok()?;
         if (&a * &c - &b).amax() > 1e-9 {
             return None; // the known planes share no point: they fix scale
         }
-        Vector3::new(c[0], c[1], c[2])
+        let vt = svd.v_t.expect("requested");
+        let rank = svd.singular_values.iter().filter(|&&s| s > 1e-9).count();
+        let null = DMatrix::from_fn(3, 3 - rank, |i, j| vt[(rank + j, i)]);
+        (Vector3::new(c[0], c[1], c[2]), null)
     };
-    let mut delta = vec![0.0; layout.n_cols()];
-    for (i, p) in model.parameters().iter().enumerate() {
-        if p.kind != ParamKind::Length {
-            continue;
-        }
-        let want = match p.name.as_str() {
-            "base.x" => p.value - centre.x,
-            "base.y" => p.value - centre.y,
-            "base.z" => p.value - centre.z,
-            _ => p.value,
-        };
-        if want.abs() <= 1e-12 {
-            continue;
-        }
-        delta[layout.robot.iter().position(|&r| r == i)?] = want;
+    let (n_robot, m) = (j3.ncols(), free.ncols());
+    // [J3 | 1⊗N] (δ, w) = r_i − c0.
+    let a = DMatrix::from_fn(j3.nrows(), n_robot + m, |i, j| if j < n_robot { j3[(i, j)] } else { free[(i % 3, j - n_robot)] });
+    let b = DVector::from_fn(j3.nrows(), |i, _| tips[i / 3][i % 3] - c0[i % 3]);
+    let x = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
+    if (&a * &x - &b).norm() > EXACT_FIELD * b.norm() {
+        return None;
     }
+    let shift = &free * x.rows(n_robot, m).into_owned();
+    let centre = c0 + Vector3::new(shift[0], shift[1], shift[2]);
+    let mut delta = vec![0.0; layout.n_cols()];
+    delta[..n_robot].copy_from_slice(&x.as_slice()[..n_robot]);
     for (s, col) in layout.plane_columns.iter().enumerate() {
         if let Some(c) = *col {
             delta[c + 2] = est.planes[s].offset() + est.planes[s].normal().dot(&centre);

@@ -4,6 +4,6 @@ mod sample;
 mod scenario;
 mod study;
 
-pub use sample::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, PlacedTouches, Sampling};
+pub use sample::{patch_centre, perturb, place_touches, place_touches_at, stream_rng, JointNoise, NoiseShape, PlacedTouches, Sampling};
 pub use scenario::{NoiseSpec, PaperValues, PerturbationSpec, PlaneSpec, RobotSpec, SamplingSpec, Scenario, SetupSpec, PAPER_STUDY};
 pub use study::{run_study, Cell, Run, StudyReport};

@@ -65,8 +65,9 @@ impl JointNoise {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Sampling {
-    /// Patch size along the plane's two tangent directions (m), centred on the foot of the
-    /// first joint's axis.
+    /// Patch size along the plane's two tangent directions (m), centred where the first joint's
+    /// axis meets the plane when that is within the arm's reach, else on the point of the plane
+    /// nearest the first axis's origin (see [`patch_centre`]).
     pub patch: [f64; 2],
     /// Largest tilt of the tool axis from the plane normal (rad); random spin about it.
     pub max_tilt: f64,
@@ -91,25 +92,67 @@ pub struct PlacedTouches {
     pub joints: Vec<Vec<f64>>,
     /// True tool points (on the rough plane).
     pub points: Vec<Vector3<f64>>,
+    /// Draws rejected because the IK could not reach them (outside the workspace, beyond a joint
+    /// limit, or at a singular pose) before `n` touches were placed.
+    pub rejected: usize,
 }
 
-/// Places `n` touches of the actual robot on `plane`. Fails, saying how many could be placed,
-/// when the arm cannot reach enough of the patch.
+/// Upper bound of the distance between any two points of the arm: the sum of its length
+/// parameters and prismatic strokes (triangle inequality along the chain).
+fn reach_bound(model: &KinematicModel) -> f64 {
+    let lengths: f64 = model.parameters().iter().filter(|p| p.kind == ParamKind::Length).map(|p| p.value.abs()).sum();
+    let strokes: f64 = model
+        .joints()
+        .iter()
+        .filter(|j| j.kind == crate::model::JointType::Prismatic)
+        .map(|j| j.limits.0.abs().max(j.limits.1.abs()))
+        .filter(|s| s.is_finite())
+        .sum();
+    lengths + strokes
+}
+
+/// Default centre of the touch patch on `plane`: where the first joint's axis (at zero joints)
+/// meets the plane — the study's choice, so its touches stay where they were — when that point
+/// is within the arm's reach of the axis origin; otherwise (a wall tilted slightly off the axis
+/// meets it metres away) the point of the plane nearest the axis origin, the reachable part of
+/// the plane nearest the workspace.
+pub fn patch_centre(actual: &KinematicModel, plane: &Plane) -> Result<Vector3<f64>> {
+    let axes = actual.joint_axes(&vec![0.0; actual.n_joints()])?;
+    let (w, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
+    let nearest = plane.project(&o);
+    let denom = plane.normal().dot(&w);
+    if denom.abs() > 1e-6 {
+        let foot = o - w * (plane.signed_distance(&o) / denom);
+        if (foot - o).norm() <= reach_bound(actual) {
+            return Ok(foot);
+        }
+    }
+    Ok(nearest)
+}
+
+/// Places `n` touches of the actual robot on `plane`, on a patch around [`patch_centre`]. Fails,
+/// saying how many could be placed and why the others were rejected, when the arm cannot reach
+/// enough of the patch.
 pub fn place_touches(actual: &KinematicModel, plane: &Plane, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+    let centre = patch_centre(actual, plane)?;
+    place_touches_at(actual, plane, &centre, n, sampling, rng)
+}
+
+/// [`place_touches`] on a patch around `centre` (projected onto the plane), given by the caller.
+pub fn place_touches_at(actual: &KinematicModel, plane: &Plane, centre: &Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     let values = actual.values();
     let zero = vec![0.0; actual.n_joints()];
     let axes = actual.joint_axes(&zero)?;
-    let (w, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
+    let (_, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let normal = plane.normal();
-    let denom = normal.dot(&w);
-    let centre = if denom.abs() > 1e-6 { o - w * (plane.signed_distance(&o) / denom) } else { plane.project(&o) };
+    let centre = plane.project(centre);
     // The tool points into the plane, away from the robot's first axis.
     let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
     let (u, v) = plane.tangent_basis();
     // An unreachable draw is simply redrawn, so a few short tries per draw are enough.
     let options = IkOptions { max_iterations: 60, restarts: 3, ..IkOptions::default() };
     let constrain = sampling.constrain_axis && actual.n_joints() >= 5;
-    let mut out = PlacedTouches { joints: vec![], points: vec![] };
+    let mut out = PlacedTouches { joints: vec![], points: vec![], rejected: 0 };
     let mut seed = zero.clone();
     let attempts = n * sampling.attempts_per_touch.max(1);
     for _ in 0..attempts {
@@ -131,16 +174,22 @@ pub fn place_touches(actual: &KinematicModel, plane: &Plane, n: usize, sampling:
             seed.clone_from(&sol.joints);
             out.joints.push(sol.joints);
             out.points.push(point);
+        } else {
+            out.rejected += 1;
         }
     }
     if out.joints.len() < n {
         return Err(Error::Data(format!(
-            "only {} of {n} touches could be placed on the plane (n = {:?}, d = {:.4} m) in {attempts} attempts: the arm cannot reach enough of the {:.2} m × {:.2} m patch",
+            "only {} of {n} touches could be placed on the plane (n = {:?}, d = {:.4} m) in {attempts} attempts: {} draws were rejected because the IK could not reach them (outside the workspace, beyond a joint limit, or singular) on the {:.2} m × {:.2} m patch centred at ({:.1}, {:.1}, {:.1}) mm",
             out.joints.len(),
             normal.as_slice(),
             plane.offset(),
+            out.rejected,
             sampling.patch[0],
-            sampling.patch[1]
+            sampling.patch[1],
+            centre.x * 1e3,
+            centre.y * 1e3,
+            centre.z * 1e3
         )));
     }
     Ok(out)
