@@ -356,10 +356,11 @@ fn complete_base_three_planes_lose_scale_about_their_meeting_point_and_four_plan
     let report = report_of(&model, &data);
     assert_eq!(report.columns.len(), 30);
     assert_eq!(report.rank, 25, "{}", report.summary());
-    assert_eq!(count(&report, LossKind::Unobservable), 1, "{}", report.summary());
+    assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
+    assert_eq!(count(&report, LossKind::Unobservable), 0, "{}", report.summary());
     assert_eq!(count(&report, LossKind::Redundant), 4, "{}", report.summary());
     assert_eq!(count(&report, LossKind::Gauge), 0);
-    let scale = report.lost.iter().find(|l| l.kind == LossKind::Unobservable).unwrap();
+    let scale = report.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap();
     assert!(scale.description.contains("uniform scale about"), "{}", scale.description);
     assert!(scale.description.contains("the point where the planes meet"), "{}", scale.description);
     // The redundancies are those of the base with row 0 (and θ0/θ1): only such names dropped.
@@ -435,13 +436,13 @@ fn unknown_planes_lose_the_gauge_and_the_scale() {
     assert_eq!(report.rank, 39 - 11, "{}", report.summary());
     assert_eq!(count(&report, LossKind::Gauge), 6, "{}", report.summary());
     assert_eq!(count(&report, LossKind::Redundant), 4, "{}", report.summary());
-    assert_eq!(count(&report, LossKind::Unobservable), 1, "{}", report.summary());
+    assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
     let gauge: Vec<&LostDirection> = report.lost.iter().filter(|l| l.kind == LossKind::Gauge).collect();
     assert!(gauge.iter().all(|l| l.description.contains("of the base together with the estimated planes")), "{}", report.summary());
     assert_eq!(gauge.iter().filter(|l| l.description.starts_with("translation")).count(), 3, "{}", report.summary());
     assert_eq!(gauge.iter().filter(|l| l.description.starts_with("rotation")).count(), 3, "{}", report.summary());
     assert!(gauge.iter().all(|l| l.combination.iter().any(|c| c.0.starts_with("II.") || c.0.starts_with("III.") || c.0.starts_with("I."))));
-    let scale = report.lost.iter().find(|l| l.kind == LossKind::Unobservable).unwrap();
+    let scale = report.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap();
     assert!(scale.description.starts_with("uniform scale"), "{}", scale.description);
     assert!(report.checks.iter().filter(|c| c.name == "touches_not_collinear").all(|c| c.passed));
     assert_eq!(report.checks.iter().filter(|c| c.name == "touches_not_collinear").count(), 3);
@@ -465,12 +466,12 @@ fn unknown_planes_lose_the_gauge_and_the_scale() {
     assert_eq!(count(&known, LossKind::Gauge), 3, "{}", known.summary());
     assert!(count(&known, LossKind::Gauge) < count(&report, LossKind::Gauge));
     assert_eq!(count(&known, LossKind::Redundant), 4, "{}", known.summary());
-    assert_eq!(count(&known, LossKind::Unobservable), 1, "{}", known.summary());
+    assert_eq!(count(&known, LossKind::Scale), 1, "{}", known.summary());
     let gauge: Vec<&LostDirection> = known.lost.iter().filter(|l| l.kind == LossKind::Gauge).collect();
     assert_eq!(gauge.iter().filter(|l| l.description.starts_with("translation") && l.description.contains("parallel to every known plane")).count(), 2, "{}", known.summary());
     assert_eq!(gauge.iter().filter(|l| l.description.starts_with("rotation") && l.description.contains("about a plane normal")).count(), 1, "{}", known.summary());
     assert!(gauge.iter().all(|l| l.description.contains("keeping the known plane(s) in place")));
-    let scale = known.lost.iter().find(|l| l.kind == LossKind::Unobservable).unwrap();
+    let scale = known.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap();
     assert!(scale.description.starts_with("uniform scale"), "{}", scale.description);
     assert_no_nan(&known);
 }
@@ -762,7 +763,7 @@ fn complete_base_scale_is_found_on_noisy_data_from_a_perturbed_robot() {
     let report = report_of(&model, &three);
     let scale: Vec<&LostDirection> = report.lost.iter().filter(|l| l.description.starts_with("uniform scale")).collect();
     assert_eq!(scale.len(), 1, "{}", report.summary());
-    assert_eq!(scale[0].kind, LossKind::Unobservable);
+    assert_eq!(scale[0].kind, LossKind::Scale);
     assert!(scale[0].description.contains("the point where the planes meet"), "{}", scale[0].description);
     let cal = calibrate(&model, &three, &FitOptions::default()).unwrap();
     assert!(matches!(cal.termination, Termination::RankDeficient(_)), "{:?}", cal.termination);

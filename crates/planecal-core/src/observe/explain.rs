@@ -197,18 +197,7 @@ pub(super) fn lost_directions(
     let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
     // Orthonormal basis of the tool fields a change of the base can make (rigid motions).
     let base = base_columns(problem);
-    let base_basis = {
-        let fields = DMatrix::from_fn(3 * n_read, base.len(), |i, j| j3[(i, base[j])] * scales[base[j]]);
-        if base.is_empty() {
-            DMatrix::zeros(3 * n_read, 0)
-        } else {
-            let svd = fields.svd(true, false);
-            let u = svd.u.expect("requested");
-            let top = svd.singular_values.max();
-            let keep: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] > 1e-9 * top).collect();
-            DMatrix::from_fn(u.nrows(), keep.len(), |i, j| u[(i, keep[j])])
-        }
-    };
+    let base_basis = orthonormal_columns(&DMatrix::from_fn(3 * n_read, base.len(), |i, j| j3[(i, base[j])] * scales[base[j]]));
     let off_base = &dmat - &base_basis * (base_basis.transpose() * &dmat);
     let layers = [
         null_space(&stack_rows(&dmat, &pmat), MOTION_TOLERANCE),
@@ -344,6 +333,26 @@ pub(super) fn lost_directions(
 /// Relative size at which a direction counts as an exact null vector of a layer (round-off of
 /// structural losses sits near 1e-12).
 const EXACT_NULL: f64 = 1e-6;
+
+/// Orthonormal basis of the range of `a` (modified Gram–Schmidt, twice; columns that add less
+/// than 1e-9 of their own norm are dependent and skipped).
+fn orthonormal_columns(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut basis: Vec<DVector<f64>> = vec![];
+    for j in 0..a.ncols() {
+        let original = a.column(j).into_owned();
+        let mut v = original.clone();
+        for _ in 0..2 {
+            for b in &basis {
+                let d = b.dot(&v);
+                v.axpy(-d, b, 1.0);
+            }
+        }
+        if v.norm() > 1e-9 * original.norm() {
+            basis.push(v.normalize());
+        }
+    }
+    if basis.is_empty() { DMatrix::zeros(a.nrows(), 0) } else { DMatrix::from_columns(&basis) }
+}
 
 /// `[a; b]` (same column count).
 fn stack_rows(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {

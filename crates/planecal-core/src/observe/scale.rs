@@ -34,8 +34,11 @@ pub(super) fn scale_direction(problem: &Problem<'_>, est: &Estimate, j3: &DMatri
     } else {
         let a = DMatrix::from_fn(known.len(), 3, |i, j| est.planes[known[i]].normal()[j]);
         let b = DVector::from_fn(known.len(), |i, _| -est.planes[known[i]].offset());
-        let svd = a.clone().svd(true, true);
-        let c = svd.solve(&b, 1e-9).ok()?;
+        // Padded to at least three rows so the SVD returns the whole of V.
+        let padded = DMatrix::from_fn(known.len().max(3), 3, |i, j| if i < known.len() { a[(i, j)] } else { 0.0 });
+        let svd = padded.svd(true, true);
+        let bp = DVector::from_fn(known.len().max(3), |i, _| if i < known.len() { b[i] } else { 0.0 });
+        let c = svd.solve(&bp, 1e-9).ok()?;
         if (&a * &c - &b).amax() > 1e-9 {
             return None; // the known planes share no point: they fix scale
         }
