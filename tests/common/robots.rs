@@ -93,7 +93,11 @@ pub fn touches(actual: &KinematicModel, planes: Vec<PlaneEntry>, per_plane: usiz
     let mut data = DataSet::new(actual.n_joints(), planes.clone());
     for (s, entry) in planes.iter().enumerate() {
         let mut placed = 0;
-        while placed < per_plane {
+        for attempt in 0.. {
+            if placed == per_plane {
+                break;
+            }
+            assert!(attempt < 1000 * per_plane, "plane `{}` is out of reach of {}", entry.name, actual.name());
             let q0 = draw_q(actual, &mut rng);
             if let Some(q) = onto_plane(actual, &entry.plane, &q0) {
                 data.add_touch(s, &noise.apply(&q, &mut rng)).unwrap();
