@@ -1,0 +1,323 @@
+//! Every reported loss is real and every real loss is reported (issue 14): lost directions are
+//! checked against the stacked tool-point Jacobian `J_tool` at the data's configurations,
+//! computed here independently (`KinematicModel::point_jacobian`), and the exact symmetries the
+//! tests build on purpose (gauge of base + estimated planes, uniform scale) are reported with
+//! the right kind. Theory: docs/observability.md.
+
+#[path = "common/robots.rs"]
+mod robots;
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use planecal_core::identify::{calibrate, FitOptions, Termination};
+use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
+use planecal_core::model::{scara_rrp, KinematicModel};
+use planecal_core::observe::{analyze, LossKind, LostDirection, ObservabilityReport, ObserveOptions, DEFAULT_RANK_TOLERANCE, MOTION_TOLERANCE};
+use planecal_core::simulate::{patch_centre, place_touches, stream_rng, Sampling};
+use planecal_core::Error;
+use proptest::prelude::*;
+use robots::*;
+
+fn report_of(model: &KinematicModel, data: &DataSet) -> ObservabilityReport {
+    let layout = Layout::new(data, model.free_indices());
+    let problem = Problem::new(model, data, &layout).unwrap();
+    analyze(&problem, &Estimate::initial(model, data), &ObserveOptions::default()).unwrap()
+}
+
+/// Joint readings of every touch and point of `data`.
+fn readings(data: &DataSet) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = (0..data.n_touches()).map(|i| data.touch(i).1.to_vec()).collect();
+    out.extend((0..data.n_points()).map(|i| data.point(i).0.to_vec()));
+    out
+}
+
+/// `J_tool` (3·readings × free parameters, SI) and the tool points, from the model directly.
+fn tool_jacobian(model: &KinematicModel, data: &DataSet) -> (DMatrix<f64>, Vec<Vector3<f64>>, Vec<String>) {
+    let free = model.free_indices();
+    let qs = readings(data);
+    let mut j = DMatrix::zeros(3 * qs.len(), free.len());
+    let mut tips = vec![];
+    for (r, q) in qs.iter().enumerate() {
+        let (tip, jac) = model.point_jacobian(q).unwrap();
+        for (c, &k) in free.iter().enumerate() {
+            for a in 0..3 {
+                j[(3 * r + a, c)] = jac[(a, k)];
+            }
+        }
+        tips.push(tip);
+    }
+    (j, tips, free.iter().map(|&k| model.parameters()[k].name.clone()).collect())
+}
+
+/// The robot part of a reported combination (free-parameter order) and its full norm.
+fn robot_part(l: &LostDirection, names: &[String]) -> (DVector<f64>, f64) {
+    let v = DVector::from_fn(names.len(), |c, _| l.combination.iter().find(|x| x.0 == names[c]).map_or(0.0, |x| x.1));
+    let full = l.combination.iter().map(|x| x.1 * x.1).sum::<f64>().sqrt();
+    (v, full)
+}
+
+/// `‖J_tool v‖ / (‖J_tool‖₂·‖v‖)` of a reported direction, recomputed.
+fn motion(j: &DMatrix<f64>, names: &[String], l: &LostDirection) -> f64 {
+    let (v, full) = robot_part(l, names);
+    (j * v).norm() / (j.singular_values().max() * full)
+}
+
+/// Relative misfit of the best rigid field `ω × r + t` to a tool field.
+fn non_rigid_part(field: &DVector<f64>, tips: &[Vector3<f64>]) -> f64 {
+    let g = DMatrix::from_fn(3 * tips.len(), 6, |row, col| {
+        let (i, a) = (row / 3, row % 3);
+        if col < 3 { Vector3::ith(col, 1.0).cross(&tips[i])[a] } else { f64::from(u8::from(col - 3 == a)) }
+    });
+    let x = g.clone().svd(true, true).solve(field, 1e-12).unwrap();
+    (&g * x - field).norm() / field.norm().max(f64::MIN_POSITIVE)
+}
+
+/// The checks every report must pass, whatever the model and the data.
+fn assert_checked(model: &KinematicModel, data: &DataSet, report: &ObservabilityReport) -> std::result::Result<(), TestCaseError> {
+    let (j, tips, names) = tool_jacobian(model, data);
+    // The rank equals an independent SVD rank of the identification Jacobian.
+    let layout = Layout::new(data, model.free_indices());
+    let problem = Problem::new(model, data, &layout).unwrap();
+    let (m, n) = (problem.n_rows(), problem.n_cols());
+    let mut r = vec![0.0; m];
+    let mut rows = vec![0.0; m * n];
+    problem.linearize(&Estimate::initial(model, data), &mut r, &mut rows);
+    let sv = DMatrix::from_row_slice(m, n, &rows).singular_values();
+    let independent = sv.iter().filter(|&&s| s > DEFAULT_RANK_TOLERANCE * sv.max()).count();
+    prop_assert_eq!(report.rank, independent, "{}", report.summary());
+    for l in &report.lost {
+        let moved = motion(&j, &names, l);
+        // Coefficients below 1e-9 of the largest are left out of the combination: slack 1e-7.
+        prop_assert!((moved - l.tool_motion).abs() <= 1e-6 * moved + 1e-7, "reported {} vs recomputed {moved}: {l:?}", l.tool_motion);
+        match l.kind {
+            LossKind::Redundant => prop_assert!(moved <= MOTION_TOLERANCE * (1.0 + 1e-9), "redundant moves the tool by {moved:e}: {l:?}"),
+            LossKind::Gauge => {
+                let (v, _) = robot_part(l, &names);
+                let field = &j * v;
+                prop_assert!(non_rigid_part(&field, &tips) < 1e-6, "gauge is not a rigid motion: {l:?}");
+            }
+            LossKind::Scale | LossKind::MissingReference => prop_assert!(moved > MOTION_TOLERANCE, "{:?} does not move the tool ({moved:e}): {l:?}", l.kind),
+            LossKind::Unobservable => {
+                if !l.description.contains("do not fix the estimated plane coordinates") {
+                    prop_assert!(moved > MOTION_TOLERANCE, "unobservable does not move the tool ({moved:e}): {l:?}");
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn count(report: &ObservabilityReport, kind: LossKind) -> usize {
+    report.lost.iter().filter(|l| l.kind == kind).count()
+}
+
+/// Rigid motions `(ω, t)` that keep every known plane in place (and none with a point
+/// measurement): the gauge that base + estimated planes must show.
+fn expected_gauge(data: &DataSet) -> usize {
+    if data.n_points() > 0 || !data.planes().iter().any(|p| p.estimated) {
+        return 0;
+    }
+    let touched = data.touches_per_plane();
+    let mut rows: Vec<[f64; 6]> = vec![];
+    for (s, p) in data.planes().iter().enumerate().filter(|(s, p)| !p.estimated && touched[*s] > 0) {
+        let _ = s;
+        let n = p.plane.normal();
+        let cross = Matrix3::new(0.0, -n.z, n.y, n.z, 0.0, -n.x, -n.y, n.x, 0.0);
+        for a in 0..3 {
+            rows.push([cross[(a, 0)], cross[(a, 1)], cross[(a, 2)], 0.0, 0.0, 0.0]);
+        }
+        rows.push([0.0, 0.0, 0.0, n.x, n.y, n.z]);
+    }
+    if rows.is_empty() {
+        return 6;
+    }
+    let a = DMatrix::from_fn(rows.len().max(6), 6, |i, j| if i < rows.len() { rows[i][j] } else { 0.0 });
+    a.singular_values().iter().filter(|&&s| s <= 1e-9).count()
+}
+
+/// The robots of the property test with a complete base (`base.*` free, so every rigid motion
+/// of the frame is expressible) and the parameters that may be freed.
+fn robot(which: usize) -> (KinematicModel, Vec<&'static str>, f64) {
+    match which {
+        0 => (puma(), vec!["link*"], 1.0),
+        1 => (scara_rrp().unwrap(), vec!["link*"], 0.8),
+        2 => (ur5([0.01, 0.02, 0.1]), vec!["shoulder_*", "elbow_*", "wrist_*"], 1.0),
+        _ => (panda([0.05, 0.0, 0.1034]), vec!["panda_joint*"], 1.0),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// Random models (DH + Hayati, DH with a prismatic joint, URDF frame links), random free
+    /// sets (complete, or each parameter with probability ½), random measurement mixes (each of
+    /// four planes known or estimated, optionally point measurements): every reported loss
+    /// is checked against `J_tool`, and the gauge and the scale are reported where they exist.
+    #[test]
+    fn every_reported_loss_is_checked_against_the_tool_jacobian(
+        which in 0usize..4,
+        complete in any::<bool>(),
+        free_bits in prop::collection::vec(any::<bool>(), 64),
+        estimated in prop::collection::vec(any::<bool>(), 4),
+        planes_used in 3usize..=4,
+        points in any::<bool>(),
+        seed in 0u64..1000,
+    ) {
+        let (mut model, patterns, reach) = robot(which);
+        model.set_free_only(&patterns).unwrap();
+        model.set_free(&["base.*"], true).unwrap();
+        if !complete {
+            let free = model.free_indices();
+            let names: Vec<String> = free.iter().zip(free_bits.iter().cycle()).filter(|(_, b)| !**b).map(|(&k, _)| model.parameters()[k].name.clone()).collect();
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            model.set_free(&refs, false).unwrap();
+        }
+        let mut planes = four_planes(reach, false);
+        planes.truncate(planes_used);
+        for (p, e) in planes.iter_mut().zip(&estimated) {
+            p.estimated = *e;
+        }
+        let actual = actual_of(&model, seed);
+        let mut data = touches(&actual, planes, 25, &NOISE, seed);
+        if points {
+            let mut rng = stream_rng(seed, &[7]);
+            for _ in 0..10 {
+                let q = draw_q(&actual, &mut rng);
+                data.add_point(&q, actual.tool_point(&q).unwrap()).unwrap();
+            }
+        }
+        let report = report_of(&model, &data);
+        assert_checked(&model, &data, &report)?;
+        if complete {
+            prop_assert_eq!(count(&report, LossKind::Gauge), expected_gauge(&data), "{}", report.summary());
+        }
+        // A point measurement or a prismatic joint (the SCARA) breaks the scale; otherwise
+        // with every length free and the known planes sharing a point it is lost exactly.
+        let known: Vec<Plane> = data.planes().iter().filter(|p| !p.estimated).map(|p| p.plane).collect();
+        let known_meet = known.len() < 4;
+        if points || which == 1 {
+            prop_assert_eq!(count(&report, LossKind::Scale), 0, "{}", report.summary());
+        } else if complete && known_meet {
+            prop_assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
+        }
+    }
+}
+
+/// Case 2: UR5, only `wrist_3_joint.*` and the fixed tool joint free, 100 random
+/// configurations measured as points: the rank is right and no combination called redundant
+/// moves the tool.
+#[test]
+fn ur5_wrist_and_tool_joint_with_points_lists_only_checked_redundancies() {
+    let mut model = ur5([0.01, 0.02, 0.1]);
+    model.set_free_only(&["wrist_3_joint.*", "wrist_3_link-tool0_fixed_joint.*"]).unwrap();
+    let mut rng = stream_rng(2, &[]);
+    let mut data = DataSet::new(model.n_joints(), vec![]);
+    for _ in 0..100 {
+        let q = draw_q(&model, &mut rng);
+        data.add_point(&q, model.tool_point(&q).unwrap()).unwrap();
+    }
+    let report = report_of(&model, &data);
+    assert!(!report.lost.is_empty(), "{}", report.summary());
+    assert!(report.lost.iter().all(|l| l.kind == LossKind::Redundant), "{}", report.summary());
+    assert_checked(&model, &data, &report).unwrap();
+}
+
+/// Case 3: UR5, four estimated planes: the scale is named before the fit with what restores
+/// it, and the fit does not run along it (no divergence, not a calibration).
+#[test]
+fn ur5_with_four_estimated_planes_names_the_scale_and_does_not_diverge() {
+    let mut model = ur5([0.01, 0.02, 0.1]);
+    model.set_free_only(&["shoulder_*", "elbow_*", "wrist_*"]).unwrap();
+    let actual = actual_of(&model, 5);
+    for per_plane in [50, 200] {
+        let data = touches(&actual, four_planes(1.0, true), per_plane, &NOISE, 6);
+        let report = report_of(&model, &data);
+        let scale: Vec<&LostDirection> = report.lost.iter().filter(|l| l.kind == LossKind::Scale).collect();
+        assert_eq!(scale.len(), 1, "{per_plane} touches/plane:\n{}", report.summary());
+        assert!(scale[0].description.contains("fix one length, or add a known plane"), "{}", scale[0].description);
+        assert_eq!(count(&report, LossKind::Gauge), 6, "{}", report.summary());
+        assert!(report.has_unobservable());
+        let cal = calibrate(&model, &data, &FitOptions::default()).unwrap();
+        assert!(matches!(cal.termination, Termination::RankDeficient(_)), "{per_plane} touches/plane: {:?}", cal.termination);
+        let length_change = cal
+            .values
+            .iter()
+            .zip(model.parameters())
+            .filter(|(_, p)| p.kind == planecal_core::ParamKind::Length)
+            .map(|((_, v), p)| (v - p.value).abs())
+            .fold(0.0, f64::max);
+        assert!(length_change < 0.01, "the arm changed size: a length moved by {:.1} mm", length_change * 1e3);
+    }
+}
+
+/// Case 4: the SCARA with the horizontal `table` estimated (its guess 20 mm off): `link3.d` and
+/// the table offset move the tool identically — a missing reference, never a gauge, and
+/// `calibrate` does not call the result a calibration.
+#[test]
+fn scara_with_an_estimated_table_reports_a_missing_reference() {
+    let model = scara_rrp().unwrap();
+    let mut truth = model.clone();
+    truth.set_value("link3.d", 0.103).unwrap();
+    let plane = |n: [f64; 3], d: f64, estimated: bool, name: &str| PlaneEntry { name: name.into(), plane: Plane::new(Vector3::from(n), d).unwrap(), estimated };
+    let planes = vec![plane([1.0, 0.0, 0.0], -0.45, false, "x_wall"), plane([0.0, 1.0, 0.0], -0.25, false, "y_wall"), plane([0.0, 0.0, 1.0], -0.12, true, "table")];
+    let mut data = touches(&truth, planes.clone(), 20, &NOISE, 8);
+    let mut guessed = planes;
+    guessed[2].plane = Plane::new(Vector3::z(), -0.14).unwrap();
+    data.set_planes(guessed).unwrap();
+    let report = report_of(&model, &data);
+    let missing: Vec<&LostDirection> = report.lost.iter().filter(|l| l.kind == LossKind::MissingReference).collect();
+    assert_eq!(missing.len(), 1, "{}", report.summary());
+    let names: Vec<&str> = missing[0].combination.iter().map(|c| c.0.as_str()).collect();
+    assert!(names.contains(&"link3.d") && names.contains(&"table.d"), "{:?}", missing[0]);
+    assert_eq!(count(&report, LossKind::Gauge), 0, "{}", report.summary());
+    assert!(report.has_unobservable());
+    let cal = calibrate(&model, &data, &FitOptions::default()).unwrap();
+    assert!(!cal.is_calibration(), "{:?}", cal.termination);
+}
+
+/// Case 5: a wall tilted by 0.01 rad meets the first axis 45 m away; the patch must sit on the
+/// reachable part of the wall, and the study's centre (where the axis meets a plane within
+/// reach) must not move.
+#[test]
+fn place_touches_on_a_slightly_tilted_wall_places_every_touch() {
+    let model = puma();
+    let tilt: f64 = 0.01;
+    let n = Vector3::new(tilt.cos(), 0.0, tilt.sin());
+    let wall = Plane::new(n, -n.dot(&Vector3::new(0.6, 0.0, 0.5))).unwrap();
+    let sampling = Sampling { constrain_axis: false, patch: [0.4, 0.4], ..Sampling::default() };
+    let placed = place_touches(&model, &wall, 20, &sampling, &mut stream_rng(5, &[])).expect("the tilted wall is reachable");
+    assert_eq!(placed.joints.len(), 20);
+    assert!(placed.points.iter().all(|p| p.norm() < 2.0), "touches far from the robot");
+    for (q, p) in placed.joints.iter().zip(&placed.points) {
+        assert!((model.tool_point(q).unwrap() - p).norm() < 1e-6);
+    }
+    // The study's planes: the old centre, where the first axis meets the plane.
+    let axes = model.joint_axes(&[0.0; 6]).unwrap();
+    let (w, o) = axes[0];
+    for plane in [Plane::from_height_and_tilts(0.1, 0.3, -0.2), Plane::new(Vector3::z(), -0.2).unwrap()] {
+        let foot = o - w * (plane.signed_distance(&o) / plane.normal().dot(&w));
+        assert!((patch_centre(&model, &plane).unwrap() - foot).norm() < 1e-12);
+    }
+}
+
+/// Bad input: an estimated plane's guess 90° off, or one with every touch far behind it, is
+/// refused with a message that names the plane — never a silent fit.
+#[test]
+fn contradicted_plane_guesses_are_refused_naming_the_plane() {
+    let model = puma();
+    let actual = actual_of(&model, 12);
+    let mut planes = four_planes(1.0, true);
+    planes.truncate(3);
+    let data = touches(&actual, planes.clone(), 15, &NOISE, 13);
+    for (guess, words) in [(Plane::new(Vector3::x(), -0.15).unwrap(), "°"), (Plane::new(Vector3::z(), -1.5).unwrap(), "one side")] {
+        let mut wrong = planes.clone();
+        wrong[0].plane = guess;
+        let mut bad = data.clone();
+        bad.set_planes(wrong).unwrap();
+        let layout = Layout::new(&bad, model.free_indices());
+        let problem = Problem::new(&model, &bad, &layout).unwrap();
+        let err = analyze(&problem, &Estimate::initial(&model, &bad), &ObserveOptions::default()).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, Error::Plane { .. }) && text.contains("`floor`") && text.contains(words), "{text}");
+        assert!(calibrate(&model, &bad, &FitOptions::default()).is_err());
+    }
+}
