@@ -4,7 +4,7 @@ use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
 use planecal_core::measure::{Estimate, Layout, Problem};
-use planecal_core::observe::{analyze, ObserveOptions, Scaling};
+use planecal_core::observe::{analyze, LossKind, ObserveOptions, Scaling};
 use planecal_core::Result;
 use serde_json::json;
 
@@ -90,7 +90,8 @@ pub fn run(a: ObserveCmd) -> Result<ExitCode> {
             println!("  {l}");
         }
         if report.has_unobservable() {
-            println!("\nverdict: some directions are unobservable with these data; a fit would be incomplete (see `not identifiable`).");
+            let kinds: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{} ({})", l.parameter, kind_name(l.kind))).collect();
+            println!("\nverdict: the calibration would be incomplete with these data: {} (see `not identifiable`).", kinds.join(", "));
         } else if report.full_rank() {
             println!("\nverdict: every free unknown is identifiable from these data.");
         } else {
@@ -98,4 +99,15 @@ pub fn run(a: ObserveCmd) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Short name of a kind of loss, as in the JSON.
+fn kind_name(kind: LossKind) -> &'static str {
+    match kind {
+        LossKind::Redundant => "redundant",
+        LossKind::Gauge => "gauge",
+        LossKind::Scale => "scale",
+        LossKind::MissingReference => "missing reference",
+        LossKind::Unobservable => "unobservable",
+    }
 }

@@ -1,0 +1,53 @@
+//! `planecal observe` / `calibrate` on issue 14's case 4: the SCARA fixture with the horizontal
+//! `table` estimated from a guess 20 mm off. `link3.d` and the table offset move the tool
+//! identically — a missing reference, not a gauge — and `calibrate` must not ship it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_planecal");
+
+fn cli_data(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/cli").join(name).display().to_string()
+}
+
+/// A planes file: the two walls known, the table estimated from `offset` (mm).
+fn planes_with_estimated_table(offset: f64) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("planecal-tests-cli-observe-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("planes_{offset}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "units = {{ length = \"mm\" }}\n\n[[plane]]\nname = \"x_wall\"\nnormal = [1, 0, 0]\noffset = -450\n\n[[plane]]\nname = \"y_wall\"\nnormal = [0, 1, 0]\noffset = -250\n\n[[plane]]\nname = \"table\"\nestimated = true\nnormal = [0, 0, 1]\noffset = {offset}\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN).args(args).output().expect("the binary runs")
+}
+
+#[test]
+fn an_estimated_table_is_a_missing_reference_and_calibrate_does_not_ship_it() {
+    let planes = planes_with_estimated_table(-140.0);
+    let planes = planes.display().to_string();
+    let touches = cli_data("touches.csv");
+    let json = run(&["observe", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches, "--json"]);
+    assert_eq!(json.status.code(), Some(0), "{}", String::from_utf8_lossy(&json.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    let lost = v["report"]["lost"].as_array().unwrap();
+    let missing: Vec<&serde_json::Value> = lost.iter().filter(|l| l["kind"] == "missing_reference").collect();
+    assert_eq!(missing.len(), 1, "{lost:#?}");
+    assert!(missing[0]["tool_motion"].as_f64().unwrap() > 1e-3, "{:?}", missing[0]);
+    assert!(lost.iter().all(|l| l["kind"] != "gauge"), "{lost:#?}");
+
+    let text = run(&["observe", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches]);
+    let out = String::from_utf8_lossy(&text.stdout);
+    assert!(out.contains("missing reference"), "{out}");
+
+    let cal = run(&["calibrate", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches]);
+    assert_ne!(cal.status.code(), Some(0), "calibrate shipped a missing reference:\n{}", String::from_utf8_lossy(&cal.stdout));
+}
