@@ -135,17 +135,22 @@ pub fn patch_centre(actual: &KinematicModel, plane: &Plane) -> Result<Vector3<f6
 /// enough of the patch.
 pub fn place_touches(actual: &KinematicModel, plane: &Plane, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     let centre = patch_centre(actual, plane)?;
-    place_touches_at(actual, plane, &centre, n, sampling, rng)
+    place_around(actual, plane, centre, n, sampling, rng)
 }
 
 /// [`place_touches`] on a patch around `centre` (projected onto the plane), given by the caller.
 pub fn place_touches_at(actual: &KinematicModel, plane: &Plane, centre: &Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+    place_around(actual, plane, plane.project(centre), n, sampling, rng)
+}
+
+/// Places the touches around `centre`, a point of the plane (used as given: the study's touches
+/// depend on its last bits).
+fn place_around(actual: &KinematicModel, plane: &Plane, centre: Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     let values = actual.values();
     let zero = vec![0.0; actual.n_joints()];
     let axes = actual.joint_axes(&zero)?;
     let (_, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let normal = plane.normal();
-    let centre = plane.project(centre);
     // The tool points into the plane, away from the robot's first axis.
     let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
     let (u, v) = plane.tangent_basis();
