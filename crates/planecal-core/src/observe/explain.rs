@@ -106,10 +106,11 @@ fn fmt_mm(v: &Vector3<f64>) -> String {
 pub(super) fn tool_jacobian(problem: &Problem<'_>, est: &Estimate) -> (DMatrix<f64>, Vec<Vector3<f64>>) {
     let n_robot = problem.layout.robot.len();
     let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
+    let tips = problem.tool_points(est, stride);
     let stack = problem.point_jacobian_stack(est, stride);
-    let n_read = stack.len() / (3 * n_robot.max(1));
-    let j3 = DMatrix::from_row_slice(3 * n_read, n_robot, &stack[..3 * n_read * n_robot]);
-    (j3, problem.tool_points(est, stride))
+    // Without robot columns (only planes estimated) the Jacobian is 3·readings × 0.
+    let j3 = if n_robot == 0 { DMatrix::zeros(3 * tips.len(), 0) } else { DMatrix::from_row_slice(3 * tips.len(), n_robot, &stack) };
+    (j3, tips)
 }
 
 /// Robot columns that move the whole arm as one body: the parameters up to and including the
@@ -122,6 +123,9 @@ pub(super) fn base_columns(problem: &Problem<'_>) -> Vec<usize> {
 
 /// Spectral norm of the column-scaled tool Jacobian, the yardstick of [`MOTION_TOLERANCE`].
 pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
+    if j3.is_empty() {
+        return f64::MIN_POSITIVE;
+    }
     let scaled = DMatrix::from_fn(j3.nrows(), j3.ncols(), |i, j| j3[(i, j)] * scales[j]);
     scaled.singular_values().max().max(f64::MIN_POSITIVE)
 }

@@ -23,8 +23,8 @@ const EXACT_FIELD: f64 = 1e-8;
 /// unknowns can express it; `j3` and `tips` are the tool Jacobian and points at the readings.
 pub(super) fn scale_direction(problem: &Problem<'_>, est: &Estimate, j3: &DMatrix<f64>, tips: &[Vector3<f64>]) -> Option<(Vec<f64>, Vector3<f64>)> {
     let (data, layout) = (problem.data, problem.layout);
-    if data.n_points() > 0 || tips.is_empty() {
-        return None; // a measured point fixes the size
+    if data.n_points() > 0 || tips.is_empty() || j3.ncols() == 0 {
+        return None; // a measured point fixes the size; without robot columns nothing scales
     }
     let touched = data.touches_per_plane();
     let known: Vec<usize> = (0..data.planes().len()).filter(|&s| !data.planes()[s].estimated && touched[s] > 0).collect();
