@@ -114,7 +114,7 @@ impl PyObservabilityReport {
         self.inner.identifiable.clone()
     }
 
-    /// Unknowns left out: list of {parameter, kind, description, combination}.
+    /// Unknowns left out: list of {parameter, kind, description, combination, tool_motion}.
     #[getter]
     fn lost<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
@@ -128,6 +128,7 @@ impl PyObservabilityReport {
                 c.set_item(name, v)?;
             }
             d.set_item("combination", c)?;
+            d.set_item("tool_motion", l.tool_motion)?;
             list.append(d)?;
         }
         Ok(list)

@@ -45,6 +45,7 @@ def test_scara_on_one_vertical_plane_loses_link3_d(scara):
     lost = r.lost[0]
     assert lost["kind"] == "unobservable"
     assert set(lost["combination"]) == {"link3.d"}
+    assert lost["tool_motion"] > 1e-3
     assert r.has_unobservable and not r.full_rank
     assert r.singular_values.shape == (3,)
     assert r.singular_values[2] < 1e-8 * r.singular_values[0]

@@ -326,13 +326,17 @@ class DataSet:
 class LostDirection(TypedDict):
     parameter: str
     """The unknown held fixed."""
-    kind: Literal["redundant", "gauge", "unobservable"]
-    """``redundant``: no tool motion (harmless); ``gauge``: a choice of frame;
-    ``unobservable``: a tool motion these measurements cannot see (calibration incomplete)."""
+    kind: Literal["redundant", "gauge", "scale", "missing_reference", "unobservable"]
+    """``redundant``: no tool motion (harmless); ``gauge``: a choice of frame; ``scale``: a
+    uniform scaling; ``missing_reference``: a robot parameter moved against an estimated plane;
+    ``unobservable``: a tool motion these measurements cannot see (the last three: calibration
+    incomplete). See docs/observability.md."""
     description: str
     """The lost direction in words."""
     combination: dict[str, float]
     """The lost direction as ``{unknown: coefficient}`` (SI), largest first."""
+    tool_motion: float
+    """Checked tool motion ‖J_tool v‖ / (‖J_tool‖·‖v‖) of the direction."""
 
 class Check(TypedDict):
     name: str
