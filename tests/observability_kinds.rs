@@ -118,8 +118,7 @@ fn expected_gauge(data: &DataSet) -> usize {
     }
     let touched = data.touches_per_plane();
     let mut rows: Vec<[f64; 6]> = vec![];
-    for (s, p) in data.planes().iter().enumerate().filter(|(s, p)| !p.estimated && touched[*s] > 0) {
-        let _ = s;
+    for (_, p) in data.planes().iter().enumerate().filter(|(s, p)| !p.estimated && touched[*s] > 0) {
         let n = p.plane.normal();
         let cross = Matrix3::new(0.0, -n.z, n.y, n.z, 0.0, -n.x, -n.y, n.x, 0.0);
         for a in 0..3 {

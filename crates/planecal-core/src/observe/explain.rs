@@ -281,8 +281,7 @@ pub(super) fn lost_directions(
             .map(|j| (columns[j].clone(), delta[j]))
             .collect();
         combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
-        let named: Vec<(String, f64)> = (0..l).filter(|&j| (z[j] / zmax).abs() > NAMED_COEFFICIENT).map(|j| (columns[j].clone(), delta[j])).collect();
-        let mut named = named;
+        let mut named: Vec<(String, f64)> = (0..l).filter(|&j| (z[j] / zmax).abs() > NAMED_COEFFICIENT).map(|j| (columns[j].clone(), delta[j])).collect();
         named.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
         let names: Vec<&str> = named.iter().map(|x| x.0.as_str()).collect();
         let robot_delta = DVector::from_fn(n_robot, |i, _| delta[i]);
