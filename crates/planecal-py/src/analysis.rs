@@ -34,6 +34,8 @@ fn loss_kind_name(k: LossKind) -> &'static str {
     match k {
         LossKind::Redundant => "redundant",
         LossKind::Gauge => "gauge",
+        LossKind::Scale => "scale",
+        LossKind::MissingReference => "missing_reference",
         LossKind::Unobservable => "unobservable",
     }
 }
@@ -112,7 +114,7 @@ impl PyObservabilityReport {
         self.inner.identifiable.clone()
     }
 
-    /// Unknowns left out: list of {parameter, kind, description, combination}.
+    /// Unknowns left out: list of {parameter, kind, description, combination, tool_motion}.
     #[getter]
     fn lost<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
@@ -126,6 +128,7 @@ impl PyObservabilityReport {
                 c.set_item(name, v)?;
             }
             d.set_item("combination", c)?;
+            d.set_item("tool_motion", l.tool_motion)?;
             list.append(d)?;
         }
         Ok(list)
