@@ -496,15 +496,18 @@ fn ctu_motoman_planes_and_tracker() {
         "--free", "S.*", "--free", "L.*", "--free", "U.*", "--free", "R.*", "--free", "B.*", "--free", "T.*", "--free", "tool.x",
         "--free", "tool.y", "--free", "tool.z",
     ];
-    // What is observable: with a tolerance above the torso-jitter level the rotation about and
-    // translation along the S axis (the gauge of unknown planes) and the scale are named.
+    // What is observable: with a tolerance above the torso-jitter level, the rotation about the S
+    // axis (every plane estimated and no base free: nothing ties the arm to its base frame, so it is
+    // a missing reference, not a gauge) and the scale are named, and neither is called harmless.
     let mut args = vec!["observe", "--model", &model, "--planes", &planes, "--touches", &touches, "--rank-tolerance", "1e-4"];
     args.extend(free);
     let v = ok_json(&args);
     assert_eq!(v["touches"], 552);
-    let lost: Vec<&str> = v["report"]["lost"].as_array().unwrap().iter().map(|l| l["parameter"].as_str().unwrap()).collect();
-    assert!(lost.contains(&"S.theta"), "{lost:?}");
-    assert!(v["report"]["lost"].as_array().unwrap().iter().filter(|l| l["kind"] == "unobservable").count() >= 2, "{lost:?}");
+    let kinds: Vec<(&str, &str)> =
+        v["report"]["lost"].as_array().unwrap().iter().map(|l| (l["parameter"].as_str().unwrap(), l["kind"].as_str().unwrap())).collect();
+    assert!(kinds.contains(&("S.theta", "missing_reference")), "{kinds:?}");
+    assert!(kinds.iter().any(|k| k.1 == "scale"), "{kinds:?}");
+    assert!(kinds.iter().filter(|k| k.1 != "redundant" && k.1 != "gauge").count() >= 2, "{kinds:?}");
 
     // Calibrate with the gauge (S.theta, S.d), the scale (L.a) and the tool length (tool.z, T.d) held.
     let cal = d.join("cal.toml");
