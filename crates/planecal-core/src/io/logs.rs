@@ -58,12 +58,15 @@
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use super::{line_of_offset, read_text};
+use super::csv_records::Records;
+use super::{echo, input_err, line_of_offset, read_text};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Plane, PlaneEntry};
 use crate::model::{JointType, KinematicModel};
@@ -125,137 +128,44 @@ pub struct LogUnits {
 const UNITS_HELP: &str = "declare the units in a comment line before the header, e.g. `# units: angle=deg, length=mm` (angle: rad|deg, length: m|mm)";
 
 // ---------------------------------------------------------------------------------------------
-// A small line-exact CSV reader.
+// Reading rows.
 
-struct Csv {
-    path: PathBuf,
-    header: Vec<String>,
-    header_line: usize,
-    rows: Vec<(usize, Vec<String>)>,
-    units: LogUnits,
-}
+/// Largest joint angle a reading may hold (rad): no joint turns 160 revolutions, so a value beyond
+/// this is a wrong unit (e.g. encoder counts) or a corrupt field, never a reading.
+pub const MAX_READING_ANGLE: f64 = 1e3;
+/// Largest length a reading may hold (m), joints and measured points alike: no cell is a
+/// kilometre across, so a value beyond this is a wrong unit or a corrupt field.
+pub const MAX_READING_LENGTH: f64 = 1e3;
 
-fn input_err(path: &Path, line: usize, field: impl Into<String>, message: impl Into<String>) -> Error {
-    Error::Input { path: path.to_path_buf(), line, field: field.into(), message: message.into() }
-}
-
-/// Splits one CSV line into fields (double quotes, `""` escapes), trimming unquoted whitespace.
-fn split_fields(line: &str) -> std::result::Result<Vec<String>, String> {
-    let mut fields = vec![];
-    let mut chars = line.chars().peekable();
-    loop {
-        let mut field = String::new();
-        while chars.peek().is_some_and(|c| *c == ' ' || *c == '\t') {
-            chars.next();
-        }
-        if chars.peek() == Some(&'"') {
-            chars.next();
-            loop {
-                match chars.next() {
-                    Some('"') if chars.peek() == Some(&'"') => {
-                        chars.next();
-                        field.push('"');
-                    }
-                    Some('"') => break,
-                    Some(c) => field.push(c),
-                    None => return Err("a quoted field is not closed".into()),
-                }
-            }
-            while chars.peek().is_some_and(|c| *c == ' ' || *c == '\t') {
-                chars.next();
-            }
-            match chars.next() {
-                None => {
-                    fields.push(field);
-                    return Ok(fields);
-                }
-                Some(',') => fields.push(field),
-                Some(c) => return Err(format!("unexpected `{c}` after a quoted field")),
-            }
-        } else {
-            let mut end = false;
-            loop {
-                match chars.next() {
-                    None => {
-                        end = true;
-                        break;
-                    }
-                    Some(',') => break,
-                    Some(c) => field.push(c),
-                }
-            }
-            fields.push(field.trim().to_string());
-            if end {
-                return Ok(fields);
-            }
-        }
-    }
-}
-
-fn parse_units(path: &Path, line_no: usize, spec: &str) -> Result<LogUnits> {
+/// Parses the `# units:` declaration (after `units:`) found on `line_no`. A key given twice is an
+/// error: "the last one wins" would silently read degrees as radians.
+pub(crate) fn parse_units(path: &Path, line_no: usize, spec: &str) -> Result<LogUnits> {
     let mut u = LogUnits { line: line_no, ..Default::default() };
     let tokens: Vec<&str> = spec.split([',', ' ', '\t', ';']).filter(|t| !t.is_empty()).collect();
     if tokens.is_empty() {
         return Err(input_err(path, line_no, "units", format!("the units line declares nothing; {UNITS_HELP}")));
     }
     for t in tokens {
-        let (k, v) = t.split_once('=').ok_or_else(|| input_err(path, line_no, "units", format!("`{t}` is not `key=value`; {UNITS_HELP}")))?;
-        match (k.trim().to_ascii_lowercase().as_str(), v.trim().to_ascii_lowercase().as_str()) {
+        let (k, v) = t.split_once('=').ok_or_else(|| input_err(path, line_no, "units", format!("`{}` is not `key=value`; {UNITS_HELP}", echo(t))))?;
+        let key = k.trim().to_ascii_lowercase();
+        let value = v.trim().to_ascii_lowercase();
+        let twice = || input_err(path, line_no, "units", format!("`{key}` is given twice on the units line; give each unit once"));
+        match key.as_str() {
+            "angle" if u.angle.is_some() => return Err(twice()),
+            "length" if u.length.is_some() => return Err(twice()),
+            _ => {}
+        }
+        match (key.as_str(), value.as_str()) {
             ("angle", "rad") => u.angle = Some(AngleUnit::Rad),
             ("angle", "deg") => u.angle = Some(AngleUnit::Deg),
             ("length", "m") => u.length = Some(LengthUnit::M),
             ("length", "mm") => u.length = Some(LengthUnit::Mm),
-            ("angle", other) => return Err(input_err(path, line_no, "units", format!("unknown angle unit `{other}` (rad or deg)"))),
-            ("length", other) => return Err(input_err(path, line_no, "units", format!("unknown length unit `{other}` (m or mm)"))),
-            (other, _) => return Err(input_err(path, line_no, "units", format!("unknown key `{other}` (angle or length)"))),
+            ("angle", other) => return Err(input_err(path, line_no, "units", format!("unknown angle unit `{}` (rad or deg)", echo(other)))),
+            ("length", other) => return Err(input_err(path, line_no, "units", format!("unknown length unit `{}` (m or mm)", echo(other)))),
+            (other, _) => return Err(input_err(path, line_no, "units", format!("unknown key `{}` (angle or length)", echo(other)))),
         }
     }
     Ok(u)
-}
-
-fn parse_csv(text: &str, path: &Path) -> Result<Csv> {
-    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut units: Option<LogUnits> = None;
-    let mut header: Option<(usize, Vec<String>)> = None;
-    let mut rows = vec![];
-    for (i, raw) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = raw.trim_end_matches('\r');
-        let trimmed = line.trim();
-        if trimmed.is_empty() {
-            continue;
-        }
-        if let Some(comment) = trimmed.strip_prefix('#') {
-            let c = comment.trim_start();
-            if let Some(spec) = c.strip_prefix("units:").or_else(|| c.strip_prefix("units :")) {
-                if header.is_some() {
-                    return Err(input_err(path, line_no, "units", "the units must be declared before the header"));
-                }
-                if let Some(prev) = units {
-                    return Err(input_err(path, line_no, "units", format!("units declared twice (first on line {})", prev.line)));
-                }
-                units = Some(parse_units(path, line_no, spec)?);
-            }
-            continue;
-        }
-        let fields = split_fields(line).map_err(|m| input_err(path, line_no, "row", m))?;
-        if header.is_none() {
-            for (k, f) in fields.iter().enumerate() {
-                if f.is_empty() {
-                    return Err(input_err(path, line_no, format!("column {}", k + 1), "the header has an empty column name"));
-                }
-                if fields[..k].contains(f) {
-                    return Err(input_err(path, line_no, f.clone(), "the column appears twice in the header"));
-                }
-            }
-            header = Some((line_no, fields));
-        } else {
-            rows.push((line_no, fields));
-        }
-    }
-    let (header_line, header) =
-        header.ok_or_else(|| input_err(path, 0, "header", "the file has no header line (and no data)"))?;
-    Ok(Csv { path: path.to_path_buf(), header, header_line, rows, units: units.unwrap_or_default() })
 }
 
 /// What a column holds.
@@ -266,19 +176,49 @@ enum Col {
     Coord(usize),
 }
 
-impl Csv {
+/// How a number of a column becomes SI: the unit factor and the largest possible magnitude.
+#[derive(Clone, Copy)]
+struct Scale {
+    factor: f64,
+    max_si: f64,
+    unit: &'static str,
+}
+
+impl Scale {
+    fn angle(factor: f64) -> Self {
+        Scale { factor, max_si: MAX_READING_ANGLE, unit: "rad" }
+    }
+
+    fn length(factor: f64) -> Self {
+        Scale { factor, max_si: MAX_READING_LENGTH, unit: "m" }
+    }
+}
+
+/// A log's header and units, which say how to read its rows.
+struct Table {
+    path: PathBuf,
+    header: Vec<String>,
+    header_line: usize,
+    units: LogUnits,
+}
+
+impl Table {
+    fn of<R: BufRead>(records: &Records<R>, path: &Path) -> Self {
+        Table { path: path.to_path_buf(), header: records.header.clone(), header_line: records.header_line, units: records.units }
+    }
+
     fn column(&self, name: &str) -> Option<usize> {
         self.header.iter().position(|h| h == name)
     }
 
+    /// The header for a message, each name cut to a readable length.
+    fn header_list(&self) -> String {
+        self.header.iter().map(|h| echo(h)).collect::<Vec<_>>().join(", ")
+    }
+
     fn require(&self, name: &str, what: &str) -> Result<usize> {
         self.column(name).ok_or_else(|| {
-            input_err(
-                &self.path,
-                self.header_line,
-                name,
-                format!("missing column `{name}` ({what}); the header has: {}", self.header.join(", ")),
-            )
+            input_err(&self.path, self.header_line, name, format!("missing column `{name}` ({what}); the header has: {}", self.header_list()))
         })
     }
 
@@ -296,8 +236,7 @@ impl Csv {
             }
             cols.push((self.require(name, what)?, *col));
         }
-        let missing: Vec<&str> =
-            model.joints().iter().map(|j| j.name.as_str()).filter(|n| self.column(n).is_none()).collect();
+        let missing: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).filter(|n| self.column(n).is_none()).collect();
         if let Some(first) = missing.first() {
             let names: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
             return Err(input_err(
@@ -310,15 +249,15 @@ impl Csv {
                     model.name(),
                     names.len(),
                     names.join(", "),
-                    self.header.join(", ")
+                    self.header_list()
                 ),
             ));
         }
         for (j, joint) in model.joints().iter().enumerate() {
             cols.push((self.column(&joint.name).expect("checked above"), Col::Joint(j)));
         }
-        let ignored: Vec<&str> =
-            self.header.iter().enumerate().filter(|(k, _)| !cols.iter().any(|(c, _)| c == k)).map(|(_, h)| h.as_str()).collect();
+        let ignored: Vec<String> =
+            self.header.iter().enumerate().filter(|(k, _)| !cols.iter().any(|(c, _)| c == k)).map(|(_, h)| echo(h)).collect();
         if !ignored.is_empty() {
             notes.push(format!("{}: ignored column(s) {}", self.path.display(), ignored.join(", ")));
         }
@@ -338,30 +277,42 @@ impl Csv {
             .ok_or_else(|| input_err(&self.path, 1, "units", format!("no length unit declared ({why}); {UNITS_HELP}")))
     }
 
-    /// The field of column `c` of a row, or the wrong-field-count error.
-    fn field<'r>(&self, line: usize, row: &'r [String], c: usize) -> Result<&'r str> {
-        match row.get(c) {
+    /// The (trimmed) field of column `c` of a row, or the wrong-field-count error.
+    fn field<'r>(&self, line: usize, row: &'r csv::StringRecord, c: usize) -> Result<&'r str> {
+        match row.get(c).map(str::trim) {
             Some(f) if !f.is_empty() => Ok(f),
-            Some(_) => Err(input_err(&self.path, line, self.header[c].clone(), "missing value (the field is empty)")),
+            Some(_) => Err(input_err(&self.path, line, echo(&self.header[c]), "missing value (the field is empty)")),
             None => Err(input_err(
                 &self.path,
                 line,
-                self.header[c].clone(),
+                echo(&self.header[c]),
                 format!("missing value: the row has {} fields, the header has {}", row.len(), self.header.len()),
             )),
         }
     }
 
-    fn number(&self, line: usize, row: &[String], c: usize) -> Result<f64> {
+    /// The number of column `c` in SI; refuses values no reading can take.
+    fn number(&self, line: usize, row: &csv::StringRecord, c: usize, scale: Scale) -> Result<f64> {
         let s = self.field(line, row, c)?;
-        let v: f64 = s.parse().map_err(|_| input_err(&self.path, line, self.header[c].clone(), format!("`{s}` is not a number")))?;
+        let bad = |m: String| input_err(&self.path, line, echo(&self.header[c]), m);
+        let v: f64 = s.parse().map_err(|_| bad(format!("`{}` is not a number", echo(s))))?;
         if !v.is_finite() {
-            return Err(input_err(&self.path, line, self.header[c].clone(), format!("`{s}` is not a finite number")));
+            return Err(bad(format!("`{}` is not a finite number", echo(s))));
         }
-        Ok(v)
+        let si = v * scale.factor;
+        if !(si.abs() <= scale.max_si) {
+            return Err(bad(format!(
+                "`{}` is {si:.3e} {} in SI, beyond any reading (|value| ≤ {:e} {}): check the `# units:` line and the column",
+                echo(s),
+                scale.unit,
+                scale.max_si,
+                scale.unit
+            )));
+        }
+        Ok(si)
     }
 
-    fn check_row_length(&self, line: usize, row: &[String]) -> Result<()> {
+    fn check_row_length(&self, line: usize, row: &csv::StringRecord) -> Result<()> {
         if row.len() > self.header.len() {
             return Err(input_err(
                 &self.path,
@@ -373,27 +324,119 @@ impl Csv {
         Ok(())
     }
 
-    /// Joint vector (SI) of a row.
-    fn joints(&self, model: &KinematicModel, cols: &[(usize, Col)], line: usize, row: &[String], units: &[f64]) -> Result<Vec<f64>> {
-        let mut q = vec![0.0; model.n_joints()];
+    /// Joint vector (SI) of a row, into `q` (the model's joint order).
+    fn joints(&self, cols: &[(usize, Col)], line: usize, row: &csv::StringRecord, scales: &[Scale], q: &mut [f64]) -> Result<()> {
         for &(c, col) in cols {
             if let Col::Joint(j) = col {
-                q[j] = self.number(line, row, c)? * units[j];
+                q[j] = self.number(line, row, c, scales[j])?;
             }
         }
-        Ok(q)
+        Ok(())
     }
 
-    fn joint_units(&self, model: &KinematicModel) -> Result<Vec<f64>> {
-        let mut units = Vec::with_capacity(model.n_joints());
+    fn joint_scales(&self, model: &KinematicModel) -> Result<Vec<Scale>> {
+        let mut scales = Vec::with_capacity(model.n_joints());
         for j in model.joints() {
-            units.push(match j.kind {
-                JointType::Prismatic => self.length_unit("the model has prismatic joints")?,
-                _ => self.angle_unit()?,
+            scales.push(match j.kind {
+                JointType::Prismatic => Scale::length(self.length_unit("the model has prismatic joints")?),
+                _ => Scale::angle(self.angle_unit()?),
             });
         }
-        Ok(units)
+        Ok(scales)
     }
+}
+
+/// A log file opened for streaming.
+fn open_log(path: &Path) -> Result<BufReader<File>> {
+    /// Read buffer: large enough that reading costs little against parsing.
+    const BUFFER: usize = 1 << 16;
+    let file = File::open(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    Ok(BufReader::with_capacity(BUFFER, file))
+}
+
+/// Streams the touches of a touch log to `sink(plane, q, line)` (`q` in SI, the model's joint
+/// order) and returns the notes for the user.
+fn stream_touches<R: BufRead>(
+    source: R,
+    path: &Path,
+    model: &KinematicModel,
+    planes: Option<&PlanesFile>,
+    mut sink: impl FnMut(usize, &[f64], usize) -> Result<()>,
+) -> Result<Vec<String>> {
+    let mut records = Records::new(source, path)?;
+    let table = Table::of(&records, path);
+    let mut notes = vec![];
+    let cols = table.layout(model, &[("plane", Col::Plane, "the name of the touched plane")], &mut notes)?;
+    let scales = table.joint_scales(model)?;
+    let plane_col = cols.iter().find(|(_, c)| matches!(c, Col::Plane)).map(|(c, _)| *c).expect("required above");
+    let mut q = vec![0.0; model.n_joints()];
+    let mut rows = 0usize;
+    while let Some((line, row)) = records.next_row()? {
+        let planes = planes.ok_or_else(|| {
+            input_err(path, line, "plane", "a touch log needs a planes file that defines its planes (e.g. `--planes planes.toml`)")
+        })?;
+        table.check_row_length(line, row)?;
+        let id = table.field(line, row, plane_col)?;
+        let plane = planes.index(id).ok_or_else(|| {
+            let known: Vec<&str> = planes.planes.iter().map(|p| p.name.as_str()).collect();
+            input_err(
+                path,
+                line,
+                "plane",
+                format!(
+                    "unknown plane `{}`; {} defines: {}",
+                    echo(id),
+                    planes.path.display(),
+                    if known.is_empty() { "no planes".to_string() } else { known.join(", ") }
+                ),
+            )
+        })?;
+        table.joints(&cols, line, row, &scales, &mut q)?;
+        sink(plane, &q, line)?;
+        rows += 1;
+    }
+    if rows == 0 {
+        notes.push(format!("{}: the log has a header but no touches", path.display()));
+    }
+    Ok(notes)
+}
+
+/// Streams the readings of a point log to `sink(q, point, line)` (SI) and returns the notes.
+fn stream_points<R: BufRead>(
+    source: R,
+    path: &Path,
+    model: &KinematicModel,
+    mut sink: impl FnMut(&[f64], Vector3<f64>, usize) -> Result<()>,
+) -> Result<Vec<String>> {
+    let mut records = Records::new(source, path)?;
+    let table = Table::of(&records, path);
+    let mut notes = vec![];
+    let coords = [
+        ("x", Col::Coord(0), "x of the measured point"),
+        ("y", Col::Coord(1), "y of the measured point"),
+        ("z", Col::Coord(2), "z of the measured point"),
+    ];
+    let cols = table.layout(model, &coords, &mut notes)?;
+    let scales = table.joint_scales(model)?;
+    let length = Scale::length(table.length_unit("a point log has x, y, z columns")?);
+    let mut q = vec![0.0; model.n_joints()];
+    let mut rows = 0usize;
+    while let Some((line, row)) = records.next_row()? {
+        table.check_row_length(line, row)?;
+        let mut p = Vector3::zeros();
+        for &(c, col) in &cols {
+            if let Col::Coord(a) = col {
+                p[a] = table.number(line, row, c, length)?;
+            }
+        }
+        table.joints(&cols, line, row, &scales, &mut q)?;
+        sink(&q, p, line)?;
+        rows += 1;
+    }
+    if rows == 0 {
+        notes.push(format!("{}: the log has a header but no readings", path.display()));
+    }
+    Ok(notes)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -443,91 +486,43 @@ pub struct PointLog {
     pub notes: Vec<String>,
 }
 
+fn collect_touches<R: BufRead>(source: R, path: &Path, model: &KinematicModel, planes: Option<&PlanesFile>) -> Result<TouchLog> {
+    let mut touches = vec![];
+    let notes = stream_touches(source, path, model, planes, |plane, q, line| {
+        touches.push(TouchRecord { plane, q: q.to_vec(), line });
+        Ok(())
+    })?;
+    Ok(TouchLog { path: path.to_path_buf(), touches, notes })
+}
+
+fn collect_points<R: BufRead>(source: R, path: &Path, model: &KinematicModel) -> Result<PointLog> {
+    let mut points = vec![];
+    let notes = stream_points(source, path, model, |q, point, line| {
+        points.push(PointRecord { q: q.to_vec(), point, line });
+        Ok(())
+    })?;
+    Ok(PointLog { path: path.to_path_buf(), points, notes })
+}
+
 /// Reads a touch log (see the [module docs](self)) against a model and a planes file.
+/// [`load_data`] streams a log into the data set instead, without this list of records.
 pub fn read_touch_log(path: &Path, model: &KinematicModel, planes: Option<&PlanesFile>) -> Result<TouchLog> {
-    let text = read_text(path)?;
-    touch_log_from_str(&text, path, model, planes)
+    collect_touches(open_log(path)?, path, model, planes)
 }
 
 /// [`read_touch_log`] from text; `source` names the text in errors.
 pub fn touch_log_from_str(text: &str, source: impl AsRef<Path>, model: &KinematicModel, planes: Option<&PlanesFile>) -> Result<TouchLog> {
-    let csv = parse_csv(text, source.as_ref())?;
-    let mut notes = vec![];
-    let cols = csv.layout(model, &[("plane", Col::Plane, "the name of the touched plane")], &mut notes)?;
-    let units = csv.joint_units(model)?;
-    let plane_col = cols.iter().find(|(_, c)| matches!(c, Col::Plane)).map(|(c, _)| *c).expect("required above");
-    let planes = match planes {
-        Some(p) => p,
-        None if csv.rows.is_empty() => &PlanesFile::default(),
-        None => {
-            return Err(input_err(
-                &csv.path,
-                csv.rows[0].0,
-                "plane",
-                "a touch log needs a planes file that defines its planes (e.g. `--planes planes.toml`)",
-            ));
-        }
-    };
-    let mut touches = Vec::with_capacity(csv.rows.len());
-    for (line, row) in &csv.rows {
-        csv.check_row_length(*line, row)?;
-        let id = csv.field(*line, row, plane_col)?;
-        let plane = planes.index(id).ok_or_else(|| {
-            let known: Vec<&str> = planes.planes.iter().map(|p| p.name.as_str()).collect();
-            input_err(
-                &csv.path,
-                *line,
-                "plane",
-                format!(
-                    "unknown plane `{id}`; {} defines: {}",
-                    planes.path.display(),
-                    if known.is_empty() { "no planes".to_string() } else { known.join(", ") }
-                ),
-            )
-        })?;
-        let q = csv.joints(model, &cols, *line, row, &units)?;
-        touches.push(TouchRecord { plane, q, line: *line });
-    }
-    if touches.is_empty() {
-        notes.push(format!("{}: the log has a header but no touches", csv.path.display()));
-    }
-    Ok(TouchLog { path: csv.path, touches, notes })
+    collect_touches(text.as_bytes(), source.as_ref(), model, planes)
 }
 
 /// Reads a point log (joint columns plus `x`, `y`, `z`; see the [module docs](self)).
 pub fn read_point_log(path: &Path, model: &KinematicModel) -> Result<PointLog> {
-    let text = read_text(path)?;
-    point_log_from_str(&text, path, model)
+    collect_points(open_log(path)?, path, model)
 }
 
 /// [`read_point_log`] from text; `source` names the text in errors.
 pub fn point_log_from_str(text: &str, source: impl AsRef<Path>, model: &KinematicModel) -> Result<PointLog> {
-    let csv = parse_csv(text, source.as_ref())?;
-    let mut notes = vec![];
-    let coords = [
-        ("x", Col::Coord(0), "x of the measured point"),
-        ("y", Col::Coord(1), "y of the measured point"),
-        ("z", Col::Coord(2), "z of the measured point"),
-    ];
-    let cols = csv.layout(model, &coords, &mut notes)?;
-    let units = csv.joint_units(model)?;
-    let length = csv.length_unit("a point log has x, y, z columns")?;
-    let mut points = Vec::with_capacity(csv.rows.len());
-    for (line, row) in &csv.rows {
-        csv.check_row_length(*line, row)?;
-        let mut p = Vector3::zeros();
-        for &(c, col) in &cols {
-            if let Col::Coord(a) = col {
-                p[a] = csv.number(*line, row, c)? * length;
-            }
-        }
-        let q = csv.joints(model, &cols, *line, row, &units)?;
-        points.push(PointRecord { q, point: p, line: *line });
-    }
-    if points.is_empty() {
-        notes.push(format!("{}: the log has a header but no readings", csv.path.display()));
-    }
-    Ok(PointLog { path: csv.path, points, notes })
+    collect_points(text.as_bytes(), source.as_ref(), model)
 }
 
 /// One target of a target log: the tool point and, optionally, the tool axis direction.
@@ -542,46 +537,52 @@ pub struct TargetRecord {
 /// Reads a target log: columns `x, y, z` (declared length unit) and optionally `ax, ay, az`
 /// (the tool axis direction; any non-zero length). Errors name file, line and column.
 pub fn read_target_log(path: &Path) -> Result<Vec<TargetRecord>> {
-    let text = read_text(path)?;
-    target_log_from_str(&text, path)
+    targets(open_log(path)?, path)
 }
 
 /// [`read_target_log`] from text; `source` names the text in errors.
 pub fn target_log_from_str(text: &str, source: impl AsRef<Path>) -> Result<Vec<TargetRecord>> {
-    let csv = parse_csv(text, source.as_ref())?;
-    let xyz = [csv.require("x", "target x")?, csv.require("y", "target y")?, csv.require("z", "target z")?];
-    let axis_cols: Vec<Option<usize>> = ["ax", "ay", "az"].iter().map(|n| csv.column(n)).collect();
+    targets(text.as_bytes(), source.as_ref())
+}
+
+fn targets<R: BufRead>(source: R, path: &Path) -> Result<Vec<TargetRecord>> {
+    /// An axis component is a direction, not a length: any finite size, scaled away.
+    const DIRECTION: Scale = Scale { factor: 1.0, max_si: f64::MAX, unit: "" };
+    let mut records = Records::new(source, path)?;
+    let table = Table::of(&records, path);
+    let xyz = [table.require("x", "target x")?, table.require("y", "target y")?, table.require("z", "target z")?];
+    let axis_cols: Vec<Option<usize>> = ["ax", "ay", "az"].iter().map(|n| table.column(n)).collect();
     let axis_cols = match axis_cols.as_slice() {
         [Some(a), Some(b), Some(c)] => Some([*a, *b, *c]),
         [None, None, None] => None,
-        _ => return Err(input_err(&csv.path, csv.header_line, "ax", "give all three of ax, ay, az (the tool axis) or none")),
+        _ => return Err(input_err(path, table.header_line, "ax", "give all three of ax, ay, az (the tool axis) or none")),
     };
-    let length = csv.length_unit("a target log has x, y, z columns")?;
-    let mut out = Vec::with_capacity(csv.rows.len());
-    for (line, row) in &csv.rows {
-        csv.check_row_length(*line, row)?;
+    let length = Scale::length(table.length_unit("a target log has x, y, z columns")?);
+    let mut out = vec![];
+    while let Some((line, row)) = records.next_row()? {
+        table.check_row_length(line, row)?;
         let mut p = Vector3::zeros();
         for (a, &c) in xyz.iter().enumerate() {
-            p[a] = csv.number(*line, row, c)? * length;
+            p[a] = table.number(line, row, c, length)?;
         }
         let axis = match axis_cols {
             Some(cols) => {
                 let mut v = Vector3::zeros();
                 for (a, &c) in cols.iter().enumerate() {
-                    v[a] = csv.number(*line, row, c)?;
+                    v[a] = table.number(line, row, c, DIRECTION)?;
                 }
-                if v.norm() < 1e-12 {
-                    return Err(input_err(&csv.path, *line, "ax", "the tool axis (ax, ay, az) has zero length"));
+                let n = v.norm();
+                if !(n >= 1e-12 && n.is_finite()) {
+                    return Err(input_err(path, line, "ax", "the tool axis (ax, ay, az) has zero length or overflows"));
                 }
-                Some(v.normalize())
+                Some(v / n)
             }
             None => None,
         };
-        out.push(TargetRecord { target: crate::ik::IkTarget { point: p, axis }, line: *line });
+        out.push(TargetRecord { target: crate::ik::IkTarget { point: p, axis }, line });
     }
     Ok(out)
 }
-
 // ---------------------------------------------------------------------------------------------
 // Planes file.
 
@@ -801,24 +802,54 @@ impl LoadedData {
     }
 }
 
-/// Builds a [`DataSet`] for `model` from a planes file and parsed logs. Estimated planes without
-/// geometry get the least-squares plane through their touches (computed with `model`).
-pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[TouchLog], points: &[PointLog]) -> Result<LoadedData> {
-    let empty = PlanesFile::default();
-    let planes = planes.unwrap_or(&empty);
-    let mut notes: Vec<String> = touches.iter().flat_map(|t| t.notes.clone()).chain(points.iter().flat_map(|p| p.notes.clone())).collect();
-    let mut counts = vec![0usize; planes.planes.len()];
-    for t in touches.iter().flat_map(|l| &l.touches) {
-        counts[t.plane] += 1;
+/// Builds a [`LoadedData`] one row at a time, so a log streams into the data set without an
+/// intermediate list. Planes without geometry get their initial guess in [`Assembler::finish`],
+/// once all their touches are in.
+struct Assembler<'m> {
+    model: &'m KinematicModel,
+    planes: PlanesFile,
+    touch_logs: usize,
+    out: LoadedData,
+}
+
+impl<'m> Assembler<'m> {
+    fn new(model: &'m KinematicModel, planes: Option<&PlanesFile>) -> Self {
+        let planes = planes.cloned().unwrap_or_default();
+        // Stands in for a plane whose guess is fitted through its touches at the end.
+        let pending = Plane::from_height_and_tilts(0.0, 0.0, 0.0);
+        let entries = planes.planes.iter().map(|s| PlaneEntry { name: s.name.clone(), plane: s.plane.unwrap_or(pending), estimated: s.estimated }).collect();
+        let data = DataSet::new(model.n_joints(), entries);
+        let out = LoadedData { data, notes: vec![], files: vec![], touch_origins: vec![], point_origins: vec![] };
+        Assembler { model, planes, touch_logs: 0, out }
     }
-    let mut entries = Vec::with_capacity(planes.planes.len());
-    for (s, spec) in planes.planes.iter().enumerate() {
-        let plane = match spec.plane {
-            Some(p) => p,
-            None => {
+
+    /// Registers a log file; returns its index for the rows' origins.
+    fn file(&mut self, path: &Path) -> usize {
+        self.out.files.push(path.to_path_buf());
+        self.out.files.len() - 1
+    }
+
+    fn touch(&mut self, file: usize, plane: usize, q: &[f64], line: usize) -> Result<()> {
+        self.out.data.add_touch(plane, q).map_err(|e| input_err(&self.out.files[file], line, "row", e.to_string()))?;
+        self.out.touch_origins.push(RowOrigin { file, line });
+        Ok(())
+    }
+
+    fn point(&mut self, file: usize, q: &[f64], point: Vector3<f64>, line: usize) -> Result<()> {
+        self.out.data.add_point(q, point).map_err(|e| input_err(&self.out.files[file], line, "row", e.to_string()))?;
+        self.out.point_origins.push(RowOrigin { file, line });
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<LoadedData> {
+        let data = &self.out.data;
+        let counts = data.touches_per_plane();
+        let mut entries = data.planes().to_vec();
+        for (s, spec) in self.planes.planes.iter().enumerate() {
+            if spec.plane.is_none() {
                 let mut tips = vec![];
-                for t in touches.iter().flat_map(|l| &l.touches).filter(|t| t.plane == s) {
-                    tips.push(model.tool_point(&t.q)?);
+                for i in (0..data.n_touches()).filter(|&i| data.touch(i).0 == s) {
+                    tips.push(self.model.tool_point(data.touch(i).1)?);
                 }
                 let (p, rms) = Plane::fit(&tips).map_err(|e| {
                     let reason = match e {
@@ -826,53 +857,68 @@ pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[
                         other => other.to_string(),
                     };
                     input_err(
-                        &planes.path,
+                        &self.planes.path,
                         spec.line,
                         format!("plane[{}]", spec.name),
                         format!("no initial guess given and none can be fitted through its {} touch(es): {reason}; give `normal` + `offset`", tips.len()),
                     )
                 })?;
-                notes.push(format!(
+                self.out.notes.push(format!(
                     "plane `{}`: initial guess fitted through its {} touches with the model as loaded (RMS distance {:.3} mm)",
                     spec.name,
                     tips.len(),
                     rms * 1e3
                 ));
-                p
+                entries[s].plane = p;
             }
-        };
-        if counts[s] == 0 && !touches.is_empty() {
-            notes.push(format!("plane `{}` has no touches in the logs", spec.name));
+            if counts[s] == 0 && self.touch_logs > 0 {
+                self.out.notes.push(format!("plane `{}` has no touches in the logs", spec.name));
+            }
         }
-        entries.push(PlaneEntry { name: spec.name.clone(), plane, estimated: spec.estimated });
+        self.out.data.set_planes(entries)?;
+        Ok(self.out)
     }
-    let mut data = DataSet::new(model.n_joints(), entries);
-    let mut files = vec![];
-    let mut touch_origins = vec![];
-    let mut point_origins = vec![];
+}
+
+/// Builds a [`DataSet`] for `model` from a planes file and parsed logs. Estimated planes without
+/// geometry get the least-squares plane through their touches (computed with `model`).
+pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[TouchLog], points: &[PointLog]) -> Result<LoadedData> {
+    let mut asm = Assembler::new(model, planes);
+    asm.touch_logs = touches.len();
     for log in touches {
-        files.push(log.path.clone());
+        asm.out.notes.extend(log.notes.iter().cloned());
+        let file = asm.file(&log.path);
         for t in &log.touches {
-            data.add_touch(t.plane, &t.q).map_err(|e| input_err(&log.path, t.line, "row", e.to_string()))?;
-            touch_origins.push(RowOrigin { file: files.len() - 1, line: t.line });
+            asm.touch(file, t.plane, &t.q, t.line)?;
         }
     }
     for log in points {
-        files.push(log.path.clone());
+        asm.out.notes.extend(log.notes.iter().cloned());
+        let file = asm.file(&log.path);
         for p in &log.points {
-            data.add_point(&p.q, p.point).map_err(|e| input_err(&log.path, p.line, "row", e.to_string()))?;
-            point_origins.push(RowOrigin { file: files.len() - 1, line: p.line });
+            asm.point(file, &p.q, p.point, p.line)?;
         }
     }
-    Ok(LoadedData { data, notes, files, touch_origins, point_origins })
+    asm.finish()
 }
 
 /// Reads the planes file and the logs and assembles the data set: the one call a front end needs.
+/// The logs stream into the data set row by row (memory: the data set, not the files).
 pub fn load_data(model: &KinematicModel, planes: Option<&Path>, touch_logs: &[PathBuf], point_logs: &[PathBuf]) -> Result<LoadedData> {
     let planes = planes.map(load_planes_file).transpose()?;
-    let touches = touch_logs.iter().map(|p| read_touch_log(p, model, planes.as_ref())).collect::<Result<Vec<_>>>()?;
-    let points = point_logs.iter().map(|p| read_point_log(p, model)).collect::<Result<Vec<_>>>()?;
-    assemble(model, planes.as_ref(), &touches, &points)
+    let mut asm = Assembler::new(model, planes.as_ref());
+    asm.touch_logs = touch_logs.len();
+    for path in touch_logs {
+        let file = asm.file(path);
+        let notes = stream_touches(open_log(path)?, path, model, planes.as_ref(), |plane, q, line| asm.touch(file, plane, q, line))?;
+        asm.out.notes.extend(notes);
+    }
+    for path in point_logs {
+        let file = asm.file(path);
+        let notes = stream_points(open_log(path)?, path, model, |q, p, line| asm.point(file, q, p, line))?;
+        asm.out.notes.extend(notes);
+    }
+    asm.finish()
 }
 
 #[cfg(test)]
@@ -896,12 +942,19 @@ mod tests {
     }
 
     #[test]
-    fn fields_split_with_quotes() {
-        assert_eq!(split_fields("a, b ,c").unwrap(), vec!["a", "b", "c"]);
-        assert_eq!(split_fields("\"x,y\",2").unwrap(), vec!["x,y", "2"]);
-        assert_eq!(split_fields("\"a\"\"b\"").unwrap(), vec!["a\"b"]);
-        assert_eq!(split_fields("a,").unwrap(), vec!["a", ""]);
-        assert!(split_fields("\"open").is_err());
+    fn quoted_fields_keep_commas_and_quotes() {
+        let m = scara_rrp().unwrap();
+        let mut p = planes();
+        p.planes[0].name = "a,b\"c".into();
+        let text = "# units: angle=rad, length=m\nplane , link1,\"link2\",link3\n\"a,b\"\"c\", 0.5 ,0.25,\"0.1\"\n";
+        let log = touch_log_from_str(text, "t.csv", &m, Some(&p)).unwrap();
+        assert_eq!(log.touches[0].plane, 0);
+        assert_eq!(log.touches[0].q, vec![0.5, 0.25, 0.1]);
+        for open in ["a,\"0.5,0.25,0.1\n", "a,0.5,0.25,\"0.1", "a,\"0.5\n,0.25,0.1\n"] {
+            let text = format!("# units: angle=rad, length=m\nplane,link1,link2,link3\n{open}b,1,2,0.1\n");
+            let (l, f, msg) = input(touch_log_from_str(&text, "t.csv", &m, Some(&planes())).unwrap_err());
+            assert_eq!((l, f.as_str()), (3, "row"), "{open:?}: {msg}");
+        }
     }
 
     #[test]

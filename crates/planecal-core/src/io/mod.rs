@@ -2,7 +2,9 @@
 //! ([`model_file`]), and [`write_atomic`], which every writer of the crate uses so that a crash
 //! or a full disk never leaves a half-written file behind.
 
-pub mod logs; pub use logs::*;
+mod csv_records;
+pub mod logs;
+pub use logs::*;
 pub mod model_file;
 pub mod urdf;
 mod xml_scan;
@@ -70,9 +72,35 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(
     Ok(())
 }
 
-/// Reads a whole text file, mapping failures to [`Error::Io`].
+/// Reads a whole text file, mapping failures to [`Error::Io`]; text that is not UTF-8 is an
+/// [`Error::Input`] at the line of the first bad byte (a bare "invalid UTF-8" leaves the user to
+/// search the file).
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })
+    let bytes = fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..good].iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = good - bytes[..good].iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1) + 1;
+        input_err(path, line, "text", format!("not UTF-8 text (byte {column} of the line); save the file as UTF-8"))
+    })
+}
+
+/// An [`Error::Input`]: the file, the 1-based line (0 when unknown), the field and the message.
+pub(crate) fn input_err(path: &Path, line: usize, field: impl Into<String>, message: impl Into<String>) -> Error {
+    Error::Input { path: path.to_path_buf(), line, field: field.into(), message: message.into() }
+}
+
+/// Longest piece of the user's input (in characters) quoted back in a message: enough to
+/// recognise a value, short enough that a corrupt megabyte-long field does not flood the terminal.
+pub(crate) const ECHO_CHARS: usize = 40;
+
+/// `s` for quoting in a message: cut to [`ECHO_CHARS`] characters, with its full size said.
+pub(crate) fn echo(s: &str) -> String {
+    match s.char_indices().nth(ECHO_CHARS) {
+        None => s.to_string(),
+        Some((cut, _)) => format!("{}… ({} bytes)", &s[..cut], s.len()),
+    }
 }
 
 /// 1-based line of byte offset `offset` in `text` (clamped to the text).
@@ -125,6 +153,14 @@ mod tests {
         let names: Vec<_> = fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
         assert_eq!(names, vec![std::ffi::OsString::from("sub")]);
         fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn echo_cuts_long_input_at_a_character() {
+        assert_eq!(echo("12.5"), "12.5");
+        let long = "é".repeat(1000);
+        let e = echo(&long);
+        assert!(e.starts_with(&"é".repeat(ECHO_CHARS)) && e.ends_with("… (2000 bytes)"), "{e}");
     }
 
     #[test]
