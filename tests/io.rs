@@ -8,9 +8,11 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use planecal_core::io::{
-    export_urdf, load_model_file, load_urdf, model_from_json_str, model_from_toml_str, model_to_json_string,
-    model_to_toml_string, rpy_to_rotation, save_model_file, urdf_from_str, TOOL_LINK,
+    assemble, export_urdf, load_data, load_model_file, load_planes_file, load_urdf, model_from_json_str, model_from_toml_str,
+    model_to_json_string, model_to_toml_string, planes_from_toml_str, point_log_from_str, rpy_to_rotation, save_model_file,
+    touch_log_from_str, urdf_from_str, TOOL_LINK,
 };
+use planecal_core::simulate::{Scenario, PAPER_STUDY};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions};
 use planecal_core::{Error, JointType, KinematicModel, ParamKind};
 use rand::{Rng, SeedableRng};
@@ -517,28 +519,13 @@ fn joint_names_are_sanitized() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Real robots from example-robot-data, when installed (`pip install example-robot-data`).
-
-fn example_robot_data() -> Option<PathBuf> {
-    let out = std::process::Command::new("python3")
-        .args(["-c", "import site; print('\\n'.join(site.getsitepackages()))"])
-        .output()
-        .ok()?;
-    String::from_utf8(out.stdout)
-        .ok()?
-        .lines()
-        .map(|l| Path::new(l).join("cmeel.prefix/share/example-robot-data/robots"))
-        .find(|p| p.is_dir())
-}
+// Real robots from example-robot-data, kept in tests/data/urdf (see its NOTICE.md), so this test
+// runs everywhere.
 
 #[test]
 fn example_robot_data_ur5_and_panda() {
-    let Some(root) = example_robot_data() else {
-        eprintln!("skipping: example-robot-data is not installed");
-        return;
-    };
-    let ur5 = root.join("ur_description/urdf/ur5_robot.urdf");
-    let panda = root.join("panda_description/urdf/panda.urdf");
+    let ur5 = data("urdf/ur5_robot.urdf");
+    let panda = data("urdf/panda.urdf");
     for (path, base, tip, n) in [(&ur5, "base_link", "tool0", 6), (&panda, "panda_link0", "panda_link8", 7)] {
         let m = load_urdf(path, base, tip, [0.0, 0.0, 0.1]).unwrap();
         assert_eq!(m.n_joints(), n, "{}", path.display());
@@ -921,4 +908,202 @@ fn mutated_inputs_do_not_panic() {
             }
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Hostile input (issue 16): wrong lengths, repeated keys and names, impossible values, long echoes.
+
+const SCARA_PLANES: &str = "units = { length = \"mm\" }\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = -450\n";
+
+fn planes_err(text: &str) -> (usize, String, String) {
+    let (_, line, field, msg) = input_err(planes_from_toml_str(text, "p.toml"));
+    (line, field, msg)
+}
+
+#[test]
+fn arrays_of_the_wrong_length_are_refused_in_every_reader() {
+    // Planes file: normal, point, points (outer and inner).
+    for (bad, line) in [
+        ("normal = [1, 0, 0, 7]\noffset = -450", 4),
+        ("normal = [1, 0]\noffset = -450", 4),
+        ("normal = [1, 0, 0]\npoint = [0, 0, 0, 0]", 5),
+        ("points = [[0, 0, 1], [1, 0, 1], [0, 1, 1], [1, 1, 1], [2, 2, 1]]", 4),
+        ("points = [[0, 0, 1], [1, 0, 1, 9], [0, 1, 1]]", 4),
+    ] {
+        let text = format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\n{bad}\n");
+        let (l, _, msg) = planes_err(&text);
+        assert_eq!(l, line, "{bad}: {msg}");
+        assert!(msg.contains("exactly"), "{bad}: {msg}");
+    }
+    // Model file, TOML and JSON: base, tool, xyz, rpy, axis, limits.
+    let model = scara_rrp().unwrap();
+    let toml = model_to_toml_string(&model).unwrap();
+    let json = model_to_json_string(&model).unwrap();
+    let toml_cases = [
+        ("base = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "base = [0, 0, 0, 0, 0, 0, 5]"),
+        ("tool = [", "tool = [1, "),
+    ];
+    for (from, to) in toml_cases {
+        assert!(toml.contains(from), "{toml}");
+        let t = toml.replacen(from, to, 1);
+        let (_, line, _, msg) = input_err(model_from_toml_str(&t, "m.toml"));
+        assert!(line > 0 && msg.contains("exactly"), "{to}: {msg}");
+    }
+    let frame = "name = \"arm\"\nunits = { length = \"m\", angle = \"rad\" }\n[[link]]\nname = \"j1\"\nconvention = \"frame\"\njoint = \"revolute\"\n";
+    for (bad, key) in [
+        ("xyz = [0, 0, 0, 1]\nrpy = [0, 0, 0]\naxis = [0, 0, 1]", "xyz"),
+        ("xyz = [0, 0, 0]\nrpy = [0, 0]\naxis = [0, 0, 1]", "rpy"),
+        ("xyz = [0, 0, 0]\nrpy = [0, 0, 0]\naxis = [0, 0, 1, 0]", "axis"),
+        ("xyz = [0, 0, 0]\nrpy = [0, 0, 0]\naxis = [0, 0, 1]\nlimits = [-1, 0, 1]", "limits"),
+    ] {
+        let t = format!("{frame}{bad}\n");
+        let (_, line, field, msg) = input_err(model_from_toml_str(&t, "m.toml"));
+        assert_eq!(line, line_of(&t, &format!("{key} =")), "{bad}: {field}: {msg}");
+        assert!(field.contains(key) && msg.contains("exactly"), "{bad}: {field}: {msg}");
+    }
+    let j = json.replacen("\"base\": [", "\"base\": [9, ", 1);
+    assert!(model_from_json_str(&j, "m.json").is_err());
+    // Scenario: patch_mm, condition_number.
+    for (from, to) in [("patch_mm = [", "patch_mm = [1, "), ("condition_number = [", "condition_number = [1, ")] {
+        assert!(PAPER_STUDY.contains(from), "{from}");
+        let t = PAPER_STUDY.replacen(from, to, 1);
+        let (_, line, _, msg) = input_err(Scenario::from_toml(&t, Path::new("s.toml")));
+        assert_eq!(line, line_of(&t, to), "{to}: {msg}");
+        assert!(msg.contains("exactly"), "{msg}");
+    }
+}
+
+#[test]
+fn a_units_key_given_twice_is_refused() {
+    let m = scara_rrp().unwrap();
+    let planes = planes_from_toml_str(SCARA_PLANES, "p.toml").unwrap();
+    for units in ["angle=deg, angle=rad", "length=mm angle=deg length=m", "angle=rad, length=m, angle=rad"] {
+        let text = format!("# units: {units}\nplane,link1,link2,link3\na,1,2,3\n");
+        let (_, line, field, msg) = input_err(touch_log_from_str(&text, "t.csv", &m, Some(&planes)));
+        assert_eq!((line, field.as_str()), (1, "units"), "{units}: {msg}");
+        assert!(msg.contains("twice"), "{msg}");
+    }
+}
+
+#[test]
+fn scenario_names_must_be_unique_and_verification_touched() {
+    let dup_plane = PAPER_STUDY.replacen("{ name = \"II\"", "{ name = \"I\"", 1);
+    let (_, line, field, msg) = input_err(Scenario::from_toml(&dup_plane, Path::new("s.toml")));
+    assert!(line > 0 && field.starts_with("setups[0].planes") && msg.contains("two planes named `I`"), "{line} {field}: {msg}");
+
+    let dup_setup = PAPER_STUDY.replacen("[[setups]]\nname = \"II\"", "[[setups]]\nname = \"I\"", 1);
+    assert_ne!(dup_setup, PAPER_STUDY);
+    let (_, line, field, msg) = input_err(Scenario::from_toml(&dup_setup, Path::new("s.toml")));
+    assert_eq!(line, PAPER_STUDY.match_indices("[[setups]]").nth(1).map(|(at, _)| PAPER_STUDY[..at].lines().count() + 1).unwrap());
+    assert!(field.contains("setups[1]") && msg.contains("two set-ups"), "{field}: {msg}");
+
+    let noise_at = PAPER_STUDY.find("[[noise]]").unwrap();
+    let second = PAPER_STUDY[noise_at..].find("name = \"II\"").unwrap() + noise_at;
+    let dup_noise = format!("{}name = \"I\"{}", &PAPER_STUDY[..second], &PAPER_STUDY[second + "name = \"II\"".len()..]);
+    let (_, _, field, msg) = input_err(Scenario::from_toml(&dup_noise, Path::new("s.toml")));
+    assert!(field.contains("noise[1]") && msg.contains("two noise types"), "{field}: {msg}");
+
+    let ver = PAPER_STUDY.find("[verification]").unwrap();
+    let at = PAPER_STUDY[ver..].find("touches = 20").unwrap() + ver;
+    let zero = format!("{}touches = 0{}", &PAPER_STUDY[..at], &PAPER_STUDY[at + "touches = 20".len()..]);
+    let (_, line, field, msg) = input_err(Scenario::from_toml(&zero, Path::new("s.toml")));
+    assert_eq!(field, "touches", "{msg}");
+    assert!(line > 0 && msg.contains("at least one touch"), "{msg}");
+}
+
+#[test]
+fn readings_no_joint_can_take_are_located_errors() {
+    let m = scara_rrp().unwrap();
+    let planes = planes_from_toml_str(SCARA_PLANES, "p.toml").unwrap();
+    // link1, link2 revolute; link3 prismatic.
+    for (units, row, col) in [
+        ("angle=rad, length=m", "a,1001,0,0.1", "link1"),
+        ("angle=deg, length=m", "a,0,-57300,0.1", "link2"),
+        ("angle=rad, length=mm", "a,0,0,1000001", "link3"),
+        ("angle=rad, length=m", "a,0,0,-1e4", "link3"),
+        ("angle=rad, length=m", "a,0,inf,0.1", "link2"),
+        ("angle=rad, length=m", "a,1e400,0,0.1", "link1"),
+    ] {
+        let text = format!("# units: {units}\nplane,link1,link2,link3\na,0,0,0.1\n{row}\n");
+        let (_, line, field, msg) = input_err(touch_log_from_str(&text, "t.csv", &m, Some(&planes)));
+        assert_eq!((line, field.as_str()), (4, col), "{row}: {msg}");
+    }
+    // The largest possible readings still load.
+    let text = "# units: angle=rad, length=m\nplane,link1,link2,link3\na,1000,-1000,1000\n";
+    assert_eq!(touch_log_from_str(text, "t.csv", &m, Some(&planes)).unwrap().touches.len(), 1);
+    // Point logs: the measured point too.
+    let text = "# units: angle=rad, length=mm\nlink1,link2,link3,x,y,z\n0,0,100,1,2,3e9\n";
+    let (_, line, field, _) = input_err(point_log_from_str(text, "p.csv", &m));
+    assert_eq!((line, field.as_str()), (3, "z"));
+    // A plane no robot can reach.
+    for bad in ["normal = [1, 0, 0]\noffset = 1e300", "normal = [1e-11, 0, 0]\noffset = -450", "normal = [1, 0, 0]\npoint = [1e300, 0, 0]"] {
+        let (line, field, msg) = planes_err(&format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\n{bad}\n"));
+        assert_eq!((line, field.as_str()), (2, "plane[a].offset"), "{bad}: {msg}");
+        assert!(msg.len() < 200, "{msg}");
+    }
+}
+
+#[test]
+fn echoed_input_is_cut() {
+    let m = scara_rrp().unwrap();
+    let planes = planes_from_toml_str(SCARA_PLANES, "p.toml").unwrap();
+    let huge = "1".repeat(1_000_000);
+    let name = "n".repeat(100_000);
+    for text in [
+        format!("# units: angle=rad, length=m\nplane,link1,link2,link3\na,{huge},0,0.1\n"),
+        format!("# units: angle=rad, length=m\nplane,link1,link2,link3\na,{huge}x,0,0.1\n"),
+        format!("# units: angle=rad, length=m\nplane,link1,link2,link3\n{name},0,0,0.1\n"),
+        format!("# units: angle=rad, length=m\nplane,link1,link2,{name}\n"),
+        format!("# units: angle={name}, length=m\nplane,link1,link2,link3\n"),
+    ] {
+        let e = touch_log_from_str(&text, "t.csv", &m, Some(&planes)).unwrap_err().to_string();
+        assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
+    }
+    let text = format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = {huge}\n");
+    let e = planes_from_toml_str(&text, "p.toml").unwrap_err().to_string();
+    assert!(e.len() < 600, "{} bytes", e.len());
+}
+
+#[test]
+fn invalid_utf8_names_its_line() {
+    let d = temp_dir("utf8");
+    let m = scara_rrp().unwrap();
+    let planes_path = d.join("p.toml");
+    std::fs::write(&planes_path, SCARA_PLANES).unwrap();
+    let planes = planes_from_toml_str(SCARA_PLANES, &planes_path).unwrap();
+    let log = d.join("t.csv");
+    std::fs::write(&log, b"# units: angle=rad, length=m\nplane,link1,link2,link3\na,0,0,0.1\na,0,\xff,0.1\n").unwrap();
+    let (_, line, _, msg) = input_err(planecal_core::io::read_touch_log(&log, &m, Some(&planes)));
+    assert_eq!(line, 4, "{msg}");
+    let (_, line, _, msg) = input_err(load_data(&m, Some(&planes_path), &[log.clone()], &[]));
+    assert_eq!(line, 4, "{msg}");
+    for (name, bytes) in [("m.toml", &b"name = \"x\"\n# \xfe\n"[..]), ("p2.toml", &b"units = { length = \"mm\" }\n\n\xc3("[..])] {
+        let p = d.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        let r = if name.starts_with('m') { load_model_file(&p).map(|_| ()) } else { load_planes_file(&p).map(|_| ()) };
+        let (_, line, _, msg) = input_err(r);
+        assert_eq!(line, bytes.iter().filter(|&&b| b == b'\n').count() + 1 - usize::from(name.starts_with('m')), "{name}: {msg}");
+    }
+    let u = d.join("r.urdf");
+    std::fs::write(&u, b"<robot name=\"r\">\n  <link name=\"a\"/>\n  <link name=\"\xe9\"/>\n</robot>\n").unwrap();
+    let (_, line, _, msg) = input_err(load_urdf(&u, "a", "b", [0.0; 3]));
+    assert_eq!(line, 3, "{msg}");
+    std::fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn load_data_streams_the_same_data_set_as_assemble() {
+    let m = scara_rrp().unwrap();
+    let dir = data("cli");
+    let planes_path = dir.join("planes_estimated.toml");
+    let touches = dir.join("touches.csv");
+    let points = dir.join("points.csv");
+    let planes = load_planes_file(&planes_path).unwrap();
+    let t = planecal_core::io::read_touch_log(&touches, &m, Some(&planes)).unwrap();
+    let p = planecal_core::io::read_point_log(&points, &m).unwrap();
+    let a = assemble(&m, Some(&planes), &[t], &[p]).unwrap();
+    let b = load_data(&m, Some(&planes_path), &[touches], &[points]).unwrap();
+    assert_eq!(a, b);
+    assert!(b.notes.iter().any(|n| n.contains("ignored column(s) comment")), "{:?}", b.notes);
+    assert_eq!(b.touch_source(0), format!("{}:4", dir.join("touches.csv").display()));
 }

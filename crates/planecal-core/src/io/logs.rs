@@ -66,6 +66,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 
 use super::csv_records::Records;
+use super::exact;
 use super::{echo, input_err, line_of_offset, read_text};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Plane, PlaneEntry};
@@ -133,8 +134,9 @@ const UNITS_HELP: &str = "declare the units in a comment line before the header,
 /// Largest joint angle a reading may hold (rad): no joint turns 160 revolutions, so a value beyond
 /// this is a wrong unit (e.g. encoder counts) or a corrupt field, never a reading.
 pub const MAX_READING_ANGLE: f64 = 1e3;
-/// Largest length a reading may hold (m), joints and measured points alike: no cell is a
-/// kilometre across, so a value beyond this is a wrong unit or a corrupt field.
+/// Largest length a reading may hold (m), joints and measured points alike, and the largest
+/// distance of a plane from the origin: no cell is a kilometre across, so a value beyond this is a
+/// wrong unit or a corrupt field.
 pub const MAX_READING_LENGTH: f64 = 1e3;
 
 /// Parses the `# units:` declaration (after `units:`) found on `line_no`. A key given twice is an
@@ -635,9 +637,12 @@ struct RawPlane {
     name: String,
     #[serde(default)]
     estimated: bool,
+    #[serde(default, deserialize_with = "exact::optional")]
     normal: Option<[f64; 3]>,
     offset: Option<f64>,
+    #[serde(default, deserialize_with = "exact::optional")]
     point: Option<[f64; 3]>,
+    #[serde(default, deserialize_with = "exact::optional_matrix")]
     points: Option<[[f64; 3]; 3]>,
 }
 
@@ -717,6 +722,14 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
                 ));
             }
         };
+        if let Some(g) = geometry.filter(|g| !(g.offset().abs() <= MAX_READING_LENGTH)) {
+            return Err(input_err(
+                path,
+                line,
+                field("offset"),
+                format!("the plane lies {:.3e} m from the origin, beyond any cell (≤ {MAX_READING_LENGTH:e} m): check the units and the normal", g.offset().abs()),
+            ));
+        }
         if geometry.is_none() && !p.estimated {
             return Err(input_err(
                 path,

@@ -3,6 +3,7 @@
 //! or a full disk never leaves a half-written file behind.
 
 mod csv_records;
+pub(crate) mod exact;
 pub mod logs;
 pub use logs::*;
 pub mod model_file;

@@ -39,7 +39,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{line_of_offset, read_text, write_atomic};
+use super::{exact, line_of_offset, read_text, write_atomic};
 use crate::error::{Error, Result};
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
 
@@ -173,9 +173,9 @@ pub fn model_to_json_string(model: &KinematicModel) -> Result<String> {
 struct FileModel {
     name: String,
     units: Units,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
     base: Option<[f64; 6]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
     tool: Option<[f64; 6]>,
     #[serde(default)]
     free: Vec<String>,
@@ -240,15 +240,15 @@ struct FileLink {
     alpha: Option<f64>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     beta: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
     xyz: Option<[f64; 3]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
     rpy: Option<[f64; 3]>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
     axis: Option<[f64; 3]>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     offset: Option<f64>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
     limits: Option<[Bound; 2]>,
 }
 

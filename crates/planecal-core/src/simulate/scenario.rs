@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use super::sample::{NoiseShape, Sampling};
 use crate::error::{Error, Result};
+use crate::io::{echo, exact};
 use crate::measure::Plane;
 use crate::model::{self, KinematicModel, PumaRow0};
 
@@ -115,6 +116,7 @@ pub struct PerturbationSpec {
 #[serde(deny_unknown_fields)]
 pub struct SamplingSpec {
     /// Patch size (mm × mm).
+    #[serde(deserialize_with = "exact::array")]
     pub patch_mm: [f64; 2],
     /// Largest tool tilt from the normal (deg).
     pub max_tilt_deg: f64,
@@ -143,7 +145,7 @@ pub struct PaperValues {
     #[serde(default)]
     pub noise_mm: BTreeMap<String, f64>,
     /// Range of the reported condition numbers.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "exact::optional")]
     pub condition_number: Option<[f64; 2]>,
 }
 
@@ -181,6 +183,12 @@ pub struct Scenario {
     /// Where the scenario was read from and its text, to point errors at lines.
     #[serde(skip)]
     pub origin: Option<(std::path::PathBuf, String)>,
+}
+
+/// The index and name of the first name that repeats an earlier one.
+fn first_repeat<'a>(names: impl Iterator<Item = &'a str>) -> Option<(usize, &'a str)> {
+    let mut seen = std::collections::HashSet::new();
+    names.enumerate().find(|(_, n)| !seen.insert(*n))
 }
 
 /// 1-based line of byte offset `at` in `text`.
@@ -258,6 +266,23 @@ impl Scenario {
         if self.noise.is_empty() {
             return bad("noise", "at least one noise type is needed".into());
         }
+        // Results are keyed by these names: two alike would merge two cells into one.
+        if let Some((k, name)) = first_repeat(self.setups.iter().map(|s| s.name.as_str())) {
+            let line = text.match_indices("[[setups]]").nth(k).map_or(0, |(at, _)| line_of(text, at));
+            return Err(Error::Input { path: source.into(), line, field: format!("setups[{k}].name"), message: format!("two set-ups are named `{}`; give each its own name", echo(name)) });
+        }
+        if let Some((k, name)) = first_repeat(self.noise.iter().map(|n| n.name.as_str())) {
+            let line = text.match_indices("[[noise]]").nth(k).map_or(0, |(at, _)| line_of(text, at));
+            return Err(Error::Input { path: source.into(), line, field: format!("noise[{k}].name"), message: format!("two noise types are named `{}`; give each its own name", echo(name)) });
+        }
+        for (si, setup) in self.setups.iter().enumerate() {
+            if let Some((_, name)) = first_repeat(setup.planes.iter().map(|p| p.name.as_str())) {
+                return Err(self.located(text, source).plane_error(Some(si), name, format!("set-up {} has two planes named `{}`", echo(&setup.name), echo(name))));
+            }
+        }
+        if self.verification.touches == 0 {
+            return bad("touches", "the verification plane needs at least one touch (with none, every run would pass with an error of 0)".into());
+        }
         for setup in &self.setups {
             if setup.planes.is_empty() {
                 return bad("planes", format!("set-up {} has no plane", setup.name));
@@ -279,6 +304,11 @@ impl Scenario {
         }
         self.model()?;
         Ok(())
+    }
+
+    /// A view of `self` that points errors into `text` (before `origin` is set).
+    fn located(&self, text: &str, source: &Path) -> Scenario {
+        Scenario { origin: Some((source.into(), text.into())), ..self.clone() }
     }
 
     /// The nominal model with the parameters to calibrate set free.
