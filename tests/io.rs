@@ -481,8 +481,8 @@ fn urdf_errors_are_clear() {
     assert!(msg.contains("no <child"), "{msg}");
     // What urdf-rs itself refuses is wrapped, with the joint's line when it names one.
     let t = hand_with("lower=\"-2\"", "lower=\"-2\" velocity=\"fast\"");
-    let (_, _, field, msg) = input_err(load(&t, "world", "l3"));
-    assert_eq!(field, "urdf");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!((line, field.as_str()), (line_of(&t, "<joint name=\"j2\""), "joint `j2`"));
     assert!(msg.contains("urdf-rs cannot read this URDF"), "{msg}");
     let t = hand_with("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.2\">").replacen("lower=\"-2\"", "lower=\"x\"", 1);
     let (_, line, _, msg) = input_err(load(&t, "world", "l3"));
@@ -1106,4 +1106,22 @@ fn load_data_streams_the_same_data_set_as_assemble() {
     assert_eq!(a, b);
     assert!(b.notes.iter().any(|n| n.contains("ignored column(s) comment")), "{:?}", b.notes);
     assert_eq!(b.touch_source(0), format!("{}:4", dir.join("touches.csv").display()));
+}
+
+#[test]
+fn urdf_rs_errors_name_the_line() {
+    for (old, new, needle) in [
+        ("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"heavy\"/></inertial></link>", "<link name=\"l2\">"),
+        ("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"0.3 zero 0\"/>", "<origin xyz=\"0.3 zero 0\"/>"),
+        ("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>", "<limit lower=\"-2\" upper=\"two\" effort=\"10\"/>", "<joint name=\"j2\""),
+        ("<link name=\"camera\"/>", "<link name=\"camera\"><visual><geometry><box size=\"1 1\"/></geometry></visual></link>", "<link name=\"camera\">"),
+    ] {
+        let text = hand_with(old, new);
+        let (_, line, field, msg) = input_err(urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]));
+        let want = line_of(&text, needle);
+        // An element's line is the line of its start tag (or of its joint's).
+        let joint_line = text[..text.find(needle).unwrap()].rfind("<joint").map(|at| text[..at].matches('\n').count() + 1);
+        assert!(line == want || Some(line) == joint_line, "{new}: line {line}, want {want}: {field}: {msg}");
+        assert!(line > 0 && msg.len() < 400, "{field}: {msg}");
+    }
 }

@@ -96,11 +96,38 @@ pub(crate) fn input_err(path: &Path, line: usize, field: impl Into<String>, mess
 /// recognise a value, short enough that a corrupt megabyte-long field does not flood the terminal.
 pub(crate) const ECHO_CHARS: usize = 40;
 
+/// Longest message of a library (urdf-rs, toml) passed on to the user, in characters: such
+/// messages can quote the offending input whole.
+pub(crate) const MESSAGE_CHARS: usize = 200;
+
 /// `s` for quoting in a message: cut to [`ECHO_CHARS`] characters, with its full size said.
 pub(crate) fn echo(s: &str) -> String {
-    match s.char_indices().nth(ECHO_CHARS) {
+    cut(s, ECHO_CHARS)
+}
+
+/// `s` cut to `max` characters, with its full size said when cut.
+pub(crate) fn cut(s: &str, max: usize) -> String {
+    match s.char_indices().nth(max) {
         None => s.to_string(),
-        Some((cut, _)) => format!("{}… ({} bytes)", &s[..cut], s.len()),
+        Some((at, _)) => format!("{}… ({} bytes)", &s[..at], s.len()),
+    }
+}
+
+/// The line starts of a text, for the 1-based line of any byte offset in O(log lines): a loader
+/// that locates every element with [`line_of_offset`] would scan the text once per element.
+pub(crate) struct LineIndex {
+    starts: Vec<usize>,
+}
+
+impl LineIndex {
+    pub(crate) fn new(text: &str) -> Self {
+        let starts = std::iter::once(0).chain(text.bytes().enumerate().filter(|&(_, b)| b == b'\n').map(|(i, _)| i + 1)).collect();
+        LineIndex { starts }
+    }
+
+    /// 1-based line of byte `offset` (clamped to the text); the same as [`line_of_offset`].
+    pub(crate) fn line(&self, offset: usize) -> usize {
+        self.starts.partition_point(|&s| s <= offset)
     }
 }
 
@@ -171,5 +198,9 @@ mod tests {
         assert_eq!(line_of_offset(t, 2), 2);
         assert_eq!(line_of_offset(t, 5), 3);
         assert_eq!(line_of_offset(t, 100), 3);
+        let index = LineIndex::new(t);
+        for offset in 0..=t.len() + 2 {
+            assert_eq!(index.line(offset), line_of_offset(t, offset), "{offset}");
+        }
     }
 }

@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 use super::xml_scan::{self, Element};
-use super::{line_of_offset, read_text, write_atomic};
+use super::{cut, echo, read_text, write_atomic, LineIndex, MESSAGE_CHARS};
 use crate::error::{Error, Result};
 use crate::kinematics::Pose;
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
@@ -217,11 +217,16 @@ pub fn export_urdf(
     }
     let tool_link = tool_link.expect("a free tool link name exists");
 
-    edits.sort_by_key(|e| std::cmp::Reverse(e.0));
-    let mut out = original_text.to_string();
+    // One pass over the text (replacing in place from the end would copy the tail per edit).
+    edits.sort_by_key(|e| e.0);
+    let mut out = String::with_capacity(original_text.len() + edits.iter().map(|e| e.2.len()).sum::<usize>());
+    let mut at = 0;
     for (start, end, text) in edits {
-        out.replace_range(start..end, &text);
+        out.push_str(&original_text[at..start]);
+        out.push_str(&text);
+        at = end;
     }
+    out.push_str(&original_text[at..]);
 
     // Self-check: the exported chain must reproduce the model.
     let t = tool.translation;
@@ -293,6 +298,27 @@ fn clean(v: f64) -> f64 {
     if v == 0.0 { 0.0 } else { v }
 }
 
+/// `text[range]` with ` velocity="inf"` inserted at the byte offsets `inserts` (sorted) that fall
+/// in it, in one pass.
+fn with_velocity(text: &str, range: std::ops::Range<usize>, inserts: &[usize]) -> String {
+    const VELOCITY: &str = " velocity=\"inf\"";
+    let inside = &inserts[inserts.partition_point(|&i| i < range.start)..inserts.partition_point(|&i| i < range.end)];
+    let mut out = String::with_capacity(range.len() + inside.len() * VELOCITY.len());
+    let mut from = range.start;
+    for &at in inside {
+        out.push_str(&text[from..at]);
+        out.push_str(VELOCITY);
+        from = at;
+    }
+    out.push_str(&text[from..range.end]);
+    out
+}
+
+/// A library message for the user: its first line, cut (serde-xml-rs can quote a whole element).
+fn echo_lines(msg: &str) -> String {
+    cut(msg.lines().next().unwrap_or(""), MESSAGE_CHARS)
+}
+
 /// Model joint type of a URDF joint type; `None` for the types planecal cannot model.
 fn joint_kind(t: &urdf_rs::JointType) -> Option<JointType> {
     match t {
@@ -337,6 +363,10 @@ struct Doc<'t> {
     robot: urdf_rs::Robot,
     /// For each `robot.joints[i]`, the index of its element.
     joint_elements: Vec<Option<usize>>,
+    /// For each element, the indices of its child elements (every lookup is then local: a scan
+    /// of all elements per joint made loading quadratic in the joints).
+    children: Vec<Vec<usize>>,
+    lines: LineIndex,
 }
 
 impl<'t> Doc<'t> {
@@ -348,6 +378,8 @@ impl<'t> Doc<'t> {
             message,
         };
         const XACRO: &str = "xacro is not supported: run `xacro` first (`xacro robot.urdf.xacro > robot.urdf`)";
+        let lines = LineIndex::new(text);
+        let line_of_offset = |_: &str, offset: usize| lines.line(offset);
         let elements = match xml_scan::scan(text) {
             Ok(e) => e,
             Err((offset, msg)) => {
@@ -376,6 +408,14 @@ impl<'t> Doc<'t> {
             return Err(err(line_of_offset(text, text.find("${").unwrap_or(0)), "xacro", XACRO.into()));
         }
 
+        let mut children = vec![Vec::new(); elements.len()];
+        for e in &elements {
+            if let Some(p) = e.parent {
+                children[p].push(e.index);
+            }
+        }
+        let child_named = |i: usize, tag: &str| children[i].iter().map(|&c| &elements[c]).find(|c| c.name == tag);
+
         // What urdf-rs would refuse without saying where.
         for (i, el) in elements.iter().enumerate().filter(|(_, e)| e.depth == 1 && (e.name == "joint" || e.name == "link")) {
             let line = line_of_offset(text, el.start);
@@ -390,7 +430,7 @@ impl<'t> Doc<'t> {
                 return Err(err(line, &field, format!("joint `{name}` has no type")));
             }
             for tag in ["parent", "child"] {
-                let found = elements.iter().find(|c| c.parent == Some(i) && c.name == tag);
+                let found = child_named(i, tag);
                 match found {
                     None => return Err(err(line, &field, format!("joint `{name}` has no <{tag} link=\"…\"/>"))),
                     Some(c) if c.attr("link").is_none() => {
@@ -409,27 +449,42 @@ impl<'t> Doc<'t> {
             .filter(|e| e.parent.is_some_and(|p| elements[p].name == "joint"))
             .map(|e| e.name_end)
             .collect();
-        inserts.sort_unstable_by(|a, b| b.cmp(a));
-        let mut patched = text.to_string();
-        for at in inserts {
-            patched.insert_str(at, " velocity=\"inf\"");
-        }
-        let robot = urdf_rs::read_from_string(&patched).map_err(|e| {
+        inserts.sort_unstable();
+        let robot = urdf_rs::read_from_string(&with_velocity(text, 0..text.len(), &inserts)).map_err(|e| {
             let msg = e.to_string();
-            // Point at the joint urdf-rs names, if any ("joint [name]: ...").
-            let line = msg
+            // The line: the joint urdf-rs names ("joint [name]: ..."), else the first top-level
+            // element urdf-rs refuses on its own (urdf-rs reports no positions), else the root.
+            let named = msg
                 .split_once("joint [")
                 .and_then(|(_, r)| r.split_once(']'))
-                .and_then(|(name, _)| joint_idx.iter().find(|&&i| elements[i].attr("name") == Some(name)))
-                .map_or(0, |&i| line_of_offset(text, elements[i].start));
-            err(line, "urdf", format!("urdf-rs cannot read this URDF: {msg}"))
+                .and_then(|(name, _)| joint_idx.iter().copied().find(|&i| elements[i].attr("name") == Some(name)));
+            let culprit = named.or_else(|| {
+                elements.iter().filter(|e| e.depth == 1).map(|e| e.index).find(|&i| {
+                    let el = &elements[i];
+                    let probe = format!("<robot name=\"probe\">{}</robot>", with_velocity(text, el.start..el.end, &inserts));
+                    urdf_rs::read_from_string(&probe).is_err()
+                })
+            });
+            let (line, field) = match culprit {
+                Some(i) => {
+                    let el = &elements[i];
+                    let field = match el.attr("name") {
+                        Some(n) => format!("{} `{}`", el.name, echo(n)),
+                        None => format!("<{}>", el.name),
+                    };
+                    (line_of_offset(text, el.start), field)
+                }
+                None => (line_of_offset(text, elements[0].start), "urdf".to_string()),
+            };
+            err(line, &field, format!("urdf-rs cannot read this URDF: {}", echo_lines(&msg)))
         })?;
         let joint_elements = if joint_idx.len() == robot.joints.len() {
             joint_idx.iter().map(|&i| Some(i)).collect()
         } else {
-            robot.joints.iter().map(|j| joint_idx.iter().copied().find(|&i| elements[i].attr("name") == Some(j.name.as_str()))).collect()
+            let by_name: HashMap<&str, usize> = joint_idx.iter().rev().filter_map(|&i| Some((elements[i].attr("name")?, i))).collect();
+            robot.joints.iter().map(|j| by_name.get(j.name.as_str()).copied()).collect()
         };
-        Ok(Doc { text, source: source.to_path_buf(), elements, robot, joint_elements })
+        Ok(Doc { text, source: source.to_path_buf(), elements, robot, joint_elements, children, lines })
     }
 
     fn err(&self, line: usize, field: &str, message: String) -> Error {
@@ -437,7 +492,7 @@ impl<'t> Doc<'t> {
     }
 
     fn line(&self, el: &Element) -> usize {
-        line_of_offset(self.text, el.start)
+        self.lines.line(el.start)
     }
 
     fn joint_element(&self, j: usize) -> Option<&Element> {
@@ -450,8 +505,7 @@ impl<'t> Doc<'t> {
 
     /// First child element called `name` of `el`.
     fn child(&self, el: &Element, name: &str) -> Option<&Element> {
-        let idx = self.elements.iter().position(|e| std::ptr::eq(e, el))?;
-        self.elements.iter().find(|e| e.parent == Some(idx) && e.name == name)
+        self.children[el.index].iter().map(|&c| &self.elements[c]).find(|e| e.name == name)
     }
 
     /// Leading whitespace of the line `el` starts on.

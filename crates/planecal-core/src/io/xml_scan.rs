@@ -25,6 +25,8 @@ pub(crate) struct Element {
     pub depth: usize,
     /// Index of the parent element.
     pub parent: Option<usize>,
+    /// Index of this element in the scan.
+    pub index: usize,
 }
 
 impl Element {
@@ -141,6 +143,7 @@ pub(crate) fn scan(text: &str) -> Result<Vec<Element>, (usize, String)> {
             end: j,
             depth: stack.len(),
             parent: stack.last().copied(),
+            index: idx,
         });
         if !self_closing {
             stack.push(idx);
