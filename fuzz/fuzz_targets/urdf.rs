@@ -1,0 +1,7 @@
+//! cargo fuzz target: `entries::urdf` (see fuzz/entries.rs and scripts/fuzz.sh).
+#![no_main]
+
+#[path = "../entries.rs"]
+mod entries;
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| entries::urdf(data));
