@@ -109,7 +109,12 @@ pub fn export_urdf(
             ),
         ));
     }
-    let value = |name: &str, field: &str| model.value(&format!("{name}.{field}"));
+    // One map of the values: `model.value` searches the parameters by name, once per lookup.
+    let values: HashMap<&str, f64> = model.parameters().iter().map(|p| (p.name.as_str(), p.value)).collect();
+    let value = |name: &str, field: &str| -> Result<f64> {
+        let key = format!("{name}.{field}");
+        values.get(key.as_str()).copied().ok_or(Error::UnknownParameter(key))
+    };
     let frame_of = |name: &str| -> Result<Pose> {
         Ok(origin_pose(
             [value(name, "x")?, value(name, "y")?, value(name, "z")?],
