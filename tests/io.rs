@@ -1059,9 +1059,21 @@ fn echoed_input_is_cut() {
         let e = touch_log_from_str(&text, "t.csv", &m, Some(&planes)).unwrap_err().to_string();
         assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
     }
-    let text = format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = {huge}\n");
-    let e = planes_from_toml_str(&text, "p.toml").unwrap_err().to_string();
-    assert!(e.len() < 600, "{} bytes", e.len());
+    let long = format!("\"{name}\"");
+    for text in [
+        format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = {huge}\n"),
+        format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = {long}\n"),
+        format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\n{name} = 1\n"),
+    ] {
+        let e = planes_from_toml_str(&text, "p.toml").unwrap_err().to_string();
+        assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
+    }
+    let model = model_to_toml_string(&scara_rrp().unwrap()).unwrap().replacen("theta = 0.0", &format!("theta = {long}"), 1);
+    let e = model_from_toml_str(&model, "m.toml").unwrap_err().to_string();
+    assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
+    let scenario = PAPER_STUDY.replacen("seed = 1999", &format!("seed = {long}"), 1);
+    let e = Scenario::from_toml(&scenario, Path::new("s.toml")).unwrap_err().to_string();
+    assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
 }
 
 #[test]

@@ -67,7 +67,7 @@ use serde::Deserialize;
 
 use super::csv_records::Records;
 use super::exact;
-use super::{echo, input_err, line_of_offset, read_text};
+use super::{cut, echo, input_err, line_of_offset, read_text, MESSAGE_CHARS};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Plane, PlaneEntry};
 use crate::model::{JointType, KinematicModel};
@@ -657,11 +657,11 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
     let path = source.as_ref();
     let raw: RawPlanes = toml::from_str(text).map_err(|e| {
         let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
-        let msg = e.message().trim().to_string();
+        let msg = cut(e.message().trim(), MESSAGE_CHARS);
         let field = if msg.contains("missing field `units`") || msg.contains("unit") && msg.contains("variant") {
             "units".to_string()
         } else {
-            key_at_line(text, line).unwrap_or_else(|| "toml".into())
+            key_at_line(text, line).map_or_else(|| "toml".into(), |k| echo(&k))
         };
         input_err(path, line, field, msg)
     })?;

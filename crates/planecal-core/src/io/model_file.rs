@@ -39,7 +39,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{exact, line_of_offset, read_text, write_atomic};
+use super::{cut, exact, line_of_offset, read_text, write_atomic, MESSAGE_CHARS};
 use crate::error::{Error, Result};
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
 
@@ -473,7 +473,7 @@ impl Ctx<'_> {
         if field.is_empty() {
             field = "file".into();
         }
-        self.err(line, field, message.trim().to_string())
+        self.err(line, cut(&field, MESSAGE_CHARS), cut(message.trim(), MESSAGE_CHARS))
     }
 
     fn build(&self, file: FileModel) -> Result<KinematicModel> {

@@ -400,7 +400,7 @@ impl<'t> Doc<'t> {
             }
             for (k, v) in &el.attrs {
                 if v.contains("${") || v.contains("$(") {
-                    return Err(err(line_of_offset(text, el.start), &format!("<{}> {k}", el.name), format!("`{v}`: {XACRO}")));
+                    return Err(err(line_of_offset(text, el.start), &format!("<{}> {k}", el.name), format!("`{}`: {XACRO}", echo(v))));
                 }
             }
         }

@@ -201,7 +201,7 @@ impl Scenario {
     pub fn from_toml(text: &str, source: &Path) -> Result<Scenario> {
         let mut scenario: Scenario = toml::from_str(text).map_err(|e| {
             let line = e.span().map_or(0, |s| line_of(text, s.start));
-            let msg = e.message().to_string();
+            let msg = crate::io::cut(e.message(), crate::io::MESSAGE_CHARS);
             let field = msg.split('`').nth(1).unwrap_or("").to_string();
             Error::Input { path: source.into(), line, field, message: msg }
         })?;
