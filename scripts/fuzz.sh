@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The fuzz campaign (not in CI): runs every cargo-fuzz target of fuzz/ for SECONDS each and prints
-# the executions libFuzzer counted. New inputs that raise coverage stay in fuzz/corpus/<target>
-# (commit the small ones); a crash is written to fuzz/artifacts/<target>/ — fix it and commit it:
+# the executions libFuzzer counted. New inputs that raise coverage are added to fuzz/corpus/<target>
+# (hundreds of files a minute: commit only the few small seeds worth keeping, the repository keeps
+# tens of KB); a crash is written to fuzz/artifacts/<target>/ — fix it and commit the file:
 # tests/fuzz_corpus.rs replays both directories in every `cargo test`.
 #
 #   cargo install cargo-fuzz          # once
