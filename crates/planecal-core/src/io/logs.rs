@@ -21,7 +21,12 @@
 //!   the planes file, and there is one column per joint of the model, named after the joint
 //!   ([`KinematicModel::joints`]`()[i].name`), in any order. Other columns are ignored, with a
 //!   note returned to the caller.
-//! - Fields are separated by commas; a field may be double-quoted (`""` is a quote inside).
+//! - Fields are separated by commas; a field may be double-quoted (`""` is a quote inside), but
+//!   a row is one line: a quoted line break is an error, so every error names its line.
+//! - Readings no joint can take are errors: non-finite values, angles beyond
+//!   [`MAX_READING_ANGLE`], lengths beyond [`MAX_READING_LENGTH`].
+//! - The file is read streaming (the `csv` crate, `io/csv_records.rs`); [`load_data`] puts
+//!   each row straight into the data set.
 //!
 //! # Point log (CSV)
 //!
