@@ -25,9 +25,10 @@
 //! The offset has a fixed unit (deg/mm, like every figure the CLI prints) rather than the
 //! column's, so a line suggested by the diagnosis reads the same whatever unit the log declared.
 //!
-//! It is applied in one place, [`Conventions::apply_to_logs`], after the logs are parsed and
-//! before the data set is assembled, so estimated-plane guesses, the diagnosis and the fit all
-//! see model joint values.
+//! It is applied in one place, [`Conventions::apply`], to each reading as the log reader
+//! streams it into the data set ([`super::load_data_with_conventions`]; [`Conventions::apply_to_logs`]
+//! for logs already parsed), so estimated-plane guesses, the diagnosis and the fit all see model
+//! joint values.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -290,8 +291,7 @@ impl Conventions {
         }
     }
 
-    /// THE place where log readings become model joint values: every touch and point reading
-    /// of the parsed logs, in place.
+    /// [`Conventions::apply`] to every touch and point reading of logs already parsed, in place.
     pub fn apply_to_logs(&self, model: &KinematicModel, touches: &mut [TouchLog], points: &mut [PointLog]) {
         for log in touches.iter_mut() {
             let declared = declared_factors(model, &log.units);

@@ -4,7 +4,10 @@
 
 pub mod atomic;
 pub mod conventions;
-pub mod logs; pub use logs::*;
+mod csv_records;
+pub(crate) mod exact;
+pub mod logs;
+pub use logs::*;
 pub mod model_file;
 pub mod urdf;
 mod xml_scan;
@@ -21,9 +24,62 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 
-/// Reads a whole text file, mapping failures to [`Error::Io`].
+/// Reads a whole text file, mapping failures to [`Error::Io`]; text that is not UTF-8 is an
+/// [`Error::Input`] at the line of the first bad byte (a bare "invalid UTF-8" leaves the user to
+/// search the file).
 pub(crate) fn read_text(path: &Path) -> Result<String> {
-    fs::read_to_string(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })
+    let bytes = fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = bytes[..good].iter().filter(|&&b| b == b'\n').count() + 1;
+        let column = good - bytes[..good].iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1) + 1;
+        input_err(path, line, "text", format!("not UTF-8 text (byte {column} of the line); save the file as UTF-8"))
+    })
+}
+
+/// An [`Error::Input`]: the file, the 1-based line (0 when unknown), the field and the message.
+pub(crate) fn input_err(path: &Path, line: usize, field: impl Into<String>, message: impl Into<String>) -> Error {
+    Error::Input { path: path.to_path_buf(), line, field: field.into(), message: message.into() }
+}
+
+/// Longest piece of the user's input (in characters) quoted back in a message: enough to
+/// recognise a value, short enough that a corrupt megabyte-long field does not flood the terminal.
+pub(crate) const ECHO_CHARS: usize = 40;
+
+/// Longest message of a library (urdf-rs, toml) passed on to the user, in characters: such
+/// messages can quote the offending input whole.
+pub(crate) const MESSAGE_CHARS: usize = 200;
+
+/// `s` for quoting in a message: cut to [`ECHO_CHARS`] characters, with its full size said.
+pub(crate) fn echo(s: &str) -> String {
+    cut(s, ECHO_CHARS)
+}
+
+/// `s` cut to `max` characters, with its full size said when cut.
+pub(crate) fn cut(s: &str, max: usize) -> String {
+    match s.char_indices().nth(max) {
+        None => s.to_string(),
+        Some((at, _)) => format!("{}… ({} bytes)", &s[..at], s.len()),
+    }
+}
+
+/// The line starts of a text, for the 1-based line of any byte offset in O(log lines): a loader
+/// that locates every element with [`line_of_offset`] would scan the text once per element.
+pub(crate) struct LineIndex {
+    starts: Vec<usize>,
+}
+
+impl LineIndex {
+    pub(crate) fn new(text: &str) -> Self {
+        let starts = std::iter::once(0).chain(text.bytes().enumerate().filter(|&(_, b)| b == b'\n').map(|(i, _)| i + 1)).collect();
+        LineIndex { starts }
+    }
+
+    /// 1-based line of byte `offset` (clamped to the text); the same as [`line_of_offset`].
+    pub(crate) fn line(&self, offset: usize) -> usize {
+        self.starts.partition_point(|&s| s <= offset)
+    }
 }
 
 /// 1-based line of byte offset `offset` in `text` (clamped to the text).
@@ -40,11 +96,23 @@ mod tests {
     use super::*;
 
     #[test]
+    fn echo_cuts_long_input_at_a_character() {
+        assert_eq!(echo("12.5"), "12.5");
+        let long = "é".repeat(1000);
+        let e = echo(&long);
+        assert!(e.starts_with(&"é".repeat(ECHO_CHARS)) && e.ends_with("… (2000 bytes)"), "{e}");
+    }
+
+    #[test]
     fn lines_of_offsets() {
         let t = "a\nbc\nd";
         assert_eq!(line_of_offset(t, 0), 1);
         assert_eq!(line_of_offset(t, 2), 2);
         assert_eq!(line_of_offset(t, 5), 3);
         assert_eq!(line_of_offset(t, 100), 3);
+        let index = LineIndex::new(t);
+        for offset in 0..=t.len() + 2 {
+            assert_eq!(index.line(offset), line_of_offset(t, offset), "{offset}");
+        }
     }
 }
