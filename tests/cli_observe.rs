@@ -50,4 +50,14 @@ fn an_estimated_table_is_a_missing_reference_and_calibrate_does_not_ship_it() {
 
     let cal = run(&["calibrate", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches]);
     assert_ne!(cal.status.code(), Some(0), "calibrate shipped a missing reference:\n{}", String::from_utf8_lossy(&cal.stdout));
+
+    // The selection does not ship it either: the guard refuses (exit 3), names the missing
+    // reference, and writes no model.
+    let out = std::env::temp_dir().join(format!("planecal-tests-cli-observe-{}/selected.toml", std::process::id()));
+    let out_s = out.display().to_string();
+    let sel = run(&["calibrate", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches, "--select", "--out", &out_s]);
+    let text = String::from_utf8_lossy(&sel.stdout);
+    assert_eq!(sel.status.code(), Some(3), "{text}\n{}", String::from_utf8_lossy(&sel.stderr));
+    assert!(text.contains("missing reference"), "{text}");
+    assert!(!out.exists(), "--select wrote a model with a missing reference");
 }

@@ -153,7 +153,9 @@ fn training_set(data: &DataSet, touches: &[usize], points: &[usize]) -> Result<(
 /// optimiser reports.
 pub(crate) fn fit_problem(cal: &Calibration) -> Option<String> {
     if cal.observability.has_unobservable() {
-        let lost: Vec<String> = cal.observability.lost.iter().filter(|l| l.kind == crate::observe::LossKind::Unobservable).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
+        // Every loss that moves the tool (unobservable, scale, missing reference), in words.
+        let lost: Vec<String> =
+            cal.observability.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{} ({}): {}", l.parameter, l.kind, l.description)).collect();
         return Some(format!("unobservable: {}", lost.join("; ")));
     }
     match &cal.termination {
