@@ -170,11 +170,17 @@ fn every_output_of_a_run_carries_the_same_run_id_and_runs_differ() {
         assert_eq!(id_of("after.toml"), id);
         assert_eq!(id_of("report.json"), id);
         ids.push(id);
+        // A JSON model file (no comments) carries it as a field.
+        let o = calibrate(&d, &["--out", "cal.json", "--report-out", "report2.json"]);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+        assert_eq!(id_of("cal.json"), id_of("report2.json"));
     }
     assert_ne!(ids[0], ids[1]);
     // The stamped files are still valid inputs.
-    let o = run(&d, &["verify", "--model", "cal.toml", "--planes", "after.toml", "--touches", "touches.csv"]);
-    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    for model in ["cal.toml", "cal.json"] {
+        let o = run(&d, &["verify", "--model", model, "--planes", "after.toml", "--touches", "touches.csv"]);
+        assert_eq!(o.status.code(), Some(0), "{model}: {}", text(&o.stderr));
+    }
 }
 
 #[test]

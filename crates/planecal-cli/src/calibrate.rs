@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
 use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
-use planecal_core::io::{export_urdf, model_to_json_string, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
+use planecal_core::io::{export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
 use planecal_core::select::{default_candidates, holdout_words, pose_ids, select_model, Candidate, Folds, Selection};
 use planecal_core::{Error, KinematicModel, Result};
 use serde_json::json;
@@ -161,10 +161,9 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     };
     let run_id = outputs.run_id().to_string();
     if let Some(out) = &a.out {
-        // The JSON model file has a closed schema: its run is told by the report's run_id.
         let text = match ModelFormat::from_path(out)? {
             ModelFormat::Toml => output::stamp_comment(&model_to_toml_string(calibrated)?, &run_id, false),
-            ModelFormat::Json => model_to_json_string(calibrated)?,
+            ModelFormat::Json => model_to_json_string_with_run_id(calibrated, &run_id)?,
         };
         outputs.add(out.clone(), text);
     }

@@ -13,7 +13,7 @@ pub mod urdf;
 mod xml_scan;
 
 pub use model_file::{
-    load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string,
+    load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_json_string_with_run_id, model_to_toml_string,
     save_model_file, ModelFormat,
 };
 pub use atomic::{same_file, write_all_atomic, write_atomic};

@@ -159,7 +159,17 @@ pub fn model_to_toml_string(model: &KinematicModel) -> Result<String> {
 
 /// The model as a JSON model file (SI units).
 pub fn model_to_json_string(model: &KinematicModel) -> Result<String> {
-    let f = FileModel::from_model(model)?;
+    json_string(FileModel::from_model(model)?)
+}
+
+/// [`model_to_json_string`] with the `run_id` of the run that wrote it, so that a reader can
+/// tell a model from another run beside the report it came with (JSON has no comments, which is
+/// how the TOML and URDF outputs carry it). The reader accepts the field and ignores it.
+pub fn model_to_json_string_with_run_id(model: &KinematicModel, run_id: &str) -> Result<String> {
+    json_string(FileModel { run_id: Some(run_id.to_string()), ..FileModel::from_model(model)? })
+}
+
+fn json_string(f: FileModel) -> Result<String> {
     let mut s = serde_json::to_string_pretty(&f).map_err(|e| Error::Data(format!("cannot write the model as JSON: {e}")))?;
     s.push('\n');
     Ok(s)
@@ -171,6 +181,9 @@ pub fn model_to_json_string(model: &KinematicModel) -> Result<String> {
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileModel {
+    /// The run that wrote the file (JSON output of the CLI); informative only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    run_id: Option<String>,
     name: String,
     units: Units,
     #[serde(default, skip_serializing_if = "Option::is_none", deserialize_with = "exact::optional")]
@@ -359,6 +372,7 @@ impl FileModel {
             links.push(l);
         }
         Ok(FileModel {
+            run_id: None,
             name: model.name().to_string(),
             units: Units { length: LengthUnit::M, angle: AngleUnit::Rad },
             base: Some(frame("base")?),
