@@ -13,6 +13,10 @@ use planecal_core::{Error, JointType, KinematicModel, Link, LinkGeometry, ParamK
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
+#[path = "common/random_models.rs"]
+mod random_models;
+use random_models::*;
+
 const DEG: f64 = PI / 180.0;
 /// Finite-difference step (m or rad).
 const H: f64 = 1e-6;
@@ -215,87 +219,7 @@ impl Rng {
 // Random models.
 // ----------------------------------------------------------------------------------------------
 
-fn len_s() -> impl Strategy<Value = f64> + Clone {
-    -0.5..0.5f64
-}
-
-fn ang_s() -> impl Strategy<Value = f64> + Clone {
-    -PI..PI
-}
-
-fn joint_s() -> impl Strategy<Value = JointType> + Clone {
-    prop_oneof![Just(JointType::Revolute), Just(JointType::Prismatic), Just(JointType::Fixed)]
-}
-
-/// A joint axis of "unit-ish" length (the model normalises it).
-fn axis_s() -> impl Strategy<Value = [f64; 3]> {
-    prop::array::uniform3(-1.0..1.0f64).prop_filter("axis too short", |a| unit_len(a) > 0.3)
-}
-
-fn unit_len(a: &[f64; 3]) -> f64 {
-    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
-}
-
-fn pose6_s() -> impl Strategy<Value = [f64; 6]> {
-    (prop::array::uniform3(len_s()), prop::array::uniform3(ang_s())).prop_map(|(t, r)| [t[0], t[1], t[2], r[0], r[1], r[2]])
-}
-
-fn geometry_s() -> impl Strategy<Value = (JointType, LinkGeometry)> {
-    prop_oneof![
-        (joint_s(), ang_s(), len_s(), len_s(), ang_s())
-            .prop_map(|(j, theta, d, a, alpha)| (j, LinkGeometry::Dh { theta, d, a, alpha })),
-        (ang_s(), len_s(), ang_s(), ang_s())
-            .prop_map(|(theta, a, alpha, beta)| (JointType::Revolute, LinkGeometry::Hayati { theta, a, alpha, beta })),
-        (joint_s(), prop::array::uniform3(len_s()), prop::array::uniform3(ang_s()), axis_s(), -0.5..0.5f64)
-            .prop_map(|(j, xyz, rpy, axis, offset)| (j, LinkGeometry::Frame { xyz, rpy, axis, offset })),
-    ]
-}
-
-/// A random chain and a few joint vectors for it.
-#[derive(Clone, Debug)]
-struct Case {
-    base: [f64; 6],
-    links: Vec<Link>,
-    tool: [f64; 6],
-    qs: Vec<Vec<f64>>,
-}
-
-impl Case {
-    fn model(&self) -> KinematicModel {
-        KinematicModel::new("random", self.base, self.links.clone(), self.tool).expect("random model is valid")
-    }
-}
-
-/// Joint vector from raw numbers in [-1, 1]: revolute ±π, prismatic ±0.5 m.
-fn joints_from_raw(links: &[Link], raw: &[f64]) -> Vec<f64> {
-    links
-        .iter()
-        .zip(raw)
-        .filter_map(|(l, &u)| match l.joint {
-            JointType::Revolute => Some(u * PI),
-            JointType::Prismatic => Some(u * 0.5),
-            JointType::Fixed => None,
-        })
-        .collect()
-}
-
-fn case_s(max_configs: usize) -> impl Strategy<Value = Case> {
-    (
-        pose6_s(),
-        prop::collection::vec(geometry_s(), 1..=7),
-        pose6_s(),
-        prop::collection::vec(prop::array::uniform7(-1.0..1.0f64), 1..=max_configs),
-    )
-        .prop_map(|(base, geoms, tool, raws)| {
-            let links: Vec<Link> = geoms
-                .into_iter()
-                .enumerate()
-                .map(|(i, (joint, geometry))| Link { name: format!("l{i}"), joint, geometry, limits: None })
-                .collect();
-            let qs = raws.iter().map(|raw| joints_from_raw(&links, raw)).collect();
-            Case { base, links, tool, qs }
-        })
-}
+// Strategies: tests/common/random_models.rs.
 
 // ----------------------------------------------------------------------------------------------
 // Jacobian checks against finite differences.
