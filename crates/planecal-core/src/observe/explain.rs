@@ -290,6 +290,9 @@ pub(super) fn lost_directions(
         let z_norm = z.iter().map(|x| (x / zmax).powi(2)).sum::<f64>().sqrt();
         let tool_motion = disp.norm() / (yardstick * z_norm);
         let has_plane_part = (n_robot..l).any(|j| (z[j] / zmax).abs() > NAMED_COEFFICIENT);
+        // Whether the estimated planes follow at all: a rigid motion whose plane part is small
+        // (an estimated plane nearly parallel to the motion) is still a gauge, not a loss.
+        let moves_a_plane = (n_robot..l).any(|j| (z[j] / zmax).abs() > EXACT_NULL);
         let moves = tool_motion > MOTION_TOLERANCE;
 
         let (kind, description) = if !moves && (*layer == 0 || !has_plane_part) {
@@ -315,7 +318,7 @@ pub(super) fn lost_directions(
                     // a known plane is touched (it then keeps the known planes in place: the frame
                     // they leave free is a choice). A motion the planes do not follow is a gauge
                     // only when nothing known pins the frame.
-                    Similarity::Rigid if *layer != 3 && (has_plane_part || !known_datum) => {
+                    Similarity::Rigid if *layer != 3 && (moves_a_plane || !known_datum) => {
                         let keeping = if known_datum { ", keeping the known plane(s) in place" } else { "" };
                         (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({})", names.join(", ")))
                     }
