@@ -4,6 +4,8 @@
 //! tests build on purpose (gauge of base + estimated planes, uniform scale) are reported with
 //! the right kind. Theory: docs/observability.md.
 
+#[path = "common/random_models.rs"]
+mod random_models;
 #[path = "common/robots.rs"]
 mod robots;
 
@@ -14,7 +16,10 @@ use planecal_core::model::{scara_rrp, KinematicModel};
 use planecal_core::observe::{analyze, LossKind, LostDirection, ObservabilityReport, ObserveOptions, DEFAULT_RANK_TOLERANCE, MOTION_TOLERANCE};
 use planecal_core::simulate::{patch_centre, place_touches, stream_rng, Sampling};
 use planecal_core::Error;
+use planecal_core::JointType;
 use proptest::prelude::*;
+use rand::Rng;
+use random_models::{geometry_of, joints_from_raw, links_of, moving_joint_s, pose6_s};
 use robots::*;
 
 fn report_of(model: &KinematicModel, data: &DataSet) -> ObservabilityReport {
@@ -67,8 +72,20 @@ fn non_rigid_part(field: &DVector<f64>, tips: &[Vector3<f64>]) -> f64 {
         let (i, a) = (row / 3, row % 3);
         if col < 3 { Vector3::ith(col, 1.0).cross(&tips[i])[a] } else { f64::from(u8::from(col - 3 == a)) }
     });
-    let x = g.clone().svd(true, true).solve(field, 1e-12).unwrap();
-    (&g * x - field).norm() / field.norm().max(f64::MIN_POSITIVE)
+    // The residual of the projection onto the rigid fields' span (left singular vectors above a
+    // relative cut-off), not of a solve: with degenerate tips (all on a line, or a few points,
+    // as random models give) a near-zero singular value would amplify rounding.
+    let svd = g.svd(true, false);
+    let u = svd.u.unwrap();
+    let cut = 1e-8 * svd.singular_values.max();
+    let mut rest = field.clone();
+    for (k, &s) in svd.singular_values.iter().enumerate() {
+        if s > cut {
+            let c = u.column(k);
+            rest -= c * c.dot(field);
+        }
+    }
+    rest.norm() / field.norm().max(f64::MIN_POSITIVE)
 }
 
 /// The checks every report must pass, whatever the model and the data.
@@ -92,7 +109,7 @@ fn assert_checked(model: &KinematicModel, data: &DataSet, report: &Observability
             LossKind::Redundant => prop_assert!(moved <= MOTION_TOLERANCE * (1.0 + 1e-9), "redundant moves the tool by {moved:e}: {l:?}"),
             LossKind::Gauge => {
                 let (v, _) = robot_part(l, &names);
-                let field = &j * v;
+                let field = &j * &v;
                 prop_assert!(non_rigid_part(&field, &tips) < 1e-6, "gauge is not a rigid motion: {l:?}");
             }
             LossKind::Scale | LossKind::MissingReference => prop_assert!(moved > MOTION_TOLERANCE, "{:?} does not move the tool ({moved:e}): {l:?}", l.kind),
@@ -198,6 +215,155 @@ proptest! {
         } else if complete && known_meet {
             prop_assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
         }
+    }
+}
+
+/// Whether the tool points of `data` spread in all three directions (smallest principal extent
+/// above 1 % of the largest and 1 mm): a chain whose tool moves on a line or in a plane makes
+/// extra rigid motions invisible, which is not what these tests are about.
+fn spreads_in_3d(model: &KinematicModel, data: &DataSet) -> bool {
+    let tips: Vec<Vector3<f64>> = readings(data).iter().map(|q| model.tool_point(q).unwrap()).collect();
+    let mean = tips.iter().sum::<Vector3<f64>>() / tips.len() as f64;
+    let m = DMatrix::from_fn(tips.len(), 3, |i, a| tips[i][a] - mean[a]);
+    let sv = m.singular_values();
+    let scale = (tips.len() as f64).sqrt();
+    sv.min() > 0.01 * sv.max() && sv.min() / scale > 1e-3
+}
+
+/// A random unit normal.
+fn random_normal(rng: &mut impl Rng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        if v.norm() > 0.3 {
+            return v.normalize();
+        }
+    }
+}
+
+/// Touches of `model` itself on `n_planes` planes, each plane built through the tool point at a
+/// random configuration (its first touch) and the others placed on it exactly by a Newton
+/// solve in the joints (`onto_plane`): noise-free, every touch lies on its plane by
+/// construction. Optionally point measurements at random configurations.
+fn random_model_data(model: &KinematicModel, links: &[planecal_core::Link], n_planes: usize, estimated: &[bool], points: bool, seed: u64) -> DataSet {
+    let mut rng = stream_rng(seed, &[3]);
+    let draw = |rng: &mut rand_chacha::ChaCha8Rng| {
+        let raw: Vec<f64> = (0..links.len()).map(|_| rng.random_range(-1.0..1.0)).collect();
+        joints_from_raw(links, &raw)
+    };
+    let mut planes = vec![];
+    let mut on_plane: Vec<Vec<Vec<f64>>> = vec![];
+    for s in 0..n_planes {
+        let q_ref = draw(&mut rng);
+        let n = random_normal(&mut rng);
+        let plane = Plane::new(n, -n.dot(&model.tool_point(&q_ref).unwrap())).unwrap();
+        let mut qs = vec![q_ref];
+        for _ in 0..200 {
+            if qs.len() == 15 {
+                break;
+            }
+            if let Some(q) = onto_plane(model, &plane, &draw(&mut rng)) {
+                qs.push(q);
+            }
+        }
+        planes.push(PlaneEntry { name: format!("p{s}"), plane, estimated: estimated[s] });
+        on_plane.push(qs);
+    }
+    let mut data = DataSet::new(model.n_joints(), planes);
+    for (s, qs) in on_plane.iter().enumerate() {
+        for q in qs {
+            data.add_touch(s, q).unwrap();
+        }
+    }
+    if points {
+        for _ in 0..8 {
+            let q = draw(&mut rng);
+            data.add_point(&q, model.tool_point(&q).unwrap()).unwrap();
+        }
+    }
+    data
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+    /// Random chains of 2–6 links mixing DH, Hayati and frame links with revolute and
+    /// prismatic joints, a random base and tool point; 3–4 planes (each known or estimated)
+    /// through exact, noise-free touches of the model; optional point measurements; a random
+    /// free set (everything, or each parameter with probability ½): every reported loss is
+    /// checked against `J_tool`, and with everything free the gauge of base + estimated planes
+    /// and the uniform scale (all-revolute, no points, known planes sharing a point) are
+    /// reported with their kinds.
+    #[test]
+    fn random_models_every_reported_loss_is_checked_against_the_tool_jacobian(
+        base in pose6_s(),
+        geoms in prop::collection::vec(geometry_of(moving_joint_s()), 2..=6),
+        tool in prop::array::uniform3(-0.2..0.2f64),
+        complete in any::<bool>(),
+        free_bits in prop::collection::vec(any::<bool>(), 64),
+        estimated in prop::collection::vec(any::<bool>(), 4),
+        planes_used in 3usize..=4,
+        points in any::<bool>(),
+        seed in 0u64..1000,
+    ) {
+        let links = links_of(geoms);
+        let mut model = KinematicModel::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
+        model.set_free(&["*"], true).unwrap();
+        if !complete {
+            let names: Vec<String> = model.parameters().iter().zip(free_bits.iter().cycle()).filter(|(_, b)| !**b).map(|(p, _)| p.name.clone()).collect();
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            model.set_free(&refs, false).unwrap();
+        }
+        let data = random_model_data(&model, &links, planes_used, &estimated, points, seed);
+        prop_assume!(spreads_in_3d(&model, &data));
+        let report = report_of(&model, &data);
+        assert_checked(&model, &data, &report)?;
+        if complete {
+            prop_assert_eq!(count(&report, LossKind::Gauge), expected_gauge(&data), "{}", report.summary());
+            let prismatic = model.joints().iter().any(|j| j.kind == JointType::Prismatic);
+            let known = data.planes().iter().filter(|p| !p.estimated).count();
+            if points || prismatic {
+                prop_assert_eq!(count(&report, LossKind::Scale), 0, "{}", report.summary());
+            } else if known < 4 {
+                prop_assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
+            }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// The symmetries built on purpose, on random models with every parameter free and no
+    /// point measurements: all-revolute chains (DH, Hayati, frame links) lose the uniform scale
+    /// exactly when the known planes share a point, and report it as the scale; one prismatic
+    /// joint breaks it; the rigid motions of base + estimated planes are the gauge.
+    #[test]
+    fn random_models_report_the_scale_and_the_gauge_they_are_built_with(
+        base in pose6_s(),
+        geoms in prop::collection::vec(geometry_of(Just(JointType::Revolute)), 2..=6),
+        prismatic in proptest::option::of((0usize..6, geometry_of(Just(JointType::Prismatic)))),
+        tool in prop::array::uniform3(-0.2..0.2f64),
+        estimated in prop::collection::vec(any::<bool>(), 4),
+        planes_used in 3usize..=4,
+        seed in 0u64..1000,
+    ) {
+        let mut geoms = geoms;
+        if let Some((at, g)) = prismatic.clone() {
+            // Hayati is revolute only: a prismatic draw may come back revolute.
+            geoms.insert(at.min(geoms.len()), g);
+        }
+        let links = links_of(geoms);
+        let mut model = KinematicModel::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
+        model.set_free(&["*"], true).unwrap();
+        let data = random_model_data(&model, &links, planes_used, &estimated, false, seed);
+        prop_assume!(spreads_in_3d(&model, &data));
+        let report = report_of(&model, &data);
+        assert_checked(&model, &data, &report)?;
+        prop_assert_eq!(count(&report, LossKind::Gauge), expected_gauge(&data), "{}", report.summary());
+        let known = data.planes().iter().filter(|p| !p.estimated).count();
+        let any_prismatic = model.joints().iter().any(|j| j.kind == JointType::Prismatic);
+        let expected_scale = usize::from(!any_prismatic && known < 4);
+        prop_assert_eq!(count(&report, LossKind::Scale), expected_scale, "{}", report.summary());
     }
 }
 
