@@ -143,6 +143,27 @@ fn each_injected_kind_is_named_and_a_clean_log_names_none() {
     assert!(d.with_verdict(Verdict::Indistinguishable).any(|t| t.description.contains("shoulder_pan_joint") && t.description.contains("+90")));
 }
 
+#[test]
+fn a_large_log_is_diagnosed_on_a_spread_sample_and_the_error_still_named() {
+    // Beyond DIAGNOSIS_READINGS each hypothesis is scored on a spread sample (a 10⁶-touch log
+    // took 45–55 s to diagnose in full): the sample stays small and the error is still found.
+    let (_, ur5) = arms().remove(0);
+    let actual = peers::actual_of(&ur5, 11);
+    let data = peers::touches(&actual, peers::planes(1.0, false), 48, 11);
+    let mut large = DataSet::new(data.n_joints(), data.planes().to_vec());
+    while large.n_touches() <= 2 * planecal_core::diagnose::DIAGNOSIS_READINGS {
+        for i in 0..data.n_touches() {
+            let (s, q) = data.touch(i);
+            large.add_touch(s, q).unwrap();
+        }
+    }
+    let h = Hypothesis::Reversed { joint: "elbow_joint".into() };
+    let d = diagnose(&ur5, &inject(&ur5, &large, &h)).unwrap();
+    assert!(d.readings <= planecal_core::diagnose::DIAGNOSIS_READINGS + 20 * data.planes().len(), "{} readings scored", d.readings);
+    assert_eq!(d.finding().map(|t| &t.hypothesis), Some(&h));
+    assert!(diagnose(&ur5, &large).unwrap().finding.is_none());
+}
+
 /// The Must-show rates, release mode (`scripts/test-all` runs it):
 /// `cargo test --release -p planecal-core --test diagnose -- --ignored`.
 #[test]

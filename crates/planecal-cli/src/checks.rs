@@ -109,7 +109,11 @@ fn source(loaded: &LoadedData, r: Reading) -> String {
 }
 
 fn print_diagnosis(d: &Diagnosis) {
-    println!("\ndiagnosis of the joint conventions (residual RMS after the best base registration: {} mm as declared):", output::mm(d.declared_rms));
+    println!(
+        "\ndiagnosis of the joint conventions (residual RMS after the best base registration: {} mm as declared, over {} readings):",
+        output::mm(d.declared_rms),
+        d.readings
+    );
     match d.finding() {
         Some(t) => {
             println!("  [!!] FINDING: {} — {}", t.description, t.reason);

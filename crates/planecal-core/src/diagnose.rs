@@ -60,6 +60,14 @@ pub const PLAUSIBLE_LENGTH: f64 = 10.0;
 pub const PLAUSIBLE_ANGLE: f64 = std::f64::consts::TAU;
 /// The zero offsets tried: a frame convention differs from another by quarter turns.
 const ZERO_OFFSETS_DEG: [f64; 3] = [90.0, -90.0, 180.0];
+/// Readings scored per hypothesis (a spread sample beyond this): a convention error moves the
+/// residuals by millimetres to metres, which a few thousand readings resolve as well as a
+/// million, and every hypothesis costs a base registration over them (a 10⁶-touch log took
+/// 45–55 s to diagnose in full, against under 2 s for the whole fit).
+pub const DIAGNOSIS_READINGS: usize = 2000;
+/// Touches of each plane always kept in the sample, so that an estimated plane keeps enough
+/// touches for its guess to be refitted under each hypothesis.
+const SAMPLE_MIN_PER_PLANE: usize = 20;
 
 /// One cheap hypothesis about the log's conventions.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -253,6 +261,9 @@ pub struct Trial {
 pub struct Diagnosis {
     /// The rule, in words.
     pub rule: String,
+    /// Readings (touches and points) the hypotheses were scored on: all of them, or a spread
+    /// sample of a large log.
+    pub readings: usize,
     /// Residual RMS of the log as declared after the base registration (m).
     pub declared_rms: f64,
     /// Per plane (and points), the log as declared.
@@ -333,13 +344,42 @@ fn with_fresh_plane_guesses(model: &KinematicModel, data: &DataSet) -> DataSet {
     out
 }
 
-/// Tests every cheap hypothesis on `data` (see the [module docs](self) for the rule).
+/// Every k-th touch of each plane (its first [`SAMPLE_MIN_PER_PLANE`] always) and every k-th
+/// point, with k chosen so that about [`DIAGNOSIS_READINGS`] readings remain; `data` itself when
+/// it is no larger.
+fn spread_sample(data: &DataSet) -> std::borrow::Cow<'_, DataSet> {
+    let n = data.n_touches() + data.n_points();
+    if n <= DIAGNOSIS_READINGS {
+        return std::borrow::Cow::Borrowed(data);
+    }
+    let step = n.div_ceil(DIAGNOSIS_READINGS);
+    let mut out = DataSet::new(data.n_joints(), data.planes().to_vec());
+    let mut seen = vec![0usize; data.planes().len()];
+    for i in 0..data.n_touches() {
+        let (s, q) = data.touch(i);
+        if seen[s] < SAMPLE_MIN_PER_PLANE || seen[s] % step == 0 {
+            out.add_touch(s, q).expect("a touch of a valid data set");
+        }
+        seen[s] += 1;
+    }
+    for i in (0..data.n_points()).step_by(step) {
+        let (q, p) = data.point(i);
+        out.add_point(q, p).expect("a point of a valid data set");
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// Tests every cheap hypothesis on `data` (see the [module docs](self) for the rule), scored on
+/// a spread sample of at most about [`DIAGNOSIS_READINGS`] readings.
 pub fn diagnose(model: &KinematicModel, data: &DataSet) -> Result<Diagnosis> {
+    // Which unit hypotheses are plausible is read off every reading; the scores off the sample.
+    let (hypotheses, not_tested) = hypotheses_and_skipped(model, data);
+    let sample = spread_sample(data);
+    let data = sample.as_ref();
     let declared_residuals = registered(model, data)?;
     let declared_rms = overall_rms(&declared_residuals);
     let first_joint = model.joints().first().map(|j| j.name.clone());
     let mut trials = vec![];
-    let (hypotheses, not_tested) = hypotheses_and_skipped(model, data);
     for h in hypotheses {
         let declaration = h.declaration(model);
         let description = h.describe();
@@ -368,7 +408,7 @@ pub fn diagnose(model: &KinematicModel, data: &DataSet) -> Result<Diagnosis> {
         trials.push(Trial { hypothesis: h, description, rms: Some(rms), residuals, verdict, reason, declaration });
     }
     let finding = decide(&mut trials, declared_rms);
-    Ok(Diagnosis { rule: rule_text(), declared_rms, declared_residuals, trials, finding, not_tested })
+    Ok(Diagnosis { rule: rule_text(), readings: data.n_touches() + data.n_points(), declared_rms, declared_residuals, trials, finding, not_tested })
 }
 
 /// Among the trials that pass the rule against the declared log (marked `Ambiguous` so far),

@@ -108,39 +108,76 @@ impl FitChecks {
 /// Readings outside the limits and duplicated rows.
 pub fn check_data(model: &KinematicModel, data: &DataSet) -> DataChecks {
     let mut out = DataChecks::default();
-    let readings: Vec<(Reading, &[f64])> =
-        (0..data.n_touches()).map(|i| (Reading::Touch(i), data.touch(i).1)).chain((0..data.n_points()).map(|i| (Reading::Point(i), data.point(i).0))).collect();
-    for (reading, q) in &readings {
+    let n_touches = data.n_touches();
+    let reading = |k: usize| if k < n_touches { Reading::Touch(k) } else { Reading::Point(k - n_touches) };
+    let n = n_touches + data.n_points();
+    for k in 0..n {
+        let q = match reading(k) {
+            Reading::Touch(i) => data.touch(i).1,
+            Reading::Point(i) => data.point(i).0,
+        };
         for (&v, joint) in q.iter().zip(model.joints()) {
             if v < joint.limits.0 || v > joint.limits.1 {
-                out.outside_limits.push(OutsideLimits { reading: *reading, joint: joint.name.clone(), value: v, limits: joint.limits });
+                out.outside_limits.push(OutsideLimits { reading: reading(k), joint: joint.name.clone(), value: v, limits: joint.limits });
             }
         }
     }
-    // Exact repetitions: a row key of the bit patterns (a logger that repeats itself repeats
-    // every digit; near-equal readings are legitimate repeated touches).
-    let key = |r: Reading| -> Vec<u64> {
-        match r {
-            Reading::Touch(i) => {
-                let (s, q) = data.touch(i);
-                std::iter::once(s as u64).chain(q.iter().map(|v| v.to_bits())).collect()
-            }
-            Reading::Point(i) => {
-                let (q, p) = data.point(i);
-                std::iter::once(u64::MAX).chain(q.iter().chain(p.iter()).map(|v| v.to_bits())).collect()
-            }
-        }
-    };
-    let mut seen = std::collections::HashMap::new();
-    for (reading, _) in &readings {
-        match seen.entry(key(*reading)) {
-            std::collections::hash_map::Entry::Occupied(e) => out.duplicates.push(Duplicate { first: *e.get(), repeated: *reading }),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(*reading);
-            }
-        }
-    }
+    out.duplicates = exact_repetitions(data, n, reading);
     out
+}
+
+/// A reading's row as bit patterns (plane index or a point marker, joints, point), into `row`.
+fn row_bits(data: &DataSet, r: Reading, row: &mut Vec<u64>) {
+    row.clear();
+    match r {
+        Reading::Touch(i) => {
+            let (s, q) = data.touch(i);
+            row.push(s as u64);
+            row.extend(q.iter().map(|v| v.to_bits()));
+        }
+        Reading::Point(i) => {
+            let (q, p) = data.point(i);
+            row.push(u64::MAX);
+            row.extend(q.iter().chain(p.iter()).map(|v| v.to_bits()));
+        }
+    }
+}
+
+/// Exact repetitions, in reading order, each against its first occurrence: a logger that repeats
+/// itself repeats every digit, while near-equal readings are legitimate repeated touches. The rows
+/// are sorted by a hash of their bits and compared exactly within equal hashes, so the memory is
+/// 16 bytes per reading (a map keyed by the rows took ≈ 200 MB at 10⁶).
+fn exact_repetitions(data: &DataSet, n: usize, reading: impl Fn(usize) -> Reading) -> Vec<Duplicate> {
+    use std::hash::{Hash, Hasher};
+    let mut row = vec![];
+    let mut keyed: Vec<(u64, usize)> = (0..n)
+        .map(|k| {
+            row_bits(data, reading(k), &mut row);
+            let mut h = std::hash::DefaultHasher::new();
+            row.hash(&mut h);
+            (h.finish(), k)
+        })
+        .collect();
+    keyed.sort_unstable();
+    let (mut a, mut b) = (vec![], vec![]);
+    let mut found: Vec<(usize, Duplicate)> = vec![];
+    let mut start = 0;
+    while start < keyed.len() {
+        let end = start + keyed[start..].iter().take_while(|e| e.0 == keyed[start].0).count();
+        for x in start + 1..end {
+            row_bits(data, reading(keyed[x].1), &mut a);
+            let first = (start..x).find(|&y| {
+                row_bits(data, reading(keyed[y].1), &mut b);
+                a == b
+            });
+            if let Some(y) = first {
+                found.push((keyed[x].1, Duplicate { first: reading(keyed[y].1), repeated: reading(keyed[x].1) }));
+            }
+        }
+        start = end;
+    }
+    found.sort_unstable_by_key(|f| f.0);
+    found.into_iter().map(|f| f.1).collect()
 }
 
 /// Large residuals under the squared loss and near-degenerate estimated directions of `cal`,

@@ -655,7 +655,8 @@ class JointConventions:
 def diagnose(model: Model, data: DataSet) -> dict[str, Any]:
     """Tests the cheap convention hypotheses (each joint reversed, ±90°/180° zero offsets, a
     column in degrees declared rad, mm declared m) by the residual RMS after the best base
-    registration; never applies one. Keys: ``rule``, ``declared_rms`` (m), ``finding`` (index
+    registration; never applies one. Keys: ``rule``, ``readings`` (the readings scored: all, or a
+    spread sample of about 2000 of a large log), ``declared_rms`` (m), ``finding`` (index
     into ``trials`` or None), ``trials`` (``description``, ``rms``, ``verdict`` — finding,
     equivalent, ambiguous, indistinguishable, rejected — ``reason``, ``declaration``: the
     conventions-file lines), ``not_tested``."""
