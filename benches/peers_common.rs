@@ -148,8 +148,9 @@ pub fn planes(scale: f64, estimated: bool) -> Vec<PlaneEntry> {
     ]
 }
 
-/// Joint limits, clamped to ±π (so random draws stay in a sensible range for 2π-limited arms).
-fn draw_q(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
+/// Random joints within the limits, clamped to ±π (so random draws stay in a sensible range
+/// for 2π-limited arms).
+pub fn draw_q(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
     model
         .joints()
         .iter()

@@ -9,8 +9,7 @@ use nalgebra::Vector3;
 use planecal_core::io::load_urdf;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
 use planecal_core::model::{puma560, KinematicModel, PumaOptions};
-use planecal_core::simulate::{perturb, stream_rng, JointNoise, NoiseShape};
-use rand::Rng;
+use planecal_core::simulate::{stream_rng, JointNoise, NoiseShape};
 
 /// The study's joint noise (noise type I).
 pub const NOISE: JointNoise = JointNoise { shape: NoiseShape::UniformStd, intensity: 50e-6 };
@@ -49,43 +48,10 @@ pub fn four_planes(scale: f64, estimated: bool) -> Vec<PlaneEntry> {
     ]
 }
 
-/// Random joints within the limits (clamped to ±π).
-pub fn draw_q(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
-    model
-        .joints()
-        .iter()
-        .map(|j| {
-            let (lo, hi) = (j.limits.0.max(-std::f64::consts::PI), j.limits.1.min(std::f64::consts::PI));
-            rng.random_range(lo..hi)
-        })
-        .collect()
-}
-
-/// Newton projection of `q0` onto the plane (true joints of a touch), or `None`.
-pub fn onto_plane(model: &KinematicModel, plane: &Plane, q0: &[f64]) -> Option<Vec<f64>> {
-    let mut q = q0.to_vec();
-    let n = plane.normal();
-    for _ in 0..30 {
-        let (pose, jj) = model.joint_jacobian(&q).ok()?;
-        let f = plane.signed_distance(&pose.translation);
-        if f.abs() < 1e-13 {
-            return model.within_limits(&q).then_some(q);
-        }
-        let g: Vec<f64> = (0..q.len()).map(|j| n.x * jj[(0, j)] + n.y * jj[(1, j)] + n.z * jj[(2, j)]).collect();
-        let gg: f64 = g.iter().map(|x| x * x).sum();
-        if gg < 1e-6 {
-            return None;
-        }
-        let step = (f / gg).clamp(-2.0, 2.0);
-        q.iter_mut().zip(&g).for_each(|(qj, gj)| *qj -= step * gj);
-    }
-    None
-}
-
-/// The "actual" robot: `nominal` with its free parameters moved by up to 1 mm / 0.1°.
-pub fn actual_of(nominal: &KinematicModel, seed: u64) -> KinematicModel {
-    perturb(nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut stream_rng(seed, &[1])).unwrap()
-}
+// The touch-making pieces the benchmarks already have (one definition: benches/peers_common.rs).
+#[path = "../../benches/peers_common.rs"]
+mod peers;
+pub use peers::{actual_of, draw_q, onto_plane};
 
 /// `per_plane` touches on each of `planes` made by `actual`, with joint noise `noise`.
 pub fn touches(actual: &KinematicModel, planes: Vec<PlaneEntry>, per_plane: usize, noise: &JointNoise, seed: u64) -> DataSet {
