@@ -9,7 +9,7 @@ OUTSIDE the project (default /tmp/planecal-ctu):
   motoman_right.toml   model file: the nominal standard-DH chain of nominal_dh_from_repo.txt,
                        links E (torso, driven by E_rad), S, L, U, R, B, T; tool = the standard
                        end effector EE1. Link L is written in Hayati form (theta, a, alpha, beta;
-                       its nominal d is 0) because axes L and U are parallel (paper-notes §6.5).
+                       its nominal d is 0) because axes L and U are parallel (docs/theory.md#kinematic-models).
   planes.toml          three ESTIMATED planes: wall, higher_table, lower_table (no geometry:
                        planecal fits the initial guess through the touches).
   touches.csv          calibration touches: no_leica_{wall,higher,lower}_table{1,2}_5x5 (unique pose_id).

@@ -4,7 +4,7 @@
 //! standard deviations predict the scatter of repeated calibrations.
 //!
 //! Truth is always an "actual" robot made by perturbing the nominal PUMA 560 of the study
-//! (paper-notes §1, §3) and touches are placed by IK of that actual robot, so every expected
+//! (docs/theory.md#the-reference-study) and touches are placed by IK of that actual robot, so every expected
 //! value is known independently of the identifier.
 
 #[path = "common/setups.rs"]
@@ -24,7 +24,7 @@ use rand::seq::index::sample;
 const DEG: f64 = PI / 180.0;
 const SEED: u64 = 1999;
 
-/// The study's calibration planes (paper-notes §2).
+/// The study's calibration planes (docs/theory.md#the-reference-study).
 
 fn entries(planes: &[Plane], estimated: &[bool]) -> Vec<PlaneEntry> {
     planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: ["I", "II", "III"][s].into(), plane: *p, estimated: estimated[s] }).collect()
@@ -143,12 +143,12 @@ fn noise_free_point_measurements_recover_the_true_parameters() {
 
 #[test]
 fn estimated_planes_are_recovered_with_a_known_datum_plane() {
-    // Plane I known, II and III estimated; link2.a held fixed as the metric reference (§6.3:
+    // Plane I known, II and III estimated; link2.a held fixed as the metric reference (docs/theory.md#scale:
     // otherwise the robot and the estimated planes can scale together about a point of plane I).
     let nominal = puma560(PumaOptions::default()).unwrap();
     let mut model = nominal.clone();
     model.set_free(&["link2.a"], false).unwrap();
-    // What the planes leave free is the gauge of §6.4: the shift along plane I's y (link0.a)
+    // What the planes leave free is the gauge (docs/theory.md#estimated-planes): the shift along plane I's y (link0.a)
     // and the turn about its normal (θ0, θ1 — one of them, the other is redundant). Those are
     // held at their nominal values, so the truth perturbs everything else.
     let gauge = ["link0.a", "link0.theta", "link1.theta"];
@@ -307,7 +307,7 @@ fn parallel_planes_do_not_give_a_calibration() {
 #[test]
 fn unobservable_parameters_are_never_given_a_standard_deviation() {
     let f = fixture();
-    // One plane: rank-deficient (§6.1). Also ten touches only, fewer than the unknowns.
+    // One plane: rank-deficient (docs/theory.md#one-plane-is-not-enough); ten touches, fewer than the unknowns.
     let one = dataset(entries(&f.planes, &[false; 3]), &f.joints[..1]);
     let few = dataset(entries(&f.planes, &[false; 3]), &[f.joints[0][..4].to_vec(), f.joints[1][..3].to_vec(), f.joints[2][..3].to_vec()]);
     for data in [one, few] {

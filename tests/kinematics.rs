@@ -481,7 +481,7 @@ fn hayati(theta: f64, a: f64, alpha: f64, beta: f64) -> M4 {
     chain(&[rz(theta), tx(a), rx(alpha), ry(beta)])
 }
 
-/// paper-notes §1 table in SI: `T = A0 · A1(q1) · … · A6(q6)`.
+/// The study's PUMA table (docs/theory.md#the-reference-study) in SI: `T = A0 · A1(q1) · … · A6(q6)`.
 fn puma_closed(q: &[f64; 6], row0: PumaRow0, d6: f64, a6: f64) -> M4 {
     let (d0, a0) = match row0 {
         PumaRow0::D740 => (0.740, 0.0),

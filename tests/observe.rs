@@ -1,7 +1,7 @@
 //! Integration tests of planecal-core's observability analysis (`observe::analyze`) and of the
 //! identification Jacobian it reads (`measure::Problem::linearize`).
 //!
-//! Every expectation comes from the theory in shared/paper-notes.md (§1, §4, §6), not from the
+//! Every expectation comes from the theory in docs/theory.md (the study, the touch row, Theorem 1 on), not from the
 //! code under test: which directions a set-up must lose, and of which kind, is derived by hand
 //! for each case, and the numbers (singular values, condition number, indices) are recomputed
 //! independently from the Jacobian with nalgebra or worked out in closed form.
@@ -28,7 +28,7 @@ const SEED: u64 = 1999;
 // Helpers
 // ----------------------------------------------------------------------------------------------
 
-/// The study's calibration planes (paper-notes §2): the z = 0 plane of Tz(h)·Rx(ax)·Ry(ay).
+/// The study's calibration planes (docs/theory.md#the-reference-study): the z = 0 plane of Tz(h)·Rx(ax)·Ry(ay).
 
 /// Joint readings of `n` touches per plane placed by IK of `model` (true joints, no noise).
 fn place(model: &KinematicModel, planes: &[Plane], n: usize, sampling: &Sampling, seed: u64) -> Vec<Vec<Vec<f64>>> {
@@ -132,7 +132,7 @@ fn puma_setup_i() -> &'static (KinematicModel, DataSet) {
 }
 
 /// Set-up I placed on the nominal PUMA with zero roughness, so every nominal tool point lies
-/// exactly on its plane (the scale direction of §6.3 is then exactly in the null space).
+/// exactly on its plane (the scale direction, docs/theory.md#scale, is then exactly in the null space).
 fn puma_setup_i_exact() -> &'static (KinematicModel, Vec<Vec<Vec<f64>>>) {
     static CELL: OnceLock<(KinematicModel, Vec<Vec<Vec<f64>>>)> = OnceLock::new();
     CELL.get_or_init(|| {
@@ -158,7 +158,7 @@ fn complete_base(model: &KinematicModel) -> KinematicModel {
 }
 
 // ----------------------------------------------------------------------------------------------
-// SCARA (paper-notes §6.1): one plane with its normal along x
+// SCARA (docs/theory.md#one-plane-is-not-enough): one plane with its normal along x
 // ----------------------------------------------------------------------------------------------
 
 /// Joint readings of the SCARA at random points of a plane region, by IK (position only).
@@ -334,7 +334,7 @@ fn tool_point_on_the_joint6_axis_makes_two_wrist_parameters_redundant() {
     for expected in [["link0.theta", "link1.theta"], ["link5.a", "link5.theta"], ["link5.alpha", "link5.d"]] {
         assert!(pairs.iter().any(|p| p == &expected), "{expected:?} not among {pairs:?}\n{}", report.summary());
     }
-    // paper-notes §1: ∂r/∂θ5 = d6·∂r/∂a5 and ∂r/∂α5 = −d6·∂r/∂d5 with d6 = 0.1 m, so the lost
+    // docs/theory.md#the-reference-study: ∂r/∂θ5 = d6·∂r/∂a5 and ∂r/∂α5 = −d6·∂r/∂d5 with d6 = 0.1 m, so the lost
     // combinations are δa5 = −d6·δθ5 and δd5 = d6·δα5.
     let d6 = 0.100;
     let wrist_a = report.lost.iter().find(|l| combination_names(l) == ["link5.a", "link5.theta"]).unwrap();
@@ -429,7 +429,7 @@ fn unknown_planes_lose_the_gauge_and_the_scale() {
     let planes = setup_planes("I");
 
     // Nothing known: the six rigid motions of base + planes are a gauge, scale is unobservable
-    // (§6.4), and the base/row-0 redundancies stay redundant.
+    // (docs/theory.md#estimated-planes), and the base/row-0 redundancies stay redundant.
     let data = dataset(6, &planes, &[true; 3], &joints[..3]);
     let report = report_of(&model, &data);
     assert_eq!(report.columns.len(), 30 + 9);

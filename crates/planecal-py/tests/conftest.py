@@ -48,7 +48,7 @@ def hayati(theta: float, a: float, alpha: float, beta: float) -> np.ndarray:
 
 
 def puma_pose_numpy(q, d0=0.740, a0=0.0, tool_d=0.1, tool_a=0.05) -> np.ndarray:
-    """The reference study's PUMA 560 written out with 4 × 4 matrices (paper-notes §1)."""
+    """The reference study's PUMA 560 written out with 4 × 4 matrices (docs/theory.md#the-reference-study)."""
     q = np.asarray(q, dtype=float)
     ms = [
         dh(90 * DEG, d0, a0, 0.0),

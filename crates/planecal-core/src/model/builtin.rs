@@ -1,4 +1,4 @@
-//! Built-in models: the PUMA 560 of the reference study (paper-notes §1) and a SCARA (RRP).
+//! Built-in models: the PUMA 560 of the reference study (docs/theory.md#the-reference-study) and a SCARA (RRP).
 
 use super::link::{JointType, Link};
 use super::KinematicModel;

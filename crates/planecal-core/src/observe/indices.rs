@@ -1,4 +1,4 @@
-//! Observability indices of a scaled identification Jacobian (paper-notes §6.6).
+//! Observability indices of a scaled identification Jacobian (docs/theory.md#observability-indices).
 
 use serde::{Deserialize, Serialize};
 

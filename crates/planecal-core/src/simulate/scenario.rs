@@ -12,7 +12,7 @@ use crate::io::{echo, exact};
 use crate::measure::Plane;
 use crate::model::{self, KinematicModel, PumaRow0};
 
-/// The built-in reference study (paper-notes §1–5), as shipped.
+/// The built-in reference study (docs/theory.md#the-reference-study), as shipped.
 pub const PAPER_STUDY: &str = include_str!("paper_study.toml");
 
 /// The robot of a scenario.
