@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
-use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
+use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Status};
 use planecal_core::io::{export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
-use planecal_core::select::{default_candidates, holdout_words, pose_ids, select_model, Candidate, Folds, Selection};
+use planecal_core::select::{candidates_from_patterns, default_candidates, holdout_words, pose_ids, select_model, Folds, Selection};
 use planecal_core::{Error, KinematicModel, Result};
 use serde_json::json;
 
@@ -16,17 +16,6 @@ use crate::model_args::{DataArgs, ModelArgs, UrdfSource};
 use crate::observe::ObserveArgs;
 use crate::flags;
 use crate::output::{self, Outputs, Target};
-
-/// Loss of the fit.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum LossArg {
-    /// Least squares.
-    Squared,
-    /// Huber (k = 1.345).
-    Huber,
-    /// Cauchy (k = 2.385).
-    Cauchy,
-}
 
 /// Arguments of `planecal calibrate`.
 #[derive(Args, Debug)]
@@ -59,8 +48,8 @@ pub struct CalibrateCmd {
     #[arg(long, help_heading = "Output")]
     pub json: bool,
     /// Loss function (robust losses reweight; outliers are listed).
-    #[arg(long, value_enum, default_value = "squared", help_heading = "Fit")]
-    pub loss: LossArg,
+    #[arg(long, value_parser = flags::loss(), default_value = "squared", help_heading = "Fit")]
+    pub loss: Loss,
     /// Drop touches whose standardized residual exceeds this (robust losses only), then refit.
     #[arg(long, value_name = "K", value_parser = flags::positive, allow_negative_numbers = true, help_heading = "Fit")]
     pub drop_beyond: Option<f64>,
@@ -133,16 +122,9 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     if let Some(v) = a.max_angle_change {
         options.lm.max_angle_change = v.to_radians();
     }
-    options.loss = match a.loss {
-        LossArg::Squared => Loss::Squared,
-        LossArg::Huber => Loss::Huber { k: 1.345 },
-        LossArg::Cauchy => Loss::Cauchy { k: 2.385 },
-    };
+    options.loss = a.loss;
     options.drop_beyond = a.drop_beyond;
-    if a.drop_beyond.is_some() && matches!(a.loss, LossArg::Squared) {
-        return Err(Error::Data("--drop-beyond needs a robust loss (--loss huber or --loss cauchy): the squared loss finds no outliers to drop".into()));
-    }
-    options.validate()?;
+    options.validate().map_err(flags::in_flag_terms)?;
     let (loaded, conventions) = a.data.load_with_conventions(&model)?;
     let before = BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
     let selection = if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
@@ -154,10 +136,10 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let after = planecal_core::sanity::check_fit(&model, &loaded.data, &cal, &options)?;
     let guard = selection.as_ref().and_then(|s| s.guard.clone());
 
-    let writable = match &cal.termination {
-        Termination::Converged(_) => guard.is_none() || a.force,
-        Termination::RankDeficient(_) | Termination::IterationCap => a.accept_incomplete,
-        Termination::Diverged(_) => false,
+    let writable = match cal.termination.status() {
+        Status::Converged => guard.is_none() || a.force,
+        Status::RankDeficient | Status::IterationCap => a.accept_incomplete,
+        Status::Diverged => false,
     };
     let run_id = outputs.run_id().to_string();
     if let Some(out) = &a.out {
@@ -208,16 +190,10 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         eprintln!("planecal: the calibrated model is not shipped: {g}{}; pass --force to write it anyway", if outputs.is_empty() { "" } else { "; no output file written" });
         return Ok(ExitCode::from(GUARD_EXIT));
     }
-    if !writable {
-        let why = match &cal.termination {
-            Termination::Diverged(w) => format!("the fit diverged ({w})"),
-            Termination::IterationCap => "the iteration cap was reached".into(),
-            Termination::RankDeficient(w) => format!("the data cannot determine some motion of the tool: {w}"),
-            Termination::Converged(_) => unreachable!("converged results are writable"),
-        };
-        let hint = match cal.termination {
-            Termination::Diverged(_) => DIVERGED_HINT,
-            Termination::IterationCap => "; raise --max-iterations or pass --accept-incomplete",
+    if let Some(why) = cal.termination.refusal().filter(|_| !writable) {
+        let hint = match cal.termination.status() {
+            Status::Diverged => DIVERGED_HINT,
+            Status::IterationCap => "; raise --max-iterations or pass --accept-incomplete",
             _ => "; fix those parameters (--fix) or pass --accept-incomplete",
         };
         eprintln!(
@@ -234,13 +210,8 @@ fn select(a: &CalibrateCmd, model: &KinematicModel, loaded: &LoadedData, options
     let candidates = if a.candidates.is_empty() {
         default_candidates(model)
     } else {
-        let mut out = vec![];
-        for (i, list) in a.candidates.iter().enumerate() {
-            let pats: Vec<&str> = list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect();
-            let names = model.select(&pats)?.into_iter().map(|i| model.parameters()[i].name.clone()).collect();
-            out.push(Candidate { name: format!("candidate {}", i + 1), parameters: names });
-        }
-        out
+        let lists: Vec<Vec<&str>> = a.candidates.iter().map(|list| list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect()).collect();
+        candidates_from_patterns(model, &lists)?
     };
     let folds = match a.holdout {
         HoldoutArg::Kfold => Folds::KFold { k: a.folds, seed: 0 },
@@ -313,13 +284,7 @@ fn print_report(model: &KinematicModel, loaded: &LoadedData, cal: &Calibration) 
     for l in cal.observability.summary().lines() {
         println!("  {l}");
     }
-    let status = match &cal.termination {
-        Termination::Converged(w) => format!("converged ({w})"),
-        Termination::IterationCap => "stopped at the iteration cap".into(),
-        Termination::RankDeficient(w) => format!("converged, but NOT a complete calibration: {w}"),
-        Termination::Diverged(w) => format!("diverged: {w}"),
-    };
-    println!("\nfit: {status}; {} iterations", cal.iterations);
+    println!("\nfit: {}; {} iterations", cal.termination, cal.iterations);
     println!("\nresiduals (touches: signed distance to the plane; points: error norm), mm:");
     print!("{}", output::residual_table(Some(&cal.residuals_before), &cal.residuals_after, "after"));
 

@@ -2,7 +2,7 @@
 
 use std::process::ExitCode;
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 use planecal_core::measure::{Estimate, Layout, Problem};
 use planecal_core::observe::{analyze, LossKind, ObserveOptions, Scaling};
 use planecal_core::Result;
@@ -11,31 +11,13 @@ use serde_json::json;
 use crate::model_args::{DataArgs, ModelArgs};
 use crate::output;
 
-/// Column scaling of the analysis.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum ScalingArg {
-    /// Columns in SI units (m, rad): condition numbers comparable with the literature.
-    Si,
-    /// Every column scaled to unit norm.
-    UnitColumns,
-}
-
-impl From<ScalingArg> for Scaling {
-    fn from(s: ScalingArg) -> Self {
-        match s {
-            ScalingArg::Si => Scaling::Si,
-            ScalingArg::UnitColumns => Scaling::UnitColumns,
-        }
-    }
-}
-
 /// Options of the observability analysis shared by `observe` and `calibrate`.
 #[derive(Args, Debug, Clone)]
 #[group(skip)]
 pub struct ObserveArgs {
     /// Column scaling of the SVD.
-    #[arg(long, value_enum, default_value = "si", help_heading = "Analysis")]
-    pub scaling: ScalingArg,
+    #[arg(long, value_parser = crate::flags::named::<Scaling>(), default_value = "si", help_heading = "Analysis")]
+    pub scaling: Scaling,
     /// Relative rank tolerance (σ_k counts when σ_k > tol·σ₁).
     #[arg(long, default_value_t = planecal_core::observe::DEFAULT_RANK_TOLERANCE, value_parser = crate::flags::fraction, allow_negative_numbers = true, help_heading = "Analysis")]
     pub rank_tolerance: f64,
@@ -46,7 +28,7 @@ pub struct ObserveArgs {
 
 impl ObserveArgs {
     pub fn options(&self) -> ObserveOptions {
-        ObserveOptions { scaling: self.scaling.into(), rank_tolerance: self.rank_tolerance, prefer: self.prefer.clone() }
+        ObserveOptions { scaling: self.scaling, rank_tolerance: self.rank_tolerance, prefer: self.prefer.clone() }
     }
 }
 

@@ -6,7 +6,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use planecal_core::identify::{ResidualStats, Termination};
+use planecal_core::identify::ResidualStats;
 use planecal_core::io::{same_file, write_all_atomic, LoadedData};
 use planecal_core::{Error, KinematicModel, ParamKind, Result};
 
@@ -28,16 +28,6 @@ pub fn delta(kind: ParamKind, v: f64) -> String {
     match kind {
         ParamKind::Length => format!("{:+.4} mm", v * 1e3),
         ParamKind::Angle => format!("{:+.5} deg", v.to_degrees()),
-    }
-}
-
-/// How a fit ended, in words (never Rust debug text).
-pub fn termination(t: &Termination) -> String {
-    match t {
-        Termination::Converged(w) => format!("converged ({w})"),
-        Termination::IterationCap => "stopped at the iteration cap".into(),
-        Termination::RankDeficient(w) => format!("converged, but NOT a complete calibration: {w}"),
-        Termination::Diverged(w) => format!("diverged: {w}"),
     }
 }
 

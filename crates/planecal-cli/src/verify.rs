@@ -121,7 +121,7 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         println!("{}", output::model_line(&final_model));
         print!("{}", output::data_lines(&loaded));
         if let Some(b) = &base_fit {
-            let status = output::termination(&b.termination);
+            let status = b.termination.to_string();
             println!(
                 "\nbase frame fitted to the measurements ({status}, {} iterations): x {} mm, y {} mm, z {} mm, roll {:.4} deg, pitch {:.4} deg, yaw {:.4} deg",
                 b.iterations,
@@ -161,7 +161,7 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         }
     }
     if let Some(b) = base_fit.as_ref().filter(|b| !matches!(b.termination, Termination::Converged(_))) {
-        eprintln!("planecal: the base-frame fit did not converge to a unique transform: {}", output::termination(&b.termination));
+        eprintln!("planecal: the base-frame fit did not converge to a unique transform: {}", b.termination);
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
@@ -171,9 +171,7 @@ fn point_stats(e: &[Vector3<f64>], loaded: &LoadedData) -> PointStats {
     let n = e.len() as f64;
     let norms: Vec<f64> = e.iter().map(|v| v.norm()).collect();
     let (imax, max) = norms.iter().copied().enumerate().fold((0, 0.0), |b, (i, x)| if x > b.1 { (i, x) } else { b });
-    let mut sorted = norms.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = if sorted.len() % 2 == 1 { sorted[sorted.len() / 2] } else { 0.5 * (sorted[sorted.len() / 2 - 1] + sorted[sorted.len() / 2]) };
+    let median = planecal_core::identify::median(&mut norms.clone());
     let axis = |a: usize| (e.iter().map(|v| v[a] * v[a]).sum::<f64>() / n).sqrt();
     PointStats {
         count: e.len(),

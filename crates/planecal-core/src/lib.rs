@@ -16,6 +16,7 @@ mod linalg;
 mod trig;
 pub mod measure;
 pub mod model;
+pub mod named;
 pub mod register;
 pub mod sanity;
 pub mod observe;

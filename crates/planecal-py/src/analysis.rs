@@ -1,8 +1,9 @@
 //! `observe` and `calibrate`, and their result objects.
 
 use numpy::PyArrayDyn;
-use planecal_core::identify::{self, Calibration, FitOptions, LmOptions, Loss, Termination};
+use planecal_core::identify::{self, Calibration, FitOptions, LmOptions, Loss};
 use planecal_core::measure::{Estimate, Layout, Problem};
+use planecal_core::named::Named;
 use planecal_core::observe::{self, LossKind, ObservabilityReport, ObserveOptions, Scaling};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -15,21 +16,6 @@ use crate::model::PyModel;
 // The signatures below spell the core's default rank tolerance out, so Python shows it.
 const _: () = assert!(observe::DEFAULT_RANK_TOLERANCE == 1e-8);
 
-fn scaling_of(s: &str) -> PyResult<Scaling> {
-    match s.to_ascii_lowercase().as_str() {
-        "si" => Ok(Scaling::Si),
-        "unit" | "unit_columns" => Ok(Scaling::UnitColumns),
-        other => Err(data_err(format!("scaling must be \"si\" or \"unit\", not {other:?}"))),
-    }
-}
-
-fn scaling_name(s: Scaling) -> &'static str {
-    match s {
-        Scaling::Si => "si",
-        Scaling::UnitColumns => "unit",
-    }
-}
-
 fn loss_kind_name(k: LossKind) -> &'static str {
     match k {
         LossKind::Redundant => "redundant",
@@ -41,7 +27,7 @@ fn loss_kind_name(k: LossKind) -> &'static str {
 }
 
 fn observe_options(scaling: &str, rank_tolerance: f64, prefer: Option<Vec<String>>) -> PyResult<ObserveOptions> {
-    Ok(ObserveOptions { scaling: scaling_of(scaling)?, rank_tolerance, prefer: prefer.unwrap_or_default() })
+    Ok(ObserveOptions { scaling: scaling.parse::<Scaling>().or_py()?, rank_tolerance, prefer: prefer.unwrap_or_default() })
 }
 
 /// What a data set can identify (planecal_core::observe::ObservabilityReport).
@@ -52,10 +38,10 @@ pub struct PyObservabilityReport {
 
 #[pymethods]
 impl PyObservabilityReport {
-    /// Column scaling of every number: "si" or "unit".
+    /// Column scaling of every number: "si" or "unit_columns".
     #[getter]
     fn scaling(&self) -> &'static str {
-        scaling_name(self.inner.scaling)
+        self.inner.scaling.as_str()
     }
 
     /// Names of the unknowns (columns): free parameters, then estimated planes' tilt_u, tilt_v, d.
@@ -241,21 +227,13 @@ impl PyCalibration {
     /// "converged", "iteration_cap", "rank_deficient" or "diverged".
     #[getter]
     fn termination(&self) -> &'static str {
-        match self.inner.termination {
-            Termination::Converged(_) => "converged",
-            Termination::IterationCap => "iteration_cap",
-            Termination::RankDeficient(_) => "rank_deficient",
-            Termination::Diverged(_) => "diverged",
-        }
+        self.inner.termination.status().as_str()
     }
 
     /// Why it ended, in words (None for the iteration cap).
     #[getter]
     fn reason(&self) -> Option<String> {
-        match &self.inner.termination {
-            Termination::Converged(r) | Termination::RankDeficient(r) | Termination::Diverged(r) => Some(r.clone()),
-            Termination::IterationCap => None,
-        }
+        self.inner.termination.reason().map(str::to_owned)
     }
 
     /// Whether this is a calibration to use (converged, full information).
@@ -435,6 +413,53 @@ impl PyCalibration {
     }
 }
 
+/// The keyword options of a fit, as `calibrate` and `select_model` take them (SI units).
+pub(crate) struct FitArgs<'a> {
+    pub loss: &'a str,
+    pub k: Option<f64>,
+    pub drop_beyond: Option<f64>,
+    pub outlier_threshold: f64,
+    pub scaling: &'a str,
+    pub rank_tolerance: f64,
+    pub prefer: Option<Vec<String>>,
+    pub max_iterations: Option<usize>,
+    pub cost_tolerance: Option<f64>,
+    pub step_tolerance: Option<f64>,
+    pub gradient_tolerance: Option<f64>,
+    pub max_length_change: Option<f64>,
+    pub max_angle_change: Option<f64>,
+}
+
+impl FitArgs<'_> {
+    /// The core's options, checked by the core's `FitOptions::validate` (the CLI's check too).
+    pub(crate) fn options(self) -> PyResult<FitOptions> {
+        let mut lm = LmOptions::default();
+        if let Some(v) = self.max_iterations {
+            lm.max_iterations = v;
+        }
+        for (slot, v) in [
+            (&mut lm.cost_tolerance, self.cost_tolerance),
+            (&mut lm.step_tolerance, self.step_tolerance),
+            (&mut lm.gradient_tolerance, self.gradient_tolerance),
+            (&mut lm.max_length_change, self.max_length_change),
+            (&mut lm.max_angle_change, self.max_angle_change),
+        ] {
+            if let Some(v) = v {
+                *slot = v;
+            }
+        }
+        let options = FitOptions {
+            observe: observe_options(self.scaling, self.rank_tolerance, self.prefer)?,
+            lm,
+            loss: Loss::from_name(self.loss, self.k).or_py()?,
+            drop_beyond: self.drop_beyond,
+            outlier_threshold: self.outlier_threshold,
+        };
+        options.validate().or_py()?;
+        Ok(options)
+    }
+}
+
 /// Calibrates the model's free parameters (and the data's estimated planes).
 #[pyfunction]
 #[pyo3(signature = (
@@ -462,41 +487,22 @@ pub(crate) fn calibrate(
     max_length_change: Option<f64>,
     max_angle_change: Option<f64>,
 ) -> PyResult<PyCalibration> {
-    let loss = match loss.to_ascii_lowercase().as_str() {
-        "squared" | "l2" | "least_squares" => {
-            if k.is_some() {
-                return Err(data_err("k is the tuning constant of a robust loss (huber or cauchy)"));
-            }
-            Loss::Squared
-        }
-        "huber" => Loss::Huber { k: k.unwrap_or(1.345) },
-        "cauchy" => Loss::Cauchy { k: k.unwrap_or(2.385) },
-        other => return Err(data_err(format!("loss must be \"squared\", \"huber\" or \"cauchy\", not {other:?}"))),
-    };
-    let mut lm = LmOptions::default();
-    if let Some(v) = max_iterations {
-        lm.max_iterations = v;
-    }
-    for (slot, v) in [
-        (&mut lm.cost_tolerance, cost_tolerance),
-        (&mut lm.step_tolerance, step_tolerance),
-        (&mut lm.gradient_tolerance, gradient_tolerance),
-        (&mut lm.max_length_change, max_length_change),
-        (&mut lm.max_angle_change, max_angle_change),
-    ] {
-        if let Some(v) = v {
-            *slot = v;
-        }
-    }
-    let options = FitOptions {
-        observe: observe_options(scaling, rank_tolerance, prefer)?,
-        lm,
+    let options = FitArgs {
         loss,
+        k,
         drop_beyond,
         outlier_threshold,
-    };
-    // The same rules as the CLI's: no NaN, negative or zero guard, drop_beyond only with a robust loss.
-    options.validate().or_py()?;
+        scaling,
+        rank_tolerance,
+        prefer,
+        max_iterations,
+        cost_tolerance,
+        step_tolerance,
+        gradient_tolerance,
+        max_length_change,
+        max_angle_change,
+    }
+    .options()?;
     let (m, d) = (&model.inner, &data.inner);
     let inner = run_core(py, || identify::calibrate(m, d, &options))?;
     // `calibrate` always sets the model; make the invariant explicit instead of panicking later.

@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 
 use crate::analysis::PyCalibration;
 use crate::arrays::{out, rows};
-use crate::errors::{data_err, guard, run_core};
+use crate::errors::{OrPy, data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
 
@@ -132,12 +132,7 @@ pub(crate) fn sanity_checks<'py>(
     loss: &str,
     k: f64,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let loss = match loss {
-        "squared" => Loss::Squared,
-        "huber" => Loss::Huber { k: 1.345 },
-        "cauchy" => Loss::Cauchy { k: 2.385 },
-        other => return Err(data_err(format!("loss must be \"squared\", \"huber\" or \"cauchy\", not {other:?}"))),
-    };
+    let loss: Loss = loss.parse().or_py()?;
     if !(k.is_finite() && k > 0.0) {
         return Err(data_err(format!("k must be a finite positive number, not {k}")));
     }

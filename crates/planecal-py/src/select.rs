@@ -2,13 +2,12 @@
 //! planecal_core::select and planecal_core::compensate.
 
 use numpy::PyArrayDyn;
-use planecal_core::identify::FitOptions;
 use planecal_core::ik::{IkOptions, IkTarget};
-use planecal_core::select::{self, Candidate, Folds};
+use planecal_core::select::{self, Folds};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::analysis::PyCalibration;
+use crate::analysis::{FitArgs, PyCalibration};
 use crate::arrays::{out, rows, vector};
 use crate::errors::{data_err, guard, run_core};
 use crate::measure::PyDataSet;
@@ -23,9 +22,15 @@ fn json_to_py<'py>(py: Python<'py>, value: &select::Selection) -> PyResult<Bound
 /// large (default: joint offsets → + tool point → + link lengths → the free set). Returns
 /// `(report: dict, calibration: Calibration)` for the chosen set; `report["guard"]` is set when
 /// no calibrated model should be shipped. `touch_poses`: one label (or None) per touch; touches
-/// with the same label were recorded at one pose and are held out together.
+/// with the same label were recorded at one pose and are held out together. The keyword-only
+/// fit options are `calibrate`'s, used by every fit of the selection.
 #[pyfunction]
-#[pyo3(signature = (model, data, candidates = None, holdout = "kfold", folds = 10, seed = 0, predict_at = None, touch_poses = None))]
+#[pyo3(signature = (
+    model, data, candidates = None, holdout = "kfold", folds = 10, seed = 0, predict_at = None, touch_poses = None, *,
+    loss = "squared", k = None, drop_beyond = None, outlier_threshold = 3.0, scaling = "si", rank_tolerance = 1e-8, prefer = None,
+    max_iterations = None, cost_tolerance = None, step_tolerance = None, gradient_tolerance = None,
+    max_length_change = None, max_angle_change = None
+))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn select_model<'py>(
     py: Python<'py>,
@@ -37,19 +42,40 @@ pub(crate) fn select_model<'py>(
     seed: u64,
     predict_at: Option<Bound<'py, PyAny>>,
     touch_poses: Option<Vec<Option<String>>>,
+    loss: &str,
+    k: Option<f64>,
+    drop_beyond: Option<f64>,
+    outlier_threshold: f64,
+    scaling: &str,
+    rank_tolerance: f64,
+    prefer: Option<Vec<String>>,
+    max_iterations: Option<usize>,
+    cost_tolerance: Option<f64>,
+    step_tolerance: Option<f64>,
+    gradient_tolerance: Option<f64>,
+    max_length_change: Option<f64>,
+    max_angle_change: Option<f64>,
 ) -> PyResult<(Bound<'py, PyAny>, PyCalibration)> {
+    let fit = FitArgs {
+        loss,
+        k,
+        drop_beyond,
+        outlier_threshold,
+        scaling,
+        rank_tolerance,
+        prefer,
+        max_iterations,
+        cost_tolerance,
+        step_tolerance,
+        gradient_tolerance,
+        max_length_change,
+        max_angle_change,
+    }
+    .options()?;
     let m = &model.inner;
     let cands = match candidates {
         None => select::default_candidates(m),
-        Some(lists) => {
-            let mut out = vec![];
-            for (i, pats) in lists.iter().enumerate() {
-                let pats: Vec<&str> = pats.iter().map(String::as_str).collect();
-                let names = guard(|| m.select(&pats))?.into_iter().map(|k| m.parameters()[k].name.clone()).collect();
-                out.push(Candidate { name: format!("candidate {}", i + 1), parameters: names });
-            }
-            out
-        }
+        Some(lists) => guard(|| select::candidates_from_patterns(m, &lists))?,
     };
     let folds = match holdout {
         "kfold" => Folds::KFold { k: folds, seed },
@@ -65,7 +91,7 @@ pub(crate) fn select_model<'py>(
     };
     let d = &data.inner;
     let poses = touch_poses.map(select::pose_ids);
-    let sel = run_core(py, || select::select_model(m, d, &cands, folds, poses.as_deref(), &FitOptions::default(), at.as_deref()))?;
+    let sel = run_core(py, || select::select_model(m, d, &cands, folds, poses.as_deref(), &fit, at.as_deref()))?;
     let calibration = sel.calibration.clone().ok_or_else(|| data_err("the selection returned no calibration"))?;
     Ok((json_to_py(py, &sel)?, PyCalibration { inner: calibration }))
 }

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use planecal_core::named::Named;
 use planecal_core::simulate::{self, Cell, PAPER_STUDY, Run, Sampling, Scenario, StudyReport};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -39,7 +40,7 @@ fn run<'py>(py: Python<'py>, r: &Run) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("noise", &r.noise)?;
     d.set_item("repetition", r.repetition)?;
     d.set_item("touches", r.touches)?;
-    d.set_item("status", &r.status)?;
+    d.set_item("status", r.status.as_str())?;
     d.set_item("mean_error", r.mean_error)?;
     d.set_item("max_error", r.max_error)?;
     d.set_item("uncalibrated_mean", r.uncalibrated_mean)?;

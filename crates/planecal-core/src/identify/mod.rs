@@ -5,7 +5,7 @@ mod loss;
 mod lm;
 
 pub use lm::{LmOptions, Stop};
-pub use loss::{robust_scale, Loss};
+pub use loss::{median, robust_scale, Loss, CAUCHY_K, HUBER_K};
 
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -96,6 +96,85 @@ pub enum Termination {
     RankDeficient(String),
     /// The fit ran away: not a calibration.
     Diverged(String),
+}
+
+/// How a calibration ended, without the words: what the study counts and fronts compare.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Converged on a full-information problem: a calibration.
+    Converged,
+    /// Iteration cap reached before convergence.
+    IterationCap,
+    /// The data cannot determine some motion of the tool: not a calibration.
+    RankDeficient,
+    /// The fit ran away: not a calibration.
+    Diverged,
+}
+
+impl crate::named::Named for Status {
+    const WHAT: &'static str = "status";
+    const ALL: &'static [Self] = &[Status::Converged, Status::IterationCap, Status::RankDeficient, Status::Diverged];
+
+    fn as_str(self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::IterationCap => "iteration_cap",
+            Status::RankDeficient => "rank_deficient",
+            Status::Diverged => "diverged",
+        }
+    }
+}
+crate::named::named_str!(Status);
+
+/// The status's one spelling (`{:<14}` pads it).
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(crate::named::Named::as_str(*self))
+    }
+}
+
+impl Termination {
+    /// The status, without the reason.
+    pub fn status(&self) -> Status {
+        match self {
+            Termination::Converged(_) => Status::Converged,
+            Termination::IterationCap => Status::IterationCap,
+            Termination::RankDeficient(_) => Status::RankDeficient,
+            Termination::Diverged(_) => Status::Diverged,
+        }
+    }
+
+    /// Why it ended, in words (none for the iteration cap).
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            Termination::Converged(r) | Termination::RankDeficient(r) | Termination::Diverged(r) => Some(r),
+            Termination::IterationCap => None,
+        }
+    }
+
+    /// Why the result is not a calibration to use, as the clause after "not a calibration:";
+    /// `None` when it converged.
+    pub fn refusal(&self) -> Option<String> {
+        match self {
+            Termination::Converged(_) => None,
+            Termination::Diverged(w) => Some(format!("the fit diverged ({w})")),
+            Termination::IterationCap => Some("the iteration cap was reached".into()),
+            Termination::RankDeficient(w) => Some(format!("the data cannot determine some motion of the tool: {w}")),
+        }
+    }
+}
+
+/// How the fit ended, in words for people (the reports' `fit:` line).
+impl std::fmt::Display for Termination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Termination::Converged(w) => write!(f, "converged ({w})"),
+            Termination::IterationCap => f.write_str("stopped at the iteration cap"),
+            Termination::RankDeficient(w) => write!(f, "converged, but NOT a complete calibration: {w}"),
+            Termination::Diverged(w) => write!(f, "diverged: {w}"),
+        }
+    }
 }
 
 /// Residual statistics of one plane (or of the point measurements).

@@ -28,6 +28,28 @@ pub enum Scaling {
     UnitColumns,
 }
 
+impl crate::named::Named for Scaling {
+    const WHAT: &'static str = "scaling";
+    const ALL: &'static [Self] = &[Scaling::Si, Scaling::UnitColumns];
+
+    fn as_str(self) -> &'static str {
+        match self {
+            Scaling::Si => "si",
+            Scaling::UnitColumns => "unit_columns",
+        }
+    }
+
+    /// `unit-columns` is the CLI's spelling before issue 17 (docs, users' scripts); `unit` the
+    /// Python keyword's.
+    fn aliases(self) -> &'static [&'static str] {
+        match self {
+            Scaling::Si => &[],
+            Scaling::UnitColumns => &["unit-columns", "unit"],
+        }
+    }
+}
+crate::named::named_str!(Scaling);
+
 impl std::fmt::Display for Scaling {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {

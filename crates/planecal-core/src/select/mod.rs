@@ -198,6 +198,20 @@ pub fn default_candidates(model: &KinematicModel) -> Vec<Candidate> {
     out
 }
 
+/// The user's candidates: each list of parameter names or patterns resolved against the
+/// model, named `candidate 1`, `candidate 2`, … in the given order (small to large).
+pub fn candidates_from_patterns<S: AsRef<str>>(model: &KinematicModel, lists: &[Vec<S>]) -> Result<Vec<Candidate>> {
+    lists
+        .iter()
+        .enumerate()
+        .map(|(i, list)| {
+            let pats: Vec<&str> = list.iter().map(AsRef::as_ref).collect();
+            let parameters = model.select(&pats)?.into_iter().map(|k| model.parameters()[k].name.clone()).collect();
+            Ok(Candidate { name: format!("candidate {}", i + 1), parameters })
+        })
+        .collect()
+}
+
 fn with_free(model: &KinematicModel, names: &[String]) -> Result<KinematicModel> {
     let mut m = model.clone();
     let pats: Vec<&str> = names.iter().map(String::as_str).collect();

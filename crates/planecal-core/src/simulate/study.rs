@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::sample::{perturb, place_touches, stream_rng, JointNoise};
 use super::scenario::Scenario;
 use crate::error::{Error, Result};
-use crate::identify::{calibrate, FitOptions, Termination};
+use crate::identify::{calibrate, FitOptions, Status};
 use crate::measure::{DataSet, PlaneEntry};
 use crate::model::KinematicModel;
 
@@ -23,8 +23,8 @@ pub struct Run {
     pub repetition: usize,
     /// Touches used.
     pub touches: usize,
-    /// `converged`, `rank_deficient`, `diverged` or `iteration_cap`.
-    pub status: String,
+    /// How the fit ended (serialised `converged`, `rank_deficient`, `diverged` or `iteration_cap`).
+    pub status: Status,
     /// Mean verification error of the returned model (m).
     pub mean_error: f64,
     /// Largest verification error of the returned model (m).
@@ -89,14 +89,17 @@ fn mean(v: &[f64]) -> f64 {
     if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 }
 }
 
-fn median<T: Copy + PartialOrd>(v: &mut [T]) -> Option<T> {
+/// The upper median: a member of the sample, so the median rank stays a rank (a count) even for
+/// an even number of runs, where [`crate::identify::median`] would average the middle two. The
+/// study's published table is made with it.
+fn upper_median<T: Copy + PartialOrd>(v: &mut [T]) -> Option<T> {
     v.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
     v.get(v.len() / 2).copied()
 }
 
 fn summarise(runs: &[&Run]) -> Cell {
-    let ok: Vec<&&Run> = runs.iter().filter(|r| r.status == "converged").collect();
-    let bad: Vec<&&Run> = runs.iter().filter(|r| r.status != "converged").collect();
+    let ok: Vec<&&Run> = runs.iter().filter(|r| r.status == Status::Converged).collect();
+    let bad: Vec<&&Run> = runs.iter().filter(|r| r.status != Status::Converged).collect();
     let r0 = runs[0];
     Cell {
         setup: r0.setup.clone(),
@@ -104,15 +107,15 @@ fn summarise(runs: &[&Run]) -> Cell {
         touches: r0.touches,
         runs: runs.len(),
         calibrated: ok.len(),
-        rank_deficient: runs.iter().filter(|r| r.status == "rank_deficient").count(),
-        diverged: runs.iter().filter(|r| r.status == "diverged" || r.status == "iteration_cap").count(),
+        rank_deficient: runs.iter().filter(|r| r.status == Status::RankDeficient).count(),
+        diverged: runs.iter().filter(|r| matches!(r.status, Status::Diverged | Status::IterationCap)).count(),
         mean_error: mean(&ok.iter().map(|r| r.mean_error).collect::<Vec<_>>()),
         max_error: ok.iter().map(|r| r.max_error).fold(f64::NAN, f64::max),
         rejected_mean_error: mean(&bad.iter().map(|r| r.mean_error).collect::<Vec<_>>()),
         uncalibrated_mean: mean(&runs.iter().map(|r| r.uncalibrated_mean).collect::<Vec<_>>()),
-        rank: median(&mut runs.iter().map(|r| r.rank).collect::<Vec<_>>()).unwrap_or(0),
+        rank: upper_median(&mut runs.iter().map(|r| r.rank).collect::<Vec<_>>()).unwrap_or(0),
         unknowns: r0.unknowns,
-        condition_number: median(&mut runs.iter().map(|r| r.condition_number).collect::<Vec<_>>()).unwrap_or(f64::NAN),
+        condition_number: upper_median(&mut runs.iter().map(|r| r.condition_number).collect::<Vec<_>>()).unwrap_or(f64::NAN),
     }
 }
 
@@ -196,18 +199,12 @@ pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), 
                     }
                     let cal = calibrate(&nominal, &data, &fit)?;
                     let (mean_error, max_error) = verification_errors(cal.calibrated_model(), &ver_readings, &ver.points)?;
-                    let status = match cal.termination {
-                        Termination::Converged(_) => "converged",
-                        Termination::RankDeficient(_) => "rank_deficient",
-                        Termination::Diverged(_) => "diverged",
-                        Termination::IterationCap => "iteration_cap",
-                    };
                     runs.push(Run {
                         setup: setup.name.clone(),
                         noise: noise.name.clone(),
                         repetition: rep,
                         touches: n,
-                        status: status.into(),
+                        status: cal.termination.status(),
                         mean_error,
                         max_error,
                         uncalibrated_mean: uncal_mean,
