@@ -69,7 +69,7 @@ def test_scara_on_a_horizontal_plane_keeps_link3_d(scara, rng):
     r = pc.observe(scara, data)
     assert r.identifiable == ["link3.d"]
     assert {l["parameter"] for l in r.lost} == {"link1.theta", "link2.theta"}
-    assert pc.observe(scara, data, scaling="unit").scaling == "unit"
+    assert pc.observe(scara, data, scaling="unit").scaling == "unit_columns"  # "unit": the old spelling
 
 
 def test_observe_prefer_and_tolerance(puma):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import planecal as pc
 
@@ -62,3 +63,17 @@ def test_compensate_round_trip_and_unreachable_targets():
     np.testing.assert_allclose(out["corrected_points"][:5], x, atol=1e-9)
     assert out["problems"][:5] == [None] * 5
     assert out["problems"][5] is not None and np.isnan(out["joints"][5]).all()
+
+
+def test_select_model_fits_with_the_given_fit_options():
+    # Issue 17: select_model used FitOptions::default() whatever the caller wanted.
+    nominal = pc.Model.puma560()
+    actual = pc.perturb(nominal, 1e-3, 0.1 * DEG, seed=4)
+    data = setup_data(actual)
+    _, cal = pc.select_model(nominal, data, folds=5, rank_tolerance=1e-6, scaling="unit_columns")
+    assert cal.observability.rank_tolerance == 1e-6
+    assert cal.observability.scaling == "unit_columns"
+    with pytest.raises(pc.DataError, match="robust loss"):
+        pc.select_model(nominal, data, folds=5, drop_beyond=3.0)
+    _, robust = pc.select_model(nominal, data, folds=5, loss="huber", max_iterations=50)
+    assert robust.is_calibration

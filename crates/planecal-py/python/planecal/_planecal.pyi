@@ -366,7 +366,7 @@ class ObservabilityReport:
     identifiable set, the lost directions in words, the paper's conditions, indices O1–O5."""
 
     @property
-    def scaling(self) -> Literal["si", "unit"]: ...
+    def scaling(self) -> Literal["si", "unit_columns"]: ...
     @property
     def columns(self) -> list[str]:
         """Unknowns: free parameters, then ``<plane>.tilt_u/.tilt_v/.d`` of estimated planes."""
@@ -408,13 +408,13 @@ class ObservabilityReport:
 def observe(
     model: Model,
     data: DataSet,
-    scaling: Literal["si", "unit"] = "si",
+    scaling: Literal["si", "unit_columns", "unit"] = "si",
     rank_tolerance: float = 1e-8,
     prefer: Optional[Sequence[str]] = None,
 ) -> ObservabilityReport:
     """Observability of the model's free parameters (and the estimated planes) from ``data``,
     at the model's current values. ``scaling="si"`` keeps columns in m/rad (the paper's
-    condition numbers), ``"unit"`` scales them to unit norm. ``prefer`` lists unknowns to keep
+    condition numbers), ``"unit_columns"`` (old spelling ``"unit"``) scales them to unit norm. ``prefer`` lists unknowns to keep
     first when choosing the identifiable set."""
 
 @final
@@ -487,7 +487,7 @@ def calibrate(
     drop_beyond: Optional[float] = None,
     *,
     outlier_threshold: float = 3.0,
-    scaling: Literal["si", "unit"] = "si",
+    scaling: Literal["si", "unit_columns", "unit"] = "si",
     rank_tolerance: float = 1e-8,
     prefer: Optional[Sequence[str]] = None,
     max_iterations: Optional[int] = None,
@@ -607,6 +607,20 @@ def select_model(
     seed: int = 0,
     predict_at: Optional[_ArrayLike] = None,
     touch_poses: Optional[Sequence[Optional[str]]] = None,
+    *,
+    loss: Literal["squared", "huber", "cauchy"] = "squared",
+    k: Optional[float] = None,
+    drop_beyond: Optional[float] = None,
+    outlier_threshold: float = 3.0,
+    scaling: Literal["si", "unit_columns", "unit"] = "si",
+    rank_tolerance: float = 1e-8,
+    prefer: Optional[Sequence[str]] = None,
+    max_iterations: Optional[int] = None,
+    cost_tolerance: Optional[float] = None,
+    step_tolerance: Optional[float] = None,
+    gradient_tolerance: Optional[float] = None,
+    max_length_change: Optional[float] = None,
+    max_angle_change: Optional[float] = None,
 ) -> tuple[dict[str, Any], Calibration]:
     """Held-out model selection over candidate parameter sets, small to large (default: joint
     offsets → + tool point → + link lengths → the model's free set), on touches, points or both.
@@ -614,7 +628,8 @@ def select_model(
     labels share a pose; each point is a pose. Returns the report (scores per candidate and
     plane, the choice, its explanation, ``votes``: how each hold-out judged the chosen set,
     predicted accuracy at ``predict_at`` joint configurations or over the workspace, and
-    ``guard``: a reason not to ship the model, or None) and the chosen calibration."""
+    ``guard``: a reason not to ship the model, or None) and the chosen calibration. The
+    keyword-only fit options are :func:`calibrate`'s and apply to every fit of the selection."""
 
 def compensate(
     nominal: Model,
