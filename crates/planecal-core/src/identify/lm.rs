@@ -53,6 +53,19 @@ pub enum Stop {
     Diverged(String),
 }
 
+/// Starting damping λ: small against the scaled `JᵀJ` (Moré's `D` makes its diagonal ≈ 1), so
+/// the first step is nearly Gauss–Newton; the gain ratio adjusts it from there.
+const INITIAL_DAMPING: f64 = 1e-6;
+/// Floor of a column scale `D_j`: a column of zeros (an unknown nothing moves yet) must not
+/// divide by zero; any positive value far below real column norms does.
+const SCALE_FLOOR: f64 = 1e-300;
+/// Damping beyond which a step that cannot be solved counts as a run-away: λ·D² then swamps
+/// `RᵀR` by far more than the precision of doubles, so larger λ changes nothing.
+const MAX_DAMPING_UNSOLVABLE: f64 = 1e20;
+/// Damping beyond which a rejected step means the minimum is reached: the step is then a
+/// gradient step shorter than round-off of any real estimate.
+const MAX_DAMPING: f64 = 1e16;
+
 /// Outcome of one LM run.
 #[derive(Clone, Debug)]
 pub(crate) struct LmRun {
@@ -73,7 +86,7 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
     let names = problem.layout.column_names(problem.model, problem.data);
     let mut est = start.clone();
     let mut dscale = vec![0.0f64; k];
-    let mut lambda: f64 = 1e-6;
+    let mut lambda: f64 = INITIAL_DAMPING;
     let mut nu = 2.0;
     let mut history = vec![];
     let cost_of = |r: &[f64]| 0.5 * r.iter().enumerate().map(|(i, x)| sqrt_w.map_or(1.0, |w| w[i] * w[i]) * x * x).sum::<f64>();
@@ -100,7 +113,7 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
         let (rmat, qtr) = (reduced.r, reduced.qtr);
         for j in 0..k {
             let norm = rmat.column(j).norm();
-            dscale[j] = dscale[j].max(norm).max(1e-300);
+            dscale[j] = dscale[j].max(norm).max(SCALE_FLOOR);
         }
         let grad = rmat.transpose() * &qtr;
         let rnorm = (2.0 * cost).sqrt();
@@ -124,7 +137,7 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             let Some(delta) = qr.r().solve_upper_triangular(&qtb.rows(0, k).into_owned()) else {
                 lambda *= nu;
                 nu *= 2.0;
-                if lambda > 1e20 {
+                if lambda > MAX_DAMPING_UNSOLVABLE {
                     return LmRun { estimate: est, stop: Stop::Diverged("the damped step could not be solved".into()), iterations, cost_history: history, factor: None };
                 }
                 continue;
@@ -174,7 +187,7 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             // minimum is reached (MINPACK's test on every trial); raising λ further only
             // repeats it.
             let at_minimum = cost_trial.is_finite() && predicted.abs() <= opt.cost_tolerance * cost && actual.abs() <= opt.cost_tolerance * cost;
-            if at_minimum || !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > 1e16 {
+            if at_minimum || !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > MAX_DAMPING {
                 // No decrease is possible any more: we sit at a minimum to working precision.
                 let factor = Some(Reduced { r: rmat, qtr, cost });
                 return LmRun { estimate: est, stop: Stop::Converged("no further decrease at working precision".into()), iterations, cost_history: history, factor };

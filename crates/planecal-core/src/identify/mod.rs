@@ -15,6 +15,18 @@ use crate::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem, Reduced};
 use crate::model::KinematicModel;
 use crate::observe::{self, ObservabilityReport, ObserveOptions};
 
+/// Most reweighting rounds of IRLS. Each round is a full LM fit; the weights of the losses here
+/// settle in a handful of rounds, so the cap only stops a cycle between two weightings.
+const IRLS_MAX_ROUNDS: usize = 20;
+/// IRLS stops when no √weight changes by more than this between rounds: a change that small
+/// moves the estimate far below the measurement noise.
+const IRLS_WEIGHT_CHANGE: f64 = 1e-6;
+/// Floor of the robust scale σ̂ (m): an exact fit (σ̂ = 0) must not divide its residuals by zero.
+/// A femtometre is far below any measurement, so real residuals are never standardized by it.
+const SCALE_FLOOR: f64 = 1e-15;
+/// |correlation| from which two estimated unknowns are reported as strongly correlated.
+const STRONG_CORRELATION: f64 = 0.9;
+
 /// Settings of a calibration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -321,57 +333,14 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     problem.residuals(&start, &mut r0);
     let residuals_before = residual_stats(data, &r0);
 
-    let mut weights: Option<Vec<f64>> = None;
     let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
-    // The row weights of the last LM run: its final factor serves the covariance only if the
-    // covariance uses the same weights.
-    let mut run_weights: Option<Vec<f64>> = None;
     let mut iterations = run.iterations;
-    let mut outliers = vec![];
-    // The data set without the dropped touches, only when a robust fit drops some.
-    let mut working: Option<DataSet> = None;
-    if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
-        let mut r = vec![0.0; problem.n_rows()];
-        for _round in 0..20 {
-            problem.residuals(&run.estimate, &mut r);
-            let s = robust_scale(&r).max(1e-15);
-            let w: Vec<f64> = r.iter().map(|x| options.loss.weight(x / s).sqrt()).collect();
-            let change = weights.as_ref().map_or(f64::INFINITY, |old: &Vec<f64>| old.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
-            weights = Some(w);
-            if change < 1e-6 {
-                break;
-            }
-            run = lm::run(&problem, &run.estimate, &active, weights.as_deref(), None, &options.lm);
-            run_weights.clone_from(&weights);
-            iterations += run.iterations;
-            if !matches!(run.stop, Stop::Converged(_)) {
-                break;
-            }
-        }
-        problem.residuals(&run.estimate, &mut r);
-        let s = robust_scale(&r).max(1e-15);
-        for i in 0..data.n_touches() {
-            let u = r[i] / s;
-            if u.abs() > options.outlier_threshold {
-                outliers.push(Outlier { touch: i, residual: r[i], weight: options.loss.weight(u), dropped: options.drop_beyond.is_some_and(|t| u.abs() > t) });
-            }
-        }
-        if let Some(t) = options.drop_beyond {
-            let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
-            if kept.is_empty() && data.n_points() == 0 {
-                return Err(Error::Data(format!(
-                    "drop_beyond = {t} drops all {} touches: it is a standardized residual (residual / robust σ̂ = {:.3} mm); values near 3 drop gross outliers only",
-                    data.n_touches(),
-                    s * 1e3
-                )));
-            }
-            if kept.len() != data.n_touches() {
-                let points: Vec<usize> = (0..data.n_points()).collect();
-                working = Some(data.subset(&kept, &points));
-            }
-            weights = None;
-        }
-    }
+    let robust = if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
+        reweight(&problem, &active, &mut run, &mut iterations, options)?
+    } else {
+        Robust::default()
+    };
+    let Robust { weights, mut run_weights, outliers, working } = robust;
     let final_problem;
     let problem = if let Some(working) = &working {
         final_problem = Problem::new(model, working, &layout)?;
@@ -383,15 +352,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     } else {
         &problem
     };
-
-    let termination = match &run.stop {
-        Stop::Diverged(why) => Termination::Diverged(why.clone()),
-        Stop::IterationCap => Termination::IterationCap,
-        Stop::Converged(why) => {
-            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
-            if lost.is_empty() { Termination::Converged(why.clone()) } else { Termination::RankDeficient(lost.join("; ")) }
-        }
-    };
+    let termination = termination(&run.stop, &report);
 
     let mut r = vec![0.0; data.n_rows()];
     Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
@@ -427,6 +388,82 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     })
 }
 
+/// What the robust stage leaves for the final fit and the covariance.
+#[derive(Default)]
+struct Robust {
+    /// √weights of the rows at the end (none after dropping: the final fit is unweighted).
+    weights: Option<Vec<f64>>,
+    /// The √weights the last LM run used: its final factor serves the covariance only if the
+    /// covariance uses the same weights.
+    run_weights: Option<Vec<f64>>,
+    /// Touches beyond the outlier threshold.
+    outliers: Vec<Outlier>,
+    /// The data set without the dropped touches, only when some are dropped.
+    working: Option<DataSet>,
+}
+
+/// IRLS from the converged least-squares fit `run`: weights from the standardized residuals
+/// `r / σ̂` (σ̂ the robust scale), refit, until the weights settle; then the outliers, and the
+/// data without the touches beyond `drop_beyond`. `run` and `iterations` follow the refits.
+fn reweight(problem: &Problem<'_>, active: &[usize], run: &mut lm::LmRun, iterations: &mut usize, options: &FitOptions) -> Result<Robust> {
+    let data = problem.data;
+    let mut out = Robust::default();
+    let mut r = vec![0.0; problem.n_rows()];
+    for _round in 0..IRLS_MAX_ROUNDS {
+        problem.residuals(&run.estimate, &mut r);
+        let s = robust_scale(&r).max(SCALE_FLOOR);
+        let w: Vec<f64> = r.iter().map(|x| options.loss.weight(x / s).sqrt()).collect();
+        let change = out.weights.as_ref().map_or(f64::INFINITY, |old: &Vec<f64>| old.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        out.weights = Some(w);
+        if change < IRLS_WEIGHT_CHANGE {
+            break;
+        }
+        *run = lm::run(problem, &run.estimate, active, out.weights.as_deref(), None, &options.lm);
+        out.run_weights.clone_from(&out.weights);
+        *iterations += run.iterations;
+        if !matches!(run.stop, Stop::Converged(_)) {
+            break;
+        }
+    }
+    problem.residuals(&run.estimate, &mut r);
+    let s = robust_scale(&r).max(SCALE_FLOOR);
+    for i in 0..data.n_touches() {
+        let u = r[i] / s;
+        if u.abs() > options.outlier_threshold {
+            out.outliers.push(Outlier { touch: i, residual: r[i], weight: options.loss.weight(u), dropped: options.drop_beyond.is_some_and(|t| u.abs() > t) });
+        }
+    }
+    if let Some(t) = options.drop_beyond {
+        let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
+        if kept.is_empty() && data.n_points() == 0 {
+            return Err(Error::Data(format!(
+                "drop_beyond = {t} drops all {} touches: it is a standardized residual (residual / robust σ̂ = {:.3} mm); values near 3 drop gross outliers only",
+                data.n_touches(),
+                s * 1e3
+            )));
+        }
+        if kept.len() != data.n_touches() {
+            let points: Vec<usize> = (0..data.n_points()).collect();
+            out.working = Some(data.subset(&kept, &points));
+        }
+        out.weights = None;
+    }
+    Ok(out)
+}
+
+/// The calibration's termination from the last LM stop: a converged fit is still not a
+/// calibration when the analysis lost a direction that leaves it incomplete.
+fn termination(stop: &Stop, report: &ObservabilityReport) -> Termination {
+    match stop {
+        Stop::Diverged(why) => Termination::Diverged(why.clone()),
+        Stop::IterationCap => Termination::IterationCap,
+        Stop::Converged(why) => {
+            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
+            if lost.is_empty() { Termination::Converged(why.clone()) } else { Termination::RankDeficient(lost.join("; ")) }
+        }
+    }
+}
+
 /// σ̂²(JᵀJ)⁻¹ on the active columns, from the R factor of the (weighted) Jacobian at `est`
 /// (`factor`, if the fit left it, else a new reduction).
 fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, factor: Option<Reduced>, names: &[String]) -> Option<Uncertainty> {
@@ -444,7 +481,7 @@ fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: 
     for a in 0..k {
         for b in a + 1..k {
             let rho = cov[(a, b)] / (std_dev[a] * std_dev[b]);
-            if rho.abs() >= 0.9 {
+            if rho.abs() >= STRONG_CORRELATION {
                 correlated.push((names[active[a]].clone(), names[active[b]].clone(), rho));
             }
         }

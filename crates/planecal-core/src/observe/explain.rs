@@ -130,6 +130,85 @@ pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
     scaled.singular_values().max().max(f64::MIN_POSITIVE)
 }
 
+/// Tolerance of the least-squares solves by SVD below (relative to the largest singular value):
+/// singular values under it are round-off of exact dependencies and are not inverted.
+const SOLVE_TOLERANCE: f64 = 1e-12;
+/// Relative size under which a pivot of the layer split is round-off (the vectors left are
+/// dependent on those chosen); also the relative margin by which a pivot must beat the best so
+/// far, so near ties keep the first (lowest) coordinate whatever the round-off.
+const PIVOT_FLOOR: f64 = 1e-9;
+/// Tolerance of the solve that takes the base motion out of a general lost direction: the
+/// base-motion fields are nearly dependent when a gauge has several forms.
+const BASE_SOLVE_TOLERANCE: f64 = 1e-9;
+/// Relative misfit below which a tool displacement field is a similarity (`s·r + ω × r + v`)
+/// and put in words as a scale, rotation or translation.
+const SIMILARITY_FIT: f64 = 1e-5;
+
+/// What the classification measures a lost direction against: the tool's motion at the
+/// readings, the similarity fields there, and what the data know of the frame.
+struct ToolView {
+    /// Tool-point Jacobian at the readings (`3·readings × robot columns`, SI).
+    j3: DMatrix<f64>,
+    /// Tool points at those readings.
+    tips: Vec<Vector3<f64>>,
+    /// ‖J_tool‖₂ in the report's column scaling, the unit of every motion.
+    yardstick: f64,
+    /// The similarity fields `D_i = s·r_i + ω × r_i + v` at the tips, columns (s, ω, v).
+    similarity: DMatrix<f64>,
+    similarity_svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    /// Where the planes meet (the centre of a scale the planes cannot see).
+    meet: Option<Vector3<f64>>,
+    /// Whether something known (a touched known plane, a point) pins the frame.
+    known_datum: bool,
+    /// Normals of the known planes that are touched.
+    known_normals: Vec<Vector3<f64>>,
+}
+
+impl ToolView {
+    fn new(problem: &Problem<'_>, est: &Estimate, scales: &[f64]) -> Self {
+        let (j3, tips) = tool_jacobian(problem, est);
+        let yardstick = tool_norm(&j3, scales);
+        let similarity = DMatrix::from_fn(3 * tips.len(), 7, |row, col| {
+            let (i, a) = (row / 3, row % 3);
+            let p = tips[i];
+            match col {
+                0 => p[a],
+                1..=3 => Vector3::ith(col - 1, 1.0).cross(&p)[a],
+                _ => f64::from(u8::from(col - 4 == a)),
+            }
+        });
+        let similarity_svd = similarity.clone().svd(true, true);
+        let data = problem.data;
+        let known_touched = || data.planes().iter().zip(data.touches_per_plane()).filter(|(p, n)| !p.estimated && *n > 0);
+        let known_datum = data.n_points() > 0 || known_touched().next().is_some();
+        let known_normals = known_touched().map(|(p, _)| p.plane.normal()).collect();
+        ToolView { j3, tips, yardstick, similarity, similarity_svd, meet: planes_meeting_point(problem, est), known_datum, known_normals }
+    }
+}
+
+/// The nested layers the null space is split into, smallest first (each holds the previous).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Layer {
+    /// No tool motion and no plane change: a redundancy.
+    Redundant,
+    /// A motion of the base with no plane change.
+    BasePlanesFixed,
+    /// A motion of the base.
+    Base,
+    /// Everything else.
+    Any,
+}
+
+/// One lost direction: its layer, the dropped coordinate it is assigned to (its pivot, an
+/// index into the dropped columns) and its coefficients over the dropped coordinates.
+struct Assigned {
+    layer: Layer,
+    pivot: usize,
+    y: DVector<f64>,
+}
+
+/// Names the unknowns left out of the identifiable set (columns of `r` not in `identifiable`)
+/// and classifies the tool motion of each lost direction (module docs).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn lost_directions(
     problem: &Problem<'_>,
@@ -145,195 +224,227 @@ pub(super) fn lost_directions(
     if dropped.is_empty() {
         return Ok(vec![]);
     }
-    let kept = DMatrix::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
-    let kept_svd = kept.clone().svd(true, true);
     let n_robot = problem.layout.robot.len();
-    let (j3, tips) = tool_jacobian(problem, est);
-    let n_read = tips.len();
-    let yardstick = tool_norm(&j3, scales);
-    // Similarity fields: D_i = s·r_i + ω × r_i + v.
-    let g = DMatrix::from_fn(3 * n_read, 7, |row, col| {
-        let (i, a) = (row / 3, row % 3);
-        let p = tips[i];
-        match col {
-            0 => p[a],
-            1..=3 => Vector3::ith(col - 1, 1.0).cross(&p)[a],
-            _ => f64::from(u8::from(col - 4 == a)),
-        }
-    });
-    let g_svd = g.clone().svd(true, true);
-    let meet = planes_meeting_point(problem, est);
-    let known_datum = problem.data.n_points() > 0
-        || problem.data.planes().iter().zip(problem.data.touches_per_plane()).any(|(p, n)| !p.estimated && n > 0);
-    let known_normals: Vec<Vector3<f64>> = problem
-        .data
-        .planes()
-        .iter()
-        .zip(problem.data.touches_per_plane())
-        .filter(|(p, n)| !p.estimated && *n > 0)
-        .map(|(p, _)| p.plane.normal())
-        .collect();
+    let view = ToolView::new(problem, est, scales);
+    let zmat = null_vectors(r, identifiable, &dropped);
+    // Tool displacement (in units of ‖J_tool‖) and plane part of every per-column null vector.
+    let disp_of = |z: &DVector<f64>| &view.j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
+    let mut dmat = DMatrix::zeros(3 * view.tips.len(), dropped.len());
+    for jj in 0..dropped.len() {
+        dmat.set_column(jj, &(disp_of(&zmat.column(jj).into_owned()) / view.yardstick));
+    }
+    let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
+    // Orthonormal basis of the tool fields a change of the base can make (rigid motions).
+    let base = base_columns(problem);
+    let base_basis = orthonormal_columns(&DMatrix::from_fn(3 * view.tips.len(), base.len(), |i, j| view.j3[(i, base[j])] * scales[base[j]]));
+    let mut chosen = split_into_layers(&dmat, &pmat, &base_basis);
+    remove_base_motion(&mut chosen, &dmat, &base_basis);
+    chosen.sort_by_key(|c| c.pivot);
+    let words = Words { view: &view, scales, columns, kinds, n_robot };
+    Ok(chosen.iter().map(|a| words.direction(columns[dropped[a.pivot]].clone(), a.layer, &(&zmat * &a.y))).collect())
+}
 
-    // Several lost directions at once: the per-column null vectors `z_c` (1 at dropped column c,
-    // 0 at the other dropped ones, kept columns solved for) mix the kinds of loss whenever dropped
-    // columns are related among themselves (with a free base and estimated planes, `link0.theta`
-    // would read as a rotation of the planes because `base.yaw`, which it is redundant with, is
-    // dropped too, and gauge translations as "uniform scale" mixtures). The null space is therefore
-    // split into nested subspaces — no tool motion and no plane change (redundant) ⊆ a motion of
-    // the base with no plane change ⊆ a motion of the base ⊆ all — and each dropped column is
-    // assigned (by pivoting on the dropped coordinates) to exactly one vector of one layer.
-    let k = dropped.len();
-    let mut zmat = DMatrix::zeros(l, k);
+/// The per-column null vectors `z_c` of `r` (columns of the result): 1 at dropped column `c`,
+/// 0 at the other dropped ones, the kept columns solved for.
+fn null_vectors(r: MatRef<'_, f64>, identifiable: &[usize], dropped: &[usize]) -> DMatrix<f64> {
+    let kept = DMatrix::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
+    let kept_svd = kept.svd(true, true);
+    let mut zmat = DMatrix::zeros(r.ncols(), dropped.len());
     for (jj, &c) in dropped.iter().enumerate() {
         let rc = DVector::from_fn(r.nrows(), |i, _| r[(i, c)]);
-        let a = kept_svd.solve(&rc, 1e-12).unwrap_or_else(|_| DVector::zeros(identifiable.len()));
+        let a = kept_svd.solve(&rc, SOLVE_TOLERANCE).unwrap_or_else(|_| DVector::zeros(identifiable.len()));
         zmat[(c, jj)] = 1.0;
         for (kk, &j) in identifiable.iter().enumerate() {
             zmat[(j, jj)] = -a[kk];
         }
     }
-    // Tool displacement (in units of ‖J_tool‖) and plane part of every per-column null vector.
-    let disp_of = |z: &DVector<f64>| &j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
-    let mut dmat = DMatrix::zeros(3 * n_read, k);
-    for jj in 0..k {
-        dmat.set_column(jj, &(disp_of(&zmat.column(jj).into_owned()) / yardstick));
-    }
-    let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
-    // Orthonormal basis of the tool fields a change of the base can make (rigid motions).
-    let base = base_columns(problem);
-    let base_basis = orthonormal_columns(&DMatrix::from_fn(3 * n_read, base.len(), |i, j| j3[(i, base[j])] * scales[base[j]]));
-    let off_base = &dmat - &base_basis * (base_basis.transpose() * &dmat);
+    zmat
+}
+
+/// Splits the null space into nested layers and assigns each dropped coordinate to exactly one
+/// vector of one layer (`dmat`: tool displacement of every per-column null vector, `pmat`: its
+/// plane part, `base_basis`: the tool fields of base motions).
+///
+/// Several lost directions at once: the per-column null vectors mix the kinds of loss whenever
+/// dropped columns are related among themselves (with a free base and estimated planes,
+/// `link0.theta` would read as a rotation of the planes because `base.yaw`, which it is
+/// redundant with, is dropped too, and gauge translations as "uniform scale" mixtures). So the
+/// null space is split into nested subspaces ([`Layer`]) and each dropped column is assigned, by
+/// pivoting on the dropped coordinates, to one vector of the smallest layer that holds it.
+fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) -> Vec<Assigned> {
+    let k = dmat.ncols();
+    let off_base = dmat - base_basis * (base_basis.transpose() * dmat);
     let layers = [
-        null_space(&stack_rows(&dmat, &pmat), MOTION_TOLERANCE),
-        null_space(&stack_rows(&off_base, &pmat), EXACT_NULL),
-        null_space(&off_base, EXACT_NULL),
-        DMatrix::identity(k, k),
+        (Layer::Redundant, null_space(&stack_rows(dmat, pmat), MOTION_TOLERANCE)),
+        (Layer::BasePlanesFixed, null_space(&stack_rows(&off_base, pmat), EXACT_NULL)),
+        (Layer::Base, null_space(&off_base, EXACT_NULL)),
+        (Layer::Any, DMatrix::identity(k, k)),
     ];
-    // (layer, pivot = index into `dropped`, coefficient vector over the dropped coordinates)
-    let mut chosen: Vec<(usize, usize, DVector<f64>)> = vec![];
-    for (layer, basis) in layers.iter().enumerate() {
+    let mut chosen: Vec<Assigned> = vec![];
+    for (layer, basis) in &layers {
         let mut e = basis.clone();
         // Remove what earlier layers already account for: zero their pivot coordinates. The
         // earlier vectors restricted to their pivots form a unit lower-triangular matrix.
         if !chosen.is_empty() {
-            let piv = DMatrix::from_fn(chosen.len(), chosen.len(), |i, j| chosen[j].2[chosen[i].1]);
-            let prev = DMatrix::from_fn(k, chosen.len(), |i, j| chosen[j].2[i]);
-            let at = DMatrix::from_fn(chosen.len(), e.ncols(), |i, j| e[(chosen[i].1, j)]);
+            let piv = DMatrix::from_fn(chosen.len(), chosen.len(), |i, j| chosen[j].y[chosen[i].pivot]);
+            let prev = DMatrix::from_fn(k, chosen.len(), |i, j| chosen[j].y[i]);
+            let at = DMatrix::from_fn(chosen.len(), e.ncols(), |i, j| e[(chosen[i].pivot, j)]);
             if let Some(c) = piv.lu().solve(&at) {
                 e -= &prev * c;
             }
         }
         let want = basis.ncols().saturating_sub(chosen.len());
-        let mut used = vec![false; e.ncols()];
-        let mut new: Vec<(usize, DVector<f64>)> = vec![];
-        while new.len() < want {
-            // Gauss–Jordan with full pivoting on the coordinates not yet pivots.
-            let mut best: Option<(usize, usize, f64)> = None;
-            for j in (0..e.ncols()).filter(|&j| !used[j]) {
-                for i in (0..k).filter(|&i| !chosen.iter().any(|c| c.1 == i) && !new.iter().any(|n| n.0 == i)) {
-                    if best.is_none_or(|b| e[(i, j)].abs() > b.2 * (1.0 + 1e-9)) {
-                        best = Some((i, j, e[(i, j)].abs()));
-                    }
+        let taken: Vec<usize> = chosen.iter().map(|c| c.pivot).collect();
+        chosen.extend(pivot_vectors(e, &taken, want).into_iter().map(|(pivot, y)| Assigned { layer: *layer, pivot, y }));
+    }
+    chosen
+}
+
+/// Gauss–Jordan with full pivoting on the coordinates not in `taken`: up to `want` vectors of
+/// the span of `e`, each 1 at its own pivot coordinate and 0 at the others' pivots.
+fn pivot_vectors(mut e: DMatrix<f64>, taken: &[usize], want: usize) -> Vec<(usize, DVector<f64>)> {
+    let k = e.nrows();
+    let mut used = vec![false; e.ncols()];
+    let mut new: Vec<(usize, DVector<f64>)> = vec![];
+    while new.len() < want {
+        let mut best: Option<(usize, usize, f64)> = None;
+        for j in (0..e.ncols()).filter(|&j| !used[j]) {
+            for i in (0..k).filter(|&i| !taken.contains(&i) && !new.iter().any(|n| n.0 == i)) {
+                if best.is_none_or(|b| e[(i, j)].abs() > b.2 * (1.0 + PIVOT_FLOOR)) {
+                    best = Some((i, j, e[(i, j)].abs()));
                 }
             }
-            let Some((i, j, size)) = best else { break };
-            if size < 1e-9 {
-                break;
-            }
-            let col = e.column(j) / e[(i, j)];
-            for jj in (0..e.ncols()).filter(|&jj| jj != j) {
-                let f = e[(i, jj)];
-                e.column_mut(jj).axpy(-f, &col, 1.0);
-            }
-            for (_, v) in new.iter_mut() {
-                let f = v[i];
-                v.axpy(-f, &col, 1.0);
-            }
-            used[j] = true;
-            new.push((i, col));
         }
-        chosen.extend(new.into_iter().map(|(i, v)| (layer, i, v)));
-    }
-    // Lost directions beyond the base motions: remove the motion of base + planes they carry
-    // (with the gauge vectors) so their words describe what is really lost (e.g. scale).
-    let base_vectors: Vec<DVector<f64>> = chosen.iter().filter(|c| c.0 == 1 || c.0 == 2).map(|c| c.2.clone()).collect();
-    if !base_vectors.is_empty() {
-        let yg = DMatrix::from_columns(&base_vectors);
-        let dg = base_basis.transpose() * &dmat * &yg;
-        let dg_svd = dg.svd(true, true);
-        for c in chosen.iter_mut().filter(|c| c.0 == 3) {
-            let du = base_basis.transpose() * (&dmat * &c.2);
-            if let Ok(x) = dg_svd.solve(&du, 1e-9) {
-                c.2 -= &yg * x;
-            }
+        let Some((i, j, size)) = best else { break };
+        if size < PIVOT_FLOOR {
+            break;
         }
+        let col = e.column(j) / e[(i, j)];
+        for jj in (0..e.ncols()).filter(|&jj| jj != j) {
+            let f = e[(i, jj)];
+            e.column_mut(jj).axpy(-f, &col, 1.0);
+        }
+        for (_, v) in new.iter_mut() {
+            let f = v[i];
+            v.axpy(-f, &col, 1.0);
+        }
+        used[j] = true;
+        new.push((i, col));
     }
-    chosen.sort_by_key(|c| c.1);
+    new
+}
 
-    let mut out = vec![];
-    for (layer, pivot, y) in &chosen {
-        let c = dropped[*pivot];
-        let z: Vec<f64> = (&zmat * y).iter().copied().collect();
+/// Lost directions beyond the base motions: removes the motion of base + planes they carry
+/// (with the gauge vectors) so their words describe what is really lost (e.g. scale).
+fn remove_base_motion(chosen: &mut [Assigned], dmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) {
+    let base_vectors: Vec<DVector<f64>> = chosen.iter().filter(|c| matches!(c.layer, Layer::BasePlanesFixed | Layer::Base)).map(|c| c.y.clone()).collect();
+    if base_vectors.is_empty() {
+        return;
+    }
+    let yg = DMatrix::from_columns(&base_vectors);
+    let dg = base_basis.transpose() * dmat * &yg;
+    let dg_svd = dg.svd(true, true);
+    for c in chosen.iter_mut().filter(|c| c.layer == Layer::Any) {
+        let du = base_basis.transpose() * (dmat * &c.y);
+        if let Ok(x) = dg_svd.solve(&du, BASE_SOLVE_TOLERANCE) {
+            c.y -= &yg * x;
+        }
+    }
+}
+
+/// Puts lost directions in words.
+struct Words<'a> {
+    view: &'a ToolView,
+    scales: &'a [f64],
+    columns: &'a [String],
+    kinds: &'a [ColumnKind],
+    n_robot: usize,
+}
+
+impl Words<'_> {
+    /// The lost direction `z` (over all columns, scaled) of unknown `parameter`, found in `layer`.
+    fn direction(&self, parameter: String, layer: Layer, z: &DVector<f64>) -> LostDirection {
+        let (l, n_robot, columns) = (z.len(), self.n_robot, self.columns);
         let zmax = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        let delta: Vec<f64> = z.iter().zip(scales).map(|(x, s)| x / zmax * s).collect();
-        let mut combination: Vec<(String, f64)> = (0..l)
-            .filter(|&j| (z[j] / zmax).abs() > COEFFICIENT_FLOOR)
-            .map(|j| (columns[j].clone(), delta[j]))
-            .collect();
-        combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
-        let mut named: Vec<(String, f64)> = (0..l).filter(|&j| (z[j] / zmax).abs() > NAMED_COEFFICIENT).map(|j| (columns[j].clone(), delta[j])).collect();
-        named.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
-        let names: Vec<&str> = named.iter().map(|x| x.0.as_str()).collect();
-        let robot_delta = DVector::from_fn(n_robot, |i, _| delta[i]);
-        let disp = &j3 * &robot_delta;
+        let delta: Vec<f64> = z.iter().zip(self.scales).map(|(x, s)| x / zmax * s).collect();
+        let above = |floor: f64| {
+            let mut v: Vec<(String, f64)> = (0..l).filter(|&j| (z[j] / zmax).abs() > floor).map(|j| (columns[j].clone(), delta[j])).collect();
+            v.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
+            v
+        };
+        let combination = above(COEFFICIENT_FLOOR);
+        let named = above(NAMED_COEFFICIENT);
+        let disp = &self.view.j3 * DVector::from_fn(n_robot, |i, _| delta[i]);
         // The checked motion, in the scaled coordinates the tolerance is stated in.
         let z_norm = z.iter().map(|x| (x / zmax).powi(2)).sum::<f64>().sqrt();
-        let tool_motion = disp.norm() / (yardstick * z_norm);
-        let has_plane_part = (n_robot..l).any(|j| (z[j] / zmax).abs() > NAMED_COEFFICIENT);
-        // Whether the estimated planes follow at all: a rigid motion whose plane part is small
-        // (an estimated plane nearly parallel to the motion) is still a gauge, not a loss.
-        let moves_a_plane = (n_robot..l).any(|j| (z[j] / zmax).abs() > EXACT_NULL);
-        let moves = tool_motion > MOTION_TOLERANCE;
-
-        let (kind, description) = if !moves && (*layer == 0 || !has_plane_part) {
-            let mut words = redundancy_words(&named, kinds, columns);
-            if tool_motion > EXACT_NULL {
-                words += &format!(" (nearly: it moves the tool by {tool_motion:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})");
-            }
-            (LossKind::Redundant, words)
-        } else if !moves {
-            (LossKind::Unobservable, format!("the touches do not fix the estimated plane coordinates {} (too few or collinear touches)", names.join(", ")))
-        } else {
-            let coeffs = g_svd.solve(&disp, 1e-12).unwrap_or_else(|_| DVector::zeros(7));
-            let fit = (&g * &coeffs - &disp).norm() / disp.norm();
-            let against_plane = if has_plane_part { " against the estimated plane(s): they were its only reference; touch a known plane, or fix one of them" } else { "" };
-            if fit < 1e-5 {
-                let (words, motion) = similarity_words(&coeffs, &tips, meet.as_ref(), &known_normals);
-                match motion {
-                    Similarity::Scale => (
-                        LossKind::Scale,
-                        format!("{words}: every touch stays on its plane, so the touches cannot fix the robot's size; fix one length, or add a known plane that does not pass through the centre ({})", names.join(", ")),
-                    ),
-                    // A motion of the base that the estimated planes follow is a gauge even when
-                    // a known plane is touched (it then keeps the known planes in place: the frame
-                    // they leave free is a choice). A motion the planes do not follow is a gauge
-                    // only when nothing known pins the frame.
-                    Similarity::Rigid if *layer != 3 && (moves_a_plane || !known_datum) => {
-                        let keeping = if known_datum { ", keeping the known plane(s) in place" } else { "" };
-                        (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({})", names.join(", ")))
-                    }
-                    Similarity::Rigid if has_plane_part => (LossKind::MissingReference, format!("{words} of the tool by robot parameters{against_plane} ({})", names.join(", "))),
-                    Similarity::Rigid => (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({})", names.join(", "))),
-                }
-            } else if has_plane_part {
-                (LossKind::MissingReference, format!("a motion of the tool{against_plane} ({})", names.join(", ")))
-            } else {
-                (LossKind::Unobservable, format!("a motion of the tool parallel to the planes, invisible to their normals ({})", names.join(", ")))
-            }
+        let tool_motion = disp.norm() / (self.view.yardstick * z_norm);
+        let motion = Motion {
+            layer,
+            tool_motion,
+            has_plane_part: (n_robot..l).any(|j| (z[j] / zmax).abs() > NAMED_COEFFICIENT),
+            // Whether the estimated planes follow at all: a rigid motion whose plane part is
+            // small (an estimated plane nearly parallel to the motion) is still a gauge, not a loss.
+            moves_a_plane: (n_robot..l).any(|j| (z[j] / zmax).abs() > EXACT_NULL),
         };
-        out.push(LostDirection { parameter: columns[c].clone(), kind, description, combination, tool_motion });
+        let (kind, description) = self.classify(&motion, &named, &disp);
+        LostDirection { parameter, kind, description, combination, tool_motion }
     }
-    Ok(out)
+
+    /// The kind of a lost direction and its words (module docs), from its motion, its named
+    /// coefficients and its tool displacement `disp` (SI).
+    fn classify(&self, m: &Motion, named: &[(String, f64)], disp: &DVector<f64>) -> (LossKind, String) {
+        let names = named.iter().map(|x| x.0.as_str()).collect::<Vec<_>>().join(", ");
+        let moves = m.tool_motion > MOTION_TOLERANCE;
+        if !moves && (m.layer == Layer::Redundant || !m.has_plane_part) {
+            let mut words = redundancy_words(named, self.kinds, self.columns);
+            if m.tool_motion > EXACT_NULL {
+                words += &format!(" (nearly: it moves the tool by {:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})", m.tool_motion);
+            }
+            return (LossKind::Redundant, words);
+        }
+        if !moves {
+            return (LossKind::Unobservable, format!("the touches do not fix the estimated plane coordinates {names} (too few or collinear touches)"));
+        }
+        let view = self.view;
+        let coeffs = view.similarity_svd.solve(disp, SOLVE_TOLERANCE).unwrap_or_else(|_| DVector::zeros(7));
+        let fit = (&view.similarity * &coeffs - disp).norm() / disp.norm();
+        let against_plane = if m.has_plane_part { " against the estimated plane(s): they were its only reference; touch a known plane, or fix one of them" } else { "" };
+        if fit < SIMILARITY_FIT {
+            let (words, similarity) = similarity_words(&coeffs, &view.tips, view.meet.as_ref(), &view.known_normals);
+            return match similarity {
+                Similarity::Scale => (
+                    LossKind::Scale,
+                    format!("{words}: every touch stays on its plane, so the touches cannot fix the robot's size; fix one length, or add a known plane that does not pass through the centre ({names})"),
+                ),
+                // A motion of the base that the estimated planes follow is a gauge even when a
+                // known plane is touched (it then keeps the known planes in place: the frame they
+                // leave free is a choice). A motion the planes do not follow is a gauge only when
+                // nothing known pins the frame.
+                Similarity::Rigid if m.layer != Layer::Any && (m.moves_a_plane || !view.known_datum) => {
+                    let keeping = if view.known_datum { ", keeping the known plane(s) in place" } else { "" };
+                    (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({names})"))
+                }
+                Similarity::Rigid if m.has_plane_part => (LossKind::MissingReference, format!("{words} of the tool by robot parameters{against_plane} ({names})")),
+                Similarity::Rigid => (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({names})")),
+            };
+        }
+        if m.has_plane_part {
+            (LossKind::MissingReference, format!("a motion of the tool{against_plane} ({names})"))
+        } else {
+            (LossKind::Unobservable, format!("a motion of the tool parallel to the planes, invisible to their normals ({names})"))
+        }
+    }
+}
+
+/// What a lost direction does, as the classification reads it.
+struct Motion {
+    layer: Layer,
+    /// `‖J_tool v‖ / (‖J_tool‖₂·‖v‖)` in the scaled columns.
+    tool_motion: f64,
+    /// Whether it moves an estimated plane's coordinate enough to be named.
+    has_plane_part: bool,
+    /// Whether it moves an estimated plane at all.
+    moves_a_plane: bool,
 }
 
 /// Relative size at which a direction counts as an exact null vector of a layer (round-off of

@@ -339,58 +339,130 @@ pub fn select_model(
     for (c, cand) in all.iter().enumerate() {
         let m = with_free(&start, &cand.parameters)?;
         let full = calibrate(&m, data, fit)?;
-        let (in_t, in_p) = in_sample(data, &full)?;
         let held: Vec<HeldOut> = schemes.iter().map(|(f, folds)| held_out(&m, data, folds, matches!(f, Folds::LeaveOnePlaneOut), fit)).collect::<Result<_>>()?;
         if c == 0 {
             nominal_held = held.clone();
         }
-        let votes: Vec<Vote> = schemes.iter().zip(&held).zip(&nominal_held).map(|(((f, folds), h), h0)| vote(*f, folds, h0, h, matches!(f, Folds::KFold { .. }))).collect();
-        // A k-fold training set holds nearly all data: a fold that cannot identify the
-        // candidate is the candidate's problem. So is a selection by leave-one-plane-out that
-        // no fold can score.
-        let kfold_problem = schemes.iter().zip(&held).find(|((f, _), _)| matches!(f, Folds::KFold { .. })).and_then(|(_, h)| h.problems.iter().flatten().next().cloned());
-        let problem = fit_problem(&full).or(kfold_problem).or_else(|| (!votes[0].voted).then(|| "no leave-one-plane-out training fold identifies it".to_string()));
-        let primary = &held[0];
-        let planes = data
-            .planes()
-            .iter()
-            .enumerate()
-            .map(|(s, p)| {
-                let on = |i: &usize| data.touch(*i).0 == s;
-                let h: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| primary.touch[i]).collect();
-                let ins: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| in_t[i]).collect();
-                PlaneScore { plane: p.name.clone(), in_sample_rms: rms(&ins), held_out_rms: rms(&h), held_out_max: h.iter().fold(0.0, |m, x| f64::max(m, x.abs())) }
-            })
-            .collect();
-        let in_all: Vec<f64> = in_t.iter().chain(&in_p).copied().collect();
-        let rows = data.n_rows();
-        let dof = rows.saturating_sub(full.estimated.len()).max(1);
-        let ssr: f64 = in_all.iter().map(|x| x * x).sum();
-        let held_all: Vec<f64> = primary.touch.iter().chain(&primary.point).copied().filter(|x| !x.is_nan()).collect();
-        scores.push(CandidateScore {
-            candidate: cand.clone(),
-            identified: full.estimated.len(),
-            usable: c == 0 || problem.is_none(),
-            problem,
-            in_sample_rms: rms(&in_all),
-            in_sample_sigma: (ssr / dof as f64 * rows as f64 / in_all.len().max(1) as f64).sqrt(),
-            held_out_rms: votes[0].held_out_rms,
-            held_out_max: held_all.iter().fold(0.0, |m, x| f64::max(m, x.abs())),
-            // Leave-one-plane-out never holds a point out.
-            point_held_out_rms: (data.n_points() > 0 && primary.point.iter().all(|x| !x.is_nan())).then(|| rms(&primary.point)),
-            planes,
-            votes,
-        });
+        scores.push(score(data, cand, c == 0, &full, &schemes, &held, &nominal_held)?);
         fits.push(full);
     }
     choose(model, scores, fits, folds, predict_at)
 }
 
+/// The scores of one candidate from its fit on all data (`full`) and its held-out residuals
+/// under each scheme (`held`, the nominal model's beside them): in-sample figures, the votes
+/// against the nominal model, and whether it is usable.
+fn score(data: &DataSet, cand: &Candidate, is_nominal: bool, full: &Calibration, schemes: &[(Folds, Vec<Fold>)], held: &[HeldOut], nominal_held: &[HeldOut]) -> Result<CandidateScore> {
+    let (in_t, in_p) = in_sample(data, full)?;
+    let votes: Vec<Vote> = schemes.iter().zip(held).zip(nominal_held).map(|(((f, folds), h), h0)| vote(*f, folds, h0, h, matches!(f, Folds::KFold { .. }))).collect();
+    // A k-fold training set holds nearly all data: a fold that cannot identify the
+    // candidate is the candidate's problem. So is a selection by leave-one-plane-out that
+    // no fold can score.
+    let kfold_problem = schemes.iter().zip(held).find(|((f, _), _)| matches!(f, Folds::KFold { .. })).and_then(|(_, h)| h.problems.iter().flatten().next().cloned());
+    let problem = fit_problem(full).or(kfold_problem).or_else(|| (!votes[0].voted).then(|| "no leave-one-plane-out training fold identifies it".to_string()));
+    let primary = &held[0];
+    let in_all: Vec<f64> = in_t.iter().chain(&in_p).copied().collect();
+    let rows = data.n_rows();
+    let dof = rows.saturating_sub(full.estimated.len()).max(1);
+    let ssr: f64 = in_all.iter().map(|x| x * x).sum();
+    let held_all: Vec<f64> = primary.touch.iter().chain(&primary.point).copied().filter(|x| !x.is_nan()).collect();
+    Ok(CandidateScore {
+        candidate: cand.clone(),
+        identified: full.estimated.len(),
+        usable: is_nominal || problem.is_none(),
+        problem,
+        in_sample_rms: rms(&in_all),
+        in_sample_sigma: (ssr / dof as f64 * rows as f64 / in_all.len().max(1) as f64).sqrt(),
+        held_out_rms: votes[0].held_out_rms,
+        held_out_max: max_abs(&held_all),
+        // Leave-one-plane-out never holds a point out.
+        point_held_out_rms: (data.n_points() > 0 && primary.point.iter().all(|x| !x.is_nan())).then(|| rms(&primary.point)),
+        planes: plane_scores(data, primary, &in_t),
+        votes,
+    })
+}
+
+/// Held-out (`primary`) and in-sample (`in_touch`) figures per plane.
+fn plane_scores(data: &DataSet, primary: &HeldOut, in_touch: &[f64]) -> Vec<PlaneScore> {
+    data.planes()
+        .iter()
+        .enumerate()
+        .map(|(s, p)| {
+            let on = |i: &usize| data.touch(*i).0 == s;
+            let h: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| primary.touch[i]).collect();
+            let ins: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| in_touch[i]).collect();
+            PlaneScore { plane: p.name.clone(), in_sample_rms: rms(&ins), held_out_rms: rms(&h), held_out_max: max_abs(&h) }
+        })
+        .collect()
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| f64::max(m, x.abs()))
+}
+
+/// Workspace configurations over which the chosen model's accuracy is predicted when the
+/// caller gives none: enough for the RMS of the predicted error to settle to a few per cent.
+const PREDICTION_SAMPLES: usize = 500;
+
 /// The choice among scored candidates, the prediction and the guard.
 fn choose(model: &KinematicModel, scores: Vec<CandidateScore>, mut fits: Vec<Calibration>, folds: Folds, predict_at: Option<&[Vec<f64>]>) -> Result<Selection> {
+    let (chosen, mut explanation) = tie_rule(&scores, folds);
+    let (guard, predicted, votes) = if chosen == 0 {
+        (Some(nominal_guard(&scores)), None, vec![])
+    } else {
+        let votes = scores[chosen].votes.clone();
+        explanation.push(format!("votes on {} (each hold-out that can judge it):", scores[chosen].candidate.name));
+        for v in &votes {
+            explanation.push(format!("  {}", vote_line(v)));
+            for w in &v.warnings {
+                explanation.push(format!("    warning: {w}"));
+            }
+        }
+        let samples;
+        let at = match predict_at {
+            Some(p) => p,
+            None => {
+                samples = workspace_samples(model, PREDICTION_SAMPLES, 0);
+                &samples
+            }
+        };
+        // The correction is measured from the nominal model as registered (fits[0]).
+        let mut p = predicted_accuracy(fits[0].calibrated_model(), &fits[chosen], at)?;
+        let voting: Vec<&Vote> = votes.iter().filter(|v| v.voted).collect();
+        let weakest = voting.iter().min_by(|a, b| a.attested_nominal_error.total_cmp(&b.attested_nominal_error)).expect("the selection's own scheme voted");
+        p.attested_nominal_error = Some(weakest.attested_nominal_error);
+        let guard = prediction_guard(&voting, weakest, &p);
+        explanation.push(format!(
+            "predicted error of {}: {:.4} mm RMS over {} configurations; correction from nominal {:.4} mm RMS; nominal error attested by the held-out data {:.4} mm RMS (the smallest of the votes)",
+            scores[chosen].candidate.name,
+            p.rms_std * 1e3,
+            p.points,
+            p.rms_correction * 1e3,
+            weakest.attested_nominal_error * 1e3
+        ));
+        (guard, Some(p), votes)
+    };
+    explanation.push(match (&guard, chosen) {
+        (Some(g), _) => format!("guard: {g}"),
+        (None, c) => format!(
+            "chosen: {} — best held-out RMS ({:.4} mm vs in-sample σ̂ {:.4} mm); a larger set must lower it by more than {:.0} % to be preferred",
+            scores[c].candidate.name,
+            scores[c].held_out_rms * 1e3,
+            scores[c].in_sample_sigma * 1e3,
+            TIE_MARGIN * 100.0
+        ),
+    });
+    let calibration = Some(fits.swap_remove(chosen));
+    Ok(Selection { folds, scores, chosen, predicted, guard, votes, explanation, calibration })
+}
+
+/// The tie rule, candidate by candidate from small to large: a usable candidate that voted
+/// replaces the current choice when it is clearly below it (held-out RMS relative to the
+/// nominal model's on the same measurements). Returns the choice and a line per candidate.
+fn tie_rule(scores: &[CandidateScore], folds: Folds) -> (usize, Vec<String>) {
     let mut chosen = 0;
-    // Held-out RMS relative to the nominal model's on the same measurements: leave-one-plane-out
-    // counts only the folds that identify a candidate, so candidates may differ in what counts.
+    // Leave-one-plane-out counts only the folds that identify a candidate, so candidates may
+    // differ in what counts: compare each against the nominal model on its own measurements.
     let ratio = |s: &CandidateScore| s.votes[0].held_out_rms / s.votes[0].nominal_rms.max(f64::MIN_POSITIVE);
     let mut explanation = vec![format!("{}: held-out RMS {:.4} mm ({})", scores[0].candidate.name, scores[0].held_out_rms * 1e3, holdout_words(folds))];
     for (i, s) in scores.iter().enumerate().skip(1) {
@@ -410,89 +482,56 @@ fn choose(model: &KinematicModel, scores: Vec<CandidateScore>, mut fits: Vec<Cal
             chosen = i;
         }
     }
-    let mut guard = None;
-    let mut predicted = None;
-    let mut votes = vec![];
-    if chosen == 0 {
-        // Say when better-scoring candidates were passed over because their fits were not
-        // calibrations (on the CTU data at --rank-tolerance 1e-4 every candidate beats the
-        // nominal model's held-out RMS, but each is rank-deficient or diverged).
-        let better_unusable: Vec<&str> = scores.iter().skip(1).filter(|s| !s.usable && clearly_below(s.held_out_rms, s.votes[0].nominal_rms)).map(|s| s.candidate.name.as_str()).collect();
-        guard = Some(if better_unusable.is_empty() {
-            "no candidate beats the nominal model on held-out data by more than 5 %".into()
-        } else {
-            format!(
-                "no usable candidate beats the nominal model on held-out data by more than 5 % ({} did, but {} not a calibration: see above)",
-                better_unusable.join(", "),
-                if better_unusable.len() == 1 { "its fit is" } else { "their fits are" }
-            )
-        });
+    (chosen, explanation)
+}
+
+/// Why the nominal model stays: no candidate beats it, or those that do are not calibrations.
+fn nominal_guard(scores: &[CandidateScore]) -> String {
+    // Say when better-scoring candidates were passed over because their fits were not
+    // calibrations (on the CTU data at --rank-tolerance 1e-4 every candidate beats the
+    // nominal model's held-out RMS, but each is rank-deficient or diverged).
+    let better_unusable: Vec<&str> = scores.iter().skip(1).filter(|s| !s.usable && clearly_below(s.held_out_rms, s.votes[0].nominal_rms)).map(|s| s.candidate.name.as_str()).collect();
+    let margin = TIE_MARGIN * 100.0;
+    if better_unusable.is_empty() {
+        format!("no candidate beats the nominal model on held-out data by more than {margin:.0} %")
     } else {
-        votes = scores[chosen].votes.clone();
-        explanation.push(format!("votes on {} (each hold-out that can judge it):", scores[chosen].candidate.name));
-        for v in &votes {
-            explanation.push(format!("  {}", vote_line(v)));
-            for w in &v.warnings {
-                explanation.push(format!("    warning: {w}"));
-            }
-        }
-        let voting: Vec<&Vote> = votes.iter().filter(|v| v.voted).collect();
-        let samples;
-        let at = match predict_at {
-            Some(p) => p,
-            None => {
-                samples = workspace_samples(model, 500, 0);
-                &samples
-            }
-        };
-        // The correction is measured from the nominal model as registered (fits[0]).
-        let mut p = predicted_accuracy(fits[0].calibrated_model(), &fits[chosen], at)?;
-        let weakest = voting.iter().min_by(|a, b| a.attested_nominal_error.total_cmp(&b.attested_nominal_error)).expect("the selection's own scheme voted");
-        p.attested_nominal_error = Some(weakest.attested_nominal_error);
-        if let Some(v) = voting.iter().find(|v| !v.beats_nominal) {
-            guard = Some(format!(
-                "under {} the chosen model does not beat the nominal model by more than 5 % on held-out data ({:.4} mm vs {:.4} mm RMS)",
-                holdout_words(v.holdout),
-                v.held_out_rms * 1e3,
-                v.nominal_rms * 1e3
-            ));
-        } else if p.rms_std >= p.rms_correction {
-            guard = Some(format!(
-                "the chosen model's predicted error ({:.4} mm RMS) is not below the correction it makes ({:.4} mm RMS): it is not predicted to be more accurate than the nominal model",
-                p.rms_std * 1e3,
-                p.rms_correction * 1e3
-            ));
-        } else if p.rms_std >= weakest.attested_nominal_error {
-            guard = Some(format!(
-                "the chosen model's predicted error ({:.4} mm RMS) is not below the nominal model's error that the held-out data attest under {} ({:.4} mm RMS, from held-out {:.4} mm vs nominal {:.4} mm): its correction of {:.4} mm RMS is not supported by the data, so it is not predicted to be more accurate than the nominal model",
-                p.rms_std * 1e3,
-                holdout_words(weakest.holdout),
-                weakest.attested_nominal_error * 1e3,
-                weakest.held_out_rms * 1e3,
-                weakest.nominal_rms * 1e3,
-                p.rms_correction * 1e3
-            ));
-        }
-        explanation.push(format!(
-            "predicted error of {}: {:.4} mm RMS over {} configurations; correction from nominal {:.4} mm RMS; nominal error attested by the held-out data {:.4} mm RMS (the smallest of the votes)",
-            scores[chosen].candidate.name,
-            p.rms_std * 1e3,
-            p.points,
-            p.rms_correction * 1e3,
-            weakest.attested_nominal_error * 1e3
-        ));
-        predicted = Some(p);
+        format!(
+            "no usable candidate beats the nominal model on held-out data by more than {margin:.0} % ({} did, but {} not a calibration: see above)",
+            better_unusable.join(", "),
+            if better_unusable.len() == 1 { "its fit is" } else { "their fits are" }
+        )
     }
-    explanation.push(match (&guard, chosen) {
-        (Some(g), _) => format!("guard: {g}"),
-        (None, c) => format!(
-            "chosen: {} — best held-out RMS ({:.4} mm vs in-sample σ̂ {:.4} mm); a larger set must lower it by more than {:.0} % to be preferred",
-            scores[c].candidate.name,
-            scores[c].held_out_rms * 1e3,
-            scores[c].in_sample_sigma * 1e3,
-            TIE_MARGIN * 100.0
-        ),
-    });
-    let calibration = Some(fits.swap_remove(chosen));
-    Ok(Selection { folds, scores, chosen, predicted, guard, votes, explanation, calibration })
+}
+
+/// The guard on a chosen candidate: every hold-out that voted must see it beat the nominal
+/// model, and its predicted error `p` must be below both the correction it makes and the
+/// nominal error the weakest vote attests ([`PredictedAccuracy::predicts_improvement`]).
+fn prediction_guard(voting: &[&Vote], weakest: &Vote, p: &PredictedAccuracy) -> Option<String> {
+    if let Some(v) = voting.iter().find(|v| !v.beats_nominal) {
+        Some(format!(
+            "under {} the chosen model does not beat the nominal model by more than {:.0} % on held-out data ({:.4} mm vs {:.4} mm RMS)",
+            holdout_words(v.holdout),
+            TIE_MARGIN * 100.0,
+            v.held_out_rms * 1e3,
+            v.nominal_rms * 1e3
+        ))
+    } else if p.rms_std >= p.rms_correction {
+        Some(format!(
+            "the chosen model's predicted error ({:.4} mm RMS) is not below the correction it makes ({:.4} mm RMS): it is not predicted to be more accurate than the nominal model",
+            p.rms_std * 1e3,
+            p.rms_correction * 1e3
+        ))
+    } else if p.rms_std >= weakest.attested_nominal_error {
+        Some(format!(
+            "the chosen model's predicted error ({:.4} mm RMS) is not below the nominal model's error that the held-out data attest under {} ({:.4} mm RMS, from held-out {:.4} mm vs nominal {:.4} mm): its correction of {:.4} mm RMS is not supported by the data, so it is not predicted to be more accurate than the nominal model",
+            p.rms_std * 1e3,
+            holdout_words(weakest.holdout),
+            weakest.attested_nominal_error * 1e3,
+            weakest.held_out_rms * 1e3,
+            weakest.nominal_rms * 1e3,
+            p.rms_correction * 1e3
+        ))
+    } else {
+        None
+    }
 }
