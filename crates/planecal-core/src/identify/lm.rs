@@ -81,7 +81,7 @@ pub(crate) struct LmRun {
 /// Runs LM from `start`, moving only `active` columns, rows weighted by `sqrt_w` (or 1).
 /// `first`, if given, is the reduction at `start` with these columns and weights.
 pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, first: Option<Reduced>, opt: &LmOptions) -> LmRun {
-    let (m, n_all, k) = (problem.n_rows(), problem.n_cols(), active.len());
+    let k = active.len();
     let kinds = problem.layout.column_kinds(problem.model);
     let names = problem.layout.column_names(problem.model, problem.data);
     let mut est = start.clone();
@@ -89,7 +89,6 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
     let mut lambda: f64 = INITIAL_DAMPING;
     let mut nu = 2.0;
     let mut history = vec![];
-    let cost_of = |r: &[f64]| 0.5 * r.iter().enumerate().map(|(i, x)| sqrt_w.map_or(1.0, |w| w[i] * w[i]) * x * x).sum::<f64>();
 
     // Total step per active column, for the run-away rule.
     let mut moved = vec![0.0f64; k];
@@ -112,29 +111,15 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
         // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
         let (rmat, qtr) = (reduced.r, reduced.qtr);
         for j in 0..k {
-            let norm = rmat.column(j).norm();
-            dscale[j] = dscale[j].max(norm).max(SCALE_FLOOR);
+            dscale[j] = dscale[j].max(rmat.column(j).norm()).max(SCALE_FLOOR);
         }
-        let grad = rmat.transpose() * &qtr;
-        let rnorm = (2.0 * cost).sqrt();
-        let gmax = (0..k).map(|j| (grad[j] / dscale[j]).abs()).fold(0.0, f64::max);
-        if rnorm == 0.0 || gmax <= opt.gradient_tolerance * rnorm * dscale.iter().copied().fold(0.0, f64::max).max(1.0) {
+        if gradient_small(&rmat, &qtr, &dscale, cost, opt.gradient_tolerance) {
             let factor = Some(Reduced { r: rmat, qtr, cost });
             return LmRun { estimate: est, stop: Stop::Converged("gradient below tolerance".into()), iterations, cost_history: history, factor };
         }
         // Inner loop: find an accepted step.
         loop {
-            let mut big = DMatrix::zeros(2 * k, k);
-            big.view_mut((0, 0), (k, k)).copy_from(&rmat);
-            for j in 0..k {
-                big[(k + j, j)] = lambda.sqrt() * dscale[j];
-            }
-            let mut rhs = DVector::zeros(2 * k);
-            rhs.rows_mut(0, k).copy_from(&(-&qtr));
-            let qr = big.qr();
-            let mut qtb = rhs;
-            qr.q_tr_mul(&mut qtb); // Qᵀb from the Householder reflectors, without forming Q
-            let Some(delta) = qr.r().solve_upper_triangular(&qtb.rows(0, k).into_owned()) else {
+            let Some(delta) = damped_step(&rmat, &qtr, &dscale, lambda) else {
                 lambda *= nu;
                 nu *= 2.0;
                 if lambda > MAX_DAMPING_UNSOLVABLE {
@@ -142,26 +127,11 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
                 }
                 continue;
             };
-            let mut full = vec![0.0; n_all];
-            for (j, &c) in active.iter().enumerate() {
-                full[c] = delta[j];
-            }
-            let trial = est.step(problem.layout, &full);
-            let mut r_trial = vec![0.0; m];
-            problem.residuals(&trial, &mut r_trial);
-            let cost_trial = cost_of(&r_trial);
+            let (trial, cost_trial) = try_step(problem, &est, active, &delta, sqrt_w);
             let predicted = predicted_decrease(&rmat, &qtr, &delta);
             let actual = cost - cost_trial;
             let dnorm = (0..k).map(|j| (dscale[j] * delta[j]).powi(2)).sum::<f64>().sqrt();
-            let xnorm = active
-                .iter()
-                .enumerate()
-                .map(|(j, &c)| {
-                    let v = if c < problem.layout.robot.len() { est.values[problem.layout.robot[c]] } else { 0.0 };
-                    (dscale[j] * v).powi(2)
-                })
-                .sum::<f64>()
-                .sqrt();
+            let xnorm = scaled_estimate_norm(problem, &est, active, &dscale);
             if cost_trial.is_finite() && actual > 0.0 && predicted > 0.0 {
                 let rho = actual / predicted;
                 for j in 0..k {
@@ -196,6 +166,60 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
             nu *= 2.0;
         }
     }
+}
+
+/// The gradient test: the largest scaled gradient component `|(RᵀQᵀr)_j| / D_j` is below
+/// `tol` relative to the residual norm (and the largest scale, at least 1), or the residual is 0.
+fn gradient_small(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], cost: f64, tol: f64) -> bool {
+    let grad = rmat.transpose() * qtr;
+    let rnorm = (2.0 * cost).sqrt();
+    let gmax = (0..dscale.len()).map(|j| (grad[j] / dscale[j]).abs()).fold(0.0, f64::max);
+    rnorm == 0.0 || gmax <= tol * rnorm * dscale.iter().copied().fold(0.0, f64::max).max(1.0)
+}
+
+/// The estimate after step `delta` on the active columns, and its cost ½Σwr².
+fn try_step(problem: &Problem<'_>, est: &Estimate, active: &[usize], delta: &DVector<f64>, sqrt_w: Option<&[f64]>) -> (Estimate, f64) {
+    let mut full = vec![0.0; problem.n_cols()];
+    for (j, &c) in active.iter().enumerate() {
+        full[c] = delta[j];
+    }
+    let trial = est.step(problem.layout, &full);
+    let mut r = vec![0.0; problem.n_rows()];
+    problem.residuals(&trial, &mut r);
+    let cost = 0.5 * r.iter().enumerate().map(|(i, x)| sqrt_w.map_or(1.0, |w| w[i] * w[i]) * x * x).sum::<f64>();
+    (trial, cost)
+}
+
+/// The LM step for damping `lambda`: the least-squares solution of `[R; √λ·D] δ = [−Qᵀr; 0]`
+/// (QR of the small stacked matrix, never `(JᵀJ + λD²)⁻¹`); `None` when it cannot be solved.
+fn damped_step(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], lambda: f64) -> Option<DVector<f64>> {
+    let k = dscale.len();
+    let mut big = DMatrix::zeros(2 * k, k);
+    big.view_mut((0, 0), (k, k)).copy_from(rmat);
+    for j in 0..k {
+        big[(k + j, j)] = lambda.sqrt() * dscale[j];
+    }
+    let mut rhs = DVector::zeros(2 * k);
+    rhs.rows_mut(0, k).copy_from(&(-qtr));
+    let qr = big.qr();
+    let mut qtb = rhs;
+    qr.q_tr_mul(&mut qtb); // Qᵀb from the Householder reflectors, without forming Q
+    qr.r().solve_upper_triangular(&qtb.rows(0, k).into_owned())
+}
+
+/// ‖D·x‖ over the active robot columns of the estimate, the scale of the step test. Plane
+/// columns count 0: a plane's coordinates are increments of a retraction about its current
+/// pose, so they are 0 at the estimate.
+fn scaled_estimate_norm(problem: &Problem<'_>, est: &Estimate, active: &[usize], dscale: &[f64]) -> f64 {
+    active
+        .iter()
+        .enumerate()
+        .map(|(j, &c)| {
+            let v = if c < problem.layout.robot.len() { est.values[problem.layout.robot[c]] } else { 0.0 };
+            (dscale[j] * v).powi(2)
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// Decrease of the cost ½‖J δ + r‖² predicted by the linear model, from `R` and `Qᵀr`:

@@ -69,7 +69,7 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 
 use nalgebra::Vector3;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::conventions::Conventions;
 use super::csv_records::Records;
@@ -82,17 +82,19 @@ use crate::model::{JointType, KinematicModel};
 // ---------------------------------------------------------------------------------------------
 // Units.
 
-/// Unit of the angle columns of a log.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Unit of the angle columns of a log or of the angles of a model file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum AngleUnit {
     /// Radians.
+    #[serde(rename = "rad")]
     Rad,
     /// Degrees.
+    #[serde(rename = "deg")]
     Deg,
 }
 
-/// Unit of the length columns of a log or of a planes file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+/// Unit of the length columns of a log, of a planes file or of the lengths of a model file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LengthUnit {
     /// Metres.
     #[serde(rename = "m")]
@@ -633,7 +635,7 @@ fn targets<R: BufRead>(source: R, path: &Path) -> Result<Vec<TargetRecord>> {
 
 /// One plane of a planes file.
 #[derive(Clone, Debug, PartialEq)]
-pub struct PlaneSpec {
+pub struct PlaneRecord {
     /// Name used by the `plane` column of touch logs.
     pub name: String,
     /// The plane (SI); for an estimated plane the initial guess, `None` to guess from the touches.
@@ -650,7 +652,7 @@ pub struct PlanesFile {
     /// The file (or the name given to the text).
     pub path: PathBuf,
     /// The planes, in file order.
-    pub planes: Vec<PlaneSpec>,
+    pub planes: Vec<PlaneRecord>,
 }
 
 impl PlanesFile {
@@ -709,7 +711,7 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
         input_err(path, line, field, msg)
     })?;
     let length = raw.units.length.to_si();
-    let mut planes: Vec<PlaneSpec> = Vec::with_capacity(raw.planes.len());
+    let mut planes: Vec<PlaneRecord> = Vec::with_capacity(raw.planes.len());
     for sp in &raw.planes {
         let line = line_of_offset(text, sp.span().start);
         let p = sp.get_ref();
@@ -781,7 +783,7 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
                 "a known plane needs its geometry: `normal` + `offset`, `normal` + `point`, or `points` (or set `estimated = true`)",
             ));
         }
-        planes.push(PlaneSpec { name, plane: geometry, estimated: p.estimated, line });
+        planes.push(PlaneRecord { name, plane: geometry, estimated: p.estimated, line });
     }
     if planes.is_empty() {
         return Err(input_err(path, 0, "plane", "the planes file defines no `[[plane]]`"));

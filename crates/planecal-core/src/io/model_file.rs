@@ -39,6 +39,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::logs::{AngleUnit, LengthUnit};
 use super::{cut, exact, line_of_offset, read_text, write_atomic, MESSAGE_CHARS};
 use crate::error::{Error, Result};
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
@@ -201,22 +202,6 @@ struct FileModel {
 struct Units {
     length: LengthUnit,
     angle: AngleUnit,
-}
-
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-enum LengthUnit {
-    #[serde(rename = "m")]
-    M,
-    #[serde(rename = "mm")]
-    Mm,
-}
-
-#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-enum AngleUnit {
-    #[serde(rename = "rad")]
-    Rad,
-    #[serde(rename = "deg")]
-    Deg,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
