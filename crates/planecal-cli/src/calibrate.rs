@@ -4,7 +4,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Args, ValueEnum};
+use clap::builder::PossibleValuesParser;
+use clap::Args;
 use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Status};
 use planecal_core::io::{export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
 use planecal_core::select::{candidates_from_patterns, default_candidates, holdout_words, pose_ids, select_model, Folds, Selection};
@@ -75,23 +76,14 @@ pub struct CalibrateCmd {
     /// How measurements are held out for the choice: k-fold over poses (a `pose` column of the
     /// touch log keeps a pose's touches together) or leave-one-plane-out. The guard also asks
     /// the other scheme wherever it applies.
-    #[arg(long, value_enum, default_value = "kfold", help_heading = "Model selection")]
-    pub holdout: HoldoutArg,
+    #[arg(long, value_parser = PossibleValuesParser::new(Folds::NAMES), default_value = "kfold", help_heading = "Model selection")]
+    pub holdout: String,
     /// Folds of --holdout kfold.
     #[arg(long, default_value_t = 10, help_heading = "Model selection")]
     pub folds: usize,
     /// Write the chosen model even when the guard says it is not better than the nominal one.
     #[arg(long, help_heading = "Model selection")]
     pub force: bool,
-}
-
-/// Held-out scheme.
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum HoldoutArg {
-    /// k folds over poses, stratified by plane.
-    Kfold,
-    /// Each plane in turn.
-    Lopo,
 }
 
 /// What usually makes a fit run away, said after "the fit diverged".
@@ -114,25 +106,14 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     if let Some(out) = &a.out {
         ModelFormat::from_path(out)?;
     }
-    let mut options = FitOptions { observe: a.analysis.options(), ..FitOptions::default() };
-    options.lm.max_iterations = a.max_iterations;
-    if let Some(v) = a.max_length_change {
-        options.lm.max_length_change = v * 1e-3;
-    }
-    if let Some(v) = a.max_angle_change {
-        options.lm.max_angle_change = v.to_radians();
-    }
-    options.loss = a.loss;
-    options.drop_beyond = a.drop_beyond;
-    options.validate().map_err(flags::in_flag_terms)?;
+    let options = fit_options(&a)?;
     let (loaded, conventions) = a.data.load_with_conventions(&model)?;
     let before = BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
     let selection = if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
     let cal = match &selection {
-        Some(sel) => sel.calibration.clone().expect("select_model returns the chosen fit"),
+        Some(sel) => sel.calibration.clone().ok_or_else(|| Error::Numerical("the model selection returned no fit".into()))?,
         None => calibrate(&model, &loaded.data, &options)?,
     };
-    let calibrated = cal.calibrated_model();
     let after = planecal_core::sanity::check_fit(&model, &loaded.data, &cal, &options)?;
     let guard = selection.as_ref().and_then(|s| s.guard.clone());
 
@@ -142,20 +123,7 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         Status::Diverged => false,
     };
     let run_id = outputs.run_id().to_string();
-    if let Some(out) = &a.out {
-        let text = match ModelFormat::from_path(out)? {
-            ModelFormat::Toml => output::stamp_comment(&model_to_toml_string(calibrated)?, &run_id, false),
-            ModelFormat::Json => model_to_json_string_with_run_id(calibrated, &run_id)?,
-        };
-        outputs.add(out.clone(), text);
-    }
-    if let (Some(out), Some(src)) = (&a.urdf_out, &urdf) {
-        outputs.add(out.clone(), output::stamp_comment(&urdf_text(calibrated, src)?, &run_id, true));
-    }
-    if let Some(out) = &a.planes_out {
-        let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
-        outputs.add(out.clone(), output::stamp_comment(&planes_to_toml_string(&cal.planes, &comment), &run_id, false));
-    }
+    add_model_outputs(&a, &mut outputs, &model, urdf.as_ref(), &loaded, &cal)?;
     let mut report = report_json(&model, &loaded, &cal);
     report["run_id"] = json!(run_id);
     if let Some(sel) = &selection {
@@ -205,6 +173,42 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The fit options of the flags (mm and deg converted to SI), checked by the core.
+fn fit_options(a: &CalibrateCmd) -> Result<FitOptions> {
+    let mut options = FitOptions { observe: a.analysis.options(), loss: a.loss, drop_beyond: a.drop_beyond, ..FitOptions::default() };
+    options.lm.max_iterations = a.max_iterations;
+    if let Some(v) = a.max_length_change {
+        options.lm.max_length_change = v * 1e-3;
+    }
+    if let Some(v) = a.max_angle_change {
+        options.lm.max_angle_change = v.to_radians();
+    }
+    options.validate().map_err(flags::in_flag_terms)?;
+    Ok(options)
+}
+
+/// Prepares the calibrated model, URDF and planes files the flags ask for (written later, all
+/// or none, when the result is writable).
+fn add_model_outputs(a: &CalibrateCmd, outputs: &mut Outputs, model: &KinematicModel, urdf: Option<&UrdfSource>, loaded: &LoadedData, cal: &Calibration) -> Result<()> {
+    let run_id = outputs.run_id().to_string();
+    let calibrated = cal.calibrated_model();
+    if let Some(out) = &a.out {
+        let text = match ModelFormat::from_path(out)? {
+            ModelFormat::Toml => output::stamp_comment(&model_to_toml_string(calibrated)?, &run_id, false),
+            ModelFormat::Json => model_to_json_string_with_run_id(calibrated, &run_id)?,
+        };
+        outputs.add(out.clone(), text);
+    }
+    if let (Some(out), Some(src)) = (&a.urdf_out, urdf) {
+        outputs.add(out.clone(), output::stamp_comment(&urdf_text(calibrated, src)?, &run_id, true));
+    }
+    if let Some(out) = &a.planes_out {
+        let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
+        outputs.add(out.clone(), output::stamp_comment(&planes_to_toml_string(&cal.planes, &comment), &run_id, false));
+    }
+    Ok(())
+}
+
 /// Runs the model selection: the user's candidate lists or the default ladder.
 fn select(a: &CalibrateCmd, model: &KinematicModel, loaded: &LoadedData, options: &FitOptions) -> Result<Selection> {
     let candidates = if a.candidates.is_empty() {
@@ -213,10 +217,7 @@ fn select(a: &CalibrateCmd, model: &KinematicModel, loaded: &LoadedData, options
         let lists: Vec<Vec<&str>> = a.candidates.iter().map(|list| list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect()).collect();
         candidates_from_patterns(model, &lists)?
     };
-    let folds = match a.holdout {
-        HoldoutArg::Kfold => Folds::KFold { k: a.folds, seed: 0 },
-        HoldoutArg::Lopo => Folds::LeaveOnePlaneOut,
-    };
+    let folds = Folds::from_name(&a.holdout, a.folds, 0)?;
     // A `pose` label is local to its log: equal labels in two logs are two poses.
     let labelled = loaded.touch_origins.iter().any(|o| o.pose.is_some());
     let poses = labelled.then(|| pose_ids(loaded.touch_origins.iter().map(|o| o.pose.clone().map(|p| (o.file, p)))));

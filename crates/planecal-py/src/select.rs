@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use crate::analysis::{FitArgs, PyCalibration};
 use crate::arrays::{out, rows, vector};
-use crate::errors::{data_err, guard, run_core};
+use crate::errors::{OrPy, data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
 
@@ -77,11 +77,7 @@ pub(crate) fn select_model<'py>(
         None => select::default_candidates(m),
         Some(lists) => guard(|| select::candidates_from_patterns(m, &lists))?,
     };
-    let folds = match holdout {
-        "kfold" => Folds::KFold { k: folds, seed },
-        "lopo" => Folds::LeaveOnePlaneOut,
-        other => return Err(data_err(format!("holdout must be \"kfold\" or \"lopo\", not {other:?}"))),
-    };
+    let folds = Folds::from_name(holdout, folds, seed).or_py()?;
     let at: Option<Vec<Vec<f64>>> = match predict_at {
         None => None,
         Some(q) => {

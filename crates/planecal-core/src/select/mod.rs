@@ -13,7 +13,7 @@ mod holdout;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::identify::{calibrate, Calibration, FitOptions};
 use crate::measure::DataSet;
 use crate::model::{KinematicModel, ParamKind};
@@ -42,6 +42,21 @@ pub enum Folds {
     /// Each plane in turn is held out; an estimated held-out plane is refitted to the
     /// calibrated tool points (robot fixed), so its figure measures flatness.
     LeaveOnePlaneOut,
+}
+
+impl Folds {
+    /// The schemes' names on input, as the CLI's `--holdout` and Python's `holdout=` spell them
+    /// (serde's tags `k_fold` and `leave_one_plane_out` are read too).
+    pub const NAMES: [&'static str; 2] = ["kfold", "lopo"];
+
+    /// The scheme called `name` (any case): `kfold` with `k` folds shuffled by `seed`, or `lopo`.
+    pub fn from_name(name: &str, k: usize, seed: u64) -> Result<Folds> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "kfold" | "k_fold" => Ok(Folds::KFold { k, seed }),
+            "lopo" | "leave_one_plane_out" => Ok(Folds::LeaveOnePlaneOut),
+            other => Err(Error::Data(format!("unknown holdout {other:?}: expected one of {}", Folds::NAMES.join(", ")))),
+        }
+    }
 }
 
 /// A candidate parameter set (patterns over the model's parameter names).
