@@ -61,3 +61,22 @@ fn an_estimated_table_is_a_missing_reference_and_calibrate_does_not_ship_it() {
     assert!(text.contains("missing reference"), "{text}");
     assert!(!out.exists(), "--select wrote a model with a missing reference");
 }
+
+/// Issue 17: `--scaling` reads the core's one spelling (`unit_columns`, what the JSON report
+/// writes) and the CLI's old one (`unit-columns`); both give the same report.
+#[test]
+fn scaling_is_read_in_the_cores_spelling_and_the_old_one() {
+    let planes = planes_with_estimated_table(-140.0).display().to_string();
+    let touches = cli_data("touches.csv");
+    let report = |scaling: &str| {
+        let o = run(&["observe", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches, "--json", "--scaling", scaling]);
+        assert_eq!(o.status.code(), Some(0), "{scaling}: {}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["report"].clone()
+    };
+    let new = report("unit_columns");
+    assert_eq!(new["scaling"], "unit_columns");
+    assert_eq!(new, report("unit-columns"));
+    let o = run(&["observe", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches, "--scaling", "mm"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unit_columns"));
+}

@@ -45,3 +45,49 @@ macro_rules! named_str {
     };
 }
 pub(crate) use named_str;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::identify::{Status, Termination};
+    use crate::observe::Scaling;
+
+    /// The one spelling is serde's, and every spelling (aliases too) reads back the value.
+    fn spelled_once<T: Named + PartialEq + std::fmt::Debug + serde::Serialize + std::str::FromStr>() {
+        for &v in T::ALL {
+            assert_eq!(serde_json::to_value(v).unwrap(), v.as_str(), "{v:?}");
+            assert_eq!(parse_named::<T>(v.as_str()).unwrap(), v);
+            assert_eq!(parse_named::<T>(&v.as_str().to_uppercase()).unwrap(), v);
+            for a in v.aliases() {
+                assert_eq!(parse_named::<T>(a).unwrap(), v, "{a}");
+            }
+        }
+        let err = parse_named::<T>("nonsense").unwrap_err().to_string();
+        assert!(err.contains(T::WHAT) && err.contains(T::ALL[0].as_str()), "{err}");
+    }
+
+    #[test]
+    fn scaling_and_status_have_one_spelling() {
+        spelled_once::<Scaling>();
+        spelled_once::<Status>();
+        assert_eq!("unit-columns".parse::<Scaling>().unwrap(), Scaling::UnitColumns);
+        assert_eq!("unit".parse::<Scaling>().unwrap(), Scaling::UnitColumns);
+    }
+
+    #[test]
+    fn a_termination_serialises_its_status_spelling() {
+        let cases = [
+            Termination::Converged("gradient below tolerance".into()),
+            Termination::IterationCap,
+            Termination::RankDeficient("x: y".into()),
+            Termination::Diverged("ran away".into()),
+        ];
+        for t in &cases {
+            assert_eq!(serde_json::to_value(t).unwrap()["status"], t.status().as_str());
+            assert_eq!(t.refusal().is_none(), t.status() == Status::Converged);
+        }
+        assert_eq!(cases[0].to_string(), "converged (gradient below tolerance)");
+        assert_eq!(cases[2].to_string(), "converged, but NOT a complete calibration: x: y");
+        assert_eq!(format!("{:<16}|", Status::Diverged), "diverged        |");
+    }
+}
