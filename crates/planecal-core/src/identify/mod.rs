@@ -76,10 +76,7 @@ impl FitOptions {
         }
         positive("max_length_change", lm.max_length_change, " (m)")?;
         positive("max_angle_change", lm.max_angle_change, " (rad)")?;
-        let tol = self.observe.rank_tolerance;
-        if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
-            return Err(Error::Data(format!("invalid fit option `rank_tolerance` = {tol}: it must lie strictly between 0 and 1")));
-        }
+        self.observe.validate()?;
         if let Loss::Huber { k } | Loss::Cauchy { k } = self.loss {
             positive("k", k, " (the loss's tuning constant)")?;
         }

@@ -81,6 +81,20 @@ impl Default for ObserveOptions {
     }
 }
 
+impl ObserveOptions {
+    /// Refuses a rank tolerance that is NaN or outside (0, 1): no singular value would count,
+    /// or every one would. [`analyze`] and `FitOptions::validate` call it, so every front gets
+    /// the same answer.
+    pub fn validate(&self) -> Result<()> {
+        let tol = self.rank_tolerance;
+        if tol.is_finite() && tol > 0.0 && tol < 1.0 {
+            Ok(())
+        } else {
+            Err(Error::Data(format!("invalid analysis option `rank_tolerance` = {tol}: the rank tolerance must lie strictly between 0 and 1")))
+        }
+    }
+}
+
 /// What the data can identify.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ObservabilityReport {
@@ -289,9 +303,7 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
 /// was computed from (none without columns), so a fit can start from it instead of streaming
 /// the Jacobian again.
 pub(crate) fn analyze_factored(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<(ObservabilityReport, Option<Reduced>)> {
-    if !(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0) {
-        return Err(Error::Data(format!("rank tolerance {} must lie in (0, 1)", options.rank_tolerance)));
-    }
+    options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
     if columns.is_empty() {
