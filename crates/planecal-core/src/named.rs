@@ -70,6 +70,7 @@ mod tests {
     fn scaling_and_status_have_one_spelling() {
         spelled_once::<Scaling>();
         spelled_once::<Status>();
+        spelled_once::<crate::observe::LossKind>();
         assert_eq!("unit-columns".parse::<Scaling>().unwrap(), Scaling::UnitColumns);
         assert_eq!("unit".parse::<Scaling>().unwrap(), Scaling::UnitColumns);
     }

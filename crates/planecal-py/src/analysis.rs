@@ -4,7 +4,7 @@ use numpy::PyArrayDyn;
 use planecal_core::identify::{self, Calibration, FitOptions, LmOptions, Loss};
 use planecal_core::measure::{Estimate, Layout, Problem};
 use planecal_core::named::Named;
-use planecal_core::observe::{self, LossKind, ObservabilityReport, ObserveOptions, Scaling};
+use planecal_core::observe::{self, ObservabilityReport, ObserveOptions, Scaling};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -15,16 +15,6 @@ use crate::model::PyModel;
 
 // The signatures below spell the core's default rank tolerance out, so Python shows it.
 const _: () = assert!(observe::DEFAULT_RANK_TOLERANCE == 1e-8);
-
-fn loss_kind_name(k: LossKind) -> &'static str {
-    match k {
-        LossKind::Redundant => "redundant",
-        LossKind::Gauge => "gauge",
-        LossKind::Scale => "scale",
-        LossKind::MissingReference => "missing_reference",
-        LossKind::Unobservable => "unobservable",
-    }
-}
 
 fn observe_options(scaling: &str, rank_tolerance: f64, prefer: Option<Vec<String>>) -> PyResult<ObserveOptions> {
     Ok(ObserveOptions { scaling: scaling.parse::<Scaling>().or_py()?, rank_tolerance, prefer: prefer.unwrap_or_default() })
@@ -107,7 +97,7 @@ impl PyObservabilityReport {
         for l in &self.inner.lost {
             let d = PyDict::new(py);
             d.set_item("parameter", &l.parameter)?;
-            d.set_item("kind", loss_kind_name(l.kind))?;
+            d.set_item("kind", l.kind.as_str())?;
             d.set_item("description", &l.description)?;
             let c = PyDict::new(py);
             for (name, v) in &l.combination {

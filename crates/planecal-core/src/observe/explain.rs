@@ -65,6 +65,22 @@ impl LossKind {
     }
 }
 
+impl crate::named::Named for LossKind {
+    const WHAT: &'static str = "loss kind";
+    const ALL: &'static [Self] = &[LossKind::Redundant, LossKind::Gauge, LossKind::Scale, LossKind::MissingReference, LossKind::Unobservable];
+
+    fn as_str(self) -> &'static str {
+        match self {
+            LossKind::Redundant => "redundant",
+            LossKind::Gauge => "gauge",
+            LossKind::Scale => "scale",
+            LossKind::MissingReference => "missing_reference",
+            LossKind::Unobservable => "unobservable",
+        }
+    }
+}
+crate::named::named_str!(LossKind);
+
 impl std::fmt::Display for LossKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
