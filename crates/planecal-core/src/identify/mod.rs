@@ -5,7 +5,7 @@ mod loss;
 mod lm;
 
 pub use lm::{LmOptions, Stop};
-pub use loss::{robust_scale, Loss};
+pub use loss::{median, robust_scale, Loss, CAUCHY_K, HUBER_K};
 
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -14,6 +14,18 @@ use crate::error::{Error, Result};
 use crate::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem, Reduced};
 use crate::model::KinematicModel;
 use crate::observe::{self, ObservabilityReport, ObserveOptions};
+
+/// Most reweighting rounds of IRLS. Each round is a full LM fit; the weights of the losses here
+/// settle in a handful of rounds, so the cap only stops a cycle between two weightings.
+const IRLS_MAX_ROUNDS: usize = 20;
+/// IRLS stops when no √weight changes by more than this between rounds: a change that small
+/// moves the estimate far below the measurement noise.
+const IRLS_WEIGHT_CHANGE: f64 = 1e-6;
+/// Floor of the robust scale σ̂ (m): an exact fit (σ̂ = 0) must not divide its residuals by zero.
+/// A femtometre is far below any measurement, so real residuals are never standardized by it.
+const SCALE_FLOOR: f64 = 1e-15;
+/// |correlation| from which two estimated unknowns are reported as strongly correlated.
+const STRONG_CORRELATION: f64 = 0.9;
 
 /// Settings of a calibration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -64,10 +76,7 @@ impl FitOptions {
         }
         positive("max_length_change", lm.max_length_change, " (m)")?;
         positive("max_angle_change", lm.max_angle_change, " (rad)")?;
-        let tol = self.observe.rank_tolerance;
-        if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
-            return Err(Error::Data(format!("invalid fit option `rank_tolerance` = {tol}: it must lie strictly between 0 and 1")));
-        }
+        self.observe.validate()?;
         if let Loss::Huber { k } | Loss::Cauchy { k } = self.loss {
             positive("k", k, " (the loss's tuning constant)")?;
         }
@@ -96,6 +105,85 @@ pub enum Termination {
     RankDeficient(String),
     /// The fit ran away: not a calibration.
     Diverged(String),
+}
+
+/// How a calibration ended, without the words: what the study counts and fronts compare.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Converged on a full-information problem: a calibration.
+    Converged,
+    /// Iteration cap reached before convergence.
+    IterationCap,
+    /// The data cannot determine some motion of the tool: not a calibration.
+    RankDeficient,
+    /// The fit ran away: not a calibration.
+    Diverged,
+}
+
+impl crate::named::Named for Status {
+    const WHAT: &'static str = "status";
+    const ALL: &'static [Self] = &[Status::Converged, Status::IterationCap, Status::RankDeficient, Status::Diverged];
+
+    fn as_str(self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::IterationCap => "iteration_cap",
+            Status::RankDeficient => "rank_deficient",
+            Status::Diverged => "diverged",
+        }
+    }
+}
+crate::named::named_str!(Status);
+
+/// The status's one spelling (`{:<14}` pads it).
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.pad(crate::named::Named::as_str(*self))
+    }
+}
+
+impl Termination {
+    /// The status, without the reason.
+    pub fn status(&self) -> Status {
+        match self {
+            Termination::Converged(_) => Status::Converged,
+            Termination::IterationCap => Status::IterationCap,
+            Termination::RankDeficient(_) => Status::RankDeficient,
+            Termination::Diverged(_) => Status::Diverged,
+        }
+    }
+
+    /// Why it ended, in words (none for the iteration cap).
+    pub fn reason(&self) -> Option<&str> {
+        match self {
+            Termination::Converged(r) | Termination::RankDeficient(r) | Termination::Diverged(r) => Some(r),
+            Termination::IterationCap => None,
+        }
+    }
+
+    /// Why the result is not a calibration to use, as the clause after "not a calibration:";
+    /// `None` when it converged.
+    pub fn refusal(&self) -> Option<String> {
+        match self {
+            Termination::Converged(_) => None,
+            Termination::Diverged(w) => Some(format!("the fit diverged ({w})")),
+            Termination::IterationCap => Some("the iteration cap was reached".into()),
+            Termination::RankDeficient(w) => Some(format!("the data cannot determine some motion of the tool: {w}")),
+        }
+    }
+}
+
+/// How the fit ended, in words for people (the reports' `fit:` line).
+impl std::fmt::Display for Termination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Termination::Converged(w) => write!(f, "converged ({w})"),
+            Termination::IterationCap => f.write_str("stopped at the iteration cap"),
+            Termination::RankDeficient(w) => write!(f, "converged, but NOT a complete calibration: {w}"),
+            Termination::Diverged(w) => write!(f, "diverged: {w}"),
+        }
+    }
 }
 
 /// Residual statistics of one plane (or of the point measurements).
@@ -242,57 +330,14 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     problem.residuals(&start, &mut r0);
     let residuals_before = residual_stats(data, &r0);
 
-    let mut weights: Option<Vec<f64>> = None;
     let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
-    // The row weights of the last LM run: its final factor serves the covariance only if the
-    // covariance uses the same weights.
-    let mut run_weights: Option<Vec<f64>> = None;
     let mut iterations = run.iterations;
-    let mut outliers = vec![];
-    // The data set without the dropped touches, only when a robust fit drops some.
-    let mut working: Option<DataSet> = None;
-    if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
-        let mut r = vec![0.0; problem.n_rows()];
-        for _round in 0..20 {
-            problem.residuals(&run.estimate, &mut r);
-            let s = robust_scale(&r).max(1e-15);
-            let w: Vec<f64> = r.iter().map(|x| options.loss.weight(x / s).sqrt()).collect();
-            let change = weights.as_ref().map_or(f64::INFINITY, |old: &Vec<f64>| old.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
-            weights = Some(w);
-            if change < 1e-6 {
-                break;
-            }
-            run = lm::run(&problem, &run.estimate, &active, weights.as_deref(), None, &options.lm);
-            run_weights.clone_from(&weights);
-            iterations += run.iterations;
-            if !matches!(run.stop, Stop::Converged(_)) {
-                break;
-            }
-        }
-        problem.residuals(&run.estimate, &mut r);
-        let s = robust_scale(&r).max(1e-15);
-        for i in 0..data.n_touches() {
-            let u = r[i] / s;
-            if u.abs() > options.outlier_threshold {
-                outliers.push(Outlier { touch: i, residual: r[i], weight: options.loss.weight(u), dropped: options.drop_beyond.is_some_and(|t| u.abs() > t) });
-            }
-        }
-        if let Some(t) = options.drop_beyond {
-            let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
-            if kept.is_empty() && data.n_points() == 0 {
-                return Err(Error::Data(format!(
-                    "drop_beyond = {t} drops all {} touches: it is a standardized residual (residual / robust σ̂ = {:.3} mm); values near 3 drop gross outliers only",
-                    data.n_touches(),
-                    s * 1e3
-                )));
-            }
-            if kept.len() != data.n_touches() {
-                let points: Vec<usize> = (0..data.n_points()).collect();
-                working = Some(data.subset(&kept, &points));
-            }
-            weights = None;
-        }
-    }
+    let robust = if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
+        reweight(&problem, &active, &mut run, &mut iterations, options)?
+    } else {
+        Robust::default()
+    };
+    let Robust { weights, mut run_weights, outliers, working } = robust;
     let final_problem;
     let problem = if let Some(working) = &working {
         final_problem = Problem::new(model, working, &layout)?;
@@ -304,15 +349,7 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     } else {
         &problem
     };
-
-    let termination = match &run.stop {
-        Stop::Diverged(why) => Termination::Diverged(why.clone()),
-        Stop::IterationCap => Termination::IterationCap,
-        Stop::Converged(why) => {
-            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
-            if lost.is_empty() { Termination::Converged(why.clone()) } else { Termination::RankDeficient(lost.join("; ")) }
-        }
-    };
+    let termination = termination(&run.stop, &report);
 
     let mut r = vec![0.0; data.n_rows()];
     Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
@@ -348,6 +385,82 @@ pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -
     })
 }
 
+/// What the robust stage leaves for the final fit and the covariance.
+#[derive(Default)]
+struct Robust {
+    /// √weights of the rows at the end (none after dropping: the final fit is unweighted).
+    weights: Option<Vec<f64>>,
+    /// The √weights the last LM run used: its final factor serves the covariance only if the
+    /// covariance uses the same weights.
+    run_weights: Option<Vec<f64>>,
+    /// Touches beyond the outlier threshold.
+    outliers: Vec<Outlier>,
+    /// The data set without the dropped touches, only when some are dropped.
+    working: Option<DataSet>,
+}
+
+/// IRLS from the converged least-squares fit `run`: weights from the standardized residuals
+/// `r / σ̂` (σ̂ the robust scale), refit, until the weights settle; then the outliers, and the
+/// data without the touches beyond `drop_beyond`. `run` and `iterations` follow the refits.
+fn reweight(problem: &Problem<'_>, active: &[usize], run: &mut lm::LmRun, iterations: &mut usize, options: &FitOptions) -> Result<Robust> {
+    let data = problem.data;
+    let mut out = Robust::default();
+    let mut r = vec![0.0; problem.n_rows()];
+    for _round in 0..IRLS_MAX_ROUNDS {
+        problem.residuals(&run.estimate, &mut r);
+        let s = robust_scale(&r).max(SCALE_FLOOR);
+        let w: Vec<f64> = r.iter().map(|x| options.loss.weight(x / s).sqrt()).collect();
+        let change = out.weights.as_ref().map_or(f64::INFINITY, |old: &Vec<f64>| old.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        out.weights = Some(w);
+        if change < IRLS_WEIGHT_CHANGE {
+            break;
+        }
+        *run = lm::run(problem, &run.estimate, active, out.weights.as_deref(), None, &options.lm);
+        out.run_weights.clone_from(&out.weights);
+        *iterations += run.iterations;
+        if !matches!(run.stop, Stop::Converged(_)) {
+            break;
+        }
+    }
+    problem.residuals(&run.estimate, &mut r);
+    let s = robust_scale(&r).max(SCALE_FLOOR);
+    for i in 0..data.n_touches() {
+        let u = r[i] / s;
+        if u.abs() > options.outlier_threshold {
+            out.outliers.push(Outlier { touch: i, residual: r[i], weight: options.loss.weight(u), dropped: options.drop_beyond.is_some_and(|t| u.abs() > t) });
+        }
+    }
+    if let Some(t) = options.drop_beyond {
+        let kept: Vec<usize> = (0..data.n_touches()).filter(|&i| (r[i] / s).abs() <= t).collect();
+        if kept.is_empty() && data.n_points() == 0 {
+            return Err(Error::Data(format!(
+                "drop_beyond = {t} drops all {} touches: it is a standardized residual (residual / robust σ̂ = {:.3} mm); values near 3 drop gross outliers only",
+                data.n_touches(),
+                s * 1e3
+            )));
+        }
+        if kept.len() != data.n_touches() {
+            let points: Vec<usize> = (0..data.n_points()).collect();
+            out.working = Some(data.subset(&kept, &points));
+        }
+        out.weights = None;
+    }
+    Ok(out)
+}
+
+/// The calibration's termination from the last LM stop: a converged fit is still not a
+/// calibration when the analysis lost a direction that leaves it incomplete.
+fn termination(stop: &Stop, report: &ObservabilityReport) -> Termination {
+    match stop {
+        Stop::Diverged(why) => Termination::Diverged(why.clone()),
+        Stop::IterationCap => Termination::IterationCap,
+        Stop::Converged(why) => {
+            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
+            if lost.is_empty() { Termination::Converged(why.clone()) } else { Termination::RankDeficient(lost.join("; ")) }
+        }
+    }
+}
+
 /// σ̂²(JᵀJ)⁻¹ on the active columns, from the R factor of the (weighted) Jacobian at `est`
 /// (`factor`, if the fit left it, else a new reduction).
 fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, factor: Option<Reduced>, names: &[String]) -> Option<Uncertainty> {
@@ -365,7 +478,7 @@ fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: 
     for a in 0..k {
         for b in a + 1..k {
             let rho = cov[(a, b)] / (std_dev[a] * std_dev[b]);
-            if rho.abs() >= 0.9 {
+            if rho.abs() >= STRONG_CORRELATION {
                 correlated.push((names[active[a]].clone(), names[active[b]].clone(), rho));
             }
         }

@@ -28,6 +28,28 @@ pub enum Scaling {
     UnitColumns,
 }
 
+impl crate::named::Named for Scaling {
+    const WHAT: &'static str = "scaling";
+    const ALL: &'static [Self] = &[Scaling::Si, Scaling::UnitColumns];
+
+    fn as_str(self) -> &'static str {
+        match self {
+            Scaling::Si => "si",
+            Scaling::UnitColumns => "unit_columns",
+        }
+    }
+
+    /// `unit-columns` is the CLI's spelling before issue 17 (docs, users' scripts); `unit` the
+    /// Python keyword's.
+    fn aliases(self) -> &'static [&'static str] {
+        match self {
+            Scaling::Si => &[],
+            Scaling::UnitColumns => &["unit-columns", "unit"],
+        }
+    }
+}
+crate::named::named_str!(Scaling);
+
 impl std::fmt::Display for Scaling {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
@@ -56,6 +78,20 @@ pub struct ObserveOptions {
 impl Default for ObserveOptions {
     fn default() -> Self {
         ObserveOptions { scaling: Scaling::Si, rank_tolerance: DEFAULT_RANK_TOLERANCE, prefer: vec![] }
+    }
+}
+
+impl ObserveOptions {
+    /// Refuses a rank tolerance that is NaN or outside (0, 1): no singular value would count,
+    /// or every one would. [`analyze`] and `FitOptions::validate` call it, so every front gets
+    /// the same answer.
+    pub fn validate(&self) -> Result<()> {
+        let tol = self.rank_tolerance;
+        if tol.is_finite() && tol > 0.0 && tol < 1.0 {
+            Ok(())
+        } else {
+            Err(Error::Data(format!("invalid analysis option `rank_tolerance` = {tol}: the rank tolerance must lie strictly between 0 and 1")))
+        }
     }
 }
 
@@ -267,9 +303,7 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
 /// was computed from (none without columns), so a fit can start from it instead of streaming
 /// the Jacobian again.
 pub(crate) fn analyze_factored(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<(ObservabilityReport, Option<Reduced>)> {
-    if !(options.rank_tolerance > 0.0 && options.rank_tolerance < 1.0) {
-        return Err(Error::Data(format!("rank tolerance {} must lie in (0, 1)", options.rank_tolerance)));
-    }
+    options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
     if columns.is_empty() {
