@@ -1,6 +1,6 @@
-//! The `planecal` binary under hostile use and faults (issue 16, output side): a closed stdout,
-//! outputs that are inputs or each other, a set of outputs with one that cannot be written,
-//! links as outputs, run-ids, NaN and negative numeric flags, and the wording of the
+//! The `planecal` binary under hostile use and faults (issue 16, output side): a closed stdout
+//! or stderr, outputs that are inputs or each other, a set of outputs with one that cannot be
+//! written, links as outputs, run-ids, NaN and negative numeric flags, and the wording of the
 //! messages that end a run. Fixtures: tests/data/cli (a SCARA, see tests/cli.rs).
 
 use std::path::{Path, PathBuf};
@@ -79,6 +79,30 @@ fn a_closed_pipe_ends_the_output_quietly_with_the_commands_own_exit_code() {
         let err = text(&o.stderr);
         assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
         assert!(err.is_empty(), "{args:?}: nothing on stderr, got: {err}");
+    }
+}
+
+/// The runs of [`a_closed_stderr_is_not_a_panic`]: an error message (exit 2) and a study's
+/// progress lines (exit 0), each with its exit code.
+const STDERR_WRITERS: [(&[&str], i32); 2] = [
+    (&["calibrate", "--builtin", "scara_rrp", "--planes", "missing.toml", "--touches", "touches.csv"], 2),
+    (&["study", "paper", "--seeds", "1", "--out", "out", "--progress-every", "0.001"], 0),
+];
+
+#[test]
+#[cfg(unix)]
+fn a_closed_stderr_is_not_a_panic() {
+    let d = workdir("stderr");
+    for (args, code) in STDERR_WRITERS {
+        // A pipe whose reader is gone before the child starts (`planecal … 2>&1 | true` after
+        // `true` ended): every write to stderr fails with EPIPE.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = Command::new(BIN).current_dir(&d).args(args).stderr(writer).output().unwrap();
+        assert_eq!(o.status.code(), Some(code), "{args:?}, stderr a pipe without reader; stdout: {}", text(&o.stdout));
+        // `2>&-`: no stderr at all.
+        let o = Command::new("sh").current_dir(&d).arg("-c").arg("exec \"$0\" \"$@\" 2>&-").arg(BIN).args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(code), "{args:?}, stderr closed; stdout: {}", text(&o.stdout));
     }
 }
 
