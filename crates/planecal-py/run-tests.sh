@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds the planecal Python package from this checkout into a virtual environment and runs
-# its pytest suite. The exit code is pytest's (or 2 when the set-up itself fails).
+# Builds the planecal Python package from this checkout into a virtual environment, checks the
+# type stub against the built module (mypy's stubtest) and runs its pytest suite. The exit code
+# is pytest's, 1 when the stub disagrees with the module, or 2 when the set-up itself fails.
 #
 #   crates/planecal-py/run-tests.sh [pytest args...]
 #
@@ -51,7 +52,7 @@ py="$venv/bin/python"
 pip=("$py" -m pip install --disable-pip-version-check "${pip_extra[@]}")
 
 step "installing test requirements"
-"${pip[@]}" -q numpy pytest || fail "pip could not install numpy and pytest"
+"${pip[@]}" -q numpy pytest mypy || fail "pip could not install numpy, pytest and mypy"
 if [[ "$with_plot" == 1 ]]; then
     "${pip[@]}" -q matplotlib || echo "run-tests.sh: matplotlib did not install; the plot tests will be skipped" >&2
 fi
@@ -80,8 +81,11 @@ for attempt in 1 2; do
 done
 
 # Run from outside the source tree so `import planecal` is the installed package, and keep
-# pytest's cache out of the checkout.
+# pytest's and mypy's caches out of the checkout.
 cd "$venv"
+step "checking the type stub against the module (mypy.stubtest)"
+"$py" -m mypy.stubtest planecal._planecal --allowlist "$here/stubtest-allowlist.txt" \
+    || { echo "run-tests.sh: python/planecal/_planecal.pyi disagrees with the built module (above)" >&2; exit 1; }
 set +e
 "$py" -m pytest -p no:cacheprovider "$here/tests" "$@"
 status=$?

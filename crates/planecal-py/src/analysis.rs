@@ -181,6 +181,11 @@ impl PyObservabilityReport {
         serde_json::to_string_pretty(&self.inner).map_err(|e| data_err(e.to_string()))
     }
 
+    /// The report as plain Python types, the shape of `to_json()` (non-finite numbers None).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::results::to_plain(py, &self.inner)
+    }
+
     fn __str__(&self) -> String {
         self.inner.summary()
     }
@@ -420,6 +425,11 @@ impl PyCalibration {
     /// The calibration as JSON text (without the model; non-finite numbers become null).
     fn to_json(&self) -> PyResult<String> {
         serde_json::to_string_pretty(&self.inner).map_err(|e| data_err(e.to_string()))
+    }
+
+    /// The calibration as plain Python types, the shape of `to_json()` (non-finite numbers None).
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::results::to_plain(py, &self.inner)
     }
 
     fn __repr__(&self) -> String {

@@ -1,11 +1,13 @@
 //! `planecal.JointConventions`, `planecal.diagnose` and `planecal.sanity_checks`: the log's
 //! joint conventions, the diagnosis of convention errors before the fit, and the sanity checks
-//! (all computed by planecal-core; results as plain dicts, the CLI's `--json` shape).
+//! (all computed by planecal-core; results as `Diagnosis` / `SanityReport`, whose `to_dict()` is the
+//! CLI's `--json` shape).
 
 use std::collections::HashMap;
 use std::path::PathBuf;
 
 use planecal_core::identify::{FitOptions, Loss};
+use planecal_core::sanity::{DataChecks, FitChecks};
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};
 use planecal_core::{JointType, KinematicModel};
 use pyo3::prelude::*;
@@ -15,6 +17,7 @@ use crate::arrays::{out, rows};
 use crate::errors::{data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
+use crate::results::serde_result;
 
 /// The log's joint conventions for one model: q_model = sign·scale·q_log + offset (q_log in SI
 /// unless `unit` says otherwise; offset in deg for revolute, mm for prismatic joints).
@@ -102,36 +105,65 @@ impl PyJointConventions {
     }
 }
 
-/// `serde_json` value → Python object (via the json module: dicts, lists, floats, None).
-fn to_python<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py, PyAny>> {
-    let text = v.to_string();
-    py.import("json")?.call_method1("loads", (text,))
+serde_result! {
+    /// The diagnosis of a log's conventions (planecal_core::diagnose::Diagnosis).
+    "Diagnosis", PyDiagnosis(planecal_core::diagnose::Diagnosis) {
+        /// The rule, in words.
+        rule,
+        /// Readings (touches and points) the hypotheses were scored on.
+        readings,
+        /// Residual RMS of the log as declared, after the base registration (m).
+        declared_rms,
+        /// Per plane (and points), the log as declared: dicts {name, count, rms, max}.
+        declared_residuals,
+        /// Every hypothesis tested, in test order: dicts {hypothesis, description, rms,
+        /// residuals, verdict, reason, declaration}.
+        trials,
+        /// Index into `trials` of the finding, or None.
+        finding,
+        /// Unit hypotheses not tested (the declared values are plausible in the declared unit).
+        not_tested,
+    }
 }
 
 /// Tests the cheap convention hypotheses (joint reversed, ±90°/180° zero, degrees declared rad,
-/// mm declared m) on the data; nothing is applied. Returns a dict: ``rule``, ``declared_rms``,
-/// ``finding`` (index into ``trials`` or None), ``trials`` (each with ``description``, ``rms``,
-/// ``verdict``, ``reason``, ``declaration``).
+/// mm declared m) on the data; nothing is applied. Returns a `Diagnosis`.
 #[pyfunction]
-pub(crate) fn diagnose<'py>(py: Python<'py>, model: PyRef<'_, PyModel>, data: PyRef<'_, PyDataSet>) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn diagnose(py: Python<'_>, model: PyRef<'_, PyModel>, data: PyRef<'_, PyDataSet>) -> PyResult<PyDiagnosis> {
     let (m, d) = (model.inner.clone(), data.inner.clone());
     let diagnosis = run_core(py, || planecal_core::diagnose::diagnose(&m, &d))?;
-    to_python(py, &serde_json::json!(diagnosis))
+    Ok(PyDiagnosis { inner: diagnosis })
+}
+
+/// The sanity checks of a data set and, optionally, of a fit on it.
+#[derive(serde::Serialize)]
+pub(crate) struct SanityChecks {
+    data: DataChecks,
+    fit: Option<FitChecks>,
+}
+
+serde_result! {
+    /// The sanity checks (planecal_core::sanity), the CLI's `--json` shape.
+    "SanityReport", PySanityReport(SanityChecks) {
+        /// Readings outside the joint limits and duplicated rows: {outside_limits, duplicates}.
+        data,
+        /// With a calibration: {k, large_residuals, degenerate}; else None.
+        fit,
+    }
 }
 
 /// Sanity checks: readings outside the joint limits and duplicated rows; with a calibration,
 /// touches beyond k·σ̂ (squared loss only: pass the loss the fit used) and near-degenerate
-/// estimated directions. Returns a dict ``{"data": …, "fit": … or None}``.
+/// estimated directions. Returns a `SanityReport` (``data``, ``fit``: None without a calibration).
 #[pyfunction]
 #[pyo3(signature = (model, data, calibration = None, *, loss = "squared", k = 3.0))]
-pub(crate) fn sanity_checks<'py>(
-    py: Python<'py>,
+pub(crate) fn sanity_checks(
     model: PyRef<'_, PyModel>,
     data: PyRef<'_, PyDataSet>,
     calibration: Option<PyRef<'_, PyCalibration>>,
     loss: &str,
     k: f64,
-) -> PyResult<Bound<'py, PyAny>> {
+) -> PyResult<PySanityReport> {
     let loss = match loss {
         "squared" => Loss::Squared,
         "huber" => Loss::Huber { k: 1.345 },
@@ -147,5 +179,5 @@ pub(crate) fn sanity_checks<'py>(
         Some(c) => Some(guard(|| planecal_core::sanity::check_fit(&model.inner, &data.inner, &c.inner, &options))?),
         None => None,
     };
-    to_python(py, &serde_json::json!({ "data": data_checks, "fit": fit }))
+    Ok(PySanityReport { inner: SanityChecks { data: data_checks, fit } })
 }

@@ -8,6 +8,7 @@ mod conventions;
 mod errors;
 mod measure;
 mod model;
+mod results;
 mod select;
 mod study;
 
@@ -28,9 +29,13 @@ fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(analysis::calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(select::select_model, m)?)?;
     m.add_function(wrap_pyfunction!(select::compensate, m)?)?;
+    m.add_class::<select::PySelection>()?;
+    m.add_class::<select::PyCompensation>()?;
     m.add_class::<conventions::PyJointConventions>()?;
     m.add_function(wrap_pyfunction!(conventions::diagnose, m)?)?;
     m.add_function(wrap_pyfunction!(conventions::sanity_checks, m)?)?;
+    m.add_class::<conventions::PyDiagnosis>()?;
+    m.add_class::<conventions::PySanityReport>()?;
     study::register(m)?;
     Ok(())
 }

@@ -13,15 +13,31 @@ use crate::arrays::{out, rows, vector};
 use crate::errors::{data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
+use crate::results::serde_result;
 
-fn json_to_py<'py>(py: Python<'py>, value: &select::Selection) -> PyResult<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value).map_err(|e| data_err(e.to_string()))?;
-    py.import("json")?.call_method1("loads", (text,))
+serde_result! {
+    /// The held-out choice of a parameter set (planecal_core::select::Selection).
+    "Selection", PySelection(select::Selection) {
+        /// How measurements were held out: {"kind": …, …}.
+        folds,
+        /// Scores, nominal first, then the candidates in the given order (dicts).
+        scores,
+        /// Index into `scores` of the chosen candidate (0 = nominal).
+        chosen,
+        /// Predicted accuracy of the chosen calibration (a dict), or None.
+        predicted,
+        /// Why no calibrated model should be shipped, or None when the guard did not fire.
+        guard,
+        /// The hold-outs' votes on the chosen candidate (dicts; empty when nominal is chosen).
+        votes,
+        /// The choice in a few lines.
+        explanation,
+    }
 }
 
 /// Held-out model selection. `candidates`: list of lists of parameter names/patterns, small to
 /// large (default: joint offsets → + tool point → + link lengths → the free set). Returns
-/// `(report: dict, calibration: Calibration)` for the chosen set; `report["guard"]` is set when
+/// `(selection: Selection, calibration: Calibration)` for the chosen set; `selection.guard` is set when
 /// no calibrated model should be shipped. `touch_poses`: one label (or None) per touch; touches
 /// with the same label were recorded at one pose and are held out together.
 #[pyfunction]
@@ -37,7 +53,7 @@ pub(crate) fn select_model<'py>(
     seed: u64,
     predict_at: Option<Bound<'py, PyAny>>,
     touch_poses: Option<Vec<Option<String>>>,
-) -> PyResult<(Bound<'py, PyAny>, PyCalibration)> {
+) -> PyResult<(PySelection, PyCalibration)> {
     let m = &model.inner;
     let cands = match candidates {
         None => select::default_candidates(m),
@@ -67,13 +83,57 @@ pub(crate) fn select_model<'py>(
     let poses = touch_poses.map(select::pose_ids);
     let sel = run_core(py, || select::select_model(m, d, &cands, folds, poses.as_deref(), &FitOptions::default(), at.as_deref()))?;
     let calibration = sel.calibration.clone().ok_or_else(|| data_err("the selection returned no calibration"))?;
-    Ok((json_to_py(py, &sel)?, PyCalibration { inner: calibration }))
+    Ok((PySelection { inner: sel }, PyCalibration { inner: calibration }))
 }
 
-/// Compensation of target points (N, 3) (and tool axes (N, 3), optional): returns a dict with
-/// `joints` (N, n; NaN where not compensated), `nominal_joints`, `corrected_points` (N, 3; NaN
-/// where the Cartesian correction is unsafe), `corrected_axes`, `residual` (N,), and `problems`
-/// (list of str or None).
+/// Compensated commands for N targets (planecal_core::compensate, one row per target).
+#[pyclass(module = "planecal", name = "Compensation", frozen, get_all)]
+pub struct PyCompensation {
+    /// (N, n) joints that bring the calibrated robot onto each target; NaN where not compensated.
+    joints: Py<PyArrayDyn<f64>>,
+    /// (N, n) joints the nominal model would command; NaN where its IK failed.
+    nominal_joints: Py<PyArrayDyn<f64>>,
+    /// (N, 3) corrected tool points for a controller using the nominal model; NaN where unsafe.
+    corrected_points: Py<PyArrayDyn<f64>>,
+    /// (N, 3) corrected tool axes; NaN where the target constrains no axis.
+    corrected_axes: Py<PyArrayDyn<f64>>,
+    /// (N,) remaining position error of the calibrated model at `joints` (m).
+    residual: Py<PyArrayDyn<f64>>,
+    /// Why a target was not compensated, or None, per target.
+    problems: Vec<Option<String>>,
+}
+
+/// The array attributes of `Compensation`, in `to_dict()` order.
+const COMPENSATION_ARRAYS: [&str; 5] = ["joints", "nominal_joints", "corrected_points", "corrected_axes", "residual"];
+
+#[pymethods]
+impl PyCompensation {
+    /// The result as plain Python types (arrays as nested lists), for JSON.
+    fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(slf.py());
+        for name in COMPENSATION_ARRAYS {
+            d.set_item(name, slf.getattr(name)?.call_method0("tolist")?)?;
+        }
+        d.set_item("problems", slf.get().problems.clone())?;
+        Ok(d)
+    }
+
+    /// `c["joints"]` as before this was a class: the attribute, as an array.
+    fn __getitem__<'py>(slf: &Bound<'py, Self>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+        if COMPENSATION_ARRAYS.contains(&key) || key == "problems" {
+            slf.getattr(key)
+        } else {
+            Err(pyo3::exceptions::PyKeyError::new_err(format!("{key:?} (keys: {}, problems)", COMPENSATION_ARRAYS.join(", "))))
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        let failed = self.problems.iter().filter(|p| p.is_some()).count();
+        format!("Compensation(targets={}, not_compensated={failed})", self.problems.len())
+    }
+}
+
+/// Compensation of target points (N, 3) (and tool axes (N, 3), optional): a `Compensation`.
 #[pyfunction]
 #[pyo3(signature = (nominal, calibrated, points, axes = None, home = None))]
 pub(crate) fn compensate<'py>(
@@ -83,7 +143,7 @@ pub(crate) fn compensate<'py>(
     points: Bound<'py, PyAny>,
     axes: Option<Bound<'py, PyAny>>,
     home: Option<Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<PyCompensation> {
     let (nm, cm) = (&nominal.inner, &calibrated.inner);
     let n = nm.n_joints();
     let (pts, _) = rows(&points, 3, "points")?;
@@ -114,13 +174,13 @@ pub(crate) fn compensate<'py>(
     let nominal_joints: Vec<f64> = result.iter().flat_map(|c| c.nominal_joints.clone().unwrap_or(vec![nan; n])).collect();
     let cp: Vec<f64> = result.iter().flat_map(|c| c.corrected_point.map_or([nan; 3], |p| [p.x, p.y, p.z])).collect();
     let ca: Vec<f64> = result.iter().flat_map(|c| c.corrected_axis.map_or([nan; 3], |p| [p.x, p.y, p.z])).collect();
-    let dict = PyDict::new(py);
-    let arr = |data: Vec<f64>, shape: &[usize]| -> PyResult<Bound<'py, PyArrayDyn<f64>>> { out(py, data, shape) };
-    dict.set_item("joints", arr(joints, &[count, n])?)?;
-    dict.set_item("nominal_joints", arr(nominal_joints, &[count, n])?)?;
-    dict.set_item("corrected_points", arr(cp, &[count, 3])?)?;
-    dict.set_item("corrected_axes", arr(ca, &[count, 3])?)?;
-    dict.set_item("residual", arr(result.iter().map(|c| c.residual).collect(), &[count])?)?;
-    dict.set_item("problems", result.iter().map(|c| c.problem.clone()).collect::<Vec<_>>())?;
-    Ok(dict)
+    let arr = |data: Vec<f64>, shape: &[usize]| -> PyResult<Py<PyArrayDyn<f64>>> { Ok(out(py, data, shape)?.unbind()) };
+    Ok(PyCompensation {
+        joints: arr(joints, &[count, n])?,
+        nominal_joints: arr(nominal_joints, &[count, n])?,
+        corrected_points: arr(cp, &[count, 3])?,
+        corrected_axes: arr(ca, &[count, 3])?,
+        residual: arr(result.iter().map(|c| c.residual).collect(), &[count])?,
+        problems: result.iter().map(|c| c.problem.clone()).collect(),
+    })
 }

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use planecal_core::simulate::{self, Cell, PAPER_STUDY, Run, Sampling, Scenario, StudyReport};
+use planecal_core::simulate::{self, Cell, PAPER_STUDY, PaperValues, Run, Sampling, Scenario, StudyReport};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -49,45 +49,123 @@ fn run<'py>(py: Python<'py>, r: &Run) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-fn report<'py>(py: Python<'py>, scenario: &Scenario, r: &StudyReport) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("scenario", &r.scenario)?;
-    d.set_item("repetitions", scenario.repetitions)?;
-    d.set_item("seed", scenario.seed)?;
-    let list = |cells: &[Cell]| -> PyResult<Bound<'py, PyList>> {
+fn cells<'py>(py: Python<'py>, cells: &[Cell]) -> PyResult<Bound<'py, PyList>> {
+    let l = PyList::empty(py);
+    for c in cells {
+        l.append(cell(py, c)?)?;
+    }
+    Ok(l)
+}
+
+fn paper<'py>(py: Python<'py>, paper: Option<&PaperValues>) -> PyResult<Bound<'py, PyAny>> {
+    let Some(p) = paper else { return Ok(py.None().into_bound(py)) };
+    let pd = PyDict::new(py);
+    let t = PyDict::new(py);
+    for (k, v) in &p.table4_mm {
+        t.set_item(k, v)?;
+    }
+    pd.set_item("table4_mm", t)?;
+    pd.set_item("diverges", p.diverges.clone())?;
+    let n = PyDict::new(py);
+    for (k, v) in &p.noise_mm {
+        n.set_item(k, v)?;
+    }
+    pd.set_item("noise_mm", n)?;
+    pd.set_item("condition_number", p.condition_number.map(|c| c.to_vec()))?;
+    Ok(pd.into_any())
+}
+
+/// The report of a study (planecal_core::simulate::StudyReport and the scenario's settings).
+/// Cells and runs are dicts, built from the core values at each access (NaN kept as float nan,
+/// where the CLI's JSON writes null).
+#[pyclass(module = "planecal", name = "StudyReport", frozen)]
+pub struct PyStudyReport {
+    report: StudyReport,
+    repetitions: usize,
+    seed: u64,
+    paper: Option<PaperValues>,
+}
+
+/// The attributes of `StudyReport`, in `to_dict()` order.
+const STUDY_FIELDS: [&str; 7] = ["scenario", "repetitions", "seed", "table", "figure", "runs", "paper"];
+
+#[pymethods]
+impl PyStudyReport {
+    /// The scenario's name.
+    #[getter]
+    fn scenario(&self) -> &str {
+        &self.report.scenario
+    }
+
+    /// Repetitions per set-up.
+    #[getter]
+    fn repetitions(&self) -> usize {
+        self.repetitions
+    }
+
+    /// Seed of the first repetition's random stream.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// One dict per (set-up, noise) cell of the table.
+    #[getter]
+    fn table<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        cells(py, &self.report.table)
+    }
+
+    /// The figure's cells (dicts), when the scenario has a figure.
+    #[getter]
+    fn figure<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        cells(py, &self.report.figure)
+    }
+
+    /// One dict per repetition.
+    #[getter]
+    fn runs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let l = PyList::empty(py);
-        for c in cells {
-            l.append(cell(py, c)?)?;
+        for x in &self.report.runs {
+            l.append(run(py, x)?)?;
         }
         Ok(l)
-    };
-    d.set_item("table", list(&r.table)?)?;
-    d.set_item("figure", list(&r.figure)?)?;
-    let runs = PyList::empty(py);
-    for x in &r.runs {
-        runs.append(run(py, x)?)?;
     }
-    d.set_item("runs", runs)?;
-    match &scenario.paper {
-        None => d.set_item("paper", py.None())?,
-        Some(p) => {
-            let pd = PyDict::new(py);
-            let t = PyDict::new(py);
-            for (k, v) in &p.table4_mm {
-                t.set_item(k, v)?;
-            }
-            pd.set_item("table4_mm", t)?;
-            pd.set_item("diverges", p.diverges.clone())?;
-            let n = PyDict::new(py);
-            for (k, v) in &p.noise_mm {
-                n.set_item(k, v)?;
-            }
-            pd.set_item("noise_mm", n)?;
-            pd.set_item("condition_number", p.condition_number.map(|c| c.to_vec()))?;
-            d.set_item("paper", pd)?;
+
+    /// The paper's published figures to compare with ({table4_mm, diverges, noise_mm,
+    /// condition_number}), or None.
+    #[getter]
+    fn paper<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        paper(py, self.paper.as_ref())
+    }
+
+    /// The report as plain Python types (dicts, lists, numbers, str, None).
+    fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(slf.py());
+        for name in STUDY_FIELDS {
+            d.set_item(name, slf.getattr(name)?)?;
+        }
+        Ok(d)
+    }
+
+    /// `report["table"]` as before this was a class: the attribute.
+    fn __getitem__<'py>(slf: &Bound<'py, Self>, key: &str) -> PyResult<Bound<'py, PyAny>> {
+        if STUDY_FIELDS.contains(&key) {
+            slf.getattr(key)
+        } else {
+            Err(pyo3::exceptions::PyKeyError::new_err(format!("{key:?} (keys: {})", STUDY_FIELDS.join(", "))))
         }
     }
-    Ok(d)
+
+    fn __repr__(&self) -> String {
+        format!(
+            "StudyReport(scenario={:?}, repetitions={}, seed={}, cells={}, runs={})",
+            self.report.scenario,
+            self.repetitions,
+            self.seed,
+            self.report.table.len(),
+            self.report.runs.len()
+        )
+    }
 }
 
 fn execute<'py>(
@@ -96,7 +174,7 @@ fn execute<'py>(
     seeds: Option<usize>,
     seed: Option<u64>,
     progress: Option<Py<PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<PyStudyReport> {
     if let Some(n) = seeds {
         if n == 0 {
             return Err(data_err("seeds (repetitions per set-up) must be at least 1"));
@@ -125,10 +203,10 @@ fn execute<'py>(
     if let Some(e) = callback_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
         return Err(e);
     }
-    report(py, &scenario, &result)
+    Ok(PyStudyReport { report: result, repetitions: scenario.repetitions, seed: scenario.seed, paper: scenario.paper })
 }
 
-/// Runs a built-in study ("paper") and returns its report as dicts.
+/// Runs a built-in study ("paper") and returns its `StudyReport`.
 #[pyfunction]
 #[pyo3(signature = (name = "paper", seeds = None, *, seed = None, progress = None))]
 pub(crate) fn run_study<'py>(
@@ -137,7 +215,7 @@ pub(crate) fn run_study<'py>(
     seeds: Option<usize>,
     seed: Option<u64>,
     progress: Option<Py<PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<PyStudyReport> {
     if name != "paper" {
         return Err(data_err(format!("unknown study `{name}` (known: paper)")));
     }
@@ -145,7 +223,7 @@ pub(crate) fn run_study<'py>(
     execute(py, scenario, seeds, seed, progress)
 }
 
-/// Runs a scenario file (TOML) and returns its report as dicts.
+/// Runs a scenario file (TOML) and returns its `StudyReport`.
 #[pyfunction]
 #[pyo3(signature = (path, seeds = None, *, seed = None, progress = None))]
 pub(crate) fn run_scenario<'py>(
@@ -154,7 +232,7 @@ pub(crate) fn run_scenario<'py>(
     seeds: Option<usize>,
     seed: Option<u64>,
     progress: Option<Py<PyAny>>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<PyStudyReport> {
     let scenario = Scenario::load(&path).or_py()?;
     execute(py, scenario, seeds, seed, progress)
 }
@@ -237,6 +315,7 @@ pub(crate) fn place_touches<'py>(
 
 /// Registers the simulation functions and constants.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyStudyReport>()?;
     m.add_function(wrap_pyfunction!(run_study, m)?)?;
     m.add_function(wrap_pyfunction!(run_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(perturb, m)?)?;

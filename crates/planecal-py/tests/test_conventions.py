@@ -49,12 +49,14 @@ def test_bad_conventions_raise_naming_the_key(joints, words):
 def test_mate_diagnosis_names_q1_and_the_declared_convention_clears_it():
     m = pc.Model.from_urdf(MATE / "mate.urdf", "Base", "end_effector")
     d = pc.diagnose(m, mate_data(m))
-    f = d["trials"][d["finding"]]
+    assert isinstance(d, pc.Diagnosis) and d.to_dict()["trials"] == d.trials
+    f = d.trials[d.finding]
     assert f["hypothesis"] == {"kind": "reversed", "joint": "q_1"}
     assert f["declaration"] == ["joint.q_1 = { sign = -1 }"]
     fixed = mate_data(m, joints=pc.JointConventions.load(MATE / "joints.toml", m))
-    assert pc.diagnose(m, fixed)["finding"] is None
+    assert pc.diagnose(m, fixed)["finding"] is None  # the pre-class dict access still works
     checks = pc.sanity_checks(m, fixed, pc.calibrate(m, fixed))
-    assert len(checks["data"]["outside_limits"]) == 9
-    assert checks["data"]["duplicates"] == []
-    assert checks["fit"]["k"] == 3.0
+    assert isinstance(checks, pc.SanityReport) and checks.to_dict() == {"data": checks.data, "fit": checks.fit}
+    assert len(checks.data["outside_limits"]) == 9
+    assert checks.data["duplicates"] == []
+    assert checks.fit["k"] == 3.0

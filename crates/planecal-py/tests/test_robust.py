@@ -75,12 +75,48 @@ def test_ctrl_c_stops_a_long_ik_that_is_the_first_array_call():
     assert interrupt_latency(call) < INTERRUPT_BOUND_S
 
 
+# Touches of the capsule test's call: long enough (seconds) that the interrupt, sent after
+# INTERRUPT_AFTER_S, lands inside it; short enough for the suite.
+CAPSULE_TOUCHES = 3000
+INTERRUPT_AFTER_S = 0.3
+
+
+def test_an_interrupt_pending_when_the_first_array_is_made_is_a_keyboard_interrupt():
+    # Issue 16: rust-numpy loads numpy's C API at its first array, which runs Python code
+    # (numpy.lib.NumpyVersion); a Ctrl-C that arrived during the call is raised in that code and
+    # rust-numpy panicked (PanicException, which `except KeyboardInterrupt` misses). Here the
+    # first array of a fresh interpreter is a result (place_touches takes no array), and the
+    # interrupt (`_thread.interrupt_main`: what SIGINT does) arrives while the call runs.
+    script = textwrap.dedent(
+        f"""
+        import _thread, sys, threading, time
+        import planecal as pc
+        model, plane = pc.Model.puma560(), pc.Plane.from_height_and_tilts(0.25, 0.0, 0.0)
+        threading.Timer({INTERRUPT_AFTER_S}, _thread.interrupt_main).start()
+        returned = False
+        try:
+            pc.place_touches(model, plane, {CAPSULE_TOUCHES}, seed=1)
+            returned = True
+            time.sleep(10.0)  # the interrupt lands here if the call was too short
+        except KeyboardInterrupt:
+            print("call too short" if returned else "KeyboardInterrupt", flush=True)
+            sys.exit(0)
+        except BaseException as e:
+            print("other:", type(e).__name__, e, flush=True)
+            sys.exit(3)
+        """
+    )
+    child = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120)
+    assert child.returncode == 0 and child.stdout.startswith("KeyboardInterrupt"), f"{child.stdout}\n{child.stderr}"
+    assert "PanicException" not in child.stderr, child.stderr
+
+
 def test_a_study_that_is_not_interrupted_is_unchanged():
     # The worker thread and its signal polling do not change a result.
     a = pc.run_study(seeds=1, seed=5)
     b = pc.run_study(seeds=1, seed=5)
     # repr: the cells hold NaN (no rejected runs), which == would call different.
-    assert repr(a["table"]) == repr(b["table"]) and len(a["runs"]) > 0
+    assert repr(a.table) == repr(b.table) and len(a.runs) > 0
 
 
 @pytest.mark.parametrize(

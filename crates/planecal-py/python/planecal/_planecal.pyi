@@ -12,7 +12,9 @@ Conventions
 * Long computations (batched kinematics, ``observe``, ``calibrate``, the studies, file loading,
   IK) release the GIL, so threads run them in parallel. A model or data set in use by such a
   call cannot be modified from another thread meanwhile (that raises ``RuntimeError: Already
-  borrowed``); work on ``copy()``s instead. Ctrl-C is seen only when the call returns.
+  borrowed``); work on ``copy()``s instead.
+* Results (:class:`Calibration`, :class:`StudyReport`, :class:`Selection`, …) are read-only
+  objects with ``to_dict()`` (plain Python types, for JSON) and a ``repr``.
 """
 
 from __future__ import annotations
@@ -404,6 +406,8 @@ class ObservabilityReport:
         """A few lines for people (also ``str(report)``)."""
     def to_json(self) -> str:
         """The report as JSON (non-finite numbers become null)."""
+    def to_dict(self) -> dict[str, Any]:
+        """The report as plain Python types, the shape of :meth:`to_json` (non-finite numbers None)."""
 
 def observe(
     model: Model,
@@ -478,6 +482,8 @@ class Calibration:
         ``(3, 3)`` or ``(N, 3, 3)``. NumericalError without uncertainty."""
     def to_json(self) -> str:
         """The calibration as JSON (without the model; non-finite numbers become null)."""
+    def to_dict(self) -> dict[str, Any]:
+        """The calibration as plain Python types, the shape of :meth:`to_json` (non-finite numbers None)."""
 
 def calibrate(
     model: Model,
@@ -565,17 +571,33 @@ class Run(TypedDict):
     unknowns: int
     condition_number: float
 
-class StudyReport(TypedDict):
-    scenario: str
-    repetitions: int
-    seed: int
-    table: list[Cell]
-    """Set-up × noise at the full touch count."""
-    figure: list[Cell]
-    """Figure set-up × touch count × noise."""
-    runs: list[Run]
-    paper: Optional[dict[str, Any]]
-    """The paper's values from the scenario (table4_mm, diverges, noise_mm, condition_number)."""
+_StudyKey = Literal["scenario", "repetitions", "seed", "table", "figure", "runs", "paper"]
+
+@final
+class StudyReport:
+    """The report of :func:`run_study` / :func:`run_scenario`. Cells and runs are dicts
+    (NaN where a cell has no calibrated run); ``report["table"]`` reads an attribute as before."""
+
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def repetitions(self) -> int: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def table(self) -> list[Cell]:
+        """Set-up × noise at the full touch count."""
+    @property
+    def figure(self) -> list[Cell]:
+        """Figure set-up × touch count × noise."""
+    @property
+    def runs(self) -> list[Run]: ...
+    @property
+    def paper(self) -> Optional[dict[str, Any]]:
+        """The paper's values from the scenario (table4_mm, diverges, noise_mm, condition_number)."""
+    def to_dict(self) -> dict[str, Any]:
+        """The report as plain Python types (NaN kept as float nan)."""
+    def __getitem__(self, key: _StudyKey, /) -> Any: ...
 
 def run_study(
     name: str = "paper",
@@ -607,7 +629,7 @@ def select_model(
     seed: int = 0,
     predict_at: Optional[_ArrayLike] = None,
     touch_poses: Optional[Sequence[Optional[str]]] = None,
-) -> tuple[dict[str, Any], Calibration]:
+) -> tuple[Selection, Calibration]:
     """Held-out model selection over candidate parameter sets, small to large (default: joint
     offsets → + tool point → + link lengths → the model's free set), on touches, points or both.
     k-fold folds are over poses: ``touch_poses`` gives one label (or None) per touch, equal
@@ -616,18 +638,72 @@ def select_model(
     predicted accuracy at ``predict_at`` joint configurations or over the workspace, and
     ``guard``: a reason not to ship the model, or None) and the chosen calibration."""
 
+@final
+class Selection:
+    """The held-out choice of :func:`select_model` (its nested records are dicts, the shape of
+    ``planecal select --json``; non-finite numbers None). ``selection["guard"]`` reads an
+    attribute as before."""
+
+    @property
+    def folds(self) -> dict[str, Any]:
+        """How measurements were held out."""
+    @property
+    def scores(self) -> list[dict[str, Any]]:
+        """Scores, nominal first, then the candidates in the given order."""
+    @property
+    def chosen(self) -> int:
+        """Index into :attr:`scores` of the chosen candidate (0 = nominal)."""
+    @property
+    def predicted(self) -> Optional[dict[str, Any]]:
+        """Predicted accuracy of the chosen calibration."""
+    @property
+    def guard(self) -> Optional[str]:
+        """Why no calibrated model should be shipped; None when the guard did not fire."""
+    @property
+    def votes(self) -> list[dict[str, Any]]:
+        """The hold-outs' votes on the chosen candidate (empty when nominal is chosen)."""
+    @property
+    def explanation(self) -> list[str]: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def __getitem__(self, key: str, /) -> Any: ...
+
 def compensate(
     nominal: Model,
     calibrated: Model,
     points: _ArrayLike,
     axes: Optional[_ArrayLike] = None,
     home: Optional[_ArrayLike] = None,
-) -> dict[str, Any]:
+) -> Compensation:
     """Joints that put the calibrated tool on each target point (N, 3) (with the tool axis
     along ``axes`` if given), found on the nominal solution's branch, and the corrected targets
-    for a controller that uses the nominal model. Keys: ``joints``, ``nominal_joints`` (N, n),
-    ``corrected_points``, ``corrected_axes`` (N, 3), ``residual`` (N,) — NaN where a target could
-    not be compensated — and ``problems`` (a reason or None per target)."""
+    for a controller that uses the nominal model."""
+
+@final
+class Compensation:
+    """The result of :func:`compensate`, one row per target; NaN where a target could not be
+    compensated. ``c["joints"]`` reads an attribute as before."""
+
+    @property
+    def joints(self) -> _FloatArray:
+        """(N, n) joints for the calibrated robot."""
+    @property
+    def nominal_joints(self) -> _FloatArray:
+        """(N, n) joints the nominal model would command."""
+    @property
+    def corrected_points(self) -> _FloatArray:
+        """(N, 3) corrected tool points for a controller using the nominal model."""
+    @property
+    def corrected_axes(self) -> _FloatArray:
+        """(N, 3) corrected tool axes (NaN where the target constrains no axis)."""
+    @property
+    def residual(self) -> _FloatArray:
+        """(N,) remaining position error of the calibrated model (m)."""
+    @property
+    def problems(self) -> list[Optional[str]]:
+        """Why a target was not compensated, or None, per target."""
+    def to_dict(self) -> dict[str, Any]:
+        """Plain Python types: arrays as nested lists."""
+    def __getitem__(self, key: Literal["joints", "nominal_joints", "corrected_points", "corrected_axes", "residual", "problems"], /) -> Any: ...
 
 class _JointConventionDict(TypedDict, total=False):
     sign: float
@@ -640,7 +716,7 @@ class JointConventions:
     """A log's joint conventions for one model: ``q_model = sign·scale·u·q_log + offset``, with
     ``u`` the SI factor of the joint's ``unit`` (SI when not given) and ``offset`` in deg for a
     revolute joint, mm for a prismatic one (the format of ``planecal calibrate --joints``)."""
-    def __init__(self, model: Model, joints: dict[str, _JointConventionDict]) -> None:
+    def __new__(cls, model: Model, joints: dict[str, _JointConventionDict]) -> JointConventions:
         """``{joint: {"sign": -1, "scale": 1.0, "offset": 90.0, "unit": "deg"}}``, every key
         optional; a joint the model lacks, a sign other than ±1, a zero scale or an unknown
         unit raises :class:`InputError` naming the joint and key."""
@@ -652,14 +728,38 @@ class JointConventions:
     def declarations(self) -> list[str]:
         """The conventions-file lines of the entries that differ from the identity."""
 
-def diagnose(model: Model, data: DataSet) -> dict[str, Any]:
+def diagnose(model: Model, data: DataSet) -> Diagnosis:
     """Tests the cheap convention hypotheses (each joint reversed, ±90°/180° zero offsets, a
     column in degrees declared rad, mm declared m) by the residual RMS after the best base
-    registration; never applies one. Keys: ``rule``, ``readings`` (the readings scored: all, or a
-    spread sample of about 2000 of a large log), ``declared_rms`` (m), ``finding`` (index
-    into ``trials`` or None), ``trials`` (``description``, ``rms``, ``verdict`` — finding,
-    equivalent, ambiguous, indistinguishable, rejected — ``reason``, ``declaration``: the
-    conventions-file lines), ``not_tested``."""
+    registration; never applies one."""
+
+@final
+class Diagnosis:
+    """The result of :func:`diagnose` (nested records are dicts, the shape of
+    ``planecal diagnose --json``). ``d["finding"]`` reads an attribute as before."""
+
+    @property
+    def rule(self) -> str: ...
+    @property
+    def readings(self) -> int:
+        """The readings scored: all, or a spread sample of about 2000 of a large log."""
+    @property
+    def declared_rms(self) -> Optional[float]:
+        """Residual RMS of the log as declared (m)."""
+    @property
+    def declared_residuals(self) -> list[ResidualStats]: ...
+    @property
+    def trials(self) -> list[dict[str, Any]]:
+        """Every hypothesis tested: ``hypothesis``, ``description``, ``rms``, ``residuals``,
+        ``verdict`` — finding, equivalent, ambiguous, indistinguishable, rejected —
+        ``reason``, ``declaration`` (the conventions-file lines)."""
+    @property
+    def finding(self) -> Optional[int]:
+        """Index into :attr:`trials` of the finding, or None."""
+    @property
+    def not_tested(self) -> list[str]: ...
+    def to_dict(self) -> dict[str, Any]: ...
+    def __getitem__(self, key: str, /) -> Any: ...
 
 def sanity_checks(
     model: Model,
@@ -668,8 +768,21 @@ def sanity_checks(
     *,
     loss: Literal["squared", "huber", "cauchy"] = "squared",
     k: float = 3.0,
-) -> dict[str, Any]:
-    """``{"data": {"outside_limits", "duplicates"}, "fit": None or {"k", "large_residuals",
-    "degenerate"}}``: readings outside the joint limits, repeated rows, and for a calibration
+) -> SanityReport:
+    """Readings outside the joint limits, repeated rows, and for a calibration
     (made with ``loss``) touches beyond k·σ̂ under the squared loss and near-degenerate
     estimated directions (|correlation| ≥ 0.99, 1σ ≥ 1 mm or ≥ 0.1°)."""
+
+@final
+class SanityReport:
+    """The result of :func:`sanity_checks` (the shape of the CLI's ``--json``).
+    ``r["data"]`` reads an attribute as before."""
+
+    @property
+    def data(self) -> dict[str, Any]:
+        """``{"outside_limits": [...], "duplicates": [...]}``."""
+    @property
+    def fit(self) -> Optional[dict[str, Any]]:
+        """``{"k", "large_residuals", "degenerate"}`` with a calibration, else None."""
+    def to_dict(self) -> dict[str, Any]: ...
+    def __getitem__(self, key: Literal["data", "fit"], /) -> Any: ...

@@ -18,7 +18,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
-    from ._planecal import Calibration, ObservabilityReport
+    from ._planecal import Calibration, ObservabilityReport, StudyReport
 
 __all__ = ["residuals", "singular_values", "verification_errors", "study_figure"]
 
@@ -106,15 +106,15 @@ def verification_errors(errors: Any, ax: Optional["Axes"] = None, *, bins: int =
     return ax
 
 
-def study_figure(report: dict, ax: Optional["Axes"] = None, *, unit: str = "mm", noises: Optional[Sequence[str]] = None) -> "Axes":
+def study_figure(report: "StudyReport", ax: Optional["Axes"] = None, *, unit: str = "mm", noises: Optional[Sequence[str]] = None) -> "Axes":
     """Mean verification error against touches (the study's figures) from a study report of
     :func:`planecal.run_study` / :func:`planecal.run_scenario`, one line per noise type; the
     paper's values, when the report has them, as dashed horizontal lines."""
     ax = _axes(ax)
     scale, ulabel = _unit(unit)
-    cells = report["figure"] or report["table"]
+    cells = report.figure or report.table
     names = list(dict.fromkeys(c["noise"] for c in cells)) if noises is None else list(noises)
-    paper = (report.get("paper") or {}).get("noise_mm", {})
+    paper = (report.paper or {}).get("noise_mm", {})
     for i, n in enumerate(names):
         cs = sorted((c for c in cells if c["noise"] == n), key=lambda c: c["touches"])
         ax.plot([c["touches"] for c in cs], [c["mean_error"] * scale for c in cs], "o-", color=f"C{i}", label=f"noise {n}")
@@ -122,7 +122,7 @@ def study_figure(report: dict, ax: Optional["Axes"] = None, *, unit: str = "mm",
             ax.axhline(paper[n] * 1e-3 * scale, color=f"C{i}", ls="--", lw=0.8, label=f"paper {n}")
     ax.set_xlabel("touches")
     ax.set_ylabel(f"mean verification error ({ulabel})")
-    ax.set_title(f"study {report['scenario']}: {report['repetitions']} repetitions")
+    ax.set_title(f"study {report.scenario}: {report.repetitions} repetitions")
     ax.legend()
     return ax
 
