@@ -126,6 +126,9 @@ def test_calibrate_perturbed_puma_from_simulated_touches(puma):
     assert len(cal.planes) == 3 and cal.plane_names == ["I", "II", "III"]
     assert json.loads(cal.to_json())["termination"]["status"] == "converged"
     assert "converged" in repr(cal)
+    # to_dict(): the JSON form as plain Python types, built without JSON text.
+    assert cal.to_dict() == json.loads(cal.to_json())
+    assert cal.observability.to_dict() == json.loads(cal.observability.to_json())
 
 
 def test_calibrate_with_noise_and_robust_loss(puma, rng):
