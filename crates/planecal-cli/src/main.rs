@@ -20,17 +20,11 @@ macro_rules! println {
     ($($arg:tt)*) => { $crate::output::print_stdout(format_args!("{}\n", format_args!($($arg)*))) };
 }
 
-/// Every `eprint!`/`eprintln!` (messages, warnings, progress lines) goes through
+/// Every `eprintln!` (messages, warnings, progress lines) goes through
 /// [`output::print_stderr`], which ignores write errors: a closed stderr (`2>&-` or a reader
-/// that went away) must not turn a message into std's panic (exit 101). Shadows std's macros
+/// that went away) must not turn a message into std's panic (exit 101). Shadows std's macro
 /// like [`print!`].
-macro_rules! eprint {
-    ($($arg:tt)*) => { $crate::output::print_stderr(format_args!($($arg)*)) };
-}
-
-/// See [`eprint!`].
 macro_rules! eprintln {
-    () => { $crate::output::print_stderr(format_args!("\n")) };
     ($($arg:tt)*) => { $crate::output::print_stderr(format_args!("{}\n", format_args!($($arg)*))) };
 }
 

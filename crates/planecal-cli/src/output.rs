@@ -207,7 +207,7 @@ pub fn print_stdout(args: std::fmt::Arguments<'_>) {
     }
 }
 
-/// What `eprint!`/`eprintln!` do in this crate (see the macros in main.rs): the message, or
+/// What `eprintln!` does in this crate (see the macros in main.rs): the message, or
 /// nothing when stderr cannot take it — there is nowhere left to report that, and the exit
 /// code still tells how the run ended.
 pub fn print_stderr(args: std::fmt::Arguments<'_>) {

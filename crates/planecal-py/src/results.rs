@@ -8,6 +8,7 @@
 //! into Python objects (no JSON text in between); as in their JSON form, non-finite numbers
 //! become None.
 
+use numpy::PyUntypedArray;
 use pyo3::IntoPyObjectExt;
 use pyo3::exceptions::PyKeyError;
 use pyo3::prelude::*;
@@ -55,16 +56,42 @@ pub(crate) fn to_plain<'py, T: Serialize>(py: Python<'py>, v: &T) -> PyResult<Bo
     plain(py, &json_value(v)?)
 }
 
+/// The KeyError of `result[key]` for a key that is not one of `keys`.
+fn key_error(key: &str, keys: &[String]) -> PyErr {
+    PyKeyError::new_err(format!("{key:?} (keys: {})", keys.join(", ")))
+}
+
 /// `result[key]` for a result whose `to_dict()` is `dict`: the entry, or KeyError naming the keys.
 pub(crate) fn item<'py>(dict: &Bound<'py, PyAny>, key: &str) -> PyResult<Bound<'py, PyAny>> {
     let dict = dict.cast::<PyDict>()?;
     match dict.get_item(key)? {
         Some(v) => Ok(v),
-        None => {
-            let keys: Vec<String> = dict.keys().iter().map(|k| k.to_string()).collect();
-            Err(PyKeyError::new_err(format!("{key:?} (keys: {})", keys.join(", "))))
+        None => Err(key_error(key, &dict.keys().iter().map(|k| k.to_string()).collect::<Vec<_>>())),
+    }
+}
+
+/// `result[key]` for a result class whose keys are its attributes `fields`: the attribute.
+pub(crate) fn attribute_item<'py>(result: &Bound<'py, PyAny>, key: &str, fields: &[&str]) -> PyResult<Bound<'py, PyAny>> {
+    if fields.contains(&key) {
+        result.getattr(key)
+    } else {
+        Err(key_error(key, &fields.iter().map(|f| f.to_string()).collect::<Vec<_>>()))
+    }
+}
+
+/// `to_dict()` of a result class whose keys are its attributes `fields`: each attribute,
+/// numpy arrays as nested lists.
+pub(crate) fn attributes_dict<'py>(result: &Bound<'py, PyAny>, fields: &[&str]) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(result.py());
+    for name in fields {
+        let v = result.getattr(*name)?;
+        if v.is_instance_of::<PyUntypedArray>() {
+            d.set_item(name, v.call_method0("tolist")?)?;
+        } else {
+            d.set_item(name, v)?;
         }
     }
+    Ok(d)
 }
 
 /// Longest string a `repr` shows whole; longer ones are cut (a guard's reason, a rule).

@@ -13,7 +13,7 @@ use crate::arrays::{out, rows, vector};
 use crate::errors::{data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
-use crate::results::serde_result;
+use crate::results::{attribute_item, attributes_dict, serde_result};
 
 serde_result! {
     /// The held-out choice of a parameter set (planecal_core::select::Selection).
@@ -103,28 +103,19 @@ pub struct PyCompensation {
     problems: Vec<Option<String>>,
 }
 
-/// The array attributes of `Compensation`, in `to_dict()` order.
-const COMPENSATION_ARRAYS: [&str; 5] = ["joints", "nominal_joints", "corrected_points", "corrected_axes", "residual"];
+/// The attributes of `Compensation`, in `to_dict()` order.
+const COMPENSATION_FIELDS: [&str; 6] = ["joints", "nominal_joints", "corrected_points", "corrected_axes", "residual", "problems"];
 
 #[pymethods]
 impl PyCompensation {
     /// The result as plain Python types (arrays as nested lists), for JSON.
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(slf.py());
-        for name in COMPENSATION_ARRAYS {
-            d.set_item(name, slf.getattr(name)?.call_method0("tolist")?)?;
-        }
-        d.set_item("problems", slf.get().problems.clone())?;
-        Ok(d)
+        attributes_dict(slf.as_any(), &COMPENSATION_FIELDS)
     }
 
     /// `c["joints"]` as before this was a class: the attribute, as an array.
     fn __getitem__<'py>(slf: &Bound<'py, Self>, key: &str) -> PyResult<Bound<'py, PyAny>> {
-        if COMPENSATION_ARRAYS.contains(&key) || key == "problems" {
-            slf.getattr(key)
-        } else {
-            Err(pyo3::exceptions::PyKeyError::new_err(format!("{key:?} (keys: {}, problems)", COMPENSATION_ARRAYS.join(", "))))
-        }
+        attribute_item(slf.as_any(), key, &COMPENSATION_FIELDS)
     }
 
     fn __repr__(&self) -> String {

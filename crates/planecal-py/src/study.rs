@@ -13,6 +13,7 @@ use crate::arrays::{NdPair, out};
 use crate::errors::{OrPy, data_err, run_core, run_core_interruptible};
 use crate::measure::PyPlane;
 use crate::model::{PyModel, patterns};
+use crate::results::{attribute_item, attributes_dict};
 
 fn cell<'py>(py: Python<'py>, c: &Cell) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -140,20 +141,12 @@ impl PyStudyReport {
 
     /// The report as plain Python types (dicts, lists, numbers, str, None).
     fn to_dict<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(slf.py());
-        for name in STUDY_FIELDS {
-            d.set_item(name, slf.getattr(name)?)?;
-        }
-        Ok(d)
+        attributes_dict(slf.as_any(), &STUDY_FIELDS)
     }
 
     /// `report["table"]` as before this was a class: the attribute.
     fn __getitem__<'py>(slf: &Bound<'py, Self>, key: &str) -> PyResult<Bound<'py, PyAny>> {
-        if STUDY_FIELDS.contains(&key) {
-            slf.getattr(key)
-        } else {
-            Err(pyo3::exceptions::PyKeyError::new_err(format!("{key:?} (keys: {})", STUDY_FIELDS.join(", "))))
-        }
+        attribute_item(slf.as_any(), key, &STUDY_FIELDS)
     }
 
     fn __repr__(&self) -> String {
