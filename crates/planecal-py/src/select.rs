@@ -18,7 +18,7 @@ use crate::results::{attribute_item, attributes_dict, serde_result};
 serde_result! {
     /// The held-out choice of a parameter set (planecal_core::select::Selection).
     "Selection", PySelection(select::Selection) {
-        /// How measurements were held out: {"kind": …, …}.
+        /// How measurements were held out: {"type": "k_fold", "k", "seed"} or {"type": "leave_one_plane_out"}.
         folds,
         /// Scores, nominal first, then the candidates in the given order (dicts).
         scores,

@@ -646,7 +646,8 @@ class Selection:
 
     @property
     def folds(self) -> dict[str, Any]:
-        """How measurements were held out."""
+        """How measurements were held out: ``{"type": "k_fold", "k": …, "seed": …}`` or
+        ``{"type": "leave_one_plane_out"}``."""
     @property
     def scores(self) -> list[dict[str, Any]]:
         """Scores, nominal first, then the candidates in the given order."""
