@@ -641,8 +641,8 @@ def select_model(
 @final
 class Selection:
     """The held-out choice of :func:`select_model` (its nested records are dicts, the shape of
-    ``planecal select --json``; non-finite numbers None). ``selection["guard"]`` reads an
-    attribute as before."""
+    its JSON form; non-finite numbers None). ``selection["guard"]`` reads an attribute as
+    before."""
 
     @property
     def folds(self) -> dict[str, Any]:
@@ -736,8 +736,8 @@ def diagnose(model: Model, data: DataSet) -> Diagnosis:
 
 @final
 class Diagnosis:
-    """The result of :func:`diagnose` (nested records are dicts, the shape of
-    ``planecal diagnose --json``). ``d["finding"]`` reads an attribute as before."""
+    """The result of :func:`diagnose` (nested records are dicts, the shape of its JSON form;
+    non-finite numbers None). ``d["finding"]`` reads an attribute as before."""
 
     @property
     def rule(self) -> str: ...
