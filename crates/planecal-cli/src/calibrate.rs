@@ -6,6 +6,7 @@ use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
 use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
+use planecal_core::report::{CalibrationReport, Shipping};
 use planecal_core::io::{export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
 use planecal_core::select::{default_candidates, holdout_words, pose_ids, select_model, Candidate, Folds, Selection};
 use planecal_core::{Error, KinematicModel, Result};
@@ -16,6 +17,7 @@ use crate::model_args::{DataArgs, ModelArgs, UrdfSource};
 use crate::observe::ObserveArgs;
 use crate::flags;
 use crate::output::{self, Outputs, Target};
+use crate::report_html::ReportHtmlArgs;
 
 /// Loss of the fit.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -51,6 +53,8 @@ pub struct CalibrateCmd {
     /// Also write the full report as JSON.
     #[arg(long, value_name = "FILE", help_heading = "Output")]
     pub report_out: Option<PathBuf>,
+    #[command(flatten)]
+    pub html: ReportHtmlArgs,
     /// Write the outputs even when the result is not a complete calibration (rank-deficient or
     /// at the iteration cap; never for a diverged fit).
     #[arg(long, help_heading = "Output")]
@@ -116,6 +120,7 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let targets: Vec<Target<'_>> = [("--out", &a.out), ("--urdf-out", &a.urdf_out), ("--planes-out", &a.planes_out), ("--report-out", &a.report_out)]
         .into_iter()
         .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+        .chain(a.html.target())
         .collect();
     let mut outputs = Outputs::plan(&inputs, &targets)?;
     let (model, urdf) = a.model.load()?;
@@ -174,24 +179,48 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
         outputs.add(out.clone(), output::stamp_comment(&planes_to_toml_string(&cal.planes, &comment), &run_id, false));
     }
-    let mut report = report_json(&model, &loaded, &cal);
-    report["run_id"] = json!(run_id);
-    if let Some(sel) = &selection {
-        report["selection"] = json!(sel);
-    }
-    report["checks_before_fit"] = before.json(&loaded);
-    report["checks_after_fit"] = checks::after_fit_json(&loaded, &after);
+    let shipping = Shipping { written: writable, forced: a.force && guard.is_some() };
+    let full = CalibrationReport::new(
+        &model,
+        &loaded,
+        &cal,
+        selection.as_ref(),
+        &run_id,
+        before.json(&loaded),
+        checks::after_fit_json(&loaded, &after),
+        a.html.inputs(&inputs)?,
+        shipping,
+    )?;
+    let report = serde_json::to_value(&full).expect("report types serialise");
     if let Some(out) = &a.report_out {
         outputs.add(out.clone(), output::json(&report) + "\n");
+    }
+    let model_outputs = !outputs.is_empty();
+    // The HTML is the one output also written for a refused fit: it says why.
+    let html = a.html.report_html.as_ref().map(|p| (p.clone(), full.to_html()));
+    let html_alone = html.as_ref().filter(|_| !writable).map(|(p, _)| p.display().to_string());
+    if let Some((path, text)) = html {
+        if writable {
+            outputs.add(path, text);
+        } else {
+            let mut alone = Outputs::plan(&inputs, &[("--report-html", &path)])?;
+            alone.add(path, text);
+            alone.write()?;
+        }
     }
     let written = writable && !outputs.is_empty();
     if written {
         outputs.write()?;
     }
+    let nothing_written = match &html_alone {
+        Some(p) => format!("; only the HTML report was written ({p})"),
+        None if model_outputs => "; no output file written".into(),
+        None => String::new(),
+    };
 
     if a.json {
         let mut v = report;
-        v["written"] = json!(if written { outputs.paths() } else { vec![] });
+        v["written"] = json!(if written { outputs.paths() } else { html_alone.iter().cloned().collect() });
         println!("{}", output::json(&v));
     } else {
         print_report(&model, &loaded, &cal);
@@ -205,7 +234,7 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         }
     }
     if let (Some(g), false) = (&guard, writable) {
-        eprintln!("planecal: the calibrated model is not shipped: {g}{}; pass --force to write it anyway", if outputs.is_empty() { "" } else { "; no output file written" });
+        eprintln!("planecal: the calibrated model is not shipped: {g}{nothing_written}; pass --force to write it anyway");
         return Ok(ExitCode::from(GUARD_EXIT));
     }
     if !writable {
@@ -220,10 +249,7 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
             Termination::IterationCap => "; raise --max-iterations or pass --accept-incomplete",
             _ => "; fix those parameters (--fix) or pass --accept-incomplete",
         };
-        eprintln!(
-            "planecal: not a calibration: {why}{}{hint}",
-            if outputs.is_empty() { "" } else { "; no output file written" }
-        );
+        eprintln!("planecal: not a calibration: {why}{nothing_written}{hint}");
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
@@ -278,32 +304,6 @@ fn print_selection(sel: &Selection) {
 pub fn urdf_text(model: &KinematicModel, src: &UrdfSource) -> Result<String> {
     let text = std::fs::read_to_string(&src.path).map_err(|source| Error::Io { path: src.path.clone(), source })?;
     export_urdf(model, &text, &src.path, &src.base, &src.tip)
-}
-
-fn report_json(model: &KinematicModel, loaded: &LoadedData, cal: &Calibration) -> serde_json::Value {
-    let outliers: Vec<_> = cal
-        .outliers
-        .iter()
-        .map(|o| json!({ "touch": o.touch, "source": loaded.touch_source(o.touch), "residual": o.residual, "weight": o.weight, "dropped": o.dropped }))
-        .collect();
-    let changes: Vec<_> = model
-        .parameters()
-        .iter()
-        .zip(cal.calibrated_model().parameters())
-        .filter(|(a, _)| a.free)
-        .map(|(a, b)| json!({ "name": a.name, "kind": a.kind, "nominal": a.value, "calibrated": b.value, "change": b.value - a.value }))
-        .collect();
-    json!({
-        "model": model.name(),
-        "units": "SI (m, rad)",
-        "touches": loaded.data.n_touches(),
-        "points": loaded.data.n_points(),
-        "notes": loaded.notes,
-        "is_calibration": cal.is_calibration(),
-        "parameters": changes,
-        "outlier_sources": outliers,
-        "calibration": cal,
-    })
 }
 
 fn print_report(model: &KinematicModel, loaded: &LoadedData, cal: &Calibration) {

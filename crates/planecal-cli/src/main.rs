@@ -28,6 +28,7 @@ mod flags;
 mod model_args;
 mod observe;
 mod output;
+mod report_html;
 mod study;
 mod verify;
 

@@ -4,12 +4,13 @@ use std::process::ExitCode;
 
 use clap::{Args, ValueEnum};
 use planecal_core::measure::{Estimate, Layout, Problem};
-use planecal_core::observe::{analyze, LossKind, ObserveOptions, Scaling};
+use planecal_core::observe::{analyze, ObserveOptions, Scaling};
+use planecal_core::report::ObservationReport;
 use planecal_core::Result;
-use serde_json::json;
 
 use crate::model_args::{DataArgs, ModelArgs};
-use crate::output;
+use crate::output::{self, Outputs};
+use crate::report_html::ReportHtmlArgs;
 
 /// Column scaling of the analysis.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -64,28 +65,28 @@ pub struct ObserveCmd {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub html: ReportHtmlArgs,
 }
 
 pub fn run(a: ObserveCmd) -> Result<ExitCode> {
+    let inputs = [a.model.inputs(), a.data.inputs()].concat();
+    let mut outputs = Outputs::plan(&inputs, &a.html.target().into_iter().collect::<Vec<_>>())?;
     let (model, _) = a.model.load()?;
     let (loaded, conventions) = a.data.load_with_conventions(&model)?;
     let before = crate::checks::BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
     let layout = Layout::new(&loaded.data, model.free_indices());
     let problem = Problem::new(&model, &loaded.data, &layout)?;
     let est = Estimate::initial(&model, &loaded.data);
-    let report = analyze(&problem, &est, &a.analysis.options())?;
+    let analysis = analyze(&problem, &est, &a.analysis.options())?;
+    let full = ObservationReport::new(&model, &loaded, analysis, before.json(&loaded), a.html.inputs(&inputs)?);
+    if let Some(path) = &a.html.report_html {
+        outputs.add(path.clone(), full.to_html());
+        outputs.write()?;
+    }
+    let report = &full.report;
     if a.json {
-        let v = json!({
-            "model": model.name(),
-            "free": model.free_indices().iter().map(|&i| model.parameters()[i].name.clone()).collect::<Vec<_>>(),
-            "touches": loaded.data.n_touches(),
-            "points": loaded.data.n_points(),
-            "planes": loaded.data.planes(),
-            "notes": loaded.notes,
-            "report": report,
-            "checks_before_fit": before.json(&loaded),
-        });
-        println!("{}", output::json(&v));
+        println!("{}", output::json(&serde_json::to_value(&full).expect("report types serialise")));
     } else {
         println!("{}", output::model_line(&model));
         print!("{}", output::data_lines(&loaded));
@@ -94,25 +95,7 @@ pub fn run(a: ObserveCmd) -> Result<ExitCode> {
             println!("  {l}");
         }
         before.print(&model, &loaded);
-        if report.has_unobservable() {
-            let kinds: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{} ({})", l.parameter, kind_name(l.kind))).collect();
-            println!("\nverdict: the calibration would be incomplete with these data: {} (see `not identifiable`).", kinds.join(", "));
-        } else if report.full_rank() {
-            println!("\nverdict: every free unknown is identifiable from these data.");
-        } else {
-            println!("\nverdict: the identifiable set is complete up to redundancies/gauge (held fixed without loss).");
-        }
+        println!("\nverdict: {}", full.verdict.headline);
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// Short name of a kind of loss, as in the JSON.
-fn kind_name(kind: LossKind) -> &'static str {
-    match kind {
-        LossKind::Redundant => "redundant",
-        LossKind::Gauge => "gauge",
-        LossKind::Scale => "scale",
-        LossKind::MissingReference => "missing reference",
-        LossKind::Unobservable => "unobservable",
-    }
 }

@@ -8,15 +8,14 @@ use std::process::ExitCode;
 use clap::Args;
 use nalgebra::Vector3;
 use planecal_core::identify::{calibrate, residual_stats, FitOptions, ResidualStats, Termination};
-use planecal_core::io::LoadedData;
 use planecal_core::register::register_base;
 use planecal_core::measure::{Estimate, Layout, Problem};
+use planecal_core::report::{BaseFit, PointStats, VerificationReport, VerifiedPoint, VerifiedTouch};
 use planecal_core::Result;
-use serde::Serialize;
-use serde_json::json;
 
 use crate::model_args::{DataArgs, ModelArgs};
-use crate::output;
+use crate::output::{self, Outputs};
+use crate::report_html::ReportHtmlArgs;
 
 /// Arguments of `planecal verify`.
 #[derive(Args, Debug)]
@@ -36,30 +35,13 @@ pub struct VerifyCmd {
     /// List the N largest point errors / touch residuals.
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub worst: usize,
-}
-
-/// Statistics of point errors (m).
-#[derive(Debug, Serialize)]
-pub struct PointStats {
-    pub count: usize,
-    pub rms: f64,
-    pub mean: f64,
-    pub median: f64,
-    pub max: f64,
-    pub max_source: String,
-    pub rms_per_axis: [f64; 3],
-}
-
-/// The transform fitted by `--fit-base`.
-#[derive(Debug, Serialize)]
-pub struct BaseFit {
-    pub termination: Termination,
-    /// `[x, y, z, roll, pitch, yaw]` (m, rad) of the model's base frame in the measurement frame.
-    pub base: [f64; 6],
-    pub iterations: usize,
+    #[command(flatten)]
+    pub html: ReportHtmlArgs,
 }
 
 pub fn run(a: VerifyCmd) -> Result<ExitCode> {
+    let inputs = [a.model.inputs(), a.data.inputs()].concat();
+    let mut outputs = Outputs::plan(&inputs, &a.html.target().into_iter().collect::<Vec<_>>())?;
     let (mut model, _) = a.model.load()?;
     model.set_free_only(&[])?;
     let loaded = a.data.load(&model)?;
@@ -94,29 +76,28 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
     let nt = d2.n_touches();
     let plane_stats: Vec<ResidualStats> = residual_stats(&d2, &r).into_iter().filter(|s| s.name != "points" && s.count > 0).collect();
     let point_errors: Vec<Vector3<f64>> = (0..d2.n_points()).map(|i| Vector3::new(r[nt + 3 * i], r[nt + 3 * i + 1], r[nt + 3 * i + 2])).collect();
-    let pstats = (!point_errors.is_empty()).then(|| point_stats(&point_errors, &loaded));
+    let pstats = (!point_errors.is_empty()).then(|| PointStats::of(&point_errors, &loaded));
 
+    let full = VerificationReport {
+        model: final_model.name().to_string(),
+        units: "SI (m, rad)",
+        notes: loaded.notes.clone(),
+        verdict: VerificationReport::verdict(base_fit.as_ref(), &plane_stats, pstats.as_ref()),
+        fit_base: base_fit,
+        planes: d2.planes().to_vec(),
+        plane_residuals: plane_stats,
+        point_errors: pstats,
+        touches: (0..nt).map(|i| VerifiedTouch { source: loaded.touch_source(i), plane: d2.planes()[d2.touch(i).0].name.clone(), residual: r[i] }).collect(),
+        points: point_errors.iter().enumerate().map(|(i, e)| VerifiedPoint { source: loaded.point_source(i), error: [e.x, e.y, e.z], norm: e.norm() }).collect(),
+        inputs: a.html.inputs(&inputs)?,
+    };
+    if let Some(path) = &a.html.report_html {
+        outputs.add(path.clone(), full.to_html());
+        outputs.write()?;
+    }
+    let (base_fit, plane_stats, pstats) = (&full.fit_base, &full.plane_residuals, &full.point_errors);
     if a.json {
-        let touches: Vec<_> = (0..nt)
-            .map(|i| json!({ "source": loaded.touch_source(i), "plane": d2.planes()[d2.touch(i).0].name, "residual": r[i] }))
-            .collect();
-        let points: Vec<_> = point_errors
-            .iter()
-            .enumerate()
-            .map(|(i, e)| json!({ "source": loaded.point_source(i), "error": [e.x, e.y, e.z], "norm": e.norm() }))
-            .collect();
-        let v = json!({
-            "model": final_model.name(),
-            "units": "SI (m, rad)",
-            "notes": loaded.notes,
-            "fit_base": base_fit,
-            "planes": d2.planes(),
-            "plane_residuals": plane_stats,
-            "point_errors": pstats,
-            "touches": touches,
-            "points": points,
-        });
-        println!("{}", output::json(&v));
+        println!("{}", output::json(&serde_json::to_value(&full).expect("report types serialise")));
     } else {
         println!("{}", output::model_line(&final_model));
         print!("{}", output::data_lines(&loaded));
@@ -165,23 +146,4 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn point_stats(e: &[Vector3<f64>], loaded: &LoadedData) -> PointStats {
-    let n = e.len() as f64;
-    let norms: Vec<f64> = e.iter().map(|v| v.norm()).collect();
-    let (imax, max) = norms.iter().copied().enumerate().fold((0, 0.0), |b, (i, x)| if x > b.1 { (i, x) } else { b });
-    let mut sorted = norms.clone();
-    sorted.sort_by(f64::total_cmp);
-    let median = if sorted.len() % 2 == 1 { sorted[sorted.len() / 2] } else { 0.5 * (sorted[sorted.len() / 2 - 1] + sorted[sorted.len() / 2]) };
-    let axis = |a: usize| (e.iter().map(|v| v[a] * v[a]).sum::<f64>() / n).sqrt();
-    PointStats {
-        count: e.len(),
-        rms: (norms.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
-        mean: norms.iter().sum::<f64>() / n,
-        median,
-        max,
-        max_source: loaded.point_source(imax),
-        rms_per_axis: [axis(0), axis(1), axis(2)],
-    }
 }

@@ -17,6 +17,7 @@ mod trig;
 pub mod measure;
 pub mod model;
 pub mod register;
+pub mod report;
 pub mod sanity;
 pub mod observe;
 pub mod select;
