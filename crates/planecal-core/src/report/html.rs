@@ -180,7 +180,10 @@ fn conventions(checks: Option<&Value>) -> String {
                 let rows: Vec<Vec<String>> = arr
                     .iter()
                     .map(|x| {
-                        let f = |k: &str| x.get(k).map_or(String::new(), |v| v.to_string().trim_matches('"').to_string());
+                        let f = |k: &str| match x.get(k) {
+                            None | Some(Value::Null) => "—".to_string(),
+                            Some(v) => v.to_string().trim_matches('"').to_string(),
+                        };
                         vec![f("joint"), f("sign"), f("scale"), f("offset"), f("unit")]
                     })
                     .collect();
@@ -374,7 +377,7 @@ fn accuracy(rep: &CalibrationReport) -> String {
                 mm(max, 3)
             ));
             let pts: Vec<(f64, f64)> = w.samples.iter().map(|(r, s)| (r * 1e3, s * 1e3)).collect();
-            let frame = Frame { title: "Predicted accuracy over the workspace".into(), x_label: "horizontal reach of the tool point (mm)".into(), y_label: "predicted 1σ (mm)".into(), log_y: false, reference: None };
+            let frame = Frame { title: "Predicted 1σ per sampled configuration".into(), x_label: "horizontal reach of the tool point (mm)".into(), y_label: "predicted 1σ (mm)".into(), log_y: false, reference: None };
             b += "<div class=\"plots\">";
             b += &svg::scatter(&frame, &[Series { label: "configuration".into(), points: pts, color: AFTER, mark: Mark::Dots }]);
             let hist = Frame { title: "Distribution of the predicted 1σ".into(), x_label: "predicted 1σ (mm)".into(), y_label: "configurations".into(), log_y: false, reference: None };

@@ -286,14 +286,24 @@ pub fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAccuracy>
 pub fn calibration_verdict(cal: &Calibration, guard: Option<&str>, shipping: Shipping) -> Verdict {
     let not_written = if shipping.written { "" } else { " No model file was written." };
     let (accepted, headline, reason) = match (&cal.termination, guard) {
-        (Termination::Diverged(w), _) => (false, "Calibration refused: the fit diverged".to_string(), format!("{w}.{not_written}")),
+        (Termination::Diverged(w), _) => (false, "Calibration refused: the fit diverged".to_string(), format!("{}{not_written}", sentence(w))),
         (Termination::IterationCap, _) => (false, "Not a calibration: the fit stopped at the iteration cap".into(), format!("It did not converge within the iteration cap.{not_written}")),
-        (Termination::RankDeficient(w), _) => (false, "Incomplete calibration: the data cannot determine some motion of the tool".into(), format!("{w}.{not_written}")),
-        (Termination::Converged(_), Some(g)) if shipping.forced => (false, "Written against the guard: the calibrated model does not beat the nominal one".into(), format!("{g}. Written because --force was given.")),
-        (Termination::Converged(_), Some(g)) => (false, "Calibration refused by the model-selection guard".into(), format!("{g}.{not_written}")),
+        (Termination::RankDeficient(w), _) => (false, "Incomplete calibration: the data cannot determine some motion of the tool".into(), format!("{}{not_written}", sentence(w))),
+        (Termination::Converged(_), Some(g)) if shipping.forced => (false, "Written against the guard: the calibrated model does not beat the nominal one".into(), format!("{} Written because --force was given.", sentence(g))),
+        (Termination::Converged(_), Some(g)) => (false, "Calibration refused by the model-selection guard".into(), format!("{}{not_written}", sentence(g))),
         (Termination::Converged(w), None) => (true, "Calibration accepted".into(), format!("The fit converged ({w}) and every free unknown that moves the tool was identified.")),
     };
     Verdict { accepted, headline, reason }
+}
+
+/// `s` as a sentence: capital first letter, final full stop.
+fn sentence(s: &str) -> String {
+    let mut c = s.trim().chars();
+    let mut out: String = c.next().map(|f| f.to_uppercase().chain(c).collect()).unwrap_or_default();
+    if !out.ends_with('.') {
+        out.push('.');
+    }
+    out
 }
 
 /// Everything `planecal observe` reports. Serialises to its `--json` document.

@@ -8,10 +8,10 @@ use std::fmt::Write as _;
 /// Width and height of every plot, in CSS pixels (two fit side by side on a printed page).
 const WIDTH: f64 = 440.0;
 const HEIGHT: f64 = 250.0;
-/// Margins: left and bottom hold the tick labels and axis titles.
+/// Margins: left and bottom hold the tick labels and axis titles, top the title and legend.
 const LEFT: f64 = 58.0;
 const RIGHT: f64 = 12.0;
-const TOP: f64 = 26.0;
+const TOP: f64 = 34.0;
 const BOTTOM: f64 = 40.0;
 /// Ticks aimed at per axis (the round step chosen gives 3 to 8).
 const TICKS: usize = 5;
@@ -130,7 +130,7 @@ fn tick_text(v: f64) -> String {
 fn open(out: &mut String, title: &str) {
     let _ = write!(
         out,
-        r#"<svg class="plot" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" role="img"><title>{t}</title><text x="{LEFT}" y="16" class="ptitle">{t}</text>"#,
+        r#"<svg class="plot" width="{WIDTH}" height="{HEIGHT}" viewBox="0 0 {WIDTH} {HEIGHT}" role="img"><title>{t}</title><text x="{LEFT}" y="14" class="ptitle">{t}</text>"#,
         t = escape(title)
     );
 }
@@ -211,7 +211,7 @@ fn legend(out: &mut String, entries: &[(&str, &str)]) {
     for (label, color) in entries.iter().rev() {
         let w = 8.0 + 6.0 * label.chars().count() as f64;
         x -= w + 10.0;
-        let _ = write!(out, r#"<rect x="{x:.1}" y="8" width="8" height="8" fill="{color}"/><text x="{:.1}" y="16" class="tick">{}</text>"#, x + 11.0, escape(label));
+        let _ = write!(out, r#"<rect x="{x:.1}" y="21" width="8" height="8" fill="{color}"/><text x="{:.1}" y="29" class="tick">{}</text>"#, x + 11.0, escape(label));
     }
 }
 
