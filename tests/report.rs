@@ -233,3 +233,25 @@ fn the_report_is_never_written_over_an_input() {
     assert_eq!(std::fs::read(&touches).unwrap(), before);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_python_facing_constructors_render_from_memory() {
+    use planecal_core::identify::{calibrate, FitOptions};
+    use planecal_core::measure::{Estimate, Layout, Problem};
+    use planecal_core::report::{CalibrationReport, ObservationReport};
+
+    let model = planecal_core::model::scara_rrp().unwrap();
+    let loaded = planecal_core::io::load_data(&model, Some(Path::new(&data("cli", "planes.toml"))), &[PathBuf::from(data("cli", "touches.csv"))], &[]).unwrap();
+    let cal = calibrate(&model, &loaded.data, &FitOptions::default()).unwrap();
+    let page = CalibrationReport::of_fit(&model, &loaded.data, &cal).unwrap().to_html();
+    assert_self_contained(&page);
+    assert!(banner(&page).0 == "Calibration accepted" && page.contains("No file: the data were given in memory"));
+    assert!(CALIBRATION_SECTIONS.iter().all(|id| page.contains(&format!("id=\"{id}\""))));
+
+    let layout = Layout::new(&loaded.data, model.free_indices());
+    let problem = Problem::new(&model, &loaded.data, &layout).unwrap();
+    let analysis = planecal_core::observe::analyze(&problem, &Estimate::initial(&model, &loaded.data), &Default::default()).unwrap();
+    let page = ObservationReport::of_analysis(&model, &loaded.data, analysis).to_html();
+    assert_self_contained(&page);
+    assert!(banner(&page).0.starts_with("Observability: "), "{}", banner(&page).0);
+}

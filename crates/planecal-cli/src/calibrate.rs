@@ -179,7 +179,7 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
         outputs.add(out.clone(), output::stamp_comment(&planes_to_toml_string(&cal.planes, &comment), &run_id, false));
     }
-    let shipping = Shipping { written: writable, forced: a.force && guard.is_some() };
+    let shipping = Shipping { written: Some(writable), forced: a.force && guard.is_some() };
     let full = CalibrationReport::new(
         &model,
         &loaded,

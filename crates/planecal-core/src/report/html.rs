@@ -127,7 +127,7 @@ fn para(text: &str) -> String {
 
 fn run_line(inputs: &Inputs, run_id: Option<&str>) -> String {
     let mut s = format!(", planecal {}", inputs.version);
-    if let Some(r) = run_id {
+    if let Some(r) = run_id.filter(|r| !r.is_empty()) {
         s += &format!(", run-id {r}");
     }
     s
@@ -136,6 +136,9 @@ fn run_line(inputs: &Inputs, run_id: Option<&str>) -> String {
 /// Inputs: files with size and SHA-256, the command, planes, conventions and the reader's notes.
 fn inputs(inputs: &Inputs, planes: &[PlaneEntry], counts: &[usize], notes: &[String], checks: Option<&Value>) -> String {
     let mut b = String::new();
+    if inputs.files.is_empty() {
+        b += &para("No file: the data were given in memory.");
+    }
     if !inputs.command.is_empty() {
         let _ = write!(b, "<p>Command: <code>{}</code></p>", escape(&inputs.command));
     }
@@ -170,7 +173,7 @@ fn inputs(inputs: &Inputs, planes: &[PlaneEntry], counts: &[usize], notes: &[Str
 
 /// The declared conventions and the diagnosis finding, from the checks' JSON.
 fn conventions(checks: Option<&Value>) -> String {
-    let Some(c) = checks else { return para("Not checked by this command.") };
+    let Some(c) = checks.filter(|c| !c.is_null()) else { return para("Not checked here (the command line's calibrate and observe check them).") };
     let mut b = match c.get("joint_conventions") {
         Some(Value::Object(j)) => {
             let file = j.get("file").and_then(Value::as_str).unwrap_or("");

@@ -19,8 +19,8 @@ use serde_json::Value;
 pub use verify::{BaseFit, PointStats, VerificationReport, VerifiedPoint, VerifiedTouch};
 
 use crate::identify::{Calibration, Termination};
-use crate::io::LoadedData;
-use crate::measure::PlaneEntry;
+use crate::io::{LoadedData, RowOrigin};
+use crate::measure::{DataSet, PlaneEntry};
 use crate::observe::{LossKind, ObservabilityReport};
 use crate::select::{workspace_samples, Selection};
 use crate::{Error, KinematicModel, ParamKind, Result};
@@ -188,8 +188,9 @@ pub struct CalibrationReport {
 /// Whether the run's model files were written and why not; decided by the front.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shipping {
-    /// The model files were written (or would be, when any was asked for).
-    pub written: bool,
+    /// The model files were written (or would be, when any was asked for); `None` outside a
+    /// command run (the Python layer writes no model file by itself).
+    pub written: Option<bool>,
     /// `--force` overrode the guard.
     pub forced: bool,
 }
@@ -259,10 +260,29 @@ impl CalibrationReport {
         })
     }
 
+    /// The report of `cal`, fitted to `data` from `model`, without a command line's files and
+    /// checks: what the Python layer renders (`Calibration.to_html`, `_repr_html_`).
+    pub fn of_fit(model: &KinematicModel, data: &DataSet, cal: &Calibration) -> Result<CalibrationReport> {
+        Self::new(model, &unfiled(data), cal, None, "", Value::Null, Value::Null, Inputs::default(), Shipping { written: None, forced: false })
+    }
+
+    /// The report of a model selection (its chosen fit, the scores and the guard), as
+    /// [`CalibrationReport::of_fit`]. Fails for a selection without a chosen fit.
+    pub fn of_selection(model: &KinematicModel, data: &DataSet, selection: &Selection) -> Result<CalibrationReport> {
+        let cal = selection.calibration.as_ref().ok_or_else(|| Error::Data("the selection holds no chosen fit to report".into()))?;
+        Self::new(model, &unfiled(data), cal, Some(selection), "", Value::Null, Value::Null, Inputs::default(), Shipping { written: None, forced: false })
+    }
+
     /// The page: one self-contained HTML file.
     pub fn to_html(&self) -> String {
         html::calibration(self)
     }
+}
+
+/// `data` as read from no file: rows are named `row:N` (1-based, touches and points apart).
+fn unfiled(data: &DataSet) -> LoadedData {
+    let origins = |n: usize| (0..n).map(|i| RowOrigin { file: 0, line: i + 1, pose: None }).collect();
+    LoadedData { data: data.clone(), notes: vec![], files: vec!["row".into()], touch_origins: origins(data.n_touches()), point_origins: origins(data.n_points()) }
 }
 
 /// The predicted tool-point 1σ at [`WORKSPACE_SAMPLES`] configurations within the joint limits
@@ -284,7 +304,7 @@ pub fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAccuracy>
 
 /// The verdict of a fit: the termination, then the model-selection guard.
 pub fn calibration_verdict(cal: &Calibration, guard: Option<&str>, shipping: Shipping) -> Verdict {
-    let not_written = if shipping.written { "" } else { " No model file was written." };
+    let not_written = if shipping.written == Some(false) { " No model file was written." } else { "" };
     let (accepted, headline, reason) = match (&cal.termination, guard) {
         (Termination::Diverged(w), _) => (false, "Calibration refused: the fit diverged".to_string(), format!("{}{not_written}", sentence(w))),
         (Termination::IterationCap, _) => (false, "Not a calibration: the fit stopped at the iteration cap".into(), format!("It did not converge within the iteration cap.{not_written}")),
@@ -352,6 +372,12 @@ impl ObservationReport {
             checks_before_fit,
             inputs,
         }
+    }
+
+    /// The report of an analysis of `data` at `model` without a command line's files and
+    /// checks: what the Python layer renders (`ObservabilityReport.to_html`).
+    pub fn of_analysis(model: &KinematicModel, data: &DataSet, report: ObservabilityReport) -> ObservationReport {
+        Self::new(model, &unfiled(data), report, Value::Null, Inputs::default())
     }
 
     /// The page: one self-contained HTML file.
