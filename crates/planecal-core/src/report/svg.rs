@@ -256,6 +256,8 @@ pub fn scatter(frame: &Frame, series: &[Series]) -> String {
 
 /// Bins of a histogram.
 const BINS: usize = 24;
+/// Smallest top of a histogram's count axis: with [`TICKS`] ticks, steps of 1 or more.
+const MIN_COUNT_AXIS: usize = 5;
 
 /// Overlaid histograms of `series` (label, values, colour) on common bins.
 pub fn histogram(frame: &Frame, series: &[(&str, &[f64], &'static str)]) -> String {
@@ -276,7 +278,8 @@ pub fn histogram(frame: &Frame, series: &[(&str, &[f64], &'static str)]) -> Stri
             c
         })
         .collect();
-    let top = counts.iter().flatten().copied().max().unwrap_or(0).max(1) as f64;
+    // At least MIN_COUNT_AXIS so that the count ticks are whole numbers.
+    let top = counts.iter().flatten().copied().max().unwrap_or(0).max(MIN_COUNT_AXIS) as f64;
     let mut out = String::new();
     open(&mut out, &frame.title);
     let (sx, sy) = axes(&mut out, frame, (lo, hi), (0.0, top));
