@@ -40,6 +40,7 @@ th,td{border-bottom:1px solid #e3e6ea;padding:3px 9px;text-align:left;vertical-a
 th{background:#eef1f5;font-weight:600} td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
 tr.chosen td{background:#e6f2ea;font-weight:600}
 code,.hash{font-family:ui-monospace,Menlo,Consolas,monospace;font-size:12px}
+p code{overflow-wrap:anywhere}
 .hash{word-break:break-all}
 .plots{display:flex;flex-wrap:wrap;gap:8px}
 svg.plot{background:#fff;border:1px solid #e3e6ea}
@@ -142,8 +143,11 @@ fn inputs(inputs: &Inputs, planes: &[PlaneEntry], counts: &[usize], notes: &[Str
     if !inputs.command.is_empty() {
         let _ = write!(b, "<p>Command: <code>{}</code></p>", escape(&inputs.command));
     }
-    let rows: Vec<Vec<String>> = inputs.files.iter().map(|f| vec![f.role.clone(), f.path.clone(), f.bytes.to_string(), f.sha256.clone()]).collect();
-    b += &table(&["option", "file", "bytes", "SHA-256 (check with sha256sum)"], &rows, 2).replace("<td class=\"n\">", "<td class=\"n hash\">");
+    b += "<table><tr><th>option</th><th>file</th><th>bytes</th><th>SHA-256 (check with sha256sum)</th></tr>";
+    for f in &inputs.files {
+        let _ = write!(b, "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"hash\">{}</td></tr>", escape(&f.role), escape(&f.path), f.bytes, escape(&f.sha256));
+    }
+    b += "</table>";
     if !planes.is_empty() {
         let rows: Vec<Vec<String>> = planes
             .iter()
