@@ -116,7 +116,7 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         }
         if !plane_stats.is_empty() {
             println!("\nplane residuals (signed distance; estimated planes re-fitted through these touches), mm:");
-            print!("{}", output::residual_table(None, &plane_stats, ""));
+            print!("{}", output::residual_table(None, plane_stats, ""));
             let mut idx: Vec<usize> = (0..nt).collect();
             idx.sort_by(|&i, &j| r[j].abs().total_cmp(&r[i].abs()));
             for &i in idx.iter().take(a.worst) {

@@ -190,18 +190,16 @@ fn axes(out: &mut String, frame: &Frame, x: (f64, f64), y: (f64, f64)) -> (Scale
         (TOP + HEIGHT - BOTTOM) / 2.0,
         escape(&frame.y_label)
     );
-    if let Some((v, label)) = &frame.reference {
-        if v.is_finite() && (!frame.log_y || *v > 0.0) {
-            let py = sy.at(*v).clamp(TOP, HEIGHT - BOTTOM);
-            let _ = write!(
-                out,
-                r#"<line x1="{LEFT}" y1="{py:.1}" x2="{}" y2="{py:.1}" class="ref"/><text x="{}" y="{:.1}" class="tick" text-anchor="end">{}</text>"#,
-                WIDTH - RIGHT,
-                WIDTH - RIGHT - 3.0,
-                py - 3.0,
-                escape(label)
-            );
-        }
+    if let Some((v, label)) = frame.reference.as_ref().filter(|(v, _)| v.is_finite() && (!frame.log_y || *v > 0.0)) {
+        let py = sy.at(*v).clamp(TOP, HEIGHT - BOTTOM);
+        let _ = write!(
+            out,
+            r#"<line x1="{LEFT}" y1="{py:.1}" x2="{}" y2="{py:.1}" class="ref"/><text x="{}" y="{:.1}" class="tick" text-anchor="end">{}</text>"#,
+            WIDTH - RIGHT,
+            WIDTH - RIGHT - 3.0,
+            py - 3.0,
+            escape(label)
+        );
     }
     (sx, sy)
 }
