@@ -18,6 +18,7 @@ pub mod measure;
 pub mod model;
 pub mod named;
 pub mod register;
+pub mod report;
 pub mod sanity;
 pub mod observe;
 pub mod select;
