@@ -1,17 +1,19 @@
 //! Time per touch of the identification hot path on the PUMA 560: a touch's identification
-//! row `nᵀ ∂r/∂p` (`projected_jacobian_into`), the tool point with its full 3-D parameter
-//! Jacobian (`point_jacobian_into`), both over all 40 parameters with a reused `Scratch` and no
-//! allocation, and plain FK (`tool_point`, checked).
+//! row `nᵀ ∂r/∂p` (`kinematics::projected_jacobian`), the tool point with its full 3-D parameter
+//! Jacobian (`kinematics::point_jacobian`), both over all 40 parameters with a reused `Workspace`
+//! and no allocation, and plain FK (`kinematics::tool_pose`, checked). The benchmark ids keep
+//! their earlier names so figures stay comparable across versions.
 //!
 //! Run: `cargo bench -p planecal-core --bench jacobian` (add `-- --quick` for a short run).
 //! Each iteration is one touch: the joint vector cycles through 1024 pre-drawn configurations
 //! within the joint limits, so branch predictors and caches see varying input.
 
+use planecal_core::kinematics::tool_pose;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use planecal_core::model::{puma560, PumaOptions};
-use planecal_core::Scratch;
+use planecal_core::kinematics::{point_jacobian, projected_jacobian, Workspace};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -36,27 +38,25 @@ fn per_touch(c: &mut Criterion) {
     let mut group = c.benchmark_group("puma560_per_touch");
     group.throughput(Throughput::Elements(1));
 
-    let mut scratch = Scratch::new(&model);
-    let mut jac = vec![0.0; 3 * n_params];
+    let mut ws = Workspace::new(&model);
     group.bench_function(format!("point_jacobian_into_all_{n_params}_params"), |b| {
         let mut i = 0usize;
         b.iter(|| {
             let q = &qs[i & (N_CONFIGS - 1)];
             i = i.wrapping_add(1);
-            let tip = model.point_jacobian_into(black_box(&values), black_box(q), &mut scratch, &mut jac);
-            black_box((tip, &jac));
+            let tip = point_jacobian(&model, black_box(values), &mut ws, black_box(q));
+            black_box((tip, ws.row(0), ws.row(1), ws.row(2)));
         })
     });
 
     let normal = nalgebra::Vector3::new(0.3, -0.5, 0.8).normalize();
-    let mut row = vec![0.0; n_params];
     group.bench_function(format!("plane_row_all_{n_params}_params"), |b| {
         let mut i = 0usize;
         b.iter(|| {
             let q = &qs[i & (N_CONFIGS - 1)];
             i = i.wrapping_add(1);
-            let tip = model.projected_jacobian_into(black_box(&values), black_box(q), black_box(&normal), &mut scratch, &mut row);
-            black_box((tip, &row));
+            let tip = projected_jacobian(&model, black_box(values), &mut ws, black_box(q), black_box(&normal));
+            black_box((tip, ws.row(0)));
         })
     });
 
@@ -65,7 +65,7 @@ fn per_touch(c: &mut Criterion) {
         b.iter(|| {
             let q = &qs[i & (N_CONFIGS - 1)];
             i = i.wrapping_add(1);
-            black_box(model.tool_point(black_box(q)).expect("valid joints"))
+            black_box(tool_pose(&model, model.values(), black_box(q)).expect("valid joints").translation)
         })
     });
 

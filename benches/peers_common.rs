@@ -12,6 +12,7 @@
 
 #![allow(dead_code)]
 
+use planecal_core::kinematics::{joint_jacobian, tool_pose};
 use nalgebra::Vector3;
 use planecal_core::io::urdf_from_str;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
@@ -166,7 +167,7 @@ pub fn onto_plane(model: &KinematicModel, plane: &Plane, q0: &[f64]) -> Option<V
     let mut q = q0.to_vec();
     let n = plane.normal();
     for _ in 0..30 {
-        let (pose, jj) = model.joint_jacobian(&q).ok()?;
+        let (pose, jj) = joint_jacobian(&model, model.values(), &q).ok()?;
         let f = plane.signed_distance(&pose.translation);
         if f.abs() < 1e-13 {
             return model.within_limits(&q).then_some(q);
@@ -221,7 +222,7 @@ pub fn points(actual: &KinematicModel, n: usize, seed: u64) -> DataSet {
         .map(|i| {
             let mut rng: ChaCha8Rng = stream_rng(seed, &[3, i as u64]);
             let q = draw_q(actual, &mut rng);
-            let target = actual.tool_point(&q).unwrap();
+            let target = tool_pose(&actual, actual.values(), &q).unwrap().translation;
             (NOISE.apply(&q, &mut rng), target)
         })
         .collect();
@@ -249,7 +250,7 @@ pub fn random_points(model: &KinematicModel, n: usize) -> DataSet {
     let mut data = DataSet::new(model.n_joints(), vec![]);
     for _ in 0..n {
         let q = draw_q(model, &mut rng);
-        data.add_point(&q, model.tool_point(&q).unwrap()).unwrap();
+        data.add_point(&q, tool_pose(&model, model.values(), &q).unwrap().translation).unwrap();
     }
     data
 }
@@ -267,7 +268,7 @@ pub fn point_error(model: &KinematicModel, actual: &KinematicModel, n: usize) ->
     let mut max = 0.0f64;
     for _ in 0..n {
         let q = draw_q(actual, &mut rng);
-        let e = (model.tool_point(&q).unwrap() - actual.tool_point(&q).unwrap()).norm();
+        let e = (tool_pose(&model, model.values(), &q).unwrap().translation - tool_pose(&actual, actual.values(), &q).unwrap().translation).norm();
         sum += e;
         max = max.max(e);
     }

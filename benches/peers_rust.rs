@@ -9,10 +9,10 @@
 //! ```
 //!
 //! Groups (ids are `group/function`):
-//! - `per_touch/<arm>_<n>p`: one `KinematicModel::point_jacobian_into` (tool point + the full
-//!   3 × n_params Jacobian, every parameter), reused `Scratch`, one core; the joint vector cycles
+//! - `per_touch/<arm>_<n>p`: one `kinematics::point_jacobian` (tool point + the full
+//!   3 × n_params Jacobian, every parameter), reused `Workspace`, one core; the joint vector cycles
 //!   through 1024 random configurations within the limits. `per_touch/<arm>_<n>p_plane_row`:
-//!   one touch's identification row `nᵀ ∂r/∂p` (`projected_jacobian_into`), every parameter.
+//!   one touch's identification row `nᵀ ∂r/∂p` (`kinematics::projected_jacobian`), every parameter.
 //! - `linearize/<arm>_{known_planes,estimated_planes,points}`: `measure::Problem::linearize` on
 //!   1000 touches (4 planes) or 1000 point measurements, every model parameter a column (plus
 //!   3 per estimated plane); throughput is per touch / per point (a point is 3 rows), so
@@ -41,7 +41,8 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Samplin
 use planecal_core::identify::{calibrate, FitOptions};
 use planecal_core::measure::{DataSet, Estimate, Layout, Problem};
 use planecal_core::observe::{analyze, ObserveOptions};
-use planecal_core::{KinematicModel, Scratch};
+use planecal_core::kinematics::{point_jacobian, projected_jacobian, Workspace};
+use planecal_core::KinematicModel;
 
 fn arms() -> Vec<(&'static str, KinematicModel, f64)> {
     // (name, model with every parameter free, reach scale for the planes)
@@ -58,27 +59,25 @@ fn per_touch(c: &mut Criterion) {
     for (name, model, _) in arms() {
         let values = model.values();
         let qs = common::configs(&model);
-        let mut scratch = Scratch::new(&model);
-        let mut jac = vec![0.0; 3 * model.n_params()];
+        let mut ws = Workspace::new(&model);
         group.bench_function(format!("{name}_{}p", model.n_params()), |b| {
             let mut i = 0usize;
             b.iter(|| {
                 let q = &qs[i & 1023];
                 i = i.wrapping_add(1);
-                let tip = model.point_jacobian_into(black_box(&values), black_box(q), &mut scratch, &mut jac);
-                black_box((tip, &jac));
+                let tip = point_jacobian(&model, black_box(values), &mut ws, black_box(q));
+                black_box((tip, ws.row(0), ws.row(1), ws.row(2)));
             })
         });
         // One touch's identification row: nᵀ ∂r/∂p for every parameter.
         let normal = nalgebra::Vector3::new(0.3, -0.5, 0.8).normalize();
-        let mut row = vec![0.0; model.n_params()];
         group.bench_function(format!("{name}_{}p_plane_row", model.n_params()), |b| {
             let mut i = 0usize;
             b.iter(|| {
                 let q = &qs[i & 1023];
                 i = i.wrapping_add(1);
-                let tip = model.projected_jacobian_into(black_box(&values), black_box(q), black_box(&normal), &mut scratch, &mut row);
-                black_box((tip, &row));
+                let tip = projected_jacobian(&model, black_box(values), &mut ws, black_box(q), black_box(&normal));
+                black_box((tip, ws.row(0)));
             })
         });
     }

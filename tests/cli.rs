@@ -6,6 +6,7 @@
 //! The SCARA fixtures come from tests/data/cli/make_fixtures.py: the actual robot has joint
 //! offset errors link1.theta +0.8°, link2.theta −0.5°, link3.d +3 mm and exact readings.
 
+use planecal_core::kinematics::tool_pose;
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -238,7 +239,7 @@ fn fk_agree(a: &KinematicModel, b: &KinematicModel, tol: f64) {
     assert_eq!(a.n_joints(), b.n_joints());
     for k in 0..20 {
         let q: Vec<f64> = (0..a.n_joints()).map(|j| 1.3 * ((0.7 + j as f64) * (k as f64 + 0.3)).sin()).collect();
-        let (pa, pb) = (a.tool_point(&q).unwrap(), b.tool_point(&q).unwrap());
+        let (pa, pb) = (tool_pose(&a, a.values(), &q).unwrap().translation, tool_pose(&b, b.values(), &q).unwrap().translation);
         assert!((pa - pb).norm() < tol, "q = {q:?}: {pa:?} vs {pb:?}");
     }
 }
@@ -592,7 +593,7 @@ fn compensate_reaches_targets_and_reports_unreachable_ones() {
     // The calibrated model at the compensated joints is on the target.
     let m = load_model_file(&cal).unwrap();
     let q: Vec<f64> = rows[1].split(',').skip(3).take(3).map(|v| v.parse().unwrap()).collect();
-    let p = m.tool_point(&q).unwrap();
+    let p = tool_pose(&m, m.values(), &q).unwrap().translation;
     assert!((p - nalgebra::Vector3::new(0.5, 0.1, 0.2)).norm() < 1e-9, "{p}");
 
     // Round trip: the nominal model as the "calibrated" one returns the targets unchanged.

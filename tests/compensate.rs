@@ -1,6 +1,7 @@
 //! Compensation with a calibrated model: the actual tool reaches targets within the
 //! calibration's verification error, against millimetres without compensation.
 
+use planecal_core::kinematics::tool_pose;
 use nalgebra::Vector3;
 use planecal_core::compensate::compensate;
 use planecal_core::identify::{calibrate, FitOptions};
@@ -19,7 +20,7 @@ fn targets(model: &KinematicModel, n: usize) -> (Vec<IkTarget>, Vec<f64>) {
         .joints
         .iter()
         .map(|q| {
-            let pose = model.tool_pose(q).unwrap();
+            let pose = tool_pose(&model, model.values(), q).unwrap();
             IkTarget { point: pose.translation, axis: Some(pose.rotation.column(2).into_owned()) }
         })
         .collect();
@@ -53,7 +54,7 @@ fn compensated_targets_are_reached_within_the_verification_error() {
 
     // Verification error of the calibration on the study's verification plane.
     let ver = place_touches(&actual, &Plane::from_height_and_tilts(0.5, 5f64.to_radians(), 10f64.to_radians()), 20, &Sampling::default(), &mut rng).unwrap();
-    let ver_err: Vec<f64> = ver.joints.iter().zip(&ver.points).map(|(q, p)| (calibrated.tool_point(&noise.apply(q, &mut rng)).unwrap() - p).norm()).collect();
+    let ver_err: Vec<f64> = ver.joints.iter().zip(&ver.points).map(|(q, p)| (tool_pose(&calibrated, calibrated.values(), &noise.apply(q, &mut rng)).unwrap().translation - p).norm()).collect();
     let verification = mean(&ver_err);
 
     let (goals, home) = targets(&nominal, 30);
@@ -63,8 +64,8 @@ fn compensated_targets_are_reached_within_the_verification_error() {
     let mut cartesian = vec![];
     for (c, g) in comp.iter().zip(&goals) {
         let (Some(q), Some(qn)) = (&c.joints, &c.nominal_joints) else { panic!("target {} not compensated: {:?}", c.target, c.problem) };
-        compensated.push((actual.tool_point(q).unwrap() - g.point).norm());
-        uncompensated.push((actual.tool_point(qn).unwrap() - g.point).norm());
+        compensated.push((tool_pose(&actual, actual.values(), q).unwrap().translation - g.point).norm());
+        uncompensated.push((tool_pose(&actual, actual.values(), qn).unwrap().translation - g.point).norm());
         if c.corrected_point.is_some() {
             cartesian.push(c.target);
         }

@@ -9,6 +9,7 @@
 
 #[path = "common/setups.rs"]
 mod setups;
+use planecal_core::kinematics::tool_pose;
 use setups::setup_planes;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -130,7 +131,7 @@ fn noise_free_point_measurements_recover_the_true_parameters() {
     let f = fixture();
     let mut data = DataSet::new(6, vec![]);
     for q in f.joints.iter().flatten().step_by(2) {
-        data.add_point(q, f.actual.tool_point(q).unwrap()).unwrap();
+        data.add_point(q, tool_pose(&f.actual, f.actual.values(), q).unwrap().translation).unwrap();
     }
     assert_eq!(data.n_points(), 60);
     let cal = calibrate(&f.nominal, &data, &FitOptions::default()).unwrap();
@@ -212,9 +213,9 @@ fn huber_loss_finds_gross_outliers_and_dropping_them_refits_within_noise() {
         for q in qs {
             let mut q_true = q.clone();
             if bad.contains(&i) {
-                let target = IkTarget { point: f.actual.tool_point(q).unwrap() + f.planes[s].normal() * 2e-3, axis: None };
+                let target = IkTarget { point: tool_pose(&f.actual, f.actual.values(), q).unwrap().translation + f.planes[s].normal() * 2e-3, axis: None };
                 q_true = ik::solve_from(&f.actual, &values, &target, q, &IkOptions::default()).expect("2 mm away is reachable").joints;
-                assert!((f.planes[s].signed_distance(&f.actual.tool_point(&q_true).unwrap()) - 2e-3).abs() < 1e-9);
+                assert!((f.planes[s].signed_distance(&tool_pose(&f.actual, f.actual.values(), &q_true).unwrap().translation) - 2e-3).abs() < 1e-9);
             }
             let reading = noise.apply(&q_true, &mut rng);
             data.add_touch(s, &reading).unwrap();

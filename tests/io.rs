@@ -3,6 +3,7 @@
 // The MATE values (1.5708, 3.14159) are the file's own, not approximations of π to fix.
 #![allow(clippy::approx_constant)]
 
+use planecal_core::kinematics::tool_pose;
 use std::f64::consts::{FRAC_PI_2, PI};
 use std::path::{Path, PathBuf};
 
@@ -165,7 +166,7 @@ fn hand_written_urdf_matches_hand_derived_fk() {
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     for _ in 0..50 {
         let q = random_q(&mut rng, &m);
-        let got = m.tool_point(&q).unwrap();
+        let got = tool_pose(&m, m.values(), &q).unwrap().translation;
         let want = hand_point(&q, tool);
         assert!((got - want).norm() < 1e-14, "q {q:?}: {got} vs {want}");
     }
@@ -176,11 +177,11 @@ fn hand_written_urdf_matches_hand_derived_fk() {
     assert!(f.segments().iter().any(|s| s.name == "flange_joint" && s.link.joint == JointType::Fixed));
     assert!(f.param_index("flange_joint.offset").is_err(), "fixed joints have no offset");
     let q = [0.3, -0.4, 0.1];
-    let want = f.tool_pose(&q).unwrap();
+    let want = tool_pose(&f, f.values(), &q).unwrap();
     let flange_origin = Vector3::new(0.0, 0.0, 0.01);
-    let l3 = m.tool_pose(&q).unwrap(); // tool point of `m` is not zero: rebuild with zero tool
+    let l3 = tool_pose(&m, m.values(), &q).unwrap(); // tool point of `m` is not zero: rebuild with zero tool
     let m0 = urdf_from_str(HAND, "hand.urdf", "world", "l3", [0.0; 3]).unwrap();
-    let l3_0 = m0.tool_pose(&q).unwrap();
+    let l3_0 = tool_pose(&m0, m0.values(), &q).unwrap();
     assert!((want.translation - l3_0.transform_point(&flange_origin)).norm() < 1e-14);
     let r_flange = l3_0.rotation * Rotation3::from_axis_angle(&Vector3::y_axis(), 0.5).into_inner();
     assert!(max_abs(&(want.rotation - r_flange)) < 1e-14);
@@ -227,12 +228,12 @@ fn mate_urdf_loads_with_sensible_fk() {
     let mut rng = ChaCha8Rng::seed_from_u64(2);
     for _ in 0..20 {
         let q = random_q(&mut rng, &m);
-        let got = m.tool_point(&q).unwrap();
+        let got = tool_pose(&m, m.values(), &q).unwrap().translation;
         let want = mate_fk([q[0], q[1], q[2]]);
         assert!((got - want).norm() < 1e-14, "{got} vs {want}");
     }
     // Reach: base height 0.1065, arm 0.22 + 0.2615: the tool stays within that sphere.
-    let p0 = m.tool_point(&[0.0; 3]).unwrap();
+    let p0 = tool_pose(&m, m.values(), &[0.0; 3]).unwrap().translation;
     assert!((p0 - mate_fk([0.0; 3])).norm() < 1e-15);
     assert!((p0 - Vector3::new(0.0, 0.0, 0.1065)).norm() <= 0.0855 + 0.22 + 0.2615 + 1e-12);
 
@@ -246,7 +247,7 @@ fn mate_urdf_loads_with_sensible_fk() {
             .skip(1)
             .map(|l| {
                 let v: Vec<f64> = l.split(',').map(|s| s.trim().parse().unwrap()).collect();
-                m.tool_point(&[v[1] * DEG, v[2] * DEG, v[3] * DEG]).unwrap().z
+                tool_pose(&m, m.values(), &[v[1] * DEG, v[2] * DEG, v[3] * DEG]).unwrap().translation.z
             })
             .collect();
         let mean = zs.iter().sum::<f64>() / zs.len() as f64;
@@ -280,10 +281,10 @@ fn check_export(text: &str, base: &str, tip: &str, tool: [f64; 3], seed: u64) ->
     }
     for _ in 0..30 {
         let q = random_q(&mut rng, &m);
-        let want = m.tool_pose(&q).unwrap();
-        let got = back.tool_point(&q).unwrap();
+        let want = tool_pose(&m, m.values(), &q).unwrap();
+        let got = tool_pose(&back, back.values(), &q).unwrap().translation;
         assert!((got - want.translation).norm() < 1e-12, "{tip}: {got} vs {}", want.translation);
-        let full = back_tool.tool_pose(&q).unwrap();
+        let full = tool_pose(&back_tool, back_tool.values(), &q).unwrap();
         assert!((full.translation - want.translation).norm() < 1e-12);
         assert!(max_abs(&(full.rotation - want.rotation)) < 1e-12, "tool frame orientation");
     }
@@ -333,7 +334,7 @@ fn export_is_exact_without_calibration_and_updates_its_tool_in_place() {
     assert_eq!(out2.matches("name=\"planecal_tool_joint\"").count(), 1);
     let back = urdf_from_str(&out2, "out2.urdf", "Base", TOOL_LINK, [0.0; 3]).unwrap();
     for q in [[0.1, 0.2, 0.3], [-1.0, 0.5, 1.2]] {
-        assert!((back.tool_point(&q).unwrap() - again.tool_point(&q).unwrap()).norm() < 1e-12);
+        assert!((tool_pose(&back, back.values(), &q).unwrap().translation - tool_pose(&again, again.values(), &q).unwrap().translation).norm() < 1e-12);
     }
     // The unchanged joints keep their values exactly.
     let back2 = urdf_from_str(&out, "out.urdf", "Base", "end_effector", [0.01, 0.0, 0.02]).unwrap();
@@ -366,7 +367,7 @@ fn export_near_gimbal_lock() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for _ in 0..30 {
         let q = random_q(&mut rng, &m);
-        assert!((back.tool_point(&q).unwrap() - m.tool_point(&q).unwrap()).norm() < 1e-12);
+        assert!((tool_pose(&back, back.values(), &q).unwrap().translation - tool_pose(&m, m.values(), &q).unwrap().translation).norm() < 1e-12);
     }
     check_export(text, "a", "d", [0.0, 0.0, 0.1], 7);
 }
@@ -534,7 +535,7 @@ fn example_robot_data_ur5_and_panda() {
     }
     // UR5 at zero: the standard tool0 position (x = -(0.425 + 0.39225), y = -(0.10915 + 0.0823), z = 0.089159 - 0.09465).
     let m = load_urdf(&ur5, "base_link", "tool0", [0.0; 3]).unwrap();
-    let p = m.tool_point(&[0.0; 6]).unwrap();
+    let p = tool_pose(&m, m.values(), &[0.0; 6]).unwrap().translation;
     // ur5_robot.urdf's shoulder_lift has pitch 1.5707963 (arm along +x at zero).
     let want = Vector3::new(0.81725, 0.19145, -0.005491);
     assert!((p - want).norm() < 1e-5, "{p}");
@@ -551,7 +552,7 @@ fn example_robot_data_ur5_and_panda() {
             for case in v[key].as_array().unwrap() {
                 let q: Vec<f64> = case["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
                 let p: Vec<f64> = case["p"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-                let got = m.tool_point(&q).unwrap();
+                let got = tool_pose(&m, m.values(), &q).unwrap().translation;
                 let err = (got - Vector3::new(p[0], p[1], p[2])).norm();
                 assert!(err < 1e-12, "{key} q {q:?}: {got} vs {p:?} ({err:e})");
             }
@@ -663,7 +664,7 @@ fn toml_puma_in_mm_and_deg_equals_the_builtin() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     for _ in 0..10 {
         let q = random_q(&mut rng, &builtin);
-        assert!((file.tool_point(&q).unwrap() - builtin.tool_point(&q).unwrap()).norm() < 1e-14);
+        assert!((tool_pose(&file, file.values(), &q).unwrap().translation - tool_pose(&builtin, builtin.values(), &q).unwrap().translation).norm() < 1e-14);
     }
     // The same in JSON.
     let json = r#"{
@@ -691,7 +692,7 @@ fn round_trip(model: &KinematicModel, dir: &Path, stem: &str) {
         let mut rng = ChaCha8Rng::seed_from_u64(10);
         for _ in 0..5 {
             let q = random_q(&mut rng, model);
-            assert_eq!(back.tool_pose(&q).unwrap(), model.tool_pose(&q).unwrap());
+            assert_eq!(tool_pose(&back, back.values(), &q).unwrap(), tool_pose(&model, model.values(), &q).unwrap());
         }
         // Saving again gives the same bytes.
         let text = std::fs::read_to_string(&path).unwrap();
@@ -727,7 +728,7 @@ fn model_files_round_trip_exactly() {
     let text = std::fs::read_to_string(mate_path()).unwrap();
     let out = export_urdf(&loaded, &text, mate_path(), "Base", "end_effector").unwrap();
     let back = urdf_from_str(&out, "o.urdf", "Base", TOOL_LINK, [0.0; 3]).unwrap();
-    assert!((back.tool_point(&[0.1, 0.2, 0.3]).unwrap() - mate.tool_point(&[0.1, 0.2, 0.3]).unwrap()).norm() < 1e-12);
+    assert!((tool_pose(&back, back.values(), &[0.1, 0.2, 0.3]).unwrap().translation - tool_pose(&mate, mate.values(), &[0.1, 0.2, 0.3]).unwrap().translation).norm() < 1e-12);
 
     // Half-open limits: inf in TOML, null in JSON.
     let toml = "name = \"p\"\nunits = { length = \"m\", angle = \"rad\" }\n[[link]]\nname = \"s\"\nconvention = \"frame\"\njoint = \"prismatic\"\nxyz = [0, 0, 0]\nrpy = [0, 0, 0]\naxis = [0, 0, 1]\nlimits = [0, inf]\n";

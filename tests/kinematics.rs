@@ -7,9 +7,10 @@
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
-use nalgebra::Vector3;
+use nalgebra::{DMatrix, Vector3};
+use planecal_core::kinematics::{batch, joint_jacobian, point_jacobian, projected_jacobian, tool_pose, Workspace};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions, PumaRow0, PUMA_STUDY_PARAMETERS};
-use planecal_core::{Error, JointType, KinematicModel, Link, LinkGeometry, ParamKind, Pose, Scratch};
+use planecal_core::{Error, JointType, KinematicModel, Link, LinkGeometry, ParamKind, Pose};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
@@ -229,31 +230,41 @@ fn fail(e: Error) -> TestCaseError {
     TestCaseError::fail(format!("unexpected error: {e}"))
 }
 
-/// `point_jacobian` at `q`, and the projection `projected_jacobian_into` along an oblique
+/// Tool point and the 3 × n_params point Jacobian at `q` with the model's own values (joints
+/// checked), from a fresh workspace.
+fn point_jacobian_matrix(model: &KinematicModel, q: &[f64]) -> Result<(Vector3<f64>, DMatrix<f64>), Error> {
+    model.check_joints(0, q)?;
+    let mut ws = Workspace::new(model);
+    let tip = point_jacobian(model, model.values(), &mut ws, q);
+    Ok((tip, DMatrix::from_fn(3, model.n_params(), |a, k| ws.row(a)[k])))
+}
+
+/// `point_jacobian` at `q`, and the projection `projected_jacobian` along an oblique
 /// direction, equal central finite differences of `tool_point` in every parameter.
 fn check_param_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCaseError> {
     let n = model.n_params();
-    let (tip, jac) = model.point_jacobian(q).map_err(fail)?;
+    let (tip, jac) = point_jacobian_matrix(model, q).map_err(fail)?;
     let direction = Vector3::new(0.3, -0.5, 0.8).normalize();
-    let mut projected = vec![f64::NAN; n];
-    let ptip = model.projected_jacobian_into(&model.values(), q, &direction, &mut Scratch::new(model), &mut projected);
-    prop_assert!((ptip - tip).norm() <= 1e-13, "projected_jacobian_into tip {ptip:?} != {tip:?}");
-    let r = model.tool_point(q).map_err(fail)?;
+    let mut ws = Workspace::new(model);
+    let ptip = projected_jacobian(model, model.values(), &mut ws, q, &direction);
+    let projected = ws.row(0);
+    prop_assert!((ptip - tip).norm() <= 1e-13, "projected_jacobian tip {ptip:?} != {tip:?}");
+    let r = tool_pose(&model, model.values(), q).map(|p| p.translation).map_err(fail)?;
     prop_assert!((tip - r).norm() <= 1e-13, "point_jacobian tip {tip:?} != tool_point {r:?}");
     prop_assert_eq!(jac.shape(), (3, n));
 
     let v0 = model.values();
     let mut m = model.clone();
     for i in 0..n {
-        let mut v = v0.clone();
+        let mut v = v0.to_vec();
         v[i] = v0[i] + H;
         let up = v[i];
         m.set_values(&v).map_err(fail)?;
-        let rp = m.tool_point(q).map_err(fail)?;
+        let rp = tool_pose(&m, m.values(), q).map(|p| p.translation).map_err(fail)?;
         v[i] = v0[i] - H;
         let down = v[i];
         m.set_values(&v).map_err(fail)?;
-        let rm = m.tool_point(q).map_err(fail)?;
+        let rm = tool_pose(&m, m.values(), q).map(|p| p.translation).map_err(fail)?;
         let fd = (rp - rm) / (up - down);
         let an = Vector3::new(jac[(0, i)], jac[(1, i)], jac[(2, i)]);
         let err = (an - fd).norm();
@@ -278,8 +289,8 @@ fn check_param_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCas
 /// angular velocity from `skew((R(q+h) R(q−h)ᵀ − I) / 2h)`.
 fn check_joint_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCaseError> {
     let nj = model.n_joints();
-    let (pose, jac) = model.joint_jacobian(q).map_err(fail)?;
-    let p = model.tool_pose(q).map_err(fail)?;
+    let (pose, jac) = joint_jacobian(&model, model.values(), q).map_err(fail)?;
+    let p = tool_pose(&model, model.values(), q).map_err(fail)?;
     prop_assert!(max_abs_diff(&m4_of(&pose), &m4_of(&p)) <= 1e-13, "joint_jacobian pose != tool_pose");
     prop_assert_eq!(jac.shape(), (6, nj));
     for j in 0..nj {
@@ -288,8 +299,8 @@ fn check_joint_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCas
         let mut qm = q.to_vec();
         qm[j] -= H;
         let step = qp[j] - qm[j];
-        let pp = model.tool_pose(&qp).map_err(fail)?;
-        let pm = model.tool_pose(&qm).map_err(fail)?;
+        let pp = tool_pose(&model, model.values(), &qp).map_err(fail)?;
+        let pm = tool_pose(&model, model.values(), &qm).map_err(fail)?;
         let lin = (pp.translation - pm.translation) / step;
         let w = pp.rotation * pm.rotation.transpose();
         // Skew part of (W − I) / step; the identity drops out of W − Wᵀ.
@@ -307,27 +318,27 @@ fn check_joint_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCas
     Ok(())
 }
 
-/// The hot path with explicit values and a reused scratch equals the checked path on a model that
-/// holds those values.
-fn check_hot_path(model: &KinematicModel, values: &[f64], q: &[f64], scratch: &mut Scratch) -> Result<(), TestCaseError> {
-    let mut jac = vec![f64::NAN; 3 * model.n_params()];
-    let tip = model.point_jacobian_into(values, q, scratch, &mut jac);
+/// The hot path with explicit values and a reused workspace equals the checked path on a model
+/// that holds those values.
+fn check_hot_path(model: &KinematicModel, values: &[f64], q: &[f64], ws: &mut Workspace) -> Result<(), TestCaseError> {
+    let tip = point_jacobian(model, values, ws, q);
+    let jac: Vec<f64> = (0..model.n_params()).flat_map(|k| [ws.row(0)[k], ws.row(1)[k], ws.row(2)[k]]).collect();
     let mut m = model.clone();
     m.set_values(values).map_err(fail)?;
-    let (tip2, jac2) = m.point_jacobian(q).map_err(fail)?;
+    let (tip2, jac2) = point_jacobian_matrix(&m, q).map_err(fail)?;
     prop_assert!((tip - tip2).norm() <= 1e-14);
     let d = jac.iter().zip(jac2.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-    prop_assert!(d <= 1e-14, "point_jacobian_into differs from point_jacobian by {d:e}");
-    // The same scratch, now fresh for `values`, serves the column subset and the projection.
+    prop_assert!(d <= 1e-14, "the hot path differs from the checked one by {d:e}");
+    // The batched form serves a column subset, row-major 3 × subset.len().
     let subset: Vec<usize> = (0..model.n_params()).rev().step_by(3).collect();
-    let mut sub = vec![f64::NAN; 3 * subset.len()];
-    model.point_jacobian_columns_into(values, q, scratch, &subset, &mut sub);
+    let sub = batch::point_jacobians(model, values, q, 1, &subset).map_err(fail)?;
     for (c, &k) in subset.iter().enumerate() {
-        prop_assert!((0..3).all(|a| sub[3 * c + a] == jac[3 * k + a]), "column subset differs at parameter {k}");
+        prop_assert!((0..3).all(|a| sub[a * subset.len() + c] == jac[3 * k + a]), "column subset differs at parameter {k}");
     }
+    // The same workspace, compiled for `values`, serves the projection.
     let direction = Vector3::new(-0.6, 0.0, 0.8);
-    let mut row = vec![f64::NAN; model.n_params()];
-    let ptip = model.projected_jacobian_into(values, q, &direction, scratch, &mut row);
+    let ptip = projected_jacobian(model, values, ws, q, &direction);
+    let row = ws.row(0);
     prop_assert!((ptip - tip).norm() <= 1e-14);
     for k in 0..model.n_params() {
         let expect = direction.dot(&Vector3::new(jac[3 * k], jac[3 * k + 1], jac[3 * k + 2]));
@@ -344,16 +355,16 @@ proptest! {
     #[test]
     fn random_models_jacobians_match_finite_differences(case in case_s(3), dv in prop::collection::vec(-0.05..0.05f64, 64)) {
         let model = case.model();
-        let mut scratch = Scratch::new(&model);
+        let mut ws = Workspace::new(&model);
         let perturbed: Vec<f64> = model.values().iter().zip(dv.iter().cycle()).map(|(v, d)| v + d).collect();
         for q in &case.qs {
             let closed = chain_m4(case.base, &case.links, case.tool, q);
-            let pose = model.tool_pose(q).map_err(fail)?;
+            let pose = tool_pose(&model, model.values(), q).map_err(fail)?;
             let d = max_abs_diff(&m4_of(&pose), &closed);
             prop_assert!(d <= FK_TOL, "FK differs from closed form by {d:e} at q = {q:?}");
             check_param_jacobian(&model, q)?;
             check_joint_jacobian(&model, q)?;
-            check_hot_path(&model, &perturbed, q, &mut scratch)?;
+            check_hot_path(&model, &perturbed, q, &mut ws)?;
         }
     }
 }
@@ -421,7 +432,7 @@ fn every_parameter_kind_matches_finite_differences() {
     }
 
     let mut rng = Rng(7);
-    let mut scratch = Scratch::new(&model);
+    let mut ws = Workspace::new(&model);
     for _ in 0..32 {
         let q: Vec<f64> = model
             .joints()
@@ -433,9 +444,9 @@ fn every_parameter_kind_matches_finite_differences() {
         m.set_values(&values).unwrap();
         check_param_jacobian(&m, &q).unwrap();
         check_joint_jacobian(&m, &q).unwrap();
-        check_hot_path(&model, &values, &q, &mut scratch).unwrap();
+        check_hot_path(&model, &values, &q, &mut ws).unwrap();
         let (base, links, tool) = every_kind_chain();
-        let d = max_abs_diff(&m4_of(&model.tool_pose(&q).unwrap()), &chain_m4(base, &links, tool, &q));
+        let d = max_abs_diff(&m4_of(&tool_pose(&model, model.values(), &q).unwrap()), &chain_m4(base, &links, tool, &q));
         assert!(d <= FK_TOL, "FK differs from closed form by {d:e}");
     }
 }
@@ -446,17 +457,17 @@ fn every_parameter_kind_matches_finite_differences() {
 fn finite_difference_measure_detects_a_wrong_column() {
     let model = puma560(PumaOptions::default()).unwrap();
     let q = [0.3, -0.7, 1.1, 0.4, -0.9, 0.2];
-    let (_, mut jac) = model.point_jacobian(&q).unwrap();
+    let (_, mut jac) = point_jacobian_matrix(&model, &q).unwrap();
     let i = model.param_index("link4.d").unwrap();
     let v0 = model.values();
     let mut m = model.clone();
-    let (mut vp, mut vm) = (v0.clone(), v0.clone());
+    let (mut vp, mut vm) = (v0.to_vec(), v0.to_vec());
     vp[i] += H;
     vm[i] -= H;
     m.set_values(&vp).unwrap();
-    let rp = m.tool_point(&q).unwrap();
+    let rp = tool_pose(&m, m.values(), &q).unwrap().translation;
     m.set_values(&vm).unwrap();
-    let rm = m.tool_point(&q).unwrap();
+    let rm = tool_pose(&m, m.values(), &q).unwrap().translation;
     let fd = (rp - rm) / (vp[i] - vm[i]);
     let good = Vector3::new(jac[(0, i)], jac[(1, i)], jac[(2, i)]);
     assert!((good - fd).norm() <= FD_TOL * fd.norm().max(1.0));
@@ -522,10 +533,10 @@ fn puma560_matches_closed_form() {
         assert_eq!(model.n_joints(), 6);
         for q in puma_configs() {
             let expect = puma_closed(&q, row0, tool_d, tool_a);
-            let pose = model.tool_pose(&q).unwrap();
+            let pose = tool_pose(&model, model.values(), &q).unwrap();
             let d = max_abs_diff(&m4_of(&pose), &expect);
             assert!(d <= FK_TOL, "{opts:?}, q = {q:?}: pose differs from closed form by {d:e}");
-            let r = model.tool_point(&q).unwrap();
+            let r = tool_pose(&model, model.values(), &q).unwrap().translation;
             assert!((r - origin(&expect)).norm() <= FK_TOL, "{opts:?}, q = {q:?}: point {r:?} vs {:?}", origin(&expect));
         }
     }
@@ -580,7 +591,7 @@ fn puma560_hand_checked_zero_pose() {
     let rz90 = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
     for (row0, r) in [(PumaRow0::D740, [-0.14909, 0.46148, 1.27307]), (PumaRow0::A740, [-0.14909, 1.20148, 0.53307])] {
         let model = puma560(PumaOptions { row0, ..PumaOptions::default() }).unwrap();
-        let pose = model.tool_pose(&[0.0; 6]).unwrap();
+        let pose = tool_pose(&model, model.values(), &[0.0; 6]).unwrap();
         for i in 0..3 {
             assert!((pose.translation[i] - r[i]).abs() < 1e-12, "{row0:?}: r = {:?}, expected {r:?}", pose.translation);
             for j in 0..3 {
@@ -602,12 +613,12 @@ fn puma560_row0_a740_reading() {
     // translates by (0, 0.74, −0.74) with the rotation unchanged.
     let shift = Vector3::new(0.0, 0.740, -0.740);
     for q in puma_configs() {
-        let (pd, pa) = (d.tool_pose(&q).unwrap(), a.tool_pose(&q).unwrap());
+        let (pd, pa) = (tool_pose(&d, d.values(), &q).unwrap(), tool_pose(&a, a.values(), &q).unwrap());
         assert!((pa.translation - pd.translation - shift).norm() < 1e-12, "q = {q:?}");
         assert!((pa.rotation - pd.rotation).abs().max() < 1e-12, "q = {q:?}");
     }
     // And it is a real change of the parameter Jacobian: ∂r/∂a0 now acts along x0 = (0,1,0).
-    let (_, ja) = a.point_jacobian(&[0.2, -0.3, 0.4, 0.5, -0.6, 0.7]).unwrap();
+    let (_, ja) = point_jacobian_matrix(&a, &[0.2, -0.3, 0.4, 0.5, -0.6, 0.7]).unwrap();
     let i = a.param_index("link0.a").unwrap();
     assert!((ja[(0, i)]).abs() < 1e-15 && (ja[(1, i)] - 1.0).abs() < 1e-15 && ja[(2, i)].abs() < 1e-15);
     check_param_jacobian(&a, &[0.2, -0.3, 0.4, 0.5, -0.6, 0.7]).unwrap();
@@ -640,9 +651,9 @@ proptest! {
     #[test]
     fn base_pose_moves_every_tool_pose_rigidly(case in case_s(4), b1 in pose6_s(), b2 in pose6_s()) {
         let mut model = KinematicModel::new("random", [0.0; 6], case.links.clone(), case.tool).unwrap();
-        let p0: Vec<Pose> = case.qs.iter().map(|q| model.tool_pose(q).unwrap()).collect();
+        let p0: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
         set_frame(&mut model, "base", b1);
-        let p1: Vec<Pose> = case.qs.iter().map(|q| model.tool_pose(q).unwrap()).collect();
+        let p1: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
         let built = KinematicModel::new("random", b1, case.links.clone(), case.tool).unwrap();
         set_frame(&mut model, "base", b2);
         let (m1, m2) = (xyzrpy(b1), xyzrpy(b2));
@@ -651,12 +662,12 @@ proptest! {
             let e1 = mul(&m1, &m4_of(&p0[k]));
             let d1 = max_abs_diff(&m4_of(&p1[k]), &e1);
             prop_assert!(d1 <= FK_TOL, "base B1: pose off B1·P0 by {d1:e}");
-            let pb = built.tool_pose(q).unwrap();
+            let pb = tool_pose(&built, built.values(), q).unwrap();
             prop_assert!(max_abs_diff(&m4_of(&pb), &m4_of(&p1[k])) <= FK_TOL, "set_value vs new() base");
-            let p2 = model.tool_pose(q).unwrap();
+            let p2 = tool_pose(&model, model.values(), q).unwrap();
             let d2 = max_abs_diff(&m4_of(&p2), &mul(&m21, &m4_of(&p1[k])));
             prop_assert!(d2 <= FK_TOL, "base B1 → B2: pose off B2·B1⁻¹·P1 by {d2:e}");
-            let r2 = model.tool_point(q).unwrap();
+            let r2 = tool_pose(&model, model.values(), q).unwrap().translation;
             let e2 = origin(&mul(&m2, &m4_of(&p0[k])));
             prop_assert!((r2 - e2).norm() <= FK_TOL, "tool point {r2:?} vs {e2:?}");
         }
@@ -666,10 +677,10 @@ proptest! {
     #[test]
     fn tool_pose_right_multiplies(case in case_s(3), t in pose6_s()) {
         let mut model = KinematicModel::new("random", case.base, case.links.clone(), [0.0; 6]).unwrap();
-        let flange: Vec<Pose> = case.qs.iter().map(|q| model.tool_pose(q).unwrap()).collect();
+        let flange: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
         set_frame(&mut model, "tool", t);
         for (q, f) in case.qs.iter().zip(&flange) {
-            let p = model.tool_pose(q).unwrap();
+            let p = tool_pose(&model, model.values(), q).unwrap();
             let d = max_abs_diff(&m4_of(&p), &mul(&m4_of(f), &xyzrpy(t)));
             prop_assert!(d <= FK_TOL, "tool frame: off by {d:e}");
         }
@@ -702,11 +713,11 @@ proptest! {
         prop_assert_eq!(mh.n_joints(), md.n_joints());
         for raw in &raws {
             let q = joints_from_raw(&lh, raw);
-            let (ph, jh) = mh.point_jacobian(&q).unwrap();
-            let (pd, jd) = md.point_jacobian(&q).unwrap();
+            let (ph, jh) = point_jacobian_matrix(&mh, &q).unwrap();
+            let (pd, jd) = point_jacobian_matrix(&md, &q).unwrap();
             prop_assert!((ph - pd).norm() <= 1e-12);
-            let (posh, jjh) = mh.joint_jacobian(&q).unwrap();
-            let (posd, jjd) = md.joint_jacobian(&q).unwrap();
+            let (posh, jjh) = joint_jacobian(&mh, mh.values(), &q).unwrap();
+            let (posd, jjd) = joint_jacobian(&md, md.values(), &q).unwrap();
             prop_assert!(max_abs_diff(&m4_of(&posh), &m4_of(&posd)) <= 1e-12);
             prop_assert!((jjh - jjd).abs().max() <= 1e-12);
             let mut shared = 0;
@@ -729,18 +740,23 @@ proptest! {
     fn batch_equals_single(case in case_s(16)) {
         let model = case.model();
         let flat: Vec<f64> = case.qs.concat();
-        if model.n_joints() == 0 {
-            prop_assert!(matches!(model.tool_points(&flat), Err(Error::Data(_))));
-            prop_assert!(matches!(model.tool_poses(&flat), Err(Error::Data(_))));
-        } else {
-            let points = model.tool_points(&flat).map_err(fail)?;
-            let poses = model.tool_poses(&flat).map_err(fail)?;
-            prop_assert_eq!(points.len(), case.qs.len());
-            prop_assert_eq!(poses.len(), case.qs.len());
-            for (k, q) in case.qs.iter().enumerate() {
-                let p = model.tool_pose(q).map_err(fail)?;
-                prop_assert!(max_abs_diff(&m4_of(&poses[k]), &m4_of(&p)) <= 1e-14, "pose {k}");
-                prop_assert!((points[k] - model.tool_point(q).map_err(fail)?).norm() <= 1e-14, "point {k}");
+        let poses = batch::tool_poses(&model, model.values(), &flat, case.qs.len()).map_err(fail)?;
+        prop_assert_eq!(poses.len(), case.qs.len());
+        let all: Vec<usize> = (0..model.n_params()).collect();
+        let jacobians = batch::point_jacobians(&model, model.values(), &flat, case.qs.len(), &all).map_err(fail)?;
+        let normals: Vec<Vector3<f64>> = (0..case.qs.len()).map(|k| Vector3::new(1.0, k as f64, -0.5).normalize()).collect();
+        let rows = batch::projected_jacobians(&model, model.values(), &flat, case.qs.len(), &normals, &all).map_err(fail)?;
+        let n = model.n_params();
+        for (k, q) in case.qs.iter().enumerate() {
+            let p = tool_pose(&model, model.values(), q).map_err(fail)?;
+            prop_assert!(max_abs_diff(&m4_of(&poses[k]), &m4_of(&p)) <= 1e-14, "pose {k}");
+            let (_, jac) = point_jacobian_matrix(&model, q).map_err(fail)?;
+            for (i, &v) in jacobians[3 * n * k..3 * n * (k + 1)].iter().enumerate() {
+                prop_assert_eq!(v, jac[(i / n, i % n)], "point Jacobian {}", k);
+            }
+            for i in 0..n {
+                let expect = normals[k].dot(&jac.column(i));
+                prop_assert!((rows[n * k + i] - expect).abs() <= 1e-14, "projected row {k}, column {i}");
             }
         }
     }
@@ -753,16 +769,13 @@ fn large_batch_equals_single() {
     let mut rng = Rng(42);
     let n = 5000;
     let flat: Vec<f64> = (0..6 * n).map(|_| rng.uniform(-PI, PI)).collect();
-    let points = model.tool_points(&flat).unwrap();
-    let poses = model.tool_poses(&flat).unwrap();
-    assert_eq!(points.len(), n);
+    let poses = batch::tool_poses(&model, model.values(), &flat, n).unwrap();
     assert_eq!(poses.len(), n);
     for (k, q) in flat.chunks(6).enumerate() {
-        let p = model.tool_pose(q).unwrap();
+        let p = tool_pose(&model, model.values(), q).unwrap();
         assert!(max_abs_diff(&m4_of(&poses[k]), &m4_of(&p)) <= 1e-14, "pose {k}");
-        assert!((points[k] - p.translation).norm() <= 1e-14, "point {k}");
     }
-    assert!(model.tool_points(&[]).unwrap().is_empty());
+    assert!(batch::tool_poses(&model, model.values(), &[], 0).unwrap().is_empty());
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -802,7 +815,7 @@ fn non_finite_parameters_are_rejected() {
     let before = model.clone();
     assert!(matches!(model.set_value("link3.d", f64::NAN), Err(Error::NonFinite { .. })));
     assert!(matches!(model.set_value("tool.yaw", f64::INFINITY), Err(Error::NonFinite { .. })));
-    let mut v = model.values();
+    let mut v = model.values().to_vec();
     v[0] = 0.5;
     v[7] = f64::NAN;
     match model.set_values(&v) {
@@ -846,10 +859,10 @@ fn bad_joint_vectors_are_rejected() {
     for q in [&[0.0; 5][..], &[0.0; 7], &[]] {
         let got = q.len();
         let jc = |r: Result<(), Error>| matches!(r, Err(Error::JointCount { index: 0, expected: 6, got: g }) if g == got);
-        assert!(jc(model.tool_pose(q).map(drop)), "tool_pose, {got} values");
-        assert!(jc(model.tool_point(q).map(drop)), "tool_point, {got} values");
-        assert!(jc(model.point_jacobian(q).map(drop)), "point_jacobian, {got} values");
-        assert!(jc(model.joint_jacobian(q).map(drop)), "joint_jacobian, {got} values");
+        assert!(jc(tool_pose(&model, model.values(), q).map(drop)), "tool_pose, {got} values");
+        assert!(jc(tool_pose(&model, model.values(), q).map(|p| p.translation).map(drop)), "tool_point, {got} values");
+        assert!(jc(point_jacobian_matrix(&model, q).map(drop)), "point_jacobian, {got} values");
+        assert!(jc(joint_jacobian(&model, model.values(), q).map(drop)), "joint_jacobian, {got} values");
         assert!(jc(model.check_joints(0, q)));
     }
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
@@ -858,21 +871,27 @@ fn bad_joint_vectors_are_rejected() {
             Err(Error::NonFinite { what, .. }) => what.contains("link3"),
             _ => false,
         };
-        assert!(nf(model.tool_pose(&q).map(drop)), "tool_pose");
-        assert!(nf(model.tool_point(&q).map(drop)), "tool_point");
-        assert!(nf(model.point_jacobian(&q).map(drop)), "point_jacobian");
-        assert!(nf(model.joint_jacobian(&q).map(drop)), "joint_jacobian");
+        assert!(nf(tool_pose(&model, model.values(), &q).map(drop)), "tool_pose");
+        assert!(nf(tool_pose(&model, model.values(), &q).map(|p| p.translation).map(drop)), "tool_point");
+        assert!(nf(point_jacobian_matrix(&model, &q).map(drop)), "point_jacobian");
+        assert!(nf(joint_jacobian(&model, model.values(), &q).map(drop)), "joint_jacobian");
         // Batches: a bad row is reported with its index; ragged input is a data error.
         let mut flat = vec![0.0; 6 * 4];
         flat[3 * 6 + 2] = bad;
-        match model.tool_points(&flat) {
+        match batch::tool_poses(&model, model.values(), &flat, 4) {
             Err(Error::NonFinite { what, .. }) => assert!(what.contains("link3") && what.contains('3'), "{what}"),
             other => panic!("expected NonFinite, got {other:?}"),
         }
-        assert!(matches!(model.tool_poses(&flat), Err(Error::NonFinite { .. })));
+        assert!(matches!(batch::point_jacobians(&model, model.values(), &flat, 4, &[0]), Err(Error::NonFinite { .. })));
+        assert!(matches!(batch::projected_jacobians(&model, model.values(), &flat, 4, &[Vector3::z()], &[0]), Err(Error::NonFinite { .. })));
     }
-    assert!(matches!(model.tool_points(&[0.0; 13]), Err(Error::Data(_))));
-    assert!(matches!(model.tool_poses(&[0.0; 5]), Err(Error::Data(_))));
+    assert!(matches!(batch::tool_poses(&model, model.values(), &[0.0; 13], 2), Err(Error::Data(_))));
+    assert!(matches!(batch::tool_poses(&model, model.values(), &[0.0; 5], 1), Err(Error::Data(_))));
+    assert!(matches!(batch::point_jacobians(&model, model.values(), &[0.0; 6], 1, &[model.n_params()]), Err(Error::Data(_))), "column beyond the parameters");
+    let two = [Vector3::z(); 2];
+    assert!(matches!(batch::projected_jacobians(&model, model.values(), &[0.0; 18], 3, &two, &[0]), Err(Error::Data(_))), "two directions for three rows");
+    let nan = [Vector3::new(0.0, f64::NAN, 1.0)];
+    assert!(matches!(batch::projected_jacobians(&model, model.values(), &[0.0; 6], 1, &nan, &[0]), Err(Error::Data(_))), "non-finite direction");
 }
 
 #[test]
@@ -913,13 +932,13 @@ fn scara_matches_closed_form() {
     assert_eq!(free, ["link1.theta", "link2.theta", "link3.d"]);
     let configs = [[0.0, 0.0, 0.0], [FRAC_PI_2, 0.0, 0.1], [0.3, -1.2, 0.25], [-2.5, 2.0, 0.05], [1.0, 1.0, 0.35]];
     // Hand value at q = 0: (0.35 + 0.30, 0, 0.40 − 0.10) = (0.65, 0, 0.30).
-    let r0 = model.tool_point(&configs[0]).unwrap();
+    let r0 = tool_pose(&model, model.values(), &configs[0]).unwrap().translation;
     assert!((r0 - Vector3::new(0.65, 0.0, 0.30)).norm() < 1e-12, "{r0:?}");
     for q in configs {
         let (c1, s1) = (q[0].cos(), q[0].sin());
         let (c12, s12) = ((q[0] + q[1]).cos(), (q[0] + q[1]).sin());
         let expect = Vector3::new(0.35 * c1 + 0.30 * c12, 0.35 * s1 + 0.30 * s12, 0.30 - q[2]);
-        let pose = model.tool_pose(&q).unwrap();
+        let pose = tool_pose(&model, model.values(), &q).unwrap();
         assert!((pose.translation - expect).norm() < 1e-12, "q = {q:?}: {:?} vs {expect:?}", pose.translation);
         let rot = [[c12, s12, 0.0], [s12, -c12, 0.0], [0.0, 0.0, -1.0]];
         for i in 0..3 {
@@ -928,7 +947,7 @@ fn scara_matches_closed_form() {
             }
         }
         // Joint Jacobian by hand: ∂/∂q1, ∂/∂q2 in the x-y plane about +z, ∂/∂q3 = −z.
-        let (_, jj) = model.joint_jacobian(&q).unwrap();
+        let (_, jj) = joint_jacobian(&model, model.values(), &q).unwrap();
         let expect_j = [
             [-0.35 * s1 - 0.30 * s12, -0.30 * s12, 0.0],
             [0.35 * c1 + 0.30 * c12, 0.30 * c12, 0.0],
@@ -946,30 +965,29 @@ fn scara_matches_closed_form() {
     }
 }
 
-/// The column-selected hot path equals the full Jacobian's chosen columns, in the given order.
+/// The batched column selection equals the full Jacobian's chosen columns, in the given order.
 #[test]
 fn selected_columns_equal_the_full_jacobians_columns() {
     let model = planecal_core::model::puma560(planecal_core::model::PumaOptions::default()).unwrap();
     let values = model.values();
-    let mut scratch = planecal_core::Scratch::new(&model);
+    let mut ws = Workspace::new(&model);
     let cols = [30usize, 2, 17, 5, 39];
     for q in [[0.1, -0.4, 0.9, 0.2, 0.7, -1.1], [1.2, -2.9, 0.3, -0.5, 0.4, 2.0]] {
-        let mut full = vec![0.0; 3 * model.n_params()];
-        let tip = model.point_jacobian_into(&values, &q, &mut scratch, &mut full);
-        let mut some = vec![0.0; 3 * cols.len()];
-        let tip2 = model.point_jacobian_columns_into(&values, &q, &mut scratch, &cols, &mut some);
-        assert_eq!(tip, tip2);
+        point_jacobian(&model, values, &mut ws, &q);
+        let some = batch::point_jacobians(&model, values, &q, 1, &cols).unwrap();
         for (j, &c) in cols.iter().enumerate() {
-            assert_eq!(&some[3 * j..3 * j + 3], &full[3 * c..3 * c + 3]);
+            for a in 0..3 {
+                assert_eq!(some[a * cols.len() + j], ws.row(a)[c]);
+            }
         }
     }
 }
 
-/// A `Scratch` carries a model compiled for one parameter vector; handing it to another model
+/// A `Workspace` carries a model compiled for one parameter vector; handing it to another model
 /// with the same parameter count and values (here: one joint axis reversed, as in a sign
 /// diagnostic) must recompile, not reuse the first model's axes.
 #[test]
-fn a_scratch_reused_across_models_follows_the_model() {
+fn a_workspace_reused_across_models_follows_the_model() {
     let (base, mut links, tool) = every_kind_chain();
     let first = KinematicModel::new("first", base, links.clone(), tool).unwrap();
     if let LinkGeometry::Frame { axis, .. } = &mut links[3].geometry {
@@ -979,11 +997,11 @@ fn a_scratch_reused_across_models_follows_the_model() {
     assert_eq!(first.n_params(), second.n_params());
     let (values, q) = (first.values(), [0.3, 0.05, -0.4, 0.7, 0.02, -0.2]);
     assert_eq!(values, second.values());
-    let mut scratch = Scratch::new(&first);
-    let mut jac = vec![0.0; 3 * first.n_params()];
-    let tip_first = first.point_jacobian_into(&values, &q, &mut scratch, &mut jac);
-    let tip = second.point_jacobian_into(&values, &q, &mut scratch, &mut jac);
-    let (tip_fresh, jac_fresh) = second.point_jacobian(&q).unwrap();
+    let mut ws = Workspace::new(&first);
+    let tip_first = point_jacobian(&first, values, &mut ws, &q);
+    let tip = point_jacobian(&second, values, &mut ws, &q);
+    let jac: Vec<f64> = (0..second.n_params()).flat_map(|k| [ws.row(0)[k], ws.row(1)[k], ws.row(2)[k]]).collect();
+    let (tip_fresh, jac_fresh) = point_jacobian_matrix(&second, &q).unwrap();
     assert!((tip_first - tip).norm() > 1e-3, "the reversed axis must move the tool for this test to bite");
     assert!((tip - tip_fresh).norm() < 1e-14);
     assert!(jac.iter().zip(jac_fresh.as_slice()).all(|(a, b)| (a - b).abs() < 1e-14), "stale Jacobian from the other model");

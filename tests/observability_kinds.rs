@@ -1,6 +1,6 @@
 //! Every reported loss is real and every real loss is reported (issue 14): lost directions are
 //! checked against the stacked tool-point Jacobian `J_tool` at the data's configurations,
-//! computed here independently (`KinematicModel::point_jacobian`), and the exact symmetries the
+//! computed here independently (`kinematics::point_jacobian`), and the exact symmetries the
 //! tests build on purpose (gauge of base + estimated planes, uniform scale) are reported with
 //! the right kind. Theory: docs/observability.md.
 
@@ -9,6 +9,7 @@ mod random_models;
 #[path = "common/robots.rs"]
 mod robots;
 
+use planecal_core::kinematics::{joint_axes, point_jacobian, tool_pose, Workspace};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use planecal_core::identify::{calibrate, FitOptions, Termination};
 use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
@@ -41,11 +42,12 @@ fn tool_jacobian(model: &KinematicModel, data: &DataSet) -> (DMatrix<f64>, Vec<V
     let qs = readings(data);
     let mut j = DMatrix::zeros(3 * qs.len(), free.len());
     let mut tips = vec![];
+    let mut ws = Workspace::new(model);
     for (r, q) in qs.iter().enumerate() {
-        let (tip, jac) = model.point_jacobian(q).unwrap();
+        let tip = point_jacobian(model, model.values(), &mut ws, q);
         for (c, &k) in free.iter().enumerate() {
             for a in 0..3 {
-                j[(3 * r + a, c)] = jac[(a, k)];
+                j[(3 * r + a, c)] = ws.row(a)[k];
             }
         }
         tips.push(tip);
@@ -198,7 +200,7 @@ proptest! {
             let mut rng = stream_rng(seed, &[7]);
             for _ in 0..10 {
                 let q = draw_q(&actual, &mut rng);
-                data.add_point(&q, actual.tool_point(&q).unwrap()).unwrap();
+                data.add_point(&q, tool_pose(&actual, actual.values(), &q).unwrap().translation).unwrap();
             }
         }
         let report = report_of(&model, &data);
@@ -222,7 +224,7 @@ proptest! {
 /// above 1 % of the largest and 1 mm): a chain whose tool moves on a line or in a plane makes
 /// extra rigid motions invisible, which is not what these tests are about.
 fn spreads_in_3d(model: &KinematicModel, data: &DataSet) -> bool {
-    let tips: Vec<Vector3<f64>> = readings(data).iter().map(|q| model.tool_point(q).unwrap()).collect();
+    let tips: Vec<Vector3<f64>> = readings(data).iter().map(|q| tool_pose(&model, model.values(), q).unwrap().translation).collect();
     let mean = tips.iter().sum::<Vector3<f64>>() / tips.len() as f64;
     let m = DMatrix::from_fn(tips.len(), 3, |i, a| tips[i][a] - mean[a]);
     let sv = m.singular_values();
@@ -255,7 +257,7 @@ fn random_model_data(model: &KinematicModel, links: &[planecal_core::Link], n_pl
     for s in 0..n_planes {
         let q_ref = draw(&mut rng);
         let n = random_normal(&mut rng);
-        let plane = Plane::new(n, -n.dot(&model.tool_point(&q_ref).unwrap())).unwrap();
+        let plane = Plane::new(n, -n.dot(&tool_pose(&model, model.values(), &q_ref).unwrap().translation)).unwrap();
         let mut qs = vec![q_ref];
         for _ in 0..200 {
             if qs.len() == 15 {
@@ -277,7 +279,7 @@ fn random_model_data(model: &KinematicModel, links: &[planecal_core::Link], n_pl
     if points {
         for _ in 0..8 {
             let q = draw(&mut rng);
-            data.add_point(&q, model.tool_point(&q).unwrap()).unwrap();
+            data.add_point(&q, tool_pose(&model, model.values(), &q).unwrap().translation).unwrap();
         }
     }
     data
@@ -378,7 +380,7 @@ fn ur5_wrist_and_tool_joint_with_points_lists_only_checked_redundancies() {
     let mut data = DataSet::new(model.n_joints(), vec![]);
     for _ in 0..100 {
         let q = draw_q(&model, &mut rng);
-        data.add_point(&q, model.tool_point(&q).unwrap()).unwrap();
+        data.add_point(&q, tool_pose(&model, model.values(), &q).unwrap().translation).unwrap();
     }
     let report = report_of(&model, &data);
     assert!(!report.lost.is_empty(), "{}", report.summary());
@@ -453,10 +455,10 @@ fn place_touches_on_a_slightly_tilted_wall_places_every_touch() {
     assert_eq!(placed.joints.len(), 20);
     assert!(placed.points.iter().all(|p| p.norm() < 2.0), "touches far from the robot");
     for (q, p) in placed.joints.iter().zip(&placed.points) {
-        assert!((model.tool_point(q).unwrap() - p).norm() < 1e-6);
+        assert!((tool_pose(&model, model.values(), q).unwrap().translation - p).norm() < 1e-6);
     }
     // The study's planes: the old centre, where the first axis meets the plane.
-    let axes = model.joint_axes(&[0.0; 6]).unwrap();
+    let axes = joint_axes(&model, model.values(), &[0.0; 6]).unwrap();
     let (w, o) = axes[0];
     for plane in [Plane::from_height_and_tilts(0.1, 0.3, -0.2), Plane::new(Vector3::z(), -0.2).unwrap()] {
         let foot = o - w * (plane.signed_distance(&o) / plane.normal().dot(&w));

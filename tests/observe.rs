@@ -8,6 +8,7 @@
 
 #[path = "common/setups.rs"]
 mod setups;
+use planecal_core::kinematics::tool_pose;
 use setups::setup_planes;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
@@ -171,7 +172,7 @@ fn scara_touches(model: &KinematicModel, plane: &Plane, n: usize, point: impl Fn
         assert!(plane.signed_distance(&p).abs() < 1e-12, "the target must lie on the plane");
         let target = IkTarget { point: p, axis: None };
         let sol = ik::solve(model, &values, &target, &[0.3, 0.5, 0.1], &IkOptions::default(), &mut rng).expect("reachable");
-        assert!(plane.signed_distance(&model.tool_point(&sol.joints).unwrap()).abs() < 1e-9);
+        assert!(plane.signed_distance(&tool_pose(&model, model.values(), &sol.joints).unwrap().translation).abs() < 1e-9);
         out.push(sol.joints);
     }
     out
@@ -506,7 +507,7 @@ fn linearize_matches_central_differences_of_the_residuals_for_every_column() {
     }
     for _ in 0..5 {
         let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
-        let target = model.tool_point(&q).unwrap() + Vector3::new(0.001, -0.002, 0.003);
+        let target = tool_pose(&model, model.values(), &q).unwrap().translation + Vector3::new(0.001, -0.002, 0.003);
         data.add_point(&q, target).unwrap();
     }
     let layout = Layout::new(&data, model.free_indices());

@@ -2,6 +2,7 @@
 //! model file in TOML and in JSON (bit-exact values, free flags, limits), the planes file, and the
 //! URDF export (the same forward kinematics). The core has no CSV writer.
 
+use planecal_core::kinematics::tool_pose;
 use planecal_core::io::{
     export_urdf, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string, planes_from_toml_str,
     planes_to_toml_string, urdf_from_str,
@@ -158,7 +159,7 @@ proptest! {
         let out = export_urdf(&m, text, "h.urdf", "world", "l3").map_err(|e| TestCaseError::fail(e.to_string()))?;
         let t = [m.value("tool.x").unwrap(), m.value("tool.y").unwrap(), m.value("tool.z").unwrap()];
         let back = urdf_from_str(&out, "o.urdf", "world", "l3", t).unwrap();
-        let (a, b) = (m.tool_point(&q).unwrap(), back.tool_point(&q).unwrap());
+        let (a, b) = (tool_pose(&m, m.values(), &q).unwrap().translation, tool_pose(&back, back.values(), &q).unwrap().translation);
         prop_assert!((a - b).norm() < 1e-12, "{a} vs {b}");
         // A second export of the exported file is stable.
         let again = export_urdf(&back, &out, "o.urdf", "world", "l3").unwrap();

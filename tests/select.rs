@@ -4,6 +4,7 @@
 //! leave-one-plane-out fold that cannot identify the candidate only warns, point and mixed data
 //! get selection and guard, an unobservable candidate never ships.
 
+use planecal_core::kinematics::tool_pose;
 use nalgebra::Vector3;
 use planecal_core::identify::FitOptions;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
@@ -41,7 +42,7 @@ fn simulate(planes: &[(f64, f64, f64)], per_plane: usize, roughness: f64, pertur
 }
 
 fn verification_error(model: &KinematicModel, sim: &Sim) -> f64 {
-    sim.ver_readings.iter().zip(&sim.ver_truth).map(|(q, p)| (model.tool_point(q).unwrap() - p).norm()).sum::<f64>() / sim.ver_truth.len() as f64
+    sim.ver_readings.iter().zip(&sim.ver_truth).map(|(q, p)| (tool_pose(&model, model.values(), q).unwrap().translation - p).norm()).sum::<f64>() / sim.ver_truth.len() as f64
 }
 
 const SETUP_I: [(f64, f64, f64); 3] = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)];
@@ -149,7 +150,7 @@ fn tracked_points(actual: &KinematicModel, joints: Vec<Vec<f64>>, seed: u64) -> 
         .into_iter()
         .map(|q| {
             let noise = Vector3::from_fn(|_, _| rand::Rng::random_range(&mut rng, -1.0..1.0) * 3f64.sqrt() * 20e-6);
-            let p = tracked.tool_point(&q).unwrap() + noise;
+            let p = tool_pose(&tracked, tracked.values(), &q).unwrap().translation + noise;
             (q, p)
         })
         .collect()
@@ -195,7 +196,7 @@ fn mixed_touches_and_points_share_the_folds() {
     let actual = perturb(&nominal, &nominal.joint_offset_indices(), 1e-3, 0.1f64.to_radians(), &mut stream_rng(9, &[1])).unwrap();
     for q in planecal_core::select::workspace_samples(&nominal, 30, 9) {
         let noise = Vector3::from_fn(|_, _| rand::Rng::random_range(&mut rng, -1.0..1.0) * 20e-6);
-        sim.data.add_point(&q, actual.tool_point(&q).unwrap() + noise).unwrap();
+        sim.data.add_point(&q, tool_pose(&actual, actual.values(), &q).unwrap().translation + noise).unwrap();
     }
     let cands = vec![candidate("offsets", &nominal, &["*.theta"])];
     let sel = select_model(&nominal, &sim.data, &cands, Folds::KFold { k: 10, seed: 0 }, None, &FitOptions::default(), None).unwrap();

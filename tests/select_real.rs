@@ -17,6 +17,7 @@
 //! that gets a selection (k-fold over poses) whose held-out RMS matches an independent tracker
 //! calibration's, and a guard that refuses to extrapolate the grid fit to the workspace.
 
+use planecal_core::kinematics::tool_pose;
 use std::path::Path;
 
 #[path = "common/ctu.rs"]
@@ -79,7 +80,7 @@ fn tracker_errors(model: &KinematicModel, lr1: [f64; 3], pts: &Points) -> Vec<f6
     let reg = register_base(&m, &data, &FitOptions::default()).unwrap();
     assert!(matches!(reg.termination, Termination::Converged(_)), "tracker registration: {:?}", reg.termination);
     let fitted = reg.calibrated_model();
-    pts.0.iter().map(|(q, t)| (fitted.tool_point(q).unwrap() - t).norm()).collect()
+    pts.0.iter().map(|(q, t)| (tool_pose(&fitted, fitted.values(), q).unwrap().translation - t).norm()).collect()
 }
 
 /// (RMS, mean, max) in m.
@@ -164,8 +165,8 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
         let p = predicted_accuracy(&nominal, &cal, &workspace).unwrap();
         // How much of the correction is a rigid motion (which any registration absorbs).
         for (label, joints) in [("workspace", workspace.clone()), ("grid", grid.0.iter().map(|(q, _)| q.clone()).collect::<Vec<_>>())] {
-            let a: Vec<Vector3<f64>> = joints.iter().map(|q| nominal.tool_point(q).unwrap()).collect();
-            let b: Vec<Vector3<f64>> = joints.iter().map(|q| cal.calibrated_model().tool_point(q).unwrap()).collect();
+            let a: Vec<Vector3<f64>> = joints.iter().map(|q| tool_pose(&nominal, nominal.values(), q).unwrap().translation).collect();
+            let b: Vec<Vector3<f64>> = joints.iter().map(|q| tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q).unwrap().translation).collect();
             let t = planecal_core::register::rigid_fit(&b, &a).unwrap();
             let e: Vec<f64> = a.iter().zip(&b).map(|(x, y)| (t.rotation * y + t.translation - x).norm()).collect();
             eprintln!("    {label}: correction modulo a rigid motion {} mm RMS", mm(summary(&e).0));

@@ -3,6 +3,7 @@
 //! "actual" robot (Newton projection of random joints onto each plane, then joint noise).
 #![allow(dead_code)]
 
+use planecal_core::kinematics::tool_pose;
 use std::path::Path;
 
 use nalgebra::Vector3;
@@ -80,7 +81,7 @@ pub fn rms_difference(a: &KinematicModel, b: &KinematicModel, n: usize, seed: u6
     let sum: f64 = (0..n)
         .map(|_| {
             let q = draw_q(a, &mut rng);
-            (a.tool_point(&q).unwrap() - b.tool_point(&q).unwrap()).norm_squared()
+            (tool_pose(&a, a.values(), &q).unwrap().translation - tool_pose(&b, b.values(), &q).unwrap().translation).norm_squared()
         })
         .sum();
     (sum / n as f64).sqrt()

@@ -55,25 +55,25 @@ pub fn compensate(nominal: &KinematicModel, calibrated: &KinematicModel, targets
     let mut start = seed.to_vec();
     for (i, t) in targets.iter().enumerate() {
         let mut c = Compensation { target: i, joints: None, nominal_joints: None, corrected_point: None, corrected_axis: None, residual: f64::NAN, problem: None };
-        let Some(nom) = ik::solve(nominal, &vn, t, &start, options, &mut rng) else {
+        let Some(nom) = ik::solve(nominal, vn, t, &start, options, &mut rng) else {
             c.problem = Some("out of reach of the nominal model, or only near a singularity".into());
             out.push(c);
             continue;
         };
         start.clone_from(&nom.joints);
         // Same branch: the calibrated IK starts from the nominal solution, without restarts.
-        let Some(cal) = ik::solve_from(calibrated, &vc, t, &nom.joints, &strict) else {
+        let Some(cal) = ik::solve_from(calibrated, vc, t, &nom.joints, &strict) else {
             c.nominal_joints = Some(nom.joints);
             c.problem = Some("the calibrated model cannot reach the target on the nominal branch (out of reach, at a joint limit or near a singularity)".into());
             out.push(c);
             continue;
         };
-        let pose = nominal.tool_pose_with(&vn, &cal.joints);
+        let pose = crate::kinematics::tool_pose(nominal, vn, &cal.joints)?;
         let corrected = IkTarget { point: pose.translation, axis: t.axis.map(|_| pose.rotation.column(2).into_owned()) };
         // What the controller will do with the corrected target: its nominal IK must bring the
         // calibrated tool onto the true target (a redundant arm may pick other joints).
-        match ik::solve_from(nominal, &vn, &corrected, &nom.joints, &strict) {
-            Some(check) if (calibrated.tool_pose_with(&vc, &check.joints).translation - t.point).norm() < CARTESIAN_TOLERANCE => {
+        match ik::solve_from(nominal, vn, &corrected, &nom.joints, &strict) {
+            Some(check) if (crate::kinematics::tool_pose(calibrated, vc, &check.joints)?.translation - t.point).norm() < CARTESIAN_TOLERANCE => {
                 c.corrected_point = Some(corrected.point);
                 c.corrected_axis = corrected.axis;
             }

@@ -334,7 +334,7 @@ fn with_fresh_plane_guesses(model: &KinematicModel, data: &DataSet) -> DataSet {
             if !p.estimated {
                 return p.clone();
             }
-            let tips: Vec<_> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).filter_map(|i| model.tool_point(data.touch(i).1).ok()).collect();
+            let tips: Vec<_> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).filter_map(|i| crate::kinematics::tool_pose(&model, model.values(), data.touch(i).1).map(|p| p.translation).ok()).collect();
             let plane: Plane = Plane::fit(&tips).map_or(p.plane, |(fit, _)| fit);
             PlaneEntry { plane, ..p.clone() }
         })

@@ -101,11 +101,14 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     v.cross_matrix()
 }
 
-/// Constraint error and its Jacobian at `q`.
+/// Constraint error and its Jacobian at `q`. A `q` the kinematics refuses (a step gone
+/// non-finite) gives a NaN error, which no convergence test accepts.
 fn linearize(model: &KinematicModel, values: &[f64], target: &IkTarget, q: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
-    let (pose, jac) = model.joint_jacobian_with(values, q);
     let n = q.len();
     let rows = if target.axis.is_some() { 6 } else { 3 };
+    let Ok((pose, jac)) = crate::kinematics::joint_jacobian(model, values, q) else {
+        return (DVector::from_element(rows, f64::NAN), DMatrix::from_element(rows, n, f64::NAN));
+    };
     let mut e = DVector::zeros(rows);
     let mut a = DMatrix::zeros(rows, n);
     e.fixed_rows_mut::<3>(0).copy_from(&(target.point - pose.translation));

@@ -23,5 +23,5 @@ pub mod select;
 pub mod simulate;
 
 pub use error::{Error, Result};
-pub use kinematics::{Pose, Scratch};
+pub use kinematics::{Pose, Workspace};
 pub use model::{KinematicModel, Link, JointType, LinkGeometry, ParamKind, Parameter};

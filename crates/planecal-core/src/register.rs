@@ -42,7 +42,7 @@ pub fn register_base(model: &KinematicModel, data: &DataSet, options: &FitOption
     let (mut p, mut q) = (vec![], vec![]);
     for i in 0..data.n_points() {
         let (joints, target) = data.point(i);
-        p.push(m.tool_point(joints)?);
+        p.push(crate::kinematics::tool_pose(&m, m.values(), joints)?.translation);
         q.push(target);
     }
     if let Some(t) = rigid_fit(&p, &q) {

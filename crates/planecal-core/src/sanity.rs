@@ -190,7 +190,7 @@ pub fn check_fit(model: &KinematicModel, data: &DataSet, cal: &Calibration, opti
         let fitted = cal.calibrated_model();
         for i in 0..data.n_touches() {
             let (s, q) = data.touch(i);
-            let residual = cal.planes[s].plane.signed_distance(&fitted.tool_point(q)?);
+            let residual = cal.planes[s].plane.signed_distance(&crate::kinematics::tool_pose(&fitted, fitted.values(), q)?.translation);
             let standardized = residual.abs() / u.sigma;
             if standardized > k {
                 out.large_residuals.push(LargeResidual { touch: i, residual, standardized });

@@ -7,10 +7,10 @@ use planecal_core::ik::{self, IkOptions, IkTarget};
 use planecal_core::io;
 use planecal_core::model::{self, PumaOptions, PumaRow0};
 use planecal_core::simulate::stream_rng;
-use planecal_core::{JointType, KinematicModel, Link, LinkGeometry, ParamKind, Scratch};
+use planecal_core::kinematics::{batch, joint_axes, joint_jacobian, tool_pose};
+use planecal_core::{JointType, KinematicModel, Link, LinkGeometry, ParamKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
-use rayon::prelude::*;
 
 use crate::arrays::{NdPair, arr, out, row_major, rows, shape_str, vec3, vector};
 use crate::errors::{ModelError, OrPy, data_err, guard, run_core, run_core_interruptible};
@@ -139,14 +139,6 @@ impl PyModel {
     /// Parameter indices of the Jacobian columns: all, or the free ones.
     fn jacobian_columns(&self, free_only: bool) -> Vec<usize> {
         if free_only { self.inner.free_indices() } else { (0..self.inner.n_params()).collect() }
-    }
-
-    fn check_all(&self, data: &[f64]) -> PyResult<()> {
-        let n = self.n().max(1);
-        for (i, q) in data.chunks(n).enumerate() {
-            self.inner.check_joints(i, q).or_py()?;
-        }
-        Ok(())
     }
 }
 
@@ -341,7 +333,7 @@ impl PyModel {
     /// Current values of all parameters (SI), a new array.
     #[getter]
     fn values<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        let v = self.inner.values();
+        let v = self.inner.values().to_vec();
         let n = v.len();
         out(py, v, &[n])
     }
@@ -425,11 +417,11 @@ impl PyModel {
         let m = &self.inner;
         match batch {
             None => {
-                let p = m.tool_point(&data).or_py()?;
+                let p = tool_pose(m, m.values(), &data).or_py()?.translation;
                 out(py, vec![p.x, p.y, p.z], &[3])
             }
             Some(n) => {
-                let flat = run_core(py, || Ok(m.tool_points(&data)?.iter().flat_map(|p| [p.x, p.y, p.z]).collect::<Vec<f64>>()))?;
+                let flat = run_core(py, || Ok(batch::tool_poses(m, m.values(), &data, n)?.iter().flat_map(|p| [p.translation.x, p.translation.y, p.translation.z]).collect::<Vec<f64>>()))?;
                 out(py, flat, &[n, 3])
             }
         }
@@ -441,9 +433,9 @@ impl PyModel {
         let m = &self.inner;
         let flat = |p: &planecal_core::Pose| p.to_homogeneous().into_iter().flatten().collect::<Vec<f64>>();
         match batch {
-            None => out(py, flat(&m.tool_pose(&data).or_py()?), &[4, 4]),
+            None => out(py, flat(&tool_pose(m, m.values(), &data).or_py()?), &[4, 4]),
             Some(n) => {
-                let v = run_core(py, || Ok(m.tool_poses(&data)?.iter().flat_map(flat).collect::<Vec<f64>>()))?;
+                let v = run_core(py, || Ok(batch::tool_poses(m, m.values(), &data, n)?.iter().flat_map(flat).collect::<Vec<f64>>()))?;
                 out(py, v, &[n, 4, 4])
             }
         }
@@ -454,37 +446,11 @@ impl PyModel {
     #[pyo3(signature = (q, free_only = false))]
     fn point_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, free_only: bool) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (data, batch) = self.joint_rows(q)?;
-        self.check_all(&data)?;
-        let m = &self.inner;
-        let (np, nj, nr) = (m.n_params(), self.n(), batch.unwrap_or(1));
-        let cols = self.jacobian_columns(free_only);
-        let nc = cols.len();
-        let values = m.values();
-        let work = || -> planecal_core::Result<Vec<f64>> {
-            let mut o = vec![0.0; nr * 3 * nc];
-            if nc == 0 {
-                return Ok(o);
-            }
-            let init = || (Scratch::new(m), vec![0.0; 3 * np]);
-            let fill = |(scratch, jac): &mut (Scratch, Vec<f64>), (o, q): (&mut [f64], &[f64])| {
-                m.point_jacobian_into(&values, q, scratch, jac);
-                // jac is column-major 3 × np; o is row-major 3 × nc.
-                for (c, &p) in cols.iter().enumerate() {
-                    for a in 0..3 {
-                        o[a * nc + c] = jac[3 * p + a];
-                    }
-                }
-            };
-            if nj == 0 {
-                fill(&mut init(), (&mut o, &[]));
-            } else {
-                o.par_chunks_mut(3 * nc).zip(data.par_chunks(nj)).with_min_len(256).for_each_init(init, fill);
-            }
-            Ok(o)
-        };
+        let (m, cols) = (&self.inner, self.jacobian_columns(free_only));
+        let work = || batch::point_jacobians(m, m.values(), &data, batch.unwrap_or(1), &cols);
         match batch {
-            None => out(py, guard(work)?, &[3, nc]),
-            Some(n) => out(py, run_core(py, work)?, &[n, 3, nc]),
+            None => out(py, guard(work)?, &[3, cols.len()]),
+            Some(n) => out(py, run_core(py, work)?, &[n, 3, cols.len()]),
         }
     }
 
@@ -495,49 +461,16 @@ impl PyModel {
     #[pyo3(signature = (q, direction, free_only = false))]
     fn projected_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, direction: &Bound<'py, PyAny>, free_only: bool) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (data, batch) = self.joint_rows(q)?;
-        self.check_all(&data)?;
         let (dirs, per_row) = rows(direction, 3, "direction")?;
-        match (batch, per_row) {
-            (_, None) => {}
-            (Some(n), Some(d)) if n == d => {}
-            (b, Some(d)) => {
-                return Err(data_err(format!("direction has {d} rows; give one (shape (3,)) or one per joint vector ({})", b.map_or("q is a single vector".into(), |n| format!("{n} rows")))));
-            }
+        if let (None, Some(d)) = (batch, per_row) {
+            return Err(data_err(format!("direction has {d} rows; give one (shape (3,)) or one per joint vector (q is a single vector)")));
         }
-        if let Some(i) = dirs.iter().position(|x| !x.is_finite()) {
-            return Err(data_err(format!("direction row {} is not finite", i / 3)));
-        }
-        let m = &self.inner;
-        let (np, nj, nr) = (m.n_params(), self.n(), batch.unwrap_or(1));
-        let cols = self.jacobian_columns(free_only);
-        let nc = cols.len();
-        let values = m.values();
-        let direction_of = |i: usize| {
-            let d = if per_row.is_some() { &dirs[3 * i..3 * i + 3] } else { &dirs[..3] };
-            nalgebra::Vector3::new(d[0], d[1], d[2])
-        };
-        let work = || -> planecal_core::Result<Vec<f64>> {
-            let mut o = vec![0.0; nr * nc];
-            if nc == 0 {
-                return Ok(o);
-            }
-            let init = || (Scratch::new(m), vec![0.0; np]);
-            let fill = |(scratch, row): &mut (Scratch, Vec<f64>), (i, (o, q)): (usize, (&mut [f64], &[f64]))| {
-                m.projected_jacobian_into(&values, q, &direction_of(i), scratch, row);
-                for (c, &p) in cols.iter().enumerate() {
-                    o[c] = row[p];
-                }
-            };
-            if nj == 0 {
-                fill(&mut init(), (0, (&mut o, &[])));
-            } else {
-                o.par_chunks_mut(nc).zip(data.par_chunks(nj)).enumerate().with_min_len(256).for_each_init(init, fill);
-            }
-            Ok(o)
-        };
+        let directions: Vec<nalgebra::Vector3<f64>> = dirs.chunks_exact(3).map(nalgebra::Vector3::from_column_slice).collect();
+        let (m, cols) = (&self.inner, self.jacobian_columns(free_only));
+        let work = || batch::projected_jacobians(m, m.values(), &data, batch.unwrap_or(1), &directions, &cols);
         match batch {
-            None => out(py, guard(work)?, &[nc]),
-            Some(n) => out(py, run_core(py, work)?, &[n, nc]),
+            None => out(py, guard(work)?, &[cols.len()]),
+            Some(n) => out(py, run_core(py, work)?, &[n, cols.len()]),
         }
     }
 
@@ -548,12 +481,12 @@ impl PyModel {
         let m = &self.inner;
         let nj = self.n();
         match batch {
-            None => out(py, row_major(&m.joint_jacobian(&data).or_py()?.1), &[6, nj]),
+            None => out(py, row_major(&joint_jacobian(m, m.values(), &data).or_py()?.1), &[6, nj]),
             Some(n) => {
                 let v = run_core(py, || {
                     let mut o = Vec::with_capacity(n * 6 * nj);
                     for q in data.chunks(nj) {
-                        o.extend(row_major(&m.joint_jacobian(q)?.1));
+                        o.extend(row_major(&joint_jacobian(m, m.values(), q)?.1));
                     }
                     Ok(o)
                 })?;
@@ -565,7 +498,7 @@ impl PyModel {
     /// World direction and a point of every joint axis at q: two (n_joints, 3) arrays.
     fn joint_axes<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<NdPair<'py>> {
         let q = vector(q, self.n(), "q")?;
-        let axes = self.inner.joint_axes(&q).or_py()?;
+        let axes = joint_axes(&self.inner, self.inner.values(), &q).or_py()?;
         let n = axes.len();
         let w = axes.iter().flat_map(|(w, _)| [w.x, w.y, w.z]).collect();
         let o = axes.iter().flat_map(|(_, o)| [o.x, o.y, o.z]).collect();
@@ -630,7 +563,7 @@ impl PyModel {
         options.validate().or_py()?;
         let sol = run_core_interruptible(py, |cancelled| {
             let mut rng = stream_rng(rng_seed, &[]);
-            ik::solve_cancellable(m, &m.values(), &target, &seed, &options, &mut rng, cancelled)
+            ik::solve_cancellable(m, m.values(), &target, &seed, &options, &mut rng, cancelled)
         })?;
         sol.map(|s| out(py, s.joints, &[n])).transpose()
     }

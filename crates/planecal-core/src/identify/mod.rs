@@ -186,14 +186,17 @@ impl Calibration {
     pub fn predicted_point_covariance(&self, q: &[f64]) -> Result<Matrix3<f64>> {
         let model = self.calibrated_model();
         let u = self.uncertainty.as_ref().ok_or_else(|| Error::Numerical("no uncertainty: the fit has no residual degrees of freedom".into()))?;
-        let (_, jac) = model.point_jacobian(q)?;
+        model.check_joints(0, q)?;
+        let mut ws = crate::kinematics::Workspace::new(model);
+        crate::kinematics::point_jacobian(model, model.values(), &mut ws, q);
+        let column = |p: usize| nalgebra::Vector3::new(ws.row(0)[p], ws.row(1)[p], ws.row(2)[p]);
         let mut out = Matrix3::zeros();
         let k = u.names.len();
         let cols: Vec<Option<usize>> = u.names.iter().map(|n| model.param_index(n).ok()).collect();
         for a in 0..k {
             for b in 0..k {
                 if let (Some(i), Some(j)) = (cols[a], cols[b]) {
-                    out += jac.column(i) * jac.column(j).transpose() * u.covariance[a * k + b];
+                    out += column(i) * column(j).transpose() * u.covariance[a * k + b];
                 }
             }
         }

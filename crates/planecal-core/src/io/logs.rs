@@ -907,7 +907,7 @@ impl<'m> Assembler<'m> {
             if spec.plane.is_none() {
                 let mut tips = vec![];
                 for i in (0..data.n_touches()).filter(|&i| data.touch(i).0 == s) {
-                    tips.push(self.model.tool_point(data.touch(i).1)?);
+                    tips.push(crate::kinematics::tool_pose(&self.model, self.model.values(), data.touch(i).1)?.translation);
                 }
                 let (p, rms) = Plane::fit(&tips).map_err(|e| {
                     let reason = match e {

@@ -242,9 +242,9 @@ pub fn export_urdf(
     let n = model.n_joints();
     for k in 0..4 {
         let q: Vec<f64> = (0..n).map(|j| 0.7 * ((1.3 + j as f64) * (k as f64 + 0.4)).sin()).collect();
-        let want = model.tool_pose(&q)?;
+        let want = crate::kinematics::tool_pose(&model, model.values(), &q)?;
         let scale = 1.0 + want.translation.norm();
-        for got in [back.tool_pose(&q)?.translation, back_tool.tool_pose(&q)?.translation] {
+        for got in [crate::kinematics::tool_pose(&back, back.values(), &q)?.translation, crate::kinematics::tool_pose(&back_tool, back_tool.values(), &q)?.translation] {
             let err = (got - want.translation).norm();
             if err.is_nan() || err > 1e-9 * scale {
                 return Err(Error::Numerical(format!("the exported URDF reproduces the model only to {err:e} m")));

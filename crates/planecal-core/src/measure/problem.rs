@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::dataset::DataSet;
 use super::plane::Plane;
 use crate::error::{Error, Result};
-use crate::kinematics::Scratch;
+use crate::kinematics::{point_jacobian, projected_jacobian, tool_point, Workspace};
 use crate::model::{KinematicModel, ParamKind};
 
 /// Kind of an unknown (a column of the identification Jacobian).
@@ -101,7 +101,7 @@ pub struct Estimate {
 impl Estimate {
     /// The model's current values and the data set's planes.
     pub fn initial(model: &KinematicModel, data: &DataSet) -> Self {
-        Estimate { values: model.values(), planes: data.planes().iter().map(|p| p.plane).collect() }
+        Estimate { values: model.values().to_vec(), planes: data.planes().iter().map(|p| p.plane).collect() }
     }
 
     /// The estimate moved by `delta` (one entry per column of `layout`).
@@ -188,22 +188,20 @@ impl<'a> Problem<'a> {
         let (nt, model, data) = (self.data.n_touches(), self.model, self.data);
         let (touch_r, point_r) = r.split_at_mut(nt);
         touch_r.par_chunks_mut(PAR_CHUNK).enumerate().for_each_init(
-            || Scratch::new(model),
-            |scratch, (chunk, out)| {
-                scratch.refresh(model, &est.values);
+            || Workspace::new(model),
+            |ws, (chunk, out)| {
                 for (k, e) in out.iter_mut().enumerate() {
                     let (s, q) = data.touch(chunk * PAR_CHUNK + k);
-                    *e = est.planes[s].signed_distance(&model.tool_point_fresh(&est.values, q, scratch));
+                    *e = est.planes[s].signed_distance(&tool_point(model, &est.values, ws, q));
                 }
             },
         );
         point_r.par_chunks_mut(3 * PAR_CHUNK).enumerate().for_each_init(
-            || Scratch::new(model),
-            |scratch, (chunk, out)| {
-                scratch.refresh(model, &est.values);
+            || Workspace::new(model),
+            |ws, (chunk, out)| {
                 for (k, e) in out.chunks_exact_mut(3).enumerate() {
                     let (q, target) = data.point(chunk * PAR_CHUNK + k);
-                    e.copy_from_slice((model.tool_point_fresh(&est.values, q, scratch) - target).as_slice());
+                    e.copy_from_slice((tool_point(model, &est.values, ws, q) - target).as_slice());
                 }
             },
         );
@@ -222,19 +220,18 @@ impl<'a> Problem<'a> {
 
     /// Residuals and Jacobian rows (row-major, `n_cols` wide) of observations `obs`, into the
     /// front of `r` and `jac`, which must hold that many rows.
-    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, scratch: &mut Scratch, r: &mut [f64], jac: &mut [f64]) {
+    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, ws: &mut Workspace, r: &mut [f64], jac: &mut [f64]) {
         let (nt, nc) = (self.data.n_touches(), self.n_cols());
         let robot = &self.layout.robot;
-        scratch.refresh(self.model, &est.values);
         let mut row = 0;
         for o in obs {
             if o < nt {
                 let (s, q) = self.data.touch(o);
                 let plane = &est.planes[s];
-                let tip = self.model.projected_fresh(&est.values, q, &plane.normal(), scratch);
+                let tip = projected_jacobian(self.model, &est.values, ws, q, &plane.normal());
                 r[row] = plane.signed_distance(&tip);
                 let out = &mut jac[row * nc..(row + 1) * nc];
-                let columns = scratch.columns(0);
+                let columns = ws.row(0);
                 for (c, &k) in robot.iter().enumerate() {
                     out[c] = columns[k];
                 }
@@ -248,12 +245,12 @@ impl<'a> Problem<'a> {
                 row += 1;
             } else {
                 let (q, target) = self.data.point(o - nt);
-                let tip = self.model.point_fresh(&est.values, q, scratch);
+                let tip = point_jacobian(self.model, &est.values, ws, q);
                 r[row..row + 3].copy_from_slice((tip - target).as_slice());
                 let out = &mut jac[row * nc..(row + 3) * nc];
                 out.fill(0.0);
                 for a in 0..3 {
-                    let columns = scratch.columns(a);
+                    let columns = ws.row(a);
                     for (c, &k) in robot.iter().enumerate() {
                         out[a * nc + c] = columns[k];
                     }
@@ -281,7 +278,7 @@ impl<'a> Problem<'a> {
             (r_rest, j_rest) = (rt, jt);
             parts.push((obs, rh, jh));
         }
-        parts.into_par_iter().for_each_init(|| Scratch::new(self.model), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
+        parts.into_par_iter().for_each_init(|| Workspace::new(self.model), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
     }
 
     /// The triangular factor of the weighted, column-scaled active Jacobian augmented by the
@@ -295,7 +292,7 @@ impl<'a> Problem<'a> {
         let groups: Vec<std::ops::Range<usize>> = (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
         let col_scale: Vec<f64> = (0..k).map(|j| scales.map_or(1.0, |s| s[j])).collect();
         let reduce_group = |obs: std::ops::Range<usize>| {
-            let mut ws = Scratch::new(self.model);
+            let mut ws = Workspace::new(self.model);
             let mut tri = crate::linalg::Triangularizer::new(k + 1, 3 * REDUCE_BLOCK);
             let mut cost = 0.0;
             let mut r = vec![0.0; 3 * REDUCE_BLOCK];
@@ -346,14 +343,10 @@ impl<'a> Problem<'a> {
             .par_iter()
             .with_min_len(PAR_CHUNK)
             .map_init(
-                || {
-                    let mut scratch = Scratch::new(self.model);
-                    scratch.refresh(self.model, &est.values);
-                    scratch
-                },
-                |scratch, &i| {
+                || Workspace::new(self.model),
+                |ws, &i| {
                     let q = if i < nt { self.data.touch(i).1 } else { self.data.point(i - nt).0 };
-                    self.model.tool_point_fresh(&est.values, q, scratch)
+                    tool_point(self.model, &est.values, ws, q)
                 },
             )
             .collect()
@@ -366,13 +359,12 @@ impl<'a> Problem<'a> {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
         let mut out = vec![0.0; 3 * readings.len() * nr];
-        let mut scratch = Scratch::new(self.model);
-        scratch.refresh(self.model, &est.values);
+        let mut ws = Workspace::new(self.model);
         for (row, &i) in readings.iter().enumerate() {
             let q = if i < self.data.n_touches() { self.data.touch(i).1 } else { self.data.point(i - self.data.n_touches()).0 };
-            self.model.point_fresh(&est.values, q, &mut scratch);
+            point_jacobian(self.model, &est.values, &mut ws, q);
             for a in 0..3 {
-                let columns = scratch.columns(a);
+                let columns = ws.row(a);
                 for (c, &k) in self.layout.robot.iter().enumerate() {
                     out[(3 * row + a) * nr + c] = columns[k];
                 }

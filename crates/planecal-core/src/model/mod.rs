@@ -11,6 +11,8 @@ pub use params::{matches_pattern, ParamKind, Parameter};
 
 pub(crate) use link::{Axis, Elementary};
 
+use std::sync::Arc;
+
 use crate::error::{Error, Result};
 
 /// A joint of the chain: its link's name, type and limits.
@@ -40,27 +42,19 @@ pub struct Segment {
 /// The chain is `base · link₁(q₁) · … · linkₙ(qₙ) · tool`, and the measured point is the tool
 /// frame's origin. The base and tool are 6-parameter frames (`base.x … base.yaw`, `tool.x …
 /// tool.yaw`), fixed unless freed.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct KinematicModel {
     name: String,
     params: Vec<Parameter>,
-    pub(crate) motions: Vec<Elementary>,
+    /// The parameters' values, in their order: the nominal parameter vector the algorithms of
+    /// [`crate::kinematics`] take, kept beside `params` so it is lent without a copy.
+    values: Vec<f64>,
+    /// The elementary motions, one per parameter. Shared by clones: a
+    /// [`crate::kinematics::Workspace`] tells the structure it is compiled for by this pointer.
+    pub(crate) motions: Arc<[Elementary]>,
     segments: Vec<Segment>,
     joints: Vec<Joint>,
-    /// Identifies the structure (the motions), shared by clones: a [`crate::Scratch`] compiled for
-    /// one structure must not be taken as fresh for another with equal parameter values.
-    pub(crate) structure: u64,
 }
-
-/// Models are equal when their contents are; the structure id is bookkeeping.
-impl PartialEq for KinematicModel {
-    fn eq(&self, other: &Self) -> bool {
-        self.name == other.name && self.params == other.params && self.motions == other.motions && self.segments == other.segments && self.joints == other.joints
-    }
-}
-
-/// Source of structure ids: every built model gets a new one.
-static NEXT_STRUCTURE: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl KinematicModel {
     /// Builds a model from base pose, links and tool pose (`[x, y, z, roll, pitch, yaw]`, SI).
@@ -74,35 +68,35 @@ impl KinematicModel {
         all.extend(links);
         all.push(frame("tool", tool));
 
-        let structure = NEXT_STRUCTURE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let mut model = KinematicModel { name: name.into(), params: vec![], motions: vec![], segments: vec![], joints: vec![], structure };
+        let (mut params, mut motions, mut segments, mut joints) = (vec![], vec![], Vec::<Segment>::new(), Vec::<Joint>::new());
         for link in all {
-            if model.segments.iter().any(|s| s.name == link.name) {
+            if segments.iter().any(|s| s.name == link.name) {
                 return Err(Error::Model(format!("two links are named `{}`", link.name)));
             }
             if link.name.is_empty() || link.name.contains(['.', '*', ' ']) {
                 return Err(Error::Model(format!("link name `{}` must be non-empty without '.', '*' or spaces", link.name)));
             }
-            let joint = (link.joint != JointType::Fixed).then_some(model.joints.len());
+            let joint = (link.joint != JointType::Fixed).then_some(joints.len());
             let fields = link::expand(&link, joint).map_err(|e| Error::Model(format!("link `{}`: {e}", link.name)))?;
-            let start = model.params.len();
+            let start = params.len();
             for f in fields {
                 let name = format!("{}.{}", link.name, f.suffix);
                 crate::error::finite(|| format!("parameter `{name}`"), f.value)?;
-                model.params.push(Parameter { name, kind: f.kind, value: f.value, free: false });
-                model.motions.push(f.motion);
+                params.push(Parameter { name, kind: f.kind, value: f.value, free: false });
+                motions.push(f.motion);
             }
             if let Some(_) = joint {
                 let limits = link.limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                 if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
                     return Err(Error::Model(format!("link `{}`: joint limits {limits:?} are not an interval", link.name)));
                 }
-                model.joints.push(Joint { name: link.name.clone(), kind: link.joint, limits });
+                joints.push(Joint { name: link.name.clone(), kind: link.joint, limits });
             }
-            let end = model.params.len();
-            model.segments.push(Segment { name: link.name.clone(), link, params: start..end });
+            let end = params.len();
+            segments.push(Segment { name: link.name.clone(), link, params: start..end });
         }
-        Ok(model)
+        let values = params.iter().map(|p| p.value).collect();
+        Ok(KinematicModel { name: name.into(), params, values, motions: motions.into(), segments, joints })
     }
 
     /// The model's name.
@@ -135,9 +129,9 @@ impl KinematicModel {
         &self.params
     }
 
-    /// Current values of all parameters.
-    pub fn values(&self) -> Vec<f64> {
-        self.params.iter().map(|p| p.value).collect()
+    /// Current values of all parameters: the parameter vector of the model's own geometry.
+    pub fn values(&self) -> &[f64] {
+        &self.values
     }
 
     /// Replaces all parameter values (SI); rejects wrong length and non-finite values.
@@ -151,6 +145,7 @@ impl KinematicModel {
         for (p, &v) in self.params.iter_mut().zip(values) {
             p.value = v;
         }
+        self.values.copy_from_slice(values);
         Ok(())
     }
 
@@ -161,13 +156,14 @@ impl KinematicModel {
 
     /// Value of the parameter called `name`.
     pub fn value(&self, name: &str) -> Result<f64> {
-        Ok(self.params[self.param_index(name)?].value)
+        Ok(self.values[self.param_index(name)?])
     }
 
     /// Sets the value of the parameter called `name`.
     pub fn set_value(&mut self, name: &str, value: f64) -> Result<()> {
         let i = self.param_index(name)?;
         self.params[i].value = crate::error::finite(|| format!("parameter `{name}`"), value)?;
+        self.values[i] = value;
         Ok(())
     }
 

@@ -190,7 +190,7 @@ pub(crate) fn held_out(m: &KinematicModel, data: &DataSet, folds: &[Fold], lopo:
         let cal = calibrate(m, &train, fit)?;
         out.problems.push(fit_problem(&cal));
         let fitted = cal.calibrated_model();
-        let tips: Vec<Vector3<f64>> = fold.touches.iter().map(|&i| fitted.tool_point(data.touch(i).1)).collect::<Result<_>>()?;
+        let tips: Vec<Vector3<f64>> = fold.touches.iter().map(|&i| crate::kinematics::tool_pose(&fitted, fitted.values(), data.touch(i).1).map(|p| p.translation)).collect::<Result<_>>()?;
         for (k, &i) in fold.touches.iter().enumerate() {
             let s = data.touch(i).0;
             let plane = match kept.iter().position(|&x| x == s) {
@@ -202,7 +202,7 @@ pub(crate) fn held_out(m: &KinematicModel, data: &DataSet, folds: &[Fold], lopo:
         }
         for &j in &fold.points {
             let (q, t) = data.point(j);
-            out.point[j] = (fitted.tool_point(q)? - t).norm();
+            out.point[j] = (crate::kinematics::tool_pose(&fitted, fitted.values(), q)?.translation - t).norm();
         }
     }
     Ok(out)

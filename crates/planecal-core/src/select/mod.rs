@@ -216,7 +216,7 @@ pub fn predicted_accuracy(nominal: &KinematicModel, cal: &Calibration, joints: &
     for q in joints {
         let c = cal.predicted_point_covariance(q)?;
         stds.push(c.trace().max(0.0).sqrt());
-        corr.push((cal.calibrated_model().tool_point(q)? - nominal.tool_point(q)?).norm());
+        corr.push((crate::kinematics::tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q)?.translation - crate::kinematics::tool_pose(&nominal, nominal.values(), q)?.translation).norm());
     }
     Ok(PredictedAccuracy { points: joints.len(), rms_std: rms(&stds), max_std: stds.iter().copied().fold(0.0, f64::max), rms_correction: rms(&corr), attested_nominal_error: None })
 }
@@ -259,11 +259,11 @@ fn in_sample(data: &DataSet, full: &Calibration) -> Result<(Vec<f64>, Vec<f64>)>
     let fitted = full.calibrated_model();
     let touches = (0..data.n_touches()).map(|i| {
         let (s, q) = data.touch(i);
-        fitted.tool_point(q).map(|p| full.planes[s].plane.signed_distance(&p))
+        crate::kinematics::tool_pose(&fitted, fitted.values(), q).map(|p| p.translation).map(|p| full.planes[s].plane.signed_distance(&p))
     });
     let points = (0..data.n_points()).map(|j| {
         let (q, t) = data.point(j);
-        fitted.tool_point(q).map(|p| (p - t).norm())
+        crate::kinematics::tool_pose(&fitted, fitted.values(), q).map(|p| p.translation).map(|p| (p - t).norm())
     });
     Ok((touches.collect::<Result<_>>()?, points.collect::<Result<_>>()?))
 }

@@ -117,7 +117,7 @@ fn reach_bound(model: &KinematicModel) -> f64 {
 /// meets it metres away) the point of the plane nearest the axis origin, the reachable part of
 /// the plane nearest the workspace.
 pub fn patch_centre(actual: &KinematicModel, plane: &Plane) -> Result<Vector3<f64>> {
-    let axes = actual.joint_axes(&vec![0.0; actual.n_joints()])?;
+    let axes = crate::kinematics::joint_axes(&actual, actual.values(), &vec![0.0; actual.n_joints()])?;
     let (w, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let nearest = plane.project(&o);
     let denom = plane.normal().dot(&w);
@@ -148,7 +148,7 @@ pub fn place_touches_at(actual: &KinematicModel, plane: &Plane, centre: &Vector3
 fn place_around(actual: &KinematicModel, plane: &Plane, centre: Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     let values = actual.values();
     let zero = vec![0.0; actual.n_joints()];
-    let axes = actual.joint_axes(&zero)?;
+    let axes = crate::kinematics::joint_axes(&actual, actual.values(), &zero)?;
     let (_, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let normal = plane.normal();
     // The tool points into the plane, away from the robot's first axis.
@@ -203,7 +203,7 @@ fn place_around(actual: &KinematicModel, plane: &Plane, centre: Vector3<f64>, n:
 /// A copy of `model` with the parameters `params` moved by uniform draws within
 /// ±`length` (m) or ±`angle` (rad) according to their kind: the "actual" robot.
 pub fn perturb(model: &KinematicModel, params: &[usize], length: f64, angle: f64, rng: &mut impl Rng) -> Result<KinematicModel> {
-    let mut values = model.values();
+    let mut values = model.values().to_vec();
     for &i in params {
         let size = match model.parameters()[i].kind {
             ParamKind::Length => length,

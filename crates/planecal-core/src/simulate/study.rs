@@ -133,7 +133,7 @@ fn round_robin(per_plane: &[usize]) -> Vec<(usize, usize)> {
 fn verification_errors(model: &KinematicModel, readings: &[Vec<f64>], truth: &[Vector3<f64>]) -> Result<(f64, f64)> {
     let mut errs = Vec::with_capacity(readings.len());
     for (q, p) in readings.iter().zip(truth) {
-        errs.push((model.tool_point(q)? - p).norm());
+        errs.push((crate::kinematics::tool_pose(&model, model.values(), q)?.translation - p).norm());
     }
     Ok((mean(&errs), errs.iter().copied().fold(0.0, f64::max)))
 }

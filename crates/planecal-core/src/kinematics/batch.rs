@@ -1,0 +1,105 @@
+//! Many readings at once: tool poses, point Jacobians and projected rows of a batch of joint
+//! vectors, in parallel (one [`Workspace`] per thread), for the fronts that hand over arrays.
+//!
+//! The joint vectors are stored row-major, `rows × n_joints` (a model without joints has empty
+//! rows, hence the explicit row count). Every reading is checked first, so an error names the
+//! first bad row and no thread panics.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+use super::forward::{check_params, walk};
+use super::{point_jacobian, projected_jacobian, Pose, Workspace};
+use crate::error::{Error, Result};
+use crate::model::KinematicModel;
+
+/// Readings per rayon task: below this a task's sweeps cost less than handing it to a thread.
+const JACOBIAN_ROWS_PER_TASK: usize = 256;
+/// Readings per rayon task of plain FK, cheaper per reading than a Jacobian.
+const POSE_ROWS_PER_TASK: usize = 1024;
+
+/// Tool poses of `rows` joint vectors (checked).
+pub fn tool_poses(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize) -> Result<Vec<Pose>> {
+    check(model, params, joints, rows)?;
+    let nj = model.n_joints();
+    Ok((0..rows).into_par_iter().with_min_len(POSE_ROWS_PER_TASK).map(|i| walk(model, params, &joints[i * nj..(i + 1) * nj], |_, _| {})).collect())
+}
+
+/// Point Jacobians of `rows` joint vectors for the parameters `columns` (indices into the
+/// model's parameters, e.g. all or the free ones): `rows × 3 × columns.len()`, row-major (per
+/// reading, the x, y, z rows of `∂r/∂p` restricted to `columns`). Checked.
+pub fn point_jacobians(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize, columns: &[usize]) -> Result<Vec<f64>> {
+    check(model, params, joints, rows)?;
+    check_columns(model, columns)?;
+    let (nj, nc) = (model.n_joints(), columns.len());
+    let mut out = vec![0.0; rows * 3 * nc];
+    if nc == 0 {
+        return Ok(out);
+    }
+    out.par_chunks_mut(3 * nc).enumerate().with_min_len(JACOBIAN_ROWS_PER_TASK).for_each_init(
+        || Workspace::new(model),
+        |ws, (i, o)| {
+            point_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj]);
+            for (a, o) in o.chunks_exact_mut(nc).enumerate() {
+                let row = ws.row(a);
+                for (o, &p) in o.iter_mut().zip(columns) {
+                    *o = row[p];
+                }
+            }
+        },
+    );
+    Ok(out)
+}
+
+/// Projected rows `dᵀ ∂r/∂p` of `rows` joint vectors for the parameters `columns`:
+/// `rows × columns.len()`, row-major. `directions` holds one direction for every reading or
+/// one per reading (for touches, the plane normals). Checked.
+pub fn projected_jacobians(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize, directions: &[Vector3<f64>], columns: &[usize]) -> Result<Vec<f64>> {
+    check(model, params, joints, rows)?;
+    check_columns(model, columns)?;
+    if directions.len() != 1 && directions.len() != rows {
+        return Err(Error::Data(format!("direction has {} rows; give one or one per joint vector ({rows} rows)", directions.len())));
+    }
+    if let Some(i) = directions.iter().position(|d| !d.iter().all(|x| x.is_finite())) {
+        return Err(Error::Data(format!("direction row {i} is not finite")));
+    }
+    let (nj, nc) = (model.n_joints(), columns.len());
+    let mut out = vec![0.0; rows * nc];
+    if nc == 0 {
+        return Ok(out);
+    }
+    out.par_chunks_mut(nc).enumerate().with_min_len(JACOBIAN_ROWS_PER_TASK).for_each_init(
+        || Workspace::new(model),
+        |ws, (i, o)| {
+            let direction = &directions[if directions.len() == 1 { 0 } else { i }];
+            projected_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj], direction);
+            let row = ws.row(0);
+            for (o, &p) in o.iter_mut().zip(columns) {
+                *o = row[p];
+            }
+        },
+    );
+    Ok(out)
+}
+
+/// Rejects a parameter vector of the wrong length, a joint array that is not `rows` rows of
+/// the model's joints, and any row [`KinematicModel::check_joints`] refuses.
+fn check(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize) -> Result<()> {
+    check_params(model, params)?;
+    let nj = model.n_joints();
+    if joints.len() != rows * nj {
+        return Err(Error::Data(format!("{} joint values do not form {rows} rows of {nj} joints", joints.len())));
+    }
+    for i in 0..rows {
+        model.check_joints(i, &joints[i * nj..(i + 1) * nj])?;
+    }
+    Ok(())
+}
+
+/// Rejects a column index beyond the model's parameters.
+fn check_columns(model: &KinematicModel, columns: &[usize]) -> Result<()> {
+    match columns.iter().find(|&&p| p >= model.n_params()) {
+        Some(p) => Err(Error::Data(format!("parameter column {p} is beyond the model's {} parameters", model.n_params()))),
+        None => Ok(()),
+    }
+}
