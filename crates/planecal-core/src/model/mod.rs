@@ -37,11 +37,20 @@ pub struct Segment {
     pub params: std::ops::Range<usize>,
 }
 
-/// An immutable serial-chain model: structure plus current parameter values.
+/// A serial-chain model: structure, names and kinds, nominal parameter values, joint limits and
+/// the default free set.
 ///
 /// The chain is `base · link₁(q₁) · … · linkₙ(qₙ) · tool`, and the measured point is the tool
 /// frame's origin. The base and tool are 6-parameter frames (`base.x … base.yaw`, `tool.x …
 /// tool.yaw`), fixed unless freed.
+///
+/// The algorithms of [`crate::kinematics`] take the parameter vector explicitly (a plain
+/// `&[f64]`, one value per parameter in [`KinematicModel::parameters`] order): a fit moves it
+/// every iteration, and building a model per iteration would copy names and links for nothing,
+/// while a dedicated vector type would add nothing a slice does not check by its length.
+/// [`KinematicModel::values`] is the model's own (nominal or calibrated) vector. The motion list
+/// is shared by clones (an `Arc`), which is how a [`crate::kinematics::Workspace`] recognises the
+/// structure it is compiled for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct KinematicModel {
     name: String,
