@@ -228,13 +228,13 @@ impl CalibrationReport {
         let touch_residuals = (0..data.n_touches())
             .map(|i| {
                 let (s, q) = data.touch(i);
-                Ok(TouchResidual { plane: s, before: data.planes()[s].plane.signed_distance(&model.tool_point(q)?), after: cal.planes[s].plane.signed_distance(&calibrated.tool_point(q)?) })
+                Ok(TouchResidual { plane: s, before: data.planes()[s].plane.signed_distance(&crate::kinematics::tool_pose(model, model.values(), q)?.translation), after: cal.planes[s].plane.signed_distance(&crate::kinematics::tool_pose(calibrated, calibrated.values(), q)?.translation) })
             })
             .collect::<Result<_>>()?;
         let point_residuals = (0..data.n_points())
             .map(|j| {
                 let (q, t) = data.point(j);
-                Ok(((model.tool_point(q)? - t).norm(), (calibrated.tool_point(q)? - t).norm()))
+                Ok(((crate::kinematics::tool_pose(model, model.values(), q)?.translation - t).norm(), (crate::kinematics::tool_pose(calibrated, calibrated.values(), q)?.translation - t).norm()))
             })
             .collect::<Result<_>>()?;
         Ok(CalibrationReport {
@@ -296,7 +296,7 @@ pub fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAccuracy>
     let samples = workspace_samples(model, WORKSPACE_SAMPLES, WORKSPACE_SEED)
         .iter()
         .map(|q| {
-            let p = model.tool_point(q)?;
+            let p = crate::kinematics::tool_pose(model, model.values(), q)?.translation;
             Ok((p.x.hypot(p.y), cal.predicted_point_covariance(q)?.trace().max(0.0).sqrt()))
         })
         .collect::<Result<_>>()?;
