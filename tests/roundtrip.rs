@@ -165,3 +165,24 @@ proptest! {
         prop_assert_eq!(again.matches("<joint").count(), out.matches("<joint").count());
     }
 }
+
+/// Floats that a reader rounding to a neighbour, dropping a sign or flushing to zero would get
+/// wrong: the smallest subnormal and a larger one, 1e-300, 0.1 + 0.2 (17 significant digits),
+/// −0.0, and f64::MAX (every value compared by its bits).
+#[test]
+fn model_file_keeps_awkward_floats_bit_for_bit() {
+    let awkward = [5e-324, 2.2250738585072e-309, 1e-300, 0.1 + 0.2, -0.0, f64::MAX, -f64::MAX, -0.00020931677588915498];
+    let links = vec![Link::dh("j1", JointType::Revolute, 0.0, 0.0, 0.0, 0.0), Link::dh("j2", JointType::Prismatic, 0.0, 0.0, 0.0, 0.0)];
+    let mut m = KinematicModel::new("awkward", [0.0; 6], links, [0.0; 6]).unwrap();
+    let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
+    for (k, name) in names.iter().enumerate() {
+        m.set_value(name, awkward[k % awkward.len()]).unwrap();
+    }
+    let bits = |m: &KinematicModel| m.parameters().iter().map(|p| (p.name.clone(), p.value.to_bits())).collect::<Vec<_>>();
+    let json = model_to_json_string(&m).unwrap();
+    let back = model_from_json_str(&json, "m.json").unwrap_or_else(|e| panic!("{e}\n{json}"));
+    assert_eq!(bits(&back), bits(&m), "JSON:\n{json}");
+    let toml = model_to_toml_string(&m).unwrap();
+    let back = model_from_toml_str(&toml, "m.toml").unwrap_or_else(|e| panic!("{e}\n{toml}"));
+    assert_eq!(bits(&back), bits(&m), "TOML:\n{toml}");
+}

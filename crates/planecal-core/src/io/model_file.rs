@@ -94,15 +94,13 @@ pub fn model_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Kinem
 /// Parses a JSON model file; `source` names it in error messages.
 pub fn model_from_json_str(text: &str, source: impl AsRef<Path>) -> Result<KinematicModel> {
     let ctx = Ctx { text, source: source.as_ref(), format: ModelFormat::Json };
+    // Numbers are exact: the crate enables serde_json's `float_roundtrip` (Cargo.toml).
     let file: FileModel = serde_json::from_str(text).map_err(|e| {
         let msg = e.to_string();
         let suffix = format!(" at line {} column {}", e.line(), e.column());
         let msg = msg.strip_suffix(&suffix).unwrap_or(&msg).to_string();
         ctx.parse_error(e.line(), &msg)
     })?;
-    // serde_json (without its `float_roundtrip` feature) may round a 17-digit number to a
-    // neighbouring f64; re-read the numbers exactly so a saved model loads back bit for bit.
-    let file = exact_json::parse(text).and_then(|v| serde_json::from_value::<FileModel>(v).ok()).unwrap_or(file);
     ctx.build(file)
 }
 
@@ -639,154 +637,5 @@ impl Ctx<'_> {
             other => other,
         })?;
         Ok(model)
-    }
-}
-
-/// A JSON reader whose numbers are parsed with Rust's correctly rounded `str::parse::<f64>`.
-/// Used only on text that serde_json has already accepted (serde_json reports the errors).
-mod exact_json {
-    use serde_json::{Map, Number, Value};
-
-    pub(super) fn parse(text: &str) -> Option<Value> {
-        let mut p = Parser { t: text, i: 0 };
-        let v = p.value()?;
-        p.ws();
-        (p.i == text.len()).then_some(v)
-    }
-
-    struct Parser<'a> {
-        t: &'a str,
-        i: usize,
-    }
-
-    impl Parser<'_> {
-        fn peek(&self) -> Option<u8> {
-            self.t.as_bytes().get(self.i).copied()
-        }
-
-        fn ws(&mut self) {
-            while matches!(self.peek(), Some(b' ' | b'\t' | b'\n' | b'\r')) {
-                self.i += 1;
-            }
-        }
-
-        fn eat(&mut self, c: u8) -> Option<()> {
-            self.ws();
-            (self.peek()? == c).then(|| self.i += 1)
-        }
-
-        fn value(&mut self) -> Option<Value> {
-            self.ws();
-            match self.peek()? {
-                b'{' => {
-                    self.i += 1;
-                    let mut map = Map::new();
-                    self.ws();
-                    if self.peek()? == b'}' {
-                        self.i += 1;
-                        return Some(Value::Object(map));
-                    }
-                    loop {
-                        self.ws();
-                        let key = self.string()?;
-                        self.eat(b':')?;
-                        let v = self.value()?;
-                        map.insert(key, v);
-                        self.ws();
-                        match self.peek()? {
-                            b',' => self.i += 1,
-                            b'}' => {
-                                self.i += 1;
-                                return Some(Value::Object(map));
-                            }
-                            _ => return None,
-                        }
-                    }
-                }
-                b'[' => {
-                    self.i += 1;
-                    let mut items = Vec::new();
-                    self.ws();
-                    if self.peek()? == b']' {
-                        self.i += 1;
-                        return Some(Value::Array(items));
-                    }
-                    loop {
-                        items.push(self.value()?);
-                        self.ws();
-                        match self.peek()? {
-                            b',' => self.i += 1,
-                            b']' => {
-                                self.i += 1;
-                                return Some(Value::Array(items));
-                            }
-                            _ => return None,
-                        }
-                    }
-                }
-                b'"' => self.string().map(Value::String),
-                b't' => self.literal("true", Value::Bool(true)),
-                b'f' => self.literal("false", Value::Bool(false)),
-                b'n' => self.literal("null", Value::Null),
-                _ => self.number(),
-            }
-        }
-
-        fn literal(&mut self, word: &str, v: Value) -> Option<Value> {
-            self.t[self.i..].starts_with(word).then(|| {
-                self.i += word.len();
-                v
-            })
-        }
-
-        fn string(&mut self) -> Option<String> {
-            let b = self.t.as_bytes();
-            if b.get(self.i) != Some(&b'"') {
-                return None;
-            }
-            let start = self.i;
-            let mut j = self.i + 1;
-            while j < b.len() && b[j] != b'"' {
-                j += if b[j] == b'\\' { 2 } else { 1 };
-            }
-            if j >= b.len() {
-                return None;
-            }
-            self.i = j + 1;
-            serde_json::from_str(&self.t[start..self.i]).ok()
-        }
-
-        fn number(&mut self) -> Option<Value> {
-            let start = self.i;
-            while matches!(self.peek(), Some(b'0'..=b'9' | b'-' | b'+' | b'.' | b'e' | b'E')) {
-                self.i += 1;
-            }
-            let tok = &self.t[start..self.i];
-            if !tok.contains(['.', 'e', 'E']) {
-                if let Ok(v) = tok.parse::<u64>() {
-                    return Some(Value::Number(v.into()));
-                }
-                if let Ok(v) = tok.parse::<i64>() {
-                    return Some(Value::Number(v.into()));
-                }
-            }
-            Number::from_f64(tok.parse::<f64>().ok()?).map(Value::Number)
-        }
-    }
-
-    #[cfg(test)]
-    mod tests {
-        #[test]
-        fn numbers_are_exact() {
-            let x = -0.00020931677588915498_f64;
-            let text = format!("{{\"a\": [{}, 1, -2, 1e-300, \"s\\\"q\"], \"b\": {{}}, \"c\": null, \"d\": true}}", serde_json::to_string(&x).unwrap());
-            let v = super::parse(&text).unwrap();
-            assert_eq!(v["a"][0].as_f64(), Some(x));
-            assert_eq!(v["a"][1].as_u64(), Some(1));
-            assert_eq!(v["a"][2].as_i64(), Some(-2));
-            assert_eq!(v["a"][4].as_str(), Some("s\"q"));
-            assert!(v["c"].is_null() && v["d"] == true);
-            assert!(super::parse("[1, 2").is_none());
-        }
     }
 }
