@@ -459,9 +459,13 @@ fn urdf_errors_are_clear() {
     let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
     assert_eq!(line, line_of(&t, "lower=\"2\""));
     assert!(field.contains("j2") && msg.contains("not an interval"), "{field}: {msg}");
-    let t = hand_with("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"nan 0 0\"/>");
+    let t = hand_with("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"inf 0 0\"/>");
     let (_, _, _, msg) = input_err(load(&t, "world", "l3"));
     assert!(msg.contains("not finite"), "{msg}");
+    let t = hand_with("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"nan 0 0\"/>");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!((line, field.as_str()), (line_of(&t, "<origin xyz=\"nan"), "joint `j3` <origin> xyz"));
+    assert!(msg.contains("`nan` is not a number") || msg.contains("which is not a number"), "{msg}");
     let (_, _, field, _) = input_err(urdf_from_str(HAND, "arm.urdf", "world", "l3", [f64::NAN, 0.0, 0.0]));
     assert_eq!(field, "tool_point");
 
@@ -479,14 +483,14 @@ fn urdf_errors_are_clear() {
     let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
     assert_eq!((line, field.as_str()), (line_of(&t, "<joint name=\"j2\""), "joint `j2`"));
     assert!(msg.contains("no <child"), "{msg}");
-    // What urdf-rs itself refuses is wrapped, with the joint's line when it names one.
+    // A bad number anywhere is refused at its element, naming the joint and the attribute.
     let t = hand_with("lower=\"-2\"", "lower=\"-2\" velocity=\"fast\"");
     let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
-    assert_eq!((line, field.as_str()), (line_of(&t, "<joint name=\"j2\""), "joint `j2`"));
-    assert!(msg.contains("urdf-rs cannot read this URDF"), "{msg}");
+    assert_eq!((line, field.as_str()), (line_of(&t, "velocity=\"fast\""), "joint `j2` <limit> velocity"));
+    assert!(msg.contains("`fast` is not a number"), "{msg}");
     let t = hand_with("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.2\">").replacen("lower=\"-2\"", "lower=\"x\"", 1);
-    let (_, line, _, msg) = input_err(load(&t, "world", "l3"));
-    assert!(msg.contains("joint [j2]") && line == line_of(&t, "<joint name=\"j2\""), "{line}: {msg}");
+    let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
+    assert_eq!((line, field.as_str()), (line_of(&t, "lower=\"x\""), "joint `j2` <limit> lower"), "{msg}");
     // A link that is the child of two joints.
     let t = hand_with("<child link=\"camera\"/>", "<child link=\"l2\"/>");
     let (_, _, _, msg) = input_err(load(&t, "world", "l3"));
@@ -1121,11 +1125,11 @@ fn load_data_streams_the_same_data_set_as_assemble() {
 }
 
 #[test]
-fn urdf_rs_errors_name_the_line() {
+fn malformed_urdf_elements_name_their_line() {
     for (old, new, needle) in [
         ("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"heavy\"/></inertial></link>", "<link name=\"l2\">"),
         ("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"0.3 zero 0\"/>", "<origin xyz=\"0.3 zero 0\"/>"),
-        ("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>", "<limit lower=\"-2\" upper=\"two\" effort=\"10\"/>", "<joint name=\"j2\""),
+        ("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>", "<limit lower=\"-2\" upper=\"two\" effort=\"10\"/>", "upper=\"two\""),
         ("<link name=\"camera\"/>", "<link name=\"camera\"><visual><geometry><box size=\"1 1\"/></geometry></visual></link>", "<link name=\"camera\">"),
     ] {
         let text = hand_with(old, new);

@@ -10,6 +10,7 @@ pub mod logs;
 pub use logs::*;
 pub mod model_file;
 pub mod urdf;
+mod urdf_read;
 mod xml_scan;
 
 pub use model_file::{

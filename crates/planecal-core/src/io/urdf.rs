@@ -12,9 +12,9 @@
 //! Rejected with an [`Error::Input`] naming the file, the line and the element: xacro files,
 //! mimic, floating, planar and spherical joints in the chain, unknown base or tip links, a tip
 //! that is not below the base, zero or non-finite axes and origins, and inverted limits.
-//! A `<limit>` without `velocity` (which urdf-rs refuses for URDF < 1.2) is accepted: the
-//! scanner adds `velocity="inf"` before parsing, which is what URDF 1.2 specifies for an omitted
-//! velocity (planecal never uses velocities). A revolute or prismatic `<limit>` that gives
+//! Malformed elements anywhere in the file are refused at their line (module `io::urdf_read`: the reader
+//! and why it is not urdf-rs). A `<limit>` without `velocity` is accepted (URDF 1.2 makes it
+//! optional; planecal never uses velocities). A revolute or prismatic `<limit>` that gives
 //! neither `lower` nor `upper` (or no `<limit>` at all) means an unlimited joint.
 //!
 //! **Export** ([`export_urdf`]) rewrites the original text: only the `<origin>` tags of the
@@ -26,8 +26,9 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
+use super::urdf_read::{self, JointKind, Robot};
 use super::xml_scan::{self, Element};
-use super::{cut, echo, read_text, write_atomic, LineIndex, MESSAGE_CHARS};
+use super::{echo, input_err, read_text, write_atomic, LineIndex};
 use crate::error::{Error, Result};
 use crate::kinematics::Pose;
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
@@ -93,165 +94,167 @@ pub fn export_urdf(
     let source = source.as_ref();
     let doc = Doc::parse(original_text, source)?;
     let chain = doc.chain(base_link, tip_link)?;
-    let names = segment_names(&chain.iter().map(|&j| doc.robot.joints[j].name.as_str()).collect::<Vec<_>>());
+    let values = ModelValues::of(model);
+    let base = values.frame("base")?;
+    let tool = values.frame("tool")?;
+    let mut edits = chain_edits(&doc, &chain, model, &values, base)?;
+    let (tool_edit, tool_link) = tool_edit(&doc, &chain, model.name(), tip_link, &tool)?;
+    edits.push(tool_edit);
+    let out = splice(original_text, edits);
+    check_export(model, &out, source, base_link, tip_link, &tool_link, &tool)?;
+    Ok(out)
+}
 
+/// A replacement of `text[start..end]` (an insertion when `start == end`).
+type Edit = (usize, usize, String);
+
+/// The model's values by name (`model.value` searches the parameters, once per lookup: a
+/// 20 000-joint export was quadratic with it).
+struct ModelValues<'m>(HashMap<&'m str, f64>);
+
+impl<'m> ModelValues<'m> {
+    fn of(model: &'m KinematicModel) -> Self {
+        ModelValues(model.parameters().iter().map(|p| (p.name.as_str(), p.value)).collect())
+    }
+
+    fn get(&self, name: &str, field: &str) -> Result<f64> {
+        let key = format!("{name}.{field}");
+        self.0.get(key.as_str()).copied().ok_or(Error::UnknownParameter(key))
+    }
+
+    /// `T(x, y, z) · R(roll, pitch, yaw)` of the frame or frame link `name`.
+    fn frame(&self, name: &str) -> Result<Pose> {
+        let v = |field: &str| self.get(name, field);
+        Ok(origin_pose([v("x")?, v("y")?, v("z")?], [v("roll")?, v("pitch")?, v("yaw")?]))
+    }
+}
+
+/// The new `<origin>` of every chain joint: the model link's frame followed by its joint offset
+/// (`M(axis, offset)`, so the readings keep their meaning), the base frame folded into the first.
+fn chain_edits(doc: &Doc, chain: &[usize], model: &KinematicModel, values: &ModelValues, base: Pose) -> Result<Vec<Edit>> {
+    let names = segment_names(&chain.iter().map(|&j| doc.robot.joints[j].name.as_str()).collect::<Vec<_>>());
     let segments = model.segments();
     let inner = &segments[1..segments.len() - 1];
     if inner.len() != chain.len() {
-        return Err(doc.err(
-            0,
-            "model",
-            format!(
-                "model `{}` has {} links but the URDF chain `{base_link}` → `{tip_link}` has {} joints",
-                model.name(),
-                inner.len(),
-                chain.len()
-            ),
-        ));
+        let (first, last) = (&doc.robot.joints[chain[0]].parent, &doc.robot.joints[chain[chain.len() - 1]].child);
+        let message = format!("model `{}` has {} links but the URDF chain `{first}` → `{last}` has {} joints", model.name(), inner.len(), chain.len());
+        return Err(doc.err(0, "model", message));
     }
-    // One map of the values: `model.value` searches the parameters by name, once per lookup.
-    let values: HashMap<&str, f64> = model.parameters().iter().map(|p| (p.name.as_str(), p.value)).collect();
-    let value = |name: &str, field: &str| -> Result<f64> {
-        let key = format!("{name}.{field}");
-        values.get(key.as_str()).copied().ok_or(Error::UnknownParameter(key))
-    };
-    let frame_of = |name: &str| -> Result<Pose> {
-        Ok(origin_pose(
-            [value(name, "x")?, value(name, "y")?, value(name, "z")?],
-            [value(name, "roll")?, value(name, "pitch")?, value(name, "yaw")?],
-        ))
-    };
-    let base = frame_of("base")?;
-    let tool = frame_of("tool")?;
-
-    let mut edits: Vec<(usize, usize, String)> = Vec::new();
+    let mut edits = Vec::with_capacity(chain.len());
     for (k, ((&j, name), seg)) in chain.iter().zip(&names).zip(inner).enumerate() {
         let joint = &doc.robot.joints[j];
         let el = doc.joint_element(j);
-        let line = el.map_or(0, |e| doc.line(e));
         let field = format!("joint `{}`", joint.name);
-        let kind = joint_kind(&joint.joint_type);
-        let mismatch = |what: String| doc.err(line, &field, format!("model `{}` does not match this URDF: {what}", model.name()));
+        let mismatch = |what: String| doc.err(doc.line(el), &field, format!("model `{}` does not match this URDF: {what}", model.name()));
         if seg.name != *name {
             return Err(mismatch(format!("its link {} is `{}`, expected `{name}`", k + 1, seg.name)));
         }
         let LinkGeometry::Frame { axis, .. } = seg.link.geometry else {
             return Err(mismatch(format!("link `{name}` is not a URDF-style frame link")));
         };
-        if Some(seg.link.joint) != kind {
-            return Err(mismatch(format!("link `{name}` is {:?}, the URDF joint is {:?}", seg.link.joint, joint.joint_type)));
+        if Some(seg.link.joint) != joint_kind(joint.kind) {
+            return Err(mismatch(format!("link `{name}` is {:?}, the URDF joint is {}", seg.link.joint, joint.kind.as_str())));
         }
-        let mut origin = frame_of(name)?;
+        let mut origin = values.frame(name)?;
         if seg.link.joint != JointType::Fixed {
-            let a = Vector3::from(axis);
-            let u = Vector3::from(*joint.axis.xyz);
-            if !(a.norm() > 0.0 && u.norm() > 0.0 && (a.normalize() - u.normalize()).norm() < 1e-9) {
-                return Err(mismatch(format!("axis of `{name}` is {axis:?}, the URDF axis is {:?}", *joint.axis.xyz)));
+            let (a, u) = (Vector3::from(axis), Vector3::from(joint.axis));
+            if !(a.norm() > 0.0 && u.norm() > 0.0 && (a.normalize() - u.normalize()).norm() < SAME_AXIS) {
+                return Err(mismatch(format!("axis of `{name}` is {axis:?}, the URDF axis is {:?}", joint.axis)));
             }
-            let offset = value(name, "offset")?;
-            let unit = Unit::new_normalize(a);
-            let motion = if seg.link.joint == JointType::Revolute {
-                Pose { rotation: Rotation3::from_axis_angle(&unit, offset).into_inner(), translation: Vector3::zeros() }
-            } else {
-                Pose { rotation: Matrix3::identity(), translation: unit.into_inner() * offset }
-            };
-            origin = origin.compose(&motion);
+            origin = origin.compose(&joint_motion(seg.link.joint, Unit::new_normalize(a), values.get(name, "offset")?));
         }
         if k == 0 {
             origin = base.compose(&origin);
         }
-        let tag = origin_tag(&origin);
-        let el = el.ok_or_else(|| doc.err(0, &field, "cannot locate the joint element in the text".into()))?;
-        match doc.child(el, "origin") {
-            Some(o) => edits.push((o.start, o.end, tag)),
-            None => edits.push((el.open_end, el.open_end, format!("\n{}  {tag}", doc.indent(el)))),
-        }
+        edits.push(doc.origin_edit(el, &origin));
     }
+    Ok(edits)
+}
 
-    // The tool frame: update a previous export's tool joint, or add one.
-    let chain_set: HashSet<usize> = chain.iter().copied().collect();
+/// Largest distance between the unit axes of the model link and the URDF joint that still
+/// counts as the same axis: both come from the same file, so only rounding separates them.
+const SAME_AXIS: f64 = 1e-9;
+
+/// The joint motion `M(axis, offset)`: a rotation about the axis (revolute), a translation
+/// along it (prismatic).
+fn joint_motion(joint: JointType, axis: Unit<Vector3<f64>>, offset: f64) -> Pose {
+    if joint == JointType::Revolute {
+        Pose { rotation: Rotation3::from_axis_angle(&axis, offset).into_inner(), translation: Vector3::zeros() }
+    } else {
+        Pose { rotation: Matrix3::identity(), translation: axis.into_inner() * offset }
+    }
+}
+
+/// The tool frame as the fixed joint `<TOOL_LINK>_joint` from the tip: a previous export's
+/// joint updated in place, else a new joint and link (named with `_2`, `_3`, … on a clash).
+/// Returns the edit and the tool link's name.
+fn tool_edit(doc: &Doc, chain: &[usize], model_name: &str, tip_link: &str, tool: &Pose) -> Result<(Edit, String)> {
     let joint_names: HashSet<&str> = doc.robot.joints.iter().map(|j| j.name.as_str()).collect();
-    let link_names: HashSet<&str> = doc.robot.links.iter().map(|l| l.name.as_str()).collect();
-    let mut tool_link = None;
+    let link_names: HashSet<&str> = doc.robot.links.iter().map(String::as_str).collect();
     for k in 1.. {
         let link = if k == 1 { TOOL_LINK.to_string() } else { format!("{TOOL_LINK}_{k}") };
         let jname = format!("{link}_joint");
-        let existing = doc.robot.joints.iter().position(|j| j.name == jname);
-        if let Some(j) = existing {
+        if let Some(j) = doc.robot.joints.iter().position(|j| j.name == jname) {
             let jt = &doc.robot.joints[j];
-            if !chain_set.contains(&j)
-                && jt.parent.link == tip_link
-                && jt.child.link == link
-                && jt.joint_type == urdf_rs::JointType::Fixed
-                && link_names.contains(link.as_str())
-            {
-                let el = doc.joint_element(j).ok_or_else(|| doc.err(0, &jname, "cannot locate the joint element".into()))?;
-                let tag = origin_tag(&tool);
-                match doc.child(el, "origin") {
-                    Some(o) => edits.push((o.start, o.end, tag)),
-                    None => edits.push((el.open_end, el.open_end, format!("\n{}  {tag}", doc.indent(el)))),
-                }
-                tool_link = Some(link);
-                break;
+            let ours = !chain.contains(&j) && jt.parent == tip_link && jt.child == link && jt.kind == JointKind::Fixed && link_names.contains(link.as_str());
+            if ours {
+                return Ok((doc.origin_edit(doc.joint_element(j), tool), link));
             }
             continue;
         }
         if link_names.contains(link.as_str()) || joint_names.contains(jname.as_str()) {
             continue;
         }
-        let root = &doc.elements[0];
-        let close = original_text[..root.end].rfind("</").ok_or_else(|| doc.err(0, "robot", "the <robot> element is empty".into()))?;
-        let block = format!(
-            "  <!-- planecal: tool frame of model `{}` -->\n  <joint name=\"{}\" type=\"fixed\">\n    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n    {}\n  </joint>\n  <link name=\"{}\"/>\n",
-            xml_scan::escape_attr(model.name()).replace("--", "- -"),
-            xml_scan::escape_attr(&jname),
-            xml_scan::escape_attr(tip_link),
-            xml_scan::escape_attr(&link),
-            origin_tag(&tool),
-            xml_scan::escape_attr(&link),
-        );
-        // Start the block on its own line.
-        let line_start = original_text[..close].rfind('\n').map_or(0, |p| p + 1);
-        if original_text[line_start..close].trim().is_empty() {
-            edits.push((line_start, line_start, block));
-        } else {
-            edits.push((close, close, format!("\n{block}")));
-        }
-        tool_link = Some(link);
-        break;
+        return Ok((doc.tool_block_edit(model_name, tip_link, &link, &jname, tool)?, link));
     }
-    let tool_link = tool_link.expect("a free tool link name exists");
+    unreachable!("a free tool link name exists among infinitely many")
+}
 
-    // One pass over the text (replacing in place from the end would copy the tail per edit).
+/// `text` with the `edits` applied, in one pass (replacing in place from the end would copy
+/// the tail once per edit).
+fn splice(text: &str, mut edits: Vec<Edit>) -> String {
     edits.sort_by_key(|e| e.0);
-    let mut out = String::with_capacity(original_text.len() + edits.iter().map(|e| e.2.len()).sum::<usize>());
+    let mut out = String::with_capacity(text.len() + edits.iter().map(|e| e.2.len()).sum::<usize>());
     let mut at = 0;
-    for (start, end, text) in edits {
-        out.push_str(&original_text[at..start]);
-        out.push_str(&text);
+    for (start, end, piece) in edits {
+        out.push_str(&text[at..start]);
+        out.push_str(&piece);
         at = end;
     }
-    out.push_str(&original_text[at..]);
+    out.push_str(&text[at..]);
+    out
+}
 
-    // Self-check: the exported chain must reproduce the model.
+/// Relative distance (to `1 + |tool|`) within which the exported chain must reproduce the
+/// model's tool: a few roundings of the origins' `xyz`/`rpy` per joint, far below any
+/// calibration effect.
+const EXPORT_TOLERANCE: f64 = 1e-9;
+
+/// Configurations at which [`check_export`] compares the exported URDF with the model.
+const CHECK_CONFIGURATIONS: usize = 4;
+
+/// The exported text, loaded back (to the tip with the tool point, and to the tool link), must
+/// give the model's tool position at a few configurations.
+fn check_export(model: &KinematicModel, out: &str, source: &Path, base_link: &str, tip_link: &str, tool_link: &str, tool: &Pose) -> Result<()> {
     let t = tool.translation;
-    let back = urdf_from_str(&out, source, base_link, tip_link, [t.x, t.y, t.z])
-        .map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))?;
-    let back_tool = urdf_from_str(&out, source, base_link, &tool_link, [0.0; 3])
-        .map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))?;
+    let reload = |tip: &str, point: [f64; 3]| {
+        urdf_from_str(out, source, base_link, tip, point).map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))
+    };
+    let back = reload(tip_link, [t.x, t.y, t.z])?;
+    let back_tool = reload(tool_link, [0.0; 3])?;
     let n = model.n_joints();
-    for k in 0..4 {
+    for k in 0..CHECK_CONFIGURATIONS {
         let q: Vec<f64> = (0..n).map(|j| 0.7 * ((1.3 + j as f64) * (k as f64 + 0.4)).sin()).collect();
         let want = model.tool_pose(&q)?;
         let scale = 1.0 + want.translation.norm();
         for got in [back.tool_pose(&q)?.translation, back_tool.tool_pose(&q)?.translation] {
             let err = (got - want.translation).norm();
-            if err.is_nan() || err > 1e-9 * scale {
+            if err.is_nan() || err > EXPORT_TOLERANCE * scale {
                 return Err(Error::Numerical(format!("the exported URDF reproduces the model only to {err:e} m")));
             }
         }
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Reads the URDF at `urdf_path`, writes [`export_urdf`]'s result to `out_path` atomically.
@@ -303,34 +306,13 @@ fn clean(v: f64) -> f64 {
     if v == 0.0 { 0.0 } else { v }
 }
 
-/// `text[range]` with ` velocity="inf"` inserted at the byte offsets `inserts` (sorted) that fall
-/// in it, in one pass.
-fn with_velocity(text: &str, range: std::ops::Range<usize>, inserts: &[usize]) -> String {
-    const VELOCITY: &str = " velocity=\"inf\"";
-    let inside = &inserts[inserts.partition_point(|&i| i < range.start)..inserts.partition_point(|&i| i < range.end)];
-    let mut out = String::with_capacity(range.len() + inside.len() * VELOCITY.len());
-    let mut from = range.start;
-    for &at in inside {
-        out.push_str(&text[from..at]);
-        out.push_str(VELOCITY);
-        from = at;
-    }
-    out.push_str(&text[from..range.end]);
-    out
-}
-
-/// A library message for the user: its first line, cut (serde-xml-rs can quote a whole element).
-fn echo_lines(msg: &str) -> String {
-    cut(msg.lines().next().unwrap_or(""), MESSAGE_CHARS)
-}
-
 /// Model joint type of a URDF joint type; `None` for the types planecal cannot model.
-fn joint_kind(t: &urdf_rs::JointType) -> Option<JointType> {
+fn joint_kind(t: JointKind) -> Option<JointType> {
     match t {
-        urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => Some(JointType::Revolute),
-        urdf_rs::JointType::Prismatic => Some(JointType::Prismatic),
-        urdf_rs::JointType::Fixed => Some(JointType::Fixed),
-        urdf_rs::JointType::Floating | urdf_rs::JointType::Planar | urdf_rs::JointType::Spherical => None,
+        JointKind::Revolute | JointKind::Continuous => Some(JointType::Revolute),
+        JointKind::Prismatic => Some(JointType::Prismatic),
+        JointKind::Fixed => Some(JointType::Fixed),
+        JointKind::Floating | JointKind::Planar | JointKind::Spherical => None,
     }
 }
 
@@ -360,136 +342,78 @@ fn segment_names(joints: &[&str]) -> Vec<String> {
         .collect()
 }
 
-/// A parsed URDF: the urdf-rs robot plus the scanned elements of the original text.
+/// The field of a problem `inner` (`<limit> upper`) at element `el`, led by the top-level
+/// joint or link it is in, by name: `joint `j2` <limit> upper`.
+fn located_field(elements: &[Element], el: &Element, inner: &str) -> String {
+    let mut top = el;
+    while let (true, Some(p)) = (top.depth > 1, top.parent) {
+        top = &elements[p];
+    }
+    let Some(name) = top.attr("name").filter(|_| top.depth == 1 && (top.name == "joint" || top.name == "link")) else {
+        return inner.to_string();
+    };
+    let named = format!("{} `{}`", top.name, echo(name));
+    if top.index != el.index {
+        return format!("{named} {inner}");
+    }
+    match inner.strip_prefix(&format!("<{}>", el.name)) {
+        Some(rest) => format!("{named}{rest}"),
+        None => inner.to_string(),
+    }
+}
+
+/// A parsed URDF: the robot read from the scanned elements of the original text.
 struct Doc<'t> {
     text: &'t str,
     source: PathBuf,
     elements: Vec<Element>,
-    robot: urdf_rs::Robot,
-    /// For each `robot.joints[i]`, the index of its element.
-    joint_elements: Vec<Option<usize>>,
+    robot: Robot,
     /// For each element, the indices of its child elements (every lookup is then local: a scan
     /// of all elements per joint made loading quadratic in the joints).
     children: Vec<Vec<usize>>,
     lines: LineIndex,
 }
 
+/// What a URDF with xacro in it gets told.
+const XACRO: &str = "xacro is not supported: run `xacro` first (`xacro robot.urdf.xacro > robot.urdf`)";
+
 impl<'t> Doc<'t> {
     fn parse(text: &'t str, source: &Path) -> Result<Self> {
-        let err = |line: usize, field: &str, message: String| Error::Input {
-            path: source.to_path_buf(),
-            line,
-            field: field.to_string(),
-            message,
-        };
-        const XACRO: &str = "xacro is not supported: run `xacro` first (`xacro robot.urdf.xacro > robot.urdf`)";
         let lines = LineIndex::new(text);
-        let line_of_offset = |_: &str, offset: usize| lines.line(offset);
-        let elements = match xml_scan::scan(text) {
-            Ok(e) => e,
-            Err((offset, msg)) => {
-                if text.contains("${") || text.contains("<xacro:") {
-                    return Err(err(line_of_offset(text, offset), "xacro", XACRO.into()));
-                }
-                return Err(err(line_of_offset(text, offset), "xml", format!("not well-formed XML: {msg}")));
+        let err = |offset: usize, field: &str, message: String| input_err(source, lines.line(offset), field, message);
+        let elements = xml_scan::scan(text).map_err(|(offset, msg)| {
+            if text.contains("${") || text.contains("<xacro:") {
+                return err(offset, "xacro", XACRO.into());
             }
-        };
+            err(offset, "xml", format!("not well-formed XML: {msg}"))
+        })?;
         for el in &elements {
             if el.name.starts_with("xacro:") {
-                return Err(err(line_of_offset(text, el.start), &format!("<{}>", el.name), XACRO.into()));
+                return Err(err(el.start, &format!("<{}>", el.name), XACRO.into()));
             }
-            for (k, v) in &el.attrs {
-                if v.contains("${") || v.contains("$(") {
-                    return Err(err(line_of_offset(text, el.start), &format!("<{}> {k}", el.name), format!("`{}`: {XACRO}", echo(v))));
-                }
+            if let Some((k, v)) = el.attrs.iter().find(|(_, v)| v.contains("${") || v.contains("$(")) {
+                return Err(err(el.start, &format!("<{}> {k}", el.name), format!("`{}`: {XACRO}", echo(v))));
             }
         }
         match elements.first() {
             Some(root) if root.name == "robot" => {}
-            Some(root) => return Err(err(line_of_offset(text, root.start), &format!("<{}>", root.name), "the root element of a URDF must be <robot>".into())),
-            None => return Err(err(0, "robot", "no <robot> element: this is not a URDF".into())),
+            Some(root) => return Err(err(root.start, &format!("<{}>", root.name), "the root element of a URDF must be <robot>".into())),
+            None => return Err(input_err(source, 0, "robot", "no <robot> element: this is not a URDF")),
         }
-        if text.contains("${") {
-            return Err(err(line_of_offset(text, text.find("${").unwrap_or(0)), "xacro", XACRO.into()));
+        if let Some(at) = text.find("${") {
+            return Err(err(at, "xacro", XACRO.into()));
         }
-
         let mut children = vec![Vec::new(); elements.len()];
         for e in &elements {
             if let Some(p) = e.parent {
                 children[p].push(e.index);
             }
         }
-        let child_named = |i: usize, tag: &str| children[i].iter().map(|&c| &elements[c]).find(|c| c.name == tag);
-
-        // What urdf-rs would refuse without saying where.
-        for (i, el) in elements.iter().enumerate().filter(|(_, e)| e.depth == 1 && (e.name == "joint" || e.name == "link")) {
-            let line = line_of_offset(text, el.start);
-            let Some(name) = el.attr("name") else {
-                return Err(err(line, &format!("<{}>", el.name), format!("a <{}> without a name", el.name)));
-            };
-            if el.name == "link" {
-                continue;
-            }
-            let field = format!("joint `{name}`");
-            if el.attr("type").is_none() {
-                return Err(err(line, &field, format!("joint `{name}` has no type")));
-            }
-            for tag in ["parent", "child"] {
-                let found = child_named(i, tag);
-                match found {
-                    None => return Err(err(line, &field, format!("joint `{name}` has no <{tag} link=\"…\"/>"))),
-                    Some(c) if c.attr("link").is_none() => {
-                        return Err(err(line_of_offset(text, c.start), &field, format!("the <{tag}> of joint `{name}` has no `link` attribute")));
-                    }
-                    Some(_) => {}
-                }
-            }
-        }
-
-        // urdf-rs refuses a <limit> without velocity before URDF 1.2; planecal never uses it.
-        let joint_idx: Vec<usize> = (0..elements.len()).filter(|&i| elements[i].depth == 1 && elements[i].name == "joint").collect();
-        let mut inserts: Vec<usize> = elements
-            .iter()
-            .filter(|e| e.name == "limit" && e.depth == 2 && e.attr("velocity").is_none())
-            .filter(|e| e.parent.is_some_and(|p| elements[p].name == "joint"))
-            .map(|e| e.name_end)
-            .collect();
-        inserts.sort_unstable();
-        let robot = urdf_rs::read_from_string(&with_velocity(text, 0..text.len(), &inserts)).map_err(|e| {
-            let msg = e.to_string();
-            // The line: the joint urdf-rs names ("joint [name]: ..."), else the first top-level
-            // element urdf-rs refuses on its own (urdf-rs reports no positions), else the root.
-            let named = msg
-                .split_once("joint [")
-                .and_then(|(_, r)| r.split_once(']'))
-                .and_then(|(name, _)| joint_idx.iter().copied().find(|&i| elements[i].attr("name") == Some(name)));
-            let culprit = named.or_else(|| {
-                elements.iter().filter(|e| e.depth == 1).map(|e| e.index).find(|&i| {
-                    let el = &elements[i];
-                    let probe = format!("<robot name=\"probe\">{}</robot>", with_velocity(text, el.start..el.end, &inserts));
-                    urdf_rs::read_from_string(&probe).is_err()
-                })
-            });
-            let (line, field) = match culprit {
-                Some(i) => {
-                    let el = &elements[i];
-                    let field = match el.attr("name") {
-                        Some(n) => format!("{} `{}`", el.name, echo(n)),
-                        None => format!("<{}>", el.name),
-                    };
-                    (line_of_offset(text, el.start), field)
-                }
-                None => (line_of_offset(text, elements[0].start), "urdf".to_string()),
-            };
-            err(line, &field, format!("urdf-rs cannot read this URDF: {}", echo_lines(&msg)))
+        let robot = urdf_read::read(&elements, &children).map_err(|(i, field, message)| {
+            let el = &elements[i];
+            err(el.start, &located_field(&elements, el, &field), message)
         })?;
-        let joint_elements = if joint_idx.len() == robot.joints.len() {
-            joint_idx.iter().map(|&i| Some(i)).collect()
-        } else {
-            let by_name: HashMap<&str, usize> = joint_idx.iter().rev().filter_map(|&i| Some((elements[i].attr("name")?, i))).collect();
-            robot.joints.iter().map(|j| by_name.get(j.name.as_str()).copied()).collect()
-        };
-        Ok(Doc { text, source: source.to_path_buf(), elements, robot, joint_elements, children, lines })
+        Ok(Doc { text, source: source.to_path_buf(), elements, robot, children, lines })
     }
 
     fn err(&self, line: usize, field: &str, message: String) -> Error {
@@ -500,12 +424,40 @@ impl<'t> Doc<'t> {
         self.lines.line(el.start)
     }
 
-    fn joint_element(&self, j: usize) -> Option<&Element> {
-        self.joint_elements[j].map(|i| &self.elements[i])
+    fn joint_element(&self, j: usize) -> &Element {
+        &self.elements[self.robot.joints[j].element]
     }
 
     fn joint_line(&self, j: usize) -> usize {
-        self.joint_element(j).map_or(0, |e| self.line(e))
+        self.line(self.joint_element(j))
+    }
+
+    /// The edit that sets the `<origin>` of joint element `el` to `pose` (replacing its
+    /// `<origin>`, or adding one on a line of its own after the start tag).
+    fn origin_edit(&self, el: &Element, pose: &Pose) -> Edit {
+        let tag = origin_tag(pose);
+        match self.child(el, "origin") {
+            Some(o) => (o.start, o.end, tag),
+            None => (el.open_end, el.open_end, format!("\n{}  {tag}", self.indent(el))),
+        }
+    }
+
+    /// The edit that adds the fixed joint `joint` from `tip_link` to the new link `link` at
+    /// `tool`, on lines of its own before `</robot>`.
+    fn tool_block_edit(&self, model_name: &str, tip_link: &str, link: &str, joint: &str, tool: &Pose) -> Result<Edit> {
+        let root = &self.elements[0];
+        let close = self.text[..root.end].rfind("</").ok_or_else(|| self.err(0, "robot", "the <robot> element is empty".into()))?;
+        let block = format!(
+            "  <!-- planecal: tool frame of model `{}` -->\n  <joint name=\"{}\" type=\"fixed\">\n    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n    {}\n  </joint>\n  <link name=\"{}\"/>\n",
+            xml_scan::escape_attr(model_name).replace("--", "- -"),
+            xml_scan::escape_attr(joint),
+            xml_scan::escape_attr(tip_link),
+            xml_scan::escape_attr(link),
+            origin_tag(tool),
+            xml_scan::escape_attr(link),
+        );
+        let line_start = self.text[..close].rfind('\n').map_or(0, |p| p + 1);
+        Ok(if self.text[line_start..close].trim().is_empty() { (line_start, line_start, block) } else { (close, close, format!("\n{block}")) })
     }
 
     /// First child element called `name` of `el`.
@@ -529,7 +481,7 @@ impl<'t> Doc<'t> {
 
     /// Joint indices of the chain from `base` down to `tip`, checked for what planecal supports.
     fn chain(&self, base: &str, tip: &str) -> Result<Vec<usize>> {
-        let links: Vec<&str> = self.robot.links.iter().map(|l| l.name.as_str()).collect();
+        let links: Vec<&str> = self.robot.links.iter().map(String::as_str).collect();
         let listing = || {
             let mut s = links.iter().take(30).map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ");
             if links.len() > 30 {
@@ -547,7 +499,7 @@ impl<'t> Doc<'t> {
         }
         let mut parents: HashMap<&str, Vec<usize>> = HashMap::new();
         for (j, joint) in self.robot.joints.iter().enumerate() {
-            parents.entry(joint.child.link.as_str()).or_default().push(j);
+            parents.entry(joint.child.as_str()).or_default().push(j);
         }
         let walk_up = |from: &'_ str, to: &str| -> std::result::Result<Vec<usize>, (String, Vec<usize>)> {
             let mut path = vec![];
@@ -560,7 +512,7 @@ impl<'t> Doc<'t> {
                             return Err((cur, path));
                         }
                         path.push(*j);
-                        cur = self.robot.joints[*j].parent.link.clone();
+                        cur = self.robot.joints[*j].parent.clone();
                     }
                     Some(many) => return Err((cur, many.to_vec())),
                 }
@@ -597,7 +549,7 @@ impl<'t> Doc<'t> {
             let joint = &self.robot.joints[j];
             let field = format!("joint `{}`", joint.name);
             let el = self.joint_element(j);
-            if let Some(mimic) = el.and_then(|e| self.child(e, "mimic")) {
+            if let Some(mimic) = self.child(el, "mimic") {
                 return Err(self.err(
                     self.line(mimic),
                     &field,
@@ -608,14 +560,14 @@ impl<'t> Doc<'t> {
                     ),
                 ));
             }
-            if joint_kind(&joint.joint_type).is_none() {
+            if joint_kind(joint.kind).is_none() {
                 return Err(self.err(
                     self.joint_line(j),
                     &field,
                     format!(
                         "joint `{}` is {}: only revolute, continuous, prismatic and fixed joints are supported in the chain",
                         joint.name,
-                        format!("{:?}", joint.joint_type).to_lowercase()
+                        joint.kind.as_str()
                     ),
                 ));
             }
@@ -623,7 +575,7 @@ impl<'t> Doc<'t> {
                 return Err(self.err(self.joint_line(j), &field, format!("two joints are named `{}` (lines {} and {})", joint.name, self.joint_line(prev), self.joint_line(j))));
             }
         }
-        if chain.iter().all(|&j| self.robot.joints[j].joint_type == urdf_rs::JointType::Fixed) {
+        if chain.iter().all(|&j| self.robot.joints[j].kind == JointKind::Fixed) {
             return Err(self.err(self.link_line(tip), "tip_link", format!("the chain from `{base}` to `{tip}` has no moving joint")));
         }
         Ok(chain)
@@ -634,14 +586,13 @@ impl<'t> Doc<'t> {
         let joint = &self.robot.joints[j];
         let field = format!("joint `{}`", joint.name);
         let el = self.joint_element(j);
-        let line_of = |child: &str| el.and_then(|e| self.child(e, child)).map_or(self.joint_line(j), |c| self.line(c));
-        let kind = joint_kind(&joint.joint_type).expect("checked by chain()");
-        let xyz = *joint.origin.xyz;
-        let rpy = *joint.origin.rpy;
+        let line_of = |child: &str| self.child(el, child).map_or(self.joint_line(j), |c| self.line(c));
+        let kind = joint_kind(joint.kind).expect("checked by chain()");
+        let (xyz, rpy) = (joint.xyz, joint.rpy);
         if xyz.iter().chain(&rpy).any(|v| !v.is_finite()) {
             return Err(self.err(line_of("origin"), &field, format!("origin xyz {xyz:?} rpy {rpy:?} is not finite")));
         }
-        let axis = *joint.axis.xyz;
+        let axis = joint.axis;
         if kind != JointType::Fixed {
             let n = Vector3::from(axis).norm();
             if !(n.is_finite() && n > 1e-9) {
@@ -649,10 +600,10 @@ impl<'t> Doc<'t> {
             }
         }
         let mut link = Link::frame(name, kind, xyz, rpy, axis);
-        let limit_el = el.and_then(|e| self.child(e, "limit"));
-        let limited = matches!(joint.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic);
+        let limit_el = self.child(el, "limit");
+        let limited = matches!(joint.kind, JointKind::Revolute | JointKind::Prismatic);
         if let Some(le) = limit_el.filter(|le| limited && (le.attr("lower").is_some() || le.attr("upper").is_some())) {
-            let (lo, hi) = (joint.limit.lower, joint.limit.upper);
+            let (lo, hi) = (joint.lower, joint.upper);
             if lo.is_nan() || hi.is_nan() || lo > hi {
                 return Err(self.err(self.line(le), &format!("{field} <limit>"), format!("limits lower={lo} upper={hi} are not an interval")));
             }

@@ -1,8 +1,7 @@
 //! A small XML element scanner: element names, attributes and byte spans, nothing else.
 //!
-//! urdf-rs gives no source positions, so this scanner finds the line of an offending element
-//! (for error messages), the `<limit>` tags to patch before parsing, and the `<origin>` tags to
-//! rewrite on export while keeping every other byte of the file (comments, transmissions,
+//! The URDF reader ([`super::urdf_read`]) takes the links and joints from it, with the line of
+//! every element for error messages, and the export finds the `<origin>` tags to rewrite while keeping every other byte of the file (comments, transmissions,
 //! gazebo tags, meshes) untouched. It skips comments, CDATA, processing instructions and
 //! declarations, and checks that tags nest properly.
 
@@ -15,8 +14,6 @@ pub(crate) struct Element {
     pub attrs: Vec<(String, String)>,
     /// Byte offset of the `<` of the start tag.
     pub start: usize,
-    /// Byte offset just after the tag name in the start tag (where an attribute can be inserted).
-    pub name_end: usize,
     /// Byte offset just after the `>` of the start tag.
     pub open_end: usize,
     /// Byte offset just after the `>` of the end tag (`open_end` when self-closing).
@@ -59,7 +56,7 @@ pub(crate) fn scan(text: &str) -> Result<Vec<Element>, (usize, String)> {
             continue;
         }
         if rest.starts_with("<!") {
-            // DOCTYPE or similar declaration (internal subsets are not supported by urdf-rs either).
+            // DOCTYPE or similar declaration (internal subsets are not supported).
             i = find(i + 2, ">").ok_or((i, "unterminated declaration".to_string()))? + 1;
             continue;
         }
@@ -86,7 +83,6 @@ pub(crate) fn scan(text: &str) -> Result<Vec<Element>, (usize, String)> {
         if name.is_empty() {
             return Err((i, "empty tag name".into()));
         }
-        let name_end = j;
         let mut attrs = Vec::new();
         let self_closing;
         loop {
@@ -138,7 +134,6 @@ pub(crate) fn scan(text: &str) -> Result<Vec<Element>, (usize, String)> {
             name,
             attrs,
             start,
-            name_end,
             open_end: j,
             end: j,
             depth: stack.len(),
@@ -183,7 +178,6 @@ mod tests {
         assert_eq!(e[2].parent, Some(1));
         assert_eq!(&t[e[2].start..e[2].end], "<origin xyz=\"1 2 3\"/>");
         assert!(t[e[1].start..e[1].end].ends_with("</joint>"));
-        assert_eq!(&t[e[1].start..e[1].name_end], "<joint");
     }
 
     #[test]
