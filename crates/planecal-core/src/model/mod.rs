@@ -76,8 +76,11 @@ impl KinematicModel {
 
         let structure = NEXT_STRUCTURE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let mut model = KinematicModel { name: name.into(), params: vec![], motions: vec![], segments: vec![], joints: vec![], structure };
+        // A set of the names so far: a scan of the segments per link made a 20 000-joint URDF
+        // load quadratic.
+        let mut names = std::collections::HashSet::new();
         for link in all {
-            if model.segments.iter().any(|s| s.name == link.name) {
+            if !names.insert(link.name.clone()) {
                 return Err(Error::Model(format!("two links are named `{}`", link.name)));
             }
             if link.name.is_empty() || link.name.contains(['.', '*', ' ']) {
@@ -175,10 +178,13 @@ impl KinematicModel {
     /// matches nothing is an error, so typos do not silently select nothing.
     pub fn select(&self, patterns: &[&str]) -> Result<Vec<usize>> {
         let mut out = vec![];
+        // Whether each parameter is chosen already (`out.contains` was quadratic in the matches).
+        let mut chosen = vec![false; self.params.len()];
         for pat in patterns {
             let before = out.len();
             for (i, p) in self.params.iter().enumerate() {
-                if matches_pattern(pat, &p.name) && !out.contains(&i) {
+                if !chosen[i] && matches_pattern(pat, &p.name) {
+                    chosen[i] = true;
                     out.push(i);
                 }
             }
