@@ -1141,3 +1141,73 @@ fn malformed_urdf_elements_name_their_line() {
         assert!(line > 0 && msg.len() < 400, "{field}: {msg}");
     }
 }
+
+/// Every kind of malformed URDF that urdf-rs refused (and two it let through: a vector with a
+/// token that is not a number, NaN) is refused at the offending element's line, naming the joint
+/// or link, the element and the attribute. Each row: (text replaced, replacement, text of the
+/// line the error must point at, part of the field, part of the message).
+#[test]
+fn malformed_urdf_is_refused_at_the_offending_element() {
+    let v12 = |s: String| s.replacen("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.2\">", 1);
+    let v11 = |s: String| s.replacen("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.1\">", 1);
+    let cases: Vec<(String, &str, &str, &str)> = vec![
+        // Missing attributes.
+        (hand_with("<link name=\"camera\"/>", "<link/>"), "<link/>", "<link> name", "no `name` attribute"),
+        (hand_with("<joint name=\"j2\" type=\"revolute\">", "<joint type=\"revolute\">"), "<joint type=\"revolute\">", "<joint> name", "no `name`"),
+        (hand_with("<joint name=\"j2\" type=\"revolute\">", "<joint name=\"j2\">"), "<joint name=\"j2\">", "joint `j2` type", "no `type`"),
+        (hand_with("<axis xyz=\"0 0 1\"/>\n    <limit", "<axis/>\n    <limit"), "<axis/>", "joint `j2` <axis> xyz", "no `xyz`"),
+        (hand_with("<parent link=\"l1\"/>\n    <child link=\"l2\"/>", "<parent/>\n    <child link=\"l2\"/>"), "<parent/>", "joint `j2` <parent> link", "no `link`"),
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>"), "<link name=\"l2\">", "link `l2` <mass> value", "no `value`"),
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><mesh/></geometry></visual></link>"), "<link name=\"l2\">", "link `l2` <mesh> filename", "no `filename`"),
+        (hand_with("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>", "<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>\n    <safety_controller soft_lower_limit=\"-1\"/>"), "<safety_controller", "joint `j2` <safety_controller> k_velocity", "no `k_velocity`"),
+        (hand_with("<limit lower=\"0\" upper=\"0.2\"", "<mimic multiplier=\"2\"/>\n    <limit lower=\"0\" upper=\"0.2\""), "<mimic", "joint `j3` <mimic> joint", "no `joint`"),
+        // Missing elements.
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"1\"/></inertial></link>"), "<link name=\"l2\">", "link `l2` <inertial>", "no <inertia>"),
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><collision><origin/></collision></link>"), "<link name=\"l2\">", "link `l2` <collision>", "no <geometry>"),
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry/></visual></link>"), "<link name=\"l2\">", "link `l2` <geometry>", "exactly one of"),
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><cone radius=\"1\"/></geometry></visual></link>"), "<link name=\"l2\">", "link `l2` <cone>", "unknown geometry"),
+        // Bad numbers and vectors of the wrong length.
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"1\"/><inertia ixx=\"abc\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>"), "<link name=\"l2\">", "link `l2` <inertia> ixx", "`abc` is not a number"),
+        (hand_with("rpy=\"1.5707963267948966 0 0\"", "rpy=\"1.5707963267948966 0\""), "rpy=\"1.5707963267948966 0\"", "joint `j2` <origin> rpy", "has 2 values, not 3"),
+        (hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 zero 0.2 0\"/>"), "<origin xyz=\"0 zero", "joint `camera_joint` <origin> xyz", "`zero`, which is not a number"),
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><sphere radius=\"1\"/></geometry><material name=\"m\"><color rgba=\"1 0 0\"/></material></visual></link>"), "<link name=\"l2\">", "link `l2` <color> rgba", "not 4"),
+        (hand_with("</robot>", "  <material name=\"red\"><color rgba=\"1 0 0 x\"/></material>\n</robot>"), "<material name=\"red\">", "<color> rgba", "not a number"),
+        // Unknown joint types, anywhere in the file (also off the chain).
+        (hand_with("<joint name=\"camera_joint\" type=\"fixed\">", "<joint name=\"camera_joint\" type=\"hinge\">"), "<joint name=\"camera_joint\"", "joint `camera_joint`", "unknown joint type `hinge`"),
+        // An element given twice.
+        (hand_with("<axis xyz=\"0 0 1\"/>\n    <limit", "<axis xyz=\"0 0 1\"/>\n    <axis xyz=\"1 0 0\"/>\n    <limit"), "<axis xyz=\"1 0 0\"/>", "joint `j2` <joint> <axis>", "a second <axis>"),
+        // Bad nesting.
+        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual></link>"), "<link name=\"l2\">", "xml", "does not match"),
+        // URDF 1.2 constraints.
+        (v12(hand_with("effort=\"10\" velocity=\"1\"", "effort=\"-10\" velocity=\"1\"")), "effort=\"-10\"", "joint `j3` <limit> effort", "is negative"),
+        (v12(hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><box size=\"1 0 1\"/></geometry></visual></link>")), "<link name=\"l2\">", "link `l2` <box> size", "positive"),
+        (v12(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\"/>\n    <limit lower=\"1\" upper=\"-1\"/>")), "<limit lower=\"1\" upper=\"-1\"/>", "joint `camera_joint` <limit> upper", "below lower"),
+        // URDF 1.1 quaternions.
+        (v11(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\" rpy=\"0 0 0\" quat_xyzw=\"0 0 0 1\"/>")), "quat_xyzw", "joint `camera_joint` <origin> quat_xyzw", "use one or the other"),
+        (v11(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\" quat_xyzw=\"0 0 1\"/>")), "quat_xyzw", "joint `camera_joint` <origin> quat_xyzw", "not 4"),
+    ];
+    for (text, needle, field_part, msg_part) in cases {
+        let loaded = urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]);
+        assert!(loaded.is_err(), "{needle} ({msg_part}): loaded");
+        let (path, line, field, msg) = input_err(loaded);
+        assert_eq!(path, PathBuf::from("h.urdf"));
+        assert_eq!(line, line_of(&text, needle), "{needle}: {field}: {msg}");
+        assert!(field.contains(field_part) && msg.contains(msg_part), "{needle}: field `{field}`, message `{msg}`");
+    }
+}
+
+/// URDF 1.1 `quat_xyzw` origins give the rotation of the quaternion; before 1.1 the attribute is
+/// not URDF's and is ignored (as urdf-rs did).
+#[test]
+fn urdf_quaternion_origins_follow_the_version() {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let quat = format!("<origin xyz=\"0.1 0 0\" quat_xyzw=\"{h} 0 0 {h}\"/>");
+    let text = hand_with("<origin xyz=\"0.1 0 0\" rpy=\"1.5707963267948966 0 0\"/>", &quat);
+    let v11 = text.replacen("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.1\">", 1);
+    let rpy = urdf_from_str(HAND, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
+    let q = urdf_from_str(&v11, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
+    let joints = [0.3, -0.4, 0.05];
+    assert!((rpy.tool_point(&joints).unwrap() - q.tool_point(&joints).unwrap()).norm() < 1e-15);
+    let old = urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
+    assert_eq!(old.value("j2.roll").unwrap(), 0.0);
+}

@@ -164,6 +164,8 @@ const RULES: &[Rule] = &[
     ),
     Rule { children: &["geometry"], once: &["origin", "geometry", "material"], ..rule("visual", "link", &[]) },
     Rule { children: &["geometry"], once: &["origin", "geometry"], ..rule("collision", "link", &[]) },
+    rule("geometry", "visual", &[]),
+    rule("geometry", "collision", &[]),
     rule("box", "geometry", &[("size", Kind::Size3)]),
     rule("cylinder", "geometry", &[("radius", Kind::Size), ("length", Kind::Size)]),
     rule("capsule", "geometry", &[("radius", Kind::Size), ("length", Kind::Size)]),
@@ -218,9 +220,6 @@ pub(crate) fn read(elements: &[Element], children: &[Vec<usize>]) -> Result<Robo
 fn check(el: &Element, elements: &[Element], children: &[Vec<usize>], version: (u32, u32)) -> Result<(), Problem> {
     let parent = el.parent.map_or("", |p| elements[p].name.as_str());
     let Some(rule) = RULES.iter().find(|r| r.element == el.name && (r.parent == parent || r.parent == "*")) else {
-        if parent == "geometry" {
-            return Err((el.index, format!("<{}>", el.name), format!("unknown geometry <{}>: a <geometry> holds one of {}", el.name, SHAPES.join(", "))));
-        }
         return Ok(());
     };
     let problem = |field: String, message: String| (el.index, field, message);
@@ -244,8 +243,13 @@ fn check(el: &Element, elements: &[Element], children: &[Vec<usize>], version: (
             return Err((second.index, format!("<{}> <{tag}>", el.name), format!("a second <{tag}> in <{}>: the URDF specification allows one", el.name)));
         }
     }
-    if el.name == "geometry" && kids().filter(|c| SHAPES.contains(&c.name.as_str())).count() != 1 {
-        return Err(problem("<geometry>".into(), format!("a <geometry> holds exactly one of {}", SHAPES.join(", "))));
+    if el.name == "geometry" {
+        if let Some(other) = kids().find(|c| !SHAPES.contains(&c.name.as_str())) {
+            return Err((other.index, format!("<{}>", other.name), format!("unknown geometry <{}>: a <geometry> holds one of {}", other.name, SHAPES.join(", "))));
+        }
+        if kids().count() != 1 {
+            return Err(problem("<geometry>".into(), format!("a <geometry> holds exactly one of {}", SHAPES.join(", "))));
+        }
     }
     if el.name == "origin" && version >= V1_1 && el.attr("quat_xyzw").is_some() {
         if el.attr("rpy").is_some() {
