@@ -165,7 +165,9 @@ impl fmt::Display for JointConvention {
 /// A value printed with at most 9 significant decimals (an offset of 90° computed as
 /// `π/2 / (π/180)` prints as 90, not 90.00000000000001).
 fn round_for_humans(v: f64) -> f64 {
-    (v * 1e9).round() / 1e9
+    /// 10⁹: nine decimals, far below any offset a user writes, far above the rounding noise.
+    const SCALE: f64 = 1e9;
+    (v * SCALE).round() / SCALE
 }
 
 /// The declared conventions of a model's joints (identity for every joint not named).

@@ -146,6 +146,10 @@ pub const MAX_READING_ANGLE: f64 = 1e3;
 /// wrong unit or a corrupt field.
 pub const MAX_READING_LENGTH: f64 = 1e3;
 
+/// Shortest tool axis `(ax, ay, az)` of a point-log row that is normalised rather than refused:
+/// the columns give a direction in any scale, so only a (numerically) zero vector has none.
+const MIN_TOOL_AXIS_LENGTH: f64 = 1e-12;
+
 /// Parses the `# units:` declaration (after `units:`) found on `line_no`. A key given twice is an
 /// error: "the last one wins" would silently read degrees as radians.
 pub(crate) fn parse_units(path: &Path, line_no: usize, spec: &str) -> Result<LogUnits> {
@@ -617,7 +621,7 @@ fn targets<R: BufRead>(source: R, path: &Path) -> Result<Vec<TargetRecord>> {
                     v[a] = table.number(line, row, c, DIRECTION)?;
                 }
                 let n = v.norm();
-                if !(n >= 1e-12 && n.is_finite()) {
+                if !(n >= MIN_TOOL_AXIS_LENGTH && n.is_finite()) {
                     return Err(input_err(path, line, "ax", "the tool axis (ax, ay, az) has zero length or overflows"));
                 }
                 Some(v / n)

@@ -52,6 +52,11 @@ pub(crate) const ECHO_CHARS: usize = 40;
 /// messages can quote the offending input whole.
 pub(crate) const MESSAGE_CHARS: usize = 200;
 
+/// Shortest joint axis (m, or any unit: only the direction is used) that is not read as a
+/// zero vector: far below any written axis (unit or `2 0 0`), far above what rounding leaves of
+/// a zero one.
+pub(crate) const MIN_AXIS_LENGTH: f64 = 1e-9;
+
 /// `s` for quoting in a message: cut to [`ECHO_CHARS`] characters, with its full size said.
 pub(crate) fn echo(s: &str) -> String {
     cut(s, ECHO_CHARS)

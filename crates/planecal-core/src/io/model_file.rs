@@ -39,7 +39,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::{cut, exact, line_of_offset, read_text, write_atomic, MESSAGE_CHARS};
+use super::{cut, exact, line_of_offset, read_text, write_atomic, MESSAGE_CHARS, MIN_AXIS_LENGTH};
 use crate::error::{Error, Result};
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
 
@@ -175,6 +175,10 @@ fn json_string(f: FileModel) -> Result<String> {
 
 // ---------------------------------------------------------------------------------------------
 // File schema.
+
+/// Parameters named in the message for a `free` pattern that matches none: the first links'
+/// names show the naming scheme.
+const LISTED_PARAMETERS: usize = 12;
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -589,7 +593,7 @@ impl Ctx<'_> {
                     } else {
                         let a = req3("axis", fl.axis)?;
                         let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                        if norm.is_nan() || norm <= 1e-9 {
+                        if norm.is_nan() || norm <= MIN_AXIS_LENGTH {
                             return Err(bad("axis", format!("joint axis {a:?} has zero length")));
                         }
                         a
@@ -628,8 +632,8 @@ impl Ctx<'_> {
         let patterns: Vec<&str> = file.free.iter().map(String::as_str).collect();
         model.set_free_only(&patterns).map_err(|e| match e {
             Error::UnknownParameter(p) => {
-                let mut some: Vec<&str> = model.parameters().iter().take(12).map(|p| p.name.as_str()).collect();
-                if model.n_params() > 12 {
+                let mut some: Vec<&str> = model.parameters().iter().take(LISTED_PARAMETERS).map(|p| p.name.as_str()).collect();
+                if model.n_params() > LISTED_PARAMETERS {
                     some.push("…");
                 }
                 self.err(self.top_line("free"), "free", format!("pattern `{p}` matches no parameter (parameters: {})", some.join(", ")))

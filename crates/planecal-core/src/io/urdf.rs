@@ -28,7 +28,7 @@ use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 use super::urdf_read::{self, JointKind, Robot};
 use super::xml_scan::{self, Element};
-use super::{echo, input_err, read_text, write_atomic, LineIndex};
+use super::{echo, input_err, read_text, write_atomic, LineIndex, MIN_AXIS_LENGTH};
 use crate::error::{Error, Result};
 use crate::kinematics::Pose;
 use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
@@ -362,6 +362,10 @@ fn located_field(elements: &[Element], el: &Element, inner: &str) -> String {
     }
 }
 
+/// Links named in the message for an unknown base or tip link: enough to spot a typo, few
+/// enough for a robot of thousands of links.
+const LISTED_LINKS: usize = 30;
+
 /// A parsed URDF: the robot read from the scanned elements of the original text.
 struct Doc<'t> {
     text: &'t str,
@@ -483,8 +487,8 @@ impl<'t> Doc<'t> {
     fn chain(&self, base: &str, tip: &str) -> Result<Vec<usize>> {
         let links: Vec<&str> = self.robot.links.iter().map(String::as_str).collect();
         let listing = || {
-            let mut s = links.iter().take(30).map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ");
-            if links.len() > 30 {
+            let mut s = links.iter().take(LISTED_LINKS).map(|l| format!("`{l}`")).collect::<Vec<_>>().join(", ");
+            if links.len() > LISTED_LINKS {
                 s.push_str(", …");
             }
             s
@@ -497,6 +501,17 @@ impl<'t> Doc<'t> {
         if base == tip {
             return Err(self.err(self.link_line(tip), "tip_link", format!("base and tip are the same link `{base}`: the chain has no joint")));
         }
+        let chain = self.path_down(base, tip)?;
+        self.check_supported(&chain)?;
+        if chain.iter().all(|&j| self.robot.joints[j].kind == JointKind::Fixed) {
+            return Err(self.err(self.link_line(tip), "tip_link", format!("the chain from `{base}` to `{tip}` has no moving joint")));
+        }
+        Ok(chain)
+    }
+
+    /// The joints from `base` down to `tip`, found by walking up from the tip (each link has
+    /// one parent joint in a tree); the error says why there is no such path.
+    fn path_down(&self, base: &str, tip: &str) -> Result<Vec<usize>> {
         let mut parents: HashMap<&str, Vec<usize>> = HashMap::new();
         for (j, joint) in self.robot.joints.iter().enumerate() {
             parents.entry(joint.child.as_str()).or_default().push(j);
@@ -543,9 +558,14 @@ impl<'t> Doc<'t> {
                 ));
             }
         };
+        Ok(chain)
+    }
 
+    /// Refuses chain joints planecal cannot model (mimic, floating, planar, spherical) and two
+    /// joints of one name.
+    fn check_supported(&self, chain: &[usize]) -> Result<()> {
         let mut seen: HashMap<&str, usize> = HashMap::new();
-        for &j in &chain {
+        for &j in chain {
             let joint = &self.robot.joints[j];
             let field = format!("joint `{}`", joint.name);
             let el = self.joint_element(j);
@@ -575,10 +595,7 @@ impl<'t> Doc<'t> {
                 return Err(self.err(self.joint_line(j), &field, format!("two joints are named `{}` (lines {} and {})", joint.name, self.joint_line(prev), self.joint_line(j))));
             }
         }
-        if chain.iter().all(|&j| self.robot.joints[j].kind == JointKind::Fixed) {
-            return Err(self.err(self.link_line(tip), "tip_link", format!("the chain from `{base}` to `{tip}` has no moving joint")));
-        }
-        Ok(chain)
+        Ok(())
     }
 
     /// The model link of chain joint `j`, named `name`.
@@ -595,7 +612,7 @@ impl<'t> Doc<'t> {
         let axis = joint.axis;
         if kind != JointType::Fixed {
             let n = Vector3::from(axis).norm();
-            if !(n.is_finite() && n > 1e-9) {
+            if !(n.is_finite() && n > MIN_AXIS_LENGTH) {
                 return Err(self.err(line_of("axis"), &field, format!("joint axis {axis:?} has zero length or is not finite")));
             }
         }

@@ -35,33 +35,17 @@ impl Element {
 
 /// Scans `text` into its elements, in document order. Errors give a byte offset and a message.
 pub(crate) fn scan(text: &str) -> Result<Vec<Element>, (usize, String)> {
-    let b = text.as_bytes();
     let mut out: Vec<Element> = Vec::new();
     let mut stack: Vec<usize> = Vec::new();
     let mut i = 0;
-    let find = |from: usize, pat: &str| text[from..].find(pat).map(|k| from + k);
-    while let Some(k) = find(i, "<") {
+    while let Some(k) = find(text, i, "<") {
         i = k;
-        let rest = &text[i..];
-        if rest.starts_with("<!--") {
-            i = find(i + 4, "-->").ok_or((i, "unterminated comment".to_string()))? + 3;
+        if let Some(end) = skip_markup(text, i)? {
+            i = end;
             continue;
         }
-        if rest.starts_with("<![CDATA[") {
-            i = find(i + 9, "]]>").ok_or((i, "unterminated CDATA section".to_string()))? + 3;
-            continue;
-        }
-        if rest.starts_with("<?") {
-            i = find(i + 2, "?>").ok_or((i, "unterminated processing instruction".to_string()))? + 2;
-            continue;
-        }
-        if rest.starts_with("<!") {
-            // DOCTYPE or similar declaration (internal subsets are not supported).
-            i = find(i + 2, ">").ok_or((i, "unterminated declaration".to_string()))? + 1;
-            continue;
-        }
-        if rest.starts_with("</") {
-            let close = find(i, ">").ok_or((i, "unterminated end tag".to_string()))?;
+        if text[i..].starts_with("</") {
+            let close = find(text, i, ">").ok_or((i, "unterminated end tag".to_string()))?;
             let name = text[i + 2..close].trim();
             let Some(open) = stack.pop() else {
                 return Err((i, format!("end tag </{name}> without a start tag")));
@@ -73,82 +57,107 @@ pub(crate) fn scan(text: &str) -> Result<Vec<Element>, (usize, String)> {
             i = close + 1;
             continue;
         }
-        // Start tag.
-        let start = i;
-        let mut j = i + 1;
-        while j < b.len() && !b[j].is_ascii_whitespace() && b[j] != b'>' && b[j] != b'/' {
-            j += 1;
-        }
-        let name = text[i + 1..j].to_string();
-        if name.is_empty() {
-            return Err((i, "empty tag name".into()));
-        }
-        let mut attrs = Vec::new();
-        let self_closing;
-        loop {
-            while j < b.len() && b[j].is_ascii_whitespace() {
-                j += 1;
-            }
-            if j >= b.len() {
-                return Err((start, format!("unterminated start tag <{name}>")));
-            }
-            if b[j] == b'>' {
-                self_closing = false;
-                j += 1;
-                break;
-            }
-            if b[j] == b'/' {
-                if b.get(j + 1) != Some(&b'>') {
-                    return Err((j, format!("stray '/' in start tag <{name}>")));
-                }
-                self_closing = true;
-                j += 2;
-                break;
-            }
-            let a0 = j;
-            while j < b.len() && !b[j].is_ascii_whitespace() && b[j] != b'=' && b[j] != b'>' && b[j] != b'/' {
-                j += 1;
-            }
-            let key = text[a0..j].to_string();
-            while j < b.len() && b[j].is_ascii_whitespace() {
-                j += 1;
-            }
-            if b.get(j) != Some(&b'=') {
-                return Err((a0, format!("attribute `{key}` of <{name}> has no value")));
-            }
-            j += 1;
-            while j < b.len() && b[j].is_ascii_whitespace() {
-                j += 1;
-            }
-            let q = match b.get(j) {
-                Some(&q @ (b'"' | b'\'')) => q,
-                _ => return Err((a0, format!("attribute `{key}` of <{name}> is not quoted"))),
-            };
-            let v0 = j + 1;
-            let v1 = text[v0..].find(q as char).map(|k| v0 + k).ok_or((a0, format!("unterminated value of attribute `{key}`")))?;
-            attrs.push((key, decode_entities(&text[v0..v1])));
-            j = v1 + 1;
-        }
-        let idx = out.len();
+        let tag = start_tag(text, i)?;
+        let index = out.len();
         out.push(Element {
-            name,
-            attrs,
-            start,
-            open_end: j,
-            end: j,
+            name: tag.name,
+            attrs: tag.attrs,
+            start: i,
+            open_end: tag.end,
+            end: tag.end,
             depth: stack.len(),
             parent: stack.last().copied(),
-            index: idx,
+            index,
         });
-        if !self_closing {
-            stack.push(idx);
+        if !tag.self_closing {
+            stack.push(index);
         }
-        i = j;
+        i = tag.end;
     }
     if let Some(&open) = stack.last() {
         return Err((out[open].start, format!("element <{}> is never closed", out[open].name)));
     }
     Ok(out)
+}
+
+/// First offset of `pat` in `text` at or after `from`.
+fn find(text: &str, from: usize, pat: &str) -> Option<usize> {
+    text[from..].find(pat).map(|k| from + k)
+}
+
+/// The end of the comment, CDATA section, processing instruction or declaration at `i`, if
+/// one starts there.
+fn skip_markup(text: &str, i: usize) -> Result<Option<usize>, (usize, String)> {
+    // DOCTYPE and other declarations last: their internal subsets are not supported.
+    for (open, close, what) in [
+        ("<!--", "-->", "comment"),
+        ("<![CDATA[", "]]>", "CDATA section"),
+        ("<?", "?>", "processing instruction"),
+        ("<!", ">", "declaration"),
+    ] {
+        if text[i..].starts_with(open) {
+            let end = find(text, i + open.len(), close).ok_or((i, format!("unterminated {what}")))?;
+            return Ok(Some(end + close.len()));
+        }
+    }
+    Ok(None)
+}
+
+/// A start tag: name, attributes, the offset after its `>` and whether it closes itself.
+struct StartTag {
+    name: String,
+    attrs: Vec<(String, String)>,
+    end: usize,
+    self_closing: bool,
+}
+
+/// The start tag whose `<` is at `start`.
+fn start_tag(text: &str, start: usize) -> Result<StartTag, (usize, String)> {
+    let b = text.as_bytes();
+    let skip_space = |mut j: usize| {
+        while j < b.len() && b[j].is_ascii_whitespace() {
+            j += 1;
+        }
+        j
+    };
+    let word_end = |mut j: usize, stop: &[u8]| {
+        while j < b.len() && !b[j].is_ascii_whitespace() && !stop.contains(&b[j]) {
+            j += 1;
+        }
+        j
+    };
+    let mut j = word_end(start + 1, b">/");
+    let name = text[start + 1..j].to_string();
+    if name.is_empty() {
+        return Err((start, "empty tag name".into()));
+    }
+    let mut attrs = Vec::new();
+    loop {
+        j = skip_space(j);
+        match b.get(j) {
+            None => return Err((start, format!("unterminated start tag <{name}>"))),
+            Some(b'>') => return Ok(StartTag { name, attrs, end: j + 1, self_closing: false }),
+            Some(b'/') if b.get(j + 1) == Some(&b'>') => return Ok(StartTag { name, attrs, end: j + 2, self_closing: true }),
+            Some(b'/') => return Err((j, format!("stray '/' in start tag <{name}>"))),
+            Some(_) => {}
+        }
+        let a0 = j;
+        j = word_end(j, b"=>/");
+        let key = text[a0..j].to_string();
+        j = skip_space(j);
+        if b.get(j) != Some(&b'=') {
+            return Err((a0, format!("attribute `{key}` of <{name}> has no value")));
+        }
+        j = skip_space(j + 1);
+        let q = match b.get(j) {
+            Some(&q @ (b'"' | b'\'')) => q,
+            _ => return Err((a0, format!("attribute `{key}` of <{name}> is not quoted"))),
+        };
+        let v0 = j + 1;
+        let v1 = find(text, v0, if q == b'"' { "\"" } else { "'" }).ok_or((a0, format!("unterminated value of attribute `{key}`")))?;
+        attrs.push((key, decode_entities(&text[v0..v1])));
+        j = v1 + 1;
+    }
 }
 
 fn decode_entities(s: &str) -> String {
