@@ -105,7 +105,7 @@ enum Kind {
     Vec4,
 }
 
-/// What the URDF specification requires of an element (found under `parent`, `*` for any).
+/// What the URDF specification requires of an element found under `parent`.
 struct Rule {
     element: &'static str,
     parent: &'static str,
@@ -121,6 +121,11 @@ const fn rule(element: &'static str, parent: &'static str, required: &'static [(
     Rule { element, parent, required, optional: &[], children: &[], once: &[] }
 }
 
+/// An `<origin>` in a `parent` (an `<origin>` elsewhere, in a `<gazebo>` block say, is not URDF's).
+const fn origin(parent: &'static str) -> Rule {
+    Rule { optional: &[("xyz", Kind::Vec3), ("rpy", Kind::Vec3)], ..rule("origin", parent, &[]) }
+}
+
 /// The elements of the URDF specification (urdfdom, urdf-rs 0.10) and what each must hold.
 /// Other elements (`<transmission>`, `<gazebo>`, …) are not URDF's and are not checked.
 const RULES: &[Rule] = &[
@@ -132,7 +137,10 @@ const RULES: &[Rule] = &[
         ..rule("joint", "robot", &[("name", Kind::Text), ("type", Kind::Text)])
     },
     rule("material", "robot", &[("name", Kind::Text)]),
-    Rule { optional: &[("xyz", Kind::Vec3), ("rpy", Kind::Vec3)], ..rule("origin", "*", &[]) },
+    origin("joint"),
+    origin("inertial"),
+    origin("visual"),
+    origin("collision"),
     rule("parent", "joint", &[("link", Kind::Text)]),
     rule("child", "joint", &[("link", Kind::Text)]),
     rule("axis", "joint", &[("xyz", Kind::Vec3)]),
@@ -219,7 +227,7 @@ pub(crate) fn read(elements: &[Element], children: &[Vec<usize>]) -> Result<Robo
 /// Checks `el` against its [`Rule`] (none for elements outside the specification).
 fn check(el: &Element, elements: &[Element], children: &[Vec<usize>], version: (u32, u32)) -> Result<(), Problem> {
     let parent = el.parent.map_or("", |p| elements[p].name.as_str());
-    let Some(rule) = RULES.iter().find(|r| r.element == el.name && (r.parent == parent || r.parent == "*")) else {
+    let Some(rule) = RULES.iter().find(|r| r.element == el.name && r.parent == parent) else {
         return Ok(());
     };
     let problem = |field: String, message: String| (el.index, field, message);
