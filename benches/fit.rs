@@ -10,7 +10,7 @@ use planecal_core::measure::{Estimate, Layout, Problem};
 use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling, Scenario, PAPER_STUDY};
 use std::hint::black_box;
 
-fn paper_problem() -> (planecal_core::KinematicModel, DataSet) {
+fn paper_problem() -> (planecal_core::Model, DataSet) {
     let scenario = Scenario::from_toml(PAPER_STUDY, std::path::Path::new("paper")).unwrap();
     let nominal = puma560(PumaOptions::default()).unwrap();
     let mut rng = stream_rng(7, &[0]);

@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 
 const N_CONFIGS: usize = 1024; // power of two: the index wraps with a mask
 
-fn configs(model: &planecal_core::KinematicModel) -> Vec<[f64; 6]> {
+fn configs(model: &planecal_core::Model) -> Vec<[f64; 6]> {
     let mut rng = ChaCha8Rng::seed_from_u64(560);
     (0..N_CONFIGS)
         .map(|_| std::array::from_fn(|j| {

@@ -19,7 +19,7 @@ use planecal_core::measure::{DataSet, Plane, PlaneEntry};
 use planecal_core::model::{puma560, PumaOptions};
 use planecal_core::identify::{calibrate, FitOptions};
 use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling, Scenario, PAPER_STUDY};
-use planecal_core::KinematicModel;
+use planecal_core::Model;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -114,14 +114,14 @@ pub const UR5_TOOL: [f64; 3] = [0.1, 0.0, 0.05];
 pub const PANDA_TOOL: [f64; 3] = [0.05, 0.0, 0.1034];
 
 /// The UR5 with every parameter of the six joint frames free (6 origin + 1 offset each: 42).
-pub fn ur5() -> KinematicModel {
+pub fn ur5() -> Model {
     let mut m = urdf_from_str(UR5_URDF, "ur5.urdf", "base_link", "ee_link", UR5_TOOL).expect("inline UR5 URDF");
     m.set_free_only(&["shoulder_*", "elbow_*", "wrist_*"]).expect("UR5 joint names");
     m
 }
 
 /// The Panda with every parameter of the seven joint frames free (49).
-pub fn panda() -> KinematicModel {
+pub fn panda() -> Model {
     let mut m = urdf_from_str(PANDA_URDF, "panda.urdf", "panda_link0", "panda_link8", PANDA_TOOL).expect("inline Panda URDF");
     m.set_free_only(&["panda_joint1.*", "panda_joint2.*", "panda_joint3.*", "panda_joint4.*", "panda_joint5.*", "panda_joint6.*", "panda_joint7.*"])
         .expect("Panda joint names");
@@ -129,7 +129,7 @@ pub fn panda() -> KinematicModel {
 }
 
 /// The PUMA 560 of the study (24 study parameters free).
-pub fn puma() -> KinematicModel {
+pub fn puma() -> Model {
     puma560(PumaOptions::default()).expect("built-in PUMA")
 }
 
@@ -151,7 +151,7 @@ pub fn planes(scale: f64, estimated: bool) -> Vec<PlaneEntry> {
 
 /// Random joints within the limits, clamped to ±π (so random draws stay in a sensible range
 /// for 2π-limited arms).
-pub fn draw_q(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
+pub fn draw_q(model: &Model, rng: &mut impl Rng) -> Vec<f64> {
     model
         .joints()
         .iter()
@@ -163,7 +163,7 @@ pub fn draw_q(model: &KinematicModel, rng: &mut impl Rng) -> Vec<f64> {
 }
 
 /// Newton projection of `q0` onto the plane (true joints of a touch), or `None`.
-pub fn onto_plane(model: &KinematicModel, plane: &Plane, q0: &[f64]) -> Option<Vec<f64>> {
+pub fn onto_plane(model: &Model, plane: &Plane, q0: &[f64]) -> Option<Vec<f64>> {
     let mut q = q0.to_vec();
     let n = plane.normal();
     for _ in 0..30 {
@@ -184,7 +184,7 @@ pub fn onto_plane(model: &KinematicModel, plane: &Plane, q0: &[f64]) -> Option<V
 }
 
 /// The "actual" robot: `nominal` with its free parameters moved by up to 1 mm / 0.1°.
-pub fn actual_of(nominal: &KinematicModel, seed: u64) -> KinematicModel {
+pub fn actual_of(nominal: &Model, seed: u64) -> Model {
     perturb(nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut stream_rng(seed, &[1])).unwrap()
 }
 
@@ -192,7 +192,7 @@ pub const NOISE: JointNoise = JointNoise { shape: NoiseShape::UniformStd, intens
 
 /// `n` touches spread round-robin over `planes`, made by `actual`, with joint noise (parallel,
 /// reproducible: touch `i` uses its own random stream).
-pub fn touches(actual: &KinematicModel, planes: Vec<PlaneEntry>, n: usize, seed: u64) -> DataSet {
+pub fn touches(actual: &Model, planes: Vec<PlaneEntry>, n: usize, seed: u64) -> DataSet {
     let np = planes.len();
     let readings: Vec<Vec<f64>> = (0..n)
         .into_par_iter()
@@ -216,7 +216,7 @@ pub fn touches(actual: &KinematicModel, planes: Vec<PlaneEntry>, n: usize, seed:
 
 /// `n` point measurements by `actual` (random joints within limits, exact tool point, then
 /// joint noise on the reading).
-pub fn points(actual: &KinematicModel, n: usize, seed: u64) -> DataSet {
+pub fn points(actual: &Model, n: usize, seed: u64) -> DataSet {
     let readings: Vec<(Vec<f64>, Vector3<f64>)> = (0..n)
         .into_par_iter()
         .map(|i| {
@@ -234,7 +234,7 @@ pub fn points(actual: &KinematicModel, n: usize, seed: u64) -> DataSet {
 }
 
 /// Random touches (not on the planes: for timing the Jacobian only).
-pub fn random_touches(model: &KinematicModel, planes: Vec<PlaneEntry>, n: usize) -> DataSet {
+pub fn random_touches(model: &Model, planes: Vec<PlaneEntry>, n: usize) -> DataSet {
     let mut rng = stream_rng(99, &[]);
     let np = planes.len();
     let mut data = DataSet::new(model.n_joints(), planes);
@@ -245,7 +245,7 @@ pub fn random_touches(model: &KinematicModel, planes: Vec<PlaneEntry>, n: usize)
 }
 
 /// Random point measurements at the model's own tool points (for timing the Jacobian only).
-pub fn random_points(model: &KinematicModel, n: usize) -> DataSet {
+pub fn random_points(model: &Model, n: usize) -> DataSet {
     let mut rng = stream_rng(98, &[]);
     let mut data = DataSet::new(model.n_joints(), vec![]);
     for _ in 0..n {
@@ -256,13 +256,13 @@ pub fn random_points(model: &KinematicModel, n: usize) -> DataSet {
 }
 
 /// 1024 random joint vectors within the limits (the per-touch Jacobian benchmark cycles them).
-pub fn configs(model: &KinematicModel) -> Vec<Vec<f64>> {
+pub fn configs(model: &Model) -> Vec<Vec<f64>> {
     let mut rng = stream_rng(560, &[]);
     (0..1024).map(|_| draw_q(model, &mut rng)).collect()
 }
 
 /// Mean and max tool-point error (m) of `model` against `actual` over `n` random configurations.
-pub fn point_error(model: &KinematicModel, actual: &KinematicModel, n: usize) -> (f64, f64) {
+pub fn point_error(model: &Model, actual: &Model, n: usize) -> (f64, f64) {
     let mut rng = stream_rng(12345, &[]);
     let mut sum = 0.0f64;
     let mut max = 0.0f64;
@@ -276,7 +276,7 @@ pub fn point_error(model: &KinematicModel, actual: &KinematicModel, n: usize) ->
 }
 
 /// The study's set-up I: 120 touches on three known planes, 24 parameters (as `benches/fit.rs`).
-pub fn paper_problem() -> (KinematicModel, KinematicModel, DataSet) {
+pub fn paper_problem() -> (Model, Model, DataSet) {
     let scenario = Scenario::from_toml(PAPER_STUDY, std::path::Path::new("paper")).unwrap();
     let nominal = puma();
     let mut rng = stream_rng(7, &[0]);
@@ -293,7 +293,7 @@ pub fn paper_problem() -> (KinematicModel, KinematicModel, DataSet) {
 }
 
 /// A calibration set-up by name: (nominal, actual, data).
-pub fn setup(name: &str, n: usize) -> (KinematicModel, KinematicModel, DataSet) {
+pub fn setup(name: &str, n: usize) -> (Model, Model, DataSet) {
     match name {
         "paper_puma560" => paper_problem(),
         "ur5_planes" => {
@@ -312,7 +312,7 @@ pub fn setup(name: &str, n: usize) -> (KinematicModel, KinematicModel, DataSet) 
     }
 }
 
-pub fn describe(name: &str, n: usize, nominal: &KinematicModel, actual: &KinematicModel, data: &DataSet) {
+pub fn describe(name: &str, n: usize, nominal: &Model, actual: &Model, data: &DataSet) {
     let t = std::time::Instant::now();
     let cal = calibrate(nominal, data, &FitOptions::default()).unwrap();
     let dt = t.elapsed();

@@ -42,11 +42,11 @@ use planecal_core::identify::{calibrate, FitOptions};
 use planecal_core::measure::{DataSet, Estimate, Layout, Problem};
 use planecal_core::observe::{analyze, ObserveOptions};
 use planecal_core::kinematics::{point_jacobian, projected_jacobian, Workspace};
-use planecal_core::KinematicModel;
+use planecal_core::Model;
 
-fn arms() -> Vec<(&'static str, KinematicModel, f64)> {
+fn arms() -> Vec<(&'static str, Model, f64)> {
     // (name, model with every parameter free, reach scale for the planes)
-    let all = |mut m: KinematicModel| {
+    let all = |mut m: Model| {
         m.set_free_only(&["*"]).unwrap();
         m
     };
@@ -111,7 +111,7 @@ fn linearize(c: &mut Criterion) {
     group.finish();
 }
 
-fn made_and_described(name: &str, n: usize) -> (KinematicModel, KinematicModel, DataSet) {
+fn made_and_described(name: &str, n: usize) -> (Model, Model, DataSet) {
     let (nominal, actual, data) = common::setup(name, n);
     common::describe(name, n, &nominal, &actual, &data);
     (nominal, actual, data)

@@ -64,7 +64,7 @@ pub fn model_json(data: &[u8]) {
     }
 }
 
-fn rewrite(m: &planecal_core::KinematicModel) {
+fn rewrite(m: &planecal_core::Model) {
     let toml = model_to_toml_string(m).expect("a loaded model writes");
     model_from_toml_str(&toml, "back.toml").unwrap_or_else(|e| panic!("a written TOML model does not load: {e}\n{toml}"));
     let json = model_to_json_string(m).expect("a loaded model writes");

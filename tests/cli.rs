@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use planecal_core::io::{load_model_file, load_urdf, TOOL_LINK};
-use planecal_core::KinematicModel;
+use planecal_core::Model;
 use serde_json::Value;
 
 #[path = "common/ctu.rs"]
@@ -235,7 +235,7 @@ fn verify_held_out_touches() {
 // ---------------------------------------------------------------------------------------------
 // URDF in and out, export
 
-fn fk_agree(a: &KinematicModel, b: &KinematicModel, tol: f64) {
+fn fk_agree(a: &Model, b: &Model, tol: f64) {
     assert_eq!(a.n_joints(), b.n_joints());
     for k in 0..20 {
         let q: Vec<f64> = (0..a.n_joints()).map(|j| 1.3 * ((0.7 + j as f64) * (k as f64 + 0.3)).sin()).collect();

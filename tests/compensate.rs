@@ -7,11 +7,11 @@ use planecal_core::compensate::compensate;
 use planecal_core::identify::{calibrate, FitOptions};
 use planecal_core::ik::{IkOptions, IkTarget};
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, KinematicModel, PumaOptions};
+use planecal_core::model::{puma560, Model, PumaOptions};
 use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling};
 
 /// Targets, and a home pose on their branch (the controller's usual start).
-fn targets(model: &KinematicModel, n: usize) -> (Vec<IkTarget>, Vec<f64>) {
+fn targets(model: &Model, n: usize) -> (Vec<IkTarget>, Vec<f64>) {
     // Points of a patch 250 mm above plane I with the tool pointing down, tilted up to 20°.
     let mut rng = stream_rng(42, &[9]);
     let sampling = Sampling { roughness: 0.0, max_tilt: 20f64.to_radians(), patch: [0.5, 0.5], ..Sampling::default() };

@@ -6,11 +6,11 @@ use std::path::PathBuf;
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};
 use planecal_core::io::{assemble, load_data, load_data_with_conventions, planes_from_toml_str, touch_log_from_str};
 use planecal_core::model::scara_rrp;
-use planecal_core::{Error, KinematicModel};
+use planecal_core::{Error, Model};
 use proptest::prelude::*;
 
 /// SCARA RRP: `link1`, `link2` revolute, `link3` prismatic.
-fn scara() -> KinematicModel {
+fn scara() -> Model {
     scara_rrp().unwrap()
 }
 

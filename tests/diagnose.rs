@@ -11,7 +11,7 @@ use rand::Rng;
 use rayon::prelude::*;
 use planecal_core::io::{load_data, load_urdf};
 use planecal_core::measure::DataSet;
-use planecal_core::KinematicModel;
+use planecal_core::Model;
 
 #[path = "../benches/peers_common.rs"]
 mod peers;
@@ -21,7 +21,7 @@ fn repo() -> PathBuf {
 }
 
 /// The log re-recorded under a convention error: the inverse of the hypothesis that fixes it.
-fn inject(model: &KinematicModel, data: &DataSet, error: &Hypothesis) -> DataSet {
+fn inject(model: &Model, data: &DataSet, error: &Hypothesis) -> DataSet {
     let index = |j: &str| vec![model.joints().iter().position(|x| x.name == j).expect("a joint of the model")];
     let (js, f): (Vec<usize>, Box<dyn Fn(f64) -> f64>) = match error {
         Hypothesis::Reversed { joint } => (index(joint), Box::new(|q| -q)),
@@ -49,7 +49,7 @@ fn named(d: &Diagnosis) -> Option<&Hypothesis> {
     d.finding().map(|t| &t.hypothesis)
 }
 
-fn mate_model() -> KinematicModel {
+fn mate_model() -> Model {
     load_urdf(&repo().join("tests/data/mate/mate.urdf"), "Base", "end_effector", [0.0; 3]).unwrap()
 }
 
@@ -75,7 +75,7 @@ impl Case {
     /// Whether the data can show the injected error under the stated rule: it raises the RMS
     /// after the base registration ≥ 3× and by ≥ 1 mm, and it is not a first-joint zero offset
     /// (a rigid motion of the base). Judged on the data, not on the diagnosis's verdicts.
-    fn distinguishable(&self, model: &KinematicModel) -> bool {
+    fn distinguishable(&self, model: &Model) -> bool {
         let first = &model.joints()[0].name;
         let absorbed = matches!(&self.injected, Hypothesis::ZeroOffset { joint, .. } if joint == first);
         let (c, x) = (self.clean.declared_rms, self.corrupted.declared_rms);
@@ -92,7 +92,7 @@ impl Case {
 /// Case `seed` of `arm`: actual = nominal ± 1 mm / 0.1°, 3 or 4 known planes, `per_plane`
 /// touches each with 50 µrad joint noise, one random convention error (a joint reversed, a ±90°
 /// zero shift, a column in degrees declared rad).
-fn case(arm: &'static str, nominal: &KinematicModel, seed: u64, per_plane: usize) -> Case {
+fn case(arm: &'static str, nominal: &Model, seed: u64, per_plane: usize) -> Case {
     let mut rng = stream_rng(seed, &[15]);
     let mut planes = peers::planes(1.0, false);
     planes.truncate(rng.random_range(3..=4));
@@ -110,7 +110,7 @@ fn case(arm: &'static str, nominal: &KinematicModel, seed: u64, per_plane: usize
     Case { arm, injected, clean, corrupted }
 }
 
-fn arms() -> Vec<(&'static str, KinematicModel)> {
+fn arms() -> Vec<(&'static str, Model)> {
     vec![("UR5", peers::ur5()), ("Panda", peers::panda()), ("PUMA", peers::puma())]
 }
 

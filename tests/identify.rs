@@ -17,7 +17,7 @@ use std::sync::OnceLock;
 use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
 use planecal_core::ik::{self, IkOptions, IkTarget};
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, KinematicModel, PumaOptions, PUMA_STUDY_PARAMETERS};
+use planecal_core::model::{puma560, Model, PumaOptions, PUMA_STUDY_PARAMETERS};
 use planecal_core::observe::{LossKind, ObserveOptions};
 use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling};
 use rand::seq::index::sample;
@@ -51,8 +51,8 @@ fn identifiable_study_parameters() -> Vec<&'static str> {
 /// Nominal arm, actual arm (identifiable parameters perturbed by up to 1 mm / 0.1°), and 40
 /// touches per plane of set-up I placed by IK of the actual arm with zero roughness.
 struct Fixture {
-    nominal: KinematicModel,
-    actual: KinematicModel,
+    nominal: Model,
+    actual: Model,
     planes: Vec<Plane>,
     joints: Vec<Vec<Vec<f64>>>,
 }
@@ -76,7 +76,7 @@ fn fixture() -> &'static Fixture {
 }
 
 /// |estimate − truth| ≤ 1e-9 relative, or 1e-10 absolute for near-zero values.
-fn assert_equal_to_truth(cal: &Calibration, truth: &KinematicModel, names: &[&str]) {
+fn assert_equal_to_truth(cal: &Calibration, truth: &Model, names: &[&str]) {
     let model = cal.calibrated_model();
     for name in names {
         let (got, want) = (model.value(name).unwrap(), truth.value(name).unwrap());

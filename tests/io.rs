@@ -15,7 +15,7 @@ use planecal_core::io::{
 };
 use planecal_core::simulate::{Scenario, PAPER_STUDY};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions};
-use planecal_core::{Error, JointType, KinematicModel, ParamKind};
+use planecal_core::{Error, JointType, Model, ParamKind};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -50,7 +50,7 @@ fn input_err<T: std::fmt::Debug>(r: planecal_core::Result<T>) -> (PathBuf, usize
     input(r.expect_err("expected an error"))
 }
 
-fn random_q(rng: &mut ChaCha8Rng, model: &KinematicModel) -> Vec<f64> {
+fn random_q(rng: &mut ChaCha8Rng, model: &Model) -> Vec<f64> {
     model
         .joints()
         .iter()
@@ -62,7 +62,7 @@ fn random_q(rng: &mut ChaCha8Rng, model: &KinematicModel) -> Vec<f64> {
 }
 
 /// Perturbs every parameter: lengths by ±`len` m, angles by ±`ang` rad.
-fn perturb(model: &mut KinematicModel, rng: &mut ChaCha8Rng, len: f64, ang: f64) {
+fn perturb(model: &mut Model, rng: &mut ChaCha8Rng, len: f64, ang: f64) {
     let values: Vec<f64> = model
         .parameters()
         .iter()
@@ -645,7 +645,7 @@ alpha = 0
 limits = [-266, 266]
 "#;
 
-fn assert_same_model(a: &KinematicModel, b: &KinematicModel, tol: f64) {
+fn assert_same_model(a: &Model, b: &Model, tol: f64) {
     assert_eq!(a.name(), b.name());
     assert_eq!(a.n_params(), b.n_params());
     for (p, q) in a.parameters().iter().zip(b.parameters()) {
@@ -685,7 +685,7 @@ fn toml_puma_in_mm_and_deg_equals_the_builtin() {
     assert_eq!(m.value("link0.d").unwrap(), 0.74);
 }
 
-fn round_trip(model: &KinematicModel, dir: &Path, stem: &str) {
+fn round_trip(model: &Model, dir: &Path, stem: &str) {
     for ext in ["toml", "json"] {
         let path = dir.join(format!("{stem}.{ext}"));
         save_model_file(model, &path).unwrap();

@@ -1,4 +1,4 @@
-//! Integration tests of planecal-core's kinematics (`KinematicModel` FK, parameter and joint
+//! Integration tests of planecal-core's kinematics (`Model` FK, parameter and joint
 //! Jacobians, built-in models, input validation).
 //!
 //! Every expected value here is computed independently of the crate: forward kinematics by
@@ -10,7 +10,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 use nalgebra::{DMatrix, Vector3};
 use planecal_core::kinematics::{batch, joint_jacobian, point_jacobian, projected_jacobian, tool_pose, Workspace};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions, PumaRow0, PUMA_STUDY_PARAMETERS};
-use planecal_core::{Error, JointType, KinematicModel, Link, LinkGeometry, ParamKind, Pose};
+use planecal_core::{Error, JointType, Model, Link, LinkGeometry, ParamKind, Pose};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
@@ -232,7 +232,7 @@ fn fail(e: Error) -> TestCaseError {
 
 /// Tool point and the 3 × n_params point Jacobian at `q` with the model's own values (joints
 /// checked), from a fresh workspace.
-fn point_jacobian_matrix(model: &KinematicModel, q: &[f64]) -> Result<(Vector3<f64>, DMatrix<f64>), Error> {
+fn point_jacobian_matrix(model: &Model, q: &[f64]) -> Result<(Vector3<f64>, DMatrix<f64>), Error> {
     model.check_joints(0, q)?;
     let mut ws = Workspace::new(model);
     let tip = point_jacobian(model, model.values(), &mut ws, q);
@@ -241,7 +241,7 @@ fn point_jacobian_matrix(model: &KinematicModel, q: &[f64]) -> Result<(Vector3<f
 
 /// `point_jacobian` at `q`, and the projection `projected_jacobian` along an oblique
 /// direction, equal central finite differences of `tool_point` in every parameter.
-fn check_param_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCaseError> {
+fn check_param_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
     let n = model.n_params();
     let (tip, jac) = point_jacobian_matrix(model, q).map_err(fail)?;
     let direction = Vector3::new(0.3, -0.5, 0.8).normalize();
@@ -287,7 +287,7 @@ fn check_param_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCas
 
 /// `joint_jacobian` at `q`: rows 0..3 equal finite differences of the tool point, rows 3..6 the
 /// angular velocity from `skew((R(q+h) R(q−h)ᵀ − I) / 2h)`.
-fn check_joint_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCaseError> {
+fn check_joint_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
     let nj = model.n_joints();
     let (pose, jac) = joint_jacobian(&model, model.values(), q).map_err(fail)?;
     let p = tool_pose(&model, model.values(), q).map_err(fail)?;
@@ -320,7 +320,7 @@ fn check_joint_jacobian(model: &KinematicModel, q: &[f64]) -> Result<(), TestCas
 
 /// The hot path with explicit values and a reused workspace equals the checked path on a model
 /// that holds those values.
-fn check_hot_path(model: &KinematicModel, values: &[f64], q: &[f64], ws: &mut Workspace) -> Result<(), TestCaseError> {
+fn check_hot_path(model: &Model, values: &[f64], q: &[f64], ws: &mut Workspace) -> Result<(), TestCaseError> {
     let tip = point_jacobian(model, values, ws, q);
     let jac: Vec<f64> = (0..model.n_params()).flat_map(|k| [ws.row(0)[k], ws.row(1)[k], ws.row(2)[k]]).collect();
     let mut m = model.clone();
@@ -391,9 +391,9 @@ fn every_kind_chain() -> ([f64; 6], Vec<Link>, [f64; 6]) {
     ([0.1, -0.2, 0.3, 0.4, -0.5, 0.6], links, [0.05, 0.02, 0.1, -0.3, 0.2, 1.0])
 }
 
-fn every_kind_model() -> KinematicModel {
+fn every_kind_model() -> Model {
     let (base, links, tool) = every_kind_chain();
-    KinematicModel::new("every-kind", base, links, tool).unwrap()
+    Model::new("every-kind", base, links, tool).unwrap()
 }
 
 #[test]
@@ -637,7 +637,7 @@ fn puma560_jacobians_match_finite_differences() {
 // Frame invariance.
 // ----------------------------------------------------------------------------------------------
 
-fn set_frame(model: &mut KinematicModel, frame: &str, p: [f64; 6]) {
+fn set_frame(model: &mut Model, frame: &str, p: [f64; 6]) {
     for (field, v) in ["x", "y", "z", "roll", "pitch", "yaw"].iter().zip(p) {
         model.set_value(&format!("{frame}.{field}"), v).unwrap();
     }
@@ -650,11 +650,11 @@ proptest! {
     /// changing the base from B₁ to B₂ maps P₁ to B₂ · B₁⁻¹ · P₁.
     #[test]
     fn base_pose_moves_every_tool_pose_rigidly(case in case_s(4), b1 in pose6_s(), b2 in pose6_s()) {
-        let mut model = KinematicModel::new("random", [0.0; 6], case.links.clone(), case.tool).unwrap();
+        let mut model = Model::new("random", [0.0; 6], case.links.clone(), case.tool).unwrap();
         let p0: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
         set_frame(&mut model, "base", b1);
         let p1: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
-        let built = KinematicModel::new("random", b1, case.links.clone(), case.tool).unwrap();
+        let built = Model::new("random", b1, case.links.clone(), case.tool).unwrap();
         set_frame(&mut model, "base", b2);
         let (m1, m2) = (xyzrpy(b1), xyzrpy(b2));
         let m21 = mul(&m2, &rigid_inv(&m1));
@@ -676,7 +676,7 @@ proptest! {
     /// Likewise the tool frame: P = P_flange · T_tool.
     #[test]
     fn tool_pose_right_multiplies(case in case_s(3), t in pose6_s()) {
-        let mut model = KinematicModel::new("random", case.base, case.links.clone(), [0.0; 6]).unwrap();
+        let mut model = Model::new("random", case.base, case.links.clone(), [0.0; 6]).unwrap();
         let flange: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
         set_frame(&mut model, "tool", t);
         for (q, f) in case.qs.iter().zip(&flange) {
@@ -708,8 +708,8 @@ proptest! {
         };
         let lh = build(Link::hayati("mid", theta, a, alpha, 0.0));
         let ld = build(Link::dh("mid", JointType::Revolute, theta, 0.0, a, alpha));
-        let mh = KinematicModel::new("h", base, lh.clone(), tool).unwrap();
-        let md = KinematicModel::new("d", base, ld, tool).unwrap();
+        let mh = Model::new("h", base, lh.clone(), tool).unwrap();
+        let md = Model::new("d", base, ld, tool).unwrap();
         prop_assert_eq!(mh.n_joints(), md.n_joints());
         for raw in &raws {
             let q = joints_from_raw(&lh, raw);
@@ -787,7 +787,7 @@ fn zero_length_or_non_finite_joint_axis_is_a_model_error() {
     for joint in [JointType::Revolute, JointType::Prismatic] {
         for axis in [[0.0, 0.0, 0.0], [1e-12, 0.0, 0.0], [f64::NAN, 0.0, 1.0], [f64::INFINITY, 0.0, 0.0]] {
             let link = Link::frame("j", joint, [0.1, 0.0, 0.0], [0.0; 3], axis);
-            let r = KinematicModel::new("bad", [0.0; 6], vec![link], [0.0; 6]);
+            let r = Model::new("bad", [0.0; 6], vec![link], [0.0; 6]);
             match r {
                 Err(Error::Model(msg)) => assert!(msg.contains('j'), "message names the link: {msg}"),
                 other => panic!("{joint:?} axis {axis:?}: expected Error::Model, got {other:?}"),
@@ -800,14 +800,14 @@ fn zero_length_or_non_finite_joint_axis_is_a_model_error() {
 fn non_finite_parameters_are_rejected() {
     // In the link description.
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-        let r = KinematicModel::new("bad", [0.0; 6], vec![Link::dh("l1", JointType::Revolute, 0.0, bad, 0.1, 0.0)], [0.0; 6]);
+        let r = Model::new("bad", [0.0; 6], vec![Link::dh("l1", JointType::Revolute, 0.0, bad, 0.1, 0.0)], [0.0; 6]);
         match r {
             Err(Error::NonFinite { what, .. }) => assert!(what.contains("l1.d"), "{what}"),
             other => panic!("expected Error::NonFinite, got {other:?}"),
         }
-        let r = KinematicModel::new("bad", [0.0, 0.0, bad, 0.0, 0.0, 0.0], vec![Link::hayati("l1", 0.0, 0.1, 0.0, 0.0)], [0.0; 6]);
+        let r = Model::new("bad", [0.0, 0.0, bad, 0.0, 0.0, 0.0], vec![Link::hayati("l1", 0.0, 0.1, 0.0, 0.0)], [0.0; 6]);
         assert!(matches!(r, Err(Error::NonFinite { .. })), "{r:?}");
-        let r = KinematicModel::new("bad", [0.0; 6], vec![Link::hayati("l1", 0.0, 0.1, 0.0, bad)], [0.0; 6]);
+        let r = Model::new("bad", [0.0; 6], vec![Link::hayati("l1", 0.0, 0.1, 0.0, bad)], [0.0; 6]);
         assert!(matches!(r, Err(Error::NonFinite { .. })), "{r:?}");
     }
     // Through the setters; the model is left unchanged.
@@ -896,7 +896,7 @@ fn bad_joint_vectors_are_rejected() {
 
 #[test]
 fn other_malformed_models_are_rejected() {
-    let r = |links: Vec<Link>| KinematicModel::new("bad", [0.0; 6], links, [0.0; 6]);
+    let r = |links: Vec<Link>| Model::new("bad", [0.0; 6], links, [0.0; 6]);
     // Hayati is revolute only.
     let mut h = Link::hayati("h", 0.0, 0.1, 0.0, 0.0);
     h.joint = JointType::Prismatic;
@@ -989,11 +989,11 @@ fn selected_columns_equal_the_full_jacobians_columns() {
 #[test]
 fn a_workspace_reused_across_models_follows_the_model() {
     let (base, mut links, tool) = every_kind_chain();
-    let first = KinematicModel::new("first", base, links.clone(), tool).unwrap();
+    let first = Model::new("first", base, links.clone(), tool).unwrap();
     if let LinkGeometry::Frame { axis, .. } = &mut links[3].geometry {
         *axis = [-axis[0], -axis[1], -axis[2]];
     }
-    let second = KinematicModel::new("second", base, links, tool).unwrap();
+    let second = Model::new("second", base, links, tool).unwrap();
     assert_eq!(first.n_params(), second.n_params());
     let (values, q) = (first.values(), [0.3, 0.05, -0.4, 0.7, 0.02, -0.2]);
     assert_eq!(values, second.values());

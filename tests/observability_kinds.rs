@@ -13,7 +13,7 @@ use planecal_core::kinematics::{joint_axes, point_jacobian, tool_pose, Workspace
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use planecal_core::identify::{calibrate, FitOptions, Termination};
 use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
-use planecal_core::model::{scara_rrp, KinematicModel};
+use planecal_core::model::{scara_rrp, Model};
 use planecal_core::observe::{analyze, LossKind, LostDirection, ObservabilityReport, ObserveOptions, DEFAULT_RANK_TOLERANCE, MOTION_TOLERANCE};
 use planecal_core::simulate::{patch_centre, place_touches, stream_rng, Sampling};
 use planecal_core::Error;
@@ -23,7 +23,7 @@ use rand::Rng;
 use random_models::{geometry_of, joints_from_raw, links_of, moving_joint_s, pose6_s};
 use robots::*;
 
-fn report_of(model: &KinematicModel, data: &DataSet) -> ObservabilityReport {
+fn report_of(model: &Model, data: &DataSet) -> ObservabilityReport {
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout).unwrap();
     analyze(&problem, &Estimate::initial(model, data), &ObserveOptions::default()).unwrap()
@@ -37,7 +37,7 @@ fn readings(data: &DataSet) -> Vec<Vec<f64>> {
 }
 
 /// `J_tool` (3·readings × free parameters, SI) and the tool points, from the model directly.
-fn tool_jacobian(model: &KinematicModel, data: &DataSet) -> (DMatrix<f64>, Vec<Vector3<f64>>, Vec<String>) {
+fn tool_jacobian(model: &Model, data: &DataSet) -> (DMatrix<f64>, Vec<Vector3<f64>>, Vec<String>) {
     let free = model.free_indices();
     let qs = readings(data);
     let mut j = DMatrix::zeros(3 * qs.len(), free.len());
@@ -91,7 +91,7 @@ fn non_rigid_part(field: &DVector<f64>, tips: &[Vector3<f64>]) -> f64 {
 }
 
 /// The checks every report must pass, whatever the model and the data.
-fn assert_checked(model: &KinematicModel, data: &DataSet, report: &ObservabilityReport) -> std::result::Result<(), TestCaseError> {
+fn assert_checked(model: &Model, data: &DataSet, report: &ObservabilityReport) -> std::result::Result<(), TestCaseError> {
     let (j, tips, names) = tool_jacobian(model, data);
     // The rank equals an independent SVD rank of the identification Jacobian.
     let layout = Layout::new(data, model.free_indices());
@@ -154,7 +154,7 @@ fn expected_gauge(data: &DataSet) -> usize {
 
 /// The robots of the property test with a complete base (`base.*` free, so every rigid motion
 /// of the frame is expressible) and the parameters that may be freed.
-fn robot(which: usize) -> (KinematicModel, Vec<&'static str>, f64) {
+fn robot(which: usize) -> (Model, Vec<&'static str>, f64) {
     match which {
         0 => (puma(), vec!["link*"], 1.0),
         1 => (scara_rrp().unwrap(), vec!["link*"], 0.8),
@@ -223,7 +223,7 @@ proptest! {
 /// Whether the tool points of `data` spread in all three directions (smallest principal extent
 /// above 1 % of the largest and 1 mm): a chain whose tool moves on a line or in a plane makes
 /// extra rigid motions invisible, which is not what these tests are about.
-fn spreads_in_3d(model: &KinematicModel, data: &DataSet) -> bool {
+fn spreads_in_3d(model: &Model, data: &DataSet) -> bool {
     let tips: Vec<Vector3<f64>> = readings(data).iter().map(|q| tool_pose(&model, model.values(), q).unwrap().translation).collect();
     let mean = tips.iter().sum::<Vector3<f64>>() / tips.len() as f64;
     let m = DMatrix::from_fn(tips.len(), 3, |i, a| tips[i][a] - mean[a]);
@@ -246,7 +246,7 @@ fn random_normal(rng: &mut impl Rng) -> Vector3<f64> {
 /// random configuration (its first touch) and the others placed on it exactly by a Newton
 /// solve in the joints (`onto_plane`): noise-free, every touch lies on its plane by
 /// construction. Optionally point measurements at random configurations.
-fn random_model_data(model: &KinematicModel, links: &[planecal_core::Link], n_planes: usize, estimated: &[bool], points: bool, seed: u64) -> DataSet {
+fn random_model_data(model: &Model, links: &[planecal_core::Link], n_planes: usize, estimated: &[bool], points: bool, seed: u64) -> DataSet {
     let mut rng = stream_rng(seed, &[3]);
     let draw = |rng: &mut rand_chacha::ChaCha8Rng| {
         let raw: Vec<f64> = (0..links.len()).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -308,7 +308,7 @@ proptest! {
         seed in 0u64..1000,
     ) {
         let links = links_of(geoms);
-        let mut model = KinematicModel::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
+        let mut model = Model::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
         model.set_free(&["*"], true).unwrap();
         if !complete {
             let names: Vec<String> = model.parameters().iter().zip(free_bits.iter().cycle()).filter(|(_, b)| !**b).map(|(p, _)| p.name.clone()).collect();
@@ -355,7 +355,7 @@ proptest! {
             geoms.insert(at.min(geoms.len()), g);
         }
         let links = links_of(geoms);
-        let mut model = KinematicModel::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
+        let mut model = Model::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
         model.set_free(&["*"], true).unwrap();
         let data = random_model_data(&model, &links, planes_used, &estimated, false, seed);
         prop_assume!(spreads_in_3d(&model, &data));

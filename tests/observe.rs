@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 use nalgebra::{DMatrix, Vector3};
 use planecal_core::ik::{self, IkOptions, IkTarget};
 use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
-use planecal_core::model::{puma560, scara_rrp, KinematicModel, PumaOptions, PUMA_STUDY_PARAMETERS};
+use planecal_core::model::{puma560, scara_rrp, Model, PumaOptions, PUMA_STUDY_PARAMETERS};
 use planecal_core::observe::{analyze, planes_meeting_point, LossKind, LostDirection, ObservabilityReport, ObserveOptions, Scaling};
 use planecal_core::simulate::{perturb, place_touches, stream_rng, Sampling};
 use planecal_core::Error;
@@ -32,7 +32,7 @@ const SEED: u64 = 1999;
 /// The study's calibration planes (docs/theory.md#the-reference-study): the z = 0 plane of Tz(h)·Rx(ax)·Ry(ay).
 
 /// Joint readings of `n` touches per plane placed by IK of `model` (true joints, no noise).
-fn place(model: &KinematicModel, planes: &[Plane], n: usize, sampling: &Sampling, seed: u64) -> Vec<Vec<Vec<f64>>> {
+fn place(model: &Model, planes: &[Plane], n: usize, sampling: &Sampling, seed: u64) -> Vec<Vec<Vec<f64>>> {
     planes
         .iter()
         .enumerate()
@@ -59,18 +59,18 @@ fn dataset(n_joints: usize, planes: &[Plane], estimated: &[bool], joints: &[Vec<
     data
 }
 
-fn analyze_with(model: &KinematicModel, data: &DataSet, options: &ObserveOptions) -> ObservabilityReport {
+fn analyze_with(model: &Model, data: &DataSet, options: &ObserveOptions) -> ObservabilityReport {
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout).unwrap();
     analyze(&problem, &Estimate::initial(model, data), options).unwrap()
 }
 
-fn report_of(model: &KinematicModel, data: &DataSet) -> ObservabilityReport {
+fn report_of(model: &Model, data: &DataSet) -> ObservabilityReport {
     analyze_with(model, data, &ObserveOptions::default())
 }
 
 /// The identification Jacobian (row-major → nalgebra) of `model`'s free parameters at its values.
-fn jacobian(model: &KinematicModel, data: &DataSet) -> DMatrix<f64> {
+fn jacobian(model: &Model, data: &DataSet) -> DMatrix<f64> {
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout).unwrap();
     let (m, l) = (problem.n_rows(), problem.n_cols());
@@ -121,8 +121,8 @@ fn assert_no_nan(report: &ObservabilityReport) {
 
 /// PUMA 560 of the study on set-up I: true joints of 40 touches per plane placed on the
 /// nominal arm with the default sampling (tool tilt ≤ 30°, 10 µm roughness). Placed once.
-fn puma_setup_i() -> &'static (KinematicModel, DataSet) {
-    static CELL: OnceLock<(KinematicModel, DataSet)> = OnceLock::new();
+fn puma_setup_i() -> &'static (Model, DataSet) {
+    static CELL: OnceLock<(Model, DataSet)> = OnceLock::new();
     CELL.get_or_init(|| {
         let nominal = puma560(PumaOptions::default()).unwrap();
         let planes = setup_planes("I");
@@ -134,8 +134,8 @@ fn puma_setup_i() -> &'static (KinematicModel, DataSet) {
 
 /// Set-up I placed on the nominal PUMA with zero roughness, so every nominal tool point lies
 /// exactly on its plane (the scale direction, docs/theory.md#scale, is then exactly in the null space).
-fn puma_setup_i_exact() -> &'static (KinematicModel, Vec<Vec<Vec<f64>>>) {
-    static CELL: OnceLock<(KinematicModel, Vec<Vec<Vec<f64>>>)> = OnceLock::new();
+fn puma_setup_i_exact() -> &'static (Model, Vec<Vec<Vec<f64>>>) {
+    static CELL: OnceLock<(Model, Vec<Vec<Vec<f64>>>)> = OnceLock::new();
     CELL.get_or_init(|| {
         let nominal = puma560(PumaOptions::default()).unwrap();
         let sampling = Sampling { roughness: 0.0, ..Sampling::default() };
@@ -152,7 +152,7 @@ fn fourth_plane() -> Plane {
     Plane::from_height_and_tilts(0.5, 5.0 * DEG, 10.0 * DEG)
 }
 
-fn complete_base(model: &KinematicModel) -> KinematicModel {
+fn complete_base(model: &Model) -> Model {
     let mut m = model.clone();
     m.set_free(&["base.*"], true).unwrap();
     m
@@ -163,7 +163,7 @@ fn complete_base(model: &KinematicModel) -> KinematicModel {
 // ----------------------------------------------------------------------------------------------
 
 /// Joint readings of the SCARA at random points of a plane region, by IK (position only).
-fn scara_touches(model: &KinematicModel, plane: &Plane, n: usize, point: impl Fn(f64, f64) -> Vector3<f64>, seed: u64) -> Vec<Vec<f64>> {
+fn scara_touches(model: &Model, plane: &Plane, n: usize, point: impl Fn(f64, f64) -> Vector3<f64>, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = stream_rng(seed, &[]);
     let values = model.values();
     let mut out = vec![];
@@ -606,7 +606,7 @@ fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduct
 
 /// Only the base translation free: each touch row is nᵀ (the unit normal), so touches on planes
 /// with normals x, y, z in numbers 16, 4, 1 give JᵀJ = diag(16, 4, 1): σ = 4, 2, 1 with 21 rows.
-fn axis_aligned_problem(planes_used: usize) -> (KinematicModel, DataSet) {
+fn axis_aligned_problem(planes_used: usize) -> (Model, DataSet) {
     let mut model = scara_rrp().unwrap();
     model.set_free_only(&["base.x", "base.y", "base.z"]).unwrap();
     let planes = [Plane::new(Vector3::x(), -0.5).unwrap(), Plane::new(Vector3::y(), 0.2).unwrap(), Plane::new(Vector3::z(), -0.1).unwrap()];

@@ -10,14 +10,14 @@ mod setups;
 
 use planecal_core::identify::{calibrate, FitOptions, Termination};
 use planecal_core::measure::{DataSet, PlaneEntry};
-use planecal_core::model::KinematicModel;
+use planecal_core::model::Model;
 use planecal_core::observe::{LossKind, MOTION_TOLERANCE};
 use robots::*;
 
 /// Largest RMS tool-point change allowed between the first and the second calibration (m).
 const SECOND_RUN_CHANGE: f64 = 1e-6;
 
-fn calibrate_twice(name: &str, nominal: &KinematicModel, data: &DataSet) {
+fn calibrate_twice(name: &str, nominal: &Model, data: &DataSet) {
     let first = calibrate(nominal, data, &FitOptions::default()).unwrap();
     assert!(first.is_calibration(), "{name}: first run {:?}\n{}", first.termination, first.observability.summary());
     let second = calibrate(first.calibrated_model(), data, &FitOptions::default()).unwrap();

@@ -8,7 +8,7 @@ use planecal_core::io::{
     planes_to_toml_string, urdf_from_str,
 };
 use planecal_core::measure::{Plane, PlaneEntry};
-use planecal_core::{JointType, KinematicModel, Link};
+use planecal_core::{JointType, Model, Link};
 use proptest::prelude::*;
 use nalgebra::Vector3;
 
@@ -68,13 +68,13 @@ fn link(k: usize) -> impl Strategy<Value = Link> {
 
 /// A random model: 1–6 links of every convention, random values (offsets included), a random
 /// free set.
-fn model() -> impl Strategy<Value = KinematicModel> {
+fn model() -> impl Strategy<Value = Model> {
     (1usize..=6)
         .prop_flat_map(|n| {
             let links: Vec<_> = (0..n).map(link).collect();
             (links, [value(), value(), value(), value(), value(), value()], [value(), value(), value(), value(), value(), value()])
         })
-        .prop_filter_map("a valid model", |(links, base, tool)| KinematicModel::new("random arm", base, links, tool).ok())
+        .prop_filter_map("a valid model", |(links, base, tool)| Model::new("random arm", base, links, tool).ok())
         .prop_flat_map(|m| {
             let n = m.n_params();
             (Just(m), proptest::collection::vec(value(), n), proptest::collection::vec(any::<bool>(), n))
@@ -90,7 +90,7 @@ fn model() -> impl Strategy<Value = KinematicModel> {
         })
 }
 
-fn same_model(a: &KinematicModel, b: &KinematicModel) -> Result<(), TestCaseError> {
+fn same_model(a: &Model, b: &Model) -> Result<(), TestCaseError> {
     prop_assert_eq!(a.name(), b.name());
     prop_assert_eq!(a.parameters(), b.parameters());
     prop_assert_eq!(a.joints(), b.joints());
@@ -174,12 +174,12 @@ proptest! {
 fn model_file_keeps_awkward_floats_bit_for_bit() {
     let awkward = [5e-324, 2.2250738585072e-309, 1e-300, 0.1 + 0.2, -0.0, f64::MAX, -f64::MAX, -0.00020931677588915498];
     let links = vec![Link::dh("j1", JointType::Revolute, 0.0, 0.0, 0.0, 0.0), Link::dh("j2", JointType::Prismatic, 0.0, 0.0, 0.0, 0.0)];
-    let mut m = KinematicModel::new("awkward", [0.0; 6], links, [0.0; 6]).unwrap();
+    let mut m = Model::new("awkward", [0.0; 6], links, [0.0; 6]).unwrap();
     let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
     for (k, name) in names.iter().enumerate() {
         m.set_value(name, awkward[k % awkward.len()]).unwrap();
     }
-    let bits = |m: &KinematicModel| m.parameters().iter().map(|p| (p.name.clone(), p.value.to_bits())).collect::<Vec<_>>();
+    let bits = |m: &Model| m.parameters().iter().map(|p| (p.name.clone(), p.value.to_bits())).collect::<Vec<_>>();
     let json = model_to_json_string(&m).unwrap();
     let back = model_from_json_str(&json, "m.json").unwrap_or_else(|e| panic!("{e}\n{json}"));
     assert_eq!(bits(&back), bits(&m), "JSON:\n{json}");

@@ -4,13 +4,13 @@
 use planecal_core::identify::{calibrate, FitOptions, Loss};
 use planecal_core::measure::DataSet;
 use planecal_core::sanity::{check_data, check_fit, Degenerate, Duplicate, Reading, DEGENERATE_CORRELATION, LARGE_ANGLE_STD, LARGE_LENGTH_STD};
-use planecal_core::KinematicModel;
+use planecal_core::Model;
 
 #[path = "../benches/peers_common.rs"]
 mod peers;
 
 /// UR5 (nominal, joint-frame parameters free) and 160 touches of its ±1 mm / 0.1° actual robot.
-fn ur5_case(seed: u64) -> (KinematicModel, DataSet) {
+fn ur5_case(seed: u64) -> (Model, DataSet) {
     let nominal = peers::ur5();
     let actual = peers::actual_of(&nominal, seed);
     (nominal, peers::touches(&actual, peers::planes(1.0, false), 160, seed))

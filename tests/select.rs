@@ -8,12 +8,12 @@ use planecal_core::kinematics::tool_pose;
 use nalgebra::Vector3;
 use planecal_core::identify::FitOptions;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, KinematicModel, PumaOptions};
+use planecal_core::model::{puma560, Model, PumaOptions};
 use planecal_core::select::{default_candidates, select_model, Candidate, Folds};
 use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling};
 
 struct Sim {
-    nominal: KinematicModel,
+    nominal: Model,
     data: DataSet,
     ver_readings: Vec<Vec<f64>>,
     ver_truth: Vec<Vector3<f64>>,
@@ -41,7 +41,7 @@ fn simulate(planes: &[(f64, f64, f64)], per_plane: usize, roughness: f64, pertur
     Sim { nominal, data, ver_readings, ver_truth: ver.points }
 }
 
-fn verification_error(model: &KinematicModel, sim: &Sim) -> f64 {
+fn verification_error(model: &Model, sim: &Sim) -> f64 {
     sim.ver_readings.iter().zip(&sim.ver_truth).map(|(q, p)| (tool_pose(&model, model.values(), q).unwrap().translation - p).norm()).sum::<f64>() / sim.ver_truth.len() as f64
 }
 
@@ -93,7 +93,7 @@ fn the_guard_fires_when_nothing_beats_the_nominal_model() {
     assert!(sel.guard.is_some(), "{:#?}", sel.explanation);
 }
 
-fn candidate(name: &str, model: &KinematicModel, patterns: &[&str]) -> Candidate {
+fn candidate(name: &str, model: &Model, patterns: &[&str]) -> Candidate {
     Candidate { name: name.into(), parameters: model.select(patterns).unwrap().into_iter().map(|i| model.parameters()[i].name.clone()).collect() }
 }
 
@@ -136,11 +136,11 @@ fn leave_one_plane_out_vetoes_a_model_that_bends_the_arm_to_a_misplaced_plane() 
 
 /// Readings at random workspace configurations, their tool points measured in a tracker frame
 /// 2 m away and turned by 30° (20 µm noise per coordinate).
-fn points_in_a_tracker_frame(actual: &KinematicModel, n: usize, seed: u64) -> Vec<(Vec<f64>, Vector3<f64>)> {
+fn points_in_a_tracker_frame(actual: &Model, n: usize, seed: u64) -> Vec<(Vec<f64>, Vector3<f64>)> {
     tracked_points(actual, planecal_core::select::workspace_samples(actual, n, seed), seed)
 }
 
-fn tracked_points(actual: &KinematicModel, joints: Vec<Vec<f64>>, seed: u64) -> Vec<(Vec<f64>, Vector3<f64>)> {
+fn tracked_points(actual: &Model, joints: Vec<Vec<f64>>, seed: u64) -> Vec<(Vec<f64>, Vector3<f64>)> {
     let mut rng = stream_rng(seed, &[2]);
     let mut tracked = actual.clone();
     for (name, v) in [("base.x", 2.0), ("base.y", -0.5), ("base.z", 0.3), ("base.yaw", 30f64.to_radians())] {

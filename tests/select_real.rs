@@ -29,7 +29,7 @@ use planecal_core::io::{load_data, load_model_file};
 use planecal_core::measure::DataSet;
 use planecal_core::register::register_base;
 use planecal_core::select::{pose_ids, predicted_accuracy, select_model, Candidate, Folds, Selection};
-use planecal_core::KinematicModel;
+use planecal_core::Model;
 
 use ctu::{convert, data_dir};
 
@@ -56,7 +56,7 @@ fn ladder() -> Vec<Candidate> {
 struct Points(Vec<(Vec<f64>, Vector3<f64>)>);
 
 impl Points {
-    fn load(model: &KinematicModel, path: &Path) -> Points {
+    fn load(model: &Model, path: &Path) -> Points {
         let data = load_data(model, None, &[], &[path.to_path_buf()]).unwrap().data;
         Points((0..data.n_points()).map(|i| { let (q, t) = data.point(i); (q.to_vec(), t) }).collect())
     }
@@ -67,7 +67,7 @@ impl Points {
 
 /// Error norms |measured − model| of the reflector after fitting the tracker-to-base rigid
 /// transform (robot fixed), as `planecal verify --tool-point LR1 --fit-base` does.
-fn tracker_errors(model: &KinematicModel, lr1: [f64; 3], pts: &Points) -> Vec<f64> {
+fn tracker_errors(model: &Model, lr1: [f64; 3], pts: &Points) -> Vec<f64> {
     let mut m = model.clone();
     for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(lr1) {
         m.set_value(name, v).unwrap();
@@ -98,7 +98,7 @@ fn median(e: &[f64]) -> f64 {
 
 /// The outlier rule of docs/model-selection.md: with the nominal model registered, drop the
 /// points whose error exceeds 5× the median error; re-register on the rest; repeat until none.
-fn drop_gross_outliers(nominal: &KinematicModel, lr1: [f64; 3], pts: &Points) -> Vec<usize> {
+fn drop_gross_outliers(nominal: &Model, lr1: [f64; 3], pts: &Points) -> Vec<usize> {
     let mut keep: Vec<usize> = (0..pts.0.len()).collect();
     loop {
         let e = tracker_errors(nominal, lr1, &pts.subset(&keep));
@@ -111,7 +111,7 @@ fn drop_gross_outliers(nominal: &KinematicModel, lr1: [f64; 3], pts: &Points) ->
     }
 }
 
-fn with_free(model: &KinematicModel, names: &[String]) -> KinematicModel {
+fn with_free(model: &Model, names: &[String]) -> Model {
     let mut m = model.clone();
     let pats: Vec<&str> = names.iter().map(String::as_str).collect();
     m.set_free_only(&pats).unwrap();
@@ -246,7 +246,7 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
 /// tool at the reflector LR1. Every candidate frees the base (the tracker frame), so the nominal
 /// model is registered too. `T.theta` and the tool point are left out: with one orientation
 /// they move the reflector like the base translation does.
-fn grid_point_selection(nominal: &KinematicModel, lr1: [f64; 3], grid: &Points, updated: &Points) {
+fn grid_point_selection(nominal: &Model, lr1: [f64; 3], grid: &Points, updated: &Points) {
     let mut m = nominal.clone();
     for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(lr1) {
         m.set_value(name, v).unwrap();

@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use planecal_core::{JointType, KinematicModel, Link, LinkGeometry};
+use planecal_core::{JointType, Model, Link, LinkGeometry};
 use proptest::prelude::*;
 
 pub fn len_s() -> impl Strategy<Value = f64> + Clone {
@@ -72,8 +72,8 @@ pub struct Case {
 }
 
 impl Case {
-    pub fn model(&self) -> KinematicModel {
-        KinematicModel::new("random", self.base, self.links.clone(), self.tool).expect("random model is valid")
+    pub fn model(&self) -> Model {
+        Model::new("random", self.base, self.links.clone(), self.tool).expect("random model is valid")
     }
 }
 

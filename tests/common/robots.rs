@@ -9,7 +9,7 @@ use std::path::Path;
 use nalgebra::Vector3;
 use planecal_core::io::load_urdf;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, KinematicModel, PumaOptions};
+use planecal_core::model::{puma560, Model, PumaOptions};
 use planecal_core::simulate::{stream_rng, JointNoise, NoiseShape};
 
 /// The study's joint noise (noise type I).
@@ -20,17 +20,17 @@ fn urdf(file: &str) -> std::path::PathBuf {
 }
 
 /// The UR5, `base_link` → `tool0`, with the tool point `tool` (m, in `tool0`).
-pub fn ur5(tool: [f64; 3]) -> KinematicModel {
+pub fn ur5(tool: [f64; 3]) -> Model {
     load_urdf(&urdf("ur5_robot.urdf"), "base_link", "tool0", tool).expect("tests/data/urdf/ur5_robot.urdf loads")
 }
 
 /// The Panda, `panda_link0` → `panda_link8`, with the tool point `tool` (m, in `panda_link8`).
-pub fn panda(tool: [f64; 3]) -> KinematicModel {
+pub fn panda(tool: [f64; 3]) -> Model {
     load_urdf(&urdf("panda.urdf"), "panda_link0", "panda_link8", tool).expect("tests/data/urdf/panda.urdf loads")
 }
 
 /// The PUMA 560 of the study (24 study parameters free).
-pub fn puma() -> KinematicModel {
+pub fn puma() -> Model {
     puma560(PumaOptions::default()).expect("built-in PUMA")
 }
 
@@ -55,7 +55,7 @@ mod peers;
 pub use peers::{actual_of, draw_q, onto_plane};
 
 /// `per_plane` touches on each of `planes` made by `actual`, with joint noise `noise`.
-pub fn touches(actual: &KinematicModel, planes: Vec<PlaneEntry>, per_plane: usize, noise: &JointNoise, seed: u64) -> DataSet {
+pub fn touches(actual: &Model, planes: Vec<PlaneEntry>, per_plane: usize, noise: &JointNoise, seed: u64) -> DataSet {
     let mut rng = stream_rng(seed, &[2]);
     let mut data = DataSet::new(actual.n_joints(), planes.clone());
     for (s, entry) in planes.iter().enumerate() {
@@ -76,7 +76,7 @@ pub fn touches(actual: &KinematicModel, planes: Vec<PlaneEntry>, per_plane: usiz
 }
 
 /// Mean squared tool-point difference (m², as RMS²) of two models over `n` random configurations.
-pub fn rms_difference(a: &KinematicModel, b: &KinematicModel, n: usize, seed: u64) -> f64 {
+pub fn rms_difference(a: &Model, b: &Model, n: usize, seed: u64) -> f64 {
     let mut rng = stream_rng(seed, &[4]);
     let sum: f64 = (0..n)
         .map(|_| {

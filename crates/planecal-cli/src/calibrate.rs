@@ -10,7 +10,7 @@ use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Status};
 use planecal_core::report::{CalibrationReport, Shipping};
 use planecal_core::io::{export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
 use planecal_core::select::{candidates_from_patterns, default_candidates, holdout_words, pose_ids, select_model, Folds, Selection};
-use planecal_core::{Error, KinematicModel, Result};
+use planecal_core::{Error, Model, Result};
 use serde_json::json;
 
 use crate::checks::{self, BeforeFit, DiagnosisArgs};
@@ -215,7 +215,7 @@ fn fit_options(a: &CalibrateCmd) -> Result<FitOptions> {
 
 /// Prepares the calibrated model, URDF and planes files the flags ask for (written later, all
 /// or none, when the result is writable).
-fn add_model_outputs(a: &CalibrateCmd, outputs: &mut Outputs, model: &KinematicModel, urdf: Option<&UrdfSource>, loaded: &LoadedData, cal: &Calibration) -> Result<()> {
+fn add_model_outputs(a: &CalibrateCmd, outputs: &mut Outputs, model: &Model, urdf: Option<&UrdfSource>, loaded: &LoadedData, cal: &Calibration) -> Result<()> {
     let run_id = outputs.run_id().to_string();
     let calibrated = cal.calibrated_model();
     if let Some(out) = &a.out {
@@ -236,7 +236,7 @@ fn add_model_outputs(a: &CalibrateCmd, outputs: &mut Outputs, model: &KinematicM
 }
 
 /// Runs the model selection: the user's candidate lists or the default ladder.
-fn select(a: &CalibrateCmd, model: &KinematicModel, loaded: &LoadedData, options: &FitOptions) -> Result<Selection> {
+fn select(a: &CalibrateCmd, model: &Model, loaded: &LoadedData, options: &FitOptions) -> Result<Selection> {
     let candidates = if a.candidates.is_empty() {
         default_candidates(model)
     } else {
@@ -273,12 +273,12 @@ fn print_selection(sel: &Selection) {
 }
 
 /// The calibrated URDF text (the original file with new joint origins and the tool joint).
-pub fn urdf_text(model: &KinematicModel, src: &UrdfSource) -> Result<String> {
+pub fn urdf_text(model: &Model, src: &UrdfSource) -> Result<String> {
     let text = std::fs::read_to_string(&src.path).map_err(|source| Error::Io { path: src.path.clone(), source })?;
     export_urdf(model, &text, &src.path, &src.base, &src.tip)
 }
 
-fn print_report(model: &KinematicModel, loaded: &LoadedData, cal: &Calibration) {
+fn print_report(model: &Model, loaded: &LoadedData, cal: &Calibration) {
     println!("{}", output::model_line(model));
     print!("{}", output::data_lines(loaded));
     println!("\nobservability at the start:");

@@ -6,7 +6,7 @@ use planecal_core::diagnose::{diagnose, Diagnosis, Verdict};
 use planecal_core::io::conventions::Conventions;
 use planecal_core::io::LoadedData;
 use planecal_core::sanity::{check_data, DataChecks, Degenerate, FitChecks, Reading};
-use planecal_core::{KinematicModel, Result};
+use planecal_core::{Model, Result};
 use serde_json::{json, Value};
 
 use crate::output;
@@ -29,7 +29,7 @@ pub struct BeforeFit {
 }
 
 impl BeforeFit {
-    pub fn run(model: &KinematicModel, loaded: &LoadedData, conventions: Option<Conventions>, args: &DiagnosisArgs) -> Result<Self> {
+    pub fn run(model: &Model, loaded: &LoadedData, conventions: Option<Conventions>, args: &DiagnosisArgs) -> Result<Self> {
         let diagnosis = if args.no_diagnosis { None } else { Some(diagnose(model, &loaded.data)?) };
         Ok(BeforeFit { conventions, diagnosis, data: check_data(model, &loaded.data) })
     }
@@ -59,7 +59,7 @@ impl BeforeFit {
         })
     }
 
-    pub fn print(&self, model: &KinematicModel, loaded: &LoadedData) {
+    pub fn print(&self, model: &Model, loaded: &LoadedData) {
         if let Some(c) = &self.conventions {
             println!("\njoint conventions from {} (q_model = sign·scale·q_log[SI] + offset):", c.path.display());
             let declared: Vec<_> = c.declared().collect();

@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use clap::Args;
 use planecal_core::io::load_model_file;
-use planecal_core::{Error, KinematicModel, Result};
+use planecal_core::{Error, Model, Result};
 use serde_json::json;
 
 use crate::calibrate::urdf_text;
@@ -92,7 +92,7 @@ pub fn run(a: ExportCmd) -> Result<ExitCode> {
 }
 
 /// The nominal model with the calibrated file's values, which must have the same parameters.
-pub(crate) fn apply_values(nominal: &KinematicModel, calibrated: &KinematicModel, path: &std::path::Path) -> Result<KinematicModel> {
+pub(crate) fn apply_values(nominal: &Model, calibrated: &Model, path: &std::path::Path) -> Result<Model> {
     let a: Vec<&str> = nominal.parameters().iter().map(|p| p.name.as_str()).collect();
     let b: Vec<&str> = calibrated.parameters().iter().map(|p| p.name.as_str()).collect();
     if a != b {
@@ -116,7 +116,7 @@ pub(crate) fn apply_values(nominal: &KinematicModel, calibrated: &KinematicModel
     Ok(out)
 }
 
-fn params_json(nominal: &KinematicModel, calibrated: &KinematicModel) -> serde_json::Value {
+fn params_json(nominal: &Model, calibrated: &Model) -> serde_json::Value {
     let params: Vec<_> = nominal
         .parameters()
         .iter()

@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use planecal_core::io::conventions::Conventions;
 use planecal_core::io::{load_data_with_conventions, load_model_file, load_urdf, LoadedData};
 use planecal_core::model::{puma560, scara_rrp, PumaOptions};
-use planecal_core::{KinematicModel, ParamKind, Result};
+use planecal_core::{Model, ParamKind, Result};
 
 use crate::output::Target;
 
@@ -73,7 +73,7 @@ impl ModelArgs {
     }
 
     /// Loads the model and applies `--tool-point`, `--free` and `--fix`.
-    pub fn load(&self) -> Result<(KinematicModel, Option<UrdfSource>)> {
+    pub fn load(&self) -> Result<(Model, Option<UrdfSource>)> {
         let tool = self.tool_point;
         let (mut model, urdf) = if let Some(path) = &self.urdf {
             let base = self.base.clone().unwrap_or_default();
@@ -148,12 +148,12 @@ impl DataArgs {
     }
 
     /// Reads everything into a data set for `model`.
-    pub fn load(&self, model: &KinematicModel) -> Result<LoadedData> {
+    pub fn load(&self, model: &Model) -> Result<LoadedData> {
         Ok(self.load_with_conventions(model)?.0)
     }
 
     /// [`DataArgs::load`], and the `--joints` conventions it applied (for the report).
-    pub fn load_with_conventions(&self, model: &KinematicModel) -> Result<(LoadedData, Option<Conventions>)> {
+    pub fn load_with_conventions(&self, model: &Model) -> Result<(LoadedData, Option<Conventions>)> {
         if self.touches.is_empty() && self.points.is_empty() {
             return Err(planecal_core::Error::Data("no measurements: give --touches FILE and/or --points FILE".into()));
         }

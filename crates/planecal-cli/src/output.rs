@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use planecal_core::identify::ResidualStats;
 use planecal_core::io::{same_file, write_all_atomic, LoadedData};
-use planecal_core::{Error, KinematicModel, ParamKind, Result};
+use planecal_core::{Error, Model, ParamKind, Result};
 
 /// Length in mm with three decimals.
 pub fn mm(x: f64) -> String {
@@ -37,7 +37,7 @@ pub fn json<T: serde::Serialize>(v: &T) -> String {
 }
 
 /// One line about the model.
-pub fn model_line(model: &KinematicModel) -> String {
+pub fn model_line(model: &Model) -> String {
     let free = model.free_indices().len();
     let joints: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
     format!("model `{}`: {} joints ({}), {} parameters, {} free", model.name(), joints.len(), joints.join(", "), model.n_params(), free)

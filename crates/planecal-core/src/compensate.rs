@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::ik::{self, IkOptions, IkTarget};
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// How close (m) the calibrated tool must come to the target when the controller's nominal IK
 /// converts a corrected target, for the correction to count as safe.
@@ -40,7 +40,7 @@ pub struct Compensation {
 /// Compensates every target, in order. The nominal IK of each target starts from the previous
 /// target's nominal solution (as a controller moving along the targets would), the first from
 /// `seed` (e.g. the robot's home pose).
-pub fn compensate(nominal: &KinematicModel, calibrated: &KinematicModel, targets: &[IkTarget], seed: &[f64], options: &IkOptions) -> Result<Vec<Compensation>> {
+pub fn compensate(nominal: &Model, calibrated: &Model, targets: &[IkTarget], seed: &[f64], options: &IkOptions) -> Result<Vec<Compensation>> {
     options.validate()?;
     nominal.check_joints(0, seed)?;
     calibrated.check_joints(0, seed)?;

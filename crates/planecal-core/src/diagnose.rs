@@ -38,7 +38,7 @@ use crate::error::Result;
 use crate::identify::{FitOptions, ResidualStats};
 use crate::io::conventions::{ColumnUnit, JointConvention};
 use crate::measure::{DataSet, Plane, PlaneEntry};
-use crate::model::{JointType, KinematicModel};
+use crate::model::{JointType, Model};
 use crate::register::register_base;
 
 /// A finding must lower the residual RMS at least this many times (against the declared log and
@@ -101,7 +101,7 @@ impl Hypothesis {
 
     /// The conventions-file lines that declare this hypothesis (for a log declared in SI units);
     /// empty for the points' unit, which the log's `# units:` line declares.
-    pub fn declaration(&self, model: &KinematicModel) -> Vec<String> {
+    pub fn declaration(&self, model: &Model) -> Vec<String> {
         let prismatic = |j: &str| model.joints().iter().any(|x| x.name == j && x.kind == JointType::Prismatic);
         let with = |joint: &str, f: &dyn Fn(&mut JointConvention)| {
             let mut c = JointConvention::identity(joint, prismatic(joint));
@@ -123,7 +123,7 @@ impl Hypothesis {
     }
 
     /// The log re-read under this hypothesis.
-    pub fn apply(&self, model: &KinematicModel, data: &DataSet) -> DataSet {
+    pub fn apply(&self, model: &Model, data: &DataSet) -> DataSet {
         let index = |j: &str| model.joints().iter().position(|x| x.name == j);
         let of_kind = |k: JointType| -> Vec<usize> { (0..model.n_joints()).filter(|&j| model.joints()[j].kind == k).collect() };
         let (joints, map, points_scale): (Vec<usize>, Box<dyn Fn(f64) -> f64>, f64) = match self {
@@ -165,7 +165,7 @@ impl Hypothesis {
 /// The cheap hypotheses for `model` and `data`: per joint reversed and ±90°/180° zero offsets;
 /// per revolute column (and all of them) degrees declared rad; per prismatic column (and all)
 /// mm declared m; the points' unit when there are points.
-pub fn hypotheses(model: &KinematicModel, data: &DataSet) -> Vec<Hypothesis> {
+pub fn hypotheses(model: &Model, data: &DataSet) -> Vec<Hypothesis> {
     hypotheses_and_skipped(model, data).0
 }
 
@@ -176,7 +176,7 @@ fn joint_range(data: &DataSet, j: usize, limits: (f64, f64)) -> (f64, bool) {
 }
 
 /// [`hypotheses`], and the unit hypotheses left out as implausible (in words).
-fn hypotheses_and_skipped(model: &KinematicModel, data: &DataSet) -> (Vec<Hypothesis>, Vec<String>) {
+fn hypotheses_and_skipped(model: &Model, data: &DataSet) -> (Vec<Hypothesis>, Vec<String>) {
     let mut out = vec![];
     let mut skipped = vec![];
     let (mut revolute, mut prismatic) = (0, 0);
@@ -312,7 +312,7 @@ const REGISTRATION_MAX_ANGLE_CHANGE: f64 = 1e3;
 
 /// Residuals after the best base registration of `data` with `model` (only `base.*` free,
 /// practically no run-away limit).
-fn registered(model: &KinematicModel, data: &DataSet) -> Result<Vec<ResidualStats>> {
+fn registered(model: &Model, data: &DataSet) -> Result<Vec<ResidualStats>> {
     let mut options = FitOptions::default();
     options.lm.max_length_change = REGISTRATION_MAX_LENGTH_CHANGE;
     options.lm.max_angle_change = REGISTRATION_MAX_ANGLE_CHANGE;
@@ -322,7 +322,7 @@ fn registered(model: &KinematicModel, data: &DataSet) -> Result<Vec<ResidualStat
 
 /// An estimated plane's initial guess from the log as declared is no guess for the log re-read
 /// under a hypothesis: each is re-fitted through its touches (kept when that is impossible).
-fn with_fresh_plane_guesses(model: &KinematicModel, data: &DataSet) -> DataSet {
+fn with_fresh_plane_guesses(model: &Model, data: &DataSet) -> DataSet {
     if !data.planes().iter().any(|p| p.estimated) {
         return data.clone();
     }
@@ -371,7 +371,7 @@ fn spread_sample(data: &DataSet) -> std::borrow::Cow<'_, DataSet> {
 
 /// Tests every cheap hypothesis on `data` (see the [module docs](self) for the rule), scored on
 /// a spread sample of at most about [`DIAGNOSIS_READINGS`] readings.
-pub fn diagnose(model: &KinematicModel, data: &DataSet) -> Result<Diagnosis> {
+pub fn diagnose(model: &Model, data: &DataSet) -> Result<Diagnosis> {
     // Which unit hypotheses are plausible is read off every reading; the scores off the sample.
     let (hypotheses, not_tested) = hypotheses_and_skipped(model, data);
     let sample = spread_sample(data);

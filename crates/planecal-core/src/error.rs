@@ -9,7 +9,7 @@ pub enum Error {
     #[error("invalid model: {0}")]
     Model(String),
     /// A parameter name (or pattern) that matches nothing in the model.
-    #[error("unknown parameter `{0}` (see `KinematicModel::parameters` for the names)")]
+    #[error("unknown parameter `{0}` (see `Model::parameters` for the names)")]
     UnknownParameter(String),
     /// A joint vector whose length does not match the model.
     #[error("joint vector {index} has {got} values, the model has {expected} joints")]

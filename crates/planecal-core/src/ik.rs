@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use rand::Rng;
 
 use crate::error::{Error, Result};
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// What the tool should do: be at `point`, with its z axis along `axis` if given.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -103,7 +103,7 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Constraint error and its Jacobian at `q`. A `q` the kinematics refuses (a step gone
 /// non-finite) gives a NaN error, which no convergence test accepts.
-fn linearize(model: &KinematicModel, values: &[f64], target: &IkTarget, q: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
+fn linearize(model: &Model, values: &[f64], target: &IkTarget, q: &[f64]) -> (DVector<f64>, DMatrix<f64>) {
     let n = q.len();
     let rows = if target.axis.is_some() { 6 } else { 3 };
     let Ok((pose, jac)) = crate::kinematics::joint_jacobian(model, values, q) else {
@@ -124,14 +124,14 @@ fn linearize(model: &KinematicModel, values: &[f64], target: &IkTarget, q: &[f64
 }
 
 /// Solves from `seed` only. `values` are the model's parameter values to use.
-pub fn solve_from(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions) -> Option<IkSolution> {
+pub fn solve_from(model: &Model, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions) -> Option<IkSolution> {
     solve_from_cancellable(model, values, target, seed, options, &|| false).unwrap_or(None)
 }
 
 /// [`solve_from`] that asks `cancelled` before every iteration and stops with
 /// [`Error::Cancelled`] when it says yes.
 fn solve_from_cancellable(
-    model: &KinematicModel,
+    model: &Model,
     values: &[f64],
     target: &IkTarget,
     seed: &[f64],
@@ -189,7 +189,7 @@ fn solve_from_cancellable(
 
 /// Solves from `seed`, then from random starts within the limits (±π for unlimited joints),
 /// returning the first converged, non-singular solution.
-pub fn solve(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions, rng: &mut impl Rng) -> Option<IkSolution> {
+pub fn solve(model: &Model, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions, rng: &mut impl Rng) -> Option<IkSolution> {
     // Never cancelled, so the only error cannot occur.
     solve_cancellable(model, values, target, seed, options, rng, &|| false).unwrap_or(None)
 }
@@ -197,7 +197,7 @@ pub fn solve(model: &KinematicModel, values: &[f64], target: &IkTarget, seed: &[
 /// [`solve`] that asks `cancelled` before every iteration of every start (a long search —
 /// many restarts or iterations — stays interruptible) and stops with [`Error::Cancelled`].
 pub fn solve_cancellable(
-    model: &KinematicModel,
+    model: &Model,
     values: &[f64],
     target: &IkTarget,
     seed: &[f64],

@@ -26,4 +26,4 @@ pub mod simulate;
 
 pub use error::{Error, Result};
 pub use kinematics::{Pose, Workspace};
-pub use model::{KinematicModel, Link, JointType, LinkGeometry, ParamKind, Parameter};
+pub use model::{Model, Link, JointType, LinkGeometry, ParamKind, Parameter};

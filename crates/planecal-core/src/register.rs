@@ -8,7 +8,7 @@ use crate::identify::{calibrate, Calibration, FitOptions};
 use crate::io::{rotation_to_rpy, rpy_to_rotation};
 use crate::kinematics::Pose;
 use crate::measure::DataSet;
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// The rigid transform `T` with `q ≈ T·p` in the least-squares sense (Kabsch/Horn); `None`
 /// when the points are degenerate (fewer than three, or collinear).
@@ -37,7 +37,7 @@ pub fn rigid_fit(p: &[Vector3<f64>], q: &[Vector3<f64>]) -> Option<Pose> {
 /// Fits the model's base frame (`base.*`, everything else fixed) to the data's point
 /// measurements: a closed-form start from [`rigid_fit`], then least squares. The returned
 /// calibration's model carries the registered base.
-pub fn register_base(model: &KinematicModel, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
+pub fn register_base(model: &Model, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
     let mut m = model.clone();
     let (mut p, mut q) = (vec![], vec![]);
     for i in 0..data.n_points() {

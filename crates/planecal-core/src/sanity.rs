@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::Result;
 use crate::identify::{Calibration, FitOptions, Loss};
 use crate::measure::DataSet;
-use crate::model::{KinematicModel, ParamKind};
+use crate::model::{Model, ParamKind};
 
 /// |correlation| from which two estimated unknowns are near-degenerate: the data determine
 /// (almost) only their combination.
@@ -106,7 +106,7 @@ impl FitChecks {
 }
 
 /// Readings outside the limits and duplicated rows.
-pub fn check_data(model: &KinematicModel, data: &DataSet) -> DataChecks {
+pub fn check_data(model: &Model, data: &DataSet) -> DataChecks {
     let mut out = DataChecks::default();
     let n_touches = data.n_touches();
     let reading = |k: usize| if k < n_touches { Reading::Touch(k) } else { Reading::Point(k - n_touches) };
@@ -182,7 +182,7 @@ fn exact_repetitions(data: &DataSet, n: usize, reading: impl Fn(usize) -> Readin
 
 /// Large residuals under the squared loss and near-degenerate estimated directions of `cal`,
 /// a calibration of `model` on `data` with `options`.
-pub fn check_fit(model: &KinematicModel, data: &DataSet, cal: &Calibration, options: &FitOptions) -> Result<FitChecks> {
+pub fn check_fit(model: &Model, data: &DataSet, cal: &Calibration, options: &FitOptions) -> Result<FitChecks> {
     let k = options.outlier_threshold;
     let mut out = FitChecks { k, ..Default::default() };
     let Some(u) = &cal.uncertainty else { return Ok(out) };

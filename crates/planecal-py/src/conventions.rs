@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use planecal_core::identify::{FitOptions, Loss};
 use planecal_core::sanity::{DataChecks, FitChecks};
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};
-use planecal_core::{JointType, KinematicModel};
+use planecal_core::{JointType, Model};
 use pyo3::prelude::*;
 
 use crate::analysis::PyCalibration;
@@ -25,11 +25,11 @@ use crate::results::serde_result;
 #[derive(Clone)]
 pub struct PyJointConventions {
     pub(crate) inner: Conventions,
-    pub(crate) model: KinematicModel,
+    pub(crate) model: Model,
 }
 
 /// One joint's dict (`sign`, `scale`, `offset`, `unit`) → its convention, or an error naming the key.
-fn convention(model: &KinematicModel, joint: &str, keys: &HashMap<String, Bound<'_, PyAny>>) -> PyResult<JointConvention> {
+fn convention(model: &Model, joint: &str, keys: &HashMap<String, Bound<'_, PyAny>>) -> PyResult<JointConvention> {
     let prismatic = model.joints().iter().any(|j| j.name == joint && j.kind == JointType::Prismatic);
     let mut c = JointConvention::identity(joint, prismatic);
     let number = |key: &str, v: &Bound<'_, PyAny>| -> PyResult<f64> { v.extract().map_err(|_| data_err(format!("joints[{joint:?}][{key:?}] must be a number"))) };

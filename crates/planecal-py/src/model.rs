@@ -1,4 +1,4 @@
-//! `planecal.Model`: a kinematic model (planecal_core::KinematicModel) with batched FK and Jacobians.
+//! `planecal.Model`: a kinematic model (planecal_core::Model) with batched FK and Jacobians.
 
 use std::path::PathBuf;
 
@@ -8,7 +8,7 @@ use planecal_core::io;
 use planecal_core::model::{self, PumaOptions, PumaRow0};
 use planecal_core::simulate::stream_rng;
 use planecal_core::kinematics::{batch, joint_axes, joint_jacobian, tool_pose};
-use planecal_core::{JointType, KinematicModel, Link, LinkGeometry, ParamKind};
+use planecal_core::{JointType, Model, Link, LinkGeometry, ParamKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
@@ -19,11 +19,11 @@ use crate::errors::{ModelError, OrPy, data_err, guard, run_core, run_core_interr
 #[pyclass(module = "planecal", name = "Model")]
 #[derive(Clone)]
 pub struct PyModel {
-    pub(crate) inner: KinematicModel,
+    pub(crate) inner: Model,
 }
 
 impl PyModel {
-    pub(crate) fn new(inner: KinematicModel) -> Self {
+    pub(crate) fn new(inner: Model) -> Self {
         PyModel { inner }
     }
 }
@@ -269,7 +269,7 @@ impl PyModel {
                 })
                 .collect()
         };
-        let mut m = KinematicModel::new(name, frame6(base, "base")?, links, frame6(tool, "tool")?).or_py()?;
+        let mut m = Model::new(name, frame6(base, "base")?, links, frame6(tool, "tool")?).or_py()?;
         if let Some(f) = free {
             let p = patterns(f)?;
             let p: Vec<&str> = p.iter().map(String::as_str).collect();

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem, Reduced};
-use crate::model::KinematicModel;
+use crate::model::Model;
 use crate::observe::{self, ObservabilityReport, ObserveOptions};
 
 /// Most reweighting rounds of IRLS. Each round is a full LM fit; the weights of the losses here
@@ -238,7 +238,7 @@ pub struct Calibration {
     pub cost_history: Vec<f64>,
     /// The model with the estimated values.
     #[serde(skip)]
-    pub model: Option<KinematicModel>,
+    pub model: Option<Model>,
     /// Parameter values after the fit, by name (SI).
     pub values: Vec<(String, f64)>,
     /// Planes after the fit.
@@ -266,7 +266,7 @@ impl Calibration {
     }
 
     /// The calibrated model (present after [`calibrate`]).
-    pub fn calibrated_model(&self) -> &KinematicModel {
+    pub fn calibrated_model(&self) -> &Model {
         self.model.as_ref().expect("calibrate always sets the model")
     }
 
@@ -317,7 +317,7 @@ fn stats(name: &str, v: &[f64]) -> ResidualStats {
 ///
 /// The observability analysis at the start fixes what the data cannot identify; a lost
 /// direction that moves the tool makes the result [`Termination::RankDeficient`].
-pub fn calibrate(model: &KinematicModel, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
+pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
     options.validate()?;
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;

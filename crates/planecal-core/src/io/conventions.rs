@@ -39,7 +39,7 @@ use serde::{Deserialize, Serialize};
 use super::logs::{key_at_line, AngleUnit, LengthUnit, LogUnits, PointLog, TouchLog};
 use super::{line_of_offset, read_text};
 use crate::error::{Error, Result};
-use crate::model::{JointType, KinematicModel};
+use crate::model::{JointType, Model};
 
 /// A unit a joint column can be logged in.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -201,14 +201,14 @@ fn input_err(path: &Path, line: usize, field: impl Into<String>, message: impl I
 
 impl Conventions {
     /// Loads a conventions file for `model` (see the [module docs](self)).
-    pub fn load(path: &Path, model: &KinematicModel) -> Result<Self> {
+    pub fn load(path: &Path, model: &Model) -> Result<Self> {
         let text = read_text(path)?;
         Self::from_toml_str(&text, path, model)
     }
 
     /// [`Conventions::load`] from text; `source` names the text in errors. Every error names
     /// the file, the line and the key (`joint.<name>.<key>`).
-    pub fn from_toml_str(text: &str, source: impl AsRef<Path>, model: &KinematicModel) -> Result<Self> {
+    pub fn from_toml_str(text: &str, source: impl AsRef<Path>, model: &Model) -> Result<Self> {
         let path = source.as_ref();
         let raw: RawFile = toml::from_str(text).map_err(|e| {
             let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
@@ -262,7 +262,7 @@ impl Conventions {
     }
 
     /// Conventions built in code (e.g. from Python arguments); checks names and values like a file.
-    pub fn new(model: &KinematicModel, joints: Vec<JointConvention>) -> Result<Self> {
+    pub fn new(model: &Model, joints: Vec<JointConvention>) -> Result<Self> {
         let mut text = String::new();
         for c in &joints {
             text += &format!("[joint.\"{}\"]\nsign = {:?}\nscale = {:?}\noffset = {:?}\n", c.joint.replace('"', "\\\""), c.sign, c.scale, c.offset_in_file_unit());
@@ -285,7 +285,7 @@ impl Conventions {
 
     /// Converts a joint vector read with SI factors `declared` (per joint: what the log's units
     /// line gave) from the log's conventions to the model's, in place.
-    pub fn apply(&self, model: &KinematicModel, q: &mut [f64], declared: &[f64]) {
+    pub fn apply(&self, model: &Model, q: &mut [f64], declared: &[f64]) {
         for c in &self.joints {
             if let Some(j) = model.joints().iter().position(|j| j.name == c.joint) {
                 q[j] = c.to_model(q[j] / declared[j], declared[j]);
@@ -294,7 +294,7 @@ impl Conventions {
     }
 
     /// [`Conventions::apply`] to every touch and point reading of logs already parsed, in place.
-    pub fn apply_to_logs(&self, model: &KinematicModel, touches: &mut [TouchLog], points: &mut [PointLog]) {
+    pub fn apply_to_logs(&self, model: &Model, touches: &mut [TouchLog], points: &mut [PointLog]) {
         for log in touches.iter_mut() {
             let declared = declared_factors(model, &log.units);
             for t in &mut log.touches {
@@ -312,7 +312,7 @@ impl Conventions {
 
 /// SI factor of each joint column as the log's units line declared it (the reader refuses a
 /// log without the unit a joint needs, so a missing one never reaches here from a file).
-fn declared_factors(model: &KinematicModel, units: &LogUnits) -> Vec<f64> {
+fn declared_factors(model: &Model, units: &LogUnits) -> Vec<f64> {
     model
         .joints()
         .iter()

@@ -19,7 +19,7 @@
 //!   refused, so degrees are never read as radians.
 //! - The first other line is the header. One row per touch: the column `plane` names a plane of
 //!   the planes file, and there is one column per joint of the model, named after the joint
-//!   ([`KinematicModel::joints`]`()[i].name`), in any order. An optional column `pose` (any
+//!   ([`Model::joints`]`()[i].name`), in any order. An optional column `pose` (any
 //!   text) says which touches were recorded at one pose of the robot: held-out validation keeps
 //!   them together. Other columns are ignored, with a note returned to the caller.
 //! - Fields are separated by commas; a field may be double-quoted (`""` is a quote inside), but
@@ -77,7 +77,7 @@ use super::exact;
 use super::{cut, echo, input_err, line_of_offset, read_text, MESSAGE_CHARS};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Plane, PlaneEntry};
-use crate::model::{JointType, KinematicModel};
+use crate::model::{JointType, Model};
 
 // ---------------------------------------------------------------------------------------------
 // Units.
@@ -245,7 +245,7 @@ impl Table {
     /// name no joint has) to columns; notes ignored columns.
     fn layout(
         &self,
-        model: &KinematicModel,
+        model: &Model,
         extra: &[(&str, Col, &str)],
         optional: &[(&str, Col)],
         notes: &mut Vec<String>,
@@ -365,7 +365,7 @@ impl Table {
         Ok(())
     }
 
-    fn joint_scales(&self, model: &KinematicModel) -> Result<Vec<Scale>> {
+    fn joint_scales(&self, model: &Model) -> Result<Vec<Scale>> {
         let mut scales = Vec::with_capacity(model.n_joints());
         for j in model.joints() {
             scales.push(match j.kind {
@@ -391,7 +391,7 @@ fn open_log(path: &Path) -> Result<BufReader<File>> {
 fn stream_touches<R: BufRead>(
     source: R,
     path: &Path,
-    model: &KinematicModel,
+    model: &Model,
     planes: Option<&PlanesFile>,
     conventions: Option<&Conventions>,
     mut sink: impl FnMut(usize, &[f64], usize, Option<&str>) -> Result<()>,
@@ -445,7 +445,7 @@ fn stream_touches<R: BufRead>(
 fn stream_points<R: BufRead>(
     source: R,
     path: &Path,
-    model: &KinematicModel,
+    model: &Model,
     conventions: Option<&Conventions>,
     mut sink: impl FnMut(&[f64], Vector3<f64>, usize) -> Result<()>,
 ) -> Result<(Vec<String>, LogUnits)> {
@@ -537,7 +537,7 @@ pub struct PointLog {
     pub units: LogUnits,
 }
 
-fn collect_touches<R: BufRead>(source: R, path: &Path, model: &KinematicModel, planes: Option<&PlanesFile>) -> Result<TouchLog> {
+fn collect_touches<R: BufRead>(source: R, path: &Path, model: &Model, planes: Option<&PlanesFile>) -> Result<TouchLog> {
     let mut touches = vec![];
     let (notes, units) = stream_touches(source, path, model, planes, None, |plane, q, line, pose| {
         touches.push(TouchRecord { plane, q: q.to_vec(), line, pose: pose.map(str::to_string) });
@@ -546,7 +546,7 @@ fn collect_touches<R: BufRead>(source: R, path: &Path, model: &KinematicModel, p
     Ok(TouchLog { path: path.to_path_buf(), touches, notes, units })
 }
 
-fn collect_points<R: BufRead>(source: R, path: &Path, model: &KinematicModel) -> Result<PointLog> {
+fn collect_points<R: BufRead>(source: R, path: &Path, model: &Model) -> Result<PointLog> {
     let mut points = vec![];
     let (notes, units) = stream_points(source, path, model, None, |q, point, line| {
         points.push(PointRecord { q: q.to_vec(), point, line });
@@ -557,22 +557,22 @@ fn collect_points<R: BufRead>(source: R, path: &Path, model: &KinematicModel) ->
 
 /// Reads a touch log (see the [module docs](self)) against a model and a planes file.
 /// [`load_data`] streams a log into the data set instead, without this list of records.
-pub fn read_touch_log(path: &Path, model: &KinematicModel, planes: Option<&PlanesFile>) -> Result<TouchLog> {
+pub fn read_touch_log(path: &Path, model: &Model, planes: Option<&PlanesFile>) -> Result<TouchLog> {
     collect_touches(open_log(path)?, path, model, planes)
 }
 
 /// [`read_touch_log`] from text; `source` names the text in errors.
-pub fn touch_log_from_str(text: &str, source: impl AsRef<Path>, model: &KinematicModel, planes: Option<&PlanesFile>) -> Result<TouchLog> {
+pub fn touch_log_from_str(text: &str, source: impl AsRef<Path>, model: &Model, planes: Option<&PlanesFile>) -> Result<TouchLog> {
     collect_touches(text.as_bytes(), source.as_ref(), model, planes)
 }
 
 /// Reads a point log (joint columns plus `x`, `y`, `z`; see the [module docs](self)).
-pub fn read_point_log(path: &Path, model: &KinematicModel) -> Result<PointLog> {
+pub fn read_point_log(path: &Path, model: &Model) -> Result<PointLog> {
     collect_points(open_log(path)?, path, model)
 }
 
 /// [`read_point_log`] from text; `source` names the text in errors.
-pub fn point_log_from_str(text: &str, source: impl AsRef<Path>, model: &KinematicModel) -> Result<PointLog> {
+pub fn point_log_from_str(text: &str, source: impl AsRef<Path>, model: &Model) -> Result<PointLog> {
     collect_points(text.as_bytes(), source.as_ref(), model)
 }
 
@@ -870,14 +870,14 @@ impl LoadedData {
 /// intermediate list. Planes without geometry get their initial guess in [`Assembler::finish`],
 /// once all their touches are in.
 struct Assembler<'m> {
-    model: &'m KinematicModel,
+    model: &'m Model,
     planes: PlanesFile,
     touch_logs: usize,
     out: LoadedData,
 }
 
 impl<'m> Assembler<'m> {
-    fn new(model: &'m KinematicModel, planes: Option<&PlanesFile>) -> Self {
+    fn new(model: &'m Model, planes: Option<&PlanesFile>) -> Self {
         let planes = planes.cloned().unwrap_or_default();
         // Stands in for a plane whose guess is fitted through its touches at the end.
         let pending = Plane::from_height_and_tilts(0.0, 0.0, 0.0);
@@ -946,7 +946,7 @@ impl<'m> Assembler<'m> {
 
 /// Builds a [`DataSet`] for `model` from a planes file and parsed logs. Estimated planes without
 /// geometry get the least-squares plane through their touches (computed with `model`).
-pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[TouchLog], points: &[PointLog]) -> Result<LoadedData> {
+pub fn assemble(model: &Model, planes: Option<&PlanesFile>, touches: &[TouchLog], points: &[PointLog]) -> Result<LoadedData> {
     let mut asm = Assembler::new(model, planes);
     asm.touch_logs = touches.len();
     for log in touches {
@@ -968,14 +968,14 @@ pub fn assemble(model: &KinematicModel, planes: Option<&PlanesFile>, touches: &[
 
 /// Reads the planes file and the logs and assembles the data set: the one call a front end needs.
 /// The logs stream into the data set row by row (memory: the data set, not the files).
-pub fn load_data(model: &KinematicModel, planes: Option<&Path>, touch_logs: &[PathBuf], point_logs: &[PathBuf]) -> Result<LoadedData> {
+pub fn load_data(model: &Model, planes: Option<&Path>, touch_logs: &[PathBuf], point_logs: &[PathBuf]) -> Result<LoadedData> {
     load_data_with_conventions(model, planes, touch_logs, point_logs, None)
 }
 
 /// [`load_data`] with the user's joint conventions applied to every reading as it is read,
 /// before it enters the data set (see [`super::conventions`]).
 pub fn load_data_with_conventions(
-    model: &KinematicModel,
+    model: &Model,
     planes: Option<&Path>,
     touch_logs: &[PathBuf],
     point_logs: &[PathBuf],

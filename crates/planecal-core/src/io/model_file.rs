@@ -42,7 +42,7 @@ use serde::{Deserialize, Serialize};
 use super::logs::{AngleUnit, LengthUnit};
 use super::{cut, exact, line_of_offset, read_text, write_atomic, MESSAGE_CHARS, MIN_AXIS_LENGTH};
 use crate::error::{Error, Result};
-use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
+use crate::model::{JointType, Model, Link, LinkGeometry};
 
 /// Serialization format of a model file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -73,7 +73,7 @@ impl ModelFormat {
 }
 
 /// Loads a model file (`.toml` or `.json`).
-pub fn load_model_file(path: &Path) -> Result<KinematicModel> {
+pub fn load_model_file(path: &Path) -> Result<Model> {
     let format = ModelFormat::from_path(path)?;
     let text = read_text(path)?;
     match format {
@@ -83,7 +83,7 @@ pub fn load_model_file(path: &Path) -> Result<KinematicModel> {
 }
 
 /// Parses a TOML model file; `source` names it in error messages.
-pub fn model_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<KinematicModel> {
+pub fn model_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Model> {
     let ctx = Ctx { text, source: source.as_ref(), format: ModelFormat::Toml };
     let file: FileModel = toml::from_str(text).map_err(|e| {
         let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
@@ -93,7 +93,7 @@ pub fn model_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Kinem
 }
 
 /// Parses a JSON model file; `source` names it in error messages.
-pub fn model_from_json_str(text: &str, source: impl AsRef<Path>) -> Result<KinematicModel> {
+pub fn model_from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Model> {
     let ctx = Ctx { text, source: source.as_ref(), format: ModelFormat::Json };
     // Numbers are exact: the crate enables serde_json's `float_roundtrip` (Cargo.toml).
     let file: FileModel = serde_json::from_str(text).map_err(|e| {
@@ -107,7 +107,7 @@ pub fn model_from_json_str(text: &str, source: impl AsRef<Path>) -> Result<Kinem
 
 /// Writes `model` to `path` atomically, in the format of the extension (SI units, all current
 /// values, free flags).
-pub fn save_model_file(model: &KinematicModel, path: &Path) -> Result<()> {
+pub fn save_model_file(model: &Model, path: &Path) -> Result<()> {
     let text = match ModelFormat::from_path(path)? {
         ModelFormat::Toml => model_to_toml_string(model)?,
         ModelFormat::Json => model_to_json_string(model)?,
@@ -116,7 +116,7 @@ pub fn save_model_file(model: &KinematicModel, path: &Path) -> Result<()> {
 }
 
 /// The model as a TOML model file (SI units).
-pub fn model_to_toml_string(model: &KinematicModel) -> Result<String> {
+pub fn model_to_toml_string(model: &Model) -> Result<String> {
     let f = FileModel::from_model(model)?;
     let mut s = String::new();
     let num = |v: f64| format!("{v:?}");
@@ -157,14 +157,14 @@ pub fn model_to_toml_string(model: &KinematicModel) -> Result<String> {
 }
 
 /// The model as a JSON model file (SI units).
-pub fn model_to_json_string(model: &KinematicModel) -> Result<String> {
+pub fn model_to_json_string(model: &Model) -> Result<String> {
     json_string(FileModel::from_model(model)?)
 }
 
 /// [`model_to_json_string`] with the `run_id` of the run that wrote it, so that a reader can
 /// tell a model from another run beside the report it came with (JSON has no comments, which is
 /// how the TOML and URDF outputs carry it). The reader accepts the field and ignores it.
-pub fn model_to_json_string_with_run_id(model: &KinematicModel, run_id: &str) -> Result<String> {
+pub fn model_to_json_string_with_run_id(model: &Model, run_id: &str) -> Result<String> {
     json_string(FileModel { run_id: Some(run_id.to_string()), ..FileModel::from_model(model)? })
 }
 
@@ -300,7 +300,7 @@ fn quote(s: &str) -> String {
 }
 
 impl FileModel {
-    fn from_model(model: &KinematicModel) -> Result<Self> {
+    fn from_model(model: &Model) -> Result<Self> {
         let v = |n: &str| model.value(n);
         let frame = |seg: &str| -> Result<[f64; 6]> {
             Ok([
@@ -477,7 +477,7 @@ impl Ctx<'_> {
         self.err(line, cut(&field, MESSAGE_CHARS), cut(message.trim(), MESSAGE_CHARS))
     }
 
-    fn build(&self, file: FileModel) -> Result<KinematicModel> {
+    fn build(&self, file: FileModel) -> Result<Model> {
         let ls = |v: f64| match file.units.length {
             LengthUnit::M => v,
             LengthUnit::Mm => v / 1000.0,
@@ -613,7 +613,7 @@ impl Ctx<'_> {
             links.push(link);
         }
 
-        let mut model = KinematicModel::new(&file.name, base, links, tool).map_err(|e| self.err(0, "link", e.to_string()))?;
+        let mut model = Model::new(&file.name, base, links, tool).map_err(|e| self.err(0, "link", e.to_string()))?;
         let patterns: Vec<&str> = file.free.iter().map(String::as_str).collect();
         model.set_free_only(&patterns).map_err(|e| match e {
             Error::UnknownParameter(p) => {

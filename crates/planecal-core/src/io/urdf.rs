@@ -31,14 +31,14 @@ use super::xml_scan::{self, Element};
 use super::{echo, input_err, read_text, write_atomic, LineIndex, MIN_AXIS_LENGTH};
 use crate::error::{Error, Result};
 use crate::kinematics::Pose;
-use crate::model::{JointType, KinematicModel, Link, LinkGeometry};
+use crate::model::{JointType, Model, Link, LinkGeometry};
 
 /// Name of the link [`export_urdf`] adds at the tool frame (its joint is `planecal_tool_joint`).
 pub const TOOL_LINK: &str = "planecal_tool";
 
 /// Loads the chain `base_link → tip_link` of a URDF file as a kinematic model whose measured
 /// point is `tool_point` (m, in the tip link's frame). See the [module docs](self).
-pub fn load_urdf(path: &Path, base_link: &str, tip_link: &str, tool_point: [f64; 3]) -> Result<KinematicModel> {
+pub fn load_urdf(path: &Path, base_link: &str, tip_link: &str, tool_point: [f64; 3]) -> Result<Model> {
     let text = read_text(path)?;
     urdf_from_str(&text, path, base_link, tip_link, tool_point)
 }
@@ -50,7 +50,7 @@ pub fn urdf_from_str(
     base_link: &str,
     tip_link: &str,
     tool_point: [f64; 3],
-) -> Result<KinematicModel> {
+) -> Result<Model> {
     let doc = Doc::parse(text, source.as_ref())?;
     let chain = doc.chain(base_link, tip_link)?;
     let names = segment_names(&chain.iter().map(|&j| doc.robot.joints[j].name.as_str()).collect::<Vec<_>>());
@@ -65,7 +65,7 @@ pub fn urdf_from_str(
     }
     let name = if doc.robot.name.trim().is_empty() { "urdf" } else { doc.robot.name.as_str() };
     let tool = [tool_point[0], tool_point[1], tool_point[2], 0.0, 0.0, 0.0];
-    let mut model = KinematicModel::new(name, [0.0; 6], links, tool).map_err(|e| doc.err(0, "model", e.to_string()))?;
+    let mut model = Model::new(name, [0.0; 6], links, tool).map_err(|e| doc.err(0, "model", e.to_string()))?;
     model.set_free(&["*.offset"], true)?;
     Ok(model)
 }
@@ -85,7 +85,7 @@ pub fn urdf_from_str(
 /// kinematics compared with the model's before it is returned. Fails with [`Error::Input`] when
 /// the model's links are not this chain's joints.
 pub fn export_urdf(
-    model: &KinematicModel,
+    model: &Model,
     original_text: &str,
     source: impl AsRef<Path>,
     base_link: &str,
@@ -113,7 +113,7 @@ type Edit = (usize, usize, String);
 struct ModelValues<'m>(HashMap<&'m str, f64>);
 
 impl<'m> ModelValues<'m> {
-    fn of(model: &'m KinematicModel) -> Self {
+    fn of(model: &'m Model) -> Self {
         ModelValues(model.parameters().iter().map(|p| (p.name.as_str(), p.value)).collect())
     }
 
@@ -131,7 +131,7 @@ impl<'m> ModelValues<'m> {
 
 /// The new `<origin>` of every chain joint: the model link's frame followed by its joint offset
 /// (`M(axis, offset)`, so the readings keep their meaning), the base frame folded into the first.
-fn chain_edits(doc: &Doc, chain: &[usize], model: &KinematicModel, values: &ModelValues, base: Pose) -> Result<Vec<Edit>> {
+fn chain_edits(doc: &Doc, chain: &[usize], model: &Model, values: &ModelValues, base: Pose) -> Result<Vec<Edit>> {
     let names = segment_names(&chain.iter().map(|&j| doc.robot.joints[j].name.as_str()).collect::<Vec<_>>());
     let segments = model.segments();
     let inner = &segments[1..segments.len() - 1];
@@ -235,7 +235,7 @@ const CHECK_CONFIGURATIONS: usize = 4;
 
 /// The exported text, loaded back (to the tip with the tool point, and to the tool link), must
 /// give the model's tool position at a few configurations.
-fn check_export(model: &KinematicModel, out: &str, source: &Path, base_link: &str, tip_link: &str, tool_link: &str, tool: &Pose) -> Result<()> {
+fn check_export(model: &Model, out: &str, source: &Path, base_link: &str, tip_link: &str, tool_link: &str, tool: &Pose) -> Result<()> {
     let t = tool.translation;
     let reload = |tip: &str, point: [f64; 3]| {
         urdf_from_str(out, source, base_link, tip, point).map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))
@@ -258,7 +258,7 @@ fn check_export(model: &KinematicModel, out: &str, source: &Path, base_link: &st
 }
 
 /// Reads the URDF at `urdf_path`, writes [`export_urdf`]'s result to `out_path` atomically.
-pub fn export_urdf_file(model: &KinematicModel, urdf_path: &Path, base_link: &str, tip_link: &str, out_path: &Path) -> Result<()> {
+pub fn export_urdf_file(model: &Model, urdf_path: &Path, base_link: &str, tip_link: &str, out_path: &Path) -> Result<()> {
     let text = read_text(urdf_path)?;
     let out = export_urdf(model, &text, urdf_path, base_link, tip_link)?;
     write_atomic(out_path, out)

@@ -4,11 +4,11 @@ use nalgebra::Vector3;
 
 use super::forward::{check, walk};
 use crate::error::Result;
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// World direction and a point of every joint's axis (`(axis, point)`, chain order) at joints
 /// `q` with parameter vector `params` (checked).
-pub fn joint_axes(model: &KinematicModel, params: &[f64], q: &[f64]) -> Result<Vec<(Vector3<f64>, Vector3<f64>)>> {
+pub fn joint_axes(model: &Model, params: &[f64], q: &[f64]) -> Result<Vec<(Vector3<f64>, Vector3<f64>)>> {
     check(model, params, q)?;
     let mut out = Vec::with_capacity(model.n_joints());
     walk(model, params, q, |k, pose| {

@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use super::forward::{check_params, walk};
 use super::{point_jacobian, projected_jacobian, Pose, Workspace};
 use crate::error::{Error, Result};
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// Readings per rayon task: below this a task's sweeps cost less than handing it to a thread.
 const JACOBIAN_ROWS_PER_TASK: usize = 256;
@@ -19,7 +19,7 @@ const JACOBIAN_ROWS_PER_TASK: usize = 256;
 const POSE_ROWS_PER_TASK: usize = 1024;
 
 /// Tool poses of `rows` joint vectors (checked).
-pub fn tool_poses(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize) -> Result<Vec<Pose>> {
+pub fn tool_poses(model: &Model, params: &[f64], joints: &[f64], rows: usize) -> Result<Vec<Pose>> {
     check(model, params, joints, rows)?;
     let nj = model.n_joints();
     Ok((0..rows).into_par_iter().with_min_len(POSE_ROWS_PER_TASK).map(|i| walk(model, params, &joints[i * nj..(i + 1) * nj], |_, _| {})).collect())
@@ -28,7 +28,7 @@ pub fn tool_poses(model: &KinematicModel, params: &[f64], joints: &[f64], rows: 
 /// Point Jacobians of `rows` joint vectors for the parameters `columns` (indices into the
 /// model's parameters, e.g. all or the free ones): `rows × 3 × columns.len()`, row-major (per
 /// reading, the x, y, z rows of `∂r/∂p` restricted to `columns`). Checked.
-pub fn point_jacobians(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize, columns: &[usize]) -> Result<Vec<f64>> {
+pub fn point_jacobians(model: &Model, params: &[f64], joints: &[f64], rows: usize, columns: &[usize]) -> Result<Vec<f64>> {
     check(model, params, joints, rows)?;
     check_columns(model, columns)?;
     let (nj, nc) = (model.n_joints(), columns.len());
@@ -54,7 +54,7 @@ pub fn point_jacobians(model: &KinematicModel, params: &[f64], joints: &[f64], r
 /// Projected rows `dᵀ ∂r/∂p` of `rows` joint vectors for the parameters `columns`:
 /// `rows × columns.len()`, row-major. `directions` holds one direction for every reading or
 /// one per reading (for touches, the plane normals). Checked.
-pub fn projected_jacobians(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize, directions: &[Vector3<f64>], columns: &[usize]) -> Result<Vec<f64>> {
+pub fn projected_jacobians(model: &Model, params: &[f64], joints: &[f64], rows: usize, directions: &[Vector3<f64>], columns: &[usize]) -> Result<Vec<f64>> {
     check(model, params, joints, rows)?;
     check_columns(model, columns)?;
     if directions.len() != 1 && directions.len() != rows {
@@ -83,8 +83,8 @@ pub fn projected_jacobians(model: &KinematicModel, params: &[f64], joints: &[f64
 }
 
 /// Rejects a parameter vector of the wrong length, a joint array that is not `rows` rows of
-/// the model's joints, and any row [`KinematicModel::check_joints`] refuses.
-fn check(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize) -> Result<()> {
+/// the model's joints, and any row [`Model::check_joints`] refuses.
+fn check(model: &Model, params: &[f64], joints: &[f64], rows: usize) -> Result<()> {
     check_params(model, params)?;
     let nj = model.n_joints();
     if joints.len() != rows * nj {
@@ -97,7 +97,7 @@ fn check(model: &KinematicModel, params: &[f64], joints: &[f64], rows: usize) ->
 }
 
 /// Rejects a column index beyond the model's parameters.
-fn check_columns(model: &KinematicModel, columns: &[usize]) -> Result<()> {
+fn check_columns(model: &Model, columns: &[usize]) -> Result<()> {
     match columns.iter().find(|&&p| p >= model.n_params()) {
         Some(p) => Err(Error::Data(format!("parameter column {p} is beyond the model's {} parameters", model.n_params()))),
         None => Ok(()),

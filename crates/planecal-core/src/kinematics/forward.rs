@@ -5,12 +5,12 @@ use nalgebra::Vector3;
 
 use super::{Pose, Workspace};
 use crate::error::{Error, Result};
-use crate::model::{Elementary, KinematicModel};
+use crate::model::{Elementary, Model};
 use crate::trig::sin_cos;
 
 /// Tool pose at joints `q` with parameter vector `params` (checked: a wrong length or a
-/// non-finite joint is an error). Pass [`KinematicModel::values`] for the nominal model.
-pub fn tool_pose(model: &KinematicModel, params: &[f64], q: &[f64]) -> Result<Pose> {
+/// non-finite joint is an error). Pass [`Model::values`] for the nominal model.
+pub fn tool_pose(model: &Model, params: &[f64], q: &[f64]) -> Result<Pose> {
     check(model, params, q)?;
     Ok(walk(model, params, q, |_, _| {}))
 }
@@ -18,20 +18,20 @@ pub fn tool_pose(model: &KinematicModel, params: &[f64], q: &[f64]) -> Result<Po
 /// Tool point at joints `q` from the chain compiled in `ws` (compiled here when `params` or the
 /// model changed). Hot path of residual evaluation: unchecked beyond debug assertions.
 #[inline]
-pub fn tool_point(model: &KinematicModel, params: &[f64], ws: &mut Workspace, q: &[f64]) -> Vector3<f64> {
+pub fn tool_point(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f64]) -> Vector3<f64> {
     ws.refresh(model, params);
     ws.sweep_back::<false>(params, q)
 }
 
 /// Rejects a parameter vector of the wrong length and a joint vector that
-/// [`KinematicModel::check_joints`] refuses: the checks of the public, non-hot algorithms.
-pub(crate) fn check(model: &KinematicModel, params: &[f64], q: &[f64]) -> Result<()> {
+/// [`Model::check_joints`] refuses: the checks of the public, non-hot algorithms.
+pub(crate) fn check(model: &Model, params: &[f64], q: &[f64]) -> Result<()> {
     check_params(model, params)?;
     model.check_joints(0, q)
 }
 
 /// Rejects a parameter vector of the wrong length.
-pub(crate) fn check_params(model: &KinematicModel, params: &[f64]) -> Result<()> {
+pub(crate) fn check_params(model: &Model, params: &[f64]) -> Result<()> {
     if params.len() != model.n_params() {
         return Err(Error::Data(format!("{} parameter values given, the model has {}", params.len(), model.n_params())));
     }
@@ -41,7 +41,7 @@ pub(crate) fn check_params(model: &KinematicModel, params: &[f64]) -> Result<()>
 /// Walks the chain with parameter vector `params` and joints `q`; `visit(k, &pose)` sees the
 /// pose before motion `k`. Returns the tool pose. Inputs are assumed checked.
 #[inline(always)]
-pub(crate) fn walk(model: &KinematicModel, params: &[f64], q: &[f64], mut visit: impl FnMut(usize, &Pose)) -> Pose {
+pub(crate) fn walk(model: &Model, params: &[f64], q: &[f64], mut visit: impl FnMut(usize, &Pose)) -> Pose {
     let mut pose = Pose::identity();
     for (k, (m, &value)) in model.motions.iter().zip(params).enumerate() {
         visit(k, &pose);

@@ -4,13 +4,13 @@
 use nalgebra::Vector3;
 
 use super::Workspace;
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// Tool point and the point Jacobian `∂r/∂p` at joints `q`: row `a` (the x, y or z component,
 /// one value per parameter) is left in [`Workspace::row`]`(a)`. Hot path: no allocation, no
 /// checks beyond debug assertions.
 #[inline]
-pub fn point_jacobian(model: &KinematicModel, params: &[f64], ws: &mut Workspace, q: &[f64]) -> Vector3<f64> {
+pub fn point_jacobian(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f64]) -> Vector3<f64> {
     ws.refresh(model, params);
     let tip = ws.sweep_back::<true>(params, q);
     ws.sweep_columns([Vector3::x(), Vector3::y(), Vector3::z()]);
@@ -22,7 +22,7 @@ pub fn point_jacobian(model: &KinematicModel, params: &[f64], ws: &mut Workspace
 /// Cheaper than [`point_jacobian`]: one direction is carried instead of three. Unchecked hot
 /// path.
 #[inline]
-pub fn projected_jacobian(model: &KinematicModel, params: &[f64], ws: &mut Workspace, q: &[f64], direction: &Vector3<f64>) -> Vector3<f64> {
+pub fn projected_jacobian(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f64], direction: &Vector3<f64>) -> Vector3<f64> {
     ws.refresh(model, params);
     let tip = ws.sweep_back::<true>(params, q);
     ws.sweep_columns([*direction]);

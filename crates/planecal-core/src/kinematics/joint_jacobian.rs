@@ -5,12 +5,12 @@ use nalgebra::{DMatrix, Vector3};
 use super::forward::{check, walk};
 use super::Pose;
 use crate::error::Result;
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// Tool pose and the geometric joint Jacobian (6 × n_joints: linear velocity of the tool point
 /// over angular velocity of the tool frame, both in the reference frame) at joints `q` with
 /// parameter vector `params` (checked).
-pub fn joint_jacobian(model: &KinematicModel, params: &[f64], q: &[f64]) -> Result<(Pose, DMatrix<f64>)> {
+pub fn joint_jacobian(model: &Model, params: &[f64], q: &[f64]) -> Result<(Pose, DMatrix<f64>)> {
     check(model, params, q)?;
     let mut jac = DMatrix::zeros(6, model.n_joints());
     let mut at: Vec<(usize, bool, Vector3<f64>, Vector3<f64>)> = Vec::with_capacity(model.n_joints());

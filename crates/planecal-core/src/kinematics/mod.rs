@@ -7,9 +7,9 @@
 //! the tool point, a forward sweep the measuring direction (a plane normal, or x, y, z) through
 //! the joints only, and each column is one dot product. Poses come from a forward walk.
 //!
-//! The shape follows Pinocchio's `Model` / `Data` split: the [`KinematicModel`] is the
+//! The shape follows Pinocchio's `Model` / `Data` split: the [`Model`] is the
 //! structure with its nominal values, the parameter vector `params` (one value per model
-//! parameter, SI, the order of [`KinematicModel::parameters`]) is passed explicitly — a fit
+//! parameter, SI, the order of [`Model::parameters`]) is passed explicitly — a fit
 //! changes it every iteration without building a model — and the [`Workspace`] holds the
 //! buffers. Every algorithm is a free function in a file named by what it computes:
 //!
@@ -38,7 +38,7 @@ pub use joint_jacobian::joint_jacobian;
 pub use workspace::Workspace;
 
 #[cfg(doc)]
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// A rigid transform (rotation, translation), in SI units.
 #[derive(Clone, Copy, Debug, PartialEq)]

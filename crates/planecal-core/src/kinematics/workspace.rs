@@ -5,7 +5,7 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 
 use super::Pose;
-use crate::model::{Axis, Elementary, KinematicModel};
+use crate::model::{Axis, Elementary, Model};
 use crate::trig::sin_cos;
 
 /// The chain between two joints, compiled for one parameter vector: a constant rigid motion
@@ -55,7 +55,7 @@ pub struct Workspace {
 
 impl Workspace {
     /// Buffers sized for `model`.
-    pub fn new(model: &KinematicModel) -> Self {
+    pub fn new(model: &Model) -> Self {
         let (n, spans) = (model.n_params(), model.n_joints() + 1);
         Workspace {
             motions: Arc::clone(&model.motions),
@@ -78,7 +78,7 @@ impl Workspace {
     /// Compiles `model` at `params` unless already done: a pointer comparison of the structure
     /// and a bitwise one of the values, cheap next to a sweep, so every algorithm calls it.
     #[inline]
-    pub(crate) fn refresh(&mut self, model: &KinematicModel, params: &[f64]) {
+    pub(crate) fn refresh(&mut self, model: &Model, params: &[f64]) {
         debug_assert_eq!(params.len(), model.n_params());
         if !Arc::ptr_eq(&self.motions, &model.motions) {
             *self = Workspace::new(model);

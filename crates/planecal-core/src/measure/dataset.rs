@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use super::plane::Plane;
 use crate::error::{Error, Result};
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// A plane of the data set: known (its pose is given) or estimated with the robot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -145,7 +145,7 @@ impl DataSet {
     }
 
     /// Checks the data set against a model: joint count, at least one row.
-    pub fn validate(&self, model: &KinematicModel) -> Result<()> {
+    pub fn validate(&self, model: &Model) -> Result<()> {
         if self.n_joints != model.n_joints() {
             return Err(Error::Data(format!(
                 "the data has {} joints per reading, the model `{}` has {}",

@@ -10,7 +10,7 @@ use super::dataset::DataSet;
 use super::plane::Plane;
 use crate::error::{Error, Result};
 use crate::kinematics::{point_jacobian, projected_jacobian, tool_point, Workspace};
-use crate::model::{KinematicModel, ParamKind};
+use crate::model::{Model, ParamKind};
 
 /// Kind of an unknown (a column of the identification Jacobian).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -59,7 +59,7 @@ impl Layout {
     }
 
     /// Names of the unknowns: parameter names, then `<plane>.tilt_u`, `<plane>.tilt_v`, `<plane>.d`.
-    pub fn column_names(&self, model: &KinematicModel, data: &DataSet) -> Vec<String> {
+    pub fn column_names(&self, model: &Model, data: &DataSet) -> Vec<String> {
         let mut names: Vec<String> = self.robot.iter().map(|&i| model.parameters()[i].name.clone()).collect();
         for (s, c) in self.plane_columns.iter().enumerate() {
             if c.is_some() {
@@ -71,7 +71,7 @@ impl Layout {
     }
 
     /// Kinds of the unknowns, in column order.
-    pub fn column_kinds(&self, model: &KinematicModel) -> Vec<ColumnKind> {
+    pub fn column_kinds(&self, model: &Model) -> Vec<ColumnKind> {
         let mut kinds: Vec<ColumnKind> = self
             .robot
             .iter()
@@ -100,7 +100,7 @@ pub struct Estimate {
 
 impl Estimate {
     /// The model's current values and the data set's planes.
-    pub fn initial(model: &KinematicModel, data: &DataSet) -> Self {
+    pub fn initial(model: &Model, data: &DataSet) -> Self {
         Estimate { values: model.values().to_vec(), planes: data.planes().iter().map(|p| p.plane).collect() }
     }
 
@@ -153,7 +153,7 @@ impl Reduced {
 #[derive(Clone, Copy, Debug)]
 pub struct Problem<'a> {
     /// The model (its structure; values come from an [`Estimate`]).
-    pub model: &'a KinematicModel,
+    pub model: &'a Model,
     /// The measurements.
     pub data: &'a DataSet,
     /// The unknowns.
@@ -162,7 +162,7 @@ pub struct Problem<'a> {
 
 impl<'a> Problem<'a> {
     /// Checks that data, model and layout fit together.
-    pub fn new(model: &'a KinematicModel, data: &'a DataSet, layout: &'a Layout) -> Result<Self> {
+    pub fn new(model: &'a Model, data: &'a DataSet, layout: &'a Layout) -> Result<Self> {
         data.validate(model)?;
         if let Some(&i) = layout.robot.iter().find(|&&i| i >= model.n_params()) {
             return Err(Error::Data(format!("parameter index {i} is out of range")));

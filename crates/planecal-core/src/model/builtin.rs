@@ -1,7 +1,7 @@
 //! Built-in models: the PUMA 560 of the reference study (docs/theory.md#the-reference-study) and a SCARA (RRP).
 
 use super::link::{JointType, Link};
-use super::KinematicModel;
+use super::Model;
 use crate::error::Result;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -44,7 +44,7 @@ pub const PUMA_STUDY_PARAMETERS: [&str; 24] = [
 
 /// The PUMA 560 of the reference study: row 0 (no joint) then six joints, link 2 in Hayati form
 /// because axes 2 and 3 are parallel. The study's 24 parameters are free.
-pub fn puma560(options: PumaOptions) -> Result<KinematicModel> {
+pub fn puma560(options: PumaOptions) -> Result<Model> {
     let (d0, a0) = match options.row0 {
         PumaRow0::D740 => (0.740, 0.0),
         PumaRow0::A740 => (0.0, 0.740),
@@ -59,20 +59,20 @@ pub fn puma560(options: PumaOptions) -> Result<KinematicModel> {
         Link::dh("link5", r, 0.0, 0.0, 0.0, 90.0 * DEG).with_limits(-100.0 * DEG, 100.0 * DEG),
         Link::dh("link6", r, 0.0, options.tool_d, options.tool_a, 0.0).with_limits(-266.0 * DEG, 266.0 * DEG),
     ];
-    let mut model = KinematicModel::new("puma560", [0.0; 6], links, [0.0; 6])?;
+    let mut model = Model::new("puma560", [0.0; 6], links, [0.0; 6])?;
     model.set_free_only(&PUMA_STUDY_PARAMETERS)?;
     Ok(model)
 }
 
 /// A 3-DOF SCARA (revolute, revolute, prismatic) whose prismatic joint moves the tool along the
 /// vertical; joint offsets (`link1.theta`, `link2.theta`, `link3.d`) are free.
-pub fn scara_rrp() -> Result<KinematicModel> {
+pub fn scara_rrp() -> Result<Model> {
     let links = vec![
         Link::dh("link1", JointType::Revolute, 0.0, 0.40, 0.35, 0.0).with_limits(-170.0 * DEG, 170.0 * DEG),
         Link::dh("link2", JointType::Revolute, 0.0, 0.0, 0.30, 180.0 * DEG).with_limits(-150.0 * DEG, 150.0 * DEG),
         Link::dh("link3", JointType::Prismatic, 0.0, 0.10, 0.0, 0.0).with_limits(0.0, 0.35),
     ];
-    let mut model = KinematicModel::new("scara_rrp", [0.0; 6], links, [0.0; 6])?;
+    let mut model = Model::new("scara_rrp", [0.0; 6], links, [0.0; 6])?;
     model.set_free_only(&["link1.theta", "link2.theta", "link3.d"])?;
     Ok(model)
 }

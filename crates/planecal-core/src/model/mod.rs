@@ -45,14 +45,14 @@ pub struct Segment {
 /// tool.yaw`), fixed unless freed.
 ///
 /// The algorithms of [`crate::kinematics`] take the parameter vector explicitly (a plain
-/// `&[f64]`, one value per parameter in [`KinematicModel::parameters`] order): a fit moves it
+/// `&[f64]`, one value per parameter in [`Model::parameters`] order): a fit moves it
 /// every iteration, and building a model per iteration would copy names and links for nothing,
 /// while a dedicated vector type would add nothing a slice does not check by its length.
-/// [`KinematicModel::values`] is the model's own (nominal or calibrated) vector. The motion list
+/// [`Model::values`] is the model's own (nominal or calibrated) vector. The motion list
 /// is shared by clones (an `Arc`), which is how a [`crate::kinematics::Workspace`] recognises the
 /// structure it is compiled for.
 #[derive(Clone, Debug, PartialEq)]
-pub struct KinematicModel {
+pub struct Model {
     name: String,
     params: Vec<Parameter>,
     /// The parameters' values, in their order: the nominal parameter vector the algorithms of
@@ -65,9 +65,9 @@ pub struct KinematicModel {
     joints: Vec<Joint>,
 }
 
-impl KinematicModel {
+impl Model {
     /// Builds a model from base pose, links and tool pose (`[x, y, z, roll, pitch, yaw]`, SI).
-    /// Every parameter starts fixed; free them by name with [`KinematicModel::set_free`].
+    /// Every parameter starts fixed; free them by name with [`Model::set_free`].
     pub fn new(name: &str, base: [f64; 6], links: Vec<Link>, tool: [f64; 6]) -> Result<Self> {
         let frame = |name: &str, p: [f64; 6]| {
             Link::frame(name, JointType::Fixed, [p[0], p[1], p[2]], [p[3], p[4], p[5]], [0.0, 0.0, 1.0])
@@ -108,7 +108,7 @@ impl KinematicModel {
             segments.push(Segment { name: link.name.clone(), link, params: start..end });
         }
         let values = params.iter().map(|p| p.value).collect();
-        Ok(KinematicModel { name: name.into(), params, values, motions: motions.into(), segments, joints })
+        Ok(Model { name: name.into(), params, values, motions: motions.into(), segments, joints })
     }
 
     /// The model's name.

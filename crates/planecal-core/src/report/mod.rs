@@ -24,7 +24,7 @@ use crate::measure::{DataSet, PlaneEntry};
 use crate::named::Named;
 use crate::observe::ObservabilityReport;
 use crate::select::{workspace_samples, Selection};
-use crate::{Error, KinematicModel, ParamKind, Result};
+use crate::{Error, Model, ParamKind, Result};
 
 /// Configurations sampled over the joint limits for the predicted-accuracy plot.
 pub const WORKSPACE_SAMPLES: usize = 400;
@@ -201,7 +201,7 @@ impl CalibrationReport {
     /// fit (the chosen one under `selection`); the checks come as the front words them.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
-        model: &KinematicModel,
+        model: &Model,
         loaded: &LoadedData,
         cal: &Calibration,
         selection: Option<&Selection>,
@@ -263,13 +263,13 @@ impl CalibrationReport {
 
     /// The report of `cal`, fitted to `data` from `model`, without a command line's files and
     /// checks: what the Python layer renders (`Calibration.to_html`, `_repr_html_`).
-    pub fn of_fit(model: &KinematicModel, data: &DataSet, cal: &Calibration) -> Result<CalibrationReport> {
+    pub fn of_fit(model: &Model, data: &DataSet, cal: &Calibration) -> Result<CalibrationReport> {
         Self::new(model, &unfiled(data), cal, None, "", Value::Null, Value::Null, Inputs::default(), Shipping { written: None, forced: false })
     }
 
     /// The report of a model selection (its chosen fit, the scores and the guard), as
     /// [`CalibrationReport::of_fit`]. Fails for a selection without a chosen fit.
-    pub fn of_selection(model: &KinematicModel, data: &DataSet, selection: &Selection) -> Result<CalibrationReport> {
+    pub fn of_selection(model: &Model, data: &DataSet, selection: &Selection) -> Result<CalibrationReport> {
         let cal = selection.calibration.as_ref().ok_or_else(|| Error::Data("the selection holds no chosen fit to report".into()))?;
         Self::new(model, &unfiled(data), cal, Some(selection), "", Value::Null, Value::Null, Inputs::default(), Shipping { written: None, forced: false })
     }
@@ -359,7 +359,7 @@ pub struct ObservationReport {
 
 impl ObservationReport {
     /// Assembles the report of an observability analysis.
-    pub fn new(model: &KinematicModel, loaded: &LoadedData, report: ObservabilityReport, checks_before_fit: Value, inputs: Inputs) -> ObservationReport {
+    pub fn new(model: &Model, loaded: &LoadedData, report: ObservabilityReport, checks_before_fit: Value, inputs: Inputs) -> ObservationReport {
         ObservationReport {
             model: model.name().to_string(),
             free: model.free_indices().iter().map(|&i| model.parameters()[i].name.clone()).collect(),
@@ -377,7 +377,7 @@ impl ObservationReport {
 
     /// The report of an analysis of `data` at `model` without a command line's files and
     /// checks: what the Python layer renders (`ObservabilityReport.to_html`).
-    pub fn of_analysis(model: &KinematicModel, data: &DataSet, report: ObservabilityReport) -> ObservationReport {
+    pub fn of_analysis(model: &Model, data: &DataSet, report: ObservabilityReport) -> ObservationReport {
         Self::new(model, &unfiled(data), report, Value::Null, Inputs::default())
     }
 

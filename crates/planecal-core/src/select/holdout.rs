@@ -14,7 +14,7 @@ use rand::seq::SliceRandom;
 use crate::error::{Error, Result};
 use crate::identify::{calibrate, Calibration, FitOptions, Termination};
 use crate::measure::{DataSet, Plane};
-use crate::model::KinematicModel;
+use crate::model::Model;
 use crate::simulate::stream_rng;
 
 /// Measurements held out together.
@@ -181,7 +181,7 @@ pub(crate) struct HeldOut {
 /// Fits `m` (the candidate's free set) without each fold and evaluates the fold. A held-out
 /// plane (`lopo`) that is estimated is refitted to the calibrated tool points, robot fixed, so
 /// its figure measures flatness; a known one keeps its given pose.
-pub(crate) fn held_out(m: &KinematicModel, data: &DataSet, folds: &[Fold], lopo: bool, fit: &FitOptions) -> Result<HeldOut> {
+pub(crate) fn held_out(m: &Model, data: &DataSet, folds: &[Fold], lopo: bool, fit: &FitOptions) -> Result<HeldOut> {
     let mut out = HeldOut { touch: vec![f64::NAN; data.n_touches()], point: vec![f64::NAN; data.n_points()], problems: vec![] };
     for fold in folds {
         let train_t: Vec<usize> = (0..data.n_touches()).filter(|i| !fold.touches.contains(i)).collect();

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::identify::{calibrate, Calibration, FitOptions};
 use crate::measure::DataSet;
-use crate::model::{KinematicModel, ParamKind};
+use crate::model::{Model, ParamKind};
 use crate::register::register_base;
 use crate::simulate::stream_rng;
 
@@ -191,7 +191,7 @@ pub struct Selection {
 /// joint offsets → + tool point → + link lengths → the full free set. The free base-pose
 /// parameters (the registration of the data's frame, e.g. a tracker's) are in every one, so
 /// the nominal model is registered too and compared fairly.
-pub fn default_candidates(model: &KinematicModel) -> Vec<Candidate> {
+pub fn default_candidates(model: &Model) -> Vec<Candidate> {
     let free = model.free_indices();
     let params = model.parameters();
     let registration: Vec<usize> = free.iter().copied().filter(|&i| model.segment_of(i).name == BASE_SEGMENT).collect();
@@ -215,7 +215,7 @@ pub fn default_candidates(model: &KinematicModel) -> Vec<Candidate> {
 
 /// The user's candidates: each list of parameter names or patterns resolved against the
 /// model, named `candidate 1`, `candidate 2`, … in the given order (small to large).
-pub fn candidates_from_patterns<S: AsRef<str>>(model: &KinematicModel, lists: &[Vec<S>]) -> Result<Vec<Candidate>> {
+pub fn candidates_from_patterns<S: AsRef<str>>(model: &Model, lists: &[Vec<S>]) -> Result<Vec<Candidate>> {
     lists
         .iter()
         .enumerate()
@@ -227,7 +227,7 @@ pub fn candidates_from_patterns<S: AsRef<str>>(model: &KinematicModel, lists: &[
         .collect()
 }
 
-fn with_free(model: &KinematicModel, names: &[String]) -> Result<KinematicModel> {
+fn with_free(model: &Model, names: &[String]) -> Result<Model> {
     let mut m = model.clone();
     let pats: Vec<&str> = names.iter().map(String::as_str).collect();
     m.set_free_only(&pats)?;
@@ -239,7 +239,7 @@ fn rms(v: &[f64]) -> f64 {
 }
 
 /// Predicted accuracy of `cal` at joint configurations `joints`.
-pub fn predicted_accuracy(nominal: &KinematicModel, cal: &Calibration, joints: &[Vec<f64>]) -> Result<PredictedAccuracy> {
+pub fn predicted_accuracy(nominal: &Model, cal: &Calibration, joints: &[Vec<f64>]) -> Result<PredictedAccuracy> {
     let mut stds = vec![];
     let mut corr = vec![];
     for q in joints {
@@ -251,7 +251,7 @@ pub fn predicted_accuracy(nominal: &KinematicModel, cal: &Calibration, joints: &
 }
 
 /// `n` configurations drawn uniformly within the joint limits (±π where unlimited).
-pub fn workspace_samples(model: &KinematicModel, n: usize, seed: u64) -> Vec<Vec<f64>> {
+pub fn workspace_samples(model: &Model, n: usize, seed: u64) -> Vec<Vec<f64>> {
     let mut rng = stream_rng(seed, &[0x5A3F]);
     (0..n)
         .map(|_| {
@@ -271,7 +271,7 @@ pub fn workspace_samples(model: &KinematicModel, n: usize, seed: u64) -> Vec<Vec
 /// them contain. Point measurements in a tracker's frame need it even for the nominal model
 /// (the nominal arm in an unknown place is not a fair reference); with none in common
 /// (touches, or ladders that free the base only later) the nominal model frees nothing.
-fn shared_registration(model: &KinematicModel, candidates: &[Candidate]) -> Vec<String> {
+fn shared_registration(model: &Model, candidates: &[Candidate]) -> Vec<String> {
     let Some(first) = candidates.first() else { return vec![] };
     first
         .parameters
@@ -325,7 +325,7 @@ fn schemes(data: &DataSet, folds: Folds, touch_poses: Option<&[usize]>) -> Resul
 /// `touch_poses[i]` is the pose group of touch `i` ([`pose_ids`]): the k-fold folds keep a
 /// pose's touches together. `None`: every touch is a pose of its own.
 pub fn select_model(
-    model: &KinematicModel,
+    model: &Model,
     data: &DataSet,
     candidates: &[Candidate],
     folds: Folds,
@@ -420,7 +420,7 @@ fn max_abs(v: &[f64]) -> f64 {
 const PREDICTION_SAMPLES: usize = 500;
 
 /// The choice among scored candidates, the prediction and the guard.
-fn choose(model: &KinematicModel, scores: Vec<CandidateScore>, mut fits: Vec<Calibration>, folds: Folds, predict_at: Option<&[Vec<f64>]>) -> Result<Selection> {
+fn choose(model: &Model, scores: Vec<CandidateScore>, mut fits: Vec<Calibration>, folds: Folds, predict_at: Option<&[Vec<f64>]>) -> Result<Selection> {
     let (chosen, mut explanation) = tie_rule(&scores, folds);
     let (guard, predicted, votes) = if chosen == 0 {
         (Some(nominal_guard(&scores)), None, vec![])

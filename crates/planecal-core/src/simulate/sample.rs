@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::ik::{self, IkOptions, IkTarget};
 use crate::measure::Plane;
-use crate::model::{KinematicModel, ParamKind};
+use crate::model::{Model, ParamKind};
 
 /// Shape of the joint-reading noise.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -99,7 +99,7 @@ pub struct PlacedTouches {
 
 /// Upper bound of the distance between any two points of the arm: the sum of its length
 /// parameters and prismatic strokes (triangle inequality along the chain).
-fn reach_bound(model: &KinematicModel) -> f64 {
+fn reach_bound(model: &Model) -> f64 {
     let lengths: f64 = model.parameters().iter().filter(|p| p.kind == ParamKind::Length).map(|p| p.value.abs()).sum();
     let strokes: f64 = model
         .joints()
@@ -116,7 +116,7 @@ fn reach_bound(model: &KinematicModel) -> f64 {
 /// is within the arm's reach of the axis origin; otherwise (a wall tilted slightly off the axis
 /// meets it metres away) the point of the plane nearest the axis origin, the reachable part of
 /// the plane nearest the workspace.
-pub fn patch_centre(actual: &KinematicModel, plane: &Plane) -> Result<Vector3<f64>> {
+pub fn patch_centre(actual: &Model, plane: &Plane) -> Result<Vector3<f64>> {
     let axes = crate::kinematics::joint_axes(&actual, actual.values(), &vec![0.0; actual.n_joints()])?;
     let (w, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let nearest = plane.project(&o);
@@ -133,19 +133,19 @@ pub fn patch_centre(actual: &KinematicModel, plane: &Plane) -> Result<Vector3<f6
 /// Places `n` touches of the actual robot on `plane`, on a patch around [`patch_centre`]. Fails,
 /// saying how many could be placed and why the others were rejected, when the arm cannot reach
 /// enough of the patch.
-pub fn place_touches(actual: &KinematicModel, plane: &Plane, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+pub fn place_touches(actual: &Model, plane: &Plane, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     let centre = patch_centre(actual, plane)?;
     place_around(actual, plane, centre, n, sampling, rng)
 }
 
 /// [`place_touches`] on a patch around `centre` (projected onto the plane), given by the caller.
-pub fn place_touches_at(actual: &KinematicModel, plane: &Plane, centre: &Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+pub fn place_touches_at(actual: &Model, plane: &Plane, centre: &Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     place_around(actual, plane, plane.project(centre), n, sampling, rng)
 }
 
 /// Places the touches around `centre`, a point of the plane (used as given: the study's touches
 /// depend on its last bits).
-fn place_around(actual: &KinematicModel, plane: &Plane, centre: Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+fn place_around(actual: &Model, plane: &Plane, centre: Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
     let values = actual.values();
     let zero = vec![0.0; actual.n_joints()];
     let axes = crate::kinematics::joint_axes(&actual, actual.values(), &zero)?;
@@ -202,7 +202,7 @@ fn place_around(actual: &KinematicModel, plane: &Plane, centre: Vector3<f64>, n:
 
 /// A copy of `model` with the parameters `params` moved by uniform draws within
 /// ±`length` (m) or ±`angle` (rad) according to their kind: the "actual" robot.
-pub fn perturb(model: &KinematicModel, params: &[usize], length: f64, angle: f64, rng: &mut impl Rng) -> Result<KinematicModel> {
+pub fn perturb(model: &Model, params: &[usize], length: f64, angle: f64, rng: &mut impl Rng) -> Result<Model> {
     let mut values = model.values().to_vec();
     for &i in params {
         let size = match model.parameters()[i].kind {

@@ -10,7 +10,7 @@ use super::sample::{NoiseShape, Sampling};
 use crate::error::{Error, Result};
 use crate::io::{echo, exact};
 use crate::measure::Plane;
-use crate::model::{self, KinematicModel, PumaRow0};
+use crate::model::{self, Model, PumaRow0};
 
 /// The built-in reference study (docs/theory.md#the-reference-study), as shipped.
 pub const PAPER_STUDY: &str = include_str!("paper_study.toml");
@@ -312,7 +312,7 @@ impl Scenario {
     }
 
     /// The nominal model with the parameters to calibrate set free.
-    pub fn model(&self) -> Result<KinematicModel> {
+    pub fn model(&self) -> Result<Model> {
         let r = &self.robot;
         let mut m = match r.builtin.as_str() {
             "puma560" => model::puma560(model::PumaOptions { row0: r.row0, tool_d: r.tool_d_mm * 1e-3, tool_a: r.tool_a_mm * 1e-3 })?,

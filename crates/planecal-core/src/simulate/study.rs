@@ -10,7 +10,7 @@ use super::scenario::Scenario;
 use crate::error::{Error, Result};
 use crate::identify::{calibrate, FitOptions, Status};
 use crate::measure::{DataSet, PlaneEntry};
-use crate::model::KinematicModel;
+use crate::model::Model;
 
 /// One calibration run of the study.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -133,7 +133,7 @@ fn round_robin(per_plane: &[usize]) -> Vec<(usize, usize)> {
     out
 }
 
-fn verification_errors(model: &KinematicModel, readings: &[Vec<f64>], truth: &[Vector3<f64>]) -> Result<(f64, f64)> {
+fn verification_errors(model: &Model, readings: &[Vec<f64>], truth: &[Vector3<f64>]) -> Result<(f64, f64)> {
     let mut errs = Vec::with_capacity(readings.len());
     for (q, p) in readings.iter().zip(truth) {
         errs.push((crate::kinematics::tool_pose(&model, model.values(), q)?.translation - p).norm());
