@@ -122,6 +122,25 @@ fn assert_self_contained(html: &str) {
     }
 }
 
+/// The report of the reference study's data: repetition 0 of the paper's set-up I (PUMA 560,
+/// three planes, 40 touches each, noise type I), rebuilt from its random stream as the study
+/// draws it, calibrated and rendered from memory.
+fn paper_setup_i_page(dir: &Path) -> (PathBuf, String) {
+    use planecal_core::simulate::{Repetition, Scenario, PAPER_STUDY};
+    let scenario = Scenario::from_toml(PAPER_STUDY, Path::new("paper")).unwrap();
+    let nominal = scenario.model().unwrap();
+    let rep = Repetition::simulate(&scenario, &nominal, 0, 0).unwrap();
+    let (readings, _) = rep.readings(&scenario, 0).unwrap();
+    let data = rep.data(&readings, readings.len()).unwrap();
+    assert_eq!(data.n_touches(), 120);
+    let cal = planecal_core::identify::calibrate(&nominal, &data, &Default::default()).unwrap();
+    let html = planecal_core::report::CalibrationReport::of_fit(&nominal, &data, &cal).unwrap().to_html();
+    assert_eq!(banner(&html).0, "Calibration accepted", "set-up I calibrates in the study");
+    let path = dir.join("paper-setup-I.html");
+    std::fs::write(&path, &html).unwrap();
+    (path, html)
+}
+
 #[test]
 fn study_and_mate_reports_render_in_a_headless_browser() {
     let dir = temp_dir("browser");
@@ -134,6 +153,8 @@ fn study_and_mate_reports_render_in_a_headless_browser() {
     let (p, html, code) = page(&dir, "scara-verify", "verify", &scara("planes.toml", "heldout.csv"), &[]);
     assert_eq!(code, Some(0));
     pages.push((p, html, &VERIFICATION_SECTIONS[..]));
+    let (p, html) = paper_setup_i_page(&dir);
+    pages.push((p, html, &CALIBRATION_SECTIONS[..]));
     if let Some(m) = mate() {
         let (p, html, code) = page(&dir, "mate-calibrate", "calibrate", &m, &[]);
         assert_eq!(code, Some(0));

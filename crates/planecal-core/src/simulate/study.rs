@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::sample::{perturb, place_touches, stream_rng, JointNoise};
+use super::sample::{perturb, place_touches, stream_rng, JointNoise, PlacedTouches};
 use super::scenario::Scenario;
 use crate::error::{Error, Result};
 use crate::identify::{calibrate, FitOptions, Status};
@@ -152,68 +152,16 @@ pub fn run_study(scenario: &Scenario, progress: &(dyn Fn() + Sync)) -> Result<St
 /// the whole study stops within about one calibration per thread.
 pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), cancelled: &(dyn Fn() -> bool + Sync)) -> Result<StudyReport> {
     let nominal = scenario.model()?;
-    let sampling = scenario.sampling();
-    let free = nominal.free_indices();
     let figure_setup = scenario.figure_setup.clone().unwrap_or_else(|| scenario.setups[0].name.clone());
     let jobs: Vec<(usize, usize)> = (0..scenario.setups.len()).flat_map(|s| (0..scenario.repetitions).map(move |r| (s, r))).collect();
-    let fit = FitOptions::default();
     let results: Vec<Result<Vec<Run>>> = jobs
         .par_iter()
-        .map(|&(si, rep)| {
+        .map(|&(setup, repetition)| {
             if cancelled() {
                 return Err(Error::Cancelled);
             }
-            let setup = &scenario.setups[si];
-            let mut rng = stream_rng(scenario.seed, &[si as u64, rep as u64]);
-            let actual = perturb(&nominal, &free, scenario.perturbation.length_mm * 1e-3, scenario.perturbation.angle_deg.to_radians(), &mut rng)?;
-            let mut placed = vec![];
-            for p in &setup.planes {
-                let touches = place_touches(&actual, &p.plane(), p.touches, &sampling, &mut rng)
-                    .map_err(|e| scenario.plane_error(Some(si), &p.name, e.to_string()))?;
-                placed.push(touches);
-            }
-            let v = &scenario.verification;
-            let ver = place_touches(&actual, &v.plane(), v.touches, &sampling, &mut rng).map_err(|e| scenario.plane_error(None, &v.name, e.to_string()))?;
-            let order = round_robin(&setup.planes.iter().map(|p| p.touches).collect::<Vec<_>>());
-            let full = order.len();
-            let mut counts = vec![full];
-            if setup.name == figure_setup {
-                counts.extend(scenario.touch_counts.iter().copied().filter(|&n| n != full));
-            }
-            let planes: Vec<PlaneEntry> = setup.planes.iter().map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: p.estimated }).collect();
-            let mut runs = vec![];
-            for (ni, noise) in scenario.noise.iter().enumerate() {
-                let jn = JointNoise { shape: noise.shape, intensity: noise.joint_urad * 1e-6 };
-                jn.validate()?;
-                let mut nrng = stream_rng(scenario.seed, &[si as u64, rep as u64, 1 + ni as u64]);
-                let readings: Vec<Vec<f64>> = order.iter().map(|&(s, k)| jn.apply(&placed[s].joints[k], &mut nrng)).collect();
-                let ver_readings: Vec<Vec<f64>> = ver.joints.iter().map(|q| jn.apply(q, &mut nrng)).collect();
-                let (uncal_mean, _) = verification_errors(&nominal, &ver_readings, &ver.points)?;
-                for &n in &counts {
-                    if cancelled() {
-                        return Err(Error::Cancelled);
-                    }
-                    let mut data = DataSet::new(nominal.n_joints(), planes.clone());
-                    for (&(s, _), q) in order.iter().zip(&readings).take(n) {
-                        data.add_touch(s, q)?;
-                    }
-                    let cal = calibrate(&nominal, &data, &fit)?;
-                    let (mean_error, max_error) = verification_errors(cal.calibrated_model(), &ver_readings, &ver.points)?;
-                    runs.push(Run {
-                        setup: setup.name.clone(),
-                        noise: noise.name.clone(),
-                        repetition: rep,
-                        touches: n,
-                        status: cal.termination.status(),
-                        mean_error,
-                        max_error,
-                        uncalibrated_mean: uncal_mean,
-                        rank: cal.observability.rank,
-                        unknowns: cal.observability.columns.len(),
-                        condition_number: cal.observability.condition_number,
-                    });
-                }
-            }
+            let counts = touch_counts(scenario, setup, &figure_setup);
+            let runs = Repetition::simulate(scenario, &nominal, setup, repetition)?.calibrate(scenario, &nominal, &counts, cancelled)?;
             progress();
             Ok(runs)
         })
@@ -222,18 +170,133 @@ pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), 
     for r in results {
         runs.extend(r?);
     }
+    let (table, figure) = summarise_study(scenario, &runs, &figure_setup);
+    Ok(StudyReport { scenario: scenario.name.clone(), table, figure, runs })
+}
+
+/// The touch counts calibrated for set-up `setup`: all its touches, and for the figure's set-up
+/// also the scenario's smaller counts (the touches are added plane by plane, round robin).
+fn touch_counts(scenario: &Scenario, setup: usize, figure_setup: &str) -> Vec<usize> {
+    let s = &scenario.setups[setup];
+    let full: usize = s.planes.iter().map(|p| p.touches).sum();
+    let mut counts = vec![full];
+    if s.name == figure_setup {
+        counts.extend(scenario.touch_counts.iter().copied().filter(|&n| n != full));
+    }
+    counts
+}
+
+/// One repetition of one set-up, as the study simulates it: the perturbed robot (the truth), the
+/// true joints of its touches on the set-up's planes and on the verification plane. Every draw
+/// comes from the repetition's own random stream (`stream_rng(seed, [setup, repetition])`, and
+/// `[setup, repetition, 1 + noise]` for the joint noise), so a repetition can be rebuilt alone.
+#[derive(Clone, Debug)]
+pub struct Repetition {
+    /// The actual robot of this repetition: the nominal model perturbed.
+    pub actual: Model,
+    setup: usize,
+    repetition: usize,
+    planes: Vec<PlaneEntry>,
+    /// (plane, touch) in the order the touches are added: round robin over the planes.
+    order: Vec<(usize, usize)>,
+    placed: Vec<PlacedTouches>,
+    verification: PlacedTouches,
+}
+
+impl Repetition {
+    /// Simulates repetition `repetition` of set-up `setup` (indices into the scenario).
+    pub fn simulate(scenario: &Scenario, nominal: &Model, setup: usize, repetition: usize) -> Result<Repetition> {
+        let s = scenario.setups.get(setup).ok_or_else(|| Error::Data(format!("the scenario has {} set-ups, not {}", scenario.setups.len(), setup + 1)))?;
+        let sampling = scenario.sampling();
+        let mut rng = stream_rng(scenario.seed, &[setup as u64, repetition as u64]);
+        let free = nominal.free_indices();
+        let actual = perturb(nominal, &free, scenario.perturbation.length_mm * 1e-3, scenario.perturbation.angle_deg.to_radians(), &mut rng)?;
+        let mut placed = vec![];
+        for p in &s.planes {
+            let touches = place_touches(&actual, &p.plane(), p.touches, &sampling, &mut rng).map_err(|e| scenario.plane_error(Some(setup), &p.name, e.to_string()))?;
+            placed.push(touches);
+        }
+        let v = &scenario.verification;
+        let verification = place_touches(&actual, &v.plane(), v.touches, &sampling, &mut rng).map_err(|e| scenario.plane_error(None, &v.name, e.to_string()))?;
+        let order = round_robin(&s.planes.iter().map(|p| p.touches).collect::<Vec<_>>());
+        let planes = s.planes.iter().map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: p.estimated }).collect();
+        Ok(Repetition { actual, setup, repetition, planes, order, placed, verification })
+    }
+
+    /// The joint readings with the scenario's noise type `noise`: the touches in the order they
+    /// are added, then the verification touches.
+    pub fn readings(&self, scenario: &Scenario, noise: usize) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+        let n = scenario.noise.get(noise).ok_or_else(|| Error::Data(format!("the scenario has {} noise types, not {}", scenario.noise.len(), noise + 1)))?;
+        let jn = JointNoise { shape: n.shape, intensity: n.joint_urad * 1e-6 };
+        jn.validate()?;
+        let mut rng = stream_rng(scenario.seed, &[self.setup as u64, self.repetition as u64, 1 + noise as u64]);
+        let touches = self.order.iter().map(|&(s, k)| jn.apply(&self.placed[s].joints[k], &mut rng)).collect();
+        let verification = self.verification.joints.iter().map(|q| jn.apply(q, &mut rng)).collect();
+        Ok((touches, verification))
+    }
+
+    /// The data set of the first `n` touch readings (from [`Repetition::readings`]).
+    pub fn data(&self, readings: &[Vec<f64>], n: usize) -> Result<DataSet> {
+        let mut data = DataSet::new(self.actual.n_joints(), self.planes.clone());
+        for (&(s, _), q) in self.order.iter().zip(readings).take(n) {
+            data.add_touch(s, q)?;
+        }
+        Ok(data)
+    }
+
+    /// True tool points of the verification touches (on the rough plane).
+    pub fn verification_points(&self) -> &[Vector3<f64>] {
+        &self.verification.points
+    }
+
+    /// Calibrates the nominal model on every noise type and touch count, one [`Run`] each.
+    fn calibrate(&self, scenario: &Scenario, nominal: &Model, counts: &[usize], cancelled: &(dyn Fn() -> bool + Sync)) -> Result<Vec<Run>> {
+        let fit = FitOptions::default();
+        let setup = &scenario.setups[self.setup];
+        let mut runs = vec![];
+        for (ni, noise) in scenario.noise.iter().enumerate() {
+            let (readings, ver_readings) = self.readings(scenario, ni)?;
+            let (uncal_mean, _) = verification_errors(nominal, &ver_readings, &self.verification.points)?;
+            for &n in counts {
+                if cancelled() {
+                    return Err(Error::Cancelled);
+                }
+                let cal = calibrate(nominal, &self.data(&readings, n)?, &fit)?;
+                let (mean_error, max_error) = verification_errors(cal.calibrated_model(), &ver_readings, &self.verification.points)?;
+                runs.push(Run {
+                    setup: setup.name.clone(),
+                    noise: noise.name.clone(),
+                    repetition: self.repetition,
+                    touches: n,
+                    status: cal.termination.status(),
+                    mean_error,
+                    max_error,
+                    uncalibrated_mean: uncal_mean,
+                    rank: cal.observability.rank,
+                    unknowns: cal.observability.columns.len(),
+                    condition_number: cal.observability.condition_number,
+                });
+            }
+        }
+        Ok(runs)
+    }
+}
+
+/// The study's table (set-up × noise at the full touch count) and figure (the figure set-up's
+/// error against touches, per noise).
+fn summarise_study(scenario: &Scenario, runs: &[Run], figure_setup: &str) -> (Vec<Cell>, Vec<Cell>) {
     let mut table = vec![];
     let mut figure = vec![];
     for setup in &scenario.setups {
         let full: usize = setup.planes.iter().map(|p| p.touches).sum();
         for noise in &scenario.noise {
-            let sel: Vec<&Run> = runs.iter().filter(|r| r.setup == setup.name && r.noise == noise.name && r.touches == full).collect();
-            table.push(summarise(&sel));
+            let cell = |n: usize| -> Vec<&Run> { runs.iter().filter(|r| r.setup == setup.name && r.noise == noise.name && r.touches == n).collect() };
+            table.push(summarise(&cell(full)));
             if setup.name == figure_setup {
                 let mut counts = scenario.touch_counts.clone();
                 counts.sort_unstable();
                 for n in counts {
-                    let sel: Vec<&Run> = runs.iter().filter(|r| r.setup == setup.name && r.noise == noise.name && r.touches == n).collect();
+                    let sel = cell(n);
                     if !sel.is_empty() {
                         figure.push(summarise(&sel));
                     }
@@ -241,7 +304,7 @@ pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), 
             }
         }
     }
-    Ok(StudyReport { scenario: scenario.name.clone(), table, figure, runs })
+    (table, figure)
 }
 
 #[cfg(test)]
