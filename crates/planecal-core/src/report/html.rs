@@ -52,7 +52,12 @@ ul{margin:4px 0;padding-left:20px}
 
 /// A length in mm with `d` decimals ("—" when not finite).
 fn mm(x: f64, d: usize) -> String {
-    if x.is_finite() { format!("{:.*}", d, x * 1e3) } else { "—".into() }
+    if !x.is_finite() {
+        return "—".into();
+    }
+    let text = format!("{:.*}", d, x * 1e3);
+    // A value that rounds to zero prints without a sign (`-0.000` reads as a defect).
+    if text.starts_with('-') && text[1..].chars().all(|c| c == '0' || c == '.') { text[1..].to_string() } else { text }
 }
 
 /// A parameter value in mm or deg, with its unit.
