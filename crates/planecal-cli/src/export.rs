@@ -111,9 +111,7 @@ pub(crate) fn apply_values(nominal: &Model, calibrated: &Model, path: &std::path
             ),
         });
     }
-    let mut out = nominal.clone();
-    out.set_values(&calibrated.values())?;
-    Ok(out)
+    nominal.with_values(calibrated.values())
 }
 
 fn params_json(nominal: &Model, calibrated: &Model) -> serde_json::Value {

@@ -92,7 +92,7 @@ impl ModelArgs {
         };
         if let (Some(t), None) = (tool, &urdf) {
             for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(t) {
-                model.set_value(name, v)?;
+                model = model.with_value(name, v)?;
             }
         }
         for (name, v, unit_kind) in &self.set {
@@ -104,15 +104,15 @@ impl ModelArgs {
                     if kind == ParamKind::Length { "a length (mm or m)" } else { "an angle (deg or rad)" }
                 )));
             }
-            model.set_value(name, *v)?;
+            model = model.with_value(name, *v)?;
         }
         if !self.free.is_empty() {
             let pats: Vec<&str> = self.free.iter().map(String::as_str).collect();
-            model.set_free_only(&pats)?;
+            model = model.with_free_only(&pats)?;
         }
         if !self.fix.is_empty() {
             let pats: Vec<&str> = self.fix.iter().map(String::as_str).collect();
-            model.set_free(&pats, false)?;
+            model = model.with_free(&pats, false)?;
         }
         Ok((model, urdf))
     }

@@ -42,8 +42,8 @@ pub struct VerifyCmd {
 pub fn run(a: VerifyCmd) -> Result<ExitCode> {
     let inputs = [a.model.inputs(), a.data.inputs()].concat();
     let mut outputs = Outputs::plan(&inputs, &a.html.target().into_iter().collect::<Vec<_>>())?;
-    let (mut model, _) = a.model.load()?;
-    model.set_free_only(&[])?;
+    let (model, _) = a.model.load()?;
+    let model = model.with_free_only(&[])?;
     let loaded = a.data.load(&model)?;
     let data = &loaded.data;
 

@@ -55,10 +55,10 @@ pub fn register_base(model: &Model, data: &DataSet, options: &FitOptions) -> Res
         let rpy = rotation_to_rpy(&moved.rotation);
         let tr = moved.translation;
         for (n, x) in ["base.x", "base.y", "base.z", "base.roll", "base.pitch", "base.yaw"].iter().zip([tr.x, tr.y, tr.z, rpy[0], rpy[1], rpy[2]]) {
-            m.set_value(n, x)?;
+            m = m.with_value(n, x)?;
         }
     }
-    m.set_free_only(&["base.*"])?;
+    let m = m.with_free_only(&["base.*"])?;
     calibrate(&m, data, options)
 }
 

@@ -19,6 +19,7 @@ use crate::errors::{ModelError, OrPy, data_err, guard, run_core, run_core_interr
 #[pyclass(module = "planecal", name = "Model")]
 #[derive(Clone)]
 pub struct PyModel {
+    /// The core model is immutable: the Python setters replace it with a derived one.
     pub(crate) inner: Model,
 }
 
@@ -273,7 +274,7 @@ impl PyModel {
         if let Some(f) = free {
             let p = patterns(f)?;
             let p: Vec<&str> = p.iter().map(String::as_str).collect();
-            m.set_free_only(&p).or_py()?;
+            m = m.with_free_only(&p).or_py()?;
         }
         Ok(Self::new(m))
     }
@@ -346,7 +347,8 @@ impl PyModel {
     /// Replaces all parameter values (SI).
     fn set_values(&mut self, values: &Bound<'_, PyAny>) -> PyResult<()> {
         let v = vector(values, self.inner.n_params(), "values")?;
-        self.inner.set_values(&v).or_py()
+        self.inner = self.inner.with_values(&v).or_py()?;
+        Ok(())
     }
 
     /// Names of the free parameters, in chain order.
@@ -360,19 +362,22 @@ impl PyModel {
     fn set_free(&mut self, patterns: &Bound<'_, PyAny>, free: bool) -> PyResult<()> {
         let p = self::patterns(patterns)?;
         let p: Vec<&str> = p.iter().map(String::as_str).collect();
-        self.inner.set_free(&p, free).or_py()
+        self.inner = self.inner.with_free(&p, free).or_py()?;
+        Ok(())
     }
 
     /// Makes exactly the parameters matching the patterns free.
     fn set_free_only(&mut self, patterns: &Bound<'_, PyAny>) -> PyResult<()> {
         let p = self::patterns(patterns)?;
         let p: Vec<&str> = p.iter().map(String::as_str).collect();
-        self.inner.set_free_only(&p).or_py()
+        self.inner = self.inner.with_free_only(&p).or_py()?;
+        Ok(())
     }
 
     /// Sets one parameter (SI).
     fn set_value(&mut self, name: &str, value: f64) -> PyResult<()> {
-        self.inner.set_value(name, value).or_py()
+        self.inner = self.inner.with_value(name, value).or_py()?;
+        Ok(())
     }
 
     /// Value of one parameter (SI).

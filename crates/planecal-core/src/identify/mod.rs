@@ -360,8 +360,7 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     let factor = if run_weights == weights { run.factor.take() } else { None };
     let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), factor, &names);
 
-    let mut calibrated = model.clone();
-    calibrated.set_values(&run.estimate.values)?;
+    let calibrated = model.with_values(&run.estimate.values)?;
     let mut planes = data.planes().to_vec();
     for (p, est) in planes.iter_mut().zip(&run.estimate.planes) {
         p.plane = *est;

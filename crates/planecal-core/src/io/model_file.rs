@@ -613,9 +613,9 @@ impl Ctx<'_> {
             links.push(link);
         }
 
-        let mut model = Model::new(&file.name, base, links, tool).map_err(|e| self.err(0, "link", e.to_string()))?;
+        let model = Model::new(&file.name, base, links, tool).map_err(|e| self.err(0, "link", e.to_string()))?;
         let patterns: Vec<&str> = file.free.iter().map(String::as_str).collect();
-        model.set_free_only(&patterns).map_err(|e| match e {
+        model.with_free_only(&patterns).map_err(|e| match e {
             Error::UnknownParameter(p) => {
                 let mut some: Vec<&str> = model.parameters().iter().take(LISTED_PARAMETERS).map(|p| p.name.as_str()).collect();
                 if model.n_params() > LISTED_PARAMETERS {
@@ -624,7 +624,6 @@ impl Ctx<'_> {
                 self.err(self.top_line("free"), "free", format!("pattern `{p}` matches no parameter (parameters: {})", some.join(", ")))
             }
             other => other,
-        })?;
-        Ok(model)
+        })
     }
 }

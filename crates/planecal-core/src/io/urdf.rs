@@ -65,9 +65,8 @@ pub fn urdf_from_str(
     }
     let name = if doc.robot.name.trim().is_empty() { "urdf" } else { doc.robot.name.as_str() };
     let tool = [tool_point[0], tool_point[1], tool_point[2], 0.0, 0.0, 0.0];
-    let mut model = Model::new(name, [0.0; 6], links, tool).map_err(|e| doc.err(0, "model", e.to_string()))?;
-    model.set_free(&["*.offset"], true)?;
-    Ok(model)
+    let model = Model::new(name, [0.0; 6], links, tool).map_err(|e| doc.err(0, "model", e.to_string()))?;
+    model.with_free(&["*.offset"], true)
 }
 
 /// Writes a URDF whose chain `base_link → tip_link` carries the model's current (calibrated)

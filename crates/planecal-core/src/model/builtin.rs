@@ -59,9 +59,7 @@ pub fn puma560(options: PumaOptions) -> Result<Model> {
         Link::dh("link5", r, 0.0, 0.0, 0.0, 90.0 * DEG).with_limits(-100.0 * DEG, 100.0 * DEG),
         Link::dh("link6", r, 0.0, options.tool_d, options.tool_a, 0.0).with_limits(-266.0 * DEG, 266.0 * DEG),
     ];
-    let mut model = Model::new("puma560", [0.0; 6], links, [0.0; 6])?;
-    model.set_free_only(&PUMA_STUDY_PARAMETERS)?;
-    Ok(model)
+    Model::new("puma560", [0.0; 6], links, [0.0; 6])?.with_free_only(&PUMA_STUDY_PARAMETERS)
 }
 
 /// A 3-DOF SCARA (revolute, revolute, prismatic) whose prismatic joint moves the tool along the
@@ -72,7 +70,5 @@ pub fn scara_rrp() -> Result<Model> {
         Link::dh("link2", JointType::Revolute, 0.0, 0.0, 0.30, 180.0 * DEG).with_limits(-150.0 * DEG, 150.0 * DEG),
         Link::dh("link3", JointType::Prismatic, 0.0, 0.10, 0.0, 0.0).with_limits(0.0, 0.35),
     ];
-    let mut model = Model::new("scara_rrp", [0.0; 6], links, [0.0; 6])?;
-    model.set_free_only(&["link1.theta", "link2.theta", "link3.d"])?;
-    Ok(model)
+    Model::new("scara_rrp", [0.0; 6], links, [0.0; 6])?.with_free_only(&["link1.theta", "link2.theta", "link3.d"])
 }

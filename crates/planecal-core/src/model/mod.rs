@@ -51,23 +51,43 @@ pub struct Segment {
 /// [`Model::values`] is the model's own (nominal or calibrated) vector. The motion list
 /// is shared by clones (an `Arc`), which is how a [`crate::kinematics::Workspace`] recognises the
 /// structure it is compiled for.
+///
+/// A model is immutable once built: [`Model::with_values`], [`Model::with_value`],
+/// [`Model::with_free`] and [`Model::with_free_only`] return a new model that shares the
+/// structure. So a workspace compiled for a model stays valid as long as the model lives, one
+/// model can be shared across threads (a rayon sweep, the Python layer) without a lock, and a
+/// calibration result owns its calibrated model without anyone changing it underneath. Everything
+/// is behind an `Arc`, so a clone costs a few reference counts, whatever the chain's length.
+///
+/// The free set is part of the model although calibration, not geometry, uses it: a model file
+/// stores it (the parameters its author meant to identify), and the built-in and URDF models come
+/// with a sensible default. A fit takes it from the model it is given; derive a model with another
+/// free set ([`Model::with_free_only`]) to identify something else.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
-    name: String,
-    params: Vec<Parameter>,
+    /// What never changes for models derived from one another: name, segments, joints.
+    structure: Arc<Structure>,
+    /// The parameters (name, kind, value, free flag), in chain order.
+    params: Arc<[Parameter]>,
     /// The parameters' values, in their order: the nominal parameter vector the algorithms of
     /// [`crate::kinematics`] take, kept beside `params` so it is lent without a copy.
-    values: Vec<f64>,
+    values: Arc<[f64]>,
     /// The elementary motions, one per parameter. Shared by clones: a
     /// [`crate::kinematics::Workspace`] tells the structure it is compiled for by this pointer.
     pub(crate) motions: Arc<[Elementary]>,
+}
+
+/// The part of a [`Model`] no `with_*` method changes, shared by every model derived from it.
+#[derive(Debug, PartialEq)]
+struct Structure {
+    name: String,
     segments: Vec<Segment>,
     joints: Vec<Joint>,
 }
 
 impl Model {
     /// Builds a model from base pose, links and tool pose (`[x, y, z, roll, pitch, yaw]`, SI).
-    /// Every parameter starts fixed; free them by name with [`Model::set_free`].
+    /// Every parameter starts fixed; free them by name with [`Model::with_free`].
     pub fn new(name: &str, base: [f64; 6], links: Vec<Link>, tool: [f64; 6]) -> Result<Self> {
         let frame = |name: &str, p: [f64; 6]| {
             Link::frame(name, JointType::Fixed, [p[0], p[1], p[2]], [p[3], p[4], p[5]], [0.0, 0.0, 1.0])
@@ -107,18 +127,25 @@ impl Model {
             let end = params.len();
             segments.push(Segment { name: link.name.clone(), link, params: start..end });
         }
+        let structure = Arc::new(Structure { name: name.into(), segments, joints });
         let values = params.iter().map(|p| p.value).collect();
-        Ok(Model { name: name.into(), params, values, motions: motions.into(), segments, joints })
+        Ok(Model { structure, params: params.into(), values, motions: motions.into() })
+    }
+
+    /// A model with this one's structure and the given parameters (values and free flags).
+    fn derive(&self, params: Vec<Parameter>) -> Model {
+        let values = params.iter().map(|p| p.value).collect();
+        Model { structure: Arc::clone(&self.structure), params: params.into(), values, motions: Arc::clone(&self.motions) }
     }
 
     /// The model's name.
     pub fn name(&self) -> &str {
-        &self.name
+        &self.structure.name
     }
 
     /// Number of joints (length of a joint vector).
     pub fn n_joints(&self) -> usize {
-        self.joints.len()
+        self.structure.joints.len()
     }
 
     /// Number of parameters (free and fixed).
@@ -128,12 +155,12 @@ impl Model {
 
     /// The joints, in chain order.
     pub fn joints(&self) -> &[Joint] {
-        &self.joints
+        &self.structure.joints
     }
 
     /// The segments (base, links, tool) in chain order.
     pub fn segments(&self) -> &[Segment] {
-        &self.segments
+        &self.structure.segments
     }
 
     /// All parameters in chain order.
@@ -146,19 +173,17 @@ impl Model {
         &self.values
     }
 
-    /// Replaces all parameter values (SI); rejects wrong length and non-finite values.
-    pub fn set_values(&mut self, values: &[f64]) -> Result<()> {
+    /// This model with all parameter values replaced (SI); rejects a wrong length and
+    /// non-finite values. The model is immutable (see [`Model`]), so a new vector makes a new model.
+    pub fn with_values(&self, values: &[f64]) -> Result<Model> {
         if values.len() != self.params.len() {
             return Err(Error::Data(format!("{} parameter values given, the model has {}", values.len(), self.params.len())));
         }
-        for (p, &v) in self.params.iter().zip(values) {
-            crate::error::finite(|| format!("parameter `{}`", p.name), v)?;
+        let mut params = self.params.to_vec();
+        for (p, &v) in params.iter_mut().zip(values) {
+            p.value = crate::error::finite(|| format!("parameter `{}`", p.name), v)?;
         }
-        for (p, &v) in self.params.iter_mut().zip(values) {
-            p.value = v;
-        }
-        self.values.copy_from_slice(values);
-        Ok(())
+        Ok(self.derive(params))
     }
 
     /// Index of the parameter called `name`.
@@ -171,12 +196,12 @@ impl Model {
         Ok(self.values[self.param_index(name)?])
     }
 
-    /// Sets the value of the parameter called `name`.
-    pub fn set_value(&mut self, name: &str, value: f64) -> Result<()> {
+    /// This model with the parameter called `name` set to `value` (SI).
+    pub fn with_value(&self, name: &str, value: f64) -> Result<Model> {
         let i = self.param_index(name)?;
-        self.params[i].value = crate::error::finite(|| format!("parameter `{name}`"), value)?;
-        self.values[i] = value;
-        Ok(())
+        let mut params = self.params.to_vec();
+        params[i].value = crate::error::finite(|| format!("parameter `{name}`"), value)?;
+        Ok(self.derive(params))
     }
 
     /// Indices of the parameters matching any of `patterns` (`*` wildcards). A pattern that
@@ -201,21 +226,24 @@ impl Model {
         Ok(out)
     }
 
-    /// Marks the parameters matching `patterns` as free (`true`) or fixed (`false`).
-    pub fn set_free(&mut self, patterns: &[&str], free: bool) -> Result<()> {
+    /// This model with the parameters matching `patterns` marked free (`true`) or fixed
+    /// (`false`), the others as they are.
+    pub fn with_free(&self, patterns: &[&str], free: bool) -> Result<Model> {
+        let mut params = self.params.to_vec();
         for i in self.select(patterns)? {
-            self.params[i].free = free;
+            params[i].free = free;
         }
-        Ok(())
+        Ok(self.derive(params))
     }
 
-    /// Makes exactly the parameters matching `patterns` free.
-    pub fn set_free_only(&mut self, patterns: &[&str]) -> Result<()> {
-        let chosen = self.select(patterns)?;
-        for (i, p) in self.params.iter_mut().enumerate() {
-            p.free = chosen.contains(&i);
+    /// This model with exactly the parameters matching `patterns` free.
+    pub fn with_free_only(&self, patterns: &[&str]) -> Result<Model> {
+        let mut params = self.params.to_vec();
+        params.iter_mut().for_each(|p| p.free = false);
+        for i in self.select(patterns)? {
+            params[i].free = true;
         }
-        Ok(())
+        Ok(self.derive(params))
     }
 
     /// Indices of the free parameters, in chain order.
@@ -231,23 +259,23 @@ impl Model {
 
     /// Rejects a joint vector of the wrong length or with non-finite values.
     pub fn check_joints(&self, index: usize, q: &[f64]) -> Result<()> {
-        if q.len() != self.joints.len() {
-            return Err(Error::JointCount { index, expected: self.joints.len(), got: q.len() });
+        if q.len() != self.structure.joints.len() {
+            return Err(Error::JointCount { index, expected: self.structure.joints.len(), got: q.len() });
         }
         for (j, &v) in q.iter().enumerate() {
-            crate::error::finite(|| format!("joint `{}` of joint vector {index}", self.joints[j].name), v)?;
+            crate::error::finite(|| format!("joint `{}` of joint vector {index}", self.structure.joints[j].name), v)?;
         }
         Ok(())
     }
 
     /// Whether `q` lies within the joint limits.
     pub fn within_limits(&self, q: &[f64]) -> bool {
-        q.len() == self.joints.len()
-            && q.iter().zip(&self.joints).all(|(&v, j)| v >= j.limits.0 && v <= j.limits.1)
+        q.len() == self.structure.joints.len()
+            && q.iter().zip(&self.structure.joints).all(|(&v, j)| v >= j.limits.0 && v <= j.limits.1)
     }
 
     /// The segment that owns parameter `index`.
     pub fn segment_of(&self, index: usize) -> &Segment {
-        self.segments.iter().find(|s| s.params.contains(&index)).expect("every parameter belongs to a segment")
+        self.structure.segments.iter().find(|s| s.params.contains(&index)).expect("every parameter belongs to a segment")
     }
 }

@@ -228,10 +228,8 @@ pub fn candidates_from_patterns<S: AsRef<str>>(model: &Model, lists: &[Vec<S>]) 
 }
 
 fn with_free(model: &Model, names: &[String]) -> Result<Model> {
-    let mut m = model.clone();
     let pats: Vec<&str> = names.iter().map(String::as_str).collect();
-    m.set_free_only(&pats)?;
-    Ok(m)
+    model.with_free_only(&pats)
 }
 
 fn rms(v: &[f64]) -> f64 {

@@ -211,9 +211,7 @@ pub fn perturb(model: &Model, params: &[usize], length: f64, angle: f64, rng: &m
         };
         values[i] += rng.random_range(-1.0..=1.0) * size;
     }
-    let mut out = model.clone();
-    out.set_values(&values)?;
-    Ok(out)
+    model.with_values(&values)
 }
 
 /// Seeds for independent streams: the same `(seed, stream)` always gives the same numbers,

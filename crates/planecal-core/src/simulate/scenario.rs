@@ -314,14 +314,14 @@ impl Scenario {
     /// The nominal model with the parameters to calibrate set free.
     pub fn model(&self) -> Result<Model> {
         let r = &self.robot;
-        let mut m = match r.builtin.as_str() {
+        let m = match r.builtin.as_str() {
             "puma560" => model::puma560(model::PumaOptions { row0: r.row0, tool_d: r.tool_d_mm * 1e-3, tool_a: r.tool_a_mm * 1e-3 })?,
             "scara_rrp" => model::scara_rrp()?,
             other => return Err(Error::Data(format!("unknown built-in robot `{other}` (known: puma560, scara_rrp)"))),
         };
         if let Some(pats) = &r.calibrate {
             let pats: Vec<&str> = pats.iter().map(String::as_str).collect();
-            m.set_free_only(&pats)?;
+            return m.with_free_only(&pats);
         }
         Ok(m)
     }
