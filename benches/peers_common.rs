@@ -115,17 +115,15 @@ pub const PANDA_TOOL: [f64; 3] = [0.05, 0.0, 0.1034];
 
 /// The UR5 with every parameter of the six joint frames free (6 origin + 1 offset each: 42).
 pub fn ur5() -> Model {
-    let mut m = urdf_from_str(UR5_URDF, "ur5.urdf", "base_link", "ee_link", UR5_TOOL).expect("inline UR5 URDF");
-    m.set_free_only(&["shoulder_*", "elbow_*", "wrist_*"]).expect("UR5 joint names");
-    m
+    let m = urdf_from_str(UR5_URDF, "ur5.urdf", "base_link", "ee_link", UR5_TOOL).expect("inline UR5 URDF");
+    m.with_free_only(&["shoulder_*", "elbow_*", "wrist_*"]).expect("UR5 joint names")
 }
 
 /// The Panda with every parameter of the seven joint frames free (49).
 pub fn panda() -> Model {
-    let mut m = urdf_from_str(PANDA_URDF, "panda.urdf", "panda_link0", "panda_link8", PANDA_TOOL).expect("inline Panda URDF");
-    m.set_free_only(&["panda_joint1.*", "panda_joint2.*", "panda_joint3.*", "panda_joint4.*", "panda_joint5.*", "panda_joint6.*", "panda_joint7.*"])
-        .expect("Panda joint names");
-    m
+    let m = urdf_from_str(PANDA_URDF, "panda.urdf", "panda_link0", "panda_link8", PANDA_TOOL).expect("inline Panda URDF");
+    m.with_free_only(&["panda_joint1.*", "panda_joint2.*", "panda_joint3.*", "panda_joint4.*", "panda_joint5.*", "panda_joint6.*", "panda_joint7.*"])
+        .expect("Panda joint names")
 }
 
 /// The PUMA 560 of the study (24 study parameters free).

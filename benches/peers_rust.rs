@@ -46,10 +46,7 @@ use planecal_core::Model;
 
 fn arms() -> Vec<(&'static str, Model, f64)> {
     // (name, model with every parameter free, reach scale for the planes)
-    let all = |mut m: Model| {
-        m.set_free_only(&["*"]).unwrap();
-        m
-    };
+    let all = |m: Model| m.with_free_only(&["*"]).unwrap();
     vec![("puma560", all(common::puma()), 1.0), ("ur5", all(common::ur5()), 1.0), ("panda", all(common::panda()), 1.0)]
 }
 

@@ -147,8 +147,7 @@ fn estimated_planes_are_recovered_with_a_known_datum_plane() {
     // Plane I known, II and III estimated; link2.a held fixed as the metric reference (docs/theory.md#scale:
     // otherwise the robot and the estimated planes can scale together about a point of plane I).
     let nominal = puma560(PumaOptions::default()).unwrap();
-    let mut model = nominal.clone();
-    model.set_free(&["link2.a"], false).unwrap();
+    let model = nominal.with_free(&["link2.a"], false).unwrap();
     // What the planes leave free is the gauge (docs/theory.md#estimated-planes): the shift along plane I's y (link0.a)
     // and the turn about its normal (θ0, θ1 — one of them, the other is redundant). Those are
     // held at their nominal values, so the truth perturbs everything else.

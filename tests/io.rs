@@ -61,8 +61,8 @@ fn random_q(rng: &mut ChaCha8Rng, model: &Model) -> Vec<f64> {
         .collect()
 }
 
-/// Perturbs every parameter: lengths by ±`len` m, angles by ±`ang` rad.
-fn perturb(model: &mut Model, rng: &mut ChaCha8Rng, len: f64, ang: f64) {
+/// `model` with every parameter perturbed: lengths by ±`len` m, angles by ±`ang` rad.
+fn perturbed(model: &Model, rng: &mut ChaCha8Rng, len: f64, ang: f64) -> Model {
     let values: Vec<f64> = model
         .parameters()
         .iter()
@@ -74,7 +74,7 @@ fn perturb(model: &mut Model, rng: &mut ChaCha8Rng, len: f64, ang: f64) {
                 }
         })
         .collect();
-    model.set_values(&values).unwrap();
+    model.with_values(&values).unwrap()
 }
 
 fn max_abs(m: &Matrix3<f64>) -> f64 {
@@ -267,8 +267,8 @@ fn mate_urdf_loads_with_sensible_fk() {
 /// and compares forward kinematics at random configurations.
 fn check_export(text: &str, base: &str, tip: &str, tool: [f64; 3], seed: u64) -> String {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut m = urdf_from_str(text, "in.urdf", base, tip, tool).unwrap();
-    perturb(&mut m, &mut rng, 0.01, 0.05);
+    let m = urdf_from_str(text, "in.urdf", base, tip, tool).unwrap();
+    let m = perturbed(&m, &mut rng, 0.01, 0.05);
     let out = export_urdf(&m, text, "in.urdf", base, tip).unwrap();
     let t = [m.value("tool.x").unwrap(), m.value("tool.y").unwrap(), m.value("tool.z").unwrap()];
     let back = urdf_from_str(&out, "out.urdf", base, tip, t).unwrap();
@@ -327,8 +327,8 @@ fn export_is_exact_without_calibration_and_updates_its_tool_in_place() {
     let m = urdf_from_str(&text, "mate.urdf", "Base", "end_effector", [0.01, 0.0, 0.02]).unwrap();
     let out = export_urdf(&m, &text, "mate.urdf", "Base", "end_effector").unwrap();
     // Loading the export and exporting it again updates the tool joint instead of adding one.
-    let mut again = urdf_from_str(&out, "out.urdf", "Base", "end_effector", [0.05, 0.0, 0.0]).unwrap();
-    again.set_value("q_2.offset", 0.01).unwrap();
+    let again = urdf_from_str(&out, "out.urdf", "Base", "end_effector", [0.05, 0.0, 0.0]).unwrap();
+    let again = again.with_value("q_2.offset", 0.01).unwrap();
     let out2 = export_urdf(&again, &out, "out.urdf", "Base", "end_effector").unwrap();
     assert_eq!(out2.matches("<link name=\"planecal_tool\"/>").count(), 1);
     assert_eq!(out2.matches("name=\"planecal_tool_joint\"").count(), 1);
@@ -360,7 +360,7 @@ fn export_near_gimbal_lock() {
     // No perturbation of the angles other than the offsets: j1's product stays at pitch ±π/2 ± offset.
     let mut m = urdf_from_str(text, "g.urdf", "a", "d", [0.0, 0.0, 0.1]).unwrap();
     for (name, v) in [("j1.offset", 1e-9), ("j3.offset", FRAC_PI_2), ("base.yaw", 0.3), ("j2.offset", -0.7)] {
-        m.set_value(name, v).unwrap();
+        m = m.with_value(name, v).unwrap();
     }
     let out = export_urdf(&m, text, "g.urdf", "a", "d").unwrap();
     let back = urdf_from_str(&out, "o.urdf", "a", "d", [0.0, 0.0, 0.1]).unwrap();
@@ -515,8 +515,7 @@ fn joint_names_are_sanitized() {
     let names: Vec<_> = m.joints().iter().map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["j1", "arm_joint_2_", "tool_joint"]);
     // Export maps the sanitized names back to the URDF joints.
-    let mut m2 = m.clone();
-    m2.set_value("tool_joint.x", 0.35).unwrap();
+    let m2 = m.with_value("tool_joint.x", 0.35).unwrap();
     let out = export_urdf(&m2, &t, "t.urdf", "world", "l3").unwrap();
     assert!(out.contains("<joint name=\"tool\" type=\"prismatic\">"));
     let back = urdf_from_str(&out, "o.urdf", "world", "l3", [0.0; 3]).unwrap();
@@ -710,18 +709,16 @@ fn model_files_round_trip_exactly() {
     let dir = temp_dir("roundtrip");
     let mut rng = ChaCha8Rng::seed_from_u64(11);
 
-    let mut puma = puma560(PumaOptions::default()).unwrap();
-    perturb(&mut puma, &mut rng, 1e-3, 1e-3);
-    puma.set_free(&["tool.*", "base.yaw"], true).unwrap();
+    let puma = perturbed(&puma560(PumaOptions::default()).unwrap(), &mut rng, 1e-3, 1e-3);
+    let puma = puma.with_free(&["tool.*", "base.yaw"], true).unwrap();
     round_trip(&puma, &dir, "puma");
 
-    let mut scara = scara_rrp().unwrap();
-    perturb(&mut scara, &mut rng, 1e-3, 1e-3);
+    let scara = perturbed(&scara_rrp().unwrap(), &mut rng, 1e-3, 1e-3);
     round_trip(&scara, &dir, "scara");
 
     // URDF-derived frame links with offsets, a continuous (unlimited) joint and fixed links.
-    let mut mate = load_urdf(&mate_path(), "Base", "end_effector", [0.0, 0.0, 0.05]).unwrap();
-    perturb(&mut mate, &mut rng, 1e-3, 1e-3);
+    let mate = load_urdf(&mate_path(), "Base", "end_effector", [0.0, 0.0, 0.05]).unwrap();
+    let mate = perturbed(&mate, &mut rng, 1e-3, 1e-3);
     round_trip(&mate, &dir, "mate");
     let hand = urdf_from_str(HAND, "hand.urdf", "world", "flange", [0.0; 3]).unwrap();
     round_trip(&hand, &dir, "hand");

@@ -254,16 +254,15 @@ fn check_param_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
     prop_assert_eq!(jac.shape(), (3, n));
 
     let v0 = model.values();
-    let mut m = model.clone();
     for i in 0..n {
         let mut v = v0.to_vec();
         v[i] = v0[i] + H;
         let up = v[i];
-        m.set_values(&v).map_err(fail)?;
+        let m = model.with_values(&v).map_err(fail)?;
         let rp = tool_pose(&m, m.values(), q).map(|p| p.translation).map_err(fail)?;
         v[i] = v0[i] - H;
         let down = v[i];
-        m.set_values(&v).map_err(fail)?;
+        let m = model.with_values(&v).map_err(fail)?;
         let rm = tool_pose(&m, m.values(), q).map(|p| p.translation).map_err(fail)?;
         let fd = (rp - rm) / (up - down);
         let an = Vector3::new(jac[(0, i)], jac[(1, i)], jac[(2, i)]);
@@ -323,8 +322,7 @@ fn check_joint_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
 fn check_hot_path(model: &Model, values: &[f64], q: &[f64], ws: &mut Workspace) -> Result<(), TestCaseError> {
     let tip = point_jacobian(model, values, ws, q);
     let jac: Vec<f64> = (0..model.n_params()).flat_map(|k| [ws.row(0)[k], ws.row(1)[k], ws.row(2)[k]]).collect();
-    let mut m = model.clone();
-    m.set_values(values).map_err(fail)?;
+    let m = model.with_values(values).map_err(fail)?;
     let (tip2, jac2) = point_jacobian_matrix(&m, q).map_err(fail)?;
     prop_assert!((tip - tip2).norm() <= 1e-14);
     let d = jac.iter().zip(jac2.as_slice()).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
@@ -440,8 +438,7 @@ fn every_parameter_kind_matches_finite_differences() {
             .map(|j| if j.kind == JointType::Revolute { rng.uniform(-PI, PI) } else { rng.uniform(-0.5, 0.5) })
             .collect();
         let values: Vec<f64> = model.values().iter().map(|v| v + rng.uniform(-0.1, 0.1)).collect();
-        let mut m = model.clone();
-        m.set_values(&values).unwrap();
+        let m = model.with_values(&values).unwrap();
         check_param_jacobian(&m, &q).unwrap();
         check_joint_jacobian(&m, &q).unwrap();
         check_hot_path(&model, &values, &q, &mut ws).unwrap();
@@ -460,13 +457,12 @@ fn finite_difference_measure_detects_a_wrong_column() {
     let (_, mut jac) = point_jacobian_matrix(&model, &q).unwrap();
     let i = model.param_index("link4.d").unwrap();
     let v0 = model.values();
-    let mut m = model.clone();
     let (mut vp, mut vm) = (v0.to_vec(), v0.to_vec());
     vp[i] += H;
     vm[i] -= H;
-    m.set_values(&vp).unwrap();
+    let m = model.with_values(&vp).unwrap();
     let rp = tool_pose(&m, m.values(), &q).unwrap().translation;
-    m.set_values(&vm).unwrap();
+    let m = model.with_values(&vm).unwrap();
     let rm = tool_pose(&m, m.values(), &q).unwrap().translation;
     let fd = (rp - rm) / (vp[i] - vm[i]);
     let good = Vector3::new(jac[(0, i)], jac[(1, i)], jac[(2, i)]);
@@ -637,10 +633,12 @@ fn puma560_jacobians_match_finite_differences() {
 // Frame invariance.
 // ----------------------------------------------------------------------------------------------
 
-fn set_frame(model: &mut Model, frame: &str, p: [f64; 6]) {
+fn with_frame(model: &Model, frame: &str, p: [f64; 6]) -> Model {
+    let mut m = model.clone();
     for (field, v) in ["x", "y", "z", "roll", "pitch", "yaw"].iter().zip(p) {
-        model.set_value(&format!("{frame}.{field}"), v).unwrap();
+        m = m.with_value(&format!("{frame}.{field}"), v).unwrap();
     }
+    m
 }
 
 proptest! {
@@ -652,10 +650,10 @@ proptest! {
     fn base_pose_moves_every_tool_pose_rigidly(case in case_s(4), b1 in pose6_s(), b2 in pose6_s()) {
         let mut model = Model::new("random", [0.0; 6], case.links.clone(), case.tool).unwrap();
         let p0: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
-        set_frame(&mut model, "base", b1);
+        model = with_frame(&model, "base", b1);
         let p1: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
         let built = Model::new("random", b1, case.links.clone(), case.tool).unwrap();
-        set_frame(&mut model, "base", b2);
+        model = with_frame(&model, "base", b2);
         let (m1, m2) = (xyzrpy(b1), xyzrpy(b2));
         let m21 = mul(&m2, &rigid_inv(&m1));
         for (k, q) in case.qs.iter().enumerate() {
@@ -663,7 +661,7 @@ proptest! {
             let d1 = max_abs_diff(&m4_of(&p1[k]), &e1);
             prop_assert!(d1 <= FK_TOL, "base B1: pose off B1·P0 by {d1:e}");
             let pb = tool_pose(&built, built.values(), q).unwrap();
-            prop_assert!(max_abs_diff(&m4_of(&pb), &m4_of(&p1[k])) <= FK_TOL, "set_value vs new() base");
+            prop_assert!(max_abs_diff(&m4_of(&pb), &m4_of(&p1[k])) <= FK_TOL, "with_value vs new() base");
             let p2 = tool_pose(&model, model.values(), q).unwrap();
             let d2 = max_abs_diff(&m4_of(&p2), &mul(&m21, &m4_of(&p1[k])));
             prop_assert!(d2 <= FK_TOL, "base B1 → B2: pose off B2·B1⁻¹·P1 by {d2:e}");
@@ -676,9 +674,9 @@ proptest! {
     /// Likewise the tool frame: P = P_flange · T_tool.
     #[test]
     fn tool_pose_right_multiplies(case in case_s(3), t in pose6_s()) {
-        let mut model = Model::new("random", case.base, case.links.clone(), [0.0; 6]).unwrap();
+        let model = Model::new("random", case.base, case.links.clone(), [0.0; 6]).unwrap();
         let flange: Vec<Pose> = case.qs.iter().map(|q| tool_pose(&model, model.values(), q).unwrap()).collect();
-        set_frame(&mut model, "tool", t);
+        let model = with_frame(&model, "tool", t);
         for (q, f) in case.qs.iter().zip(&flange) {
             let p = tool_pose(&model, model.values(), q).unwrap();
             let d = max_abs_diff(&m4_of(&p), &mul(&m4_of(f), &xyzrpy(t)));
@@ -810,31 +808,28 @@ fn non_finite_parameters_are_rejected() {
         let r = Model::new("bad", [0.0; 6], vec![Link::hayati("l1", 0.0, 0.1, 0.0, bad)], [0.0; 6]);
         assert!(matches!(r, Err(Error::NonFinite { .. })), "{r:?}");
     }
-    // Through the setters; the model is left unchanged.
-    let mut model = puma560(PumaOptions::default()).unwrap();
-    let before = model.clone();
-    assert!(matches!(model.set_value("link3.d", f64::NAN), Err(Error::NonFinite { .. })));
-    assert!(matches!(model.set_value("tool.yaw", f64::INFINITY), Err(Error::NonFinite { .. })));
+    // Through the derived models.
+    let model = puma560(PumaOptions::default()).unwrap();
+    assert!(matches!(model.with_value("link3.d", f64::NAN), Err(Error::NonFinite { .. })));
+    assert!(matches!(model.with_value("tool.yaw", f64::INFINITY), Err(Error::NonFinite { .. })));
     let mut v = model.values().to_vec();
     v[0] = 0.5;
     v[7] = f64::NAN;
-    match model.set_values(&v) {
+    match model.with_values(&v) {
         Err(Error::NonFinite { what, value }) => {
             assert!(value.is_nan());
             assert!(what.contains(&model.parameters()[7].name), "{what}");
         }
         other => panic!("expected Error::NonFinite, got {other:?}"),
     }
-    assert!(matches!(model.set_values(&v[..5]), Err(Error::Data(_))), "wrong number of values");
-    assert_eq!(model, before, "failed setters must not change the model");
+    assert!(matches!(model.with_values(&v[..5]), Err(Error::Data(_))), "wrong number of values");
 }
 
 #[test]
 fn unknown_parameter_names_are_rejected() {
-    let mut model = puma560(PumaOptions::default()).unwrap();
-    let before = model.clone();
+    let model = puma560(PumaOptions::default()).unwrap();
     for name in ["link7.d", "link2.d", "base.q", "", "link1.theta "] {
-        assert!(matches!(model.set_value(name, 0.1), Err(Error::UnknownParameter(n)) if n == name), "set_value `{name}`");
+        assert!(matches!(model.with_value(name, 0.1), Err(Error::UnknownParameter(n)) if n == name), "with_value `{name}`");
         assert!(matches!(model.value(name), Err(Error::UnknownParameter(_))), "value `{name}`");
         assert!(matches!(model.param_index(name), Err(Error::UnknownParameter(_))), "param_index `{name}`");
     }
@@ -843,10 +838,9 @@ fn unknown_parameter_names_are_rejected() {
             Err(Error::UnknownParameter(p)) => assert!(pats.contains(&p.as_str()), "{p}"),
             other => panic!("select {pats:?}: expected UnknownParameter, got {other:?}"),
         }
-        assert!(matches!(model.set_free(pats, true), Err(Error::UnknownParameter(_))));
-        assert!(matches!(model.set_free_only(pats), Err(Error::UnknownParameter(_))));
+        assert!(matches!(model.with_free(pats, true), Err(Error::UnknownParameter(_))));
+        assert!(matches!(model.with_free_only(pats), Err(Error::UnknownParameter(_))));
     }
-    assert_eq!(model, before, "failed calls must not change the model");
     // The valid forms work.
     assert_eq!(model.select(&["base.*"]).unwrap().len(), 6);
     assert_eq!(model.select(&["link*.theta", "link1.theta"]).unwrap().len(), 7);

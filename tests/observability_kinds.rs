@@ -181,13 +181,13 @@ proptest! {
         seed in 0u64..1000,
     ) {
         let (mut model, patterns, reach) = robot(which);
-        model.set_free_only(&patterns).unwrap();
-        model.set_free(&["base.*"], true).unwrap();
+        model = model.with_free_only(&patterns).unwrap();
+        model = model.with_free(&["base.*"], true).unwrap();
         if !complete {
             let free = model.free_indices();
             let names: Vec<String> = free.iter().zip(free_bits.iter().cycle()).filter(|(_, b)| !**b).map(|(&k, _)| model.parameters()[k].name.clone()).collect();
             let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-            model.set_free(&refs, false).unwrap();
+            model = model.with_free(&refs, false).unwrap();
         }
         let mut planes = four_planes(reach, false);
         planes.truncate(planes_used);
@@ -309,11 +309,11 @@ proptest! {
     ) {
         let links = links_of(geoms);
         let mut model = Model::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
-        model.set_free(&["*"], true).unwrap();
+        model = model.with_free(&["*"], true).unwrap();
         if !complete {
             let names: Vec<String> = model.parameters().iter().zip(free_bits.iter().cycle()).filter(|(_, b)| !**b).map(|(p, _)| p.name.clone()).collect();
             let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-            model.set_free(&refs, false).unwrap();
+            model = model.with_free(&refs, false).unwrap();
         }
         let data = random_model_data(&model, &links, planes_used, &estimated, points, seed);
         prop_assume!(spreads_in_3d(&model, &data));
@@ -356,7 +356,7 @@ proptest! {
         }
         let links = links_of(geoms);
         let mut model = Model::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
-        model.set_free(&["*"], true).unwrap();
+        model = model.with_free(&["*"], true).unwrap();
         let data = random_model_data(&model, &links, planes_used, &estimated, false, seed);
         prop_assume!(spreads_in_3d(&model, &data));
         let report = report_of(&model, &data);
@@ -375,7 +375,7 @@ proptest! {
 #[test]
 fn ur5_wrist_and_tool_joint_with_points_lists_only_checked_redundancies() {
     let mut model = ur5([0.01, 0.02, 0.1]);
-    model.set_free_only(&["wrist_3_joint.*", "wrist_3_link-tool0_fixed_joint.*"]).unwrap();
+    model = model.with_free_only(&["wrist_3_joint.*", "wrist_3_link-tool0_fixed_joint.*"]).unwrap();
     let mut rng = stream_rng(2, &[]);
     let mut data = DataSet::new(model.n_joints(), vec![]);
     for _ in 0..100 {
@@ -393,7 +393,7 @@ fn ur5_wrist_and_tool_joint_with_points_lists_only_checked_redundancies() {
 #[test]
 fn ur5_with_four_estimated_planes_names_the_scale_and_does_not_diverge() {
     let mut model = ur5([0.01, 0.02, 0.1]);
-    model.set_free_only(&["shoulder_*", "elbow_*", "wrist_*"]).unwrap();
+    model = model.with_free_only(&["shoulder_*", "elbow_*", "wrist_*"]).unwrap();
     let actual = actual_of(&model, 5);
     for per_plane in [50, 200] {
         let data = touches(&actual, four_planes(1.0, true), per_plane, &NOISE, 6);
@@ -422,8 +422,7 @@ fn ur5_with_four_estimated_planes_names_the_scale_and_does_not_diverge() {
 #[test]
 fn scara_with_an_estimated_table_reports_a_missing_reference() {
     let model = scara_rrp().unwrap();
-    let mut truth = model.clone();
-    truth.set_value("link3.d", 0.103).unwrap();
+    let truth = model.with_value("link3.d", 0.103).unwrap();
     let plane = |n: [f64; 3], d: f64, estimated: bool, name: &str| PlaneEntry { name: name.into(), plane: Plane::new(Vector3::from(n), d).unwrap(), estimated };
     let planes = vec![plane([1.0, 0.0, 0.0], -0.45, false, "x_wall"), plane([0.0, 1.0, 0.0], -0.25, false, "y_wall"), plane([0.0, 0.0, 1.0], -0.12, true, "table")];
     let mut data = touches(&truth, planes.clone(), 20, &NOISE, 8);

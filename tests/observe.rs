@@ -153,9 +153,7 @@ fn fourth_plane() -> Plane {
 }
 
 fn complete_base(model: &Model) -> Model {
-    let mut m = model.clone();
-    m.set_free(&["base.*"], true).unwrap();
-    m
+    model.with_free(&["base.*"], true).unwrap()
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -484,8 +482,7 @@ fn unknown_planes_lose_the_gauge_and_the_scale() {
 #[test]
 fn linearize_matches_central_differences_of_the_residuals_for_every_column() {
     let nominal = puma560(PumaOptions::default()).unwrap();
-    let mut model = nominal.clone();
-    model.set_free(&["*"], true).unwrap();
+    let model = nominal.with_free(&["*"], true).unwrap();
     let all: Vec<usize> = (0..model.n_params()).collect();
     let mut rng = stream_rng(SEED, &[77]);
     // Away from the nominal values so no column is special by accident.
@@ -553,7 +550,7 @@ fn linearize_matches_central_differences_of_the_residuals_for_every_column() {
 #[test]
 fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduction() {
     let mut model = puma560(PumaOptions::default()).unwrap();
-    model.set_free(&["*"], true).unwrap();
+    model = model.with_free(&["*"], true).unwrap();
     let mut rng = stream_rng(SEED, &[78]);
     let planes = [setup_planes("I")[0], Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
     let entries: Vec<PlaneEntry> =
@@ -608,7 +605,7 @@ fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduct
 /// with normals x, y, z in numbers 16, 4, 1 give JᵀJ = diag(16, 4, 1): σ = 4, 2, 1 with 21 rows.
 fn axis_aligned_problem(planes_used: usize) -> (Model, DataSet) {
     let mut model = scara_rrp().unwrap();
-    model.set_free_only(&["base.x", "base.y", "base.z"]).unwrap();
+    model = model.with_free_only(&["base.x", "base.y", "base.z"]).unwrap();
     let planes = [Plane::new(Vector3::x(), -0.5).unwrap(), Plane::new(Vector3::y(), 0.2).unwrap(), Plane::new(Vector3::z(), -0.1).unwrap()];
     let entries = planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: false }).collect();
     let mut data = DataSet::new(3, entries);

@@ -59,7 +59,7 @@ fn puma_with_link0_a_of_one_micrometre_keeps_the_joint1_offsets_redundant() {
     let mut nominal = puma();
     let actual = actual_of(&nominal, 3);
     let data = touches(&actual, known(setups::setup_planes("I")), 40, &NOISE, 4);
-    nominal.set_value("link0.a", 1e-6).unwrap();
+    nominal = nominal.with_value("link0.a", 1e-6).unwrap();
     let cal = calibrate(&nominal, &data, &FitOptions::default()).unwrap();
     assert!(cal.is_calibration(), "{:?}\n{}", cal.termination, cal.observability.summary());
     let lost = &cal.observability.lost;
@@ -76,8 +76,8 @@ const URDF_FREE: [&str; 4] = ["*.offset", "*.x", "*.y", "*.z"];
 #[test]
 fn ur5_with_known_planes_calibrates_again_from_its_own_output() {
     let mut nominal = ur5([0.1, 0.0, 0.05]);
-    nominal.set_free_only(&URDF_FREE).unwrap();
-    nominal.set_free(&["base.*", "tool.*"], false).unwrap();
+    nominal = nominal.with_free_only(&URDF_FREE).unwrap();
+    nominal = nominal.with_free(&["base.*", "tool.*"], false).unwrap();
     let actual = actual_of(&nominal, 31);
     let data = touches(&actual, four_planes(1.0, false), 60, &NOISE, 32);
     calibrate_twice("UR5", &nominal, &data);
@@ -86,8 +86,8 @@ fn ur5_with_known_planes_calibrates_again_from_its_own_output() {
 #[test]
 fn panda_with_known_planes_calibrates_again_from_its_own_output() {
     let mut nominal = panda([0.05, 0.0, 0.1034]);
-    nominal.set_free_only(&URDF_FREE).unwrap();
-    nominal.set_free(&["base.*", "tool.*"], false).unwrap();
+    nominal = nominal.with_free_only(&URDF_FREE).unwrap();
+    nominal = nominal.with_free(&["base.*", "tool.*"], false).unwrap();
     let actual = actual_of(&nominal, 41);
     let data = touches(&actual, four_planes(1.0, false), 60, &NOISE, 42);
     calibrate_twice("Panda", &nominal, &data);

@@ -83,8 +83,7 @@ fn model() -> impl Strategy<Value = Model> {
             // Offsets and every other parameter get a random value; the limits stay as built.
             let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
             for ((name, v), f) in names.iter().zip(values).zip(free) {
-                m.set_value(name, v).unwrap();
-                m.set_free(&[name.as_str()], f).unwrap();
+                m = m.with_value(name, v).unwrap().with_free(&[name.as_str()], f).unwrap();
             }
             m
         })
@@ -154,7 +153,7 @@ proptest! {
         let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
         for (name, dv) in names.iter().zip(&values) {
             let v = m.value(name).unwrap();
-            m.set_value(name, v + dv).unwrap();
+            m = m.with_value(name, v + dv).unwrap();
         }
         let out = export_urdf(&m, text, "h.urdf", "world", "l3").map_err(|e| TestCaseError::fail(e.to_string()))?;
         let t = [m.value("tool.x").unwrap(), m.value("tool.y").unwrap(), m.value("tool.z").unwrap()];
@@ -177,7 +176,7 @@ fn model_file_keeps_awkward_floats_bit_for_bit() {
     let mut m = Model::new("awkward", [0.0; 6], links, [0.0; 6]).unwrap();
     let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
     for (k, name) in names.iter().enumerate() {
-        m.set_value(name, awkward[k % awkward.len()]).unwrap();
+        m = m.with_value(name, awkward[k % awkward.len()]).unwrap();
     }
     let bits = |m: &Model| m.parameters().iter().map(|p| (p.name.clone(), p.value.to_bits())).collect::<Vec<_>>();
     let json = model_to_json_string(&m).unwrap();

@@ -75,7 +75,7 @@ fn a_10_cm_outlier_under_the_squared_loss_is_listed() {
 #[test]
 fn near_degenerate_directions_follow_the_thresholds() {
     let (mut m, data) = ur5_case(4);
-    m.set_free_only(&["*"]).unwrap();
+    m = m.with_free_only(&["*"]).unwrap();
     let options = FitOptions::default();
     let cal = calibrate(&m, &data, &options).unwrap();
     let u = cal.uncertainty.as_ref().unwrap();

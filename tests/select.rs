@@ -75,9 +75,8 @@ fn thin_rough_data_gets_a_smaller_set_and_the_full_set_would_have_been_worse() {
     assert_ne!(chosen.candidate.name, "full", "{:#?}", sel.explanation);
     // The full set fitted to the same touches, checked on the verification plane.
     let full = cands.iter().find(|c| c.name == "full").unwrap();
-    let mut full_model = sim.nominal.clone();
     let names: Vec<&str> = full.parameters.iter().map(String::as_str).collect();
-    full_model.set_free_only(&names).unwrap();
+    let full_model = sim.nominal.with_free_only(&names).unwrap();
     let full_fit = planecal_core::identify::calibrate(&full_model, &sim.data, &FitOptions::default()).unwrap();
     let chosen_error = verification_error(sel.calibration.as_ref().unwrap().calibrated_model(), &sim);
     let full_error = verification_error(full_fit.calibrated_model(), &sim);
@@ -144,7 +143,7 @@ fn tracked_points(actual: &Model, joints: Vec<Vec<f64>>, seed: u64) -> Vec<(Vec<
     let mut rng = stream_rng(seed, &[2]);
     let mut tracked = actual.clone();
     for (name, v) in [("base.x", 2.0), ("base.y", -0.5), ("base.z", 0.3), ("base.yaw", 30f64.to_radians())] {
-        tracked.set_value(name, v).unwrap();
+        tracked = tracked.with_value(name, v).unwrap();
     }
     joints
         .into_iter()
@@ -272,7 +271,7 @@ fn the_default_ladder_registers_a_free_base_in_every_candidate() {
     let mut nominal = puma560(PumaOptions::default()).unwrap();
     let mut free: Vec<String> = nominal.free_indices().iter().map(|&i| nominal.parameters()[i].name.clone()).collect();
     free.push("base.*".into());
-    nominal.set_free_only(&free.iter().map(String::as_str).collect::<Vec<_>>()).unwrap();
+    nominal = nominal.with_free_only(&free.iter().map(String::as_str).collect::<Vec<_>>()).unwrap();
     let cands = default_candidates(&nominal);
     assert_eq!(cands[0].name, "joint offsets");
     for c in &cands {

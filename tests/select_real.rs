@@ -70,9 +70,9 @@ impl Points {
 fn tracker_errors(model: &Model, lr1: [f64; 3], pts: &Points) -> Vec<f64> {
     let mut m = model.clone();
     for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(lr1) {
-        m.set_value(name, v).unwrap();
+        m = m.with_value(name, v).unwrap();
     }
-    m.set_free_only(&[]).unwrap();
+    m = m.with_free_only(&[]).unwrap();
     let mut data = DataSet::new(m.n_joints(), vec![]);
     for (q, t) in &pts.0 {
         data.add_point(q, *t).unwrap();
@@ -112,10 +112,8 @@ fn drop_gross_outliers(nominal: &Model, lr1: [f64; 3], pts: &Points) -> Vec<usiz
 }
 
 fn with_free(model: &Model, names: &[String]) -> Model {
-    let mut m = model.clone();
     let pats: Vec<&str> = names.iter().map(String::as_str).collect();
-    m.set_free_only(&pats).unwrap();
-    m
+    model.with_free_only(&pats).unwrap()
 }
 
 fn mm(x: f64) -> String {
@@ -249,7 +247,7 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
 fn grid_point_selection(nominal: &Model, lr1: [f64; 3], grid: &Points, updated: &Points) {
     let mut m = nominal.clone();
     for (name, v) in ["tool.x", "tool.y", "tool.z"].iter().zip(lr1) {
-        m.set_value(name, v).unwrap();
+        m = m.with_value(name, v).unwrap();
     }
     let mut data = DataSet::new(m.n_joints(), vec![]);
     for (q, t) in &grid.0 {

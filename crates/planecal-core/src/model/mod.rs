@@ -279,3 +279,61 @@ impl Model {
         self.structure.segments.iter().find(|s| s.params.contains(&index)).expect("every parameter belongs to a segment")
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::{puma560, Model, PumaOptions};
+
+    fn shares_structure(a: &Model, b: &Model) -> bool {
+        Arc::ptr_eq(&a.structure, &b.structure) && Arc::ptr_eq(&a.motions, &b.motions)
+    }
+
+    /// A clone copies no names, links or joints; a derived model keeps the structure too, so a
+    /// workspace compiled for the original recognises it.
+    #[test]
+    fn clones_and_derived_models_share_the_structure() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let clone = model.clone();
+        assert!(shares_structure(&model, &clone) && Arc::ptr_eq(&model.params, &clone.params));
+        let mut v = model.values().to_vec();
+        v[3] += 0.01;
+        for derived in [
+            model.with_values(&v).unwrap(),
+            model.with_value("link3.d", 0.2).unwrap(),
+            model.with_free(&["tool.*"], true).unwrap(),
+            model.with_free_only(&["base.*"]).unwrap(),
+        ] {
+            assert!(shares_structure(&model, &derived));
+        }
+    }
+
+    /// The derived model carries the change in both the vector and the parameter list; the
+    /// original keeps its own.
+    #[test]
+    fn derived_models_change_only_what_they_say() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let i = model.param_index("link3.d").unwrap();
+        let moved = model.with_value("link3.d", 0.2).unwrap();
+        assert_eq!((moved.values()[i], moved.parameters()[i].value), (0.2, 0.2));
+        assert_ne!(model.values()[i], 0.2);
+        let others = |m: &Model| m.values().iter().enumerate().filter(|&(k, _)| k != i).map(|(_, v)| *v).collect::<Vec<_>>();
+        assert_eq!(others(&moved), others(&model));
+        assert_eq!(moved.free_indices(), model.free_indices());
+
+        let base = model.with_free_only(&["base.*"]).unwrap();
+        assert_eq!(base.free_indices(), model.select(&["base.*"]).unwrap());
+        assert_eq!(base.values(), model.values());
+        let both = base.with_free(&["tool.x"], true).unwrap();
+        assert_eq!(both.free_indices(), model.select(&["base.*", "tool.x"]).unwrap());
+        assert_eq!(both.with_free(&["tool.x"], false).unwrap(), base);
+    }
+
+    /// One model is read by many threads (rayon sweeps, the Python layer) without a lock.
+    #[test]
+    fn a_model_is_shared_across_threads() {
+        fn send_sync<T: Send + Sync>() {}
+        send_sync::<Model>();
+    }
+}
