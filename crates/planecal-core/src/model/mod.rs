@@ -57,7 +57,8 @@ pub struct Segment {
 /// structure. So a workspace compiled for a model stays valid as long as the model lives, one
 /// model can be shared across threads (a rayon sweep, the Python layer) without a lock, and a
 /// calibration result owns its calibrated model without anyone changing it underneath. Everything
-/// is behind an `Arc`, so a clone costs a few reference counts, whatever the chain's length.
+/// is behind an `Arc`, so a clone costs a few reference counts, whatever the chain's length; a
+/// `with_*` call copies the parameter list once (names included), never the links or motions.
 ///
 /// The free set is part of the model although calibration, not geometry, uses it: a model file
 /// stores it (the parameters its author meant to identify), and the built-in and URDF models come
