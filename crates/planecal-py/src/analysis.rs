@@ -1,5 +1,7 @@
 //! `observe` and `calibrate`, and their result objects.
 
+use std::path::PathBuf;
+
 use numpy::PyArrayDyn;
 use planecal_core::identify::{self, Calibration, FitOptions, LmOptions, Loss};
 use planecal_core::measure::{Estimate, Layout, Problem};
@@ -12,6 +14,7 @@ use crate::arrays::{out, row_major3, rows};
 use crate::errors::{OrPy, data_err, run_core};
 use crate::measure::{PyDataSet, PyPlane};
 use crate::model::PyModel;
+use crate::report::{self, Inputs};
 
 // The signatures below spell the core's default rank tolerance out, so Python shows it.
 const _: () = assert!(observe::DEFAULT_RANK_TOLERANCE == 1e-8);
@@ -24,6 +27,8 @@ fn observe_options(scaling: &str, rank_tolerance: f64, prefer: Option<Vec<String
 #[pyclass(module = "planecal", name = "ObservabilityReport", frozen)]
 pub struct PyObservabilityReport {
     pub(crate) inner: ObservabilityReport,
+    /// The model and data analysed, for the HTML report.
+    pub(crate) inputs: Inputs,
 }
 
 #[pymethods]
@@ -166,6 +171,23 @@ impl PyObservabilityReport {
         self.inner.summary()
     }
 
+    /// Ids of the report page's sections (`<section id=…>`, the verdict a `<header id=…>`), in page order.
+    #[classattr]
+    #[pyo3(name = "REPORT_SECTIONS")]
+    fn report_sections(py: Python<'_>) -> PyResult<Py<pyo3::types::PyTuple>> {
+        report::observation_sections(py)
+    }
+
+    /// The report page, as the CLI's `observe --report-html` writes it (Jupyter shows it).
+    fn _repr_html_(&self) -> String {
+        report::observation_html(&self.inputs, &self.inner)
+    }
+
+    /// Writes the report page to `path` (atomically: all of it or, on failure, the old file).
+    fn to_html(&self, path: PathBuf) -> PyResult<()> {
+        report::write(&path, &self._repr_html_())
+    }
+
     fn __repr__(&self) -> String {
         format!(
             "ObservabilityReport(rank={}/{}, condition_number={:.1}, lost=[{}])",
@@ -195,13 +217,15 @@ pub(crate) fn observe_py(
         let problem = Problem::new(m, d, &layout)?;
         observe::analyze(&problem, &Estimate::initial(m, d), &options)
     })?;
-    Ok(PyObservabilityReport { inner })
+    Ok(PyObservabilityReport { inner, inputs: report::inputs(m, d) })
 }
 
 /// The result of a calibration (planecal_core::identify::Calibration).
 #[pyclass(module = "planecal", name = "Calibration", frozen)]
 pub struct PyCalibration {
     pub(crate) inner: Calibration,
+    /// The start model and the data fitted, for the HTML report (nominal values, residuals).
+    pub(crate) inputs: Inputs,
 }
 
 fn stats_list<'py>(py: Python<'py>, s: &[identify::ResidualStats]) -> PyResult<Bound<'py, PyList>> {
@@ -298,7 +322,7 @@ impl PyCalibration {
     /// The observability analysis that chose the estimated set.
     #[getter]
     fn observability(&self) -> PyObservabilityReport {
-        PyObservabilityReport { inner: self.inner.observability.clone() }
+        PyObservabilityReport { inner: self.inner.observability.clone(), inputs: self.inputs.clone() }
     }
 
     /// Residual statistics per plane (and "points") before the fit: list of {name, count, rms, max}.
@@ -398,6 +422,24 @@ impl PyCalibration {
     /// The calibration as plain Python types, the shape of `to_json()` (non-finite numbers None).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         crate::results::to_plain(py, &self.inner)
+    }
+
+    /// Ids of the report page's sections (`<section id=…>`, the verdict a `<header id=…>`), in page order.
+    #[classattr]
+    #[pyo3(name = "REPORT_SECTIONS")]
+    fn report_sections(py: Python<'_>) -> PyResult<Py<pyo3::types::PyTuple>> {
+        report::calibration_sections(py)
+    }
+
+    /// The report page, as the CLI's `calibrate --report-html` writes it (Jupyter shows it);
+    /// a refused or incomplete fit says so in its first heading.
+    fn _repr_html_(&self, py: Python<'_>) -> PyResult<String> {
+        report::calibration_html(py, &self.inputs, &self.inner)
+    }
+
+    /// Writes the report page to `path` (atomically: all of it or, on failure, the old file).
+    fn to_html(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        report::write(&path, &self._repr_html_(py)?)
     }
 
     fn __repr__(&self) -> String {
@@ -509,5 +551,5 @@ pub(crate) fn calibrate(
     if inner.model.is_none() {
         return Err(planecal_core::Error::Numerical("the calibration returned no model".into())).or_py();
     }
-    Ok(PyCalibration { inner })
+    Ok(PyCalibration { inner, inputs: report::inputs(m, d) })
 }

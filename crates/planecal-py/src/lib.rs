@@ -8,6 +8,7 @@ mod conventions;
 mod errors;
 mod measure;
 mod model;
+mod report;
 mod results;
 mod select;
 mod study;

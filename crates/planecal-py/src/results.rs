@@ -111,18 +111,23 @@ pub(crate) fn repr_value(v: &Value) -> String {
 
 /// Defines a result pyclass over a core value that derives `Serialize`: one read-only
 /// attribute per listed field (plain Python types, as in the value's JSON form), `to_dict()`,
-/// `__getitem__` and `__repr__` (every field, lists and dicts by their size).
+/// `__getitem__` and `__repr__` (every field, lists and dicts by their size). Optional: fields
+/// kept beside the core value (`$rust($inner, extra: Type)`, e.g. the inputs its HTML report
+/// needs) and further methods (`methods { … }`, in the same `#[pymethods]` block: pyo3 allows
+/// one per class without its `multiple-pymethods` feature).
 macro_rules! serde_result {
     (
         $(#[$doc:meta])*
-        $py_name:literal, $rust:ident($inner:ty) {
+        $py_name:literal, $rust:ident($inner:ty $(, $extra:ident: $extra_ty:ty)*) {
             $($(#[$fdoc:meta])* $field:ident),* $(,)?
         }
+        $(methods { $($methods:tt)* })?
     ) => {
         $(#[$doc])*
         #[pyclass(module = "planecal", name = $py_name, frozen)]
         pub struct $rust {
             pub(crate) inner: $inner,
+            $(pub(crate) $extra: $extra_ty,)*
         }
 
         #[pymethods]
@@ -150,6 +155,8 @@ macro_rules! serde_result {
                 let fields: Vec<String> = names.iter().map(|f| format!("{f}={}", $crate::results::repr_value(&v[*f]))).collect();
                 Ok(format!("{}({})", $py_name, fields.join(", ")))
             }
+
+            $($($methods)*)?
         }
     };
 }

@@ -13,10 +13,11 @@ use crate::errors::{OrPy, data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
 use crate::results::{attribute_item, attributes_dict, serde_result};
+use crate::report::{self, Inputs};
 
 serde_result! {
     /// The held-out choice of a parameter set (planecal_core::select::Selection).
-    "Selection", PySelection(select::Selection) {
+    "Selection", PySelection(select::Selection, inputs: Inputs) {
         /// How measurements were held out: {"type": "k_fold", "k", "seed"} or {"type": "leave_one_plane_out"}.
         folds,
         /// Scores, nominal first, then the candidates in the given order (dicts).
@@ -31,6 +32,25 @@ serde_result! {
         votes,
         /// The choice in a few lines.
         explanation,
+    }
+    methods {
+        /// Ids of the report page's sections, in page order (those of `Calibration`).
+        #[classattr]
+        #[pyo3(name = "REPORT_SECTIONS")]
+        fn report_sections(py: Python<'_>) -> PyResult<Py<pyo3::types::PyTuple>> {
+            report::calibration_sections(py)
+        }
+
+        /// The report page of the chosen fit with the scores and the guard, as the CLI's
+        /// `calibrate --select --report-html` writes it (Jupyter shows it).
+        fn _repr_html_(&self, py: Python<'_>) -> PyResult<String> {
+            report::selection_html(py, &self.inputs, &self.inner)
+        }
+
+        /// Writes the report page to `path` (atomically: all of it or, on failure, the old file).
+        fn to_html(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
+            report::write(&path, &self._repr_html_(py)?)
+        }
     }
 }
 
@@ -105,7 +125,8 @@ pub(crate) fn select_model<'py>(
     let poses = touch_poses.map(select::pose_ids);
     let sel = run_core(py, || select::select_model(m, d, &cands, folds, poses.as_deref(), &fit, at.as_deref()))?;
     let calibration = sel.calibration.clone().ok_or_else(|| data_err("the selection returned no calibration"))?;
-    Ok((PySelection { inner: sel }, PyCalibration { inner: calibration }))
+    let inputs = report::inputs(m, d);
+    Ok((PySelection { inner: sel, inputs: inputs.clone() }, PyCalibration { inner: calibration, inputs }))
 }
 
 /// Compensated commands for N targets (planecal_core::compensate, one row per target).

@@ -20,7 +20,7 @@ Conventions
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Literal, Optional, Sequence, Tuple, TypedDict, Union, final
+from typing import Any, Callable, ClassVar, Literal, Optional, Sequence, Tuple, TypedDict, Union, final
 
 import numpy as np
 import numpy.typing as npt
@@ -408,6 +408,13 @@ class ObservabilityReport:
         """The report as JSON (non-finite numbers become null)."""
     def to_dict(self) -> dict[str, Any]:
         """The report as plain Python types, the shape of :meth:`to_json` (non-finite numbers None)."""
+    REPORT_SECTIONS: ClassVar[tuple[str, ...]]
+    """Ids of the report page's sections (``<section id=…>``; the verdict is a ``<header>``), in page order."""
+    def _repr_html_(self) -> str:
+        """The HTML report page (verdict, inputs, observability), as ``planecal observe
+        --report-html`` writes it: self-contained, inline SVG, no script. Jupyter shows it."""
+    def to_html(self, path: _PathLike) -> None:
+        """Writes :meth:`_repr_html_` to ``path`` atomically (all of it, or the old file on failure)."""
 
 def observe(
     model: Model,
@@ -484,6 +491,14 @@ class Calibration:
         """The calibration as JSON (without the model; non-finite numbers become null)."""
     def to_dict(self) -> dict[str, Any]:
         """The calibration as plain Python types, the shape of :meth:`to_json` (non-finite numbers None)."""
+    REPORT_SECTIONS: ClassVar[tuple[str, ...]]
+    """Ids of the report page's sections (``<section id=…>``; the verdict is a ``<header>``), in page order."""
+    def _repr_html_(self) -> str:
+        """The HTML report page, as ``planecal calibrate --report-html`` writes it (the start
+        model and data set are kept for it): self-contained, inline SVG, no script. A refused or
+        incomplete fit says so, with the reason, in its first heading. Jupyter shows it."""
+    def to_html(self, path: _PathLike) -> None:
+        """Writes :meth:`_repr_html_` to ``path`` atomically (all of it, or the old file on failure)."""
 
 def calibrate(
     model: Model,
@@ -682,6 +697,13 @@ class Selection:
     def explanation(self) -> list[str]: ...
     def to_dict(self) -> dict[str, Any]: ...
     def __getitem__(self, key: str, /) -> Any: ...
+    REPORT_SECTIONS: ClassVar[tuple[str, ...]]
+    """Ids of the report page's sections (``<section id=…>``; the verdict is a ``<header>``), in page order."""
+    def _repr_html_(self) -> str:
+        """The HTML report page of the chosen fit with the scores and the guard, as ``planecal
+        calibrate --select --report-html`` writes it. Jupyter shows it."""
+    def to_html(self, path: _PathLike) -> None:
+        """Writes :meth:`_repr_html_` to ``path`` atomically (all of it, or the old file on failure)."""
 
 def compensate(
     nominal: Model,
