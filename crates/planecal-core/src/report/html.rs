@@ -24,30 +24,31 @@ pub const OBSERVATION_SECTIONS: [&str; 3] = ["verdict", "inputs", "observability
 /// The section ids of a verification report.
 pub const VERIFICATION_SECTIONS: [&str; 3] = ["verdict", "inputs", "residuals"];
 
+/// The page's style sheet, every rule scoped under `main.planecal-report`: the same page is shown
+/// inside Jupyter notebooks (`_repr_html_`), whose own elements it must not restyle.
 /// Print-friendly, no web fonts (a font URL would be a network request).
 const STYLE: &str = "
-body{font:14px/1.45 system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;color:#1d232b;background:#f4f5f7;margin:0}
-main{max-width:960px;margin:0 auto;padding:18px 22px 40px;background:#fff}
-header.verdict{border-radius:6px;padding:14px 18px;margin-bottom:10px;color:#fff}
-header.ok{background:#1e7d4f} header.fail{background:#b03a2e}
-header h1{margin:0;font-size:22px} header p{margin:6px 0 0}
-.meta{color:#5b6470;font-size:12px;margin:4px 0 14px}
-section{border-top:1px solid #d8dce2;padding-top:6px;margin-top:18px}
-h2{font-size:17px;margin:4px 0 8px;color:#24405f} h3{font-size:14px;margin:10px 0 4px}
-table{border-collapse:collapse;margin:6px 0;font-size:13px}
-th,td{border-bottom:1px solid #e3e6ea;padding:3px 9px;text-align:left;vertical-align:top}
-th{background:#eef1f5;font-weight:600} td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
-tr.chosen td{background:#e6f2ea;font-weight:600}
-code,.hash{font-family:ui-monospace,Menlo,Consolas,monospace;font-size:12px}
-p code{overflow-wrap:anywhere}
-.hash{word-break:break-all}
-.plots{display:flex;flex-wrap:wrap;gap:8px}
-svg.plot{background:#fff;border:1px solid #e3e6ea}
-svg .frame{fill:none;stroke:#8a929c} svg .grid{stroke:#eceef1} svg .ref{stroke:#c0392b;stroke-dasharray:4 3}
-svg .tick{font-size:10px;fill:#4a525c} svg .axis{font-size:11px;fill:#24405f} svg .ptitle{font-size:12px;font-weight:600;fill:#1d232b}
-svg .empty{font-size:13px;fill:#8a929c}
-.warn{color:#b03a2e} .muted{color:#5b6470}
-ul{margin:4px 0;padding-left:20px}
+main.planecal-report{font:14px/1.45 system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;color:#1d232b;max-width:960px;margin:0 auto;padding:18px 22px 40px;background:#fff}
+.planecal-report header.verdict{border-radius:6px;padding:14px 18px;margin-bottom:10px;color:#fff}
+.planecal-report header.ok{background:#1e7d4f} .planecal-report header.fail{background:#b03a2e}
+.planecal-report header h1{margin:0;font-size:22px} .planecal-report header p{margin:6px 0 0}
+.planecal-report .meta{color:#5b6470;font-size:12px;margin:4px 0 14px}
+.planecal-report section{border-top:1px solid #d8dce2;padding-top:6px;margin-top:18px}
+.planecal-report h2{font-size:17px;margin:4px 0 8px;color:#24405f} .planecal-report h3{font-size:14px;margin:10px 0 4px}
+.planecal-report table{border-collapse:collapse;margin:6px 0;font-size:13px}
+.planecal-report th,.planecal-report td{border-bottom:1px solid #e3e6ea;padding:3px 9px;text-align:left;vertical-align:top}
+.planecal-report th{background:#eef1f5;font-weight:600} .planecal-report td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}
+.planecal-report tr.chosen td{background:#e6f2ea;font-weight:600}
+.planecal-report code,.planecal-report .hash{font-family:ui-monospace,Menlo,Consolas,monospace;font-size:12px}
+.planecal-report p code{overflow-wrap:anywhere}
+.planecal-report .hash{word-break:break-all}
+.planecal-report .plots{display:flex;flex-wrap:wrap;gap:8px}
+.planecal-report svg.plot{background:#fff;border:1px solid #e3e6ea}
+.planecal-report svg .frame{fill:none;stroke:#8a929c} .planecal-report svg .grid{stroke:#eceef1} .planecal-report svg .ref{stroke:#c0392b;stroke-dasharray:4 3}
+.planecal-report svg .tick{font-size:10px;fill:#4a525c} .planecal-report svg .axis{font-size:11px;fill:#24405f} .planecal-report svg .ptitle{font-size:12px;font-weight:600;fill:#1d232b}
+.planecal-report svg .empty{font-size:13px;fill:#8a929c}
+.planecal-report .warn{color:#b03a2e} .planecal-report .muted{color:#5b6470}
+.planecal-report ul{margin:4px 0;padding-left:20px}
 ";
 
 /// A length in mm with `d` decimals ("—" when not finite).
@@ -79,7 +80,7 @@ fn page(kind: &str, model: &str, verdict: &Verdict, run: &str, sections: &[Strin
     let mut out = String::new();
     let _ = write!(
         out,
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width\"><title>planecal {} — {}</title><style>{STYLE}</style></head><body><main>",
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><meta name=\"viewport\" content=\"width=device-width\"><title>planecal {} — {}</title><style>{STYLE}</style></head><body><main class=\"planecal-report\">",
         escape(kind),
         escape(model)
     );
@@ -528,4 +529,20 @@ pub fn verification(rep: &VerificationReport) -> String {
     }
     let sections = [inputs(&rep.inputs, &rep.planes, &[], &rep.notes, None), section("residuals", "Residuals on the held-out data", &b)];
     page("verification", &rep.model, &rep.verdict, &run_line(&rep.inputs, None), &sections)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::STYLE;
+
+    #[test]
+    fn every_style_rule_is_scoped_to_the_report() {
+        for rule in STYLE.split('}').map(str::trim).filter(|r| !r.is_empty()) {
+            let selectors = rule.split('{').next().unwrap();
+            for sel in selectors.split(',') {
+                let sel = sel.trim();
+                assert!(sel.starts_with(".planecal-report ") || sel == "main.planecal-report", "unscoped rule `{sel}`");
+            }
+        }
+    }
 }
