@@ -16,7 +16,7 @@ use crate::model::Model;
 
 /// How close (m) the calibrated tool must come to the target when the controller's nominal IK
 /// converts a corrected target, for the correction to count as safe.
-pub const CARTESIAN_TOLERANCE: f64 = 1e-6;
+pub(crate) const CARTESIAN_TOLERANCE: f64 = 1e-6;
 
 /// Result for one target.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,6 +40,44 @@ pub struct Compensation {
 /// Compensates every target, in order. The nominal IK of each target starts from the previous
 /// target's nominal solution (as a controller moving along the targets would), the first from
 /// `seed` (e.g. the robot's home pose).
+///
+/// # Example
+///
+/// ```
+/// # use planecal_core::simulate::{perturb, place_touches, stream_rng, Sampling};
+/// # use planecal_core::{puma560, DataSet, Plane, PlaneEntry, PumaOptions};
+/// # fn main() -> planecal_core::Result<()> {
+/// # // A PUMA 560 whose 23 study parameters are off by up to 1 mm / 0.1°, touching three planes.
+/// # let nominal = puma560(PumaOptions::default())?;
+/// # let mut rng = stream_rng(1, &[]);
+/// # let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng)?;
+/// # let planes: Vec<PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
+/// #     .iter()
+/// #     .enumerate()
+/// #     .map(|(i, &(h, ax, ay))| {
+/// #         let plane = Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay));
+/// #         PlaneEntry { name: format!("P{i}"), plane, estimated: false }
+/// #     })
+/// #     .collect();
+/// # let mut data = DataSet::new(6, planes.clone());
+/// # for (s, entry) in planes.iter().enumerate() {
+/// #     for q in place_touches(&actual, &entry.plane, 30, &Sampling::default(), &mut rng)?.joints {
+/// #         data.add_touch(s, &q)?;
+/// #     }
+/// # }
+/// use planecal_core::{calibrate, compensate, tool_point, FitOptions, IkOptions, IkTarget, Workspace};
+///
+/// let calibrated = calibrate(&nominal, &data, &FitOptions::default())?.calibrated_model().clone();
+/// let home = vec![0.1, -0.5, 0.4, 0.2, 0.6, 0.3];
+/// let point = tool_point(&nominal, nominal.values(), &mut Workspace::new(&nominal), &home);
+/// let out = compensate(&nominal, &calibrated, &[IkTarget { point, axis: None }], &home, &IkOptions::default())?;
+/// // The compensated joints put the actual robot much nearer the point the program meant.
+/// let joints = out[0].joints.as_ref().expect("the target is reachable");
+/// let error = |q: &[f64]| (tool_point(&actual, actual.values(), &mut Workspace::new(&actual), q) - point).norm();
+/// assert!(error(joints) < 0.2 * error(&home), "{:e} m vs {:e} m uncompensated", error(joints), error(&home));
+/// # Ok(())
+/// # }
+/// ```
 pub fn compensate(nominal: &Model, calibrated: &Model, targets: &[IkTarget], seed: &[f64], options: &IkOptions) -> Result<Vec<Compensation>> {
     options.validate()?;
     nominal.check_joints(0, seed)?;

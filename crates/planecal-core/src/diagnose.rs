@@ -74,13 +74,27 @@ const SAMPLE_MIN_PER_PLANE: usize = 20;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Hypothesis {
     /// The joint turns (or slides) the other way: `q_model = −q_log`.
-    Reversed { joint: String },
+    Reversed {
+        /// The joint's name.
+        joint: String,
+    },
     /// The model's zero is `offset` (rad or m) away: `q_model = q_log + offset`.
-    ZeroOffset { joint: String, offset: f64 },
+    ZeroOffset {
+        /// The joint's name.
+        joint: String,
+        /// The shift of the zero (rad or m).
+        offset: f64,
+    },
     /// The column is in degrees but was read as radians (`None`: every revolute column).
-    DegreesDeclaredRadians { joint: Option<String> },
+    DegreesDeclaredRadians {
+        /// The joint's name, `None` for every revolute column.
+        joint: Option<String>,
+    },
     /// The column is in millimetres but was read as metres (`None`: every prismatic column).
-    MillimetresDeclaredMetres { joint: Option<String> },
+    MillimetresDeclaredMetres {
+        /// The joint's name, `None` for every prismatic column.
+        joint: Option<String>,
+    },
     /// The point log's `x, y, z` are in millimetres but were read as metres.
     PointsMillimetresDeclaredMetres,
 }

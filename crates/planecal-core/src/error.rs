@@ -13,13 +13,30 @@ pub enum Error {
     UnknownParameter(String),
     /// A joint vector whose length does not match the model.
     #[error("joint vector {index} has {got} values, the model has {expected} joints")]
-    JointCount { index: usize, expected: usize, got: usize },
+    JointCount {
+        /// Which joint vector (0-based, in input order).
+        index: usize,
+        /// The model's joint count.
+        expected: usize,
+        /// The vector's length.
+        got: usize,
+    },
     /// A non-finite number where a measurement or parameter is expected.
     #[error("{what} is not finite ({value})")]
-    NonFinite { what: String, value: f64 },
+    NonFinite {
+        /// What the number is (field or parameter name).
+        what: String,
+        /// The offending value (NaN or ±inf).
+        value: f64,
+    },
     /// A plane that is not a plane (zero or NaN normal, degenerate points).
     #[error("invalid plane {name}: {reason}")]
-    Plane { name: String, reason: String },
+    Plane {
+        /// The plane's name.
+        name: String,
+        /// Why it is not a plane.
+        reason: String,
+    },
     /// A data set that is inconsistent with itself or the model.
     #[error("invalid data: {0}")]
     Data(String),
@@ -28,10 +45,24 @@ pub enum Error {
     Numerical(String),
     /// Bad input in a file: names the file, the line (1-based, 0 when unknown) and the field.
     #[error("{}:{line}: {field}: {message}", path.display())]
-    Input { path: PathBuf, line: usize, field: String, message: String },
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line, 0 when unknown.
+        line: usize,
+        /// The column or key.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
     /// Reading or writing a file failed.
     #[error("{}: {source}", path.display())]
-    Io { path: PathBuf, source: std::io::Error },
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
     /// A long computation stopped early because its caller asked it to (a cancellation hook
     /// returned true, e.g. after Ctrl-C in Python).
     #[error("cancelled")]

@@ -18,7 +18,7 @@ pub struct IkTarget {
 
 /// Largest deviation from unit length accepted for a target axis (a direction read from a
 /// file with a few decimals is not exactly unit; a vector this far off is not a direction).
-pub const AXIS_NORM_TOLERANCE: f64 = 1e-3;
+pub(crate) const AXIS_NORM_TOLERANCE: f64 = 1e-3;
 
 impl IkTarget {
     /// Checks that the target can be solved for: a finite point and, if given, a finite unit

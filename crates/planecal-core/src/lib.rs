@@ -4,6 +4,24 @@
 //! (FK and analytic Jacobians) → [`measure`] (planes, touches, points) → [`observe`]
 //! (what the data can identify) → [`identify`] (Levenberg–Marquardt) → [`ik`] and
 //! [`simulate`] (the reference study) → [`io`] (files).
+//!
+//! # The public API
+//!
+//! The crate root re-exports the types and functions of one calibration, from loading the data
+//! to compensating a robot program (the list at the end of this file): a user of the common path
+//! learns one path, `planecal_core::Name`. The modules stay public as namespaces for the rest
+//! (option types, per-step results, the study's scenario types): names such as
+//! `observe::Check`, `simulate::Run` or the two `Verdict`s (`diagnose::Verdict`,
+//! `report::Verdict`) read best qualified, and flattening them all would make the root a list
+//! of a hundred names with clashes. Every module exposes only what a user calls or reads;
+//! what the algorithms share between themselves (the streamed QR reduction, the LM stop reason,
+//! tolerances of internal checks) is `pub(crate)`.
+//!
+//! Each entry point ([`load_data`], [`analyze`], [`calibrate`], [`select_model`],
+//! [`compensate`]) carries an example that runs as a test.
+
+#![deny(missing_docs)]
+#![warn(unreachable_pub)]
 
 pub mod compensate;
 pub mod diagnose;
@@ -27,3 +45,17 @@ pub mod simulate;
 pub use error::{Error, Result};
 pub use kinematics::{Pose, Workspace};
 pub use model::{Model, Link, JointType, LinkGeometry, ParamKind, Parameter};
+pub use model::{puma560, scara_rrp, PumaOptions};
+pub use kinematics::{joint_jacobian, point_jacobian, tool_point, tool_pose};
+pub use measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
+pub use io::{load_data, load_data_with_conventions, load_model_file, load_planes_file, load_urdf, save_model_file, export_urdf, LoadedData};
+pub use observe::{analyze, ObservabilityReport, ObserveOptions};
+pub use identify::{calibrate, Calibration, FitOptions, Loss, Status, Termination};
+pub use select::{select_model, Candidate, Selection};
+pub use compensate::{compensate, Compensation};
+pub use ik::{IkOptions, IkTarget};
+pub use simulate::{run_study, Scenario, StudyReport};
+pub use diagnose::{diagnose, Diagnosis};
+pub use sanity::{check_data, check_fit};
+pub use io::conventions::Conventions;
+pub use report::CalibrationReport;

@@ -75,9 +75,23 @@ pub struct LargeResidual {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Degenerate {
     /// Two unknowns with |correlation| ≥ [`DEGENERATE_CORRELATION`].
-    Correlated { a: String, b: String, correlation: f64 },
+    Correlated {
+        /// First unknown's name.
+        a: String,
+        /// Second unknown's name.
+        b: String,
+        /// Their correlation coefficient.
+        correlation: f64,
+    },
     /// An unknown whose 1σ is beyond what a calibration corrects.
-    LargeStdDev { name: String, std_dev: f64, is_angle: bool },
+    LargeStdDev {
+        /// The unknown's name.
+        name: String,
+        /// Its 1σ (rad or m).
+        std_dev: f64,
+        /// Whether it is an angle (rad) rather than a length (m).
+        is_angle: bool,
+    },
 }
 
 /// The checks of the data (before any fit).

@@ -44,7 +44,7 @@ impl Default for LmOptions {
 /// Why the iteration stopped.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", content = "reason", rename_all = "snake_case")]
-pub enum Stop {
+pub(crate) enum Stop {
     /// A stopping rule was met (which one in words).
     Converged(String),
     /// The iteration cap was reached.

@@ -17,9 +17,15 @@ pub enum Loss {
     #[default]
     Squared,
     /// Huber: quadratic up to `k`, linear beyond (95 % efficiency at k = [`HUBER_K`]).
-    Huber { k: f64 },
+    Huber {
+        /// Threshold in units of the residual scale.
+        k: f64,
+    },
     /// Cauchy: weights `1 / (1 + (u/k)²)` (95 % efficiency at k = [`CAUCHY_K`]).
-    Cauchy { k: f64 },
+    Cauchy {
+        /// Scale in units of the residual scale.
+        k: f64,
+    },
 }
 
 impl Loss {

@@ -4,7 +4,8 @@
 mod loss;
 mod lm;
 
-pub use lm::{LmOptions, Stop};
+pub use lm::LmOptions;
+pub(crate) use lm::Stop;
 pub use loss::{median, robust_scale, Loss, CAUCHY_K, HUBER_K};
 
 use nalgebra::Matrix3;
@@ -317,6 +318,41 @@ fn stats(name: &str, v: &[f64]) -> ResidualStats {
 ///
 /// The observability analysis at the start fixes what the data cannot identify; a lost
 /// direction that moves the tool makes the result [`Termination::RankDeficient`].
+///
+/// # Example
+///
+/// ```
+/// # use planecal_core::simulate::{perturb, place_touches, stream_rng, Sampling};
+/// # use planecal_core::{puma560, DataSet, Plane, PlaneEntry, PumaOptions};
+/// # fn main() -> planecal_core::Result<()> {
+/// // A PUMA 560 whose 23 study parameters are off by up to 1 mm / 0.1°, touching three planes.
+/// let nominal = puma560(PumaOptions::default())?;
+/// let mut rng = stream_rng(1, &[]);
+/// let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng)?;
+/// let planes: Vec<PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
+///     .iter()
+///     .enumerate()
+///     .map(|(i, &(h, ax, ay))| {
+///         let plane = Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay));
+///         PlaneEntry { name: format!("P{i}"), plane, estimated: false }
+///     })
+///     .collect();
+/// let mut data = DataSet::new(6, planes.clone());
+/// for (s, entry) in planes.iter().enumerate() {
+///     for q in place_touches(&actual, &entry.plane, 30, &Sampling::default(), &mut rng)?.joints {
+///         data.add_touch(s, &q)?;
+///     }
+/// }
+/// use planecal_core::{calibrate, FitOptions};
+///
+/// let cal = calibrate(&nominal, &data, &FitOptions::default())?;
+/// assert!(cal.is_calibration(), "{:?}", cal.termination);
+/// // The plane residuals fall from the error of the nominal model to the planes' roughness (10 µm).
+/// assert!(cal.residuals_before.iter().all(|s| s.rms > 1e-4));
+/// assert!(cal.residuals_after.iter().all(|s| s.rms < 2e-5), "{:?}", cal.residuals_after);
+/// # Ok(())
+/// # }
+/// ```
 pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<Calibration> {
     options.validate()?;
     let layout = Layout::new(data, model.free_indices());

@@ -116,7 +116,7 @@ pub(crate) struct Records<R> {
 
 impl<R: BufRead> Records<R> {
     /// Reads up to and including the header; `path` names the log in errors.
-    pub fn new(source: R, path: &Path) -> Result<Self> {
+    pub(crate) fn new(source: R, path: &Path) -> Result<Self> {
         let lines = Lines { inner: source, path: path.to_path_buf(), line: Vec::new(), pos: 0, line_no: 0, data_lines: VecDeque::new(), data_seen: false, units: None, error: None };
         let reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(lines);
         let mut records = Records { path: path.to_path_buf(), reader, record: csv::StringRecord::new(), header: vec![], header_line: 0, units: LogUnits::default() };
@@ -140,7 +140,7 @@ impl<R: BufRead> Records<R> {
 
     /// The next row and its line, `None` at the end of the file. Fields are as in the file:
     /// callers trim them (trimming here would hide the line break of an unclosed last quote).
-    pub fn next_row(&mut self) -> Result<Option<(usize, &csv::StringRecord)>> {
+    pub(crate) fn next_row(&mut self) -> Result<Option<(usize, &csv::StringRecord)>> {
         Ok(self.advance()?.map(|line| (line, &self.record)))
     }
 

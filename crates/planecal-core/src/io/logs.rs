@@ -968,6 +968,29 @@ pub fn assemble(model: &Model, planes: Option<&PlanesFile>, touches: &[TouchLog]
 
 /// Reads the planes file and the logs and assembles the data set: the one call a front end needs.
 /// The logs stream into the data set row by row (memory: the data set, not the files).
+///
+/// # Example
+///
+/// ```
+/// use planecal_core::{load_data, scara_rrp};
+/// # fn main() -> planecal_core::Result<()> {
+/// let dir = std::env::temp_dir().join(format!("planecal-doc-load-data-{}", std::process::id()));
+/// std::fs::create_dir_all(&dir).unwrap();
+/// let planes = dir.join("planes.toml");
+/// std::fs::write(&planes, "units = { length = \"mm\" }\n[[plane]]\nname = \"table\"\nnormal = [0, 0, 1]\noffset = -120\n").unwrap();
+/// let touches = dir.join("touches.csv");
+/// std::fs::write(&touches, "# units: angle=deg, length=mm\nplane,link1,link2,link3\ntable,10,20,30\ntable,-15,40,35\n").unwrap();
+///
+/// let loaded = load_data(&scara_rrp()?, Some(&planes), &[touches], &[])?;
+/// assert_eq!(loaded.data.n_touches(), 2);
+/// // Read in SI: the prismatic joint's 30 mm is 0.03 m, the first angle 10° in radians.
+/// let (plane, q) = loaded.data.touch(0);
+/// assert_eq!(plane, 0);
+/// assert!((q[2] - 0.03).abs() < 1e-15 && (q[0] - 10f64.to_radians()).abs() < 1e-15);
+/// # std::fs::remove_dir_all(&dir).unwrap();
+/// # Ok(())
+/// # }
+/// ```
 pub fn load_data(model: &Model, planes: Option<&Path>, touch_logs: &[PathBuf], point_logs: &[PathBuf]) -> Result<LoadedData> {
     load_data_with_conventions(model, planes, touch_logs, point_logs, None)
 }

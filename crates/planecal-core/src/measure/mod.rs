@@ -6,4 +6,5 @@ mod problem;
 
 pub use dataset::{DataSet, PlaneEntry};
 pub use plane::Plane;
-pub use problem::{ColumnKind, Estimate, Layout, Problem, Reduced};
+pub use problem::{ColumnKind, Estimate, Layout, Problem};
+pub(crate) use problem::Reduced;

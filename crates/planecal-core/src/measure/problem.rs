@@ -128,20 +128,20 @@ const REDUCE_GROUP: usize = 4;
 
 /// The reduced least-squares problem: `R` (k × k upper triangular), `Qᵀr` and the cost ½‖W r‖².
 #[derive(Clone, Debug, PartialEq)]
-pub struct Reduced {
+pub(crate) struct Reduced {
     /// Triangular factor of the weighted, scaled active Jacobian.
-    pub r: nalgebra::DMatrix<f64>,
+    pub(crate) r: nalgebra::DMatrix<f64>,
     /// `Qᵀ·(W r)`, the residual in the factor's basis.
-    pub qtr: nalgebra::DVector<f64>,
+    pub(crate) qtr: nalgebra::DVector<f64>,
     /// ½ Σ wᵢ rᵢ².
-    pub cost: f64,
+    pub(crate) cost: f64,
 }
 
 impl Reduced {
     /// The reduction of the columns `keep` only (indices into this one's columns), without a
     /// new pass over the data: `[R | Qᵀr]` restricted to them and re-triangularised spans the
     /// same column geometry, so it equals a fresh reduction up to the signs of its rows.
-    pub fn restrict(&self, keep: &[usize]) -> Reduced {
+    pub(crate) fn restrict(&self, keep: &[usize]) -> Reduced {
         let (l, k) = (self.r.nrows(), keep.len());
         let t = faer::Mat::from_fn(l, k + 1, |i, j| if j < k { self.r[(i, keep[j])] } else { self.qtr[i] });
         let f = crate::linalg::r_factor(t.as_ref());
@@ -149,15 +149,17 @@ impl Reduced {
     }
 }
 
-/// A calibration problem: model structure, data and the unknowns' layout.
+/// A calibration problem: model structure, data and the unknowns' layout. Built only by
+/// [`Problem::new`], whose checks every algorithm relies on (the fields are read through
+/// accessors so that a user cannot pair a layout with another data set).
 #[derive(Clone, Copy, Debug)]
 pub struct Problem<'a> {
     /// The model (its structure; values come from an [`Estimate`]).
-    pub model: &'a Model,
+    pub(crate) model: &'a Model,
     /// The measurements.
-    pub data: &'a DataSet,
+    pub(crate) data: &'a DataSet,
     /// The unknowns.
-    pub layout: &'a Layout,
+    pub(crate) layout: &'a Layout,
 }
 
 impl<'a> Problem<'a> {
@@ -171,6 +173,21 @@ impl<'a> Problem<'a> {
             return Err(Error::Data("the layout was built for another data set".into()));
         }
         Ok(Problem { model, data, layout })
+    }
+
+    /// The model (its structure; values come from an [`Estimate`]).
+    pub fn model(&self) -> &'a Model {
+        self.model
+    }
+
+    /// The measurements.
+    pub fn data(&self) -> &'a DataSet {
+        self.data
+    }
+
+    /// The unknowns.
+    pub fn layout(&self) -> &'a Layout {
+        self.layout
     }
 
     /// Number of residual rows.
@@ -285,7 +302,7 @@ impl<'a> Problem<'a> {
     /// residual: `[W·J_A·S | W·r] = Q·T`, accumulated over row blocks so that the full Jacobian
     /// never exists (memory grows with the block, not with the touches). Blocks are grouped in a
     /// fixed way, so the result does not depend on the thread count.
-    pub fn reduce(&self, est: &Estimate, active: &[usize], scales: Option<&[f64]>, sqrt_w: Option<&[f64]>) -> Reduced {
+    pub(crate) fn reduce(&self, est: &Estimate, active: &[usize], scales: Option<&[f64]>, sqrt_w: Option<&[f64]>) -> Reduced {
         let (k, nc) = (active.len(), self.n_cols());
         let n_obs = self.n_obs();
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
@@ -355,7 +372,7 @@ impl<'a> Problem<'a> {
     /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every `stride`-th reading
     /// (touches, then points), stacked row-major (`3·readings × n_robot`): what a point sensor
     /// would see.
-    pub fn point_jacobian_stack(&self, est: &Estimate, stride: usize) -> Vec<f64> {
+    pub(crate) fn point_jacobian_stack(&self, est: &Estimate, stride: usize) -> Vec<f64> {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
         let mut out = vec![0.0; 3 * readings.len() * nr];

@@ -26,12 +26,39 @@ pub enum JointType {
 #[serde(tag = "convention", rename_all = "lowercase")]
 pub enum LinkGeometry {
     /// Standard DH: `Rz(θ + q) · Tz(d + q) · Tx(a) · Rx(α)` (q in θ or d by joint type).
-    Dh { theta: f64, d: f64, a: f64, alpha: f64 },
+    Dh {
+        /// Joint angle offset θ (rad).
+        theta: f64,
+        /// Offset d along z (m).
+        d: f64,
+        /// Length a along x (m).
+        a: f64,
+        /// Twist α about x (rad).
+        alpha: f64,
+    },
     /// Hayati's modified DH for nearly parallel axes: `Rz(θ + q) · Tx(a) · Rx(α) · Ry(β)`; revolute only.
-    Hayati { theta: f64, a: f64, alpha: f64, beta: f64 },
+    Hayati {
+        /// Joint angle offset θ (rad).
+        theta: f64,
+        /// Length a along x (m).
+        a: f64,
+        /// Twist α about x (rad).
+        alpha: f64,
+        /// Twist β about y (rad).
+        beta: f64,
+    },
     /// A URDF-style joint origin `T(x,y,z) · Rz(yaw) · Ry(pitch) · Rx(roll)` followed by the joint
     /// motion about (revolute) or along (prismatic) `axis`, shifted by `offset`.
-    Frame { xyz: [f64; 3], rpy: [f64; 3], axis: [f64; 3], offset: f64 },
+    Frame {
+        /// Origin translation (m).
+        xyz: [f64; 3],
+        /// Origin roll, pitch, yaw (rad).
+        rpy: [f64; 3],
+        /// Joint axis in the joint frame (unit).
+        axis: [f64; 3],
+        /// Joint zero offset (rad or m).
+        offset: f64,
+    },
 }
 
 /// A link of a serial chain: a name (the prefix of its parameter names), a joint and a geometry.

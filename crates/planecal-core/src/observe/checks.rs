@@ -22,7 +22,7 @@ fn check(name: &str, passed: bool, message: String) -> Check {
 
 /// Smallest singular value of the 3 × S matrix of the touched planes' normals, below which
 /// the normals count as linearly dependent.
-pub const NORMALS_TOLERANCE: f64 = 1e-6;
+pub(crate) const NORMALS_TOLERANCE: f64 = 1e-6;
 
 /// The point where the touched planes meet (least squares), if their normals are independent.
 pub fn planes_meeting_point(problem: &Problem<'_>, est: &Estimate) -> Option<Vector3<f64>> {
@@ -46,7 +46,7 @@ fn used_planes(problem: &Problem<'_>) -> Vec<usize> {
 }
 
 /// Runs every condition on the data set at `est`.
-pub fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
+pub(crate) fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
     let mut out = vec![];
     let data = problem.data;
     let used = used_planes(problem);

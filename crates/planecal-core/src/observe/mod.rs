@@ -6,7 +6,7 @@ mod explain;
 mod indices;
 mod scale;
 
-pub use checks::{check_plane_guesses, planes_meeting_point, Check, GUESS_MAX_TILT_DEG, NORMALS_TOLERANCE};
+pub use checks::{check_plane_guesses, planes_meeting_point, Check, GUESS_MAX_TILT_DEG};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
 pub use indices::Indices;
 
@@ -295,6 +295,44 @@ fn hidden_scale(
 
 /// Analyses the data set at `est`: singular values, rank, identifiable set, lost directions
 /// in words, the paper's conditions and the indices.
+///
+/// # Example
+///
+/// ```
+/// # use planecal_core::simulate::{perturb, place_touches, stream_rng, Sampling};
+/// # use planecal_core::{puma560, DataSet, Plane, PlaneEntry, PumaOptions};
+/// # fn main() -> planecal_core::Result<()> {
+/// # // A PUMA 560 whose 23 study parameters are off by up to 1 mm / 0.1°, touching three planes.
+/// # let nominal = puma560(PumaOptions::default())?;
+/// # let mut rng = stream_rng(1, &[]);
+/// # let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng)?;
+/// # let planes: Vec<PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
+/// #     .iter()
+/// #     .enumerate()
+/// #     .map(|(i, &(h, ax, ay))| {
+/// #         let plane = Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay));
+/// #         PlaneEntry { name: format!("P{i}"), plane, estimated: false }
+/// #     })
+/// #     .collect();
+/// # let mut data = DataSet::new(6, planes.clone());
+/// # for (s, entry) in planes.iter().enumerate() {
+/// #     for q in place_touches(&actual, &entry.plane, 30, &Sampling::default(), &mut rng)?.joints {
+/// #         data.add_touch(s, &q)?;
+/// #     }
+/// # }
+/// use planecal_core::{analyze, Estimate, Layout, ObserveOptions, Problem};
+///
+/// let layout = Layout::new(&data, nominal.free_indices());
+/// let problem = Problem::new(&nominal, &data, &layout)?;
+/// let report = analyze(&problem, &Estimate::initial(&nominal, &data), &ObserveOptions::default())?;
+/// // Three planes in general position identify all but one of the 24 free parameters: the
+/// // first two joint offsets turn about the same axis, only their sum moves the tool.
+/// assert_eq!(report.rank, nominal.free_indices().len() - 1);
+/// assert_eq!(report.lost.len(), 1, "{:?}", report.lost);
+/// assert_eq!(report.lost[0].kind, planecal_core::observe::LossKind::Redundant);
+/// # Ok(())
+/// # }
+/// ```
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
     Ok(analyze_factored(problem, est, options)?.0)
 }

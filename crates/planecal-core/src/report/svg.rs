@@ -18,7 +18,9 @@ const TICKS: usize = 5;
 
 /// Colours of the report (colour-blind safe pair, grey for "before").
 pub const BEFORE: &str = "#9a9a9a";
+/// Colour of the calibrated ("after") series.
 pub const AFTER: &str = "#1f5fa8";
+/// Colour of marked (outlier) points.
 pub const MARKED: &str = "#c0392b";
 
 /// Text safe inside HTML/SVG element content and attribute values.

@@ -38,7 +38,12 @@ pub const GUARD_FOLDS: usize = 10;
 pub enum Folds {
     /// k folds over poses (a pose's touches, or one point measurement, leave training
     /// together), stratified by plane, shuffled with `seed`.
-    KFold { k: usize, seed: u64 },
+    KFold {
+        /// Number of folds.
+        k: usize,
+        /// Seed of the shuffle.
+        seed: u64,
+    },
     /// Each plane in turn is held out; an estimated held-out plane is refitted to the
     /// calibrated tool points (robot fixed), so its figure measures flatness.
     LeaveOnePlaneOut,
@@ -324,6 +329,42 @@ fn schemes(data: &DataSet, folds: Folds, touch_poses: Option<&[usize]>) -> Resul
 ///
 /// `touch_poses[i]` is the pose group of touch `i` ([`pose_ids`]): the k-fold folds keep a
 /// pose's touches together. `None`: every touch is a pose of its own.
+///
+/// # Example
+///
+/// ```
+/// # use planecal_core::simulate::{perturb, place_touches, stream_rng, Sampling};
+/// # use planecal_core::{puma560, DataSet, Plane, PlaneEntry, PumaOptions};
+/// # fn main() -> planecal_core::Result<()> {
+/// # // A PUMA 560 whose 23 study parameters are off by up to 1 mm / 0.1°, touching three planes.
+/// # let nominal = puma560(PumaOptions::default())?;
+/// # let mut rng = stream_rng(1, &[]);
+/// # let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng)?;
+/// # let planes: Vec<PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
+/// #     .iter()
+/// #     .enumerate()
+/// #     .map(|(i, &(h, ax, ay))| {
+/// #         let plane = Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay));
+/// #         PlaneEntry { name: format!("P{i}"), plane, estimated: false }
+/// #     })
+/// #     .collect();
+/// # let mut data = DataSet::new(6, planes.clone());
+/// # for (s, entry) in planes.iter().enumerate() {
+/// #     for q in place_touches(&actual, &entry.plane, 30, &Sampling::default(), &mut rng)?.joints {
+/// #         data.add_touch(s, &q)?;
+/// #     }
+/// # }
+/// use planecal_core::select::{default_candidates, Folds};
+/// use planecal_core::{select_model, FitOptions};
+///
+/// let candidates = default_candidates(&nominal);
+/// let folds = Folds::KFold { k: 5, seed: 1 };
+/// let sel = select_model(&nominal, &data, &candidates, folds, None, &FitOptions::default(), None)?;
+/// // Every study parameter is off, so the full candidate predicts best.
+/// assert_eq!(sel.scores[sel.chosen].candidate.name, "full", "{:#?}", sel.explanation);
+/// # Ok(())
+/// # }
+/// ```
 pub fn select_model(
     model: &Model,
     data: &DataSet,
