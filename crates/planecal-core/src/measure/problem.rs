@@ -390,3 +390,67 @@ impl<'a> Problem<'a> {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::PlaneEntry;
+    use crate::model::{puma560, PumaOptions};
+    use nalgebra::{DMatrix, DVector, Vector3};
+    use rand::Rng;
+
+    /// The streamed reduction (row blocks folded into a triangular factor, groups merged) carries
+    /// exactly the normal-equation information of the dense, weighted, scaled Jacobian — over
+    /// several groups, blocks with point rows, weights and scales — and restricting a reduction to
+    /// a subset of its columns equals reducing that subset afresh. (A unit test: the reduction is
+    /// internal to the crate.)
+    #[test]
+    fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduction() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let mut rng = crate::simulate::stream_rng(1999, &[78]);
+        let planes = [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
+        let entries: Vec<PlaneEntry> =
+            planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 }).collect();
+        let mut data = DataSet::new(6, entries);
+        for i in 0..3000 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+            data.add_touch(i % 2, &q).unwrap();
+        }
+        for _ in 0..700 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+            data.add_point(&q, Vector3::new(0.3, 0.1, 0.2)).unwrap();
+        }
+        // Every parameter a column, without touching the model's free set.
+        let layout = Layout::new(&data, (0..model.n_params()).collect());
+        let problem = Problem::new(&model, &data, &layout).unwrap();
+        let est = Estimate::initial(&model, &data);
+        let (m, l) = (problem.n_rows(), problem.n_cols());
+        let mut r = vec![0.0; m];
+        let mut rows = vec![0.0; m * l];
+        problem.linearize(&est, &mut r, &mut rows);
+
+        let active: Vec<usize> = (0..l).filter(|c| c % 3 != 1).collect();
+        let scales: Vec<f64> = (0..active.len()).map(|_| rng.random_range(0.5..2.0)).collect();
+        let sqrt_w: Vec<f64> = (0..m).map(|_| rng.random_range(0.2..1.0)).collect();
+        let red = problem.reduce(&est, &active, Some(&scales), Some(&sqrt_w));
+        let k = active.len();
+        let a = DMatrix::from_fn(m, k, |i, j| sqrt_w[i] * rows[i * l + active[j]] * scales[j]);
+        let b = DVector::from_fn(m, |i, _| sqrt_w[i] * r[i]);
+        let close = |x: &DMatrix<f64>, y: &DMatrix<f64>, what: &str| {
+            let err = (x - y).amax();
+            assert!(err <= 1e-10 * y.amax(), "{what}: differs by {err:e} (size {:e})", y.amax());
+        };
+        close(&(red.r.transpose() * &red.r), &(a.transpose() * &a), "RᵀR vs JᵀJ");
+        let col = |v: DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+        close(&col(red.r.transpose() * &red.qtr), &col(a.transpose() * &b), "Rᵀ(Qᵀr) vs Jᵀr");
+        assert!((red.cost - 0.5 * b.norm_squared()).abs() <= 1e-12 * red.cost, "cost {} vs {}", red.cost, 0.5 * b.norm_squared());
+
+        let all: Vec<usize> = (0..l).collect();
+        let subset: Vec<usize> = (0..l).filter(|c| c % 4 != 2).collect();
+        let restricted = problem.reduce(&est, &all, None, None).restrict(&subset);
+        let fresh = problem.reduce(&est, &subset, None, None);
+        close(&(restricted.r.transpose() * &restricted.r), &(fresh.r.transpose() * &fresh.r), "restricted RᵀR");
+        close(&col(restricted.r.transpose() * &restricted.qtr), &col(fresh.r.transpose() * &fresh.qtr), "restricted Rᵀ(Qᵀr)");
+        assert_eq!(restricted.cost, fresh.cost);
+    }
+}
