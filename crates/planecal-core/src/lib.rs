@@ -18,7 +18,7 @@
 //! tolerances of internal checks) is `pub(crate)`.
 //!
 //! Each entry point ([`load_data`], [`analyze`], [`calibrate`], [`select_model`],
-//! [`compensate`]) carries an example that runs as a test.
+//! [`compensate()`]) carries an example that runs as a test.
 
 #![deny(missing_docs)]
 #![warn(unreachable_pub)]

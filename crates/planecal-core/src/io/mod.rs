@@ -1,8 +1,8 @@
 //! Files: URDF import/export ([`urdf`]), the planecal model file in TOML or JSON
-//! ([`model_file`]), and all-or-nothing output ([`atomic`]: [`write_atomic`], which every
+//! ([`model_file`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every
 //! writer of the crate uses, and [`write_all_atomic`] for a set of files written as one).
 
-pub mod atomic;
+mod atomic;
 pub mod conventions;
 mod csv_records;
 pub(crate) mod exact;

@@ -13,22 +13,22 @@
 //! changes it every iteration without building a model — and the [`Workspace`] holds the
 //! buffers. Every algorithm is a free function in a file named by what it computes:
 //!
-//! - [`forward`]: [`tool_pose`] (checked, any caller) and [`tool_point`] (the residual hot path);
-//! - [`jacobian`]: [`point_jacobian`] (∂r/∂p, 3 rows) and [`projected_jacobian`] (`dᵀ ∂r/∂p`,
+//! - `forward`: [`tool_pose`] (checked, any caller) and [`tool_point`] (the residual hot path);
+//! - `jacobian`: [`point_jacobian`] (∂r/∂p, 3 rows) and [`projected_jacobian`] (`dᵀ ∂r/∂p`,
 //!   the identification row of a touch);
-//! - [`joint_jacobian`](mod@joint_jacobian): the geometric joint Jacobian (inverse kinematics);
-//! - [`axes`]: every joint's axis in the world;
+//! - `joint_jacobian`: the geometric joint Jacobian (inverse kinematics);
+//! - `axes`: every joint's axis in the world;
 //! - [`batch`]: many readings at once, in parallel.
 
 use nalgebra::{Matrix3, Vector3};
 
 use crate::model::Axis;
 
-pub mod axes;
+mod axes;
 pub mod batch;
-pub mod forward;
-pub mod jacobian;
-pub mod joint_jacobian;
+mod forward;
+mod jacobian;
+mod joint_jacobian;
 mod workspace;
 
 pub use axes::joint_axes;

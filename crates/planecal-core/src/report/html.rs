@@ -2,7 +2,7 @@
 //! the file opens the same in any browser, offline, years later, attached to a robot's record.
 //! Presentation only: every number comes from the report structs (the `--json` of the run),
 //! lengths shown in mm and angles in degrees. Every user text (model, plane, parameter and file
-//! names, notes) goes through [`escape`].
+//! names, notes) goes through `svg::escape`.
 
 use std::collections::HashMap;
 use std::fmt::Write as _;

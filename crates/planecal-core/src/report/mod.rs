@@ -1,14 +1,14 @@
 //! The reports of a run, one source for every front: `--json`, `--report-out` and the HTML
 //! file render the same structs. [`CalibrationReport`] (calibrate, with or without the model
 //! selection), [`ObservationReport`] (observe) and [`VerificationReport`] (verify) hold the
-//! numbers; [`html`] lays them out as one self-contained page; [`svg`] draws its plots.
+//! numbers; [`html`] lays them out as one self-contained page; `svg` draws its plots.
 //!
 //! The per-touch residuals and the workspace samples feed the plots only: they are left out of
 //! the JSON, whose keys stay those of earlier releases.
 
 pub mod digest;
 pub mod html;
-pub mod svg;
+mod svg;
 mod verify;
 
 use std::path::Path;

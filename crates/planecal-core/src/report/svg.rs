@@ -17,14 +17,14 @@ const BOTTOM: f64 = 40.0;
 const TICKS: usize = 5;
 
 /// Colours of the report (colour-blind safe pair, grey for "before").
-pub const BEFORE: &str = "#9a9a9a";
+pub(crate) const BEFORE: &str = "#9a9a9a";
 /// Colour of the calibrated ("after") series.
-pub const AFTER: &str = "#1f5fa8";
+pub(crate) const AFTER: &str = "#1f5fa8";
 /// Colour of marked (outlier) points.
-pub const MARKED: &str = "#c0392b";
+pub(crate) const MARKED: &str = "#c0392b";
 
 /// Text safe inside HTML/SVG element content and attribute values.
-pub fn escape(s: &str) -> String {
+pub(crate) fn escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for c in s.chars() {
         match c {
@@ -41,7 +41,7 @@ pub fn escape(s: &str) -> String {
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Mark {
+pub(crate) enum Mark {
     /// Small filled dots.
     Dots,
     /// Open rings, larger: points to look at (outliers, dropped touches).
@@ -52,7 +52,7 @@ pub enum Mark {
 
 /// One series of `(x, y)` points.
 #[derive(Clone, Debug)]
-pub struct Series {
+pub(crate) struct Series {
     /// Legend text.
     pub label: String,
     /// The points; non-finite ones are skipped.
@@ -65,7 +65,7 @@ pub struct Series {
 
 /// A plot's titles and axis scales.
 #[derive(Clone, Debug)]
-pub struct Frame {
+pub(crate) struct Frame {
     /// Title above the plot.
     pub title: String,
     /// Title of the horizontal axis.
@@ -221,7 +221,7 @@ fn usable(s: &Series, log_y: bool) -> impl Iterator<Item = (f64, f64)> + '_ {
 }
 
 /// A scatter/line plot of `series` ("no data" when none has a usable point).
-pub fn scatter(frame: &Frame, series: &[Series]) -> String {
+pub(crate) fn scatter(frame: &Frame, series: &[Series]) -> String {
     let all: Vec<(f64, f64)> = series.iter().flat_map(|s| usable(s, frame.log_y)).collect();
     if all.is_empty() {
         return empty(&frame.title);
@@ -260,7 +260,7 @@ const BINS: usize = 24;
 const MIN_COUNT_AXIS: usize = 5;
 
 /// Overlaid histograms of `series` (label, values, colour) on common bins.
-pub fn histogram(frame: &Frame, series: &[(&str, &[f64], &'static str)]) -> String {
+pub(crate) fn histogram(frame: &Frame, series: &[(&str, &[f64], &'static str)]) -> String {
     let finite = || series.iter().flat_map(|(_, v, _)| v.iter().copied().filter(|x| x.is_finite()));
     let (lo, hi) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
     if !lo.is_finite() {

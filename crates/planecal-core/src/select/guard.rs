@@ -26,8 +26,9 @@ pub struct Vote {
     pub nominal_rms: f64,
     /// Whether the candidate beats the nominal model there by more than the tie margin.
     pub beats_nominal: bool,
-    /// The nominal model's spatial error those held-out data attest (m): see
-    /// [`attested_error`].
+    /// The nominal model's spatial error those held-out data attest (m): the mean reduction of
+    /// the squared held-out residual from nominal to the candidate, a touch counted 3 times (it
+    /// sees one of three directions), a point once.
     pub attested_nominal_error: f64,
     /// Folds left out of the vote and why (warnings: they do not veto).
     pub warnings: Vec<String>,
