@@ -303,7 +303,7 @@ impl Diagnosis {
 }
 
 /// The rule in words (printed in every report).
-pub fn rule_text() -> String {
+pub(crate) fn rule_text() -> String {
     format!(
         "a hypothesis is named only when, after the best base registration, its residual RMS is ≤ 1/{FINDING_FACTOR} of the log as declared, lower by ≥ {} mm, and ≤ 1/{FINDING_FACTOR} of every other hypothesis's; nothing is applied",
         FINDING_MIN_DROP * 1e3
@@ -311,7 +311,7 @@ pub fn rule_text() -> String {
 }
 
 /// Overall RMS of residual statistics (touch distances and point error norms together).
-pub fn overall_rms(stats: &[ResidualStats]) -> f64 {
+pub(crate) fn overall_rms(stats: &[ResidualStats]) -> f64 {
     let n: usize = stats.iter().map(|s| s.count).sum();
     if n == 0 {
         return 0.0;

@@ -94,7 +94,7 @@ pub fn median(v: &mut [f64]) -> f64 {
 }
 
 /// Robust scale of residuals: 1.4826 × median absolute deviation from zero.
-pub fn robust_scale(r: &[f64]) -> f64 {
+pub(crate) fn robust_scale(r: &[f64]) -> f64 {
     if r.is_empty() {
         return 0.0;
     }

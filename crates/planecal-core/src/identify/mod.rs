@@ -6,7 +6,8 @@ mod lm;
 
 pub use lm::LmOptions;
 pub(crate) use lm::Stop;
-pub use loss::{median, robust_scale, Loss, CAUCHY_K, HUBER_K};
+pub use loss::{median, Loss, CAUCHY_K, HUBER_K};
+use loss::robust_scale;
 
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};

@@ -7,7 +7,8 @@ mod params;
 
 pub use builtin::{puma560, scara_rrp, PumaOptions, PumaRow0, PUMA_STUDY_PARAMETERS};
 pub use link::{JointType, Link, LinkGeometry};
-pub use params::{matches_pattern, ParamKind, Parameter};
+pub use params::{ParamKind, Parameter};
+use params::matches_pattern;
 
 pub(crate) use link::{Axis, Elementary};
 

@@ -27,7 +27,7 @@ pub struct Parameter {
 }
 
 /// Matches `name` against a pattern with `*` wildcards (`link*.theta`, `base.*`, `*`).
-pub fn matches_pattern(pattern: &str, name: &str) -> bool {
+pub(crate) fn matches_pattern(pattern: &str, name: &str) -> bool {
     fn rec(p: &[u8], n: &[u8]) -> bool {
         match (p.first(), n.first()) {
             (None, None) => true,

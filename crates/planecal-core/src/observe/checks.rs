@@ -129,7 +129,7 @@ pub const GUESS_MAX_TILT_DEG: f64 = 45.0;
 /// Refuses estimated-plane guesses the touches contradict: a normal more than
 /// [`GUESS_MAX_TILT_DEG`] from the plane through the touches, or a plane that lies beyond every
 /// touch by more than the touches' own extent (all of them behind it). Names the plane.
-pub fn check_plane_guesses(problem: &Problem<'_>, est: &Estimate) -> crate::error::Result<()> {
+pub(crate) fn check_plane_guesses(problem: &Problem<'_>, est: &Estimate) -> crate::error::Result<()> {
     let data = problem.data;
     if !data.planes().iter().any(|p| p.estimated) {
         return Ok(());

@@ -6,7 +6,7 @@ mod explain;
 mod indices;
 mod scale;
 
-pub use checks::{check_plane_guesses, planes_meeting_point, Check, GUESS_MAX_TILT_DEG};
+pub use checks::{planes_meeting_point, Check, GUESS_MAX_TILT_DEG};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
 pub use indices::Indices;
 

@@ -288,7 +288,7 @@ fn unfiled(data: &DataSet) -> LoadedData {
 
 /// The predicted tool-point 1σ at [`WORKSPACE_SAMPLES`] configurations within the joint limits
 /// ([`Calibration::predicted_point_covariance`]); `None` when the fit has no uncertainty.
-pub fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAccuracy>> {
+pub(crate) fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAccuracy>> {
     if cal.uncertainty.is_none() {
         return Ok(None);
     }
@@ -304,7 +304,7 @@ pub fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAccuracy>
 }
 
 /// The verdict of a fit: the termination, then the model-selection guard.
-pub fn calibration_verdict(cal: &Calibration, guard: Option<&str>, shipping: Shipping) -> Verdict {
+pub(crate) fn calibration_verdict(cal: &Calibration, guard: Option<&str>, shipping: Shipping) -> Verdict {
     let not_written = if shipping.written == Some(false) { " No model file was written." } else { "" };
     let (accepted, headline, reason) = match (&cal.termination, guard) {
         (Termination::Diverged(w), _) => (false, "Calibration refused: the fit diverged".to_string(), format!("{}{not_written}", sentence(w))),
@@ -389,7 +389,7 @@ impl ObservationReport {
 
 /// What an observability analysis means for a calibration, in words (the CLI prints the
 /// headline as its `verdict:` line).
-pub fn observability_verdict(report: &ObservabilityReport) -> Verdict {
+pub(crate) fn observability_verdict(report: &ObservabilityReport) -> Verdict {
     if report.has_unobservable() {
         let kinds: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{} ({})", l.parameter, l.kind.as_str().replace('_', " "))).collect();
         Verdict { accepted: false, headline: format!("the calibration would be incomplete with these data: {} (see `not identifiable`).", kinds.join(", ")), reason: String::new() }
