@@ -15,7 +15,12 @@
 //! `report::Verdict`) read best qualified, and flattening them all would make the root a list
 //! of a hundred names with clashes. Every module exposes only what a user calls or reads;
 //! what the algorithms share between themselves (the streamed QR reduction, the LM stop reason,
-//! tolerances of internal checks) is `pub(crate)`.
+//! tolerances of internal checks) is `pub(crate)`. A few lower-level items stay public on
+//! purpose: [`Problem::linearize`] (the identification Jacobian the observability report
+//! summarises, for users who check it), [`simulate::stream_rng`] (the study's seeding, which the
+//! Python front uses to reproduce its draws), [`io::assemble`] (the in-memory counterpart of
+//! [`load_data`] for logs parsed from strings) and the thresholds that define reported results
+//! ([`observe::DEFAULT_RANK_TOLERANCE`], [`observe::MOTION_TOLERANCE`]).
 //!
 //! Each entry point ([`load_data`], [`analyze`], [`calibrate`], [`select_model`],
 //! [`compensate()`]) carries an example that runs as a test.
