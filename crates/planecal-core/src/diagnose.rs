@@ -74,13 +74,27 @@ const SAMPLE_MIN_PER_PLANE: usize = 20;
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Hypothesis {
     /// The joint turns (or slides) the other way: `q_model = −q_log`.
-    Reversed { joint: String },
+    Reversed {
+        /// The joint's name.
+        joint: String,
+    },
     /// The model's zero is `offset` (rad or m) away: `q_model = q_log + offset`.
-    ZeroOffset { joint: String, offset: f64 },
+    ZeroOffset {
+        /// The joint's name.
+        joint: String,
+        /// The shift of the zero (rad or m).
+        offset: f64,
+    },
     /// The column is in degrees but was read as radians (`None`: every revolute column).
-    DegreesDeclaredRadians { joint: Option<String> },
+    DegreesDeclaredRadians {
+        /// The joint's name, `None` for every revolute column.
+        joint: Option<String>,
+    },
     /// The column is in millimetres but was read as metres (`None`: every prismatic column).
-    MillimetresDeclaredMetres { joint: Option<String> },
+    MillimetresDeclaredMetres {
+        /// The joint's name, `None` for every prismatic column.
+        joint: Option<String>,
+    },
     /// The point log's `x, y, z` are in millimetres but were read as metres.
     PointsMillimetresDeclaredMetres,
 }
@@ -289,7 +303,7 @@ impl Diagnosis {
 }
 
 /// The rule in words (printed in every report).
-pub fn rule_text() -> String {
+pub(crate) fn rule_text() -> String {
     format!(
         "a hypothesis is named only when, after the best base registration, its residual RMS is ≤ 1/{FINDING_FACTOR} of the log as declared, lower by ≥ {} mm, and ≤ 1/{FINDING_FACTOR} of every other hypothesis's; nothing is applied",
         FINDING_MIN_DROP * 1e3
@@ -297,7 +311,7 @@ pub fn rule_text() -> String {
 }
 
 /// Overall RMS of residual statistics (touch distances and point error norms together).
-pub fn overall_rms(stats: &[ResidualStats]) -> f64 {
+pub(crate) fn overall_rms(stats: &[ResidualStats]) -> f64 {
     let n: usize = stats.iter().map(|s| s.count).sum();
     if n == 0 {
         return 0.0;

@@ -17,9 +17,15 @@ pub enum Loss {
     #[default]
     Squared,
     /// Huber: quadratic up to `k`, linear beyond (95 % efficiency at k = [`HUBER_K`]).
-    Huber { k: f64 },
+    Huber {
+        /// Threshold in units of the residual scale.
+        k: f64,
+    },
     /// Cauchy: weights `1 / (1 + (u/k)²)` (95 % efficiency at k = [`CAUCHY_K`]).
-    Cauchy { k: f64 },
+    Cauchy {
+        /// Scale in units of the residual scale.
+        k: f64,
+    },
 }
 
 impl Loss {
@@ -88,7 +94,7 @@ pub fn median(v: &mut [f64]) -> f64 {
 }
 
 /// Robust scale of residuals: 1.4826 × median absolute deviation from zero.
-pub fn robust_scale(r: &[f64]) -> f64 {
+pub(crate) fn robust_scale(r: &[f64]) -> f64 {
     if r.is_empty() {
         return 0.0;
     }

@@ -128,20 +128,20 @@ const REDUCE_GROUP: usize = 4;
 
 /// The reduced least-squares problem: `R` (k × k upper triangular), `Qᵀr` and the cost ½‖W r‖².
 #[derive(Clone, Debug, PartialEq)]
-pub struct Reduced {
+pub(crate) struct Reduced {
     /// Triangular factor of the weighted, scaled active Jacobian.
-    pub r: nalgebra::DMatrix<f64>,
+    pub(crate) r: nalgebra::DMatrix<f64>,
     /// `Qᵀ·(W r)`, the residual in the factor's basis.
-    pub qtr: nalgebra::DVector<f64>,
+    pub(crate) qtr: nalgebra::DVector<f64>,
     /// ½ Σ wᵢ rᵢ².
-    pub cost: f64,
+    pub(crate) cost: f64,
 }
 
 impl Reduced {
     /// The reduction of the columns `keep` only (indices into this one's columns), without a
     /// new pass over the data: `[R | Qᵀr]` restricted to them and re-triangularised spans the
     /// same column geometry, so it equals a fresh reduction up to the signs of its rows.
-    pub fn restrict(&self, keep: &[usize]) -> Reduced {
+    pub(crate) fn restrict(&self, keep: &[usize]) -> Reduced {
         let (l, k) = (self.r.nrows(), keep.len());
         let t = faer::Mat::from_fn(l, k + 1, |i, j| if j < k { self.r[(i, keep[j])] } else { self.qtr[i] });
         let f = crate::linalg::r_factor(t.as_ref());
@@ -149,15 +149,17 @@ impl Reduced {
     }
 }
 
-/// A calibration problem: model structure, data and the unknowns' layout.
+/// A calibration problem: model structure, data and the unknowns' layout. Built only by
+/// [`Problem::new`], whose checks every algorithm relies on (the fields are read through
+/// accessors so that a user cannot pair a layout with another data set).
 #[derive(Clone, Copy, Debug)]
 pub struct Problem<'a> {
     /// The model (its structure; values come from an [`Estimate`]).
-    pub model: &'a Model,
+    pub(crate) model: &'a Model,
     /// The measurements.
-    pub data: &'a DataSet,
+    pub(crate) data: &'a DataSet,
     /// The unknowns.
-    pub layout: &'a Layout,
+    pub(crate) layout: &'a Layout,
 }
 
 impl<'a> Problem<'a> {
@@ -171,6 +173,21 @@ impl<'a> Problem<'a> {
             return Err(Error::Data("the layout was built for another data set".into()));
         }
         Ok(Problem { model, data, layout })
+    }
+
+    /// The model (its structure; values come from an [`Estimate`]).
+    pub fn model(&self) -> &'a Model {
+        self.model
+    }
+
+    /// The measurements.
+    pub fn data(&self) -> &'a DataSet {
+        self.data
+    }
+
+    /// The unknowns.
+    pub fn layout(&self) -> &'a Layout {
+        self.layout
     }
 
     /// Number of residual rows.
@@ -285,7 +302,7 @@ impl<'a> Problem<'a> {
     /// residual: `[W·J_A·S | W·r] = Q·T`, accumulated over row blocks so that the full Jacobian
     /// never exists (memory grows with the block, not with the touches). Blocks are grouped in a
     /// fixed way, so the result does not depend on the thread count.
-    pub fn reduce(&self, est: &Estimate, active: &[usize], scales: Option<&[f64]>, sqrt_w: Option<&[f64]>) -> Reduced {
+    pub(crate) fn reduce(&self, est: &Estimate, active: &[usize], scales: Option<&[f64]>, sqrt_w: Option<&[f64]>) -> Reduced {
         let (k, nc) = (active.len(), self.n_cols());
         let n_obs = self.n_obs();
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
@@ -355,7 +372,7 @@ impl<'a> Problem<'a> {
     /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every `stride`-th reading
     /// (touches, then points), stacked row-major (`3·readings × n_robot`): what a point sensor
     /// would see.
-    pub fn point_jacobian_stack(&self, est: &Estimate, stride: usize) -> Vec<f64> {
+    pub(crate) fn point_jacobian_stack(&self, est: &Estimate, stride: usize) -> Vec<f64> {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
         let mut out = vec![0.0; 3 * readings.len() * nr];
@@ -371,5 +388,69 @@ impl<'a> Problem<'a> {
             }
         }
         out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::measure::PlaneEntry;
+    use crate::model::{puma560, PumaOptions};
+    use nalgebra::{DMatrix, DVector, Vector3};
+    use rand::Rng;
+
+    /// The streamed reduction (row blocks folded into a triangular factor, groups merged) carries
+    /// exactly the normal-equation information of the dense, weighted, scaled Jacobian — over
+    /// several groups, blocks with point rows, weights and scales — and restricting a reduction to
+    /// a subset of its columns equals reducing that subset afresh. (A unit test: the reduction is
+    /// internal to the crate.)
+    #[test]
+    fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduction() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let mut rng = crate::simulate::stream_rng(1999, &[78]);
+        let planes = [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
+        let entries: Vec<PlaneEntry> =
+            planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 }).collect();
+        let mut data = DataSet::new(6, entries);
+        for i in 0..3000 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+            data.add_touch(i % 2, &q).unwrap();
+        }
+        for _ in 0..700 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+            data.add_point(&q, Vector3::new(0.3, 0.1, 0.2)).unwrap();
+        }
+        // Every parameter a column, without touching the model's free set.
+        let layout = Layout::new(&data, (0..model.n_params()).collect());
+        let problem = Problem::new(&model, &data, &layout).unwrap();
+        let est = Estimate::initial(&model, &data);
+        let (m, l) = (problem.n_rows(), problem.n_cols());
+        let mut r = vec![0.0; m];
+        let mut rows = vec![0.0; m * l];
+        problem.linearize(&est, &mut r, &mut rows);
+
+        let active: Vec<usize> = (0..l).filter(|c| c % 3 != 1).collect();
+        let scales: Vec<f64> = (0..active.len()).map(|_| rng.random_range(0.5..2.0)).collect();
+        let sqrt_w: Vec<f64> = (0..m).map(|_| rng.random_range(0.2..1.0)).collect();
+        let red = problem.reduce(&est, &active, Some(&scales), Some(&sqrt_w));
+        let k = active.len();
+        let a = DMatrix::from_fn(m, k, |i, j| sqrt_w[i] * rows[i * l + active[j]] * scales[j]);
+        let b = DVector::from_fn(m, |i, _| sqrt_w[i] * r[i]);
+        let close = |x: &DMatrix<f64>, y: &DMatrix<f64>, what: &str| {
+            let err = (x - y).amax();
+            assert!(err <= 1e-10 * y.amax(), "{what}: differs by {err:e} (size {:e})", y.amax());
+        };
+        close(&(red.r.transpose() * &red.r), &(a.transpose() * &a), "RᵀR vs JᵀJ");
+        let col = |v: DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+        close(&col(red.r.transpose() * &red.qtr), &col(a.transpose() * &b), "Rᵀ(Qᵀr) vs Jᵀr");
+        assert!((red.cost - 0.5 * b.norm_squared()).abs() <= 1e-12 * red.cost, "cost {} vs {}", red.cost, 0.5 * b.norm_squared());
+
+        let all: Vec<usize> = (0..l).collect();
+        let subset: Vec<usize> = (0..l).filter(|c| c % 4 != 2).collect();
+        let restricted = problem.reduce(&est, &all, None, None).restrict(&subset);
+        let fresh = problem.reduce(&est, &subset, None, None);
+        close(&(restricted.r.transpose() * &restricted.r), &(fresh.r.transpose() * &fresh.r), "restricted RᵀR");
+        close(&col(restricted.r.transpose() * &restricted.qtr), &col(fresh.r.transpose() * &fresh.qtr), "restricted Rᵀ(Qᵀr)");
+        assert_eq!(restricted.cost, fresh.cost);
     }
 }
