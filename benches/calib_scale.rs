@@ -17,13 +17,15 @@ mod common;
 
 use std::time::Instant;
 
-use planecal_core::identify::{calibrate, FitOptions};
+use planecal_core::identify::{FitOptions, calibrate};
 
 /// A line of /proc/self/status in MB (`VmHWM:` peak, `VmRSS:` current).
 fn status_mb(key: &str) -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok()))
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with(key)).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 

@@ -11,9 +11,9 @@
 use planecal_core::kinematics::tool_pose;
 use std::hint::black_box;
 
-use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use planecal_core::model::{puma560, PumaOptions};
-use planecal_core::kinematics::{point_jacobian, projected_jacobian, Workspace};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use planecal_core::kinematics::{Workspace, point_jacobian, projected_jacobian};
+use planecal_core::model::{PumaOptions, puma560};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -22,10 +22,12 @@ const N_CONFIGS: usize = 1024; // power of two: the index wraps with a mask
 fn configs(model: &planecal_core::Model) -> Vec<[f64; 6]> {
     let mut rng = ChaCha8Rng::seed_from_u64(560);
     (0..N_CONFIGS)
-        .map(|_| std::array::from_fn(|j| {
-            let (lo, hi) = model.joints()[j].limits;
-            rng.random_range(lo..hi)
-        }))
+        .map(|_| {
+            std::array::from_fn(|j| {
+                let (lo, hi) = model.joints()[j].limits;
+                rng.random_range(lo..hi)
+            })
+        })
         .collect()
 }
 

@@ -12,14 +12,16 @@
 
 #![allow(dead_code)]
 
-use planecal_core::kinematics::{joint_jacobian, tool_pose};
 use nalgebra::Vector3;
-use planecal_core::io::urdf_from_str;
-use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, PumaOptions};
-use planecal_core::identify::{calibrate, FitOptions};
-use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling, Scenario, PAPER_STUDY};
 use planecal_core::Model;
+use planecal_core::identify::{FitOptions, calibrate};
+use planecal_core::io::urdf_from_str;
+use planecal_core::kinematics::{joint_jacobian, tool_pose};
+use planecal_core::measure::{DataSet, Plane, PlaneEntry};
+use planecal_core::model::{PumaOptions, puma560};
+use planecal_core::simulate::{
+    JointNoise, NoiseShape, PAPER_STUDY, Sampling, Scenario, perturb, place_touches, stream_rng,
+};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -121,9 +123,18 @@ pub fn ur5() -> Model {
 
 /// The Panda with every parameter of the seven joint frames free (49).
 pub fn panda() -> Model {
-    let m = urdf_from_str(PANDA_URDF, "panda.urdf", "panda_link0", "panda_link8", PANDA_TOOL).expect("inline Panda URDF");
-    m.with_free_only(&["panda_joint1.*", "panda_joint2.*", "panda_joint3.*", "panda_joint4.*", "panda_joint5.*", "panda_joint6.*", "panda_joint7.*"])
-        .expect("Panda joint names")
+    let m =
+        urdf_from_str(PANDA_URDF, "panda.urdf", "panda_link0", "panda_link8", PANDA_TOOL).expect("inline Panda URDF");
+    m.with_free_only(&[
+        "panda_joint1.*",
+        "panda_joint2.*",
+        "panda_joint3.*",
+        "panda_joint4.*",
+        "panda_joint5.*",
+        "panda_joint6.*",
+        "panda_joint7.*",
+    ])
+    .expect("Panda joint names")
 }
 
 /// The PUMA 560 of the study (24 study parameters free).
@@ -266,7 +277,9 @@ pub fn point_error(model: &Model, actual: &Model, n: usize) -> (f64, f64) {
     let mut max = 0.0f64;
     for _ in 0..n {
         let q = draw_q(actual, &mut rng);
-        let e = (tool_pose(&model, model.values(), &q).unwrap().translation - tool_pose(&actual, actual.values(), &q).unwrap().translation).norm();
+        let e = (tool_pose(&model, model.values(), &q).unwrap().translation
+            - tool_pose(&actual, actual.values(), &q).unwrap().translation)
+            .norm();
         sum += e;
         max = max.max(e);
     }
@@ -279,8 +292,11 @@ pub fn paper_problem() -> (Model, Model, DataSet) {
     let nominal = puma();
     let mut rng = stream_rng(7, &[0]);
     let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng).unwrap();
-    let planes: Vec<PlaneEntry> =
-        scenario.setups[0].planes.iter().map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: false }).collect();
+    let planes: Vec<PlaneEntry> = scenario.setups[0]
+        .planes
+        .iter()
+        .map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: false })
+        .collect();
     let mut data = DataSet::new(nominal.n_joints(), planes.clone());
     for (s, p) in planes.iter().enumerate() {
         for q in place_touches(&actual, &p.plane, 40, &Sampling::default(), &mut rng).unwrap().joints {
@@ -330,4 +346,3 @@ pub fn describe(name: &str, n: usize, nominal: &Model, actual: &Model, data: &Da
         dt.as_secs_f64() * 1e3
     );
 }
-

@@ -37,12 +37,12 @@ mod common;
 use std::hint::black_box;
 use std::time::Duration;
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput};
-use planecal_core::identify::{calibrate, FitOptions};
-use planecal_core::measure::{DataSet, Estimate, Layout, Problem};
-use planecal_core::observe::{analyze, ObserveOptions};
-use planecal_core::kinematics::{point_jacobian, projected_jacobian, Workspace};
+use criterion::{BenchmarkId, Criterion, SamplingMode, Throughput, criterion_group, criterion_main};
 use planecal_core::Model;
+use planecal_core::identify::{FitOptions, calibrate};
+use planecal_core::kinematics::{Workspace, point_jacobian, projected_jacobian};
+use planecal_core::measure::{DataSet, Estimate, Layout, Problem};
+use planecal_core::observe::{ObserveOptions, analyze};
 
 fn arms() -> Vec<(&'static str, Model, f64)> {
     // (name, model with every parameter free, reach scale for the planes)
@@ -117,7 +117,13 @@ fn made_and_described(name: &str, n: usize) -> (Model, Model, DataSet) {
 fn calibrate_group(c: &mut Criterion) {
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(10).measurement_time(Duration::from_secs(5)).warm_up_time(Duration::from_secs(1));
-    for (name, n) in [("paper_puma560", 120), ("ur5_planes", 120), ("ur5_planes", 10_000), ("ur5_points", 120), ("ur5_points", 10_000)] {
+    for (name, n) in [
+        ("paper_puma560", 120),
+        ("ur5_planes", 120),
+        ("ur5_planes", 10_000),
+        ("ur5_points", 120),
+        ("ur5_points", 10_000),
+    ] {
         // Criterion calls the closure once per warm-up and per sample: make the data once, and
         // only when the filter selects this benchmark.
         let mut made = None;
@@ -155,7 +161,11 @@ fn calibrate_1m(c: &mut Criterion) {
     }
     let mut group = c.benchmark_group("calibrate_1m");
     // One calibration per sample (flat sampling): ~10 runs of a few seconds each.
-    group.sample_size(10).sampling_mode(SamplingMode::Flat).measurement_time(Duration::from_secs(40)).warm_up_time(Duration::from_millis(1));
+    group
+        .sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .measurement_time(Duration::from_secs(40))
+        .warm_up_time(Duration::from_millis(1));
     let mut made = None;
     group.bench_function(BenchmarkId::new("ur5_planes", 1_000_000), |b| {
         let (nominal, _, data) = made.get_or_insert_with(|| made_and_described("ur5_planes", 1_000_000));

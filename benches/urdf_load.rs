@@ -51,6 +51,10 @@ fn main() {
         let out = export_urdf(&model, &text, "chain.urdf", "l0", &tip).expect("the chain exports");
         let export = t1.elapsed().as_secs_f64();
         assert!(out.len() > text.len());
-        println!("{n:>8} {:>10.2} {load:>10.3} {:>12.1} {export:>10.3}", text.len() as f64 / 1e6, load / n as f64 * 1e6);
+        println!(
+            "{n:>8} {:>10.2} {load:>10.3} {:>12.1} {export:>10.3}",
+            text.len() as f64 / 1e6,
+            load / n as f64 * 1e6
+        );
     }
 }

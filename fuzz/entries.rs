@@ -6,8 +6,9 @@
 use std::path::Path;
 
 use planecal_core::io::{
-    export_urdf, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string, planes_from_toml_str,
-    planes_to_toml_string, point_log_from_str, target_log_from_str, touch_log_from_str, urdf_from_str, PlanesFile,
+    PlanesFile, export_urdf, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string,
+    planes_from_toml_str, planes_to_toml_string, point_log_from_str, target_log_from_str, touch_log_from_str,
+    urdf_from_str,
 };
 use planecal_core::measure::PlaneEntry;
 use planecal_core::model::scara_rrp;
@@ -44,7 +45,8 @@ pub fn planes_toml(data: &[u8]) {
         .collect();
     if !entries.is_empty() {
         let back = planes_to_toml_string(&entries, "fuzz");
-        planes_from_toml_str(&back, "back.toml").unwrap_or_else(|e| panic!("a written planes file does not load: {e}\n{back}"));
+        planes_from_toml_str(&back, "back.toml")
+            .unwrap_or_else(|e| panic!("a written planes file does not load: {e}\n{back}"));
     }
 }
 
@@ -66,9 +68,11 @@ pub fn model_json(data: &[u8]) {
 
 fn rewrite(m: &planecal_core::Model) {
     let toml = model_to_toml_string(m).expect("a loaded model writes");
-    model_from_toml_str(&toml, "back.toml").unwrap_or_else(|e| panic!("a written TOML model does not load: {e}\n{toml}"));
+    model_from_toml_str(&toml, "back.toml")
+        .unwrap_or_else(|e| panic!("a written TOML model does not load: {e}\n{toml}"));
     let json = model_to_json_string(m).expect("a loaded model writes");
-    model_from_json_str(&json, "back.json").unwrap_or_else(|e| panic!("a written JSON model does not load: {e}\n{json}"));
+    model_from_json_str(&json, "back.json")
+        .unwrap_or_else(|e| panic!("a written JSON model does not load: {e}\n{json}"));
 }
 
 /// The scenario file (parsing and its checks; no study is run).
@@ -81,7 +85,8 @@ pub fn scenario_toml(data: &[u8]) {
 /// `world` → `l3`, the hand-written test arm); a chain that loads is exported.
 pub fn urdf(data: &[u8]) {
     let Some(t) = text(data) else { return };
-    let names: Vec<&str> = t.match_indices("<link name=\"").filter_map(|(at, m)| t[at + m.len()..].split('"').next()).collect();
+    let names: Vec<&str> =
+        t.match_indices("<link name=\"").filter_map(|(at, m)| t[at + m.len()..].split('"').next()).collect();
     let mut chains = vec![("world", "l3")];
     if let (Some(first), Some(last)) = (names.first(), names.last()) {
         chains.push((first, last));

@@ -11,8 +11,8 @@ use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use planecal_core::io::{load_model_file, load_urdf, TOOL_LINK};
 use planecal_core::Model;
+use planecal_core::io::{TOOL_LINK, load_model_file, load_urdf};
 use serde_json::Value;
 
 #[path = "common/ctu.rs"]
@@ -76,7 +76,15 @@ const DEG: f64 = PI / 180.0;
 
 #[test]
 fn observe_one_plane_names_the_invisible_prismatic_offset() {
-    let out = ok(&["observe", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches_x_only.csv")]);
+    let out = ok(&[
+        "observe",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches_x_only.csv"),
+    ]);
     assert!(out.contains("rank 2"), "{out}");
     assert!(out.contains("not identifiable: link3.d"), "{out}");
     assert!(out.contains("unobservable"), "{out}");
@@ -86,7 +94,15 @@ fn observe_one_plane_names_the_invisible_prismatic_offset() {
 
 #[test]
 fn observe_three_planes_json() {
-    let v = ok_json(&["observe", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv")]);
+    let v = ok_json(&[
+        "observe",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+    ]);
     assert_eq!(v["touches"], 18);
     assert_eq!(v["report"]["rank"], 3);
     assert_eq!(v["report"]["lost"].as_array().unwrap().len(), 0);
@@ -98,12 +114,29 @@ fn observe_with_free_patterns_and_set() {
     // Free the base too: with three known planes a base translation is seen, but base.yaw
     // and link1.theta turn about the same axis.
     let v = ok_json(&[
-        "observe", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"),
-        "--free", "base.*", "--free", "link*.theta", "--fix", "base.roll", "--set", "base.z=1mm",
+        "observe",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--free",
+        "base.*",
+        "--free",
+        "link*.theta",
+        "--fix",
+        "base.roll",
+        "--set",
+        "base.z=1mm",
     ]);
     let free: Vec<&str> = v["free"].as_array().unwrap().iter().map(|x| x.as_str().unwrap()).collect();
-    assert_eq!(free, ["base.x", "base.y", "base.z", "base.yaw", "base.pitch", "link1.theta", "link2.theta", "link3.theta"]);
-    let lost: Vec<&str> = v["report"]["lost"].as_array().unwrap().iter().map(|l| l["parameter"].as_str().unwrap()).collect();
+    assert_eq!(
+        free,
+        ["base.x", "base.y", "base.z", "base.yaw", "base.pitch", "link1.theta", "link2.theta", "link3.theta"]
+    );
+    let lost: Vec<&str> =
+        v["report"]["lost"].as_array().unwrap().iter().map(|l| l["parameter"].as_str().unwrap()).collect();
     assert!(lost.contains(&"link3.theta"), "{lost:?}");
     assert!(lost.contains(&"link1.theta") || lost.contains(&"base.yaw"), "{lost:?}");
 }
@@ -118,8 +151,19 @@ fn calibrate_recovers_the_offsets_and_writes_the_model() {
     let planes_out = d.join("planes_after.toml");
     let report = d.join("report.json");
     let v = ok_json(&[
-        "calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"),
-        "--out", &s(&out), "--planes-out", &s(&planes_out), "--report-out", &s(&report),
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--out",
+        &s(&out),
+        "--planes-out",
+        &s(&planes_out),
+        "--report-out",
+        &s(&report),
     ]);
     assert_eq!(v["is_calibration"], true);
     assert_eq!(v["written"].as_array().unwrap().len(), 3);
@@ -137,7 +181,15 @@ fn calibrate_recovers_the_offsets_and_writes_the_model() {
     ok(&["verify", "--model", &s(&out), "--planes", &s(&planes_out), "--touches", &cli_data("heldout.csv")]);
 
     // Human output: units printed, before/after table.
-    let text = ok(&["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv")]);
+    let text = ok(&[
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+    ]);
     assert!(text.contains("RMS mm") && text.contains("before") && text.contains("after"), "{text}");
     assert!(text.contains("+0.80000 deg") && text.contains("+3.0000 mm"), "{text}");
 }
@@ -146,7 +198,17 @@ fn calibrate_recovers_the_offsets_and_writes_the_model() {
 fn calibrate_without_full_information_writes_nothing() {
     let d = temp_dir("cal-incomplete");
     let out = d.join("cal.toml");
-    let args = ["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches_x_only.csv"), "--out", &s(&out)];
+    let args = [
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches_x_only.csv"),
+        "--out",
+        &s(&out),
+    ];
     let o = run(&args);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("not a calibration") && stderr(&o).contains("link3.d"), "{}", stderr(&o));
@@ -167,8 +229,17 @@ fn calibrate_checks_all_output_paths_before_writing() {
     let d = temp_dir("cal-paths");
     let out = d.join("cal.toml");
     let o = run(&[
-        "calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"),
-        "--out", &s(&out), "--report-out", &s(&d.join("missing/report.json")),
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--out",
+        &s(&out),
+        "--report-out",
+        &s(&d.join("missing/report.json")),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("report.json"), "{}", stderr(&o));
@@ -178,8 +249,15 @@ fn calibrate_checks_all_output_paths_before_writing() {
 #[test]
 fn calibrate_with_estimated_planes_and_a_robust_loss() {
     let v = ok_json(&[
-        "calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes_estimated.toml"), "--touches", &cli_data("touches.csv"),
-        "--loss", "huber",
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes_estimated.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--loss",
+        "huber",
     ]);
     // With only the table known, the x and y walls are estimated: the offsets are still seen.
     assert_eq!(v["is_calibration"], true, "{}", v["calibration"]["termination"]);
@@ -196,7 +274,17 @@ fn calibrate_with_estimated_planes_and_a_robust_loss() {
 fn verify_points_fits_the_tracker_frame() {
     let d = temp_dir("verify");
     let cal = d.join("cal.toml");
-    ok(&["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--out", &s(&cal)]);
+    ok(&[
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--out",
+        &s(&cal),
+    ]);
     let nominal = ok_json(&["verify", "--builtin", "scara_rrp", "--points", &cli_data("points.csv"), "--fit-base"]);
     let calibrated = ok_json(&["verify", "--model", &s(&cal), "--points", &cli_data("points.csv"), "--fit-base"]);
     let rms = |v: &Value| v["point_errors"]["rms"].as_f64().unwrap();
@@ -219,16 +307,52 @@ fn verify_points_fits_the_tracker_frame() {
 fn verify_held_out_touches() {
     let d = temp_dir("verify-touches");
     let cal = d.join("cal.json");
-    ok(&["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--out", &s(&cal)]);
-    let before = ok_json(&["verify", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("heldout.csv")]);
-    let after = ok_json(&["verify", "--model", &s(&cal), "--planes", &cli_data("planes.toml"), "--touches", &cli_data("heldout.csv")]);
-    let worst = |v: &Value| v["plane_residuals"].as_array().unwrap().iter().map(|r| r["max"].as_f64().unwrap()).fold(0.0, f64::max);
+    ok(&[
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--out",
+        &s(&cal),
+    ]);
+    let before = ok_json(&[
+        "verify",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("heldout.csv"),
+    ]);
+    let after = ok_json(&[
+        "verify",
+        "--model",
+        &s(&cal),
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("heldout.csv"),
+    ]);
+    let worst = |v: &Value| {
+        v["plane_residuals"].as_array().unwrap().iter().map(|r| r["max"].as_f64().unwrap()).fold(0.0, f64::max)
+    };
     assert!(worst(&before) > 1e-3);
     assert!(worst(&after) < 1e-6);
     assert_eq!(after["touches"].as_array().unwrap().len(), 9);
     assert!(after["touches"][0]["source"].as_str().unwrap().ends_with("heldout.csv:4"));
     // Estimated planes are re-fitted through the held-out touches.
-    let est = ok_json(&["verify", "--builtin", "scara_rrp", "--planes", &cli_data("planes_estimated.toml"), "--touches", &cli_data("heldout.csv")]);
+    let est = ok_json(&[
+        "verify",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes_estimated.toml"),
+        "--touches",
+        &cli_data("heldout.csv"),
+    ]);
     assert_eq!(est["planes"][0]["estimated"], true);
 }
 
@@ -239,7 +363,8 @@ fn fk_agree(a: &Model, b: &Model, tol: f64) {
     assert_eq!(a.n_joints(), b.n_joints());
     for k in 0..20 {
         let q: Vec<f64> = (0..a.n_joints()).map(|j| 1.3 * ((0.7 + j as f64) * (k as f64 + 0.3)).sin()).collect();
-        let (pa, pb) = (tool_pose(&a, a.values(), &q).unwrap().translation, tool_pose(&b, b.values(), &q).unwrap().translation);
+        let (pa, pb) =
+            (tool_pose(&a, a.values(), &q).unwrap().translation, tool_pose(&b, b.values(), &q).unwrap().translation);
         assert!((pa - pb).norm() < tol, "q = {q:?}: {pa:?} vs {pb:?}");
     }
 }
@@ -250,13 +375,32 @@ fn mate_calibrate_writes_a_urdf_that_loads_back_with_the_calibrated_fk() {
     let (cal, urdf_out) = (d.join("mate_cal.toml"), d.join("mate_cal.urdf"));
     let urdf = mate("mate.urdf");
     let args = [
-        "calibrate", "--urdf", &urdf, "--base", "Base", "--tip", "end_effector", "--planes", &mate("planes.toml"), "--touches",
-        &mate("touches.csv"), "--free", "base.*", "--free", "*.offset", "--max-length-change", "1000", "--out", &s(&cal), "--urdf-out",
+        "calibrate",
+        "--urdf",
+        &urdf,
+        "--base",
+        "Base",
+        "--tip",
+        "end_effector",
+        "--planes",
+        &mate("planes.toml"),
+        "--touches",
+        &mate("touches.csv"),
+        "--free",
+        "base.*",
+        "--free",
+        "*.offset",
+        "--max-length-change",
+        "1000",
+        "--out",
+        &s(&cal),
+        "--urdf-out",
         &s(&urdf_out),
     ];
     let v = ok_json(&args);
     assert_eq!(v["is_calibration"], true, "{}", v["calibration"]["termination"]);
-    let fixed: Vec<&str> = v["calibration"]["fixed"].as_array().unwrap().iter().map(|f| f[0].as_str().unwrap()).collect();
+    let fixed: Vec<&str> =
+        v["calibration"]["fixed"].as_array().unwrap().iter().map(|f| f[0].as_str().unwrap()).collect();
     assert_eq!(fixed, ["q_1.offset"], "base.yaw and q_1.offset turn about the same axis");
     let model = load_model_file(&cal).unwrap();
     assert!(model.value("q_2.offset").unwrap() != 0.0);
@@ -268,8 +412,19 @@ fn mate_calibrate_writes_a_urdf_that_loads_back_with_the_calibrated_fk() {
     // `export` from the nominal URDF and the calibrated model file gives the same chain.
     let (exp, params) = (d.join("exported.urdf"), d.join("params.json"));
     let p = ok_json(&[
-        "export", "--urdf", &urdf, "--base", "Base", "--tip", "end_effector", "--calibrated", &s(&cal), "--urdf-out", &s(&exp),
-        "--params-out", &s(&params),
+        "export",
+        "--urdf",
+        &urdf,
+        "--base",
+        "Base",
+        "--tip",
+        "end_effector",
+        "--calibrated",
+        &s(&cal),
+        "--urdf-out",
+        &s(&exp),
+        "--params-out",
+        &s(&params),
     ]);
     let exported = load_urdf(&exp, "Base", TOOL_LINK, [0.0; 3]).unwrap();
     fk_agree(&model, &exported, 1e-9);
@@ -295,8 +450,30 @@ fn export_errors() {
     assert!(!out.exists());
     // A calibrated model of another robot.
     let cal = d.join("scara.toml");
-    ok(&["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--out", &s(&cal)]);
-    let o = run(&["export", "--urdf", &mate("mate.urdf"), "--base", "Base", "--tip", "end_effector", "--calibrated", &s(&cal), "--urdf-out", &s(&out)]);
+    ok(&[
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--out",
+        &s(&cal),
+    ]);
+    let o = run(&[
+        "export",
+        "--urdf",
+        &mate("mate.urdf"),
+        "--base",
+        "Base",
+        "--tip",
+        "end_effector",
+        "--calibrated",
+        &s(&cal),
+        "--urdf-out",
+        &s(&out),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("scara.toml") && stderr(&o).contains("does not have the parameters"), "{}", stderr(&o));
     assert!(!out.exists());
@@ -325,16 +502,76 @@ fn touches_with(edit: impl Fn(&mut Vec<String>)) -> String {
 fn bad_input_names_file_line_and_column_and_writes_nothing() {
     let planes = std::fs::read_to_string(cli_data("planes.toml")).unwrap();
     let cases = vec![
-        Case { name: "missing column", file: "touches.csv", text: touches_with(|l| l[2] = "plane,link3,link1,comment".into()), line: 3, field: "link2" },
-        Case { name: "missing plane column", file: "touches.csv", text: touches_with(|l| l[2] = l[2].replace("plane", "surface")), line: 3, field: "plane" },
-        Case { name: "unknown plane", file: "touches.csv", text: touches_with(|l| l[6] = l[6].replace("x_wall", "floor")), line: 7, field: "plane" },
-        Case { name: "not a number", file: "touches.csv", text: touches_with(|l| l[5] = "x_wall,12.5.3,10,20,x".into()), line: 6, field: "link3" },
-        Case { name: "NaN", file: "touches.csv", text: touches_with(|l| l[8] = "y_wall,100,NaN,20,x".into()), line: 9, field: "link1" },
-        Case { name: "too few fields", file: "touches.csv", text: touches_with(|l| l[9] = "y_wall,100,20".into()), line: 10, field: "link2" },
-        Case { name: "too many fields", file: "touches.csv", text: touches_with(|l| l[10] = format!("{},7", l[10])), line: 11, field: "column 6" },
-        Case { name: "empty value", file: "touches.csv", text: touches_with(|l| l[4] = "x_wall,100,,20,x".into()), line: 5, field: "link1" },
-        Case { name: "no units", file: "touches.csv", text: touches_with(|l| l[1] = "# no units here".into()), line: 1, field: "units" },
-        Case { name: "bad unit", file: "touches.csv", text: touches_with(|l| l[1] = "# units: angle=gon, length=mm".into()), line: 2, field: "units" },
+        Case {
+            name: "missing column",
+            file: "touches.csv",
+            text: touches_with(|l| l[2] = "plane,link3,link1,comment".into()),
+            line: 3,
+            field: "link2",
+        },
+        Case {
+            name: "missing plane column",
+            file: "touches.csv",
+            text: touches_with(|l| l[2] = l[2].replace("plane", "surface")),
+            line: 3,
+            field: "plane",
+        },
+        Case {
+            name: "unknown plane",
+            file: "touches.csv",
+            text: touches_with(|l| l[6] = l[6].replace("x_wall", "floor")),
+            line: 7,
+            field: "plane",
+        },
+        Case {
+            name: "not a number",
+            file: "touches.csv",
+            text: touches_with(|l| l[5] = "x_wall,12.5.3,10,20,x".into()),
+            line: 6,
+            field: "link3",
+        },
+        Case {
+            name: "NaN",
+            file: "touches.csv",
+            text: touches_with(|l| l[8] = "y_wall,100,NaN,20,x".into()),
+            line: 9,
+            field: "link1",
+        },
+        Case {
+            name: "too few fields",
+            file: "touches.csv",
+            text: touches_with(|l| l[9] = "y_wall,100,20".into()),
+            line: 10,
+            field: "link2",
+        },
+        Case {
+            name: "too many fields",
+            file: "touches.csv",
+            text: touches_with(|l| l[10] = format!("{},7", l[10])),
+            line: 11,
+            field: "column 6",
+        },
+        Case {
+            name: "empty value",
+            file: "touches.csv",
+            text: touches_with(|l| l[4] = "x_wall,100,,20,x".into()),
+            line: 5,
+            field: "link1",
+        },
+        Case {
+            name: "no units",
+            file: "touches.csv",
+            text: touches_with(|l| l[1] = "# no units here".into()),
+            line: 1,
+            field: "units",
+        },
+        Case {
+            name: "bad unit",
+            file: "touches.csv",
+            text: touches_with(|l| l[1] = "# units: angle=gon, length=mm".into()),
+            line: 2,
+            field: "units",
+        },
         Case {
             name: "plane: zero normal",
             file: "planes.toml",
@@ -342,8 +579,20 @@ fn bad_input_names_file_line_and_column_and_writes_nothing() {
             line: 4,
             field: "plane[x_wall].normal",
         },
-        Case { name: "plane: unknown key", file: "planes.toml", text: planes.replace("offset = -450", "ofset = -450"), line: 7, field: "ofset" },
-        Case { name: "plane: bad unit", file: "planes.toml", text: planes.replace("\"mm\"", "\"km\""), line: 2, field: "units" },
+        Case {
+            name: "plane: unknown key",
+            file: "planes.toml",
+            text: planes.replace("offset = -450", "ofset = -450"),
+            line: 7,
+            field: "ofset",
+        },
+        Case {
+            name: "plane: bad unit",
+            file: "planes.toml",
+            text: planes.replace("\"mm\"", "\"km\""),
+            line: 2,
+            field: "units",
+        },
         Case {
             name: "plane: collinear points",
             file: "planes.toml",
@@ -368,7 +617,15 @@ fn bad_input_names_file_line_and_column_and_writes_nothing() {
         let want = format!("{}:{}: {}", bad.display(), case.line, case.field);
         for cmd in ["observe", "calibrate", "verify"] {
             for target in [&out, &existing] {
-                let mut args = vec![cmd, "--builtin", "scara_rrp", "--planes", planes_path.to_str().unwrap(), "--touches", touches.to_str().unwrap()];
+                let mut args = vec![
+                    cmd,
+                    "--builtin",
+                    "scara_rrp",
+                    "--planes",
+                    planes_path.to_str().unwrap(),
+                    "--touches",
+                    touches.to_str().unwrap(),
+                ];
                 if cmd == "calibrate" {
                     args.extend(["--out", target.to_str().unwrap()]);
                 }
@@ -381,7 +638,12 @@ fn bad_input_names_file_line_and_column_and_writes_nothing() {
                 assert!(stdout(&o).is_empty(), "{}: nothing on stdout", case.name);
             }
             assert!(!out.exists(), "{}: no output file", case.name);
-            assert_eq!(std::fs::read_to_string(&existing).unwrap(), "sentinel", "{}: existing output unchanged", case.name);
+            assert_eq!(
+                std::fs::read_to_string(&existing).unwrap(),
+                "sentinel",
+                "{}: existing output unchanged",
+                case.name
+            );
         }
     }
 }
@@ -407,7 +669,10 @@ fn bad_point_logs_and_models() {
         assert!(stderr(&o).contains(&want), "expected `{want}` in {}", stderr(&o));
     }
     // A model file with a bad key: its own file, line and key.
-    let model = write("model.toml", "name = \"m\"\nunits = { length = \"mm\", angle = \"deg\" }\n\n[[link]]\nname = \"l1\"\nconvention = \"dh\"\njoint = \"revolute\"\ntheta = 0\nd = 100\na = 0\nalpha = 0\nbeta = 3\n");
+    let model = write(
+        "model.toml",
+        "name = \"m\"\nunits = { length = \"mm\", angle = \"deg\" }\n\n[[link]]\nname = \"l1\"\nconvention = \"dh\"\njoint = \"revolute\"\ntheta = 0\nd = 100\na = 0\nalpha = 0\nbeta = 3\n",
+    );
     let o = run(&["observe", "--model", &s(&model), "--points", &cli_data("points.csv")]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains(&format!("{}:12", model.display())), "{}", stderr(&o));
@@ -415,14 +680,35 @@ fn bad_point_logs_and_models() {
     let o = run(&["observe", "--builtin", "scara_rrp", "--points", &cli_data("points.csv"), "--free", "link9.*"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("link9.*"), "{}", stderr(&o));
-    let o = run(&["observe", "--builtin", "scara_rrp", "--points", &cli_data("points.csv"), "--set", "link1.theta=3mm"]);
+    let o =
+        run(&["observe", "--builtin", "scara_rrp", "--points", &cli_data("points.csv"), "--set", "link1.theta=3mm"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("link1.theta"), "{}", stderr(&o));
-    let o = run(&["observe", "--urdf", &mate("mate.urdf"), "--base", "Base", "--tip", "hand", "--touches", &mate("touches.csv"), "--planes", &mate("planes.toml")]);
+    let o = run(&[
+        "observe",
+        "--urdf",
+        &mate("mate.urdf"),
+        "--base",
+        "Base",
+        "--tip",
+        "hand",
+        "--touches",
+        &mate("touches.csv"),
+        "--planes",
+        &mate("planes.toml"),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("mate.urdf") && stderr(&o).contains("hand"), "{}", stderr(&o));
     // Missing files and missing arguments.
-    let o = run(&["observe", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", "/nonexistent/t.csv"]);
+    let o = run(&[
+        "observe",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        "/nonexistent/t.csv",
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("/nonexistent/t.csv"), "{}", stderr(&o));
     let o = run(&["observe", "--builtin", "scara_rrp", "--touches", &cli_data("touches.csv")]);
@@ -464,7 +750,17 @@ fn mutated_logs_never_panic() {
         let (t, p) = (d.join("touches.csv"), d.join("planes.toml"));
         std::fs::write(&t, if name == "touches.csv" { &m } else { &text }).unwrap();
         std::fs::write(&p, if name == "planes.toml" { &m } else { &planes }).unwrap();
-        let o = run(&["calibrate", "--builtin", "scara_rrp", "--planes", &s(&p), "--touches", &s(&t), "--out", &s(&d.join("out.toml"))]);
+        let o = run(&[
+            "calibrate",
+            "--builtin",
+            "scara_rrp",
+            "--planes",
+            &s(&p),
+            "--touches",
+            &s(&t),
+            "--out",
+            &s(&d.join("out.toml")),
+        ]);
         let code = o.status.code();
         assert!(matches!(code, Some(0..=2)), "mutation {k}: exit {code:?}\n{}", stderr(&o));
         assert!(!stderr(&o).contains("panicked"), "mutation {k}: {}", stderr(&o));
@@ -494,18 +790,23 @@ fn ctu_motoman_planes_and_tracker() {
     let tool = format!("{x:?},{y:?},{z:?}");
     let (model, planes, touches) = (s(&d.join("model.toml")), s(&d.join("planes.toml")), s(&d.join("touches.csv")));
     let free = [
-        "--free", "S.*", "--free", "L.*", "--free", "U.*", "--free", "R.*", "--free", "B.*", "--free", "T.*", "--free", "tool.x",
-        "--free", "tool.y", "--free", "tool.z",
+        "--free", "S.*", "--free", "L.*", "--free", "U.*", "--free", "R.*", "--free", "B.*", "--free", "T.*", "--free",
+        "tool.x", "--free", "tool.y", "--free", "tool.z",
     ];
     // What is observable: with a tolerance above the torso-jitter level, the rotation about the S
     // axis (every plane estimated and no base free: nothing ties the arm to its base frame, so it is
     // a missing reference, not a gauge) and the scale are named, and neither is called harmless.
-    let mut args = vec!["observe", "--model", &model, "--planes", &planes, "--touches", &touches, "--rank-tolerance", "1e-4"];
+    let mut args =
+        vec!["observe", "--model", &model, "--planes", &planes, "--touches", &touches, "--rank-tolerance", "1e-4"];
     args.extend(free);
     let v = ok_json(&args);
     assert_eq!(v["touches"], 552);
-    let kinds: Vec<(&str, &str)> =
-        v["report"]["lost"].as_array().unwrap().iter().map(|l| (l["parameter"].as_str().unwrap(), l["kind"].as_str().unwrap())).collect();
+    let kinds: Vec<(&str, &str)> = v["report"]["lost"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| (l["parameter"].as_str().unwrap(), l["kind"].as_str().unwrap()))
+        .collect();
     assert!(kinds.contains(&("S.theta", "missing_reference")), "{kinds:?}");
     assert!(kinds.iter().any(|k| k.1 == "scale"), "{kinds:?}");
     assert!(kinds.iter().filter(|k| k.1 != "redundant" && k.1 != "gauge").count() >= 2, "{kinds:?}");
@@ -515,7 +816,9 @@ fn ctu_motoman_planes_and_tracker() {
     let mut args = vec!["calibrate", "--model", &model, "--planes", &planes, "--touches", &touches];
     args.extend(free);
     let cal_s = s(&cal);
-    args.extend(["--fix", "S.theta", "--fix", "S.d", "--fix", "L.a", "--fix", "tool.z", "--fix", "T.d", "--out", &cal_s]);
+    args.extend([
+        "--fix", "S.theta", "--fix", "S.d", "--fix", "L.a", "--fix", "tool.z", "--fix", "T.d", "--out", &cal_s,
+    ]);
     let v = ok_json(&args);
     assert_eq!(v["is_calibration"], true, "{}", v["calibration"]["termination"]);
     let c = &v["calibration"];
@@ -525,7 +828,9 @@ fn ctu_motoman_planes_and_tracker() {
     }
     // Held-out plane touches (the leica_* files) lie closer to planes with the calibrated model.
     let held = s(&d.join("touches_leica.csv"));
-    let rms = |v: &Value| -> Vec<f64> { v["plane_residuals"].as_array().unwrap().iter().map(|r| r["rms"].as_f64().unwrap()).collect() };
+    let rms = |v: &Value| -> Vec<f64> {
+        v["plane_residuals"].as_array().unwrap().iter().map(|r| r["rms"].as_f64().unwrap()).collect()
+    };
     let before = rms(&ok_json(&["verify", "--model", &model, "--planes", &planes, "--touches", &held]));
     let after = rms(&ok_json(&["verify", "--model", &cal_s, "--planes", &planes, "--touches", &held]));
     assert!(after.iter().sum::<f64>() < before.iter().sum::<f64>(), "{before:?} → {after:?}");
@@ -548,7 +853,18 @@ fn ctu_motoman_planes_and_tracker() {
 fn calibrate_select_chooses_the_offsets_and_the_guard_refuses_a_useless_model() {
     let d = temp_dir("select");
     let out = d.join("cal.toml");
-    let args = ["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--select", "--folds", "5"];
+    let args = [
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--select",
+        "--folds",
+        "5",
+    ];
     let mut with_out: Vec<&str> = args.to_vec();
     let out_s = s(&out);
     with_out.extend(["--out", &out_s]);
@@ -579,11 +895,33 @@ fn compensate_reaches_targets_and_reports_unreachable_ones() {
     let d = temp_dir("comp");
     let cal = d.join("cal.toml");
     let cal_s = s(&cal);
-    ok(&["calibrate", "--builtin", "scara_rrp", "--planes", &cli_data("planes.toml"), "--touches", &cli_data("touches.csv"), "--out", &cal_s]);
+    ok(&[
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &cli_data("planes.toml"),
+        "--touches",
+        &cli_data("touches.csv"),
+        "--out",
+        &cal_s,
+    ]);
     let targets = d.join("targets.csv");
     write(&targets, "# units: length=mm\nx,y,z\n500,100,200\n400,-200,150\n2000,0,0\n");
     let out = d.join("joints.csv");
-    let o = run(&["compensate", "--builtin", "scara_rrp", "--calibrated", &cal_s, "--targets", &s(&targets), "--home", "0.3,0.5,0.1", "--out", &s(&out)]);
+    let o = run(&[
+        "compensate",
+        "--builtin",
+        "scara_rrp",
+        "--calibrated",
+        &cal_s,
+        "--targets",
+        &s(&targets),
+        "--home",
+        "0.3,0.5,0.1",
+        "--out",
+        &s(&out),
+    ]);
     assert_eq!(o.status.code(), Some(1), "one target is out of reach: {}", stdout(&o));
     assert!(stdout(&o).contains("targets.csv:5"), "{}", stdout(&o));
     let csv = std::fs::read_to_string(&out).unwrap();
@@ -600,7 +938,19 @@ fn compensate_reaches_targets_and_reports_unreachable_ones() {
     let nominal = d.join("nominal.toml");
     planecal_core::io::save_model_file(&planecal_core::model::scara_rrp().unwrap(), &nominal).unwrap();
     write(&targets, "# units: length=mm\nx,y,z\n500,100,200\n400,-200,150\n");
-    ok(&["compensate", "--builtin", "scara_rrp", "--calibrated", &s(&nominal), "--targets", &s(&targets), "--home", "0.3,0.5,0.1", "--out", &s(&out)]);
+    ok(&[
+        "compensate",
+        "--builtin",
+        "scara_rrp",
+        "--calibrated",
+        &s(&nominal),
+        "--targets",
+        &s(&targets),
+        "--home",
+        "0.3,0.5,0.1",
+        "--out",
+        &s(&out),
+    ]);
     let csv = std::fs::read_to_string(&out).unwrap();
     for (row, want) in csv.lines().skip(1).zip([[500.0, 100.0, 200.0], [400.0, -200.0, 150.0]]) {
         let xyz: Vec<f64> = row.split(',').skip(6).take(3).map(|v| v.parse().unwrap()).collect();

@@ -31,7 +31,12 @@ fn run(args: &[&str]) -> Output {
 fn ok(args: &[&str]) -> String {
     let o = run(args);
     let out = String::from_utf8_lossy(&o.stdout).into_owned();
-    assert_eq!(o.status.code(), Some(0), "planecal {args:?}\nstdout:\n{out}\nstderr:\n{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "planecal {args:?}\nstdout:\n{out}\nstderr:\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     out
 }
 
@@ -43,9 +48,21 @@ fn ok_json(args: &[&str]) -> Value {
 }
 
 fn mate(cmd: &str) -> Vec<String> {
-    [cmd, "--urdf", &data("mate/mate.urdf"), "--base", "Base", "--tip", "end_effector", "--planes", &data("mate/planes.toml"), "--touches", &data("mate/touches.csv")]
-        .map(String::from)
-        .to_vec()
+    [
+        cmd,
+        "--urdf",
+        &data("mate/mate.urdf"),
+        "--base",
+        "Base",
+        "--tip",
+        "end_effector",
+        "--planes",
+        &data("mate/planes.toml"),
+        "--touches",
+        &data("mate/touches.csv"),
+    ]
+    .map(String::from)
+    .to_vec()
 }
 
 fn strs(v: &[String]) -> Vec<&str> {
@@ -58,7 +75,10 @@ fn mate_unconverted_observe_names_q1_and_applies_nothing() {
     let text = ok(&strs(&args));
     assert!(text.contains("FINDING: `q_1` reversed"), "{text}");
     assert!(text.contains("joint.q_1 = { sign = -1 }") && text.contains("not applied"), "{text}");
-    assert!(text.contains("indistinguishable with a free base") && text.contains("`q_1` zero offset +90 deg"), "{text}");
+    assert!(
+        text.contains("indistinguishable with a free base") && text.contains("`q_1` zero offset +90 deg"),
+        "{text}"
+    );
     let v = ok_json(&strs(&args));
     let f = &v["checks_before_fit"]["diagnosis"]["finding"];
     assert_eq!(f["declare"], serde_json::json!(["joint.q_1 = { sign = -1 }"]));
@@ -70,7 +90,8 @@ fn mate_unconverted_observe_names_q1_and_applies_nothing() {
 fn mate_with_the_declared_convention_reports_it_and_finds_nothing_more() {
     let dir = temp_dir("mate");
     let joints = dir.join("joints.toml");
-    std::fs::write(&joints, "# the MATE log's q_1 turns the other way from the URDF axis\njoint.q_1 = { sign = -1 }\n").unwrap();
+    std::fs::write(&joints, "# the MATE log's q_1 turns the other way from the URDF axis\njoint.q_1 = { sign = -1 }\n")
+        .unwrap();
     let mut args = mate("calibrate");
     args.extend(["--joints", &joints.display().to_string(), "--free", "base.*"].map(String::from));
     let text = ok(&strs(&args));
@@ -132,13 +153,32 @@ fn sanity_checks_list_limits_duplicates_and_large_residuals_with_their_lines() {
     let log = dir.join("t.csv");
     std::fs::write(&log, text.join("\n") + "\n").unwrap();
     let n = text.len();
-    let args = ["calibrate", "--builtin", "scara_rrp", "--planes", &data("cli/planes.toml"), "--touches", &log.display().to_string()];
+    let args = [
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &data("cli/planes.toml"),
+        "--touches",
+        &log.display().to_string(),
+    ];
     let o = run(&args);
     let out = String::from_utf8_lossy(&o.stdout);
     let t = log.display().to_string();
-    assert!(out.contains("outside the model's joint limits") && out.contains(&format!("{t}:{n}: link1 = 400.000°")), "{out}");
-    assert!(out.contains("duplicated row") && out.contains(&format!("{t}:{} repeats {t}:{}", n - 1, first_touch + 1)), "{out}");
-    assert!(out.contains("under the squared loss") && out.contains(&format!("{t}:{off_line}: ")) && out.contains("robust loss"), "{out}");
+    assert!(
+        out.contains("outside the model's joint limits") && out.contains(&format!("{t}:{n}: link1 = 400.000°")),
+        "{out}"
+    );
+    assert!(
+        out.contains("duplicated row") && out.contains(&format!("{t}:{} repeats {t}:{}", n - 1, first_touch + 1)),
+        "{out}"
+    );
+    assert!(
+        out.contains("under the squared loss")
+            && out.contains(&format!("{t}:{off_line}: "))
+            && out.contains("robust loss"),
+        "{out}"
+    );
     let mut ja = args.to_vec();
     ja.push("--json");
     let v: Value = serde_json::from_str(&String::from_utf8_lossy(&run(&ja).stdout)).unwrap();

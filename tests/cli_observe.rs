@@ -49,13 +49,29 @@ fn an_estimated_table_is_a_missing_reference_and_calibrate_does_not_ship_it() {
     assert!(out.contains("missing reference"), "{out}");
 
     let cal = run(&["calibrate", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches]);
-    assert_ne!(cal.status.code(), Some(0), "calibrate shipped a missing reference:\n{}", String::from_utf8_lossy(&cal.stdout));
+    assert_ne!(
+        cal.status.code(),
+        Some(0),
+        "calibrate shipped a missing reference:\n{}",
+        String::from_utf8_lossy(&cal.stdout)
+    );
 
     // The selection does not ship it either: the guard refuses (exit 3), names the missing
     // reference, and writes no model.
     let out = std::env::temp_dir().join(format!("planecal-tests-cli-observe-{}/selected.toml", std::process::id()));
     let out_s = out.display().to_string();
-    let sel = run(&["calibrate", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches, "--select", "--out", &out_s]);
+    let sel = run(&[
+        "calibrate",
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &planes,
+        "--touches",
+        &touches,
+        "--select",
+        "--out",
+        &out_s,
+    ]);
     let text = String::from_utf8_lossy(&sel.stdout);
     assert_eq!(sel.status.code(), Some(3), "{text}\n{}", String::from_utf8_lossy(&sel.stderr));
     assert!(text.contains("missing reference"), "{text}");
@@ -69,7 +85,18 @@ fn scaling_is_read_in_the_cores_spelling_and_the_old_one() {
     let planes = planes_with_estimated_table(-140.0).display().to_string();
     let touches = cli_data("touches.csv");
     let report = |scaling: &str| {
-        let o = run(&["observe", "--builtin", "scara_rrp", "--planes", &planes, "--touches", &touches, "--json", "--scaling", scaling]);
+        let o = run(&[
+            "observe",
+            "--builtin",
+            "scara_rrp",
+            "--planes",
+            &planes,
+            "--touches",
+            &touches,
+            "--json",
+            "--scaling",
+            scaling,
+        ]);
         assert_eq!(o.status.code(), Some(0), "{scaling}: {}", String::from_utf8_lossy(&o.stderr));
         serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["report"].clone()
     };

@@ -33,12 +33,14 @@ fn text(b: &[u8]) -> String {
 
 /// The directory's entries, sorted (to see that no temporary file is left).
 fn entries(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> =
+        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     v.sort();
     v
 }
 
-const CALIBRATE: [&str; 7] = ["calibrate", "--builtin", "scara_rrp", "--planes", "planes.toml", "--touches", "touches.csv"];
+const CALIBRATE: [&str; 7] =
+    ["calibrate", "--builtin", "scara_rrp", "--planes", "planes.toml", "--touches", "touches.csv"];
 
 fn calibrate(dir: &Path, extra: &[&str]) -> Output {
     run(dir, &[&CALIBRATE[..], extra].concat())
@@ -72,7 +74,13 @@ fn a_closed_pipe_ends_the_output_quietly_with_the_commands_own_exit_code() {
         vec!["verify", "--builtin", "scara_rrp", "--planes", "planes.toml", "--touches", "big.csv", "--json"],
         vec!["calibrate", "--builtin", "scara_rrp", "--planes", "planes.toml", "--touches", "big.csv", "--json"],
     ] {
-        let mut child = Command::new(BIN).current_dir(&d).args(&args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+        let mut child = Command::new(BIN)
+            .current_dir(&d)
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
         // `| head -0`: the reader goes away before the first line.
         drop(child.stdout.take());
         let o = child.wait_with_output().unwrap();
@@ -101,7 +109,14 @@ fn a_closed_stderr_is_not_a_panic() {
         let o = Command::new(BIN).current_dir(&d).args(args).stderr(writer).output().unwrap();
         assert_eq!(o.status.code(), Some(code), "{args:?}, stderr a pipe without reader; stdout: {}", text(&o.stdout));
         // `2>&-`: no stderr at all.
-        let o = Command::new("sh").current_dir(&d).arg("-c").arg("exec \"$0\" \"$@\" 2>&-").arg(BIN).args(args).output().unwrap();
+        let o = Command::new("sh")
+            .current_dir(&d)
+            .arg("-c")
+            .arg("exec \"$0\" \"$@\" 2>&-")
+            .arg(BIN)
+            .args(args)
+            .output()
+            .unwrap();
         assert_eq!(o.status.code(), Some(code), "{args:?}, stderr closed; stdout: {}", text(&o.stdout));
     }
 }
@@ -133,22 +148,57 @@ fn an_output_that_is_an_input_is_refused_before_any_work_and_the_input_is_untouc
     }
     // The other commands: --urdf-out = --urdf, compensate --out = --targets, --calibrated.
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/urdf");
-    let ur5 = std::fs::read_dir(&urdf).unwrap().map(|e| e.unwrap().path()).find(|p| p.to_string_lossy().contains("ur5")).expect("a UR5 URDF");
+    let ur5 = std::fs::read_dir(&urdf)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.to_string_lossy().contains("ur5"))
+        .expect("a UR5 URDF");
     std::fs::copy(&ur5, d.join("robot.urdf")).unwrap();
-    let o = run(&d, &["export", "--urdf", "robot.urdf", "--base", "base_link", "--tip", "tool0", "--urdf-out", "robot.urdf"]);
+    let o = run(
+        &d,
+        &["export", "--urdf", "robot.urdf", "--base", "base_link", "--tip", "tool0", "--urdf-out", "robot.urdf"],
+    );
     assert_refused(&o, &["--urdf-out", "--urdf"]);
     assert_eq!(std::fs::read(d.join("robot.urdf")).unwrap(), std::fs::read(&ur5).unwrap());
     std::fs::write(d.join("targets.csv"), "# units: length=mm\nx,y,z\n500,100,200\n").unwrap();
-    let o = run(&d, &["compensate", "--builtin", "scara_rrp", "--calibrated", "planes.toml", "--targets", "targets.csv", "--out", "targets.csv"]);
+    let o = run(
+        &d,
+        &[
+            "compensate",
+            "--builtin",
+            "scara_rrp",
+            "--calibrated",
+            "planes.toml",
+            "--targets",
+            "targets.csv",
+            "--out",
+            "targets.csv",
+        ],
+    );
     assert_refused(&o, &["--out", "--targets"]);
-    let o = run(&d, &["compensate", "--builtin", "scara_rrp", "--calibrated", "planes.toml", "--targets", "targets.csv", "--out", "planes.toml"]);
+    let o = run(
+        &d,
+        &[
+            "compensate",
+            "--builtin",
+            "scara_rrp",
+            "--calibrated",
+            "planes.toml",
+            "--targets",
+            "targets.csv",
+            "--out",
+            "planes.toml",
+        ],
+    );
     assert_refused(&o, &["--out", "--calibrated"]);
 }
 
 #[test]
 fn two_outputs_on_one_file_are_refused_and_nothing_is_written() {
     let d = workdir("same-out");
-    for extra in [&["--out", "same.json", "--report-out", "same.json"][..], &["--out", "m.toml", "--planes-out", "./m.toml"]] {
+    for extra in
+        [&["--out", "same.json", "--report-out", "same.json"][..], &["--out", "m.toml", "--planes-out", "./m.toml"]]
+    {
         let o = calibrate(&d, extra);
         assert_refused(&o, &["name the same file"]);
         assert!(!d.join("same.json").exists() && !d.join("m.toml").exists());
@@ -183,7 +233,11 @@ fn every_output_of_a_run_carries_the_same_run_id_and_runs_differ() {
             let v: serde_json::Value = serde_json::from_str(&t).unwrap();
             v["run_id"].as_str().expect("a run_id key").to_string()
         } else {
-            t.lines().next().and_then(|l| l.strip_prefix("# planecal run-id: ")).expect("a run-id first line").to_string()
+            t.lines()
+                .next()
+                .and_then(|l| l.strip_prefix("# planecal run-id: "))
+                .expect("a run-id first line")
+                .to_string()
         }
     };
     let mut ids = vec![];
@@ -233,7 +287,8 @@ fn the_study_writes_its_four_files_as_one_set_with_one_run_id() {
     assert!(text(&o.stderr).contains("repetitions"), "a progress line: {}", text(&o.stderr));
     let out = d.join("out");
     assert_eq!(entries(&out), ["paper-figure.csv", "paper-runs.csv", "paper-table.csv", "paper.json"]);
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("paper.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("paper.json")).unwrap()).unwrap();
     let id = json["run_id"].as_str().unwrap();
     for f in ["paper-figure.csv", "paper-runs.csv", "paper-table.csv"] {
         let first = std::fs::read_to_string(out.join(f)).unwrap().lines().next().unwrap().to_string();
@@ -265,7 +320,20 @@ fn nan_negative_and_zero_numeric_flags_are_refused_naming_the_flag() {
         assert_refused(&o, &[flag]);
         assert!(!d.join("cal.toml").exists(), "{extra:?}");
     }
-    let o = run(&d, &["observe", "--builtin", "scara_rrp", "--planes", "planes.toml", "--touches", "touches.csv", "--rank-tolerance", "nan"]);
+    let o = run(
+        &d,
+        &[
+            "observe",
+            "--builtin",
+            "scara_rrp",
+            "--planes",
+            "planes.toml",
+            "--touches",
+            "touches.csv",
+            "--rank-tolerance",
+            "nan",
+        ],
+    );
     assert_refused(&o, &["--rank-tolerance"]);
 }
 
@@ -307,7 +375,20 @@ fn compensate_refuses_non_finite_targets_naming_file_line_and_column() {
     let d = workdir("comp-nan");
     assert_eq!(calibrate(&d, &["--out", "cal.toml"]).status.code(), Some(0));
     std::fs::write(d.join("targets.csv"), "# units: length=mm\nx,y,z\n500,100,200\nnan,100,200\n").unwrap();
-    let o = run(&d, &["compensate", "--builtin", "scara_rrp", "--calibrated", "cal.toml", "--targets", "targets.csv", "--out", "joints.csv"]);
+    let o = run(
+        &d,
+        &[
+            "compensate",
+            "--builtin",
+            "scara_rrp",
+            "--calibrated",
+            "cal.toml",
+            "--targets",
+            "targets.csv",
+            "--out",
+            "joints.csv",
+        ],
+    );
     assert_refused(&o, &["targets.csv:4: x"]);
     assert!(!d.join("joints.csv").exists());
 }
@@ -348,7 +429,10 @@ fn verify_fit_base_says_how_it_ended_in_words() {
     let (out, err) = (text(&o.stdout), text(&o.stderr));
     assert_eq!(o.status.code(), Some(1), "{out}\n{err}");
     for s in [&out, &err] {
-        assert!(!s.contains("(\"") && !s.contains("RankDeficient") && !s.contains("Diverged"), "Rust debug text in: {s}");
+        assert!(
+            !s.contains("(\"") && !s.contains("RankDeficient") && !s.contains("Diverged"),
+            "Rust debug text in: {s}"
+        );
     }
     assert!(err.contains("did not converge to a unique transform"), "{err}");
 }

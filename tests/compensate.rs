@@ -1,14 +1,14 @@
 //! Compensation with a calibrated model: the actual tool reaches targets within the
 //! calibration's verification error, against millimetres without compensation.
 
-use planecal_core::kinematics::tool_pose;
 use nalgebra::Vector3;
 use planecal_core::compensate::compensate;
-use planecal_core::identify::{calibrate, FitOptions};
+use planecal_core::identify::{FitOptions, calibrate};
 use planecal_core::ik::{IkOptions, IkTarget};
+use planecal_core::kinematics::tool_pose;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, Model, PumaOptions};
-use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling};
+use planecal_core::model::{Model, PumaOptions, puma560};
+use planecal_core::simulate::{JointNoise, NoiseShape, Sampling, perturb, place_touches, stream_rng};
 
 /// Targets, and a home pose on their branch (the controller's usual start).
 fn targets(model: &Model, n: usize) -> (Vec<IkTarget>, Vec<f64>) {
@@ -39,7 +39,11 @@ fn compensated_targets_are_reached_within_the_verification_error() {
     let planes: Vec<PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
         .iter()
         .enumerate()
-        .map(|(i, &(h, ax, ay)): (usize, &(f64, f64, f64))| PlaneEntry { name: format!("P{i}"), plane: Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay)), estimated: false })
+        .map(|(i, &(h, ax, ay)): (usize, &(f64, f64, f64))| PlaneEntry {
+            name: format!("P{i}"),
+            plane: Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay)),
+            estimated: false,
+        })
         .collect();
     let noise = JointNoise { shape: NoiseShape::UniformStd, intensity: 50e-6 };
     let mut data = DataSet::new(6, planes.clone());
@@ -53,8 +57,22 @@ fn compensated_targets_are_reached_within_the_verification_error() {
     let calibrated = cal.calibrated_model();
 
     // Verification error of the calibration on the study's verification plane.
-    let ver = place_touches(&actual, &Plane::from_height_and_tilts(0.5, 5f64.to_radians(), 10f64.to_radians()), 20, &Sampling::default(), &mut rng).unwrap();
-    let ver_err: Vec<f64> = ver.joints.iter().zip(&ver.points).map(|(q, p)| (tool_pose(&calibrated, calibrated.values(), &noise.apply(q, &mut rng)).unwrap().translation - p).norm()).collect();
+    let ver = place_touches(
+        &actual,
+        &Plane::from_height_and_tilts(0.5, 5f64.to_radians(), 10f64.to_radians()),
+        20,
+        &Sampling::default(),
+        &mut rng,
+    )
+    .unwrap();
+    let ver_err: Vec<f64> = ver
+        .joints
+        .iter()
+        .zip(&ver.points)
+        .map(|(q, p)| {
+            (tool_pose(&calibrated, calibrated.values(), &noise.apply(q, &mut rng)).unwrap().translation - p).norm()
+        })
+        .collect();
     let verification = mean(&ver_err);
 
     let (goals, home) = targets(&nominal, 30);
@@ -63,7 +81,9 @@ fn compensated_targets_are_reached_within_the_verification_error() {
     let mut uncompensated = vec![];
     let mut cartesian = vec![];
     for (c, g) in comp.iter().zip(&goals) {
-        let (Some(q), Some(qn)) = (&c.joints, &c.nominal_joints) else { panic!("target {} not compensated: {:?}", c.target, c.problem) };
+        let (Some(q), Some(qn)) = (&c.joints, &c.nominal_joints) else {
+            panic!("target {} not compensated: {:?}", c.target, c.problem)
+        };
         compensated.push((tool_pose(&actual, actual.values(), q).unwrap().translation - g.point).norm());
         uncompensated.push((tool_pose(&actual, actual.values(), qn).unwrap().translation - g.point).norm());
         if c.corrected_point.is_some() {
@@ -71,10 +91,20 @@ fn compensated_targets_are_reached_within_the_verification_error() {
         }
     }
     let (ec, eu) = (mean(&compensated), mean(&uncompensated));
-    println!("verification {:.4} mm, compensated {:.4} mm, uncompensated {:.4} mm", verification * 1e3, ec * 1e3, eu * 1e3);
+    println!(
+        "verification {:.4} mm, compensated {:.4} mm, uncompensated {:.4} mm",
+        verification * 1e3,
+        ec * 1e3,
+        eu * 1e3
+    );
     assert!(eu > 0.5e-3, "uncompensated error should be millimetres: {eu}");
     assert!(ec < 2.0 * verification.max(0.05e-3), "compensated {ec} vs verification {verification}");
-    assert!(cartesian.len() >= goals.len() * 9 / 10, "Cartesian corrections for {} of {} targets", cartesian.len(), goals.len());
+    assert!(
+        cartesian.len() >= goals.len() * 9 / 10,
+        "Cartesian corrections for {} of {} targets",
+        cartesian.len(),
+        goals.len()
+    );
 }
 
 #[test]

@@ -64,8 +64,18 @@ fn conventions_apply_once_when_the_logs_are_loaded() {
 fn a_unit_override_is_relative_to_the_declared_unit() {
     // A log declared in rad whose link2 column is really in degrees.
     let m = scara();
-    let planes = planes_from_toml_str("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = -0.5\n", "p.toml").unwrap();
-    let mut log = touch_log_from_str("# units: angle=rad, length=m\nplane,link1,link2,link3\na,0.5,45,0.1\n", "t.csv", &m, Some(&planes)).unwrap();
+    let planes = planes_from_toml_str(
+        "units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\noffset = -0.5\n",
+        "p.toml",
+    )
+    .unwrap();
+    let mut log = touch_log_from_str(
+        "# units: angle=rad, length=m\nplane,link1,link2,link3\na,0.5,45,0.1\n",
+        "t.csv",
+        &m,
+        Some(&planes),
+    )
+    .unwrap();
     let c = Conventions::from_toml_str("[joint.link2]\nunit = \"deg\"\n", "j.toml", &m).unwrap();
     c.apply_to_logs(&m, std::slice::from_mut(&mut log), &mut []);
     let d = assemble(&m, Some(&planes), &[log], &[]).unwrap();

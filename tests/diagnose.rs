@@ -5,13 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
-use planecal_core::diagnose::{diagnose, Diagnosis, Hypothesis, Verdict};
+use planecal_core::Model;
+use planecal_core::diagnose::{Diagnosis, Hypothesis, Verdict, diagnose};
+use planecal_core::io::{load_data, load_urdf};
+use planecal_core::measure::DataSet;
 use planecal_core::simulate::stream_rng;
 use rand::Rng;
 use rayon::prelude::*;
-use planecal_core::io::{load_data, load_urdf};
-use planecal_core::measure::DataSet;
-use planecal_core::Model;
 
 #[path = "../benches/peers_common.rs"]
 mod peers;
@@ -30,7 +30,9 @@ fn inject(model: &Model, data: &DataSet, error: &Hypothesis) -> DataSet {
             (index(joint), Box::new(move |q| q - o))
         }
         Hypothesis::DegreesDeclaredRadians { joint: Some(joint) } => (index(joint), Box::new(|q: f64| q.to_degrees())),
-        Hypothesis::DegreesDeclaredRadians { joint: None } => ((0..model.n_joints()).collect(), Box::new(|q: f64| q.to_degrees())),
+        Hypothesis::DegreesDeclaredRadians { joint: None } => {
+            ((0..model.n_joints()).collect(), Box::new(|q: f64| q.to_degrees()))
+        }
         other => panic!("not injected here: {other:?}"),
     };
     let mut out = DataSet::new(data.n_joints(), data.planes().to_vec());
@@ -85,7 +87,8 @@ impl Case {
     /// Whether the diagnosis named the injected error (or a hypothesis it lists as equivalent).
     fn named_right(&self) -> bool {
         self.corrupted.finding().is_some_and(|f| f.hypothesis == self.injected)
-            || (self.corrupted.finding.is_some() && self.corrupted.with_verdict(Verdict::Equivalent).any(|t| t.hypothesis == self.injected))
+            || (self.corrupted.finding.is_some()
+                && self.corrupted.with_verdict(Verdict::Equivalent).any(|t| t.hypothesis == self.injected))
     }
 }
 
@@ -137,10 +140,14 @@ fn each_injected_kind_is_named_and_a_clean_log_names_none() {
         assert!(d.declared_rms > 3.0 * f.rms.unwrap() && !f.declaration.is_empty());
     }
     // A first-joint zero shift is a base rotation: indistinguishable, never a finding.
-    let shifted = inject(&ur5, &data, &Hypothesis::ZeroOffset { joint: "shoulder_pan_joint".into(), offset: 90f64.to_radians() });
+    let shifted =
+        inject(&ur5, &data, &Hypothesis::ZeroOffset { joint: "shoulder_pan_joint".into(), offset: 90f64.to_radians() });
     let d = diagnose(&ur5, &shifted).unwrap();
     assert!(d.finding.is_none());
-    assert!(d.with_verdict(Verdict::Indistinguishable).any(|t| t.description.contains("shoulder_pan_joint") && t.description.contains("+90")));
+    assert!(
+        d.with_verdict(Verdict::Indistinguishable)
+            .any(|t| t.description.contains("shoulder_pan_joint") && t.description.contains("+90"))
+    );
 }
 
 #[test]
@@ -159,7 +166,11 @@ fn a_large_log_is_diagnosed_on_a_spread_sample_and_the_error_still_named() {
     }
     let h = Hypothesis::Reversed { joint: "elbow_joint".into() };
     let d = diagnose(&ur5, &inject(&ur5, &large, &h)).unwrap();
-    assert!(d.readings <= planecal_core::diagnose::DIAGNOSIS_READINGS + 20 * data.planes().len(), "{} readings scored", d.readings);
+    assert!(
+        d.readings <= planecal_core::diagnose::DIAGNOSIS_READINGS + 20 * data.planes().len(),
+        "{} readings scored",
+        d.readings
+    );
     assert_eq!(d.finding().map(|t| &t.hypothesis), Some(&h));
     assert!(diagnose(&ur5, &large).unwrap().finding.is_none());
 }
@@ -176,7 +187,10 @@ fn diagnosis_rates_over_100_random_cases_per_arm() {
         let clean_none = cases.iter().filter(|c| c.clean.finding.is_none()).count();
         let distinguishable: Vec<&Case> = cases.iter().filter(|c| c.distinguishable(&model)).collect();
         let right = distinguishable.iter().filter(|c| c.named_right()).count();
-        let absorbed_named = cases.iter().filter(|c| !c.distinguishable(&model) && c.corrupted.finding.is_some() && !c.named_right()).count();
+        let absorbed_named = cases
+            .iter()
+            .filter(|c| !c.distinguishable(&model) && c.corrupted.finding.is_some() && !c.named_right())
+            .count();
         eprintln!(
             "{}: clean logs naming none {clean_none}/{CASES}; injected: {} distinguishable, named right {right}; {} not distinguishable ({absorbed_named} with a wrong name)",
             cases[0].arm,
@@ -184,7 +198,12 @@ fn diagnosis_rates_over_100_random_cases_per_arm() {
             cases.len() - distinguishable.len()
         );
         for c in cases.iter().filter(|c| !c.distinguishable(&model)) {
-            eprintln!("  not distinguishable: {:?} ({:.3} mm clean, {:.3} mm injected)", c.injected, c.clean.declared_rms * 1e3, c.corrupted.declared_rms * 1e3);
+            eprintln!(
+                "  not distinguishable: {:?} ({:.3} mm clean, {:.3} mm injected)",
+                c.injected,
+                c.clean.declared_rms * 1e3,
+                c.corrupted.declared_rms * 1e3
+            );
         }
         for c in distinguishable.iter().filter(|c| !c.named_right()) {
             eprintln!("  missed {:?}: named {:?}", c.injected, c.corrupted.finding().map(|t| &t.description));

@@ -14,12 +14,12 @@ use setups::setup_planes;
 use std::f64::consts::PI;
 use std::sync::OnceLock;
 
-use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Termination};
+use planecal_core::identify::{Calibration, FitOptions, Loss, Termination, calibrate};
 use planecal_core::ik::{self, IkOptions, IkTarget};
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, Model, PumaOptions, PUMA_STUDY_PARAMETERS};
+use planecal_core::model::{Model, PUMA_STUDY_PARAMETERS, PumaOptions, puma560};
 use planecal_core::observe::{LossKind, ObserveOptions};
-use planecal_core::simulate::{perturb, place_touches, stream_rng, JointNoise, NoiseShape, Sampling};
+use planecal_core::simulate::{JointNoise, NoiseShape, Sampling, perturb, place_touches, stream_rng};
 use rand::seq::index::sample;
 
 const DEG: f64 = PI / 180.0;
@@ -28,7 +28,11 @@ const SEED: u64 = 1999;
 /// The study's calibration planes (docs/theory.md#the-reference-study).
 
 fn entries(planes: &[Plane], estimated: &[bool]) -> Vec<PlaneEntry> {
-    planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: ["I", "II", "III"][s].into(), plane: *p, estimated: estimated[s] }).collect()
+    planes
+        .iter()
+        .enumerate()
+        .map(|(s, p)| PlaneEntry { name: ["I", "II", "III"][s].into(), plane: *p, estimated: estimated[s] })
+        .collect()
 }
 
 /// A data set of the given joint readings per plane (plane index = position in `joints`).
@@ -69,7 +73,9 @@ fn fixture() -> &'static Fixture {
         let joints = planes
             .iter()
             .enumerate()
-            .map(|(s, p)| place_touches(&actual, p, 40, &sampling, &mut stream_rng(SEED, &[1, s as u64])).unwrap().joints)
+            .map(|(s, p)| {
+                place_touches(&actual, p, 40, &sampling, &mut stream_rng(SEED, &[1, s as u64])).unwrap().joints
+            })
             .collect();
         Fixture { nominal, actual, planes, joints }
     })
@@ -152,7 +158,8 @@ fn estimated_planes_are_recovered_with_a_known_datum_plane() {
     // and the turn about its normal (θ0, θ1 — one of them, the other is redundant). Those are
     // held at their nominal values, so the truth perturbs everything else.
     let gauge = ["link0.a", "link0.theta", "link1.theta"];
-    let perturbed: Vec<&str> = PUMA_STUDY_PARAMETERS.iter().copied().filter(|n| *n != "link2.a" && !gauge.contains(n)).collect();
+    let perturbed: Vec<&str> =
+        PUMA_STUDY_PARAMETERS.iter().copied().filter(|n| *n != "link2.a" && !gauge.contains(n)).collect();
     let mut rng = stream_rng(SEED, &[20]);
     let actual = perturb(&nominal, &nominal.select(&perturbed).unwrap(), 1e-3, 0.1 * DEG, &mut rng).unwrap();
     let truth = setup_planes("I");
@@ -163,12 +170,21 @@ fn estimated_planes_are_recovered_with_a_known_datum_plane() {
         .map(|(s, p)| place_touches(&actual, p, 40, &sampling, &mut stream_rng(SEED, &[21, s as u64])).unwrap().joints)
         .collect();
     // Initial guesses 1–2° and a few mm off.
-    let guesses = [truth[0], Plane::from_height_and_tilts(0.303, 11.0 * DEG, 1.0 * DEG), Plane::from_height_and_tilts(0.495, -8.5 * DEG, 4.0 * DEG)];
+    let guesses = [
+        truth[0],
+        Plane::from_height_and_tilts(0.303, 11.0 * DEG, 1.0 * DEG),
+        Plane::from_height_and_tilts(0.495, -8.5 * DEG, 4.0 * DEG),
+    ];
     let data = dataset(entries(&guesses, &[false, true, true]), &joints);
     // Keep the plane coordinates first so the gauge is taken up by the robot's base-like
     // parameters, not by a plane coordinate.
-    let prefer: Vec<String> = ["II.tilt_u", "II.tilt_v", "II.d", "III.tilt_u", "III.tilt_v", "III.d"].iter().map(|s| s.to_string()).chain(perturbed.iter().map(|s| s.to_string())).collect();
-    let options = FitOptions { observe: ObserveOptions { prefer, ..ObserveOptions::default() }, ..FitOptions::default() };
+    let prefer: Vec<String> = ["II.tilt_u", "II.tilt_v", "II.d", "III.tilt_u", "III.tilt_v", "III.d"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(perturbed.iter().map(|s| s.to_string()))
+        .collect();
+    let options =
+        FitOptions { observe: ObserveOptions { prefer, ..ObserveOptions::default() }, ..FitOptions::default() };
     let cal = calibrate(&model, &data, &options).unwrap();
     let report = &cal.observability;
     let mut fixed = fixed_names(&cal);
@@ -182,7 +198,12 @@ fn estimated_planes_are_recovered_with_a_known_datum_plane() {
     for s in 1..3 {
         let (got, want) = (cal.planes[s].plane, truth[s]);
         assert!(cal.planes[s].estimated);
-        assert!((got.normal() - want.normal()).norm() < 1e-9, "plane {s}: normal {:?} vs {:?}", got.normal(), want.normal());
+        assert!(
+            (got.normal() - want.normal()).norm() < 1e-9,
+            "plane {s}: normal {:?} vs {:?}",
+            got.normal(),
+            want.normal()
+        );
         assert!((got.offset() - want.offset()).abs() < 1e-9, "plane {s}: offset {} vs {}", got.offset(), want.offset());
     }
     // The planes' chart coordinates got standard deviations like every estimated unknown.
@@ -212,9 +233,21 @@ fn huber_loss_finds_gross_outliers_and_dropping_them_refits_within_noise() {
         for q in qs {
             let mut q_true = q.clone();
             if bad.contains(&i) {
-                let target = IkTarget { point: tool_pose(&f.actual, f.actual.values(), q).unwrap().translation + f.planes[s].normal() * 2e-3, axis: None };
-                q_true = ik::solve_from(&f.actual, &values, &target, q, &IkOptions::default()).expect("2 mm away is reachable").joints;
-                assert!((f.planes[s].signed_distance(&tool_pose(&f.actual, f.actual.values(), &q_true).unwrap().translation) - 2e-3).abs() < 1e-9);
+                let target = IkTarget {
+                    point: tool_pose(&f.actual, f.actual.values(), q).unwrap().translation
+                        + f.planes[s].normal() * 2e-3,
+                    axis: None,
+                };
+                q_true = ik::solve_from(&f.actual, &values, &target, q, &IkOptions::default())
+                    .expect("2 mm away is reachable")
+                    .joints;
+                assert!(
+                    (f.planes[s]
+                        .signed_distance(&tool_pose(&f.actual, f.actual.values(), &q_true).unwrap().translation)
+                        - 2e-3)
+                        .abs()
+                        < 1e-9
+                );
             }
             let reading = noise.apply(&q_true, &mut rng);
             data.add_touch(s, &reading).unwrap();
@@ -252,7 +285,11 @@ fn huber_loss_finds_gross_outliers_and_dropping_them_refits_within_noise() {
     assert!(cal.is_calibration(), "{:?}", cal.termination);
     assert!(worst_z(&cal) < 5.0, "Huber fit off by {} σ", worst_z(&cal));
     for &b in &bad {
-        let o = cal.outliers.iter().find(|o| o.touch == b).unwrap_or_else(|| panic!("touch {b} not listed in {:?}", cal.outliers));
+        let o = cal
+            .outliers
+            .iter()
+            .find(|o| o.touch == b)
+            .unwrap_or_else(|| panic!("touch {b} not listed in {:?}", cal.outliers));
         assert!((o.residual - 2e-3).abs() < 0.3e-3, "{o:?}");
         assert!(o.weight < 0.05 && !o.dropped, "{o:?}");
     }
@@ -288,11 +325,17 @@ fn parallel_planes_do_not_give_a_calibration() {
     let joints: Vec<Vec<Vec<f64>>> = planes
         .iter()
         .enumerate()
-        .map(|(s, p)| place_touches(&f.actual, p, 40, &sampling, &mut stream_rng(SEED, &[40, s as u64])).unwrap().joints)
+        .map(|(s, p)| {
+            place_touches(&f.actual, p, 40, &sampling, &mut stream_rng(SEED, &[40, s as u64])).unwrap().joints
+        })
         .collect();
     let data = dataset(entries(&planes, &[false; 3]), &joints);
     let cal = calibrate(&f.nominal, &data, &FitOptions::default()).unwrap();
-    assert!(matches!(cal.termination, Termination::RankDeficient(_) | Termination::Diverged(_)), "{:?}", cal.termination);
+    assert!(
+        matches!(cal.termination, Termination::RankDeficient(_) | Termination::Diverged(_)),
+        "{:?}",
+        cal.termination
+    );
     assert!(!cal.is_calibration());
     assert!(cal.observability.has_unobservable());
     if let Termination::RankDeficient(why) = &cal.termination {
@@ -309,13 +352,17 @@ fn unobservable_parameters_are_never_given_a_standard_deviation() {
     let f = fixture();
     // One plane: rank-deficient (docs/theory.md#one-plane-is-not-enough); ten touches, fewer than the unknowns.
     let one = dataset(entries(&f.planes, &[false; 3]), &f.joints[..1]);
-    let few = dataset(entries(&f.planes, &[false; 3]), &[f.joints[0][..4].to_vec(), f.joints[1][..3].to_vec(), f.joints[2][..3].to_vec()]);
+    let few = dataset(
+        entries(&f.planes, &[false; 3]),
+        &[f.joints[0][..4].to_vec(), f.joints[1][..3].to_vec(), f.joints[2][..3].to_vec()],
+    );
     for data in [one, few] {
         let cal = calibrate(&f.nominal, &data, &FitOptions::default()).unwrap();
         assert!(matches!(cal.termination, Termination::RankDeficient(_)), "{:?}", cal.termination);
         assert!(!cal.is_calibration());
         let report = &cal.observability;
-        let unobservable: Vec<&str> = report.lost.iter().filter(|l| l.kind == LossKind::Unobservable).map(|l| l.parameter.as_str()).collect();
+        let unobservable: Vec<&str> =
+            report.lost.iter().filter(|l| l.kind == LossKind::Unobservable).map(|l| l.parameter.as_str()).collect();
         assert!(!unobservable.is_empty());
         let fixed = fixed_names(&cal);
         for name in &unobservable {
@@ -351,7 +398,8 @@ fn monte_carlo_scatter_matches_the_predicted_standard_deviations() {
     let mut predicted: Vec<Vec<f64>> = vec![];
     for rep in 0..reps {
         let mut rng = stream_rng(SEED, &[50, rep]);
-        let noisy: Vec<Vec<Vec<f64>>> = f.joints.iter().map(|qs| qs.iter().map(|q| noise.apply(q, &mut rng)).collect()).collect();
+        let noisy: Vec<Vec<Vec<f64>>> =
+            f.joints.iter().map(|qs| qs.iter().map(|q| noise.apply(q, &mut rng)).collect()).collect();
         let data = dataset(planes.clone(), &noisy);
         let cal = calibrate(&f.nominal, &data, &FitOptions::default()).unwrap();
         assert!(cal.is_calibration(), "repetition {rep}: {:?}", cal.termination);
@@ -373,7 +421,10 @@ fn monte_carlo_scatter_matches_the_predicted_standard_deviations() {
         let pred = predicted.iter().map(|v| v[j]).sum::<f64>() / n;
         let ratio = observed / pred;
         let bias = (mean - f.actual.value(name).unwrap()) / pred.sqrt();
-        println!("{name:12} predicted σ {:.3e}  observed/predicted variance {ratio:.3}  bias {bias:+.3} σ", pred.sqrt());
+        println!(
+            "{name:12} predicted σ {:.3e}  observed/predicted variance {ratio:.3}  bias {bias:+.3} σ",
+            pred.sqrt()
+        );
         assert!((0.7..=1.4).contains(&ratio), "{name}: observed/predicted variance {ratio}");
         assert!(bias.abs() < 0.3, "{name}: mean off truth by {bias} σ");
         ratios.push(ratio);

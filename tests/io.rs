@@ -9,12 +9,12 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use planecal_core::io::{
-    assemble, export_urdf, load_data, load_model_file, load_planes_file, load_urdf, model_from_json_str, model_from_toml_str,
-    model_to_json_string, model_to_toml_string, planes_from_toml_str, point_log_from_str, rpy_to_rotation, save_model_file,
-    touch_log_from_str, urdf_from_str, TOOL_LINK,
+    TOOL_LINK, assemble, export_urdf, load_data, load_model_file, load_planes_file, load_urdf, model_from_json_str,
+    model_from_toml_str, model_to_json_string, model_to_toml_string, planes_from_toml_str, point_log_from_str,
+    rpy_to_rotation, save_model_file, touch_log_from_str, urdf_from_str,
 };
-use planecal_core::simulate::{Scenario, PAPER_STUDY};
-use planecal_core::model::{puma560, scara_rrp, PumaOptions};
+use planecal_core::model::{PumaOptions, puma560, scara_rrp};
+use planecal_core::simulate::{PAPER_STUDY, Scenario};
 use planecal_core::{Error, JointType, Model, ParamKind};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -222,7 +222,10 @@ fn mate_urdf_loads_with_sensible_fk() {
     assert_eq!(m.joints()[1].limits, (-1.57, 1.57));
     assert_eq!(m.joints()[2].limits, (-1.6, 1.6));
     let links: Vec<_> = m.segments().iter().map(|s| s.name.as_str()).collect();
-    assert_eq!(links, ["base", "q_1", "q_2_intermediary", "q_2", "q_3", "q_4_tool_intermediary", "q_4_tool", "q_5", "tool"]);
+    assert_eq!(
+        links,
+        ["base", "q_1", "q_2_intermediary", "q_2", "q_3", "q_4_tool_intermediary", "q_4_tool", "q_5", "tool"]
+    );
     assert_eq!(m.free_indices().len(), 3);
 
     let mut rng = ChaCha8Rng::seed_from_u64(2);
@@ -334,7 +337,12 @@ fn export_is_exact_without_calibration_and_updates_its_tool_in_place() {
     assert_eq!(out2.matches("name=\"planecal_tool_joint\"").count(), 1);
     let back = urdf_from_str(&out2, "out2.urdf", "Base", TOOL_LINK, [0.0; 3]).unwrap();
     for q in [[0.1, 0.2, 0.3], [-1.0, 0.5, 1.2]] {
-        assert!((tool_pose(&back, back.values(), &q).unwrap().translation - tool_pose(&again, again.values(), &q).unwrap().translation).norm() < 1e-12);
+        assert!(
+            (tool_pose(&back, back.values(), &q).unwrap().translation
+                - tool_pose(&again, again.values(), &q).unwrap().translation)
+                .norm()
+                < 1e-12
+        );
     }
     // The unchanged joints keep their values exactly.
     let back2 = urdf_from_str(&out, "out.urdf", "Base", "end_effector", [0.01, 0.0, 0.02]).unwrap();
@@ -367,7 +375,12 @@ fn export_near_gimbal_lock() {
     let mut rng = ChaCha8Rng::seed_from_u64(6);
     for _ in 0..30 {
         let q = random_q(&mut rng, &m);
-        assert!((tool_pose(&back, back.values(), &q).unwrap().translation - tool_pose(&m, m.values(), &q).unwrap().translation).norm() < 1e-12);
+        assert!(
+            (tool_pose(&back, back.values(), &q).unwrap().translation
+                - tool_pose(&m, m.values(), &q).unwrap().translation)
+                .norm()
+                < 1e-12
+        );
     }
     check_export(text, "a", "d", [0.0, 0.0, 0.1], 7);
 }
@@ -417,7 +430,10 @@ fn urdf_errors_are_clear() {
     assert!(msg.contains("xacro is not supported"), "{msg}");
 
     // Mimic joint in the chain (and accepted outside it).
-    let mimic = hand_with("<limit lower=\"0\" upper=\"0.2\"", "<mimic joint=\"j2\" multiplier=\"2\"/>\n    <limit lower=\"0\" upper=\"0.2\"");
+    let mimic = hand_with(
+        "<limit lower=\"0\" upper=\"0.2\"",
+        "<mimic joint=\"j2\" multiplier=\"2\"/>\n    <limit lower=\"0\" upper=\"0.2\"",
+    );
     let (_, line, field, msg) = input_err(load(&mimic, "world", "l3"));
     assert_eq!(line, line_of(&mimic, "<mimic"));
     assert!(field.contains("j3") && msg.contains("mimic") && msg.contains("`j2`"), "{field}: {msg}");
@@ -489,7 +505,11 @@ fn urdf_errors_are_clear() {
     let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
     assert_eq!((line, field.as_str()), (line_of(&t, "velocity=\"fast\""), "joint `j2` <limit> velocity"));
     assert!(msg.contains("`fast` is not a number"), "{msg}");
-    let t = hand_with("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.2\">").replacen("lower=\"-2\"", "lower=\"x\"", 1);
+    let t = hand_with("<robot name=\"hand_arm\">", "<robot name=\"hand_arm\" version=\"1.2\">").replacen(
+        "lower=\"-2\"",
+        "lower=\"x\"",
+        1,
+    );
     let (_, line, field, msg) = input_err(load(&t, "world", "l3"));
     assert_eq!((line, field.as_str()), (line_of(&t, "lower=\"x\""), "joint `j2` <limit> lower"), "{msg}");
     // A link that is the child of two joints.
@@ -550,7 +570,9 @@ fn example_robot_data_ur5_and_panda() {
     if let Ok(oracle) = std::env::var("PLANECAL_PIN_ORACLE") {
         let text = std::fs::read_to_string(&oracle).unwrap();
         let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-        for (key, path, base, tip) in [("ur5", &ur5, "base_link", "tool0"), ("panda", &panda, "panda_link0", "panda_link8")] {
+        for (key, path, base, tip) in
+            [("ur5", &ur5, "base_link", "tool0"), ("panda", &panda, "panda_link0", "panda_link8")]
+        {
             let m = load_urdf(path, base, tip, [0.0; 3]).unwrap();
             for case in v[key].as_array().unwrap() {
                 let q: Vec<f64> = case["q"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
@@ -667,7 +689,12 @@ fn toml_puma_in_mm_and_deg_equals_the_builtin() {
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     for _ in 0..10 {
         let q = random_q(&mut rng, &builtin);
-        assert!((tool_pose(&file, file.values(), &q).unwrap().translation - tool_pose(&builtin, builtin.values(), &q).unwrap().translation).norm() < 1e-14);
+        assert!(
+            (tool_pose(&file, file.values(), &q).unwrap().translation
+                - tool_pose(&builtin, builtin.values(), &q).unwrap().translation)
+                .norm()
+                < 1e-14
+        );
     }
     // The same in JSON.
     let json = r#"{
@@ -729,7 +756,12 @@ fn model_files_round_trip_exactly() {
     let text = std::fs::read_to_string(mate_path()).unwrap();
     let out = export_urdf(&loaded, &text, mate_path(), "Base", "end_effector").unwrap();
     let back = urdf_from_str(&out, "o.urdf", "Base", TOOL_LINK, [0.0; 3]).unwrap();
-    assert!((tool_pose(&back, back.values(), &[0.1, 0.2, 0.3]).unwrap().translation - tool_pose(&mate, mate.values(), &[0.1, 0.2, 0.3]).unwrap().translation).norm() < 1e-12);
+    assert!(
+        (tool_pose(&back, back.values(), &[0.1, 0.2, 0.3]).unwrap().translation
+            - tool_pose(&mate, mate.values(), &[0.1, 0.2, 0.3]).unwrap().translation)
+            .norm()
+            < 1e-12
+    );
 
     // Half-open limits: inf in TOML, null in JSON.
     let toml = "name = \"p\"\nunits = { length = \"m\", angle = \"rad\" }\n[[link]]\nname = \"s\"\nconvention = \"frame\"\njoint = \"prismatic\"\nxyz = [0, 0, 0]\nrpy = [0, 0, 0]\naxis = [0, 0, 1]\nlimits = [0, inf]\n";
@@ -802,7 +834,9 @@ fn model_file_errors_name_file_line_and_key() {
     let (_, line, field, msg) = input_err(toml(&t));
     assert_eq!((line, field.as_str()), (3, "free"));
     assert!(msg.contains("link1.thta") && msg.contains("link1.theta"), "{msg}");
-    let t = format!("{head}[[link]]\nname = \"h\"\nconvention = \"hayati\"\njoint = \"prismatic\"\ntheta = 0\na = 1\nalpha = 0\nbeta = 0\n");
+    let t = format!(
+        "{head}[[link]]\nname = \"h\"\nconvention = \"hayati\"\njoint = \"prismatic\"\ntheta = 0\na = 1\nalpha = 0\nbeta = 0\n"
+    );
     let (_, line, field, msg) = input_err(toml(&t));
     assert_eq!((line, field.as_str()), (6, "link[h].joint"));
     assert!(msg.contains("revolute"), "{msg}");
@@ -820,7 +854,8 @@ fn model_file_errors_name_file_line_and_key() {
     let (_, _, _, msg) = input_err(toml(&t));
     assert!(msg.contains("not an interval"), "{msg}");
     // Frame links: axis required for a moving joint, zero axis refused.
-    let frame = "[[link]]\nname = \"f\"\nconvention = \"frame\"\njoint = \"revolute\"\nxyz = [0, 0, 1]\nrpy = [0, 0, 0]\n";
+    let frame =
+        "[[link]]\nname = \"f\"\nconvention = \"frame\"\njoint = \"revolute\"\nxyz = [0, 0, 1]\nrpy = [0, 0, 0]\n";
     let (_, line, field, _) = input_err(toml(&format!("{head}{frame}")));
     assert_eq!((line, field.as_str()), (3, "link[f].axis"));
     let (_, line, field, _) = input_err(toml(&format!("{head}{frame}axis = [0, 0, 0]\n")));
@@ -860,7 +895,6 @@ fn rpy_convention_is_urdf() {
         * Rotation3::from_axis_angle(&Vector3::x_axis(), r).into_inner();
     assert!(max_abs(&(rpy_to_rotation([r, p, y]) - want)) < 1e-16);
 }
-
 
 #[test]
 fn export_adds_a_missing_origin() {
@@ -941,10 +975,8 @@ fn arrays_of_the_wrong_length_are_refused_in_every_reader() {
     let model = scara_rrp().unwrap();
     let toml = model_to_toml_string(&model).unwrap();
     let json = model_to_json_string(&model).unwrap();
-    let toml_cases = [
-        ("base = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "base = [0, 0, 0, 0, 0, 0, 5]"),
-        ("tool = [", "tool = [1, "),
-    ];
+    let toml_cases =
+        [("base = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]", "base = [0, 0, 0, 0, 0, 0, 5]"), ("tool = [", "tool = [1, ")];
     for (from, to) in toml_cases {
         assert!(toml.contains(from), "{toml}");
         let t = toml.replacen(from, to, 1);
@@ -991,12 +1023,18 @@ fn a_units_key_given_twice_is_refused() {
 fn scenario_names_must_be_unique_and_verification_touched() {
     let dup_plane = PAPER_STUDY.replacen("{ name = \"II\"", "{ name = \"I\"", 1);
     let (_, line, field, msg) = input_err(Scenario::from_toml(&dup_plane, Path::new("s.toml")));
-    assert!(line > 0 && field.starts_with("setups[0].planes") && msg.contains("two planes named `I`"), "{line} {field}: {msg}");
+    assert!(
+        line > 0 && field.starts_with("setups[0].planes") && msg.contains("two planes named `I`"),
+        "{line} {field}: {msg}"
+    );
 
     let dup_setup = PAPER_STUDY.replacen("[[setups]]\nname = \"II\"", "[[setups]]\nname = \"I\"", 1);
     assert_ne!(dup_setup, PAPER_STUDY);
     let (_, line, field, msg) = input_err(Scenario::from_toml(&dup_setup, Path::new("s.toml")));
-    assert_eq!(line, PAPER_STUDY.match_indices("[[setups]]").nth(1).map(|(at, _)| PAPER_STUDY[..at].lines().count() + 1).unwrap());
+    assert_eq!(
+        line,
+        PAPER_STUDY.match_indices("[[setups]]").nth(1).map(|(at, _)| PAPER_STUDY[..at].lines().count() + 1).unwrap()
+    );
     assert!(field.contains("setups[1]") && msg.contains("two set-ups"), "{field}: {msg}");
 
     let noise_at = PAPER_STUDY.find("[[noise]]").unwrap();
@@ -1038,8 +1076,13 @@ fn readings_no_joint_can_take_are_located_errors() {
     let (_, line, field, _) = input_err(point_log_from_str(text, "p.csv", &m));
     assert_eq!((line, field.as_str()), (3, "z"));
     // A plane no robot can reach.
-    for bad in ["normal = [1, 0, 0]\noffset = 1e300", "normal = [1e-11, 0, 0]\noffset = -450", "normal = [1, 0, 0]\npoint = [1e300, 0, 0]"] {
-        let (line, field, msg) = planes_err(&format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\n{bad}\n"));
+    for bad in [
+        "normal = [1, 0, 0]\noffset = 1e300",
+        "normal = [1e-11, 0, 0]\noffset = -450",
+        "normal = [1, 0, 0]\npoint = [1e300, 0, 0]",
+    ] {
+        let (line, field, msg) =
+            planes_err(&format!("units = {{ length = \"mm\" }}\n[[plane]]\nname = \"a\"\n{bad}\n"));
         assert_eq!((line, field.as_str()), (2, "plane[a].offset"), "{bad}: {msg}");
         assert!(msg.len() < 200, "{msg}");
     }
@@ -1070,7 +1113,8 @@ fn echoed_input_is_cut() {
         let e = planes_from_toml_str(&text, "p.toml").unwrap_err().to_string();
         assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
     }
-    let model = model_to_toml_string(&scara_rrp().unwrap()).unwrap().replacen("theta = 0.0", &format!("theta = {long}"), 1);
+    let model =
+        model_to_toml_string(&scara_rrp().unwrap()).unwrap().replacen("theta = 0.0", &format!("theta = {long}"), 1);
     let e = model_from_toml_str(&model, "m.toml").unwrap_err().to_string();
     assert!(e.len() < 600, "{} bytes: {}…", e.len(), &e[..300]);
     let scenario = PAPER_STUDY.replacen("seed = 1999", &format!("seed = {long}"), 1);
@@ -1091,12 +1135,18 @@ fn invalid_utf8_names_its_line() {
     assert_eq!(line, 4, "{msg}");
     let (_, line, _, msg) = input_err(load_data(&m, Some(&planes_path), &[log.clone()], &[]));
     assert_eq!(line, 4, "{msg}");
-    for (name, bytes) in [("m.toml", &b"name = \"x\"\n# \xfe\n"[..]), ("p2.toml", &b"units = { length = \"mm\" }\n\n\xc3("[..])] {
+    for (name, bytes) in
+        [("m.toml", &b"name = \"x\"\n# \xfe\n"[..]), ("p2.toml", &b"units = { length = \"mm\" }\n\n\xc3("[..])]
+    {
         let p = d.join(name);
         std::fs::write(&p, bytes).unwrap();
         let r = if name.starts_with('m') { load_model_file(&p).map(|_| ()) } else { load_planes_file(&p).map(|_| ()) };
         let (_, line, _, msg) = input_err(r);
-        assert_eq!(line, bytes.iter().filter(|&&b| b == b'\n').count() + 1 - usize::from(name.starts_with('m')), "{name}: {msg}");
+        assert_eq!(
+            line,
+            bytes.iter().filter(|&&b| b == b'\n').count() + 1 - usize::from(name.starts_with('m')),
+            "{name}: {msg}"
+        );
     }
     let u = d.join("r.urdf");
     std::fs::write(&u, b"<robot name=\"r\">\n  <link name=\"a\"/>\n  <link name=\"\xe9\"/>\n</robot>\n").unwrap();
@@ -1125,16 +1175,29 @@ fn load_data_streams_the_same_data_set_as_assemble() {
 #[test]
 fn malformed_urdf_elements_name_their_line() {
     for (old, new, needle) in [
-        ("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"heavy\"/></inertial></link>", "<link name=\"l2\">"),
+        (
+            "<link name=\"l2\"/>",
+            "<link name=\"l2\"><inertial><mass value=\"heavy\"/></inertial></link>",
+            "<link name=\"l2\">",
+        ),
         ("<origin xyz=\"0.3 0 0\"/>", "<origin xyz=\"0.3 zero 0\"/>", "<origin xyz=\"0.3 zero 0\"/>"),
-        ("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>", "<limit lower=\"-2\" upper=\"two\" effort=\"10\"/>", "upper=\"two\""),
-        ("<link name=\"camera\"/>", "<link name=\"camera\"><visual><geometry><box size=\"1 1\"/></geometry></visual></link>", "<link name=\"camera\">"),
+        (
+            "<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>",
+            "<limit lower=\"-2\" upper=\"two\" effort=\"10\"/>",
+            "upper=\"two\"",
+        ),
+        (
+            "<link name=\"camera\"/>",
+            "<link name=\"camera\"><visual><geometry><box size=\"1 1\"/></geometry></visual></link>",
+            "<link name=\"camera\">",
+        ),
     ] {
         let text = hand_with(old, new);
         let (_, line, field, msg) = input_err(urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]));
         let want = line_of(&text, needle);
         // An element's line is the line of its start tag (or of its joint's).
-        let joint_line = text[..text.find(needle).unwrap()].rfind("<joint").map(|at| text[..at].matches('\n').count() + 1);
+        let joint_line =
+            text[..text.find(needle).unwrap()].rfind("<joint").map(|at| text[..at].matches('\n').count() + 1);
         assert!(line == want || Some(line) == joint_line, "{new}: line {line}, want {want}: {field}: {msg}");
         assert!(line > 0 && msg.len() < 400, "{field}: {msg}");
     }
@@ -1151,38 +1214,193 @@ fn malformed_urdf_is_refused_at_the_offending_element() {
     let cases: Vec<(String, &str, &str, &str)> = vec![
         // Missing attributes.
         (hand_with("<link name=\"camera\"/>", "<link/>"), "<link/>", "<link> name", "no `name` attribute"),
-        (hand_with("<joint name=\"j2\" type=\"revolute\">", "<joint type=\"revolute\">"), "<joint type=\"revolute\">", "<joint> name", "no `name`"),
-        (hand_with("<joint name=\"j2\" type=\"revolute\">", "<joint name=\"j2\">"), "<joint name=\"j2\">", "joint `j2` type", "no `type`"),
-        (hand_with("<axis xyz=\"0 0 1\"/>\n    <limit", "<axis/>\n    <limit"), "<axis/>", "joint `j2` <axis> xyz", "no `xyz`"),
-        (hand_with("<parent link=\"l1\"/>\n    <child link=\"l2\"/>", "<parent/>\n    <child link=\"l2\"/>"), "<parent/>", "joint `j2` <parent> link", "no `link`"),
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>"), "<link name=\"l2\">", "link `l2` <mass> value", "no `value`"),
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><mesh/></geometry></visual></link>"), "<link name=\"l2\">", "link `l2` <mesh> filename", "no `filename`"),
-        (hand_with("<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>", "<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>\n    <safety_controller soft_lower_limit=\"-1\"/>"), "<safety_controller", "joint `j2` <safety_controller> k_velocity", "no `k_velocity`"),
-        (hand_with("<limit lower=\"0\" upper=\"0.2\"", "<mimic multiplier=\"2\"/>\n    <limit lower=\"0\" upper=\"0.2\""), "<mimic", "joint `j3` <mimic> joint", "no `joint`"),
+        (
+            hand_with("<joint name=\"j2\" type=\"revolute\">", "<joint type=\"revolute\">"),
+            "<joint type=\"revolute\">",
+            "<joint> name",
+            "no `name`",
+        ),
+        (
+            hand_with("<joint name=\"j2\" type=\"revolute\">", "<joint name=\"j2\">"),
+            "<joint name=\"j2\">",
+            "joint `j2` type",
+            "no `type`",
+        ),
+        (
+            hand_with("<axis xyz=\"0 0 1\"/>\n    <limit", "<axis/>\n    <limit"),
+            "<axis/>",
+            "joint `j2` <axis> xyz",
+            "no `xyz`",
+        ),
+        (
+            hand_with("<parent link=\"l1\"/>\n    <child link=\"l2\"/>", "<parent/>\n    <child link=\"l2\"/>"),
+            "<parent/>",
+            "joint `j2` <parent> link",
+            "no `link`",
+        ),
+        (
+            hand_with(
+                "<link name=\"l2\"/>",
+                "<link name=\"l2\"><inertial><mass/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>",
+            ),
+            "<link name=\"l2\">",
+            "link `l2` <mass> value",
+            "no `value`",
+        ),
+        (
+            hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><mesh/></geometry></visual></link>"),
+            "<link name=\"l2\">",
+            "link `l2` <mesh> filename",
+            "no `filename`",
+        ),
+        (
+            hand_with(
+                "<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>",
+                "<limit lower=\"-2\" upper=\"2\" effort=\"10\"/>\n    <safety_controller soft_lower_limit=\"-1\"/>",
+            ),
+            "<safety_controller",
+            "joint `j2` <safety_controller> k_velocity",
+            "no `k_velocity`",
+        ),
+        (
+            hand_with(
+                "<limit lower=\"0\" upper=\"0.2\"",
+                "<mimic multiplier=\"2\"/>\n    <limit lower=\"0\" upper=\"0.2\"",
+            ),
+            "<mimic",
+            "joint `j3` <mimic> joint",
+            "no `joint`",
+        ),
         // Missing elements.
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"1\"/></inertial></link>"), "<link name=\"l2\">", "link `l2` <inertial>", "no <inertia>"),
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><collision><origin/></collision></link>"), "<link name=\"l2\">", "link `l2` <collision>", "no <geometry>"),
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry/></visual></link>"), "<link name=\"l2\">", "link `l2` <geometry>", "exactly one of"),
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><cone radius=\"1\"/></geometry></visual></link>"), "<link name=\"l2\">", "link `l2` <cone>", "unknown geometry"),
+        (
+            hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"1\"/></inertial></link>"),
+            "<link name=\"l2\">",
+            "link `l2` <inertial>",
+            "no <inertia>",
+        ),
+        (
+            hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><collision><origin/></collision></link>"),
+            "<link name=\"l2\">",
+            "link `l2` <collision>",
+            "no <geometry>",
+        ),
+        (
+            hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry/></visual></link>"),
+            "<link name=\"l2\">",
+            "link `l2` <geometry>",
+            "exactly one of",
+        ),
+        (
+            hand_with(
+                "<link name=\"l2\"/>",
+                "<link name=\"l2\"><visual><geometry><cone radius=\"1\"/></geometry></visual></link>",
+            ),
+            "<link name=\"l2\">",
+            "link `l2` <cone>",
+            "unknown geometry",
+        ),
         // Bad numbers and vectors of the wrong length.
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><inertial><mass value=\"1\"/><inertia ixx=\"abc\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>"), "<link name=\"l2\">", "link `l2` <inertia> ixx", "`abc` is not a number"),
-        (hand_with("rpy=\"1.5707963267948966 0 0\"", "rpy=\"1.5707963267948966 0\""), "rpy=\"1.5707963267948966 0\"", "joint `j2` <origin> rpy", "has 2 values, not 3"),
-        (hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 zero 0.2 0\"/>"), "<origin xyz=\"0 zero", "joint `camera_joint` <origin> xyz", "`zero`, which is not a number"),
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><sphere radius=\"1\"/></geometry><material name=\"m\"><color rgba=\"1 0 0\"/></material></visual></link>"), "<link name=\"l2\">", "link `l2` <color> rgba", "not 4"),
-        (hand_with("</robot>", "  <material name=\"red\"><color rgba=\"1 0 0 x\"/></material>\n</robot>"), "<material name=\"red\">", "<color> rgba", "not a number"),
+        (
+            hand_with(
+                "<link name=\"l2\"/>",
+                "<link name=\"l2\"><inertial><mass value=\"1\"/><inertia ixx=\"abc\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/></inertial></link>",
+            ),
+            "<link name=\"l2\">",
+            "link `l2` <inertia> ixx",
+            "`abc` is not a number",
+        ),
+        (
+            hand_with("rpy=\"1.5707963267948966 0 0\"", "rpy=\"1.5707963267948966 0\""),
+            "rpy=\"1.5707963267948966 0\"",
+            "joint `j2` <origin> rpy",
+            "has 2 values, not 3",
+        ),
+        (
+            hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 zero 0.2 0\"/>"),
+            "<origin xyz=\"0 zero",
+            "joint `camera_joint` <origin> xyz",
+            "`zero`, which is not a number",
+        ),
+        (
+            hand_with(
+                "<link name=\"l2\"/>",
+                "<link name=\"l2\"><visual><geometry><sphere radius=\"1\"/></geometry><material name=\"m\"><color rgba=\"1 0 0\"/></material></visual></link>",
+            ),
+            "<link name=\"l2\">",
+            "link `l2` <color> rgba",
+            "not 4",
+        ),
+        (
+            hand_with("</robot>", "  <material name=\"red\"><color rgba=\"1 0 0 x\"/></material>\n</robot>"),
+            "<material name=\"red\">",
+            "<color> rgba",
+            "not a number",
+        ),
         // Unknown joint types, anywhere in the file (also off the chain).
-        (hand_with("<joint name=\"camera_joint\" type=\"fixed\">", "<joint name=\"camera_joint\" type=\"hinge\">"), "<joint name=\"camera_joint\"", "joint `camera_joint`", "unknown joint type `hinge`"),
+        (
+            hand_with("<joint name=\"camera_joint\" type=\"fixed\">", "<joint name=\"camera_joint\" type=\"hinge\">"),
+            "<joint name=\"camera_joint\"",
+            "joint `camera_joint`",
+            "unknown joint type `hinge`",
+        ),
         // An element given twice.
-        (hand_with("<axis xyz=\"0 0 1\"/>\n    <limit", "<axis xyz=\"0 0 1\"/>\n    <axis xyz=\"1 0 0\"/>\n    <limit"), "<axis xyz=\"1 0 0\"/>", "joint `j2` <joint> <axis>", "a second <axis>"),
+        (
+            hand_with(
+                "<axis xyz=\"0 0 1\"/>\n    <limit",
+                "<axis xyz=\"0 0 1\"/>\n    <axis xyz=\"1 0 0\"/>\n    <limit",
+            ),
+            "<axis xyz=\"1 0 0\"/>",
+            "joint `j2` <joint> <axis>",
+            "a second <axis>",
+        ),
         // Bad nesting.
-        (hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual></link>"), "<link name=\"l2\">", "xml", "does not match"),
+        (
+            hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual></link>"),
+            "<link name=\"l2\">",
+            "xml",
+            "does not match",
+        ),
         // URDF 1.2 constraints.
-        (v12(hand_with("effort=\"10\" velocity=\"1\"", "effort=\"-10\" velocity=\"1\"")), "effort=\"-10\"", "joint `j3` <limit> effort", "is negative"),
-        (v12(hand_with("<link name=\"l2\"/>", "<link name=\"l2\"><visual><geometry><box size=\"1 0 1\"/></geometry></visual></link>")), "<link name=\"l2\">", "link `l2` <box> size", "positive"),
-        (v12(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\"/>\n    <limit lower=\"1\" upper=\"-1\"/>")), "<limit lower=\"1\" upper=\"-1\"/>", "joint `camera_joint` <limit> upper", "below lower"),
+        (
+            v12(hand_with("effort=\"10\" velocity=\"1\"", "effort=\"-10\" velocity=\"1\"")),
+            "effort=\"-10\"",
+            "joint `j3` <limit> effort",
+            "is negative",
+        ),
+        (
+            v12(hand_with(
+                "<link name=\"l2\"/>",
+                "<link name=\"l2\"><visual><geometry><box size=\"1 0 1\"/></geometry></visual></link>",
+            )),
+            "<link name=\"l2\">",
+            "link `l2` <box> size",
+            "positive",
+        ),
+        (
+            v12(hand_with(
+                "<origin xyz=\"0 0.2 0\"/>",
+                "<origin xyz=\"0 0.2 0\"/>\n    <limit lower=\"1\" upper=\"-1\"/>",
+            )),
+            "<limit lower=\"1\" upper=\"-1\"/>",
+            "joint `camera_joint` <limit> upper",
+            "below lower",
+        ),
         // URDF 1.1 quaternions.
-        (v11(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\" rpy=\"0 0 0\" quat_xyzw=\"0 0 0 1\"/>")), "quat_xyzw", "joint `camera_joint` <origin> quat_xyzw", "use one or the other"),
-        (v11(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\" quat_xyzw=\"0 0 1\"/>")), "quat_xyzw", "joint `camera_joint` <origin> quat_xyzw", "not 4"),
+        (
+            v11(hand_with(
+                "<origin xyz=\"0 0.2 0\"/>",
+                "<origin xyz=\"0 0.2 0\" rpy=\"0 0 0\" quat_xyzw=\"0 0 0 1\"/>",
+            )),
+            "quat_xyzw",
+            "joint `camera_joint` <origin> quat_xyzw",
+            "use one or the other",
+        ),
+        (
+            v11(hand_with("<origin xyz=\"0 0.2 0\"/>", "<origin xyz=\"0 0.2 0\" quat_xyzw=\"0 0 1\"/>")),
+            "quat_xyzw",
+            "joint `camera_joint` <origin> quat_xyzw",
+            "not 4",
+        ),
     ];
     for (text, needle, field_part, msg_part) in cases {
         let loaded = urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]);
@@ -1205,7 +1423,12 @@ fn urdf_quaternion_origins_follow_the_version() {
     let rpy = urdf_from_str(HAND, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
     let q = urdf_from_str(&v11, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
     let joints = [0.3, -0.4, 0.05];
-    assert!((planecal_core::kinematics::tool_pose(&rpy, rpy.values(), &joints).unwrap().translation - planecal_core::kinematics::tool_pose(&q, q.values(), &joints).unwrap().translation).norm() < 1e-15);
+    assert!(
+        (planecal_core::kinematics::tool_pose(&rpy, rpy.values(), &joints).unwrap().translation
+            - planecal_core::kinematics::tool_pose(&q, q.values(), &joints).unwrap().translation)
+            .norm()
+            < 1e-15
+    );
     let old = urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
     assert_eq!(old.value("j2.roll").unwrap(), 0.0);
 }

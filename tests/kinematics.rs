@@ -8,9 +8,9 @@
 use std::f64::consts::{FRAC_PI_2, PI};
 
 use nalgebra::{DMatrix, Vector3};
-use planecal_core::kinematics::{batch, joint_jacobian, point_jacobian, projected_jacobian, tool_pose, Workspace};
-use planecal_core::model::{puma560, scara_rrp, PumaOptions, PumaRow0, PUMA_STUDY_PARAMETERS};
-use planecal_core::{Error, JointType, Model, Link, LinkGeometry, ParamKind, Pose};
+use planecal_core::kinematics::{Workspace, batch, joint_jacobian, point_jacobian, projected_jacobian, tool_pose};
+use planecal_core::model::{PUMA_STUDY_PARAMETERS, PumaOptions, PumaRow0, puma560, scara_rrp};
+use planecal_core::{Error, JointType, Link, LinkGeometry, Model, ParamKind, Pose};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
@@ -331,7 +331,10 @@ fn check_hot_path(model: &Model, values: &[f64], q: &[f64], ws: &mut Workspace) 
     let subset: Vec<usize> = (0..model.n_params()).rev().step_by(3).collect();
     let sub = batch::point_jacobians(model, values, q, 1, &subset).map_err(fail)?;
     for (c, &k) in subset.iter().enumerate() {
-        prop_assert!((0..3).all(|a| sub[a * subset.len() + c] == jac[3 * k + a]), "column subset differs at parameter {k}");
+        prop_assert!(
+            (0..3).all(|a| sub[a * subset.len() + c] == jac[3 * k + a]),
+            "column subset differs at parameter {k}"
+        );
     }
     // The same workspace, compiled for `values`, serves the projection.
     let direction = Vector3::new(-0.6, 0.0, 0.8);
@@ -443,7 +446,8 @@ fn every_parameter_kind_matches_finite_differences() {
         check_joint_jacobian(&m, &q).unwrap();
         check_hot_path(&model, &values, &q, &mut ws).unwrap();
         let (base, links, tool) = every_kind_chain();
-        let d = max_abs_diff(&m4_of(&tool_pose(&model, model.values(), &q).unwrap()), &chain_m4(base, &links, tool, &q));
+        let d =
+            max_abs_diff(&m4_of(&tool_pose(&model, model.values(), &q).unwrap()), &chain_m4(base, &links, tool, &q));
         assert!(d <= FK_TOL, "FK differs from closed form by {d:e}");
     }
 }
@@ -523,7 +527,8 @@ fn puma_configs() -> Vec<[f64; 6]> {
 
 #[test]
 fn puma560_matches_closed_form() {
-    for (row0, tool_d, tool_a) in [(PumaRow0::D740, 0.1, 0.05), (PumaRow0::A740, 0.1, 0.05), (PumaRow0::D740, 0.2, 0.0)] {
+    for (row0, tool_d, tool_a) in [(PumaRow0::D740, 0.1, 0.05), (PumaRow0::A740, 0.1, 0.05), (PumaRow0::D740, 0.2, 0.0)]
+    {
         let opts = PumaOptions { row0, tool_d, tool_a };
         let model = puma560(opts).unwrap();
         assert_eq!(model.n_joints(), 6);
@@ -533,7 +538,11 @@ fn puma560_matches_closed_form() {
             let d = max_abs_diff(&m4_of(&pose), &expect);
             assert!(d <= FK_TOL, "{opts:?}, q = {q:?}: pose differs from closed form by {d:e}");
             let r = tool_pose(&model, model.values(), &q).unwrap().translation;
-            assert!((r - origin(&expect)).norm() <= FK_TOL, "{opts:?}, q = {q:?}: point {r:?} vs {:?}", origin(&expect));
+            assert!(
+                (r - origin(&expect)).norm() <= FK_TOL,
+                "{opts:?}, q = {q:?}: point {r:?} vs {:?}",
+                origin(&expect)
+            );
         }
     }
 }
@@ -803,7 +812,8 @@ fn non_finite_parameters_are_rejected() {
             Err(Error::NonFinite { what, .. }) => assert!(what.contains("l1.d"), "{what}"),
             other => panic!("expected Error::NonFinite, got {other:?}"),
         }
-        let r = Model::new("bad", [0.0, 0.0, bad, 0.0, 0.0, 0.0], vec![Link::hayati("l1", 0.0, 0.1, 0.0, 0.0)], [0.0; 6]);
+        let r =
+            Model::new("bad", [0.0, 0.0, bad, 0.0, 0.0, 0.0], vec![Link::hayati("l1", 0.0, 0.1, 0.0, 0.0)], [0.0; 6]);
         assert!(matches!(r, Err(Error::NonFinite { .. })), "{r:?}");
         let r = Model::new("bad", [0.0; 6], vec![Link::hayati("l1", 0.0, 0.1, 0.0, bad)], [0.0; 6]);
         assert!(matches!(r, Err(Error::NonFinite { .. })), "{r:?}");
@@ -829,7 +839,10 @@ fn non_finite_parameters_are_rejected() {
 fn unknown_parameter_names_are_rejected() {
     let model = puma560(PumaOptions::default()).unwrap();
     for name in ["link7.d", "link2.d", "base.q", "", "link1.theta "] {
-        assert!(matches!(model.with_value(name, 0.1), Err(Error::UnknownParameter(n)) if n == name), "with_value `{name}`");
+        assert!(
+            matches!(model.with_value(name, 0.1), Err(Error::UnknownParameter(n)) if n == name),
+            "with_value `{name}`"
+        );
         assert!(matches!(model.value(name), Err(Error::UnknownParameter(_))), "value `{name}`");
         assert!(matches!(model.param_index(name), Err(Error::UnknownParameter(_))), "param_index `{name}`");
     }
@@ -852,7 +865,8 @@ fn bad_joint_vectors_are_rejected() {
     let model = puma560(PumaOptions::default()).unwrap();
     for q in [&[0.0; 5][..], &[0.0; 7], &[]] {
         let got = q.len();
-        let jc = |r: Result<(), Error>| matches!(r, Err(Error::JointCount { index: 0, expected: 6, got: g }) if g == got);
+        let jc =
+            |r: Result<(), Error>| matches!(r, Err(Error::JointCount { index: 0, expected: 6, got: g }) if g == got);
         assert!(jc(tool_pose(&model, model.values(), q).map(drop)), "tool_pose, {got} values");
         assert!(jc(tool_pose(&model, model.values(), q).map(|p| p.translation).map(drop)), "tool_point, {got} values");
         assert!(jc(point_jacobian_matrix(&model, q).map(drop)), "point_jacobian, {got} values");
@@ -877,15 +891,30 @@ fn bad_joint_vectors_are_rejected() {
             other => panic!("expected NonFinite, got {other:?}"),
         }
         assert!(matches!(batch::point_jacobians(&model, model.values(), &flat, 4, &[0]), Err(Error::NonFinite { .. })));
-        assert!(matches!(batch::projected_jacobians(&model, model.values(), &flat, 4, &[Vector3::z()], &[0]), Err(Error::NonFinite { .. })));
+        assert!(matches!(
+            batch::projected_jacobians(&model, model.values(), &flat, 4, &[Vector3::z()], &[0]),
+            Err(Error::NonFinite { .. })
+        ));
     }
     assert!(matches!(batch::tool_poses(&model, model.values(), &[0.0; 13], 2), Err(Error::Data(_))));
     assert!(matches!(batch::tool_poses(&model, model.values(), &[0.0; 5], 1), Err(Error::Data(_))));
-    assert!(matches!(batch::point_jacobians(&model, model.values(), &[0.0; 6], 1, &[model.n_params()]), Err(Error::Data(_))), "column beyond the parameters");
+    assert!(
+        matches!(
+            batch::point_jacobians(&model, model.values(), &[0.0; 6], 1, &[model.n_params()]),
+            Err(Error::Data(_))
+        ),
+        "column beyond the parameters"
+    );
     let two = [Vector3::z(); 2];
-    assert!(matches!(batch::projected_jacobians(&model, model.values(), &[0.0; 18], 3, &two, &[0]), Err(Error::Data(_))), "two directions for three rows");
+    assert!(
+        matches!(batch::projected_jacobians(&model, model.values(), &[0.0; 18], 3, &two, &[0]), Err(Error::Data(_))),
+        "two directions for three rows"
+    );
     let nan = [Vector3::new(0.0, f64::NAN, 1.0)];
-    assert!(matches!(batch::projected_jacobians(&model, model.values(), &[0.0; 6], 1, &nan, &[0]), Err(Error::Data(_))), "non-finite direction");
+    assert!(
+        matches!(batch::projected_jacobians(&model, model.values(), &[0.0; 6], 1, &nan, &[0]), Err(Error::Data(_))),
+        "non-finite direction"
+    );
 }
 
 #[test]
@@ -998,7 +1027,10 @@ fn a_workspace_reused_across_models_follows_the_model() {
     let (tip_fresh, jac_fresh) = point_jacobian_matrix(&second, &q).unwrap();
     assert!((tip_first - tip).norm() > 1e-3, "the reversed axis must move the tool for this test to bite");
     assert!((tip - tip_fresh).norm() < 1e-14);
-    assert!(jac.iter().zip(jac_fresh.as_slice()).all(|(a, b)| (a - b).abs() < 1e-14), "stale Jacobian from the other model");
+    assert!(
+        jac.iter().zip(jac_fresh.as_slice()).all(|(a, b)| (a - b).abs() < 1e-14),
+        "stale Jacobian from the other model"
+    );
     // Clones share the structure: equal models, and the scratch stays valid for both.
     assert_eq!(second.clone(), second);
 }

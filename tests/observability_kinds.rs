@@ -9,15 +9,17 @@ mod random_models;
 #[path = "common/robots.rs"]
 mod robots;
 
-use planecal_core::kinematics::{joint_axes, point_jacobian, tool_pose, Workspace};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
-use planecal_core::identify::{calibrate, FitOptions, Termination};
-use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
-use planecal_core::model::{scara_rrp, Model};
-use planecal_core::observe::{analyze, LossKind, LostDirection, ObservabilityReport, ObserveOptions, DEFAULT_RANK_TOLERANCE, MOTION_TOLERANCE};
-use planecal_core::simulate::{patch_centre, place_touches, stream_rng, Sampling};
 use planecal_core::Error;
 use planecal_core::JointType;
+use planecal_core::identify::{FitOptions, Termination, calibrate};
+use planecal_core::kinematics::{Workspace, joint_axes, point_jacobian, tool_pose};
+use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
+use planecal_core::model::{Model, scara_rrp};
+use planecal_core::observe::{
+    DEFAULT_RANK_TOLERANCE, LossKind, LostDirection, MOTION_TOLERANCE, ObservabilityReport, ObserveOptions, analyze,
+};
+use planecal_core::simulate::{Sampling, patch_centre, place_touches, stream_rng};
 use proptest::prelude::*;
 use rand::Rng;
 use random_models::{geometry_of, joints_from_raw, links_of, moving_joint_s, pose6_s};
@@ -91,7 +93,11 @@ fn non_rigid_part(field: &DVector<f64>, tips: &[Vector3<f64>]) -> f64 {
 }
 
 /// The checks every report must pass, whatever the model and the data.
-fn assert_checked(model: &Model, data: &DataSet, report: &ObservabilityReport) -> std::result::Result<(), TestCaseError> {
+fn assert_checked(
+    model: &Model,
+    data: &DataSet,
+    report: &ObservabilityReport,
+) -> std::result::Result<(), TestCaseError> {
     let (j, tips, names) = tool_jacobian(model, data);
     // The rank equals an independent SVD rank of the identification Jacobian.
     let layout = Layout::new(data, model.free_indices());
@@ -106,15 +112,23 @@ fn assert_checked(model: &Model, data: &DataSet, report: &ObservabilityReport) -
     for l in &report.lost {
         let moved = motion(&j, &names, l);
         // Coefficients below 1e-9 of the largest are left out of the combination: slack 1e-7.
-        prop_assert!((moved - l.tool_motion).abs() <= 1e-6 * moved + 1e-7, "reported {} vs recomputed {moved}: {l:?}", l.tool_motion);
+        prop_assert!(
+            (moved - l.tool_motion).abs() <= 1e-6 * moved + 1e-7,
+            "reported {} vs recomputed {moved}: {l:?}",
+            l.tool_motion
+        );
         match l.kind {
-            LossKind::Redundant => prop_assert!(moved <= MOTION_TOLERANCE * (1.0 + 1e-9), "redundant moves the tool by {moved:e}: {l:?}"),
+            LossKind::Redundant => {
+                prop_assert!(moved <= MOTION_TOLERANCE * (1.0 + 1e-9), "redundant moves the tool by {moved:e}: {l:?}")
+            }
             LossKind::Gauge => {
                 let (v, _) = robot_part(l, &names);
                 let field = &j * &v;
                 prop_assert!(non_rigid_part(&field, &tips) < 1e-6, "gauge is not a rigid motion: {l:?}");
             }
-            LossKind::Scale | LossKind::MissingReference => prop_assert!(moved > MOTION_TOLERANCE, "{:?} does not move the tool ({moved:e}): {l:?}", l.kind),
+            LossKind::Scale | LossKind::MissingReference => {
+                prop_assert!(moved > MOTION_TOLERANCE, "{:?} does not move the tool ({moved:e}): {l:?}", l.kind)
+            }
             LossKind::Unobservable => {
                 if !l.description.contains("do not fix the estimated plane coordinates") {
                     prop_assert!(moved > MOTION_TOLERANCE, "unobservable does not move the tool ({moved:e}): {l:?}");
@@ -224,7 +238,8 @@ proptest! {
 /// above 1 % of the largest and 1 mm): a chain whose tool moves on a line or in a plane makes
 /// extra rigid motions invisible, which is not what these tests are about.
 fn spreads_in_3d(model: &Model, data: &DataSet) -> bool {
-    let tips: Vec<Vector3<f64>> = readings(data).iter().map(|q| tool_pose(&model, model.values(), q).unwrap().translation).collect();
+    let tips: Vec<Vector3<f64>> =
+        readings(data).iter().map(|q| tool_pose(&model, model.values(), q).unwrap().translation).collect();
     let mean = tips.iter().sum::<Vector3<f64>>() / tips.len() as f64;
     let m = DMatrix::from_fn(tips.len(), 3, |i, a| tips[i][a] - mean[a]);
     let sv = m.singular_values();
@@ -246,7 +261,14 @@ fn random_normal(rng: &mut impl Rng) -> Vector3<f64> {
 /// random configuration (its first touch) and the others placed on it exactly by a Newton
 /// solve in the joints (`onto_plane`): noise-free, every touch lies on its plane by
 /// construction. Optionally point measurements at random configurations.
-fn random_model_data(model: &Model, links: &[planecal_core::Link], n_planes: usize, estimated: &[bool], points: bool, seed: u64) -> DataSet {
+fn random_model_data(
+    model: &Model,
+    links: &[planecal_core::Link],
+    n_planes: usize,
+    estimated: &[bool],
+    points: bool,
+    seed: u64,
+) -> DataSet {
     let mut rng = stream_rng(seed, &[3]);
     let draw = |rng: &mut rand_chacha::ChaCha8Rng| {
         let raw: Vec<f64> = (0..links.len()).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -404,7 +426,11 @@ fn ur5_with_four_estimated_planes_names_the_scale_and_does_not_diverge() {
         assert_eq!(count(&report, LossKind::Gauge), 6, "{}", report.summary());
         assert!(report.has_unobservable());
         let cal = calibrate(&model, &data, &FitOptions::default()).unwrap();
-        assert!(matches!(cal.termination, Termination::RankDeficient(_)), "{per_plane} touches/plane: {:?}", cal.termination);
+        assert!(
+            matches!(cal.termination, Termination::RankDeficient(_)),
+            "{per_plane} touches/plane: {:?}",
+            cal.termination
+        );
         let length_change = cal
             .values
             .iter()
@@ -423,8 +449,16 @@ fn ur5_with_four_estimated_planes_names_the_scale_and_does_not_diverge() {
 fn scara_with_an_estimated_table_reports_a_missing_reference() {
     let model = scara_rrp().unwrap();
     let truth = model.with_value("link3.d", 0.103).unwrap();
-    let plane = |n: [f64; 3], d: f64, estimated: bool, name: &str| PlaneEntry { name: name.into(), plane: Plane::new(Vector3::from(n), d).unwrap(), estimated };
-    let planes = vec![plane([1.0, 0.0, 0.0], -0.45, false, "x_wall"), plane([0.0, 1.0, 0.0], -0.25, false, "y_wall"), plane([0.0, 0.0, 1.0], -0.12, true, "table")];
+    let plane = |n: [f64; 3], d: f64, estimated: bool, name: &str| PlaneEntry {
+        name: name.into(),
+        plane: Plane::new(Vector3::from(n), d).unwrap(),
+        estimated,
+    };
+    let planes = vec![
+        plane([1.0, 0.0, 0.0], -0.45, false, "x_wall"),
+        plane([0.0, 1.0, 0.0], -0.25, false, "y_wall"),
+        plane([0.0, 0.0, 1.0], -0.12, true, "table"),
+    ];
     let mut data = touches(&truth, planes.clone(), 20, &NOISE, 8);
     let mut guessed = planes;
     guessed[2].plane = Plane::new(Vector3::z(), -0.14).unwrap();
@@ -450,7 +484,8 @@ fn place_touches_on_a_slightly_tilted_wall_places_every_touch() {
     let n = Vector3::new(tilt.cos(), 0.0, tilt.sin());
     let wall = Plane::new(n, -n.dot(&Vector3::new(0.6, 0.0, 0.5))).unwrap();
     let sampling = Sampling { constrain_axis: false, patch: [0.4, 0.4], ..Sampling::default() };
-    let placed = place_touches(&model, &wall, 20, &sampling, &mut stream_rng(5, &[])).expect("the tilted wall is reachable");
+    let placed =
+        place_touches(&model, &wall, 20, &sampling, &mut stream_rng(5, &[])).expect("the tilted wall is reachable");
     assert_eq!(placed.joints.len(), 20);
     assert!(placed.points.iter().all(|p| p.norm() < 2.0), "touches far from the robot");
     for (q, p) in placed.joints.iter().zip(&placed.points) {
@@ -474,7 +509,9 @@ fn contradicted_plane_guesses_are_refused_naming_the_plane() {
     let mut planes = four_planes(1.0, true);
     planes.truncate(3);
     let data = touches(&actual, planes.clone(), 15, &NOISE, 13);
-    for (guess, words) in [(Plane::new(Vector3::x(), -0.15).unwrap(), "°"), (Plane::new(Vector3::z(), -1.5).unwrap(), "one side")] {
+    for (guess, words) in
+        [(Plane::new(Vector3::x(), -0.15).unwrap(), "°"), (Plane::new(Vector3::z(), -1.5).unwrap(), "one side")]
+    {
         let mut wrong = planes.clone();
         wrong[0].plane = guess;
         let mut bad = data.clone();

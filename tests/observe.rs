@@ -14,12 +14,14 @@ use std::f64::consts::PI;
 use std::sync::OnceLock;
 
 use nalgebra::{DMatrix, Vector3};
+use planecal_core::Error;
 use planecal_core::ik::{self, IkOptions, IkTarget};
 use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
-use planecal_core::model::{puma560, scara_rrp, Model, PumaOptions, PUMA_STUDY_PARAMETERS};
-use planecal_core::observe::{analyze, planes_meeting_point, LossKind, LostDirection, ObservabilityReport, ObserveOptions, Scaling};
-use planecal_core::simulate::{perturb, place_touches, stream_rng, Sampling};
-use planecal_core::Error;
+use planecal_core::model::{Model, PUMA_STUDY_PARAMETERS, PumaOptions, puma560, scara_rrp};
+use planecal_core::observe::{
+    LossKind, LostDirection, ObservabilityReport, ObserveOptions, Scaling, analyze, planes_meeting_point,
+};
+use planecal_core::simulate::{Sampling, perturb, place_touches, stream_rng};
 use rand::Rng;
 
 const DEG: f64 = PI / 180.0;
@@ -81,11 +83,19 @@ fn jacobian(model: &Model, data: &DataSet) -> DMatrix<f64> {
 }
 
 fn check<'a>(report: &'a ObservabilityReport, name: &str) -> &'a planecal_core::observe::Check {
-    report.checks.iter().find(|c| c.name == name).unwrap_or_else(|| panic!("no check `{name}` in\n{}", report.summary()))
+    report
+        .checks
+        .iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no check `{name}` in\n{}", report.summary()))
 }
 
 fn lost_named<'a>(report: &'a ObservabilityReport, parameter: &str) -> &'a LostDirection {
-    report.lost.iter().find(|l| l.parameter == parameter).unwrap_or_else(|| panic!("`{parameter}` not lost in\n{}", report.summary()))
+    report
+        .lost
+        .iter()
+        .find(|l| l.parameter == parameter)
+        .unwrap_or_else(|| panic!("`{parameter}` not lost in\n{}", report.summary()))
 }
 
 fn count(report: &ObservabilityReport, kind: LossKind) -> usize {
@@ -161,7 +171,13 @@ fn complete_base(model: &Model) -> Model {
 // ----------------------------------------------------------------------------------------------
 
 /// Joint readings of the SCARA at random points of a plane region, by IK (position only).
-fn scara_touches(model: &Model, plane: &Plane, n: usize, point: impl Fn(f64, f64) -> Vector3<f64>, seed: u64) -> Vec<Vec<f64>> {
+fn scara_touches(
+    model: &Model,
+    plane: &Plane,
+    n: usize,
+    point: impl Fn(f64, f64) -> Vector3<f64>,
+    seed: u64,
+) -> Vec<Vec<f64>> {
     let mut rng = stream_rng(seed, &[]);
     let values = model.values();
     let mut out = vec![];
@@ -169,8 +185,11 @@ fn scara_touches(model: &Model, plane: &Plane, n: usize, point: impl Fn(f64, f64
         let p = point(rng.random_range(0.0..1.0), rng.random_range(0.0..1.0));
         assert!(plane.signed_distance(&p).abs() < 1e-12, "the target must lie on the plane");
         let target = IkTarget { point: p, axis: None };
-        let sol = ik::solve(model, &values, &target, &[0.3, 0.5, 0.1], &IkOptions::default(), &mut rng).expect("reachable");
-        assert!(plane.signed_distance(&tool_pose(&model, model.values(), &sol.joints).unwrap().translation).abs() < 1e-9);
+        let sol =
+            ik::solve(model, &values, &target, &[0.3, 0.5, 0.1], &IkOptions::default(), &mut rng).expect("reachable");
+        assert!(
+            plane.signed_distance(&tool_pose(&model, model.values(), &sol.joints).unwrap().translation).abs() < 1e-9
+        );
         out.push(sol.joints);
     }
     out
@@ -189,7 +208,11 @@ fn scara_plane_normal_along_x_loses_the_prismatic_offset_and_a_tilted_plane_reco
     assert_eq!(report.lost.len(), 1, "{}", report.summary());
     let lost = lost_named(&report, "link3.d");
     assert_eq!(lost.kind, LossKind::Unobservable, "{}", report.summary());
-    assert!(lost.description.contains("translation along") && lost.description.contains("parallel to every known plane"), "{}", lost.description);
+    assert!(
+        lost.description.contains("translation along") && lost.description.contains("parallel to every known plane"),
+        "{}",
+        lost.description
+    );
     assert!(!report.full_rank() && report.has_unobservable());
     let mut ident = report.identifiable_names();
     ident.sort_unstable();
@@ -199,10 +222,16 @@ fn scara_plane_normal_along_x_loses_the_prismatic_offset_and_a_tilted_plane_reco
 
     // A plane whose normal has a z component sees the prismatic offset: full rank.
     let tilted = Plane::new(Vector3::new(1.0, 0.0, 1.0), -0.6).unwrap(); // through (0.5, 0, 0.1)
-    let joints = scara_touches(&model, &tilted, 30, |a, b| {
-        let z = 0.05 + 0.2 * b;
-        Vector3::new(0.6 - z, -0.15 + 0.3 * a, z)
-    }, 2);
+    let joints = scara_touches(
+        &model,
+        &tilted,
+        30,
+        |a, b| {
+            let z = 0.05 + 0.2 * b;
+            Vector3::new(0.6 - z, -0.15 + 0.3 * a, z)
+        },
+        2,
+    );
     let data = dataset(3, &[tilted], &[false], &[joints]);
     let report = report_of(&model, &data);
     assert_eq!(report.rank, 3, "{}", report.summary());
@@ -229,13 +258,30 @@ fn puma_one_plane_is_rank_deficient_and_names_the_lost_motions() {
     // origin keeps every touch on it: that loss is found on top of the rank deficiency.
     assert_eq!(report.identifiable.len(), report.rank - 1, "{}", report.summary());
     assert_eq!(report.lost.len(), 24 - report.identifiable.len());
-    assert!(report.lost.iter().any(|l| l.description.starts_with("uniform scale about (0.0, 0.0, 0.0) mm")), "{}", report.summary());
+    assert!(
+        report.lost.iter().any(|l| l.description.starts_with("uniform scale about (0.0, 0.0, 0.0) mm")),
+        "{}",
+        report.summary()
+    );
     assert!(report.has_unobservable(), "{}", report.summary());
     // Plane I is z = 0: a turn about the vertical joint-1 axis and a horizontal shift of the arm
     // (link0.a moves it along y) are invisible to its normal.
     let unobservable: Vec<&LostDirection> = report.lost.iter().filter(|l| l.kind == LossKind::Unobservable).collect();
-    assert!(unobservable.iter().any(|l| l.description.contains("rotation about the axis") && l.description.contains("about a plane normal")), "{}", report.summary());
-    assert!(unobservable.iter().any(|l| l.description.contains("translation along") && l.description.contains("parallel to every known plane")), "{}", report.summary());
+    assert!(
+        unobservable.iter().any(
+            |l| l.description.contains("rotation about the axis") && l.description.contains("about a plane normal")
+        ),
+        "{}",
+        report.summary()
+    );
+    assert!(
+        unobservable
+            .iter()
+            .any(|l| l.description.contains("translation along")
+                && l.description.contains("parallel to every known plane")),
+        "{}",
+        report.summary()
+    );
     assert!(report.lost.iter().all(|l| !l.description.is_empty() && !l.combination.is_empty()));
     let normals = check(&report, "normals_independent");
     assert!(!normals.passed && normals.message.contains("1 touched plane"), "{normals:?}");
@@ -256,8 +302,19 @@ fn puma_setup_iv_parallel_planes_is_rank_deficient_and_fails_the_normals_check()
     assert!(normals.message.contains("linearly dependent"), "{normals:?}");
     assert!(!check(&report, "planes_meet").passed);
     // Horizontal planes cannot see a horizontal shift nor a turn about the vertical.
-    assert!(report.lost.iter().any(|l| l.kind == LossKind::Unobservable && l.description.contains("translation along")), "{}", report.summary());
-    assert!(report.lost.iter().any(|l| l.kind == LossKind::Unobservable && l.description.contains("rotation about the axis")), "{}", report.summary());
+    assert!(
+        report.lost.iter().any(|l| l.kind == LossKind::Unobservable && l.description.contains("translation along")),
+        "{}",
+        report.summary()
+    );
+    assert!(
+        report
+            .lost
+            .iter()
+            .any(|l| l.kind == LossKind::Unobservable && l.description.contains("rotation about the axis")),
+        "{}",
+        report.summary()
+    );
     assert_no_nan(&report);
 }
 
@@ -310,7 +367,11 @@ fn puma_setups_i_to_iii_identify_23_of_24_with_the_joint1_offsets_redundant() {
         let sub_sv = sub.singular_values();
         let cond = sub_sv.max() / sub_sv.min();
         assert!((report.condition_number - cond).abs() <= 1e-8 * cond, "{} vs {cond}", report.condition_number);
-        assert!(report.condition_number.is_finite() && report.condition_number > 50.0 && report.condition_number < 5000.0, "set-up {setup}: {}", report.condition_number);
+        assert!(
+            report.condition_number.is_finite() && report.condition_number > 50.0 && report.condition_number < 5000.0,
+            "set-up {setup}: {}",
+            report.condition_number
+        );
         assert!(report.condition_number_all.is_infinite());
         println!("set-up {setup}: rank {} of 24, SI condition number {:.1}", report.rank, report.condition_number);
         seen.push(report.condition_number);
@@ -365,7 +426,10 @@ fn complete_base_three_planes_lose_scale_about_their_meeting_point_and_four_plan
     // The redundancies are those of the base with row 0 (and θ0/θ1): only such names dropped.
     for l in report.lost.iter().filter(|l| l.kind == LossKind::Redundant) {
         assert!(l.combination.len() == 2, "{l:?}");
-        assert!(l.combination.iter().all(|c| c.0.starts_with("base.") || c.0.starts_with("link0.") || c.0 == "link1.theta"), "{l:?}");
+        assert!(
+            l.combination.iter().all(|c| c.0.starts_with("base.") || c.0.starts_with("link0.") || c.0 == "link1.theta"),
+            "{l:?}"
+        );
     }
 
     // Independent construction of the scale field: every length × (1 + ε) and the base moved
@@ -387,7 +451,11 @@ fn complete_base_three_planes_lose_scale_about_their_meeting_point_and_four_plan
             "link0.d" if scale.combination.iter().all(|c| c.0 != "link0.d") => 0.0,
             n => {
                 let i = model.param_index(n).unwrap();
-                if model.parameters()[i].kind == planecal_core::ParamKind::Length { model.parameters()[i].value } else { 0.0 }
+                if model.parameters()[i].kind == planecal_core::ParamKind::Length {
+                    model.parameters()[i].value
+                } else {
+                    0.0
+                }
             }
         })
         .collect();
@@ -437,10 +505,16 @@ fn unknown_planes_lose_the_gauge_and_the_scale() {
     assert_eq!(count(&report, LossKind::Redundant), 4, "{}", report.summary());
     assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
     let gauge: Vec<&LostDirection> = report.lost.iter().filter(|l| l.kind == LossKind::Gauge).collect();
-    assert!(gauge.iter().all(|l| l.description.contains("of the base together with the estimated planes")), "{}", report.summary());
+    assert!(
+        gauge.iter().all(|l| l.description.contains("of the base together with the estimated planes")),
+        "{}",
+        report.summary()
+    );
     assert_eq!(gauge.iter().filter(|l| l.description.starts_with("translation")).count(), 3, "{}", report.summary());
     assert_eq!(gauge.iter().filter(|l| l.description.starts_with("rotation")).count(), 3, "{}", report.summary());
-    assert!(gauge.iter().all(|l| l.combination.iter().any(|c| c.0.starts_with("II.") || c.0.starts_with("III.") || c.0.starts_with("I."))));
+    assert!(gauge.iter().all(|l| {
+        l.combination.iter().any(|c| c.0.starts_with("II.") || c.0.starts_with("III.") || c.0.starts_with("I."))
+    }));
     let scale = report.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap();
     assert!(scale.description.starts_with("uniform scale"), "{}", scale.description);
     assert!(report.checks.iter().filter(|c| c.name == "touches_not_collinear").all(|c| c.passed));
@@ -467,8 +541,26 @@ fn unknown_planes_lose_the_gauge_and_the_scale() {
     assert_eq!(count(&known, LossKind::Redundant), 4, "{}", known.summary());
     assert_eq!(count(&known, LossKind::Scale), 1, "{}", known.summary());
     let gauge: Vec<&LostDirection> = known.lost.iter().filter(|l| l.kind == LossKind::Gauge).collect();
-    assert_eq!(gauge.iter().filter(|l| l.description.starts_with("translation") && l.description.contains("parallel to every known plane")).count(), 2, "{}", known.summary());
-    assert_eq!(gauge.iter().filter(|l| l.description.starts_with("rotation") && l.description.contains("about a plane normal")).count(), 1, "{}", known.summary());
+    assert_eq!(
+        gauge
+            .iter()
+            .filter(
+                |l| l.description.starts_with("translation") && l.description.contains("parallel to every known plane")
+            )
+            .count(),
+        2,
+        "{}",
+        known.summary()
+    );
+    assert_eq!(
+        gauge
+            .iter()
+            .filter(|l| l.description.starts_with("rotation") && l.description.contains("about a plane normal"))
+            .count(),
+        1,
+        "{}",
+        known.summary()
+    );
     assert!(gauge.iter().all(|l| l.description.contains("keeping the known plane(s) in place")));
     let scale = known.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap();
     assert!(scale.description.starts_with("uniform scale"), "{}", scale.description);
@@ -488,9 +580,9 @@ fn linearize_matches_central_differences_of_the_residuals_for_every_column() {
     // Away from the nominal values so no column is special by accident.
     let model = perturb(&model, &all, 0.01, 2.0 * DEG, &mut rng).unwrap();
     let planes = [
-        setup_planes("I")[1],                                         // known
-        Plane::new(Vector3::new(0.1, -0.2, 1.0), -0.35).unwrap(),     // estimated, normal near z
-        Plane::new(Vector3::new(1.0, 0.3, -0.2), -0.4).unwrap(),      // estimated, normal near x
+        setup_planes("I")[1],                                     // known
+        Plane::new(Vector3::new(0.1, -0.2, 1.0), -0.35).unwrap(), // estimated, normal near z
+        Plane::new(Vector3::new(1.0, 0.3, -0.2), -0.4).unwrap(),  // estimated, normal near x
     ];
     let entries: Vec<PlaneEntry> = planes
         .iter()
@@ -518,7 +610,10 @@ fn linearize_matches_central_differences_of_the_residuals_for_every_column() {
     problem.linearize(&est, &mut r, &mut rows);
     let mut r_check = vec![0.0; m];
     problem.residuals(&est, &mut r_check);
-    assert!(r.iter().zip(&r_check).all(|(a, b)| (a - b).abs() < 1e-14), "linearize and residuals disagree on the residuals");
+    assert!(
+        r.iter().zip(&r_check).all(|(a, b)| (a - b).abs() < 1e-14),
+        "linearize and residuals disagree on the residuals"
+    );
 
     let h = 1e-6;
     let (mut plus, mut minus) = (vec![0.0; m], vec![0.0; m]);
@@ -552,8 +647,16 @@ fn linearize_matches_central_differences_of_the_residuals_for_every_column() {
 fn axis_aligned_problem(planes_used: usize) -> (Model, DataSet) {
     let mut model = scara_rrp().unwrap();
     model = model.with_free_only(&["base.x", "base.y", "base.z"]).unwrap();
-    let planes = [Plane::new(Vector3::x(), -0.5).unwrap(), Plane::new(Vector3::y(), 0.2).unwrap(), Plane::new(Vector3::z(), -0.1).unwrap()];
-    let entries = planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: false }).collect();
+    let planes = [
+        Plane::new(Vector3::x(), -0.5).unwrap(),
+        Plane::new(Vector3::y(), 0.2).unwrap(),
+        Plane::new(Vector3::z(), -0.1).unwrap(),
+    ];
+    let entries = planes
+        .iter()
+        .enumerate()
+        .map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: false })
+        .collect();
     let mut data = DataSet::new(3, entries);
     let mut rng = stream_rng(SEED, &[5]);
     for (s, n) in [16, 4, 1].into_iter().enumerate().take(planes_used) {
@@ -586,7 +689,8 @@ fn indices_of_a_report_with_known_singular_values() {
     assert!(report.lost.is_empty());
 
     // Unit column norms: the columns are orthogonal, so every singular value becomes 1.
-    let unit = analyze_with(&model, &data, &ObserveOptions { scaling: Scaling::UnitColumns, ..ObserveOptions::default() });
+    let unit =
+        analyze_with(&model, &data, &ObserveOptions { scaling: Scaling::UnitColumns, ..ObserveOptions::default() });
     assert_eq!(unit.scaling, Scaling::UnitColumns);
     assert!(unit.singular_values.iter().all(|s| (s - 1.0).abs() < 1e-12), "{:?}", unit.singular_values);
     let i = unit.indices;
@@ -605,7 +709,11 @@ fn indices_of_a_report_with_known_singular_values() {
     assert!((i.o5 - 1.0 / (0.25 + 0.5)).abs() < 1e-12, "{i:?}");
     let lost = lost_named(&report, "base.z");
     assert_eq!(lost.kind, LossKind::Unobservable);
-    assert!(lost.description.starts_with("translation along (") && lost.description.contains("1.000)"), "{}", lost.description);
+    assert!(
+        lost.description.starts_with("translation along (") && lost.description.contains("1.000)"),
+        "{}",
+        lost.description
+    );
 }
 
 // ----------------------------------------------------------------------------------------------
@@ -691,8 +799,8 @@ fn preferred_unknowns_are_kept_first() {
 /// not call the result a calibration; a fourth plane with no common point fixes it.
 #[test]
 fn complete_base_scale_is_found_on_noisy_data_from_a_perturbed_robot() {
-    use planecal_core::identify::{calibrate, FitOptions, Termination};
-    use planecal_core::simulate::{perturb, JointNoise, NoiseShape};
+    use planecal_core::identify::{FitOptions, Termination, calibrate};
+    use planecal_core::simulate::{JointNoise, NoiseShape, perturb};
     let (nominal, _) = puma_setup_i();
     let model = complete_base(nominal);
     let mut rng = stream_rng(77, &[]);
@@ -701,11 +809,13 @@ fn complete_base_scale_is_found_on_noisy_data_from_a_perturbed_robot() {
     planes.push(fourth_plane());
     let joints = place(&actual, &planes, 30, &Sampling::default(), 78);
     let noise = JointNoise { shape: NoiseShape::UniformStd, intensity: 50e-6 };
-    let noisy: Vec<Vec<Vec<f64>>> = joints.iter().map(|p| p.iter().map(|q| noise.apply(q, &mut rng)).collect()).collect();
+    let noisy: Vec<Vec<Vec<f64>>> =
+        joints.iter().map(|p| p.iter().map(|q| noise.apply(q, &mut rng)).collect()).collect();
 
     let three = dataset(6, &planes[..3], &[false; 3], &noisy[..3]);
     let report = report_of(&model, &three);
-    let scale: Vec<&LostDirection> = report.lost.iter().filter(|l| l.description.starts_with("uniform scale")).collect();
+    let scale: Vec<&LostDirection> =
+        report.lost.iter().filter(|l| l.description.starts_with("uniform scale")).collect();
     assert_eq!(scale.len(), 1, "{}", report.summary());
     assert_eq!(scale[0].kind, LossKind::Scale);
     assert!(scale[0].description.contains("the point where the planes meet"), "{}", scale[0].description);

@@ -8,7 +8,7 @@ mod robots;
 #[path = "common/setups.rs"]
 mod setups;
 
-use planecal_core::identify::{calibrate, FitOptions, Termination};
+use planecal_core::identify::{FitOptions, Termination, calibrate};
 use planecal_core::measure::{DataSet, PlaneEntry};
 use planecal_core::model::Model;
 use planecal_core::observe::{LossKind, MOTION_TOLERANCE};
@@ -39,7 +39,11 @@ fn calibrate_twice(name: &str, nominal: &Model, data: &DataSet) {
 }
 
 fn known(planes: Vec<planecal_core::measure::Plane>) -> Vec<PlaneEntry> {
-    planes.into_iter().enumerate().map(|(i, p)| PlaneEntry { name: format!("plane{i}"), plane: p, estimated: false }).collect()
+    planes
+        .into_iter()
+        .enumerate()
+        .map(|(i, p)| PlaneEntry { name: format!("plane{i}"), plane: p, estimated: false })
+        .collect()
 }
 
 #[test]
@@ -65,7 +69,12 @@ fn puma_with_link0_a_of_one_micrometre_keeps_the_joint1_offsets_redundant() {
     let lost = &cal.observability.lost;
     assert_eq!(lost.len(), 1, "{}", cal.observability.summary());
     assert_eq!(lost[0].kind, LossKind::Redundant, "{:?}", lost[0]);
-    assert!(lost[0].combination.iter().any(|c| c.0 == "link0.theta") && lost[0].combination.iter().any(|c| c.0 == "link1.theta"), "{:?}", lost[0]);
+    assert!(
+        lost[0].combination.iter().any(|c| c.0 == "link0.theta")
+            && lost[0].combination.iter().any(|c| c.0 == "link1.theta"),
+        "{:?}",
+        lost[0]
+    );
 }
 
 /// Joint offsets and frame translations free: the frame rotations of a URDF arm add directions

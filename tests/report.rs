@@ -49,8 +49,22 @@ fn mate() -> Option<Vec<String>> {
         return None;
     }
     Some(args(&[
-        "--urdf", &urdf, "--base", "Base", "--tip", "end_effector", "--planes", &data("mate", "planes.toml"), "--touches", &data("mate", "touches.csv"),
-        "--joints", &data("mate", "joints.toml"), "--free", "base.*", "--free", "*.offset",
+        "--urdf",
+        &urdf,
+        "--base",
+        "Base",
+        "--tip",
+        "end_effector",
+        "--planes",
+        &data("mate", "planes.toml"),
+        "--touches",
+        &data("mate", "touches.csv"),
+        "--joints",
+        &data("mate", "joints.toml"),
+        "--free",
+        "base.*",
+        "--free",
+        "*.offset",
     ]))
 }
 
@@ -63,7 +77,9 @@ fn page(dir: &Path, name: &str, command: &str, inputs: &[String], extra: &[&str]
     a.extend(args(extra));
     a.extend(["--report-html".to_string(), path.display().to_string()]);
     let o = run(&a);
-    let html = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("planecal {a:?} wrote no report ({e}); stderr:\n{}", String::from_utf8_lossy(&o.stderr)));
+    let html = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+        panic!("planecal {a:?} wrote no report ({e}); stderr:\n{}", String::from_utf8_lossy(&o.stderr))
+    });
     (path, html, o.status.code())
 }
 
@@ -80,12 +96,23 @@ fn banner(html: &str) -> (String, String) {
 
 /// Debian's chromium (or `PLANECAL_CHROMIUM`), when installed.
 fn chromium() -> Option<String> {
-    let candidates = std::env::var("PLANECAL_CHROMIUM").into_iter().chain(["chromium", "chromium-browser", "google-chrome"].map(String::from));
+    let candidates = std::env::var("PLANECAL_CHROMIUM")
+        .into_iter()
+        .chain(["chromium", "chromium-browser", "google-chrome"].map(String::from));
     candidates.into_iter().find(|c| Command::new(c).arg("--version").output().is_ok_and(|o| o.status.success()))
 }
 
 fn headless(browser: &str, extra: &[String], page: &Path) -> Output {
-    let mut a = args(&[BROWSER_TIMEOUT_S, browser, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--enable-logging=stderr", "--v=0"]);
+    let mut a = args(&[
+        BROWSER_TIMEOUT_S,
+        browser,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--hide-scrollbars",
+        "--enable-logging=stderr",
+        "--v=0",
+    ]);
     a.extend(extra.iter().cloned());
     a.push(format!("file://{}", page.canonicalize().unwrap().display()));
     Command::new("timeout").args(&a).output().expect("timeout runs the browser")
@@ -96,7 +123,15 @@ fn check_in_browser(browser: &str, page: &Path, sections: &[&str]) {
     let dom = headless(browser, &args(&["--dump-dom"]), page);
     assert!(dom.status.success(), "{browser} failed on {}: {}", page.display(), String::from_utf8_lossy(&dom.stderr));
     let log = String::from_utf8_lossy(&dom.stderr);
-    let console: Vec<&str> = log.lines().filter(|l| l.contains("CONSOLE") || l.contains("Uncaught") || l.contains("Failed to load resource") || l.contains("net::ERR")).collect();
+    let console: Vec<&str> = log
+        .lines()
+        .filter(|l| {
+            l.contains("CONSOLE")
+                || l.contains("Uncaught")
+                || l.contains("Failed to load resource")
+                || l.contains("net::ERR")
+        })
+        .collect();
     assert!(console.is_empty(), "console errors loading {}:\n{}", page.display(), console.join("\n"));
     let dom = String::from_utf8_lossy(&dom.stdout);
     for id in sections {
@@ -126,7 +161,7 @@ fn assert_self_contained(html: &str) {
 /// three planes, 40 touches each, noise type I), rebuilt from its random stream as the study
 /// draws it, calibrated and rendered from memory.
 fn paper_setup_i_page(dir: &Path) -> (PathBuf, String) {
-    use planecal_core::simulate::{Repetition, Scenario, PAPER_STUDY};
+    use planecal_core::simulate::{PAPER_STUDY, Repetition, Scenario};
     let scenario = Scenario::from_toml(PAPER_STUDY, Path::new("paper")).unwrap();
     let nominal = scenario.model().unwrap();
     let rep = Repetition::simulate(&scenario, &nominal, 0, 0).unwrap();
@@ -145,7 +180,13 @@ fn paper_setup_i_page(dir: &Path) -> (PathBuf, String) {
 fn study_and_mate_reports_render_in_a_headless_browser() {
     let dir = temp_dir("browser");
     let mut pages = vec![];
-    let (p, html, code) = page(&dir, "scara-calibrate", "calibrate", &scara("planes_estimated.toml", "touches.csv"), &["--loss", "huber"]);
+    let (p, html, code) = page(
+        &dir,
+        "scara-calibrate",
+        "calibrate",
+        &scara("planes_estimated.toml", "touches.csv"),
+        &["--loss", "huber"],
+    );
     assert_eq!(code, Some(0));
     pages.push((p, html, &CALIBRATION_SECTIONS[..]));
     let (p, html, _) = page(&dir, "scara-observe", "observe", &scara("planes.toml", "touches_x_only.csv"), &[]);
@@ -170,7 +211,9 @@ fn study_and_mate_reports_render_in_a_headless_browser() {
         }
     }
     let Some(browser) = chromium() else {
-        eprintln!("skipped the browser check: no chromium found (apt-get install -y chromium, or set PLANECAL_CHROMIUM)");
+        eprintln!(
+            "skipped the browser check: no chromium found (apt-get install -y chromium, or set PLANECAL_CHROMIUM)"
+        );
         return;
     };
     for (path, _, sections) in &pages {
@@ -186,7 +229,10 @@ fn the_page_names_its_inputs_with_sha256_digests() {
     // sha256sum tests/data/cli/touches.csv
     let bytes = std::fs::read(data("cli", "touches.csv")).unwrap();
     let digest = planecal_core::report::digest::sha256_hex(&bytes);
-    assert!(html.contains(&digest) && html.contains(&format!(">{}<", bytes.len())), "digest {digest} of the touches not in the page");
+    assert!(
+        html.contains(&digest) && html.contains(&format!(">{}<", bytes.len())),
+        "digest {digest} of the touches not in the page"
+    );
     assert!(html.contains("Calibration accepted"), "{}", banner(&html).0);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -197,7 +243,13 @@ fn a_refused_calibration_says_so_in_its_first_heading_and_only_the_report_is_wri
     let out = dir.join("model.toml");
     let json = dir.join("report.json");
     // One plane cannot fix the SCARA's joint offsets: not a complete calibration (exit 1).
-    let (_, html, code) = page(&dir, "incomplete", "calibrate", &scara("planes.toml", "touches_x_only.csv"), &["--out", &out.display().to_string(), "--report-out", &json.display().to_string()]);
+    let (_, html, code) = page(
+        &dir,
+        "incomplete",
+        "calibrate",
+        &scara("planes.toml", "touches_x_only.csv"),
+        &["--out", &out.display().to_string(), "--report-out", &json.display().to_string()],
+    );
     assert_eq!(code, Some(1));
     let (h1, why) = banner(&html);
     assert!(h1.starts_with("Incomplete calibration"), "{h1}");
@@ -205,7 +257,13 @@ fn a_refused_calibration_says_so_in_its_first_heading_and_only_the_report_is_wri
     assert!(!out.exists() && !json.exists(), "a refused fit writes no model and no JSON report");
 
     // A run-away guard far below the needed correction: the fit diverges.
-    let (_, html, code) = page(&dir, "diverged", "calibrate", &scara("planes.toml", "touches.csv"), &["--max-angle-change", "0.01", "--out", &out.display().to_string()]);
+    let (_, html, code) = page(
+        &dir,
+        "diverged",
+        "calibrate",
+        &scara("planes.toml", "touches.csv"),
+        &["--max-angle-change", "0.01", "--out", &out.display().to_string()],
+    );
     assert_eq!(code, Some(1));
     let (h1, why) = banner(&html);
     assert_eq!(h1, "Calibration refused: the fit diverged");
@@ -228,12 +286,23 @@ fn a_refused_calibration_says_so_in_its_first_heading_and_only_the_report_is_wri
 fn names_from_user_files_are_escaped() {
     let dir = temp_dir("escape");
     let planes = dir.join("planes.toml");
-    let text = std::fs::read_to_string(data("cli", "planes.toml")).unwrap().replace("\"x_wall\"", "\"<script>alert(1)</script>&wall\"");
+    let text = std::fs::read_to_string(data("cli", "planes.toml"))
+        .unwrap()
+        .replace("\"x_wall\"", "\"<script>alert(1)</script>&wall\"");
     std::fs::write(&planes, text).unwrap();
-    let touches = std::fs::read_to_string(data("cli", "touches.csv")).unwrap().replace("x_wall", "<script>alert(1)</script>&wall");
+    let touches = std::fs::read_to_string(data("cli", "touches.csv"))
+        .unwrap()
+        .replace("x_wall", "<script>alert(1)</script>&wall");
     let touches_path = dir.join("touches.csv");
     std::fs::write(&touches_path, touches).unwrap();
-    let inputs = args(&["--builtin", "scara_rrp", "--planes", &planes.display().to_string(), "--touches", &touches_path.display().to_string()]);
+    let inputs = args(&[
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &planes.display().to_string(),
+        "--touches",
+        &touches_path.display().to_string(),
+    ]);
     let (_, html, code) = page(&dir, "p", "calibrate", &inputs, &[]);
     assert_eq!(code, Some(0));
     assert!(!html.contains("<script") && html.contains("&lt;script&gt;alert(1)&lt;/script&gt;&amp;wall"));
@@ -247,7 +316,16 @@ fn the_report_is_never_written_over_an_input() {
     std::fs::copy(data("cli", "touches.csv"), &touches).unwrap();
     let before = std::fs::read(&touches).unwrap();
     let mut a = vec!["calibrate".to_string()];
-    a.extend(args(&["--builtin", "scara_rrp", "--planes", &data("cli", "planes.toml"), "--touches", &touches.display().to_string(), "--report-html", &touches.display().to_string()]));
+    a.extend(args(&[
+        "--builtin",
+        "scara_rrp",
+        "--planes",
+        &data("cli", "planes.toml"),
+        "--touches",
+        &touches.display().to_string(),
+        "--report-html",
+        &touches.display().to_string(),
+    ]));
     let o = run(&a);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--report-html names the input given with --touches"));
@@ -257,12 +335,18 @@ fn the_report_is_never_written_over_an_input() {
 
 #[test]
 fn the_python_facing_constructors_render_from_memory() {
-    use planecal_core::identify::{calibrate, FitOptions};
+    use planecal_core::identify::{FitOptions, calibrate};
     use planecal_core::measure::{Estimate, Layout, Problem};
     use planecal_core::report::{CalibrationReport, ObservationReport};
 
     let model = planecal_core::model::scara_rrp().unwrap();
-    let loaded = planecal_core::io::load_data(&model, Some(Path::new(&data("cli", "planes.toml"))), &[PathBuf::from(data("cli", "touches.csv"))], &[]).unwrap();
+    let loaded = planecal_core::io::load_data(
+        &model,
+        Some(Path::new(&data("cli", "planes.toml"))),
+        &[PathBuf::from(data("cli", "touches.csv"))],
+        &[],
+    )
+    .unwrap();
     let cal = calibrate(&model, &loaded.data, &FitOptions::default()).unwrap();
     let page = CalibrationReport::of_fit(&model, &loaded.data, &cal).unwrap().to_html();
     assert_self_contained(&page);
@@ -271,7 +355,9 @@ fn the_python_facing_constructors_render_from_memory() {
 
     let layout = Layout::new(&loaded.data, model.free_indices());
     let problem = Problem::new(&model, &loaded.data, &layout).unwrap();
-    let analysis = planecal_core::observe::analyze(&problem, &Estimate::initial(&model, &loaded.data), &Default::default()).unwrap();
+    let analysis =
+        planecal_core::observe::analyze(&problem, &Estimate::initial(&model, &loaded.data), &Default::default())
+            .unwrap();
     let page = ObservationReport::of_analysis(&model, &loaded.data, analysis).to_html();
     assert_self_contained(&page);
     assert!(banner(&page).0.starts_with("Observability: "), "{}", banner(&page).0);

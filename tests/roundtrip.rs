@@ -2,15 +2,15 @@
 //! model file in TOML and in JSON (bit-exact values, free flags, limits), the planes file, and the
 //! URDF export (the same forward kinematics). The core has no CSV writer.
 
-use planecal_core::kinematics::tool_pose;
-use planecal_core::io::{
-    export_urdf, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string, planes_from_toml_str,
-    planes_to_toml_string, urdf_from_str,
-};
-use planecal_core::measure::{Plane, PlaneEntry};
-use planecal_core::{JointType, Model, Link};
-use proptest::prelude::*;
 use nalgebra::Vector3;
+use planecal_core::io::{
+    export_urdf, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_toml_string,
+    planes_from_toml_str, planes_to_toml_string, urdf_from_str,
+};
+use planecal_core::kinematics::tool_pose;
+use planecal_core::measure::{Plane, PlaneEntry};
+use planecal_core::{JointType, Link, Model};
+use proptest::prelude::*;
 
 /// A value of any magnitude a model holds (1e-12 … 1e3), either sign, or an exact zero.
 fn value() -> impl Strategy<Value = f64> {
@@ -57,7 +57,8 @@ fn link(k: usize) -> impl Strategy<Value = Link> {
             let name = name.clone();
             move |(t, a, al, b)| Link::hayati(&name, t, a, al, b)
         }),
-        (joint_type(), triple(), triple(), axis()).prop_map(move |(j, xyz, rpy, ax)| Link::frame(&name, j, xyz, rpy, ax)),
+        (joint_type(), triple(), triple(), axis())
+            .prop_map(move |(j, xyz, rpy, ax)| Link::frame(&name, j, xyz, rpy, ax)),
     ]
     .prop_flat_map(|l| (Just(l), limits()))
     .prop_map(|(l, lim)| match lim {
@@ -72,7 +73,11 @@ fn model() -> impl Strategy<Value = Model> {
     (1usize..=6)
         .prop_flat_map(|n| {
             let links: Vec<_> = (0..n).map(link).collect();
-            (links, [value(), value(), value(), value(), value(), value()], [value(), value(), value(), value(), value(), value()])
+            (
+                links,
+                [value(), value(), value(), value(), value(), value()],
+                [value(), value(), value(), value(), value(), value()],
+            )
         })
         .prop_filter_map("a valid model", |(links, base, tool)| Model::new("random arm", base, links, tool).ok())
         .prop_flat_map(|m| {
@@ -172,7 +177,10 @@ proptest! {
 #[test]
 fn model_file_keeps_awkward_floats_bit_for_bit() {
     let awkward = [5e-324, 2.2250738585072e-309, 1e-300, 0.1 + 0.2, -0.0, f64::MAX, -f64::MAX, -0.00020931677588915498];
-    let links = vec![Link::dh("j1", JointType::Revolute, 0.0, 0.0, 0.0, 0.0), Link::dh("j2", JointType::Prismatic, 0.0, 0.0, 0.0, 0.0)];
+    let links = vec![
+        Link::dh("j1", JointType::Revolute, 0.0, 0.0, 0.0, 0.0),
+        Link::dh("j2", JointType::Prismatic, 0.0, 0.0, 0.0, 0.0),
+    ];
     let mut m = Model::new("awkward", [0.0; 6], links, [0.0; 6]).unwrap();
     let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
     for (k, name) in names.iter().enumerate() {

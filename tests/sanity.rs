@@ -1,10 +1,12 @@
 //! Sanity checks with words (core): readings outside the limits, duplicated rows, touches beyond
 //! k·σ̂ under the squared loss, near-degenerate estimated directions.
 
-use planecal_core::identify::{calibrate, FitOptions, Loss};
-use planecal_core::measure::DataSet;
-use planecal_core::sanity::{check_data, check_fit, Degenerate, Duplicate, Reading, DEGENERATE_CORRELATION, LARGE_ANGLE_STD, LARGE_LENGTH_STD};
 use planecal_core::Model;
+use planecal_core::identify::{FitOptions, Loss, calibrate};
+use planecal_core::measure::DataSet;
+use planecal_core::sanity::{
+    DEGENERATE_CORRELATION, Degenerate, Duplicate, LARGE_ANGLE_STD, LARGE_LENGTH_STD, Reading, check_data, check_fit,
+};
 
 #[path = "../benches/peers_common.rs"]
 mod peers;
@@ -47,7 +49,13 @@ fn duplicated_rows_are_listed_once_per_repeat() {
     // The same joints on another plane is not a duplicate (it is another measurement).
     let d = with_touch(&data, &[(s5, q5.clone()), ((s5 + 1) % 4, q5.clone()), (s5, q5)]);
     let dup = check_data(&m, &d).duplicates;
-    assert_eq!(dup, vec![Duplicate { first: Reading::Touch(5), repeated: Reading::Touch(160) }, Duplicate { first: Reading::Touch(5), repeated: Reading::Touch(162) }]);
+    assert_eq!(
+        dup,
+        vec![
+            Duplicate { first: Reading::Touch(5), repeated: Reading::Touch(160) },
+            Duplicate { first: Reading::Touch(5), repeated: Reading::Touch(162) }
+        ]
+    );
 }
 
 #[test]
@@ -60,7 +68,10 @@ fn a_10_cm_outlier_under_the_squared_loss_is_listed() {
     let d = with_touch(&data, &[(s, q)]);
     let options = FitOptions::default();
     let clean_cal = calibrate(&m, &data, &options).unwrap();
-    assert!(check_fit(&m, &data, &clean_cal, &options).unwrap().large_residuals.is_empty(), "no touch of the clean log is beyond 3σ̂");
+    assert!(
+        check_fit(&m, &data, &clean_cal, &options).unwrap().large_residuals.is_empty(),
+        "no touch of the clean log is beyond 3σ̂"
+    );
     let cal = calibrate(&m, &d, &options).unwrap();
     let c = check_fit(&m, &d, &cal, &options).unwrap();
     assert!(c.large_residuals.iter().any(|r| r.touch == 160 && r.residual.abs() > 0.02), "{:?}", c.large_residuals);
@@ -82,7 +93,8 @@ fn near_degenerate_directions_follow_the_thresholds() {
     let c = check_fit(&m, &data, &cal, &options).unwrap();
     // Every listed entry meets its threshold, and every unknown or pair that meets one is listed.
     for (a, b, r) in &u.correlated {
-        let listed = c.degenerate.iter().any(|d| matches!(d, Degenerate::Correlated { a: x, b: y, .. } if x == a && y == b));
+        let listed =
+            c.degenerate.iter().any(|d| matches!(d, Degenerate::Correlated { a: x, b: y, .. } if x == a && y == b));
         assert_eq!(listed, r.abs() >= DEGENERATE_CORRELATION, "{a} ~ {b} {r}");
     }
     for (name, sd) in u.names.iter().zip(&u.std_dev) {
@@ -95,7 +107,8 @@ fn near_degenerate_directions_follow_the_thresholds() {
         let mut d = DataSet::new(data.n_joints(), data.planes().to_vec());
         for i in 0..data.n_touches() {
             let (s, q) = data.touch(i);
-            let q: Vec<f64> = q.iter().enumerate().map(|(j, v)| v + 0.01 * (((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0)).collect();
+            let q: Vec<f64> =
+                q.iter().enumerate().map(|(j, v)| v + 0.01 * (((i * 7 + j * 3) % 11) as f64 / 5.0 - 1.0)).collect();
             d.add_touch(s, &q).unwrap();
         }
         d

@@ -24,12 +24,12 @@ use std::path::Path;
 mod ctu;
 
 use nalgebra::Vector3;
-use planecal_core::identify::{calibrate, FitOptions, Termination};
+use planecal_core::Model;
+use planecal_core::identify::{FitOptions, Termination, calibrate};
 use planecal_core::io::{load_data, load_model_file};
 use planecal_core::measure::DataSet;
 use planecal_core::register::register_base;
-use planecal_core::select::{pose_ids, predicted_accuracy, select_model, Candidate, Folds, Selection};
-use planecal_core::Model;
+use planecal_core::select::{Candidate, Folds, Selection, pose_ids, predicted_accuracy, select_model};
 
 use ctu::{convert, data_dir};
 
@@ -58,7 +58,14 @@ struct Points(Vec<(Vec<f64>, Vector3<f64>)>);
 impl Points {
     fn load(model: &Model, path: &Path) -> Points {
         let data = load_data(model, None, &[], &[path.to_path_buf()]).unwrap().data;
-        Points((0..data.n_points()).map(|i| { let (q, t) = data.point(i); (q.to_vec(), t) }).collect())
+        Points(
+            (0..data.n_points())
+                .map(|i| {
+                    let (q, t) = data.point(i);
+                    (q.to_vec(), t)
+                })
+                .collect(),
+        )
     }
     fn subset(&self, keep: &[usize]) -> Points {
         Points(keep.iter().map(|&i| self.0[i].clone()).collect())
@@ -86,7 +93,11 @@ fn tracker_errors(model: &Model, lr1: [f64; 3], pts: &Points) -> Vec<f64> {
 /// (RMS, mean, max) in m.
 fn summary(e: &[f64]) -> (f64, f64, f64) {
     let n = e.len() as f64;
-    ((e.iter().map(|x| x * x).sum::<f64>() / n).sqrt(), e.iter().sum::<f64>() / n, e.iter().copied().fold(0.0, f64::max))
+    (
+        (e.iter().map(|x| x * x).sum::<f64>() / n).sqrt(),
+        e.iter().sum::<f64>() / n,
+        e.iter().copied().fold(0.0, f64::max),
+    )
 }
 
 fn median(e: &[f64]) -> f64 {
@@ -123,7 +134,9 @@ fn mm(x: f64) -> String {
 #[test]
 fn ctu_selection_guard_agrees_with_the_laser_tracker() {
     let Some(src) = data_dir() else {
-        eprintln!("skipped: ../shared/data/ctu_motoman_ma1400 is not there (the CTU data is read at run time, never copied)");
+        eprintln!(
+            "skipped: ../shared/data/ctu_motoman_ma1400 is not there (the CTU data is read at run time, never copied)"
+        );
         return;
     };
     let dir = std::env::temp_dir().join(format!("planecal-select-real-{}", std::process::id()));
@@ -149,7 +162,15 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
     let nom_grid = summary(&tracker_errors(&nominal, lr1, &grid));
     let nom_upd = summary(&tracker_errors(&nominal, lr1, &updated));
     eprintln!("updated set: {dropped} of {} points dropped (> 5× median after registration)", updated_all.0.len());
-    eprintln!("nominal: 6x6x6 grid RMS/mean/max {} / {} / {} mm; updated {} / {} / {} mm", mm(nom_grid.0), mm(nom_grid.1), mm(nom_grid.2), mm(nom_upd.0), mm(nom_upd.1), mm(nom_upd.2));
+    eprintln!(
+        "nominal: 6x6x6 grid RMS/mean/max {} / {} / {} mm; updated {} / {} / {} mm",
+        mm(nom_grid.0),
+        mm(nom_grid.1),
+        mm(nom_grid.2),
+        mm(nom_upd.0),
+        mm(nom_upd.1),
+        mm(nom_upd.2)
+    );
     assert!((0.30e-3..0.37e-3).contains(&nom_grid.0), "nominal grid RMS {}", nom_grid.0);
 
     // Every candidate fitted on all touches, checked on the tracker (the figures of the doc).
@@ -162,9 +183,15 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
         let u = summary(&tracker_errors(cal.calibrated_model(), lr1, &updated));
         let p = predicted_accuracy(&nominal, &cal, &workspace).unwrap();
         // How much of the correction is a rigid motion (which any registration absorbs).
-        for (label, joints) in [("workspace", workspace.clone()), ("grid", grid.0.iter().map(|(q, _)| q.clone()).collect::<Vec<_>>())] {
-            let a: Vec<Vector3<f64>> = joints.iter().map(|q| tool_pose(&nominal, nominal.values(), q).unwrap().translation).collect();
-            let b: Vec<Vector3<f64>> = joints.iter().map(|q| tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q).unwrap().translation).collect();
+        for (label, joints) in
+            [("workspace", workspace.clone()), ("grid", grid.0.iter().map(|(q, _)| q.clone()).collect::<Vec<_>>())]
+        {
+            let a: Vec<Vector3<f64>> =
+                joints.iter().map(|q| tool_pose(&nominal, nominal.values(), q).unwrap().translation).collect();
+            let b: Vec<Vector3<f64>> = joints
+                .iter()
+                .map(|q| tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q).unwrap().translation)
+                .collect();
             let t = planecal_core::register::rigid_fit(&b, &a).unwrap();
             let e: Vec<f64> = a.iter().zip(&b).map(|(x, y)| (t.rotation * y + t.translation - x).norm()).collect();
             eprintln!("    {label}: correction modulo a rigid motion {} mm RMS", mm(summary(&e).0));
@@ -183,7 +210,15 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
             mm(p.rms_correction)
         );
         // The tracker: no planes-only candidate is more accurate than the nominal model.
-        assert!(g.0 > nom_grid.0 && u.0 > nom_upd.0, "{}: grid {} vs {}, updated {} vs {}", c.name, g.0, nom_grid.0, u.0, nom_upd.0);
+        assert!(
+            g.0 > nom_grid.0 && u.0 > nom_upd.0,
+            "{}: grid {} vs {}, updated {} vs {}",
+            c.name,
+            g.0,
+            nom_grid.0,
+            u.0,
+            nom_upd.0
+        );
     }
 
     for folds in [Folds::KFold { k: 10, seed: 0 }, Folds::LeaveOnePlaneOut] {
@@ -198,7 +233,14 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
         // The tracker says "worse" for the chosen fit.
         let cal = sel.calibration.as_ref().unwrap().calibrated_model();
         let (g, u) = (summary(&tracker_errors(cal, lr1, &grid)), summary(&tracker_errors(cal, lr1, &updated)));
-        eprintln!("  {folds:?}: chosen `{}`: tracker grid RMS {} mm (nominal {}), updated {} mm (nominal {})", chosen.candidate.name, mm(g.0), mm(nom_grid.0), mm(u.0), mm(nom_upd.0));
+        eprintln!(
+            "  {folds:?}: chosen `{}`: tracker grid RMS {} mm (nominal {}), updated {} mm (nominal {})",
+            chosen.candidate.name,
+            mm(g.0),
+            mm(nom_grid.0),
+            mm(u.0),
+            mm(nom_upd.0)
+        );
         let tracker_says_worse = g.0 > nom_grid.0 && u.0 > nom_upd.0;
         // Agreement: the guard fires exactly when the tracker finds the calibration worse.
         assert_eq!(sel.guard.is_some(), tracker_says_worse, "guard {:?}; {:#?}", sel.guard, sel.explanation);
@@ -210,7 +252,11 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
         for (label, pts) in [("grid", &grid), ("updated", &updated)] {
             let joints: Vec<Vec<f64>> = pts.0.iter().map(|(q, _)| q.clone()).collect();
             let at = predicted_accuracy(&nominal, calib, &joints).unwrap();
-            eprintln!("  {folds:?}: at the {label} poses (EE1 tip): predicted {} mm RMS, correction {} mm RMS", mm(at.rms_std), mm(at.rms_correction));
+            eprintln!(
+                "  {folds:?}: at the {label} poses (EE1 tip): predicted {} mm RMS, correction {} mm RMS",
+                mm(at.rms_std),
+                mm(at.rms_correction)
+            );
         }
         let attested = p.attested_nominal_error.unwrap();
         assert!(p.rms_std < p.rms_correction && p.rms_std >= attested, "{p:?}");
@@ -228,7 +274,13 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
     assert_eq!(sel.scores[sel.chosen].candidate.name, "+ tool", "{:#?}", sel.explanation);
     let cal = sel.calibration.as_ref().unwrap().calibrated_model();
     let (g, u) = (summary(&tracker_errors(cal, lr1, &grid)), summary(&tracker_errors(cal, lr1, &updated)));
-    eprintln!("  short ladder: chosen `+ tool`: tracker grid RMS {} mm (nominal {}), updated {} mm (nominal {})", mm(g.0), mm(nom_grid.0), mm(u.0), mm(nom_upd.0));
+    eprintln!(
+        "  short ladder: chosen `+ tool`: tracker grid RMS {} mm (nominal {}), updated {} mm (nominal {})",
+        mm(g.0),
+        mm(nom_grid.0),
+        mm(u.0),
+        mm(nom_upd.0)
+    );
     assert!(g.0 > nom_grid.0 && u.0 > nom_upd.0);
     let guard = sel.guard.as_deref().unwrap_or_else(|| panic!("shipped: {:#?}", sel.explanation));
     assert!(guard.contains("leave one plane out"), "{guard}");
@@ -275,7 +327,10 @@ fn grid_point_selection(nominal: &Model, lr1: [f64; 3], grid: &Points, updated: 
     // What an independent tracker calibration of the same grid reaches held out: 0.075 mm.
     assert!((0.8 * 0.075e-3..1.2 * 0.075e-3).contains(&chosen.held_out_rms), "{:#?}", sel.explanation);
     let cal = sel.calibration.as_ref().unwrap();
-    let (g, u) = (summary(&tracker_errors(cal.calibrated_model(), lr1, grid)), summary(&tracker_errors(cal.calibrated_model(), lr1, updated)));
+    let (g, u) = (
+        summary(&tracker_errors(cal.calibrated_model(), lr1, grid)),
+        summary(&tracker_errors(cal.calibrated_model(), lr1, updated)),
+    );
     let nom_u = summary(&tracker_errors(nominal, lr1, updated));
     let joints: Vec<Vec<f64>> = grid.0.iter().map(|(q, _)| q.clone()).collect();
     // Only the predicted error: the correction from an unregistered model means nothing here.

@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use planecal_core::simulate::{run_study, Cell, Scenario, StudyReport, PAPER_STUDY};
 use planecal_core::Error;
+use planecal_core::simulate::{Cell, PAPER_STUDY, Scenario, StudyReport, run_study};
 
 fn reduced_study(seeds: usize) -> StudyReport {
     let mut s = Scenario::from_toml(PAPER_STUDY, Path::new("paper_study.toml")).expect("the shipped study parses");
@@ -47,8 +47,10 @@ fn the_study_does_not_depend_on_the_thread_count() {
     s.repetitions = 1;
     s.setups.truncate(1);
     s.touch_counts = vec![110];
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run_study(&s, &|| {}).unwrap());
-    let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run_study(&s, &|| {}).unwrap());
+    let one =
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| run_study(&s, &|| {}).unwrap());
+    let two =
+        rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| run_study(&s, &|| {}).unwrap());
     // NaN marks empty cells, so compare the serialised reports.
     assert_eq!(serde_json::to_string(&one).unwrap(), serde_json::to_string(&two).unwrap());
 }
@@ -90,7 +92,10 @@ fn impossible_noise_is_named_with_its_line() {
 
 #[test]
 fn unreachable_plane_says_how_many_touches_could_be_placed() {
-    let text = PAPER_STUDY.replace("{ name = \"III\", height_mm = 500.0, rx_deg = -10.0, ry_deg = 5.0 }", "{ name = \"III\", height_mm = 5000.0, rx_deg = -10.0, ry_deg = 5.0 }");
+    let text = PAPER_STUDY.replace(
+        "{ name = \"III\", height_mm = 500.0, rx_deg = -10.0, ry_deg = 5.0 }",
+        "{ name = \"III\", height_mm = 5000.0, rx_deg = -10.0, ry_deg = 5.0 }",
+    );
     let mut s = Scenario::from_toml(&text, Path::new("far.toml")).unwrap();
     s.repetitions = 1;
     s.setups.truncate(1);

@@ -53,7 +53,8 @@ pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
         if line.starts_with("leftArm") {
             section = false;
         }
-        let inner = |l: &str| l[l.find('[').unwrap() + 1..l.find(']').unwrap()].split(',').map(eval).collect::<Vec<f64>>();
+        let inner =
+            |l: &str| l[l.find('[').unwrap() + 1..l.find(']').unwrap()].split(',').map(eval).collect::<Vec<f64>>();
         if line.starts_with("rightArm LR1:") {
             leica = inner(line);
         } else if section && line.starts_with('[') {
@@ -63,14 +64,22 @@ pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
     assert_eq!(rows.len(), 8, "nominal_dh_from_repo.txt: right-arm rows");
     let mut m = String::from("name = \"motoman_ma1400_right\"\nunits = { length = \"m\", angle = \"rad\" }\n");
     let (a, d, alpha, theta) = (rows[7][0], rows[7][1], rows[7][2], rows[7][3]);
-    m += &format!("tool = [{:?}, {:?}, {d:?}, {alpha:?}, 0.0, {theta:?}]\nfree = []\n", a * theta.cos(), a * theta.sin());
+    m += &format!(
+        "tool = [{:?}, {:?}, {d:?}, {alpha:?}, 0.0, {theta:?}]\nfree = []\n",
+        a * theta.cos(),
+        a * theta.sin()
+    );
     for (name, r) in ["E", "S", "L", "U", "R", "B", "T"].iter().zip(&rows) {
         let (a, d, alpha, theta) = (r[0], r[1], r[2], r[3]);
         m += &if *name == "L" {
             assert_eq!(d, 0.0);
-            format!("\n[[link]]\nname = \"L\"\njoint = \"revolute\"\nconvention = \"hayati\"\ntheta = {theta:?}\na = {a:?}\nalpha = {alpha:?}\nbeta = 0.0\n")
+            format!(
+                "\n[[link]]\nname = \"L\"\njoint = \"revolute\"\nconvention = \"hayati\"\ntheta = {theta:?}\na = {a:?}\nalpha = {alpha:?}\nbeta = 0.0\n"
+            )
         } else {
-            format!("\n[[link]]\nname = \"{name}\"\njoint = \"revolute\"\nconvention = \"dh\"\ntheta = {theta:?}\nd = {d:?}\na = {a:?}\nalpha = {alpha:?}\n")
+            format!(
+                "\n[[link]]\nname = \"{name}\"\njoint = \"revolute\"\nconvention = \"dh\"\ntheta = {theta:?}\nd = {d:?}\na = {a:?}\nalpha = {alpha:?}\n"
+            )
         };
     }
     std::fs::write(out.join("model.toml"), m).unwrap();
@@ -103,13 +112,17 @@ pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
     };
     for (out_name, prefix) in [("touches.csv", "no_leica_"), ("touches_leica.csv", "leica_")] {
         let mut t = String::from("# units: angle=rad\nplane,E,S,L,U,R,B,T,pose\n");
-        for (plane, stem) in [("wall", "wall_table"), ("higher_table", "higher_table"), ("lower_table", "lower_table")] {
+        for (plane, stem) in [("wall", "wall_table"), ("higher_table", "higher_table"), ("lower_table", "lower_table")]
+        {
             for k in [1, 2] {
                 let file = format!("{prefix}{stem}{k}_5x5_dataset.csv");
                 let mut first: Option<(usize, Vec<f64>)> = None;
                 for (i, v) in unique(&file).iter().enumerate() {
                     let arm: Vec<f64> = v[1..4].iter().map(|x| x.parse().unwrap()).collect();
-                    if first.as_ref().is_none_or(|(_, f)| f.iter().zip(&arm).any(|(a, b)| (a - b).abs() >= POSE_TOLERANCE)) {
+                    if first
+                        .as_ref()
+                        .is_none_or(|(_, f)| f.iter().zip(&arm).any(|(a, b)| (a - b).abs() >= POSE_TOLERANCE))
+                    {
                         first = Some((i, arm));
                     }
                     t += &format!("{plane},{},{file}:{}\n", v[..7].join(","), first.as_ref().unwrap().0);
@@ -118,7 +131,9 @@ pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
         }
         std::fs::write(out.join(out_name), t).unwrap();
     }
-    for (src_name, out_name) in [("leica_right_hand_6x6x6_dataset.csv", "grid.csv"), ("updated_leica_dataset.csv", "updated.csv")] {
+    for (src_name, out_name) in
+        [("leica_right_hand_6x6x6_dataset.csv", "grid.csv"), ("updated_leica_dataset.csv", "updated.csv")]
+    {
         let mut g = String::from("# units: angle=rad, length=m\nE,S,L,U,R,B,T,x,y,z\n");
         for v in unique(src_name).iter().filter(|v| !v[7..].iter().any(|x| x.eq_ignore_ascii_case("nan"))) {
             g += &format!("{}\n", v.join(","));
@@ -128,4 +143,3 @@ pub fn convert(src: &Path, out: &Path) -> [f64; 3] {
     let (a, d, theta) = (leica[0], leica[1], leica[3]);
     [a * theta.cos(), a * theta.sin(), d]
 }
-

@@ -5,7 +5,7 @@
 
 use std::f64::consts::PI;
 
-use planecal_core::{JointType, Model, Link, LinkGeometry};
+use planecal_core::{JointType, Link, LinkGeometry, Model};
 use proptest::prelude::*;
 
 pub fn len_s() -> impl Strategy<Value = f64> + Clone {
@@ -36,12 +36,15 @@ pub fn unit_len(a: &[f64; 3]) -> f64 {
 }
 
 pub fn pose6_s() -> impl Strategy<Value = [f64; 6]> {
-    (prop::array::uniform3(len_s()), prop::array::uniform3(ang_s())).prop_map(|(t, r)| [t[0], t[1], t[2], r[0], r[1], r[2]])
+    (prop::array::uniform3(len_s()), prop::array::uniform3(ang_s()))
+        .prop_map(|(t, r)| [t[0], t[1], t[2], r[0], r[1], r[2]])
 }
 
 /// A DH, Hayati (always revolute) or frame link geometry, the DH and frame joints drawn from
 /// `joints`.
-pub fn geometry_of(joints: impl Strategy<Value = JointType> + Clone) -> impl Strategy<Value = (JointType, LinkGeometry)> {
+pub fn geometry_of(
+    joints: impl Strategy<Value = JointType> + Clone,
+) -> impl Strategy<Value = (JointType, LinkGeometry)> {
     prop_oneof![
         (joints.clone(), ang_s(), len_s(), len_s(), ang_s())
             .prop_map(|(j, theta, d, a, alpha)| (j, LinkGeometry::Dh { theta, d, a, alpha })),
@@ -59,7 +62,11 @@ pub fn geometry_s() -> impl Strategy<Value = (JointType, LinkGeometry)> {
 
 /// Links `l0, l1, …` of the geometries, unlimited.
 pub fn links_of(geoms: Vec<(JointType, LinkGeometry)>) -> Vec<Link> {
-    geoms.into_iter().enumerate().map(|(i, (joint, geometry))| Link { name: format!("l{i}"), joint, geometry, limits: None }).collect()
+    geoms
+        .into_iter()
+        .enumerate()
+        .map(|(i, (joint, geometry))| Link { name: format!("l{i}"), joint, geometry, limits: None })
+        .collect()
 }
 
 /// A random chain and a few joint vectors for it.

@@ -9,8 +9,8 @@ use std::path::Path;
 use nalgebra::Vector3;
 use planecal_core::io::load_urdf;
 use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{puma560, Model, PumaOptions};
-use planecal_core::simulate::{stream_rng, JointNoise, NoiseShape};
+use planecal_core::model::{Model, PumaOptions, puma560};
+use planecal_core::simulate::{JointNoise, NoiseShape, stream_rng};
 
 /// The study's joint noise (noise type I).
 pub const NOISE: JointNoise = JointNoise { shape: NoiseShape::UniformStd, intensity: 50e-6 };
@@ -81,7 +81,8 @@ pub fn rms_difference(a: &Model, b: &Model, n: usize, seed: u64) -> f64 {
     let sum: f64 = (0..n)
         .map(|_| {
             let q = draw_q(a, &mut rng);
-            (tool_pose(&a, a.values(), &q).unwrap().translation - tool_pose(&b, b.values(), &q).unwrap().translation).norm_squared()
+            (tool_pose(&a, a.values(), &q).unwrap().translation - tool_pose(&b, b.values(), &q).unwrap().translation)
+                .norm_squared()
         })
         .sum();
     (sum / n as f64).sqrt()

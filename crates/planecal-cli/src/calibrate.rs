@@ -4,19 +4,23 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::builder::PossibleValuesParser;
 use clap::Args;
-use planecal_core::identify::{calibrate, Calibration, FitOptions, Loss, Status};
+use clap::builder::PossibleValuesParser;
+use planecal_core::identify::{Calibration, FitOptions, Loss, Status, calibrate};
+use planecal_core::io::{
+    LoadedData, ModelFormat, export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string,
+};
 use planecal_core::report::{CalibrationReport, Shipping};
-use planecal_core::io::{export_urdf, model_to_json_string_with_run_id, model_to_toml_string, planes_to_toml_string, LoadedData, ModelFormat};
-use planecal_core::select::{candidates_from_patterns, default_candidates, holdout_words, pose_ids, select_model, Folds, Selection};
+use planecal_core::select::{
+    Folds, Selection, candidates_from_patterns, default_candidates, holdout_words, pose_ids, select_model,
+};
 use planecal_core::{Error, Model, Result};
 use serde_json::json;
 
 use crate::checks::{self, BeforeFit, DiagnosisArgs};
+use crate::flags;
 use crate::model_args::{DataArgs, ModelArgs, UrdfSource};
 use crate::observe::ObserveArgs;
-use crate::flags;
 use crate::output::{self, Outputs, Target};
 use crate::report_html::ReportHtmlArgs;
 
@@ -98,11 +102,16 @@ pub const GUARD_EXIT: u8 = 3;
 
 pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let inputs = [a.model.inputs(), a.data.inputs()].concat();
-    let targets: Vec<Target<'_>> = [("--out", &a.out), ("--urdf-out", &a.urdf_out), ("--planes-out", &a.planes_out), ("--report-out", &a.report_out)]
-        .into_iter()
-        .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
-        .chain(a.html.target())
-        .collect();
+    let targets: Vec<Target<'_>> = [
+        ("--out", &a.out),
+        ("--urdf-out", &a.urdf_out),
+        ("--planes-out", &a.planes_out),
+        ("--report-out", &a.report_out),
+    ]
+    .into_iter()
+    .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+    .chain(a.html.target())
+    .collect();
     let mut outputs = Outputs::plan(&inputs, &targets)?;
     let (model, urdf) = a.model.load()?;
     if a.urdf_out.is_some() && urdf.is_none() {
@@ -114,9 +123,12 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let options = fit_options(&a)?;
     let (loaded, conventions) = a.data.load_with_conventions(&model)?;
     let before = BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
-    let selection = if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
+    let selection =
+        if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
     let cal = match &selection {
-        Some(sel) => sel.calibration.clone().ok_or_else(|| Error::Numerical("the model selection returned no fit".into()))?,
+        Some(sel) => {
+            sel.calibration.clone().ok_or_else(|| Error::Numerical("the model selection returned no fit".into()))?
+        }
         None => calibrate(&model, &loaded.data, &options)?,
     };
     let after = planecal_core::sanity::check_fit(&model, &loaded.data, &cal, &options)?;
@@ -184,7 +196,9 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
         }
     }
     if let (Some(g), false) = (&guard, writable) {
-        eprintln!("planecal: the calibrated model is not shipped: {g}{nothing_written}; pass --force to write it anyway");
+        eprintln!(
+            "planecal: the calibrated model is not shipped: {g}{nothing_written}; pass --force to write it anyway"
+        );
         return Ok(ExitCode::from(GUARD_EXIT));
     }
     if let Some(why) = cal.termination.refusal().filter(|_| !writable) {
@@ -201,7 +215,8 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
 
 /// The fit options of the flags (mm and deg converted to SI), checked by the core.
 fn fit_options(a: &CalibrateCmd) -> Result<FitOptions> {
-    let mut options = FitOptions { observe: a.analysis.options(), loss: a.loss, drop_beyond: a.drop_beyond, ..FitOptions::default() };
+    let mut options =
+        FitOptions { observe: a.analysis.options(), loss: a.loss, drop_beyond: a.drop_beyond, ..FitOptions::default() };
     options.lm.max_iterations = a.max_iterations;
     if let Some(v) = a.max_length_change {
         options.lm.max_length_change = v * 1e-3;
@@ -215,7 +230,14 @@ fn fit_options(a: &CalibrateCmd) -> Result<FitOptions> {
 
 /// Prepares the calibrated model, URDF and planes files the flags ask for (written later, all
 /// or none, when the result is writable).
-fn add_model_outputs(a: &CalibrateCmd, outputs: &mut Outputs, model: &Model, urdf: Option<&UrdfSource>, loaded: &LoadedData, cal: &Calibration) -> Result<()> {
+fn add_model_outputs(
+    a: &CalibrateCmd,
+    outputs: &mut Outputs,
+    model: &Model,
+    urdf: Option<&UrdfSource>,
+    loaded: &LoadedData,
+    cal: &Calibration,
+) -> Result<()> {
     let run_id = outputs.run_id().to_string();
     let calibrated = cal.calibrated_model();
     if let Some(out) = &a.out {
@@ -229,7 +251,11 @@ fn add_model_outputs(a: &CalibrateCmd, outputs: &mut Outputs, model: &Model, urd
         outputs.add(out.clone(), output::stamp_comment(&urdf_text(calibrated, src)?, &run_id, true));
     }
     if let Some(out) = &a.planes_out {
-        let comment = format!("planes after `planecal calibrate` of model `{}` ({} touches)", model.name(), loaded.data.n_touches());
+        let comment = format!(
+            "planes after `planecal calibrate` of model `{}` ({} touches)",
+            model.name(),
+            loaded.data.n_touches()
+        );
         outputs.add(out.clone(), output::stamp_comment(&planes_to_toml_string(&cal.planes, &comment), &run_id, false));
     }
     Ok(())
@@ -240,7 +266,11 @@ fn select(a: &CalibrateCmd, model: &Model, loaded: &LoadedData, options: &FitOpt
     let candidates = if a.candidates.is_empty() {
         default_candidates(model)
     } else {
-        let lists: Vec<Vec<&str>> = a.candidates.iter().map(|list| list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect()).collect();
+        let lists: Vec<Vec<&str>> = a
+            .candidates
+            .iter()
+            .map(|list| list.split(',').map(str::trim).filter(|p| !p.is_empty()).collect())
+            .collect();
         candidates_from_patterns(model, &lists)?
     };
     let folds = Folds::from_name(&a.holdout, a.folds, 0)?;
@@ -257,7 +287,11 @@ fn print_selection(sel: &Selection) {
     }
     println!("  held-out RMS per plane (and of the point error norms), mm (in-sample beside it):");
     for s in &sel.scores {
-        let planes: Vec<String> = s.planes.iter().map(|p| format!("{} {} ({})", p.plane, output::mm(p.held_out_rms), output::mm(p.in_sample_rms))).collect();
+        let planes: Vec<String> = s
+            .planes
+            .iter()
+            .map(|p| format!("{} {} ({})", p.plane, output::mm(p.held_out_rms), output::mm(p.in_sample_rms)))
+            .collect();
         let points = s.point_held_out_rms.map_or(String::new(), |r| format!("  points {}", output::mm(r)));
         println!("    {:<16} {}{points}", s.candidate.name, planes.join("  "));
     }
@@ -299,8 +333,15 @@ fn print_report(model: &Model, loaded: &LoadedData, cal: &Calibration) {
     for name in &cal.estimated {
         let Ok(i) = model.param_index(name) else { continue };
         let (p0, p1) = (&model.parameters()[i], &calibrated.parameters()[i]);
-        let sd = std.get(name.as_str()).map_or(String::new(), |s| format!("  ± {}", output::value(p0.kind, *s).trim_start_matches('+')));
-        println!("  {:<24} {:>18}  {:>18}{sd}", name, output::value(p0.kind, p1.value), output::delta(p0.kind, p1.value - p0.value));
+        let sd = std
+            .get(name.as_str())
+            .map_or(String::new(), |s| format!("  ± {}", output::value(p0.kind, *s).trim_start_matches('+')));
+        println!(
+            "  {:<24} {:>18}  {:>18}{sd}",
+            name,
+            output::value(p0.kind, p1.value),
+            output::delta(p0.kind, p1.value - p0.value)
+        );
     }
     if let Some(u) = &cal.uncertainty {
         println!("  noise estimate σ̂ = {} mm", output::mm(u.sigma));
@@ -319,7 +360,14 @@ fn print_report(model: &Model, loaded: &LoadedData, cal: &Calibration) {
         println!("\nestimated planes (n·x + d = 0):");
         for p in est {
             let n = p.plane.normal();
-            println!("  {:<16} n = ({:+.6}, {:+.6}, {:+.6})  d = {} mm", p.name, n.x, n.y, n.z, output::mm(p.plane.offset()));
+            println!(
+                "  {:<16} n = ({:+.6}, {:+.6}, {:+.6})  d = {} mm",
+                p.name,
+                n.x,
+                n.y,
+                n.z,
+                output::mm(p.plane.offset())
+            );
         }
     }
     if !cal.outliers.is_empty() {

@@ -2,12 +2,12 @@
 //! conventions, the diagnosis of convention errors, and the sanity checks (text and JSON).
 
 use clap::Args;
-use planecal_core::diagnose::{diagnose, Diagnosis, Verdict};
-use planecal_core::io::conventions::Conventions;
+use planecal_core::diagnose::{Diagnosis, Verdict, diagnose};
 use planecal_core::io::LoadedData;
-use planecal_core::sanity::{check_data, DataChecks, Degenerate, FitChecks, Reading};
+use planecal_core::io::conventions::Conventions;
+use planecal_core::sanity::{DataChecks, Degenerate, FitChecks, Reading, check_data};
 use planecal_core::{Model, Result};
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 
 use crate::output;
 
@@ -29,7 +29,12 @@ pub struct BeforeFit {
 }
 
 impl BeforeFit {
-    pub fn run(model: &Model, loaded: &LoadedData, conventions: Option<Conventions>, args: &DiagnosisArgs) -> Result<Self> {
+    pub fn run(
+        model: &Model,
+        loaded: &LoadedData,
+        conventions: Option<Conventions>,
+        args: &DiagnosisArgs,
+    ) -> Result<Self> {
         let diagnosis = if args.no_diagnosis { None } else { Some(diagnose(model, &loaded.data)?) };
         Ok(BeforeFit { conventions, diagnosis, data: check_data(model, &loaded.data) })
     }
@@ -74,16 +79,35 @@ impl BeforeFit {
             print_diagnosis(d);
         }
         if !self.data.outside_limits.is_empty() {
-            println!("\n[!] {} reading(s) outside the model's joint limits (deg for revolute joints):", self.data.outside_limits.len());
+            println!(
+                "\n[!] {} reading(s) outside the model's joint limits (deg for revolute joints):",
+                self.data.outside_limits.len()
+            );
             for o in self.data.outside_limits.iter().take(LISTED) {
                 let kind = model.joints().iter().find(|j| j.name == o.joint).map(|j| j.kind);
-                let f = |v: f64| if kind == Some(planecal_core::JointType::Prismatic) { format!("{} mm", output::mm(v)) } else { format!("{:.3}°", v.to_degrees()) };
-                println!("  {}: {} = {} outside [{}, {}]", source(loaded, o.reading), o.joint, f(o.value), f(o.limits.0), f(o.limits.1));
+                let f = |v: f64| {
+                    if kind == Some(planecal_core::JointType::Prismatic) {
+                        format!("{} mm", output::mm(v))
+                    } else {
+                        format!("{:.3}°", v.to_degrees())
+                    }
+                };
+                println!(
+                    "  {}: {} = {} outside [{}, {}]",
+                    source(loaded, o.reading),
+                    o.joint,
+                    f(o.value),
+                    f(o.limits.0),
+                    f(o.limits.1)
+                );
             }
             more(self.data.outside_limits.len());
         }
         if !self.data.duplicates.is_empty() {
-            println!("\n[!] {} duplicated row(s) (identical to an earlier one; each counts as a measurement):", self.data.duplicates.len());
+            println!(
+                "\n[!] {} duplicated row(s) (identical to an earlier one; each counts as a measurement):",
+                self.data.duplicates.len()
+            );
             for d in self.data.duplicates.iter().take(LISTED) {
                 println!("  {} repeats {}", source(loaded, d.repeated), source(loaded, d.first));
             }
@@ -163,12 +187,18 @@ pub fn print_after_fit(loaded: &LoadedData, c: &FitChecks) {
         println!("  hint: {}", FitChecks::ROBUST_HINT);
     }
     if !c.degenerate.is_empty() {
-        println!("\n[!] near-degenerate estimated directions (the data barely determine them, whatever they converged to):");
+        println!(
+            "\n[!] near-degenerate estimated directions (the data barely determine them, whatever they converged to):"
+        );
         for d in &c.degenerate {
             match d {
                 Degenerate::Correlated { a, b, correlation } => println!("  {a} ~ {b}: correlation {correlation:+.4}"),
-                Degenerate::LargeStdDev { name, std_dev, is_angle: true } => println!("  {name}: 1σ = {:.3}° (≥ 0.1°)", std_dev.to_degrees()),
-                Degenerate::LargeStdDev { name, std_dev, .. } => println!("  {name}: 1σ = {} mm (≥ 1 mm)", output::mm(*std_dev)),
+                Degenerate::LargeStdDev { name, std_dev, is_angle: true } => {
+                    println!("  {name}: 1σ = {:.3}° (≥ 0.1°)", std_dev.to_degrees())
+                }
+                Degenerate::LargeStdDev { name, std_dev, .. } => {
+                    println!("  {name}: 1σ = {} mm (≥ 1 mm)", output::mm(*std_dev))
+                }
             }
         }
     }

@@ -50,11 +50,20 @@ pub fn run(a: CompensateCmd) -> Result<ExitCode> {
     let calibrated = apply_values(&nominal, &load_model_file(&a.calibrated)?, &a.calibrated)?;
     let records = read_target_log(&a.targets)?;
     for r in &records {
-        r.target.validate().map_err(|(field, message)| Error::Input { path: a.targets.clone(), line: r.line, field: field.into(), message })?;
+        r.target.validate().map_err(|(field, message)| Error::Input {
+            path: a.targets.clone(),
+            line: r.line,
+            field: field.into(),
+            message,
+        })?;
     }
     let home = if a.home.is_empty() { vec![0.0; nominal.n_joints()] } else { a.home.clone() };
     if home.len() != nominal.n_joints() {
-        return Err(Error::Data(format!("--home has {} values, the model has {} joints", home.len(), nominal.n_joints())));
+        return Err(Error::Data(format!(
+            "--home has {} values, the model has {} joints",
+            home.len(),
+            nominal.n_joints()
+        )));
     }
     let targets: Vec<_> = records.iter().map(|r| r.target).collect();
     let result = compensate(&nominal, &calibrated, &targets, &home, &IkOptions::default())?;
@@ -64,9 +73,16 @@ pub fn run(a: CompensateCmd) -> Result<ExitCode> {
     // One file, so no mixed set to tell apart: no run-id line, the CSV stays plain.
     let mut csv = format!("target,line,status,{},x_mm,y_mm,z_mm,ax,ay,az,residual_mm,problem\n", names.join(","));
     for (c, r) in result.iter().zip(&records) {
-        let joints = c.joints.as_ref().map_or(vec![String::new(); names.len()], |q| q.iter().map(|v| format!("{v:.12}")).collect());
-        let p = c.corrected_point.map_or([String::new(), String::new(), String::new()], |p| [0, 1, 2].map(|i| format!("{:.6}", p[i] * 1e3)));
-        let ax = c.corrected_axis.map_or([String::new(), String::new(), String::new()], |v| [0, 1, 2].map(|i| format!("{:.9}", v[i])));
+        let joints = c
+            .joints
+            .as_ref()
+            .map_or(vec![String::new(); names.len()], |q| q.iter().map(|v| format!("{v:.12}")).collect());
+        let p = c
+            .corrected_point
+            .map_or([String::new(), String::new(), String::new()], |p| [0, 1, 2].map(|i| format!("{:.6}", p[i] * 1e3)));
+        let ax = c
+            .corrected_axis
+            .map_or([String::new(), String::new(), String::new()], |v| [0, 1, 2].map(|i| format!("{:.9}", v[i])));
         let _ = writeln!(
             csv,
             "{},{},{},{},{},{},{},{}",

@@ -44,7 +44,9 @@ pub fn run(a: ExportCmd) -> Result<ExitCode> {
     let mut outputs = Outputs::plan(&inputs, &targets)?;
     let (nominal, urdf) = a.model.load()?;
     if a.urdf_out.is_some() && urdf.is_none() {
-        return Err(Error::Data("--urdf-out needs the nominal model given with --urdf FILE --base LINK --tip LINK".into()));
+        return Err(Error::Data(
+            "--urdf-out needs the nominal model given with --urdf FILE --base LINK --tip LINK".into(),
+        ));
     }
     let calibrated = match &a.calibrated {
         Some(path) => apply_values(&nominal, &load_model_file(path)?, path)?,
@@ -63,12 +65,8 @@ pub fn run(a: ExportCmd) -> Result<ExitCode> {
         println!("{}", output::json(&params));
     } else {
         println!("{}", output::model_line(&calibrated));
-        let changed: Vec<_> = nominal
-            .parameters()
-            .iter()
-            .zip(calibrated.parameters())
-            .filter(|(n, c)| n.value != c.value)
-            .collect();
+        let changed: Vec<_> =
+            nominal.parameters().iter().zip(calibrated.parameters()).filter(|(n, c)| n.value != c.value).collect();
         if changed.is_empty() {
             println!("no parameter differs from the nominal model");
         } else {

@@ -4,9 +4,9 @@
 //! `FitOptions::validate` checks the same rules again for every front.
 
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use planecal_core::identify::Loss;
-use planecal_core::named::{parse_named, Named};
 use planecal_core::Error;
+use planecal_core::identify::Loss;
+use planecal_core::named::{Named, parse_named};
 
 /// A positive finite number (`--max-angle-change`, `--drop-beyond`, …).
 pub fn positive(s: &str) -> Result<f64, String> {
@@ -60,7 +60,9 @@ pub fn loss() -> impl TypedValueParser<Value = Loss> {
 pub fn in_flag_terms(e: Error) -> Error {
     const SI_FLAGS: [&str; 3] = ["drop_beyond", "max_iterations", "rank_tolerance"];
     match e {
-        Error::Data(m) => Error::Data(SI_FLAGS.iter().fold(m, |m, f| m.replace(&format!("`{f}`"), &format!("`--{}`", f.replace('_', "-"))))),
+        Error::Data(m) => Error::Data(
+            SI_FLAGS.iter().fold(m, |m, f| m.replace(&format!("`{f}`"), &format!("`--{}`", f.replace('_', "-")))),
+        ),
         other => other,
     }
 }
@@ -87,7 +89,7 @@ mod tests {
         }
         assert_eq!(positive("2.5"), Ok(2.5));
         assert!(fraction("1").is_err() && fraction("1e-8").is_ok());
-        assert!(positive(&"9".repeat(1000) .replace('9', "x")).unwrap_err().len() < 80);
+        assert!(positive(&"9".repeat(1000).replace('9', "x")).unwrap_err().len() < 80);
     }
 
     #[test]

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 use planecal_core::io::conventions::Conventions;
-use planecal_core::io::{load_data_with_conventions, load_model_file, load_urdf, LoadedData};
-use planecal_core::model::{puma560, scara_rrp, PumaOptions};
+use planecal_core::io::{LoadedData, load_data_with_conventions, load_model_file, load_urdf};
+use planecal_core::model::{PumaOptions, puma560, scara_rrp};
 use planecal_core::{Model, ParamKind, Result};
 
 use crate::output::Target;
@@ -69,7 +69,10 @@ pub struct UrdfSource {
 impl ModelArgs {
     /// The files this model is read from (for [`crate::output::Outputs::plan`]).
     pub fn inputs(&self) -> Vec<Target<'_>> {
-        [("--urdf", &self.urdf), ("--model", &self.model)].into_iter().filter_map(|(f, p)| p.as_deref().map(|p| (f, p))).collect()
+        [("--urdf", &self.urdf), ("--model", &self.model)]
+            .into_iter()
+            .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+            .collect()
     }
 
     /// Loads the model and applies `--tool-point`, `--free` and `--fix`.
@@ -158,7 +161,13 @@ impl DataArgs {
             return Err(planecal_core::Error::Data("no measurements: give --touches FILE and/or --points FILE".into()));
         }
         let conventions = self.joints.as_deref().map(|p| Conventions::load(p, model)).transpose()?;
-        let loaded = load_data_with_conventions(model, self.planes.as_deref(), &self.touches, &self.points, conventions.as_ref())?;
+        let loaded = load_data_with_conventions(
+            model,
+            self.planes.as_deref(),
+            &self.touches,
+            &self.points,
+            conventions.as_ref(),
+        )?;
         Ok((loaded, conventions))
     }
 }
@@ -195,7 +204,8 @@ pub fn parse_assignment(s: &str) -> std::result::Result<(String, f64, Option<Par
     } else {
         (v, 1.0, None)
     };
-    let x: f64 = num.trim().parse().map_err(|_| format!("`{v}` is not a number with an optional unit (mm, m, deg, rad)"))?;
+    let x: f64 =
+        num.trim().parse().map_err(|_| format!("`{v}` is not a number with an optional unit (mm, m, deg, rad)"))?;
     if !x.is_finite() {
         return Err(format!("`{v}` is not finite"));
     }

@@ -3,10 +3,10 @@
 use std::process::ExitCode;
 
 use clap::Args;
-use planecal_core::measure::{Estimate, Layout, Problem};
-use planecal_core::observe::{analyze, ObserveOptions, Scaling};
-use planecal_core::report::ObservationReport;
 use planecal_core::Result;
+use planecal_core::measure::{Estimate, Layout, Problem};
+use planecal_core::observe::{ObserveOptions, Scaling, analyze};
+use planecal_core::report::ObservationReport;
 
 use crate::model_args::{DataArgs, ModelArgs};
 use crate::output::{self, Outputs};

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use planecal_core::identify::ResidualStats;
-use planecal_core::io::{same_file, write_all_atomic, LoadedData};
+use planecal_core::io::{LoadedData, same_file, write_all_atomic};
 use planecal_core::{Error, Model, ParamKind, Result};
 
 /// Length in mm with three decimals.
@@ -40,7 +40,14 @@ pub fn json<T: serde::Serialize>(v: &T) -> String {
 pub fn model_line(model: &Model) -> String {
     let free = model.free_indices().len();
     let joints: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
-    format!("model `{}`: {} joints ({}), {} parameters, {} free", model.name(), joints.len(), joints.join(", "), model.n_params(), free)
+    format!(
+        "model `{}`: {} joints ({}), {} parameters, {} free",
+        model.name(),
+        joints.len(),
+        joints.join(", "),
+        model.n_params(),
+        free
+    )
 }
 
 /// A few lines about the data and the reader's notes.
@@ -71,7 +78,11 @@ pub fn residual_table(before: Option<&[ResidualStats]>, after: &[ResidualStats],
     match before {
         Some(_) => {
             let _ = writeln!(s, "  {:<width$} {:>5}  {:>21}  {:>21}", "", "", "before", after_label);
-            let _ = writeln!(s, "  {:<width$} {:>5}  {:>10} {:>10}  {:>10} {:>10}", "plane", "n", "RMS mm", "max mm", "RMS mm", "max mm");
+            let _ = writeln!(
+                s,
+                "  {:<width$} {:>5}  {:>10} {:>10}  {:>10} {:>10}",
+                "plane", "n", "RMS mm", "max mm", "RMS mm", "max mm"
+            );
         }
         None => {
             let _ = writeln!(s, "  {:<width$} {:>5}  {:>10} {:>10}", "plane", "n", "RMS mm", "max mm");
@@ -80,7 +91,16 @@ pub fn residual_table(before: Option<&[ResidualStats]>, after: &[ResidualStats],
     for (i, a) in after.iter().enumerate() {
         match before.and_then(|b| b.get(i)) {
             Some(b) => {
-                let _ = writeln!(s, "  {:<width$} {:>5}  {:>10} {:>10}  {:>10} {:>10}", a.name, a.count, mm(b.rms), mm(b.max), mm(a.rms), mm(a.max));
+                let _ = writeln!(
+                    s,
+                    "  {:<width$} {:>5}  {:>10} {:>10}  {:>10} {:>10}",
+                    a.name,
+                    a.count,
+                    mm(b.rms),
+                    mm(b.max),
+                    mm(a.rms),
+                    mm(a.max)
+                );
             }
             None => {
                 let _ = writeln!(s, "  {:<width$} {:>5}  {:>10} {:>10}", a.name, a.count, mm(a.rms), mm(a.max));
@@ -107,9 +127,16 @@ impl Outputs {
     /// file, and an output whose directory is missing or that is a directory.
     pub fn plan(inputs: &[Target<'_>], outputs: &[Target<'_>]) -> Result<Outputs> {
         for (i, &(flag, path)) in outputs.iter().enumerate() {
-            let refuse = |message: String| Err(Error::Io { path: path.to_path_buf(), source: std::io::Error::new(std::io::ErrorKind::InvalidInput, message) });
+            let refuse = |message: String| {
+                Err(Error::Io {
+                    path: path.to_path_buf(),
+                    source: std::io::Error::new(std::io::ErrorKind::InvalidInput, message),
+                })
+            };
             if let Some((input, _)) = inputs.iter().find(|(_, p)| same_file(path, p)) {
-                return refuse(format!("{flag} names the input given with {input}: planecal never overwrites its inputs; choose another output path"));
+                return refuse(format!(
+                    "{flag} names the input given with {input}: planecal never overwrites its inputs; choose another output path"
+                ));
             }
             if let Some((other, _)) = outputs[..i].iter().find(|(_, p)| same_file(path, p)) {
                 return refuse(format!("{flag} and {other} name the same file: each output needs its own path"));

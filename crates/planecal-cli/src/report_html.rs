@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use clap::Args;
-use planecal_core::report::Inputs;
 use planecal_core::Result;
+use planecal_core::report::Inputs;
 
 use crate::output::Target;
 
@@ -46,6 +46,8 @@ fn command_line() -> String {
         }
     };
     let mut args = std::env::args();
-    let program = args.next().map(|p| std::path::Path::new(&p).file_name().map_or(p.clone(), |f| f.to_string_lossy().into_owned()));
+    let program = args
+        .next()
+        .map(|p| std::path::Path::new(&p).file_name().map_or(p.clone(), |f| f.to_string_lossy().into_owned()));
     program.into_iter().chain(args.map(quote)).collect::<Vec<_>>().join(" ")
 }

@@ -4,14 +4,14 @@
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use planecal_core::simulate::{run_study, Cell, Scenario, StudyReport, PAPER_STUDY};
 use planecal_core::Result;
+use planecal_core::simulate::{Cell, PAPER_STUDY, Scenario, StudyReport, run_study};
 
 use crate::flags;
 use crate::output::{self, Outputs, Target};
@@ -31,7 +31,9 @@ impl Ticker {
     fn new(total: u64, every: Duration) -> Ticker {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = ProgressBar::new(total);
-            b.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} repetitions, {elapsed}").expect("static template"));
+            b.set_style(
+                ProgressStyle::with_template("{bar:40} {pos}/{len} repetitions, {elapsed}").expect("static template"),
+            );
             b
         });
         let now = Instant::now();
@@ -119,7 +121,14 @@ pub fn simulate(a: SimulateArgs) -> Result<ExitCode> {
 /// The four output files of a study, by suffix.
 const OUTPUT_SUFFIXES: [&str; 4] = [".json", "-table.csv", "-figure.csv", "-runs.csv"];
 
-fn run(mut scenario: Scenario, seeds: Option<usize>, out: &Path, json: bool, progress: &ProgressArgs, inputs: &[Target<'_>]) -> Result<ExitCode> {
+fn run(
+    mut scenario: Scenario,
+    seeds: Option<usize>,
+    out: &Path,
+    json: bool,
+    progress: &ProgressArgs,
+    inputs: &[Target<'_>],
+) -> Result<ExitCode> {
     if let Some(n) = seeds {
         if n == 0 {
             return Err(planecal_core::Error::Data("--seeds must be at least 1".into()));
@@ -133,7 +142,10 @@ fn run(mut scenario: Scenario, seeds: Option<usize>, out: &Path, json: bool, pro
         let targets: Vec<Target<'_>> = paths.iter().map(|p| ("--out", p.as_path())).collect();
         Outputs::plan(inputs, &targets)?;
     } else if out.exists() {
-        return Err(planecal_core::Error::Io { path: out.into(), source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "--out must be a directory") });
+        return Err(planecal_core::Error::Io {
+            path: out.into(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, "--out must be a directory"),
+        });
     }
     let jobs = (scenario.setups.len() * scenario.repetitions) as u64;
     let started = Instant::now();
@@ -187,9 +199,15 @@ fn print_report(s: &Scenario, r: &StudyReport, elapsed: f64, out: &std::path::Pa
     let paper = s.paper.clone().unwrap_or_default();
     let first_noise = &s.noise[0].name;
     println!("planecal study `{}`: {} repetitions per set-up, {:.1} s", s.name, s.repetitions, elapsed);
-    println!("verification error on plane `{}` ({} touches), mm; condition numbers with columns in SI units (m, rad)\n", s.verification.name, s.verification.touches);
+    println!(
+        "verification error on plane `{}` ({} touches), mm; condition numbers with columns in SI units (m, rad)\n",
+        s.verification.name, s.verification.touches
+    );
     println!("Table 4 — noise type {first_noise} ({} µrad, {:?})", s.noise[0].joint_urad, s.noise[0].shape);
-    println!("{:<6} {:>9} {:>9} {:>9} {:>12} {:>7} {:>9}  status", "setup", "mean", "max", "paper", "uncalibrated", "rank", "cond");
+    println!(
+        "{:<6} {:>9} {:>9} {:>9} {:>12} {:>7} {:>9}  status",
+        "setup", "mean", "max", "paper", "uncalibrated", "rank", "cond"
+    );
     for c in r.table.iter().filter(|c| &c.noise == first_noise) {
         let p = if paper.diverges.contains(&c.setup) {
             "diverges".to_string()
@@ -208,7 +226,12 @@ fn print_report(s: &Scenario, r: &StudyReport, elapsed: f64, out: &std::path::Pa
             status(c)
         );
         if c.calibrated < c.runs && !c.rejected_mean_error.is_nan() {
-            println!("{:<6} (the {} non-calibrations would have given {} mm mean error)", "", c.runs - c.calibrated, mm(c.rejected_mean_error));
+            println!(
+                "{:<6} (the {} non-calibrations would have given {} mm mean error)",
+                "",
+                c.runs - c.calibrated,
+                mm(c.rejected_mean_error)
+            );
         }
     }
     println!("\nAll set-ups and noise types (mean / max mm)");
@@ -259,23 +282,49 @@ fn print_report(s: &Scenario, r: &StudyReport, elapsed: f64, out: &std::path::Pa
 }
 
 fn cells_csv(cells: &[Cell]) -> String {
-    let mut s = String::from("setup,noise,touches,runs,calibrated,rank_deficient,diverged,mean_error_mm,max_error_mm,rejected_mean_error_mm,uncalibrated_mean_mm,rank,unknowns,condition_number\n");
+    let mut s = String::from(
+        "setup,noise,touches,runs,calibrated,rank_deficient,diverged,mean_error_mm,max_error_mm,rejected_mean_error_mm,uncalibrated_mean_mm,rank,unknowns,condition_number\n",
+    );
     for c in cells {
         s += &format!(
             "{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            c.setup, c.noise, c.touches, c.runs, c.calibrated, c.rank_deficient, c.diverged,
-            c.mean_error * 1e3, c.max_error * 1e3, c.rejected_mean_error * 1e3, c.uncalibrated_mean * 1e3, c.rank, c.unknowns, c.condition_number
+            c.setup,
+            c.noise,
+            c.touches,
+            c.runs,
+            c.calibrated,
+            c.rank_deficient,
+            c.diverged,
+            c.mean_error * 1e3,
+            c.max_error * 1e3,
+            c.rejected_mean_error * 1e3,
+            c.uncalibrated_mean * 1e3,
+            c.rank,
+            c.unknowns,
+            c.condition_number
         );
     }
     s
 }
 
 fn runs_csv(r: &StudyReport) -> String {
-    let mut s = String::from("setup,noise,repetition,touches,status,mean_error_mm,max_error_mm,uncalibrated_mean_mm,rank,unknowns,condition_number\n");
+    let mut s = String::from(
+        "setup,noise,repetition,touches,status,mean_error_mm,max_error_mm,uncalibrated_mean_mm,rank,unknowns,condition_number\n",
+    );
     for x in &r.runs {
         s += &format!(
             "{},{},{},{},{},{},{},{},{},{},{}\n",
-            x.setup, x.noise, x.repetition, x.touches, x.status, x.mean_error * 1e3, x.max_error * 1e3, x.uncalibrated_mean * 1e3, x.rank, x.unknowns, x.condition_number
+            x.setup,
+            x.noise,
+            x.repetition,
+            x.touches,
+            x.status,
+            x.mean_error * 1e3,
+            x.max_error * 1e3,
+            x.uncalibrated_mean * 1e3,
+            x.rank,
+            x.unknowns,
+            x.condition_number
         );
     }
     s

@@ -7,11 +7,11 @@ use std::process::ExitCode;
 
 use clap::Args;
 use nalgebra::Vector3;
-use planecal_core::identify::{calibrate, residual_stats, FitOptions, ResidualStats, Termination};
-use planecal_core::register::register_base;
-use planecal_core::measure::{Estimate, Layout, Problem};
-use planecal_core::report::{BaseFit, PointStats, VerificationReport, VerifiedPoint, VerifiedTouch};
 use planecal_core::Result;
+use planecal_core::identify::{FitOptions, ResidualStats, Termination, calibrate, residual_stats};
+use planecal_core::measure::{Estimate, Layout, Problem};
+use planecal_core::register::register_base;
+use planecal_core::report::{BaseFit, PointStats, VerificationReport, VerifiedPoint, VerifiedTouch};
 
 use crate::model_args::{DataArgs, ModelArgs};
 use crate::output::{self, Outputs};
@@ -50,7 +50,11 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
     let mut base_fit = None;
     let any_estimated = data.planes().iter().zip(data.touches_per_plane()).any(|(p, n)| p.estimated && n > 0);
     let (final_model, planes) = if a.fit_base || any_estimated {
-        let cal = if a.fit_base { register_base(&model, data, &FitOptions::default())? } else { calibrate(&model, data, &FitOptions::default())? };
+        let cal = if a.fit_base {
+            register_base(&model, data, &FitOptions::default())?
+        } else {
+            calibrate(&model, data, &FitOptions::default())?
+        };
         let m = cal.calibrated_model().clone();
         if a.fit_base {
             let v = |n: &str| m.value(n).expect("base parameters exist");
@@ -74,8 +78,10 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
     let mut r = vec![0.0; problem.n_rows()];
     problem.residuals(&est, &mut r);
     let nt = d2.n_touches();
-    let plane_stats: Vec<ResidualStats> = residual_stats(&d2, &r).into_iter().filter(|s| s.name != "points" && s.count > 0).collect();
-    let point_errors: Vec<Vector3<f64>> = (0..d2.n_points()).map(|i| Vector3::new(r[nt + 3 * i], r[nt + 3 * i + 1], r[nt + 3 * i + 2])).collect();
+    let plane_stats: Vec<ResidualStats> =
+        residual_stats(&d2, &r).into_iter().filter(|s| s.name != "points" && s.count > 0).collect();
+    let point_errors: Vec<Vector3<f64>> =
+        (0..d2.n_points()).map(|i| Vector3::new(r[nt + 3 * i], r[nt + 3 * i + 1], r[nt + 3 * i + 2])).collect();
     let pstats = (!point_errors.is_empty()).then(|| PointStats::of(&point_errors, &loaded));
 
     let full = VerificationReport {
@@ -87,8 +93,18 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
         planes: d2.planes().to_vec(),
         plane_residuals: plane_stats,
         point_errors: pstats,
-        touches: (0..nt).map(|i| VerifiedTouch { source: loaded.touch_source(i), plane: d2.planes()[d2.touch(i).0].name.clone(), residual: r[i] }).collect(),
-        points: point_errors.iter().enumerate().map(|(i, e)| VerifiedPoint { source: loaded.point_source(i), error: [e.x, e.y, e.z], norm: e.norm() }).collect(),
+        touches: (0..nt)
+            .map(|i| VerifiedTouch {
+                source: loaded.touch_source(i),
+                plane: d2.planes()[d2.touch(i).0].name.clone(),
+                residual: r[i],
+            })
+            .collect(),
+        points: point_errors
+            .iter()
+            .enumerate()
+            .map(|(i, e)| VerifiedPoint { source: loaded.point_source(i), error: [e.x, e.y, e.z], norm: e.norm() })
+            .collect(),
         inputs: a.html.inputs(&inputs)?,
     };
     if let Some(path) = &a.html.report_html {
@@ -120,7 +136,12 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
             let mut idx: Vec<usize> = (0..nt).collect();
             idx.sort_by(|&i, &j| r[j].abs().total_cmp(&r[i].abs()));
             for &i in idx.iter().take(a.worst) {
-                println!("  worst: {} ({}) {} mm", loaded.touch_source(i), d2.planes()[d2.touch(i).0].name, output::mm(r[i]));
+                println!(
+                    "  worst: {} ({}) {} mm",
+                    loaded.touch_source(i),
+                    d2.planes()[d2.touch(i).0].name,
+                    output::mm(r[i])
+                );
             }
         }
         if let Some(s) = &pstats {
@@ -133,7 +154,12 @@ pub fn run(a: VerifyCmd) -> Result<ExitCode> {
                 output::mm(s.max),
                 s.max_source
             );
-            println!("  RMS per axis: x {}  y {}  z {}", output::mm(s.rms_per_axis[0]), output::mm(s.rms_per_axis[1]), output::mm(s.rms_per_axis[2]));
+            println!(
+                "  RMS per axis: x {}  y {}  z {}",
+                output::mm(s.rms_per_axis[0]),
+                output::mm(s.rms_per_axis[1]),
+                output::mm(s.rms_per_axis[2])
+            );
             let mut idx: Vec<usize> = (0..point_errors.len()).collect();
             idx.sort_by(|&i, &j| point_errors[j].norm().total_cmp(&point_errors[i].norm()));
             for &i in idx.iter().take(a.worst) {

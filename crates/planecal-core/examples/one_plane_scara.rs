@@ -4,8 +4,8 @@
 use nalgebra::Vector3;
 use planecal_core::measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
 use planecal_core::model::scara_rrp;
-use planecal_core::observe::{analyze, ObserveOptions};
-use planecal_core::simulate::{place_touches, stream_rng, Sampling};
+use planecal_core::observe::{ObserveOptions, analyze};
+use planecal_core::simulate::{Sampling, place_touches, stream_rng};
 
 fn report(normal: Vector3<f64>, offset: f64) -> planecal_core::Result<()> {
     let model = scara_rrp()?; // joint offsets link1.theta, link2.theta, link3.d free

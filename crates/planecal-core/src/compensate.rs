@@ -78,7 +78,13 @@ pub struct Compensation {
 /// # Ok(())
 /// # }
 /// ```
-pub fn compensate(nominal: &Model, calibrated: &Model, targets: &[IkTarget], seed: &[f64], options: &IkOptions) -> Result<Vec<Compensation>> {
+pub fn compensate(
+    nominal: &Model,
+    calibrated: &Model,
+    targets: &[IkTarget],
+    seed: &[f64],
+    options: &IkOptions,
+) -> Result<Vec<Compensation>> {
     options.validate()?;
     nominal.check_joints(0, seed)?;
     calibrated.check_joints(0, seed)?;
@@ -92,7 +98,15 @@ pub fn compensate(nominal: &Model, calibrated: &Model, targets: &[IkTarget], see
     let mut out = Vec::with_capacity(targets.len());
     let mut start = seed.to_vec();
     for (i, t) in targets.iter().enumerate() {
-        let mut c = Compensation { target: i, joints: None, nominal_joints: None, corrected_point: None, corrected_axis: None, residual: f64::NAN, problem: None };
+        let mut c = Compensation {
+            target: i,
+            joints: None,
+            nominal_joints: None,
+            corrected_point: None,
+            corrected_axis: None,
+            residual: f64::NAN,
+            problem: None,
+        };
         let Some(nom) = ik::solve(nominal, vn, t, &start, options, &mut rng) else {
             c.problem = Some("out of reach of the nominal model, or only near a singularity".into());
             out.push(c);
@@ -107,15 +121,22 @@ pub fn compensate(nominal: &Model, calibrated: &Model, targets: &[IkTarget], see
             continue;
         };
         let pose = crate::kinematics::tool_pose(nominal, vn, &cal.joints)?;
-        let corrected = IkTarget { point: pose.translation, axis: t.axis.map(|_| pose.rotation.column(2).into_owned()) };
+        let corrected =
+            IkTarget { point: pose.translation, axis: t.axis.map(|_| pose.rotation.column(2).into_owned()) };
         // What the controller will do with the corrected target: its nominal IK must bring the
         // calibrated tool onto the true target (a redundant arm may pick other joints).
         match ik::solve_from(nominal, vn, &corrected, &nom.joints, &strict) {
-            Some(check) if (crate::kinematics::tool_pose(calibrated, vc, &check.joints)?.translation - t.point).norm() < CARTESIAN_TOLERANCE => {
+            Some(check)
+                if (crate::kinematics::tool_pose(calibrated, vc, &check.joints)?.translation - t.point).norm()
+                    < CARTESIAN_TOLERANCE =>
+            {
                 c.corrected_point = Some(corrected.point);
                 c.corrected_axis = corrected.axis;
             }
-            _ => c.problem = Some("the nominal model's IK of the corrected target leaves the branch: Cartesian correction unsafe here".into()),
+            _ => c.problem = Some(
+                "the nominal model's IK of the corrected target leaves the branch: Cartesian correction unsafe here"
+                    .into(),
+            ),
         }
         c.residual = cal.position_error;
         c.joints = Some(cal.joints);

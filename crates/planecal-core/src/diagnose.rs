@@ -104,11 +104,17 @@ impl Hypothesis {
     pub fn describe(&self) -> String {
         match self {
             Hypothesis::Reversed { joint } => format!("`{joint}` reversed (the log turns the other way)"),
-            Hypothesis::ZeroOffset { joint, offset } => format!("`{joint}` zero offset {:+} deg", (offset.to_degrees() * 1e6).round() / 1e6),
+            Hypothesis::ZeroOffset { joint, offset } => {
+                format!("`{joint}` zero offset {:+} deg", (offset.to_degrees() * 1e6).round() / 1e6)
+            }
             Hypothesis::DegreesDeclaredRadians { joint: Some(j) } => format!("`{j}` logged in degrees, declared rad"),
-            Hypothesis::DegreesDeclaredRadians { joint: None } => "every angle column logged in degrees, declared rad".into(),
+            Hypothesis::DegreesDeclaredRadians { joint: None } => {
+                "every angle column logged in degrees, declared rad".into()
+            }
             Hypothesis::MillimetresDeclaredMetres { joint: Some(j) } => format!("`{j}` logged in mm, declared m"),
-            Hypothesis::MillimetresDeclaredMetres { joint: None } => "every prismatic column logged in mm, declared m".into(),
+            Hypothesis::MillimetresDeclaredMetres { joint: None } => {
+                "every prismatic column logged in mm, declared m".into()
+            }
             Hypothesis::PointsMillimetresDeclaredMetres => "the points' x, y, z logged in mm, declared m".into(),
         }
     }
@@ -130,7 +136,9 @@ impl Hypothesis {
             Hypothesis::ZeroOffset { joint, offset } => vec![with(joint, &|c| c.offset = *offset)],
             Hypothesis::DegreesDeclaredRadians { joint: Some(j) } => vec![with(j, &|c| c.unit = Some(ColumnUnit::Deg))],
             Hypothesis::DegreesDeclaredRadians { joint: None } => unit_lines(JointType::Revolute, ColumnUnit::Deg),
-            Hypothesis::MillimetresDeclaredMetres { joint: Some(j) } => vec![with(j, &|c| c.unit = Some(ColumnUnit::Mm))],
+            Hypothesis::MillimetresDeclaredMetres { joint: Some(j) } => {
+                vec![with(j, &|c| c.unit = Some(ColumnUnit::Mm))]
+            }
             Hypothesis::MillimetresDeclaredMetres { joint: None } => unit_lines(JointType::Prismatic, ColumnUnit::Mm),
             Hypothesis::PointsMillimetresDeclaredMetres => vec![],
         }
@@ -139,7 +147,8 @@ impl Hypothesis {
     /// The log re-read under this hypothesis.
     pub fn apply(&self, model: &Model, data: &DataSet) -> DataSet {
         let index = |j: &str| model.joints().iter().position(|x| x.name == j);
-        let of_kind = |k: JointType| -> Vec<usize> { (0..model.n_joints()).filter(|&j| model.joints()[j].kind == k).collect() };
+        let of_kind =
+            |k: JointType| -> Vec<usize> { (0..model.n_joints()).filter(|&j| model.joints()[j].kind == k).collect() };
         let (joints, map, points_scale): (Vec<usize>, Box<dyn Fn(f64) -> f64>, f64) = match self {
             Hypothesis::Reversed { joint } => (index(joint).into_iter().collect(), Box::new(|q| -q), 1.0),
             Hypothesis::ZeroOffset { joint, offset } => {
@@ -147,11 +156,13 @@ impl Hypothesis {
                 (index(joint).into_iter().collect(), Box::new(move |q| q + o), 1.0)
             }
             Hypothesis::DegreesDeclaredRadians { joint } => {
-                let js = joint.as_deref().map_or_else(|| of_kind(JointType::Revolute), |j| index(j).into_iter().collect());
+                let js =
+                    joint.as_deref().map_or_else(|| of_kind(JointType::Revolute), |j| index(j).into_iter().collect());
                 (js, Box::new(|q: f64| q.to_radians()), 1.0)
             }
             Hypothesis::MillimetresDeclaredMetres { joint } => {
-                let js = joint.as_deref().map_or_else(|| of_kind(JointType::Prismatic), |j| index(j).into_iter().collect());
+                let js =
+                    joint.as_deref().map_or_else(|| of_kind(JointType::Prismatic), |j| index(j).into_iter().collect());
                 (js, Box::new(|q| q * 1e-3), 1.0)
             }
             Hypothesis::PointsMillimetresDeclaredMetres => (vec![], Box::new(|q| q), 1e-3),
@@ -185,7 +196,8 @@ pub fn hypotheses(model: &Model, data: &DataSet) -> Vec<Hypothesis> {
 
 /// Largest |reading| of joint `j` in the data, and whether any reading is outside its limits.
 fn joint_range(data: &DataSet, j: usize, limits: (f64, f64)) -> (f64, bool) {
-    let readings = (0..data.n_touches()).map(|i| data.touch(i).1[j]).chain((0..data.n_points()).map(|i| data.point(i).0[j]));
+    let readings =
+        (0..data.n_touches()).map(|i| data.touch(i).1[j]).chain((0..data.n_points()).map(|i| data.point(i).0[j]));
     readings.fold((0.0, false), |(m, out), v| (f64::max(m, v.abs()), out || v < limits.0 || v > limits.1))
 }
 
@@ -206,7 +218,9 @@ fn hypotheses_and_skipped(model: &Model, data: &DataSet) -> (Vec<Hypothesis>, Ve
             out.push(Hypothesis::ZeroOffset { joint: joint.clone(), offset });
         }
         let (h, plausible) = match j.kind {
-            JointType::Prismatic => (Hypothesis::MillimetresDeclaredMetres { joint: Some(joint) }, largest > PLAUSIBLE_LENGTH || outside),
+            JointType::Prismatic => {
+                (Hypothesis::MillimetresDeclaredMetres { joint: Some(joint) }, largest > PLAUSIBLE_LENGTH || outside)
+            }
             _ => (Hypothesis::DegreesDeclaredRadians { joint: Some(joint) }, largest > PLAUSIBLE_ANGLE),
         };
         if plausible {
@@ -229,7 +243,10 @@ fn hypotheses_and_skipped(model: &Model, data: &DataSet) -> (Vec<Hypothesis>, Ve
     if largest_point > PLAUSIBLE_LENGTH {
         out.push(Hypothesis::PointsMillimetresDeclaredMetres);
     } else if data.n_points() > 0 {
-        skipped.push(format!("{}: the points are plausible as declared", Hypothesis::PointsMillimetresDeclaredMetres.describe()));
+        skipped.push(format!(
+            "{}: the points are plausible as declared",
+            Hypothesis::PointsMillimetresDeclaredMetres.describe()
+        ));
     }
     (out, skipped)
 }
@@ -348,7 +365,12 @@ fn with_fresh_plane_guesses(model: &Model, data: &DataSet) -> DataSet {
             if !p.estimated {
                 return p.clone();
             }
-            let tips: Vec<_> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).filter_map(|i| crate::kinematics::tool_pose(&model, model.values(), data.touch(i).1).map(|p| p.translation).ok()).collect();
+            let tips: Vec<_> = (0..data.n_touches())
+                .filter(|&i| data.touch(i).0 == s)
+                .filter_map(|i| {
+                    crate::kinematics::tool_pose(&model, model.values(), data.touch(i).1).map(|p| p.translation).ok()
+                })
+                .collect();
             let plane: Plane = Plane::fit(&tips).map_or(p.plane, |(fit, _)| fit);
             PlaneEntry { plane, ..p.clone() }
         })
@@ -413,7 +435,13 @@ pub fn diagnose(model: &Model, data: &DataSet) -> Result<Diagnosis> {
         let rms = overall_rms(&residuals);
         let absorbed = (rms - declared_rms).abs() <= ABSORBED_RELATIVE * declared_rms + ABSORBED_ABSOLUTE;
         let (verdict, reason) = if absorbed {
-            (Verdict::Indistinguishable, format!("the residual RMS is the same as the log's as declared ({} mm): the base registration or the tool absorbs it", fmt_mm(rms)))
+            (
+                Verdict::Indistinguishable,
+                format!(
+                    "the residual RMS is the same as the log's as declared ({} mm): the base registration or the tool absorbs it",
+                    fmt_mm(rms)
+                ),
+            )
         } else if rms * FINDING_FACTOR <= declared_rms && declared_rms - rms >= FINDING_MIN_DROP {
             (Verdict::Ambiguous, String::new())
         } else {
@@ -422,7 +450,15 @@ pub fn diagnose(model: &Model, data: &DataSet) -> Result<Diagnosis> {
         trials.push(Trial { hypothesis: h, description, rms: Some(rms), residuals, verdict, reason, declaration });
     }
     let finding = decide(&mut trials, declared_rms);
-    Ok(Diagnosis { rule: rule_text(), readings: data.n_touches() + data.n_points(), declared_rms, declared_residuals, trials, finding, not_tested })
+    Ok(Diagnosis {
+        rule: rule_text(),
+        readings: data.n_touches() + data.n_points(),
+        declared_rms,
+        declared_residuals,
+        trials,
+        finding,
+        not_tested,
+    })
 }
 
 /// Among the trials that pass the rule against the declared log (marked `Ambiguous` so far),
@@ -430,10 +466,13 @@ pub fn diagnose(model: &Model, data: &DataSet) -> Result<Diagnosis> {
 /// every other, non-equivalent hypothesis by the factor.
 fn decide(trials: &mut [Trial], declared_rms: f64) -> Option<usize> {
     let rms = |t: &Trial| t.rms.unwrap_or(f64::INFINITY);
-    let best = (0..trials.len()).filter(|&i| trials[i].verdict == Verdict::Ambiguous).min_by(|&a, &b| rms(&trials[a]).total_cmp(&rms(&trials[b])))?;
+    let best = (0..trials.len())
+        .filter(|&i| trials[i].verdict == Verdict::Ambiguous)
+        .min_by(|&a, &b| rms(&trials[a]).total_cmp(&rms(&trials[b])))?;
     let best_rms = rms(&trials[best]);
     let same = |r: f64| (r - best_rms).abs() <= ABSORBED_RELATIVE * best_rms + ABSORBED_ABSOLUTE;
-    let class: Vec<usize> = (0..trials.len()).filter(|&i| trials[i].verdict == Verdict::Ambiguous && same(rms(&trials[i]))).collect();
+    let class: Vec<usize> =
+        (0..trials.len()).filter(|&i| trials[i].verdict == Verdict::Ambiguous && same(rms(&trials[i]))).collect();
     let named = class[0];
     let runner_up = (0..trials.len())
         .filter(|&i| !class.contains(&i) && trials[i].verdict != Verdict::Indistinguishable)
@@ -445,10 +484,16 @@ fn decide(trials: &mut [Trial], declared_rms: f64) -> Option<usize> {
         for (i, t) in trials.iter_mut().enumerate().filter(|(_, t)| t.verdict == Verdict::Ambiguous) {
             if class.contains(&i) {
                 t.verdict = Verdict::Equivalent;
-                t.reason = format!("{} mm, the same as {named_description}: the same data up to a rigid motion of the base", fmt_mm(rms(t)));
+                t.reason = format!(
+                    "{} mm, the same as {named_description}: the same data up to a rigid motion of the base",
+                    fmt_mm(rms(t))
+                );
             } else {
                 t.verdict = Verdict::Rejected;
-                t.reason = format!("{} mm: better than as declared, but {FINDING_FACTOR}× worse than the finding", fmt_mm(rms(t)));
+                t.reason = format!(
+                    "{} mm: better than as declared, but {FINDING_FACTOR}× worse than the finding",
+                    fmt_mm(rms(t))
+                );
             }
         }
         trials[named].verdict = Verdict::Finding;
@@ -456,7 +501,11 @@ fn decide(trials: &mut [Trial], declared_rms: f64) -> Option<usize> {
         Some(named)
     } else {
         let other = runner_up.expect("not clear only with a runner-up");
-        let why = format!("{before_after}, but {} gives {} mm: the data cannot tell them apart", trials[other].description, fmt_mm(rms(&trials[other])));
+        let why = format!(
+            "{before_after}, but {} gives {} mm: the data cannot tell them apart",
+            trials[other].description,
+            fmt_mm(rms(&trials[other]))
+        );
         for t in trials.iter_mut().filter(|t| t.verdict == Verdict::Ambiguous) {
             t.reason.clone_from(&why);
         }

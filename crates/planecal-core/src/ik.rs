@@ -69,7 +69,9 @@ impl IkOptions {
     /// floor compares false with everything (a NaN floor would accept singular solutions), a
     /// zero or negative tolerance can never be met, zero iterations never move.
     pub fn validate(&self) -> Result<()> {
-        let bad = |field: &str, v: f64, rule: &str| Error::Data(format!("invalid IK option `{field}` = {v}: it must be {rule}"));
+        let bad = |field: &str, v: f64, rule: &str| {
+            Error::Data(format!("invalid IK option `{field}` = {v}: it must be {rule}"))
+        };
         if !(self.tolerance.is_finite() && self.tolerance > 0.0) {
             return Err(bad("tolerance", self.tolerance, "a positive finite number (m)"));
         }
@@ -124,7 +126,13 @@ fn linearize(model: &Model, values: &[f64], target: &IkTarget, q: &[f64]) -> (DV
 }
 
 /// Solves from `seed` only. `values` are the model's parameter values to use.
-pub fn solve_from(model: &Model, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions) -> Option<IkSolution> {
+pub fn solve_from(
+    model: &Model,
+    values: &[f64],
+    target: &IkTarget,
+    seed: &[f64],
+    options: &IkOptions,
+) -> Option<IkSolution> {
     solve_from_cancellable(model, values, target, seed, options, &|| false).unwrap_or(None)
 }
 
@@ -189,7 +197,14 @@ fn solve_from_cancellable(
 
 /// Solves from `seed`, then from random starts within the limits (±π for unlimited joints),
 /// returning the first converged, non-singular solution.
-pub fn solve(model: &Model, values: &[f64], target: &IkTarget, seed: &[f64], options: &IkOptions, rng: &mut impl Rng) -> Option<IkSolution> {
+pub fn solve(
+    model: &Model,
+    values: &[f64],
+    target: &IkTarget,
+    seed: &[f64],
+    options: &IkOptions,
+    rng: &mut impl Rng,
+) -> Option<IkSolution> {
     // Never cancelled, so the only error cannot occur.
     solve_cancellable(model, values, target, seed, options, rng, &|| false).unwrap_or(None)
 }

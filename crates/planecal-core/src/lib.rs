@@ -31,36 +31,39 @@
 pub mod compensate;
 pub mod diagnose;
 pub mod error;
-pub mod io;
 pub mod identify;
 pub mod ik;
+pub mod io;
 pub mod kinematics;
 mod linalg;
-mod trig;
 pub mod measure;
 pub mod model;
 pub mod named;
+pub mod observe;
 pub mod register;
 pub mod report;
 pub mod sanity;
-pub mod observe;
 pub mod select;
 pub mod simulate;
+mod trig;
 
+pub use compensate::{Compensation, compensate};
+pub use diagnose::{Diagnosis, diagnose};
 pub use error::{Error, Result};
+pub use identify::{Calibration, FitOptions, Loss, Status, Termination, calibrate};
+pub use ik::{IkOptions, IkTarget};
+pub use io::conventions::Conventions;
+pub use io::{
+    LoadedData, export_urdf, load_data, load_data_with_conventions, load_model_file, load_planes_file, load_urdf,
+    save_model_file,
+};
 pub use kinematics::{Pose, Workspace};
-pub use model::{Model, Link, JointType, LinkGeometry, ParamKind, Parameter};
-pub use model::{puma560, scara_rrp, PumaOptions};
 pub use kinematics::{joint_jacobian, point_jacobian, tool_point, tool_pose};
 pub use measure::{DataSet, Estimate, Layout, Plane, PlaneEntry, Problem};
-pub use io::{load_data, load_data_with_conventions, load_model_file, load_planes_file, load_urdf, save_model_file, export_urdf, LoadedData};
-pub use observe::{analyze, ObservabilityReport, ObserveOptions};
-pub use identify::{calibrate, Calibration, FitOptions, Loss, Status, Termination};
-pub use select::{select_model, Candidate, Selection};
-pub use compensate::{compensate, Compensation};
-pub use ik::{IkOptions, IkTarget};
-pub use simulate::{run_study, Scenario, StudyReport};
-pub use diagnose::{diagnose, Diagnosis};
-pub use sanity::{check_data, check_fit};
-pub use io::conventions::Conventions;
+pub use model::{JointType, Link, LinkGeometry, Model, ParamKind, Parameter};
+pub use model::{PumaOptions, puma560, scara_rrp};
+pub use observe::{ObservabilityReport, ObserveOptions, analyze};
 pub use report::CalibrationReport;
+pub use sanity::{check_data, check_fit};
+pub use select::{Candidate, Selection, select_model};
+pub use simulate::{Scenario, StudyReport, run_study};

@@ -50,7 +50,12 @@ impl Triangularizer {
         let rows = cols + max_block;
         let bs = qr::recommended_block_size::<f64>(rows, cols);
         let scratch = qr::qr_in_place_scratch::<f64>(rows, cols, bs, Par::Seq, Default::default());
-        Triangularizer { work: Mat::zeros(rows, cols), coeff: Mat::zeros(bs, cols), buf: MemBuffer::new(scratch), t_rows: 0 }
+        Triangularizer {
+            work: Mat::zeros(rows, cols),
+            coeff: Mat::zeros(bs, cols),
+            buf: MemBuffer::new(scratch),
+            t_rows: 0,
+        }
     }
 
     /// The rows below `T` that the next block fills (`rows` of them, all columns).
@@ -69,7 +74,13 @@ impl Triangularizer {
         }
         let bs = self.coeff.nrows();
         let coeff = self.coeff.as_mut().submatrix_mut(0, 0, bs.min(qr::recommended_block_size::<f64>(total, n)), n);
-        qr::qr_in_place(self.work.as_mut().submatrix_mut(0, 0, total, n), coeff, Par::Seq, MemStack::new(&mut self.buf), Default::default());
+        qr::qr_in_place(
+            self.work.as_mut().submatrix_mut(0, 0, total, n),
+            coeff,
+            Par::Seq,
+            MemStack::new(&mut self.buf),
+            Default::default(),
+        );
         // Keep R; the reflectors stored below its diagonal are not needed.
         for j in 0..n {
             for i in j + 1..n {
@@ -105,7 +116,14 @@ pub(crate) fn svd_values_vectors(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f6
     let par = par_for(m, n);
     let mut s = faer::diag::Diag::<f64>::zeros(k);
     let mut v = Mat::<f64>::zeros(n, k);
-    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(m, n, svd::ComputeSvdVectors::No, svd::ComputeSvdVectors::Thin, par, Default::default()));
+    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
+        m,
+        n,
+        svd::ComputeSvdVectors::No,
+        svd::ComputeSvdVectors::Thin,
+        par,
+        Default::default(),
+    ));
     svd::svd(a, s.as_mut(), None, Some(v.as_mut()), par, MemStack::new(&mut buf), Default::default())
         .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
     Ok((s.column_vector().iter().copied().collect(), v))

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::Result;
-use crate::identify::{calibrate, Calibration, FitOptions};
+use crate::identify::{Calibration, FitOptions, calibrate};
 use crate::io::{rotation_to_rpy, rpy_to_rotation};
 use crate::kinematics::Pose;
 use crate::measure::DataSet;
@@ -54,7 +54,10 @@ pub fn register_base(model: &Model, data: &DataSet, options: &FitOptions) -> Res
         let moved = t.compose(&base);
         let rpy = rotation_to_rpy(&moved.rotation);
         let tr = moved.translation;
-        for (n, x) in ["base.x", "base.y", "base.z", "base.roll", "base.pitch", "base.yaw"].iter().zip([tr.x, tr.y, tr.z, rpy[0], rpy[1], rpy[2]]) {
+        for (n, x) in ["base.x", "base.y", "base.z", "base.roll", "base.pitch", "base.yaw"]
+            .iter()
+            .zip([tr.x, tr.y, tr.z, rpy[0], rpy[1], rpy[2]])
+        {
             m = m.with_value(n, x)?;
         }
     }
@@ -70,7 +73,8 @@ mod tests {
     fn rigid_fit_recovers_a_known_transform() {
         let rot = *nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 1.1).matrix();
         let t = Vector3::new(0.5, -1.0, 2.0);
-        let p: Vec<Vector3<f64>> = (0..10).map(|i| Vector3::new(i as f64, (i * i) as f64 * 0.1, (i as f64).sin())).collect();
+        let p: Vec<Vector3<f64>> =
+            (0..10).map(|i| Vector3::new(i as f64, (i * i) as f64 * 0.1, (i as f64).sin())).collect();
         let q: Vec<Vector3<f64>> = p.iter().map(|x| rot * x + t).collect();
         let fit = rigid_fit(&p, &q).unwrap();
         assert!((fit.rotation - rot).amax() < 1e-12 && (fit.translation - t).amax() < 1e-12);

@@ -132,7 +132,12 @@ pub fn check_data(model: &Model, data: &DataSet) -> DataChecks {
         };
         for (&v, joint) in q.iter().zip(model.joints()) {
             if v < joint.limits.0 || v > joint.limits.1 {
-                out.outside_limits.push(OutsideLimits { reading: reading(k), joint: joint.name.clone(), value: v, limits: joint.limits });
+                out.outside_limits.push(OutsideLimits {
+                    reading: reading(k),
+                    joint: joint.name.clone(),
+                    value: v,
+                    limits: joint.limits,
+                });
             }
         }
     }
@@ -204,7 +209,9 @@ pub fn check_fit(model: &Model, data: &DataSet, cal: &Calibration, options: &Fit
         let fitted = cal.calibrated_model();
         for i in 0..data.n_touches() {
             let (s, q) = data.touch(i);
-            let residual = cal.planes[s].plane.signed_distance(&crate::kinematics::tool_pose(&fitted, fitted.values(), q)?.translation);
+            let residual = cal.planes[s]
+                .plane
+                .signed_distance(&crate::kinematics::tool_pose(&fitted, fitted.values(), q)?.translation);
             let standardized = residual.abs() / u.sigma;
             if standardized > k {
                 out.large_residuals.push(LargeResidual { touch: i, residual, standardized });

@@ -20,7 +20,11 @@ use crate::report::{self, Inputs};
 const _: () = assert!(observe::DEFAULT_RANK_TOLERANCE == 1e-8);
 
 fn observe_options(scaling: &str, rank_tolerance: f64, prefer: Option<Vec<String>>) -> PyResult<ObserveOptions> {
-    Ok(ObserveOptions { scaling: scaling.parse::<Scaling>().or_py()?, rank_tolerance, prefer: prefer.unwrap_or_default() })
+    Ok(ObserveOptions {
+        scaling: scaling.parse::<Scaling>().or_py()?,
+        rank_tolerance,
+        prefer: prefer.unwrap_or_default(),
+    })
 }
 
 /// What a data set can identify (planecal_core::observe::ObservabilityReport).
@@ -396,7 +400,11 @@ impl PyCalibration {
     }
 
     /// Predicted 3 × 3 covariance of the tool point: q (n,) → (3, 3), q (N, n) → (N, 3, 3).
-    fn predicted_point_covariance<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn predicted_point_covariance<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let n = self.inner.calibrated_model().n_joints();
         let (data, batch) = rows(q, n, "q")?;
         let cal = &self.inner;
@@ -443,7 +451,9 @@ impl PyCalibration {
     }
 
     fn __repr__(&self) -> String {
-        let rms = |s: &[identify::ResidualStats]| s.iter().map(|r| format!("{}: {:.3e}", r.name, r.rms)).collect::<Vec<_>>().join(", ");
+        let rms = |s: &[identify::ResidualStats]| {
+            s.iter().map(|r| format!("{}: {:.3e}", r.name, r.rms)).collect::<Vec<_>>().join(", ")
+        };
         format!(
             "Calibration(termination={:?}, estimated={}, fixed={}, rms_before=[{}], rms_after=[{}])",
             self.termination(),

@@ -113,7 +113,9 @@ pub(crate) fn pose(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<planecal_core
     }
     let last = [d[12], d[13], d[14], d[15]];
     if last != [0.0, 0.0, 0.0, 1.0] {
-        return Err(data_err(format!("{what}: the last row of a homogeneous transform must be [0, 0, 0, 1], got {last:?}")));
+        return Err(data_err(format!(
+            "{what}: the last row of a homogeneous transform must be [0, 0, 0, 1], got {last:?}"
+        )));
     }
     let rotation = Matrix3::new(d[0], d[1], d[2], d[4], d[5], d[6], d[8], d[9], d[10]);
     let err = (rotation.transpose() * rotation - Matrix3::identity()).amax();

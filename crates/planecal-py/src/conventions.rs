@@ -7,8 +7,8 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 
 use planecal_core::identify::{FitOptions, Loss};
-use planecal_core::sanity::{DataChecks, FitChecks};
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};
+use planecal_core::sanity::{DataChecks, FitChecks};
 use planecal_core::{JointType, Model};
 use pyo3::prelude::*;
 
@@ -32,17 +32,24 @@ pub struct PyJointConventions {
 fn convention(model: &Model, joint: &str, keys: &HashMap<String, Bound<'_, PyAny>>) -> PyResult<JointConvention> {
     let prismatic = model.joints().iter().any(|j| j.name == joint && j.kind == JointType::Prismatic);
     let mut c = JointConvention::identity(joint, prismatic);
-    let number = |key: &str, v: &Bound<'_, PyAny>| -> PyResult<f64> { v.extract().map_err(|_| data_err(format!("joints[{joint:?}][{key:?}] must be a number"))) };
+    let number = |key: &str, v: &Bound<'_, PyAny>| -> PyResult<f64> {
+        v.extract().map_err(|_| data_err(format!("joints[{joint:?}][{key:?}] must be a number")))
+    };
     for (key, v) in keys {
         match key.as_str() {
             "sign" => c.sign = number(key, v)?,
             "scale" => c.scale = number(key, v)?,
             "offset" => c.offset = number(key, v)? * if prismatic { 1e-3 } else { 1f64.to_radians() },
             "unit" => {
-                let s: String = v.extract().map_err(|_| data_err(format!("joints[{joint:?}][\"unit\"] must be a string")))?;
-                c.unit = Some(ColumnUnit::parse(&s).ok_or_else(|| data_err(format!("joints[{joint:?}][\"unit\"]: unknown unit {s:?} (rad, deg, m or mm)")))?);
+                let s: String =
+                    v.extract().map_err(|_| data_err(format!("joints[{joint:?}][\"unit\"] must be a string")))?;
+                c.unit = Some(ColumnUnit::parse(&s).ok_or_else(|| {
+                    data_err(format!("joints[{joint:?}][\"unit\"]: unknown unit {s:?} (rad, deg, m or mm)"))
+                })?);
             }
-            other => return Err(data_err(format!("joints[{joint:?}]: unknown key {other:?} (sign, scale, offset, unit)"))),
+            other => {
+                return Err(data_err(format!("joints[{joint:?}]: unknown key {other:?} (sign, scale, offset, unit)")));
+            }
         }
     }
     Ok(c)
@@ -95,7 +102,10 @@ impl PyJointConventions {
     /// `DataSet.add_touches` / `add_points`).
     pub(crate) fn apply_rows(&self, data: &mut [f64], n: usize) -> PyResult<()> {
         if self.model.n_joints() != n {
-            return Err(data_err(format!("the joint conventions are for a model with {} joints, the data set has {n}", self.model.n_joints())));
+            return Err(data_err(format!(
+                "the joint conventions are for a model with {} joints, the data set has {n}",
+                self.model.n_joints()
+            )));
         }
         let si = vec![1.0; n];
         for row in data.chunks_exact_mut(n) {

@@ -20,7 +20,12 @@ use pyo3::prelude::*;
 use pyo3::{PyErr, Python, create_exception};
 
 create_exception!(planecal, PlanecalError, PyValueError, "Base class of every error planecal raises.");
-create_exception!(planecal, ModelError, PlanecalError, "The kinematic model is malformed, or a parameter name or pattern matches nothing.");
+create_exception!(
+    planecal,
+    ModelError,
+    PlanecalError,
+    "The kinematic model is malformed, or a parameter name or pattern matches nothing."
+);
 create_exception!(
     planecal,
     DataError,
@@ -39,10 +44,16 @@ create_exception!(planecal, NumericalError, PlanecalError, "A numerical routine 
 pub(crate) fn to_py(e: Error) -> PyErr {
     match e {
         Error::Model(_) | Error::UnknownParameter(_) => ModelError::new_err(e.to_string()),
-        Error::Plane { ref name, ref reason } if name.is_empty() => DataError::new_err(format!("invalid plane: {reason}")),
-        Error::JointCount { .. } | Error::NonFinite { .. } | Error::Plane { .. } | Error::Data(_) => DataError::new_err(e.to_string()),
+        Error::Plane { ref name, ref reason } if name.is_empty() => {
+            DataError::new_err(format!("invalid plane: {reason}"))
+        }
+        Error::JointCount { .. } | Error::NonFinite { .. } | Error::Plane { .. } | Error::Data(_) => {
+            DataError::new_err(e.to_string())
+        }
         Error::Numerical(_) => NumericalError::new_err(e.to_string()),
-        Error::Input { ref path, line, ref field, .. } => input_error(e.to_string(), path.display().to_string(), line, Some(field.clone())),
+        Error::Input { ref path, line, ref field, .. } => {
+            input_error(e.to_string(), path.display().to_string(), line, Some(field.clone()))
+        }
         Error::Io { ref path, .. } => input_error(e.to_string(), path.display().to_string(), 0, None),
         // Only the interruptible calls pass a cancellation hook, and they raise the pending
         // KeyboardInterrupt themselves; this is the fallback should one reach here.
@@ -138,7 +149,9 @@ where
                         }
                     }
                     Err(mpsc::RecvTimeoutError::Timeout) => {}
-                    Err(mpsc::RecvTimeoutError::Disconnected) => return Err("the worker thread ended without a result".to_string()),
+                    Err(mpsc::RecvTimeoutError::Disconnected) => {
+                        return Err("the worker thread ended without a result".to_string());
+                    }
                 }
             }
         })
@@ -156,7 +169,10 @@ where
 pub(crate) fn guard<T>(f: impl FnOnce() -> planecal_core::Result<T>) -> PyResult<T> {
     match catch_unwind(AssertUnwindSafe(f)) {
         Ok(result) => result.or_py(),
-        Err(p) => Err(PlanecalError::new_err(format!("internal error in planecal-core (please report): {}", panic_message(&*p)))),
+        Err(p) => Err(PlanecalError::new_err(format!(
+            "internal error in planecal-core (please report): {}",
+            panic_message(&*p)
+        ))),
     }
 }
 

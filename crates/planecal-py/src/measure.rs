@@ -213,7 +213,8 @@ impl PyDataSet {
                 if let Ok(b) = e.extract::<bool>() {
                     vec![b; k]
                 } else {
-                    let v: Vec<bool> = e.extract().map_err(|_| data_err("estimated must be a bool or a sequence of bools"))?;
+                    let v: Vec<bool> =
+                        e.extract().map_err(|_| data_err("estimated must be a bool or a sequence of bools"))?;
                     if v.len() != k {
                         return Err(data_err(format!("{} estimated flags given for {k} planes", v.len())));
                     }
@@ -221,15 +222,24 @@ impl PyDataSet {
                 }
             }
         };
-        let entries =
-            planes.iter().zip(names).zip(est).map(|((p, name), estimated)| PlaneEntry { name, plane: p.inner, estimated }).collect();
+        let entries = planes
+            .iter()
+            .zip(names)
+            .zip(est)
+            .map(|((p, name), estimated)| PlaneEntry { name, plane: p.inner, estimated })
+            .collect();
         Ok(PyDataSet { inner: DataSet::new(n_joints, entries) })
     }
 
     /// Adds touches of one plane (index or name): q (n,) or (N, n), converted by the log's
     /// joint conventions `joints` if given. All or nothing.
     #[pyo3(signature = (plane, q, joints = None))]
-    fn add_touches(&mut self, plane: &Bound<'_, PyAny>, q: &Bound<'_, PyAny>, joints: Option<PyRef<'_, PyJointConventions>>) -> PyResult<()> {
+    fn add_touches(
+        &mut self,
+        plane: &Bound<'_, PyAny>,
+        q: &Bound<'_, PyAny>,
+        joints: Option<PyRef<'_, PyJointConventions>>,
+    ) -> PyResult<()> {
         let s = self.plane_index(plane)?;
         let n = self.inner.n_joints();
         let (mut data, batch) = rows(q, n, "q")?;
@@ -247,7 +257,12 @@ impl PyDataSet {
     /// Adds point measurements: q (n,) with targets (3,), or q (N, n) with targets (N, 3); q
     /// converted by the log's joint conventions `joints` if given. All or nothing.
     #[pyo3(signature = (q, targets, joints = None))]
-    fn add_points(&mut self, q: &Bound<'_, PyAny>, targets: &Bound<'_, PyAny>, joints: Option<PyRef<'_, PyJointConventions>>) -> PyResult<()> {
+    fn add_points(
+        &mut self,
+        q: &Bound<'_, PyAny>,
+        targets: &Bound<'_, PyAny>,
+        joints: Option<PyRef<'_, PyJointConventions>>,
+    ) -> PyResult<()> {
         let n = self.inner.n_joints();
         let (mut data, qb) = rows(q, n, "q")?;
         if let Some(c) = &joints {
@@ -399,7 +414,9 @@ impl PyDataSet {
             .into_iter()
             .zip(names)
             .zip(estimated)
-            .map(|(((normal, offset), name), estimated)| Ok(PlaneEntry { name, plane: plane_from_parts(normal, offset)?, estimated }))
+            .map(|(((normal, offset), name), estimated)| {
+                Ok(PlaneEntry { name, plane: plane_from_parts(normal, offset)?, estimated })
+            })
             .collect::<PyResult<Vec<_>>>()?;
         let mut d = DataSet::new(n, entries);
         if touch_joints.len() != touch_planes.len() * n || point_joints.len() * 3 != point_targets.len() * n {
@@ -416,7 +433,11 @@ impl PyDataSet {
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (DataSetState,))> {
         let d = &slf.borrow().inner;
-        let planes = d.planes().iter().map(|p| ([p.plane.normal().x, p.plane.normal().y, p.plane.normal().z], p.plane.offset())).collect();
+        let planes = d
+            .planes()
+            .iter()
+            .map(|p| ([p.plane.normal().x, p.plane.normal().y, p.plane.normal().z], p.plane.offset()))
+            .collect();
         let names = d.planes().iter().map(|p| p.name.clone()).collect();
         let estimated = d.planes().iter().map(|p| p.estimated).collect();
         let (mut tp, mut tj, mut pj, mut pt) = (vec![], vec![], vec![], vec![]);

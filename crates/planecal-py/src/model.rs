@@ -5,10 +5,10 @@ use std::path::PathBuf;
 use numpy::{PyArray1, PyArrayDyn};
 use planecal_core::ik::{self, IkOptions, IkTarget};
 use planecal_core::io;
+use planecal_core::kinematics::{batch, joint_axes, joint_jacobian, tool_pose};
 use planecal_core::model::{self, PumaOptions, PumaRow0};
 use planecal_core::simulate::stream_rng;
-use planecal_core::kinematics::{batch, joint_axes, joint_jacobian, tool_pose};
-use planecal_core::{JointType, Model, Link, LinkGeometry, ParamKind};
+use planecal_core::{JointType, Link, LinkGeometry, Model, ParamKind};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
 
@@ -83,14 +83,18 @@ fn link_from_dict(i: usize, d: &Bound<'_, PyDict>) -> PyResult<Link> {
     }
     let get_f = |key: &str, required: bool| -> PyResult<Option<f64>> {
         match d.get_item(key)? {
-            Some(v) if !v.is_none() => Ok(Some(v.extract::<f64>().map_err(|_| data_err(format!("row {i}: `{key}` must be a number")))?)),
+            Some(v) if !v.is_none() => {
+                Ok(Some(v.extract::<f64>().map_err(|_| data_err(format!("row {i}: `{key}` must be a number")))?))
+            }
             _ if required => Err(ModelError::new_err(format!("row {i}: `{key}` is required"))),
             _ => Ok(None),
         }
     };
     let get_s = |key: &str| -> PyResult<Option<String>> {
         match d.get_item(key)? {
-            Some(v) if !v.is_none() => Ok(Some(v.extract::<String>().map_err(|_| data_err(format!("row {i}: `{key}` must be a string")))?)),
+            Some(v) if !v.is_none() => {
+                Ok(Some(v.extract::<String>().map_err(|_| data_err(format!("row {i}: `{key}` must be a string")))?))
+            }
             _ => Ok(None),
         }
     };
@@ -166,7 +170,13 @@ impl PyModel {
     /// The chain base_link → tip_link of a URDF file; only the joint offsets are free.
     #[staticmethod]
     #[pyo3(signature = (path, base_link, tip_link, tool_point = None))]
-    fn from_urdf(py: Python<'_>, path: PathBuf, base_link: &str, tip_link: &str, tool_point: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+    fn from_urdf(
+        py: Python<'_>,
+        path: PathBuf,
+        base_link: &str,
+        tip_link: &str,
+        tool_point: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         let tp = match tool_point {
             Some(t) => vec3(t, "tool_point")?,
             None => nalgebra::Vector3::zeros(),
@@ -216,7 +226,12 @@ impl PyModel {
                 Ok(it) => {
                     let items: Vec<Bound<'_, PyAny>> = it.collect::<PyResult<_>>()?;
                     if !items.is_empty() && items.iter().all(|x| x.is_instance_of::<PyDict>()) {
-                        Some(items.into_iter().map(|x| x.cast_into::<PyDict>().map_err(PyErr::from)).collect::<PyResult<_>>()?)
+                        Some(
+                            items
+                                .into_iter()
+                                .map(|x| x.cast_into::<PyDict>().map_err(PyErr::from))
+                                .collect::<PyResult<_>>()?,
+                        )
                     } else {
                         None
                     }
@@ -226,7 +241,9 @@ impl PyModel {
         };
         let links: Vec<Link> = if let Some(ds) = dict_rows {
             if joint_types.is_some() || limits.is_some() || names.is_some() {
-                return Err(data_err("with dict rows, give joint, limits and name in each row (not joint_types/limits/names)"));
+                return Err(data_err(
+                    "with dict rows, give joint, limits and name in each row (not joint_types/limits/names)",
+                ));
             }
             ds.iter().enumerate().map(|(i, d)| link_from_dict(i, d)).collect::<PyResult<_>>()?
         } else {
@@ -253,7 +270,11 @@ impl PyModel {
                     if items.len() != n {
                         return Err(data_err(format!("{} limits given for {n} rows", items.len())));
                     }
-                    items.iter().enumerate().map(|(i, x)| limits_of(x, &format!("limits[{i}]"))).collect::<PyResult<_>>()?
+                    items
+                        .iter()
+                        .enumerate()
+                        .map(|(i, x)| limits_of(x, &format!("limits[{i}]")))
+                        .collect::<PyResult<_>>()?
                 }
             };
             let link_names: Vec<String> = match names {
@@ -426,7 +447,12 @@ impl PyModel {
                 out(py, vec![p.x, p.y, p.z], &[3])
             }
             Some(n) => {
-                let flat = run_core(py, || Ok(batch::tool_poses(m, m.values(), &data, n)?.iter().flat_map(|p| [p.translation.x, p.translation.y, p.translation.z]).collect::<Vec<f64>>()))?;
+                let flat = run_core(py, || {
+                    Ok(batch::tool_poses(m, m.values(), &data, n)?
+                        .iter()
+                        .flat_map(|p| [p.translation.x, p.translation.y, p.translation.z])
+                        .collect::<Vec<f64>>())
+                })?;
                 out(py, flat, &[n, 3])
             }
         }
@@ -440,7 +466,9 @@ impl PyModel {
         match batch {
             None => out(py, flat(&tool_pose(m, m.values(), &data).or_py()?), &[4, 4]),
             Some(n) => {
-                let v = run_core(py, || Ok(batch::tool_poses(m, m.values(), &data, n)?.iter().flat_map(flat).collect::<Vec<f64>>()))?;
+                let v = run_core(py, || {
+                    Ok(batch::tool_poses(m, m.values(), &data, n)?.iter().flat_map(flat).collect::<Vec<f64>>())
+                })?;
                 out(py, v, &[n, 4, 4])
             }
         }
@@ -449,7 +477,12 @@ impl PyModel {
     /// Analytic parameter Jacobian ∂r/∂p of the tool point: (3, n_params) or (N, 3, n_params);
     /// with free_only=True only the free parameters' columns (in the order of `free`).
     #[pyo3(signature = (q, free_only = false))]
-    fn point_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, free_only: bool) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn point_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        free_only: bool,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (data, batch) = self.joint_rows(q)?;
         let (m, cols) = (&self.inner, self.jacobian_columns(free_only));
         let work = || batch::point_jacobians(m, m.values(), &data, batch.unwrap_or(1), &cols);
@@ -464,13 +497,22 @@ impl PyModel {
     /// → (N, n_params) with direction (3,) for all or (N, 3) per row; free_only as in
     /// point_jacobian. Cheaper than point_jacobian followed by the product with the normals.
     #[pyo3(signature = (q, direction, free_only = false))]
-    fn projected_jacobian<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>, direction: &Bound<'py, PyAny>, free_only: bool) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    fn projected_jacobian<'py>(
+        &self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        direction: &Bound<'py, PyAny>,
+        free_only: bool,
+    ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
         let (data, batch) = self.joint_rows(q)?;
         let (dirs, per_row) = rows(direction, 3, "direction")?;
         if let (None, Some(d)) = (batch, per_row) {
-            return Err(data_err(format!("direction has {d} rows; give one (shape (3,)) or one per joint vector (q is a single vector)")));
+            return Err(data_err(format!(
+                "direction has {d} rows; give one (shape (3,)) or one per joint vector (q is a single vector)"
+            )));
         }
-        let directions: Vec<nalgebra::Vector3<f64>> = dirs.chunks_exact(3).map(nalgebra::Vector3::from_column_slice).collect();
+        let directions: Vec<nalgebra::Vector3<f64>> =
+            dirs.chunks_exact(3).map(nalgebra::Vector3::from_column_slice).collect();
         let (m, cols) = (&self.inner, self.jacobian_columns(free_only));
         let work = || batch::projected_jacobians(m, m.values(), &data, batch.unwrap_or(1), &directions, &cols);
         match batch {
@@ -589,7 +631,14 @@ impl PyModel {
     }
 
     /// Writes a copy of the URDF the model was loaded from with the model's current values.
-    fn export_urdf(&self, py: Python<'_>, urdf_path: PathBuf, base_link: &str, tip_link: &str, out_path: PathBuf) -> PyResult<()> {
+    fn export_urdf(
+        &self,
+        py: Python<'_>,
+        urdf_path: PathBuf,
+        base_link: &str,
+        tip_link: &str,
+        out_path: PathBuf,
+    ) -> PyResult<()> {
         let m = &self.inner;
         run_core(py, || io::export_urdf_file(m, &urdf_path, base_link, tip_link, &out_path))
     }

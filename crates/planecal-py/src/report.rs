@@ -5,6 +5,7 @@
 use std::path::Path;
 use std::sync::Arc;
 
+use planecal_core::Model;
 use planecal_core::identify::Calibration;
 use planecal_core::io::write_atomic;
 use planecal_core::measure::DataSet;
@@ -12,7 +13,6 @@ use planecal_core::observe::ObservabilityReport;
 use planecal_core::report::html::{CALIBRATION_SECTIONS, OBSERVATION_SECTIONS};
 use planecal_core::report::{CalibrationReport, ObservationReport};
 use planecal_core::select::Selection;
-use planecal_core::Model;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 

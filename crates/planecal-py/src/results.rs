@@ -71,7 +71,11 @@ pub(crate) fn item<'py>(dict: &Bound<'py, PyAny>, key: &str) -> PyResult<Bound<'
 }
 
 /// `result[key]` for a result class whose keys are its attributes `fields`: the attribute.
-pub(crate) fn attribute_item<'py>(result: &Bound<'py, PyAny>, key: &str, fields: &[&str]) -> PyResult<Bound<'py, PyAny>> {
+pub(crate) fn attribute_item<'py>(
+    result: &Bound<'py, PyAny>,
+    key: &str,
+    fields: &[&str],
+) -> PyResult<Bound<'py, PyAny>> {
     if fields.contains(&key) {
         result.getattr(key)
     } else {
@@ -103,7 +107,9 @@ pub(crate) fn repr_value(v: &Value) -> String {
     match v {
         Value::Array(a) => format!("[{} items]", a.len()),
         Value::Object(o) => format!("{{{} keys}}", o.len()),
-        Value::String(s) if s.chars().count() > REPR_STRING_CHARS => format!("{:?}", s.chars().take(REPR_STRING_CHARS).collect::<String>() + "…"),
+        Value::String(s) if s.chars().count() > REPR_STRING_CHARS => {
+            format!("{:?}", s.chars().take(REPR_STRING_CHARS).collect::<String>() + "…")
+        }
         Value::Null => "None".to_string(),
         other => other.to_string(),
     }

@@ -12,8 +12,8 @@ use crate::arrays::{out, rows, vector};
 use crate::errors::{OrPy, data_err, guard, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
-use crate::results::{attribute_item, attributes_dict, serde_result};
 use crate::report::{self, Inputs};
+use crate::results::{attribute_item, attributes_dict, serde_result};
 
 serde_result! {
     /// The held-out choice of a parameter set (planecal_core::select::Selection).
@@ -147,7 +147,8 @@ pub struct PyCompensation {
 }
 
 /// The attributes of `Compensation`, in `to_dict()` order.
-const COMPENSATION_FIELDS: [&str; 6] = ["joints", "nominal_joints", "corrected_points", "corrected_axes", "residual", "problems"];
+const COMPENSATION_FIELDS: [&str; 6] =
+    ["joints", "nominal_joints", "corrected_points", "corrected_axes", "residual", "problems"];
 
 #[pymethods]
 impl PyCompensation {
@@ -202,10 +203,12 @@ pub(crate) fn compensate<'py>(
             axis: ax.as_ref().map(|a| nalgebra::Vector3::new(a[3 * i], a[3 * i + 1], a[3 * i + 2]).normalize()),
         })
         .collect();
-    let result = run_core(py, || planecal_core::compensate::compensate(nm, cm, &targets, &home, &IkOptions::default()))?;
+    let result =
+        run_core(py, || planecal_core::compensate::compensate(nm, cm, &targets, &home, &IkOptions::default()))?;
     let nan = f64::NAN;
     let joints: Vec<f64> = result.iter().flat_map(|c| c.joints.clone().unwrap_or(vec![nan; n])).collect();
-    let nominal_joints: Vec<f64> = result.iter().flat_map(|c| c.nominal_joints.clone().unwrap_or(vec![nan; n])).collect();
+    let nominal_joints: Vec<f64> =
+        result.iter().flat_map(|c| c.nominal_joints.clone().unwrap_or(vec![nan; n])).collect();
     let cp: Vec<f64> = result.iter().flat_map(|c| c.corrected_point.map_or([nan; 3], |p| [p.x, p.y, p.z])).collect();
     let ca: Vec<f64> = result.iter().flat_map(|c| c.corrected_axis.map_or([nan; 3], |p| [p.x, p.y, p.z])).collect();
     let arr = |data: Vec<f64>, shape: &[usize]| -> PyResult<Py<PyArrayDyn<f64>>> { Ok(out(py, data, shape)?.unbind()) };

@@ -80,7 +80,14 @@ pub(crate) struct LmRun {
 
 /// Runs LM from `start`, moving only `active` columns, rows weighted by `sqrt_w` (or 1).
 /// `first`, if given, is the reduction at `start` with these columns and weights.
-pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, first: Option<Reduced>, opt: &LmOptions) -> LmRun {
+pub(crate) fn run(
+    problem: &Problem<'_>,
+    start: &Estimate,
+    active: &[usize],
+    sqrt_w: Option<&[f64]>,
+    first: Option<Reduced>,
+    opt: &LmOptions,
+) -> LmRun {
     let k = active.len();
     let kinds = problem.layout.column_kinds(problem.model);
     let names = problem.layout.column_names(problem.model, problem.data);
@@ -98,14 +105,32 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
         let reduced = first.take().unwrap_or_else(|| problem.reduce(&est, active, None, sqrt_w));
         let cost = reduced.cost;
         if !cost.is_finite() {
-            return LmRun { estimate: est, stop: Stop::Diverged("the residuals became non-finite".into()), iterations, cost_history: history, factor: None };
+            return LmRun {
+                estimate: est,
+                stop: Stop::Diverged("the residuals became non-finite".into()),
+                iterations,
+                cost_history: history,
+                factor: None,
+            };
         }
         history.push(cost);
         if k == 0 {
-            return LmRun { estimate: est, stop: Stop::Converged("no unknown to estimate".into()), iterations, cost_history: history, factor: None };
+            return LmRun {
+                estimate: est,
+                stop: Stop::Converged("no unknown to estimate".into()),
+                iterations,
+                cost_history: history,
+                factor: None,
+            };
         }
         if iterations >= opt.max_iterations {
-            return LmRun { estimate: est, stop: Stop::IterationCap, iterations, cost_history: history, factor: Some(reduced) };
+            return LmRun {
+                estimate: est,
+                stop: Stop::IterationCap,
+                iterations,
+                cost_history: history,
+                factor: Some(reduced),
+            };
         }
         iterations += 1;
         // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
@@ -115,7 +140,13 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
         }
         if gradient_small(&rmat, &qtr, &dscale, cost, opt.gradient_tolerance) {
             let factor = Some(Reduced { r: rmat, qtr, cost });
-            return LmRun { estimate: est, stop: Stop::Converged("gradient below tolerance".into()), iterations, cost_history: history, factor };
+            return LmRun {
+                estimate: est,
+                stop: Stop::Converged("gradient below tolerance".into()),
+                iterations,
+                cost_history: history,
+                factor,
+            };
         }
         // Inner loop: find an accepted step.
         loop {
@@ -123,7 +154,13 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
                 lambda *= nu;
                 nu *= 2.0;
                 if lambda > MAX_DAMPING_UNSOLVABLE {
-                    return LmRun { estimate: est, stop: Stop::Diverged("the damped step could not be solved".into()), iterations, cost_history: history, factor: None };
+                    return LmRun {
+                        estimate: est,
+                        stop: Stop::Diverged("the damped step could not be solved".into()),
+                        iterations,
+                        cost_history: history,
+                        factor: None,
+                    };
                 }
                 continue;
             };
@@ -138,29 +175,59 @@ pub(crate) fn run(problem: &Problem<'_>, start: &Estimate, active: &[usize], sqr
                     moved[j] += delta[j];
                 }
                 if let Some(why) = runaway(&moved, active, &kinds, &names, opt) {
-                    return LmRun { estimate: trial, stop: Stop::Diverged(why), iterations, cost_history: history, factor: None };
+                    return LmRun {
+                        estimate: trial,
+                        stop: Stop::Diverged(why),
+                        iterations,
+                        cost_history: history,
+                        factor: None,
+                    };
                 }
                 est = trial;
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
                 if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
                     history.push(cost_trial);
-                    return LmRun { estimate: est, stop: Stop::Converged("relative cost reduction below tolerance".into()), iterations, cost_history: history, factor: None };
+                    return LmRun {
+                        estimate: est,
+                        stop: Stop::Converged("relative cost reduction below tolerance".into()),
+                        iterations,
+                        cost_history: history,
+                        factor: None,
+                    };
                 }
                 if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
                     history.push(cost_trial);
-                    return LmRun { estimate: est, stop: Stop::Converged("step below tolerance".into()), iterations, cost_history: history, factor: None };
+                    return LmRun {
+                        estimate: est,
+                        stop: Stop::Converged("step below tolerance".into()),
+                        iterations,
+                        cost_history: history,
+                        factor: None,
+                    };
                 }
                 break;
             }
             // A rejected step whose predicted and actual changes are both round-off: the
             // minimum is reached (MINPACK's test on every trial); raising λ further only
             // repeats it.
-            let at_minimum = cost_trial.is_finite() && predicted.abs() <= opt.cost_tolerance * cost && actual.abs() <= opt.cost_tolerance * cost;
-            if at_minimum || !cost_trial.is_finite() || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || lambda > MAX_DAMPING {
+            let at_minimum = cost_trial.is_finite()
+                && predicted.abs() <= opt.cost_tolerance * cost
+                && actual.abs() <= opt.cost_tolerance * cost;
+            if at_minimum
+                || !cost_trial.is_finite()
+                || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance)
+                || lambda > MAX_DAMPING
+            {
                 // No decrease is possible any more: we sit at a minimum to working precision.
                 let factor = Some(Reduced { r: rmat, qtr, cost });
-                return LmRun { estimate: est, stop: Stop::Converged("no further decrease at working precision".into()), iterations, cost_history: history, factor };
+                return LmRun {
+                    estimate: est,
+                    stop: Stop::Converged("no further decrease at working precision".into()),
+                    iterations,
+                    cost_history: history,
+                    factor,
+                };
             }
             lambda *= nu;
             nu *= 2.0;
@@ -178,7 +245,13 @@ fn gradient_small(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], cost:
 }
 
 /// The estimate after step `delta` on the active columns, and its cost ½Σwr².
-fn try_step(problem: &Problem<'_>, est: &Estimate, active: &[usize], delta: &DVector<f64>, sqrt_w: Option<&[f64]>) -> (Estimate, f64) {
+fn try_step(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    active: &[usize],
+    delta: &DVector<f64>,
+    sqrt_w: Option<&[f64]>,
+) -> (Estimate, f64) {
     let mut full = vec![0.0; problem.n_cols()];
     for (j, &c) in active.iter().enumerate() {
         full[c] = delta[j];

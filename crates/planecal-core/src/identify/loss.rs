@@ -36,7 +36,9 @@ impl Loss {
     /// default. A `k` for the squared loss is refused: it has no constant to tune.
     pub fn from_name(name: &str, k: Option<f64>) -> Result<Loss> {
         match name.trim().to_ascii_lowercase().as_str() {
-            "squared" if k.is_some() => Err(Error::Data("k is the tuning constant of a robust loss (huber or cauchy)".into())),
+            "squared" if k.is_some() => {
+                Err(Error::Data("k is the tuning constant of a robust loss (huber or cauchy)".into()))
+            }
             "squared" => Ok(Loss::Squared),
             "huber" => Ok(Loss::Huber { k: k.unwrap_or(HUBER_K) }),
             "cauchy" => Ok(Loss::Cauchy { k: k.unwrap_or(CAUCHY_K) }),
@@ -58,7 +60,11 @@ impl Loss {
         match *self {
             Loss::Squared => 1.0,
             Loss::Huber { k } => {
-                if u.abs() <= k { 1.0 } else { k / u.abs() }
+                if u.abs() <= k {
+                    1.0
+                } else {
+                    k / u.abs()
+                }
             }
             Loss::Cauchy { k } => 1.0 / (1.0 + (u / k).powi(2)),
         }

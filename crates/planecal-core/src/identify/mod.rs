@@ -1,13 +1,13 @@
 //! Identification: fit the identifiable parameters (and estimated planes) to the data, with
 //! robust reweighting, and report the result honestly — termination, residuals, uncertainty.
 
-mod loss;
 mod lm;
+mod loss;
 
 pub use lm::LmOptions;
 pub(crate) use lm::Stop;
-pub use loss::{median, Loss, CAUCHY_K, HUBER_K};
 use loss::robust_scale;
+pub use loss::{CAUCHY_K, HUBER_K, Loss, median};
 
 use nalgebra::Matrix3;
 use serde::{Deserialize, Serialize};
@@ -47,7 +47,13 @@ pub struct FitOptions {
 
 impl Default for FitOptions {
     fn default() -> Self {
-        FitOptions { observe: ObserveOptions::default(), lm: LmOptions::default(), loss: Loss::Squared, drop_beyond: None, outlier_threshold: 3.0 }
+        FitOptions {
+            observe: ObserveOptions::default(),
+            lm: LmOptions::default(),
+            loss: Loss::Squared,
+            drop_beyond: None,
+            outlier_threshold: 3.0,
+        }
     }
 }
 
@@ -69,9 +75,15 @@ impl FitOptions {
     pub fn validate(&self) -> Result<()> {
         let lm = &self.lm;
         if lm.max_iterations == 0 {
-            return Err(Error::Data("invalid fit option `max_iterations` = 0: the fit needs at least one iteration".into()));
+            return Err(Error::Data(
+                "invalid fit option `max_iterations` = 0: the fit needs at least one iteration".into(),
+            ));
         }
-        for (field, v) in [("cost_tolerance", lm.cost_tolerance), ("step_tolerance", lm.step_tolerance), ("gradient_tolerance", lm.gradient_tolerance)] {
+        for (field, v) in [
+            ("cost_tolerance", lm.cost_tolerance),
+            ("step_tolerance", lm.step_tolerance),
+            ("gradient_tolerance", lm.gradient_tolerance),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::Data(format!("invalid fit option `{field}` = {v}: it must be a finite number ≥ 0")));
             }
@@ -275,7 +287,10 @@ impl Calibration {
     /// Predicted 3 × 3 covariance of the tool point at joints `q` from the parameter covariance.
     pub fn predicted_point_covariance(&self, q: &[f64]) -> Result<Matrix3<f64>> {
         let model = self.calibrated_model();
-        let u = self.uncertainty.as_ref().ok_or_else(|| Error::Numerical("no uncertainty: the fit has no residual degrees of freedom".into()))?;
+        let u = self
+            .uncertainty
+            .as_ref()
+            .ok_or_else(|| Error::Numerical("no uncertainty: the fit has no residual degrees of freedom".into()))?;
         model.check_joints(0, q)?;
         let mut ws = crate::kinematics::Workspace::new(model);
         crate::kinematics::point_jacobian(model, model.values(), &mut ws, q);
@@ -303,7 +318,9 @@ pub fn residual_stats(data: &DataSet, r: &[f64]) -> Vec<ResidualStats> {
     }
     if data.n_points() > 0 {
         let nt = data.n_touches();
-        let norms: Vec<f64> = (0..data.n_points()).map(|i| (r[nt + 3 * i].powi(2) + r[nt + 3 * i + 1].powi(2) + r[nt + 3 * i + 2].powi(2)).sqrt()).collect();
+        let norms: Vec<f64> = (0..data.n_points())
+            .map(|i| (r[nt + 3 * i].powi(2) + r[nt + 3 * i + 1].powi(2) + r[nt + 3 * i + 2].powi(2)).sqrt())
+            .collect();
         out.push(stats("points", &norms));
     }
     out
@@ -402,11 +419,7 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     for (p, est) in planes.iter_mut().zip(&run.estimate.planes) {
         p.plane = *est;
     }
-    let fixed = report
-        .lost
-        .iter()
-        .map(|l| (l.parameter.clone(), format!("{} ({})", l.description, l.kind)))
-        .collect();
+    let fixed = report.lost.iter().map(|l| (l.parameter.clone(), format!("{} ({})", l.description, l.kind))).collect();
     Ok(Calibration {
         termination,
         iterations,
@@ -441,7 +454,13 @@ struct Robust {
 /// IRLS from the converged least-squares fit `run`: weights from the standardized residuals
 /// `r / σ̂` (σ̂ the robust scale), refit, until the weights settle; then the outliers, and the
 /// data without the touches beyond `drop_beyond`. `run` and `iterations` follow the refits.
-fn reweight(problem: &Problem<'_>, active: &[usize], run: &mut lm::LmRun, iterations: &mut usize, options: &FitOptions) -> Result<Robust> {
+fn reweight(
+    problem: &Problem<'_>,
+    active: &[usize],
+    run: &mut lm::LmRun,
+    iterations: &mut usize,
+    options: &FitOptions,
+) -> Result<Robust> {
     let data = problem.data;
     let mut out = Robust::default();
     let mut r = vec![0.0; problem.n_rows()];
@@ -449,7 +468,10 @@ fn reweight(problem: &Problem<'_>, active: &[usize], run: &mut lm::LmRun, iterat
         problem.residuals(&run.estimate, &mut r);
         let s = robust_scale(&r).max(SCALE_FLOOR);
         let w: Vec<f64> = r.iter().map(|x| options.loss.weight(x / s).sqrt()).collect();
-        let change = out.weights.as_ref().map_or(f64::INFINITY, |old: &Vec<f64>| old.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        let change = out
+            .weights
+            .as_ref()
+            .map_or(f64::INFINITY, |old: &Vec<f64>| old.iter().zip(&w).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
         out.weights = Some(w);
         if change < IRLS_WEIGHT_CHANGE {
             break;
@@ -466,7 +488,12 @@ fn reweight(problem: &Problem<'_>, active: &[usize], run: &mut lm::LmRun, iterat
     for i in 0..data.n_touches() {
         let u = r[i] / s;
         if u.abs() > options.outlier_threshold {
-            out.outliers.push(Outlier { touch: i, residual: r[i], weight: options.loss.weight(u), dropped: options.drop_beyond.is_some_and(|t| u.abs() > t) });
+            out.outliers.push(Outlier {
+                touch: i,
+                residual: r[i],
+                weight: options.loss.weight(u),
+                dropped: options.drop_beyond.is_some_and(|t| u.abs() > t),
+            });
         }
     }
     if let Some(t) = options.drop_beyond {
@@ -494,15 +521,31 @@ fn termination(stop: &Stop, report: &ObservabilityReport) -> Termination {
         Stop::Diverged(why) => Termination::Diverged(why.clone()),
         Stop::IterationCap => Termination::IterationCap,
         Stop::Converged(why) => {
-            let lost: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{}: {}", l.parameter, l.description)).collect();
-            if lost.is_empty() { Termination::Converged(why.clone()) } else { Termination::RankDeficient(lost.join("; ")) }
+            let lost: Vec<String> = report
+                .lost
+                .iter()
+                .filter(|l| l.kind.is_incomplete())
+                .map(|l| format!("{}: {}", l.parameter, l.description))
+                .collect();
+            if lost.is_empty() {
+                Termination::Converged(why.clone())
+            } else {
+                Termination::RankDeficient(lost.join("; "))
+            }
         }
     }
 }
 
 /// σ̂²(JᵀJ)⁻¹ on the active columns, from the R factor of the (weighted) Jacobian at `est`
 /// (`factor`, if the fit left it, else a new reduction).
-fn uncertainty(problem: &Problem<'_>, est: &Estimate, active: &[usize], sqrt_w: Option<&[f64]>, factor: Option<Reduced>, names: &[String]) -> Option<Uncertainty> {
+fn uncertainty(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    active: &[usize],
+    sqrt_w: Option<&[f64]>,
+    factor: Option<Reduced>,
+    names: &[String],
+) -> Option<Uncertainty> {
     let (m, k) = (problem.n_rows(), active.len());
     if k == 0 || m <= k {
         return None;
@@ -539,7 +582,14 @@ mod tests {
 
     /// A value that would switch a rule off or make it meaningless.
     fn bad_value() -> impl Strategy<Value = f64> {
-        prop_oneof![Just(f64::NAN), Just(f64::INFINITY), Just(f64::NEG_INFINITY), Just(0.0), Just(-0.0), -1e3..-1e-12f64]
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(0.0),
+            Just(-0.0),
+            -1e3..-1e-12f64
+        ]
     }
 
     /// Sets field `which` of robust fit options to `v`; returns its name.

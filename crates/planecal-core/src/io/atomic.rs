@@ -42,9 +42,9 @@ fn parent_dir(path: &Path) -> PathBuf {
 /// directory.
 fn stage(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<Staged> {
     let path = path.as_ref();
-    let file_name = path
-        .file_name()
-        .ok_or_else(|| io_error(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path does not name a file")))?;
+    let file_name = path.file_name().ok_or_else(|| {
+        io_error(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "the path does not name a file"))
+    })?;
     if path.is_dir() {
         return Err(io_error(path, std::io::Error::new(std::io::ErrorKind::InvalidInput, "is a directory")));
     }
@@ -109,7 +109,10 @@ pub fn write_atomic(path: impl AsRef<Path>, bytes: impl AsRef<[u8]>) -> Result<(
 pub fn write_all_atomic<P: AsRef<Path>, B: AsRef<[u8]>>(files: &[(P, B)]) -> Result<()> {
     for (i, (a, _)) in files.iter().enumerate() {
         if let Some((b, _)) = files[..i].iter().find(|(b, _)| same_file(a.as_ref(), b.as_ref())) {
-            let msg = format!("is also the target of another output ({}): each output needs its own file", b.as_ref().display());
+            let msg = format!(
+                "is also the target of another output ({}): each output needs its own file",
+                b.as_ref().display()
+            );
             return Err(io_error(a.as_ref(), std::io::Error::new(std::io::ErrorKind::InvalidInput, msg)));
         }
     }
@@ -155,7 +158,8 @@ mod tests {
     }
 
     fn names(d: &Path) -> Vec<String> {
-        let mut v: Vec<String> = fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        let mut v: Vec<String> =
+            fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
         v.sort();
         v
     }

@@ -36,7 +36,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::logs::{key_at_line, AngleUnit, LengthUnit, LogUnits, PointLog, TouchLog};
+use super::logs::{AngleUnit, LengthUnit, LogUnits, PointLog, TouchLog, key_at_line};
 use super::{line_of_offset, read_text};
 use crate::error::{Error, Result};
 use crate::model::{JointType, Model};
@@ -143,8 +143,10 @@ impl fmt::Display for JointConvention {
     /// The TOML line that declares this convention, e.g. `joint.q_1 = { sign = -1 }` (what a
     /// user pastes into the `--joints` file); only the keys that differ from the identity.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let bare = !self.joint.is_empty() && self.joint.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-        let key = if bare { self.joint.clone() } else { serde_json::to_string(&self.joint).expect("strings serialize") };
+        let bare =
+            !self.joint.is_empty() && self.joint.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        let key =
+            if bare { self.joint.clone() } else { serde_json::to_string(&self.joint).expect("strings serialize") };
         let mut parts = vec![];
         if self.sign != 1.0 {
             parts.push(format!("sign = {}", self.sign));
@@ -221,20 +223,35 @@ impl Conventions {
             let at = |s: &toml::Spanned<f64>| line_of_offset(text, s.span().start);
             let j = model.joints().iter().find(|j| &j.name == name).ok_or_else(|| {
                 let names: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
-                input_err(path, line, format!("joint.{name}"), format!("model `{}` has no joint `{name}`; its joints: {}", model.name(), names.join(", ")))
+                input_err(
+                    path,
+                    line,
+                    format!("joint.{name}"),
+                    format!("model `{}` has no joint `{name}`; its joints: {}", model.name(), names.join(", ")),
+                )
             })?;
             let t = table.get_ref();
             let mut c = JointConvention { line, ..JointConvention::identity(name, j.kind == JointType::Prismatic) };
             if let Some(s) = &t.sign {
                 if *s.get_ref() != 1.0 && *s.get_ref() != -1.0 {
-                    return Err(input_err(path, at(s), key("sign"), format!("sign must be +1 or -1, not {}", s.get_ref())));
+                    return Err(input_err(
+                        path,
+                        at(s),
+                        key("sign"),
+                        format!("sign must be +1 or -1, not {}", s.get_ref()),
+                    ));
                 }
                 c.sign = *s.get_ref();
             }
             if let Some(s) = &t.scale {
                 let v = *s.get_ref();
                 if v == 0.0 || !v.is_finite() {
-                    return Err(input_err(path, at(s), key("scale"), format!("scale (gear/encoder ratio) must be finite and non-zero, not {v}")));
+                    return Err(input_err(
+                        path,
+                        at(s),
+                        key("scale"),
+                        format!("scale (gear/encoder ratio) must be finite and non-zero, not {v}"),
+                    ));
                 }
                 c.scale = v;
             }
@@ -246,11 +263,21 @@ impl Conventions {
             }
             if let Some(u) = &t.unit {
                 let uline = line_of_offset(text, u.span().start);
-                let want = if j.kind == JointType::Prismatic { "m or mm (a prismatic joint)" } else { "rad or deg (a revolute joint)" };
-                let unit = ColumnUnit::parse(u.get_ref().trim())
-                    .ok_or_else(|| input_err(path, uline, key("unit"), format!("unknown unit `{}`: {want}", u.get_ref())))?;
+                let want = if j.kind == JointType::Prismatic {
+                    "m or mm (a prismatic joint)"
+                } else {
+                    "rad or deg (a revolute joint)"
+                };
+                let unit = ColumnUnit::parse(u.get_ref().trim()).ok_or_else(|| {
+                    input_err(path, uline, key("unit"), format!("unknown unit `{}`: {want}", u.get_ref()))
+                })?;
                 if unit.is_angle() == (j.kind == JointType::Prismatic) {
-                    return Err(input_err(path, uline, key("unit"), format!("`{}` does not fit joint `{name}`: {want}", unit.name())));
+                    return Err(input_err(
+                        path,
+                        uline,
+                        key("unit"),
+                        format!("`{}` does not fit joint `{name}`: {want}", unit.name()),
+                    ));
                 }
                 c.unit = Some(unit);
             }
@@ -265,7 +292,13 @@ impl Conventions {
     pub fn new(model: &Model, joints: Vec<JointConvention>) -> Result<Self> {
         let mut text = String::new();
         for c in &joints {
-            text += &format!("[joint.\"{}\"]\nsign = {:?}\nscale = {:?}\noffset = {:?}\n", c.joint.replace('"', "\\\""), c.sign, c.scale, c.offset_in_file_unit());
+            text += &format!(
+                "[joint.\"{}\"]\nsign = {:?}\nscale = {:?}\noffset = {:?}\n",
+                c.joint.replace('"', "\\\""),
+                c.sign,
+                c.scale,
+                c.offset_in_file_unit()
+            );
             if let Some(u) = c.unit {
                 text += &format!("unit = \"{}\"\n", u.name());
             }

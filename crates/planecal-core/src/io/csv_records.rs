@@ -11,7 +11,7 @@ use std::collections::VecDeque;
 use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 
-use super::logs::{parse_units, LogUnits};
+use super::logs::{LogUnits, parse_units};
 use super::{echo, input_err};
 use crate::error::{Error, Result};
 
@@ -41,7 +41,10 @@ impl<R: BufRead> Lines<R> {
     fn next_line(&mut self) -> Result<Option<bool>> {
         self.line.clear();
         self.pos = 0;
-        let n = self.inner.read_until(b'\n', &mut self.line).map_err(|source| Error::Io { path: self.path.clone(), source })?;
+        let n = self
+            .inner
+            .read_until(b'\n', &mut self.line)
+            .map_err(|source| Error::Io { path: self.path.clone(), source })?;
         if n == 0 {
             return Ok(None);
         }
@@ -50,17 +53,32 @@ impl<R: BufRead> Lines<R> {
             self.line.drain(..BOM.len());
         }
         let text = std::str::from_utf8(&self.line).map_err(|e| {
-            input_err(&self.path, self.line_no, "text", format!("not UTF-8 text (byte {} of the line); save the log as UTF-8", e.valid_up_to() + 1))
+            input_err(
+                &self.path,
+                self.line_no,
+                "text",
+                format!("not UTF-8 text (byte {} of the line); save the log as UTF-8", e.valid_up_to() + 1),
+            )
         })?;
         let trimmed = text.trim();
         if let Some(comment) = trimmed.strip_prefix('#') {
             let c = comment.trim_start();
             if let Some(spec) = c.strip_prefix("units:").or_else(|| c.strip_prefix("units :")) {
                 if self.data_seen {
-                    return Err(input_err(&self.path, self.line_no, "units", "the units must be declared before the header"));
+                    return Err(input_err(
+                        &self.path,
+                        self.line_no,
+                        "units",
+                        "the units must be declared before the header",
+                    ));
                 }
                 if let Some(prev) = self.units {
-                    return Err(input_err(&self.path, self.line_no, "units", format!("units declared twice (first on line {})", prev.line)));
+                    return Err(input_err(
+                        &self.path,
+                        self.line_no,
+                        "units",
+                        format!("units declared twice (first on line {})", prev.line),
+                    ));
                 }
                 self.units = Some(parse_units(&self.path, self.line_no, spec)?);
             }
@@ -117,9 +135,26 @@ pub(crate) struct Records<R> {
 impl<R: BufRead> Records<R> {
     /// Reads up to and including the header; `path` names the log in errors.
     pub(crate) fn new(source: R, path: &Path) -> Result<Self> {
-        let lines = Lines { inner: source, path: path.to_path_buf(), line: Vec::new(), pos: 0, line_no: 0, data_lines: VecDeque::new(), data_seen: false, units: None, error: None };
+        let lines = Lines {
+            inner: source,
+            path: path.to_path_buf(),
+            line: Vec::new(),
+            pos: 0,
+            line_no: 0,
+            data_lines: VecDeque::new(),
+            data_seen: false,
+            units: None,
+            error: None,
+        };
         let reader = csv::ReaderBuilder::new().has_headers(false).flexible(true).from_reader(lines);
-        let mut records = Records { path: path.to_path_buf(), reader, record: csv::StringRecord::new(), header: vec![], header_line: 0, units: LogUnits::default() };
+        let mut records = Records {
+            path: path.to_path_buf(),
+            reader,
+            record: csv::StringRecord::new(),
+            header: vec![],
+            header_line: 0,
+            units: LogUnits::default(),
+        };
         let Some(line) = records.advance()? else {
             return Err(input_err(path, 0, "header", "the file has no header line (and no data)"));
         };

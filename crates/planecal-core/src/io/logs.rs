@@ -74,7 +74,7 @@ use serde::{Deserialize, Serialize};
 use super::conventions::Conventions;
 use super::csv_records::Records;
 use super::exact;
-use super::{cut, echo, input_err, line_of_offset, read_text, MESSAGE_CHARS};
+use super::{MESSAGE_CHARS, cut, echo, input_err, line_of_offset, read_text};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Plane, PlaneEntry};
 use crate::model::{JointType, Model};
@@ -161,10 +161,14 @@ pub(crate) fn parse_units(path: &Path, line_no: usize, spec: &str) -> Result<Log
         return Err(input_err(path, line_no, "units", format!("the units line declares nothing; {UNITS_HELP}")));
     }
     for t in tokens {
-        let (k, v) = t.split_once('=').ok_or_else(|| input_err(path, line_no, "units", format!("`{}` is not `key=value`; {UNITS_HELP}", echo(t))))?;
+        let (k, v) = t.split_once('=').ok_or_else(|| {
+            input_err(path, line_no, "units", format!("`{}` is not `key=value`; {UNITS_HELP}", echo(t)))
+        })?;
         let key = k.trim().to_ascii_lowercase();
         let value = v.trim().to_ascii_lowercase();
-        let twice = || input_err(path, line_no, "units", format!("`{key}` is given twice on the units line; give each unit once"));
+        let twice = || {
+            input_err(path, line_no, "units", format!("`{key}` is given twice on the units line; give each unit once"))
+        };
         match key.as_str() {
             "angle" if u.angle.is_some() => return Err(twice()),
             "length" if u.length.is_some() => return Err(twice()),
@@ -175,9 +179,30 @@ pub(crate) fn parse_units(path: &Path, line_no: usize, spec: &str) -> Result<Log
             ("angle", "deg") => u.angle = Some(AngleUnit::Deg),
             ("length", "m") => u.length = Some(LengthUnit::M),
             ("length", "mm") => u.length = Some(LengthUnit::Mm),
-            ("angle", other) => return Err(input_err(path, line_no, "units", format!("unknown angle unit `{}` (rad or deg)", echo(other)))),
-            ("length", other) => return Err(input_err(path, line_no, "units", format!("unknown length unit `{}` (m or mm)", echo(other)))),
-            (other, _) => return Err(input_err(path, line_no, "units", format!("unknown key `{}` (angle or length)", echo(other)))),
+            ("angle", other) => {
+                return Err(input_err(
+                    path,
+                    line_no,
+                    "units",
+                    format!("unknown angle unit `{}` (rad or deg)", echo(other)),
+                ));
+            }
+            ("length", other) => {
+                return Err(input_err(
+                    path,
+                    line_no,
+                    "units",
+                    format!("unknown length unit `{}` (m or mm)", echo(other)),
+                ));
+            }
+            (other, _) => {
+                return Err(input_err(
+                    path,
+                    line_no,
+                    "units",
+                    format!("unknown key `{}` (angle or length)", echo(other)),
+                ));
+            }
         }
     }
     Ok(u)
@@ -223,7 +248,12 @@ struct Table {
 
 impl Table {
     fn of<R: BufRead>(records: &Records<R>, path: &Path) -> Self {
-        Table { path: path.to_path_buf(), header: records.header.clone(), header_line: records.header_line, units: records.units }
+        Table {
+            path: path.to_path_buf(),
+            header: records.header.clone(),
+            header_line: records.header_line,
+            units: records.units,
+        }
     }
 
     fn column(&self, name: &str) -> Option<usize> {
@@ -237,7 +267,12 @@ impl Table {
 
     fn require(&self, name: &str, what: &str) -> Result<usize> {
         self.column(name).ok_or_else(|| {
-            input_err(&self.path, self.header_line, name, format!("missing column `{name}` ({what}); the header has: {}", self.header_list()))
+            input_err(
+                &self.path,
+                self.header_line,
+                name,
+                format!("missing column `{name}` ({what}); the header has: {}", self.header_list()),
+            )
         })
     }
 
@@ -262,7 +297,8 @@ impl Table {
             }
             cols.push((self.require(name, what)?, *col));
         }
-        let missing: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).filter(|n| self.column(n).is_none()).collect();
+        let missing: Vec<&str> =
+            model.joints().iter().map(|j| j.name.as_str()).filter(|n| self.column(n).is_none()).collect();
         if let Some(first) = missing.first() {
             let names: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
             return Err(input_err(
@@ -271,7 +307,11 @@ impl Table {
                 *first,
                 format!(
                     "missing joint column `{first}`{}: model `{}` has {} joints ({}), one column each, named after the joint; the header has: {}",
-                    if missing.len() > 1 { format!(" (and {} more: {})", missing.len() - 1, missing[1..].join(", ")) } else { String::new() },
+                    if missing.len() > 1 {
+                        format!(" (and {} more: {})", missing.len() - 1, missing[1..].join(", "))
+                    } else {
+                        String::new()
+                    },
                     model.name(),
                     names.len(),
                     names.join(", "),
@@ -287,8 +327,13 @@ impl Table {
                 cols.push((c, *col));
             }
         }
-        let ignored: Vec<String> =
-            self.header.iter().enumerate().filter(|(k, _)| !cols.iter().any(|(c, _)| c == k)).map(|(_, h)| echo(h)).collect();
+        let ignored: Vec<String> = self
+            .header
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !cols.iter().any(|(c, _)| c == k))
+            .map(|(_, h)| echo(h))
+            .collect();
         if !ignored.is_empty() {
             notes.push(format!("{}: ignored column(s) {}", self.path.display(), ignored.join(", ")));
         }
@@ -297,7 +342,12 @@ impl Table {
 
     fn angle_unit(&self) -> Result<f64> {
         self.units.angle.map(AngleUnit::to_si).ok_or_else(|| {
-            input_err(&self.path, 1, "units", format!("no angle unit declared and the model has revolute joints; {UNITS_HELP}"))
+            input_err(
+                &self.path,
+                1,
+                "units",
+                format!("no angle unit declared and the model has revolute joints; {UNITS_HELP}"),
+            )
         })
     }
 
@@ -356,7 +406,14 @@ impl Table {
     }
 
     /// Joint vector (SI) of a row, into `q` (the model's joint order).
-    fn joints(&self, cols: &[(usize, Col)], line: usize, row: &csv::StringRecord, scales: &[Scale], q: &mut [f64]) -> Result<()> {
+    fn joints(
+        &self,
+        cols: &[(usize, Col)],
+        line: usize,
+        row: &csv::StringRecord,
+        scales: &[Scale],
+        q: &mut [f64],
+    ) -> Result<()> {
         for &(c, col) in cols {
             if let Col::Joint(j) = col {
                 q[j] = self.number(line, row, c, scales[j])?;
@@ -399,7 +456,12 @@ fn stream_touches<R: BufRead>(
     let mut records = Records::new(source, path)?;
     let table = Table::of(&records, path);
     let mut notes = vec![];
-    let cols = table.layout(model, &[("plane", Col::Plane, "the name of the touched plane")], &[(POSE_COLUMN, Col::Pose)], &mut notes)?;
+    let cols = table.layout(
+        model,
+        &[("plane", Col::Plane, "the name of the touched plane")],
+        &[(POSE_COLUMN, Col::Pose)],
+        &mut notes,
+    )?;
     let scales = table.joint_scales(model)?;
     let declared: Vec<f64> = scales.iter().map(|s| s.factor).collect();
     let plane_col = cols.iter().find(|(_, c)| matches!(c, Col::Plane)).map(|(c, _)| *c).expect("required above");
@@ -408,7 +470,12 @@ fn stream_touches<R: BufRead>(
     let mut rows = 0usize;
     while let Some((line, row)) = records.next_row()? {
         let planes = planes.ok_or_else(|| {
-            input_err(path, line, "plane", "a touch log needs a planes file that defines its planes (e.g. `--planes planes.toml`)")
+            input_err(
+                path,
+                line,
+                "plane",
+                "a touch log needs a planes file that defines its planes (e.g. `--planes planes.toml`)",
+            )
         })?;
         table.check_row_length(line, row)?;
         let id = table.field(line, row, plane_col)?;
@@ -562,7 +629,12 @@ pub fn read_touch_log(path: &Path, model: &Model, planes: Option<&PlanesFile>) -
 }
 
 /// [`read_touch_log`] from text; `source` names the text in errors.
-pub fn touch_log_from_str(text: &str, source: impl AsRef<Path>, model: &Model, planes: Option<&PlanesFile>) -> Result<TouchLog> {
+pub fn touch_log_from_str(
+    text: &str,
+    source: impl AsRef<Path>,
+    model: &Model,
+    planes: Option<&PlanesFile>,
+) -> Result<TouchLog> {
     collect_touches(text.as_bytes(), source.as_ref(), model, planes)
 }
 
@@ -606,7 +678,14 @@ fn targets<R: BufRead>(source: R, path: &Path) -> Result<Vec<TargetRecord>> {
     let axis_cols = match axis_cols.as_slice() {
         [Some(a), Some(b), Some(c)] => Some([*a, *b, *c]),
         [None, None, None] => None,
-        _ => return Err(input_err(path, table.header_line, "ax", "give all three of ax, ay, az (the tool axis) or none")),
+        _ => {
+            return Err(input_err(
+                path,
+                table.header_line,
+                "ax",
+                "give all three of ax, ay, az (the tool axis) or none",
+            ));
+        }
     };
     let length = Scale::length(table.length_unit("a target log has x, y, z columns")?);
     let mut out = vec![];
@@ -722,13 +801,27 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
         let name = p.name.trim().to_string();
         let field = |key: &str| format!("plane[{name}].{key}");
         if name.is_empty() || name.contains([',', '"']) {
-            return Err(input_err(path, line, "plane.name", format!("plane name `{}` must be non-empty without commas or quotes", p.name)));
+            return Err(input_err(
+                path,
+                line,
+                "plane.name",
+                format!("plane name `{}` must be non-empty without commas or quotes", p.name),
+            ));
         }
         if let Some(prev) = planes.iter().find(|q| q.name == name) {
-            return Err(input_err(path, line, field("name"), format!("two planes are named `{name}` (the first on line {})", prev.line)));
+            return Err(input_err(
+                path,
+                line,
+                field("name"),
+                format!("two planes are named `{name}` (the first on line {})", prev.line),
+            ));
         }
         let finite = |key: &str, v: &[f64]| -> Result<()> {
-            if v.iter().all(|x| x.is_finite()) { Ok(()) } else { Err(input_err(path, line, field(key), "values must be finite")) }
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(input_err(path, line, field(key), "values must be finite"))
+            }
         };
         let plane_err = |key: &str, e: Error| match e {
             Error::Plane { reason, .. } => input_err(path, line, field(key), reason),
@@ -776,7 +869,10 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
                 path,
                 line,
                 field("offset"),
-                format!("the plane lies {:.3e} m from the origin, beyond any cell (≤ {MAX_READING_LENGTH:e} m): check the units and the normal", g.offset().abs()),
+                format!(
+                    "the plane lies {:.3e} m from the origin, beyond any cell (≤ {MAX_READING_LENGTH:e} m): check the units and the normal",
+                    g.offset().abs()
+                ),
             ));
         }
         if geometry.is_none() && !p.estimated {
@@ -881,7 +977,11 @@ impl<'m> Assembler<'m> {
         let planes = planes.cloned().unwrap_or_default();
         // Stands in for a plane whose guess is fitted through its touches at the end.
         let pending = Plane::from_height_and_tilts(0.0, 0.0, 0.0);
-        let entries = planes.planes.iter().map(|s| PlaneEntry { name: s.name.clone(), plane: s.plane.unwrap_or(pending), estimated: s.estimated }).collect();
+        let entries = planes
+            .planes
+            .iter()
+            .map(|s| PlaneEntry { name: s.name.clone(), plane: s.plane.unwrap_or(pending), estimated: s.estimated })
+            .collect();
         let data = DataSet::new(model.n_joints(), entries);
         let out = LoadedData { data, notes: vec![], files: vec![], touch_origins: vec![], point_origins: vec![] };
         Assembler { model, planes, touch_logs: 0, out }
@@ -913,7 +1013,9 @@ impl<'m> Assembler<'m> {
             if spec.plane.is_none() {
                 let mut tips = vec![];
                 for i in (0..data.n_touches()).filter(|&i| data.touch(i).0 == s) {
-                    tips.push(crate::kinematics::tool_pose(&self.model, self.model.values(), data.touch(i).1)?.translation);
+                    tips.push(
+                        crate::kinematics::tool_pose(&self.model, self.model.values(), data.touch(i).1)?.translation,
+                    );
                 }
                 let (p, rms) = Plane::fit(&tips).map_err(|e| {
                     let reason = match e {
@@ -946,7 +1048,12 @@ impl<'m> Assembler<'m> {
 
 /// Builds a [`DataSet`] for `model` from a planes file and parsed logs. Estimated planes without
 /// geometry get the least-squares plane through their touches (computed with `model`).
-pub fn assemble(model: &Model, planes: Option<&PlanesFile>, touches: &[TouchLog], points: &[PointLog]) -> Result<LoadedData> {
+pub fn assemble(
+    model: &Model,
+    planes: Option<&PlanesFile>,
+    touches: &[TouchLog],
+    points: &[PointLog],
+) -> Result<LoadedData> {
     let mut asm = Assembler::new(model, planes);
     asm.touch_logs = touches.len();
     for log in touches {
@@ -991,7 +1098,12 @@ pub fn assemble(model: &Model, planes: Option<&PlanesFile>, touches: &[TouchLog]
 /// # Ok(())
 /// # }
 /// ```
-pub fn load_data(model: &Model, planes: Option<&Path>, touch_logs: &[PathBuf], point_logs: &[PathBuf]) -> Result<LoadedData> {
+pub fn load_data(
+    model: &Model,
+    planes: Option<&Path>,
+    touch_logs: &[PathBuf],
+    point_logs: &[PathBuf],
+) -> Result<LoadedData> {
     load_data_with_conventions(model, planes, touch_logs, point_logs, None)
 }
 
@@ -1010,12 +1122,15 @@ pub fn load_data_with_conventions(
     for path in touch_logs {
         let file = asm.file(path);
         let (notes, _) =
-            stream_touches(open_log(path)?, path, model, planes.as_ref(), conventions, |plane, q, line, pose| asm.touch(file, plane, q, line, pose))?;
+            stream_touches(open_log(path)?, path, model, planes.as_ref(), conventions, |plane, q, line, pose| {
+                asm.touch(file, plane, q, line, pose)
+            })?;
         asm.out.notes.extend(notes);
     }
     for path in point_logs {
         let file = asm.file(path);
-        let (notes, _) = stream_points(open_log(path)?, path, model, conventions, |q, p, line| asm.point(file, q, p, line))?;
+        let (notes, _) =
+            stream_points(open_log(path)?, path, model, conventions, |q, p, line| asm.point(file, q, p, line))?;
         asm.out.notes.extend(notes);
     }
     asm.finish()
@@ -1097,11 +1212,18 @@ mod tests {
     #[test]
     fn point_log_reads_xyz() {
         let m = scara_rrp().unwrap();
-        let log = point_log_from_str("# units: angle=rad length=mm\nlink1,link2,link3,x,y,z\n0,0,0.1,650,0,300\n", "p.csv", &m).unwrap();
+        let log = point_log_from_str(
+            "# units: angle=rad length=mm\nlink1,link2,link3,x,y,z\n0,0,0.1,650,0,300\n",
+            "p.csv",
+            &m,
+        )
+        .unwrap();
         assert_eq!(log.points[0].point, Vector3::new(0.65, 0.0, 0.3));
-        let (l, f, _) = input(point_log_from_str("# units: angle=rad\nlink1,link2,link3,x,y,z\n", "p.csv", &m).unwrap_err());
+        let (l, f, _) =
+            input(point_log_from_str("# units: angle=rad\nlink1,link2,link3,x,y,z\n", "p.csv", &m).unwrap_err());
         assert_eq!((l, f.as_str()), (1, "units"));
-        let (l, f, _) = input(point_log_from_str("# units: angle=rad length=m\nlink1,link2,link3,x,y\n", "p.csv", &m).unwrap_err());
+        let (l, f, _) =
+            input(point_log_from_str("# units: angle=rad length=m\nlink1,link2,link3,x,y\n", "p.csv", &m).unwrap_err());
         assert_eq!((l, f.as_str()), (2, "z"));
     }
 
@@ -1117,9 +1239,18 @@ mod tests {
             ("[[plane]]\nname = \"a\"\nestimated = true\n", "units"),
             ("units = { length = \"km\" }\n[[plane]]\nname = \"a\"\nestimated = true\n", "units"),
             ("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\n", "plane[a].normal"),
-            ("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nnormal = [0, 0, 0]\noffset = 1\n", "plane[a].normal"),
-            ("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\npoints = [[0, 0, 0], [1, 0, 0], [2, 0, 0]]\n", "plane[a].points"),
-            ("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nestimated = true\n[[plane]]\nname = \"a\"\nestimated = true\n", "plane[a].name"),
+            (
+                "units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nnormal = [0, 0, 0]\noffset = 1\n",
+                "plane[a].normal",
+            ),
+            (
+                "units = { length = \"m\" }\n[[plane]]\nname = \"a\"\npoints = [[0, 0, 0], [1, 0, 0], [2, 0, 0]]\n",
+                "plane[a].points",
+            ),
+            (
+                "units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nestimated = true\n[[plane]]\nname = \"a\"\nestimated = true\n",
+                "plane[a].name",
+            ),
             ("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\n", "plane[a].offset"),
             ("units = { length = \"m\" }\n[[plane]]\nname = \"a\"\nnormal = [1, 0, 0]\nofset = 2\n", "ofset"),
         ];

@@ -13,12 +13,12 @@ pub mod urdf;
 mod urdf_read;
 mod xml_scan;
 
-pub use model_file::{
-    load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string, model_to_json_string_with_run_id, model_to_toml_string,
-    save_model_file, ModelFormat,
-};
 pub use atomic::{same_file, write_all_atomic, write_atomic};
-pub use urdf::{export_urdf, export_urdf_file, load_urdf, rotation_to_rpy, rpy_to_rotation, urdf_from_str, TOOL_LINK};
+pub use model_file::{
+    ModelFormat, load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string,
+    model_to_json_string_with_run_id, model_to_toml_string, save_model_file,
+};
+pub use urdf::{TOOL_LINK, export_urdf, export_urdf_file, load_urdf, rotation_to_rpy, rpy_to_rotation, urdf_from_str};
 
 use std::fs;
 use std::path::Path;
@@ -78,7 +78,9 @@ pub(crate) struct LineIndex {
 
 impl LineIndex {
     pub(crate) fn new(text: &str) -> Self {
-        let starts = std::iter::once(0).chain(text.bytes().enumerate().filter(|&(_, b)| b == b'\n').map(|(i, _)| i + 1)).collect();
+        let starts = std::iter::once(0)
+            .chain(text.bytes().enumerate().filter(|&(_, b)| b == b'\n').map(|(i, _)| i + 1))
+            .collect();
         LineIndex { starts }
     }
 

@@ -40,9 +40,9 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::logs::{AngleUnit, LengthUnit};
-use super::{cut, exact, line_of_offset, read_text, write_atomic, MESSAGE_CHARS, MIN_AXIS_LENGTH};
+use super::{MESSAGE_CHARS, MIN_AXIS_LENGTH, cut, exact, line_of_offset, read_text, write_atomic};
 use crate::error::{Error, Result};
-use crate::model::{JointType, Model, Link, LinkGeometry};
+use crate::model::{JointType, Link, LinkGeometry, Model};
 
 /// Serialization format of a model file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -169,7 +169,8 @@ pub fn model_to_json_string_with_run_id(model: &Model, run_id: &str) -> Result<S
 }
 
 fn json_string(f: FileModel) -> Result<String> {
-    let mut s = serde_json::to_string_pretty(&f).map_err(|e| Error::Data(format!("cannot write the model as JSON: {e}")))?;
+    let mut s =
+        serde_json::to_string_pretty(&f).map_err(|e| Error::Data(format!("cannot write the model as JSON: {e}")))?;
     s.push('\n');
     Ok(s)
 }
@@ -338,7 +339,8 @@ impl FileModel {
                 }
                 LinkGeometry::Hayati { .. } => {
                     l.convention = Convention::Hayati;
-                    (l.theta, l.a, l.alpha, l.beta) = (Some(f("theta")?), Some(f("a")?), Some(f("alpha")?), Some(f("beta")?));
+                    (l.theta, l.a, l.alpha, l.beta) =
+                        (Some(f("theta")?), Some(f("a")?), Some(f("alpha")?), Some(f("beta")?));
                 }
                 LinkGeometry::Frame { axis, .. } => {
                     l.convention = Convention::Frame;
@@ -404,7 +406,8 @@ impl Ctx<'_> {
     fn link_lines(&self, names: &[&str]) -> Vec<Option<usize>> {
         let lines = self.lines();
         if self.format == ModelFormat::Toml {
-            let headers: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].trim() == "[[link]]").map(|i| i + 1).collect();
+            let headers: Vec<usize> =
+                (0..lines.len()).filter(|&i| lines[i].trim() == "[[link]]").map(|i| i + 1).collect();
             if headers.len() == names.len() {
                 return headers.into_iter().map(Some).collect();
             }
@@ -463,12 +466,18 @@ impl Ctx<'_> {
         if self.format == ModelFormat::Toml && line > 0 {
             let headers: Vec<usize> = (0..lines.len().min(line)).filter(|&i| lines[i].trim() == "[[link]]").collect();
             if let Some(&h) = headers.last() {
-                let name = lines[h + 1..]
-                    .iter()
-                    .take_while(|l| !l.trim_start().starts_with('['))
-                    .find_map(|l| l.trim().strip_prefix("name").and_then(|r| r.trim_start().strip_prefix('=')).map(|v| v.trim().trim_matches(['"', '\'']).to_string()));
+                let name = lines[h + 1..].iter().take_while(|l| !l.trim_start().starts_with('[')).find_map(|l| {
+                    l.trim()
+                        .strip_prefix("name")
+                        .and_then(|r| r.trim_start().strip_prefix('='))
+                        .map(|v| v.trim().trim_matches(['"', '\'']).to_string())
+                });
                 let label = name.unwrap_or_else(|| headers.len().to_string());
-                field = if key.is_empty() || key == "link" { format!("link[{label}]") } else { format!("link[{label}].{key}") };
+                field = if key.is_empty() || key == "link" {
+                    format!("link[{label}]")
+                } else {
+                    format!("link[{label}].{key}")
+                };
             }
         }
         if field.is_empty() {
@@ -539,37 +548,71 @@ impl Ctx<'_> {
             ];
             for (key, there) in present {
                 if there && !allowed.contains(&key) {
-                    return Err(bad(key, format!("`{key}` is not a field of a {conv} link (its fields are {})", allowed.join(", "))));
+                    return Err(bad(
+                        key,
+                        format!("`{key}` is not a field of a {conv} link (its fields are {})", allowed.join(", ")),
+                    ));
                 }
             }
             let req = |key: &str, v: Option<f64>| -> Result<f64> {
-                let v = v.ok_or_else(|| self.err(starts[k].unwrap_or(0), format!("{label}.{key}"), format!("link `{n}` ({conv}) is missing `{key}`")))?;
+                let v = v.ok_or_else(|| {
+                    self.err(
+                        starts[k].unwrap_or(0),
+                        format!("{label}.{key}"),
+                        format!("link `{n}` ({conv}) is missing `{key}`"),
+                    )
+                })?;
                 if !v.is_finite() {
                     return Err(bad(key, format!("value {v} is not finite")));
                 }
                 Ok(v)
             };
             let req3 = |key: &str, v: Option<[f64; 3]>| -> Result<[f64; 3]> {
-                let v = v.ok_or_else(|| self.err(starts[k].unwrap_or(0), format!("{label}.{key}"), format!("link `{n}` ({conv}) is missing `{key}`")))?;
+                let v = v.ok_or_else(|| {
+                    self.err(
+                        starts[k].unwrap_or(0),
+                        format!("{label}.{key}"),
+                        format!("link `{n}` ({conv}) is missing `{key}`"),
+                    )
+                })?;
                 if let Some(x) = v.iter().find(|x| !x.is_finite()) {
                     return Err(bad(key, format!("value {x} is not finite")));
                 }
                 Ok(v)
             };
             let mut link = match fl.convention {
-                Convention::Dh => Link::dh(n, fl.joint, an(req("theta", fl.theta)?), ls(req("d", fl.d)?), ls(req("a", fl.a)?), an(req("alpha", fl.alpha)?)),
+                Convention::Dh => Link::dh(
+                    n,
+                    fl.joint,
+                    an(req("theta", fl.theta)?),
+                    ls(req("d", fl.d)?),
+                    ls(req("a", fl.a)?),
+                    an(req("alpha", fl.alpha)?),
+                ),
                 Convention::Hayati => {
                     if fl.joint != JointType::Revolute {
-                        return Err(bad("joint", format!("a hayati link must be revolute, `{n}` is {}", joint_str(fl.joint))));
+                        return Err(bad(
+                            "joint",
+                            format!("a hayati link must be revolute, `{n}` is {}", joint_str(fl.joint)),
+                        ));
                     }
-                    Link::hayati(n, an(req("theta", fl.theta)?), ls(req("a", fl.a)?), an(req("alpha", fl.alpha)?), an(req("beta", fl.beta)?))
+                    Link::hayati(
+                        n,
+                        an(req("theta", fl.theta)?),
+                        ls(req("a", fl.a)?),
+                        an(req("alpha", fl.alpha)?),
+                        an(req("beta", fl.beta)?),
+                    )
                 }
                 Convention::Frame => {
                     let xyz = req3("xyz", fl.xyz)?;
                     let rpy = req3("rpy", fl.rpy)?;
                     let axis = if fl.joint == JointType::Fixed {
                         if fl.offset.is_some() {
-                            return Err(bad("offset", format!("a fixed link has no joint offset; remove `offset` from `{n}`")));
+                            return Err(bad(
+                                "offset",
+                                format!("a fixed link has no joint offset; remove `offset` from `{n}`"),
+                            ));
                         }
                         match fl.axis {
                             Some(_) => req3("axis", fl.axis)?,
@@ -588,7 +631,13 @@ impl Ctx<'_> {
                         Some(_) => req("offset", fl.offset)?,
                     };
                     let offset = if fl.joint == JointType::Prismatic { ls(offset) } else { an(offset) };
-                    let mut l = Link::frame(n, fl.joint, [ls(xyz[0]), ls(xyz[1]), ls(xyz[2])], [an(rpy[0]), an(rpy[1]), an(rpy[2])], axis);
+                    let mut l = Link::frame(
+                        n,
+                        fl.joint,
+                        [ls(xyz[0]), ls(xyz[1]), ls(xyz[2])],
+                        [an(rpy[0]), an(rpy[1]), an(rpy[2])],
+                        axis,
+                    );
                     if let LinkGeometry::Frame { offset: o, .. } = &mut l.geometry {
                         *o = offset;
                     }
@@ -617,11 +666,16 @@ impl Ctx<'_> {
         let patterns: Vec<&str> = file.free.iter().map(String::as_str).collect();
         model.with_free_only(&patterns).map_err(|e| match e {
             Error::UnknownParameter(p) => {
-                let mut some: Vec<&str> = model.parameters().iter().take(LISTED_PARAMETERS).map(|p| p.name.as_str()).collect();
+                let mut some: Vec<&str> =
+                    model.parameters().iter().take(LISTED_PARAMETERS).map(|p| p.name.as_str()).collect();
                 if model.n_params() > LISTED_PARAMETERS {
                     some.push("…");
                 }
-                self.err(self.top_line("free"), "free", format!("pattern `{p}` matches no parameter (parameters: {})", some.join(", ")))
+                self.err(
+                    self.top_line("free"),
+                    "free",
+                    format!("pattern `{p}` matches no parameter (parameters: {})", some.join(", ")),
+                )
             }
             other => other,
         })

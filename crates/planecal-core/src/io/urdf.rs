@@ -28,10 +28,10 @@ use nalgebra::{Matrix3, Rotation3, Unit, Vector3};
 
 use super::urdf_read::{self, JointKind, Robot};
 use super::xml_scan::{self, Element};
-use super::{echo, input_err, read_text, write_atomic, LineIndex, MIN_AXIS_LENGTH};
+use super::{LineIndex, MIN_AXIS_LENGTH, echo, input_err, read_text, write_atomic};
 use crate::error::{Error, Result};
 use crate::kinematics::Pose;
-use crate::model::{JointType, Model, Link, LinkGeometry};
+use crate::model::{JointType, Link, LinkGeometry, Model};
 
 /// Name of the link [`export_urdf`] adds at the tool frame (its joint is `planecal_tool_joint`).
 pub const TOOL_LINK: &str = "planecal_tool";
@@ -136,7 +136,12 @@ fn chain_edits(doc: &Doc, chain: &[usize], model: &Model, values: &ModelValues, 
     let inner = &segments[1..segments.len() - 1];
     if inner.len() != chain.len() {
         let (first, last) = (&doc.robot.joints[chain[0]].parent, &doc.robot.joints[chain[chain.len() - 1]].child);
-        let message = format!("model `{}` has {} links but the URDF chain `{first}` → `{last}` has {} joints", model.name(), inner.len(), chain.len());
+        let message = format!(
+            "model `{}` has {} links but the URDF chain `{first}` → `{last}` has {} joints",
+            model.name(),
+            inner.len(),
+            chain.len()
+        );
         return Err(doc.err(0, "model", message));
     }
     let mut edits = Vec::with_capacity(chain.len());
@@ -144,7 +149,9 @@ fn chain_edits(doc: &Doc, chain: &[usize], model: &Model, values: &ModelValues, 
         let joint = &doc.robot.joints[j];
         let el = doc.joint_element(j);
         let field = format!("joint `{}`", joint.name);
-        let mismatch = |what: String| doc.err(doc.line(el), &field, format!("model `{}` does not match this URDF: {what}", model.name()));
+        let mismatch = |what: String| {
+            doc.err(doc.line(el), &field, format!("model `{}` does not match this URDF: {what}", model.name()))
+        };
         if seg.name != *name {
             return Err(mismatch(format!("its link {} is `{}`, expected `{name}`", k + 1, seg.name)));
         }
@@ -152,7 +159,11 @@ fn chain_edits(doc: &Doc, chain: &[usize], model: &Model, values: &ModelValues, 
             return Err(mismatch(format!("link `{name}` is not a URDF-style frame link")));
         };
         if Some(seg.link.joint) != joint_kind(joint.kind) {
-            return Err(mismatch(format!("link `{name}` is {:?}, the URDF joint is {}", seg.link.joint, joint.kind.as_str())));
+            return Err(mismatch(format!(
+                "link `{name}` is {:?}, the URDF joint is {}",
+                seg.link.joint,
+                joint.kind.as_str()
+            )));
         }
         let mut origin = values.frame(name)?;
         if seg.link.joint != JointType::Fixed {
@@ -195,7 +206,11 @@ fn tool_edit(doc: &Doc, chain: &[usize], model_name: &str, tip_link: &str, tool:
         let jname = format!("{link}_joint");
         if let Some(j) = doc.robot.joints.iter().position(|j| j.name == jname) {
             let jt = &doc.robot.joints[j];
-            let ours = !chain.contains(&j) && jt.parent == tip_link && jt.child == link && jt.kind == JointKind::Fixed && link_names.contains(link.as_str());
+            let ours = !chain.contains(&j)
+                && jt.parent == tip_link
+                && jt.child == link
+                && jt.kind == JointKind::Fixed
+                && link_names.contains(link.as_str());
             if ours {
                 return Ok((doc.origin_edit(doc.joint_element(j), tool), link));
             }
@@ -234,10 +249,19 @@ const CHECK_CONFIGURATIONS: usize = 4;
 
 /// The exported text, loaded back (to the tip with the tool point, and to the tool link), must
 /// give the model's tool position at a few configurations.
-fn check_export(model: &Model, out: &str, source: &Path, base_link: &str, tip_link: &str, tool_link: &str, tool: &Pose) -> Result<()> {
+fn check_export(
+    model: &Model,
+    out: &str,
+    source: &Path,
+    base_link: &str,
+    tip_link: &str,
+    tool_link: &str,
+    tool: &Pose,
+) -> Result<()> {
     let t = tool.translation;
     let reload = |tip: &str, point: [f64; 3]| {
-        urdf_from_str(out, source, base_link, tip, point).map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))
+        urdf_from_str(out, source, base_link, tip, point)
+            .map_err(|e| Error::Numerical(format!("the exported URDF does not load back: {e}")))
     };
     let back = reload(tip_link, [t.x, t.y, t.z])?;
     let back_tool = reload(tool_link, [0.0; 3])?;
@@ -246,7 +270,10 @@ fn check_export(model: &Model, out: &str, source: &Path, base_link: &str, tip_li
         let q: Vec<f64> = (0..n).map(|j| 0.7 * ((1.3 + j as f64) * (k as f64 + 0.4)).sin()).collect();
         let want = crate::kinematics::tool_pose(&model, model.values(), &q)?;
         let scale = 1.0 + want.translation.norm();
-        for got in [crate::kinematics::tool_pose(&back, back.values(), &q)?.translation, crate::kinematics::tool_pose(&back_tool, back_tool.values(), &q)?.translation] {
+        for got in [
+            crate::kinematics::tool_pose(&back, back.values(), &q)?.translation,
+            crate::kinematics::tool_pose(&back_tool, back_tool.values(), &q)?.translation,
+        ] {
             let err = (got - want.translation).norm();
             if err.is_nan() || err > EXPORT_TOLERANCE * scale {
                 return Err(Error::Numerical(format!("the exported URDF reproduces the model only to {err:e} m")));
@@ -257,7 +284,13 @@ fn check_export(model: &Model, out: &str, source: &Path, base_link: &str, tip_li
 }
 
 /// Reads the URDF at `urdf_path`, writes [`export_urdf`]'s result to `out_path` atomically.
-pub fn export_urdf_file(model: &Model, urdf_path: &Path, base_link: &str, tip_link: &str, out_path: &Path) -> Result<()> {
+pub fn export_urdf_file(
+    model: &Model,
+    urdf_path: &Path,
+    base_link: &str,
+    tip_link: &str,
+    out_path: &Path,
+) -> Result<()> {
     let text = read_text(urdf_path)?;
     let out = export_urdf(model, &text, urdf_path, base_link, tip_link)?;
     write_atomic(out_path, out)
@@ -322,7 +355,8 @@ fn segment_names(joints: &[&str]) -> Vec<String> {
     joints
         .iter()
         .map(|n| {
-            let mut s: String = n.chars().map(|c| if c == '.' || c == '*' || c.is_whitespace() { '_' } else { c }).collect();
+            let mut s: String =
+                n.chars().map(|c| if c == '.' || c == '*' || c.is_whitespace() { '_' } else { c }).collect();
             if s.is_empty() {
                 s = "joint".into();
             }
@@ -400,7 +434,13 @@ impl<'t> Doc<'t> {
         }
         match elements.first() {
             Some(root) if root.name == "robot" => {}
-            Some(root) => return Err(err(root.start, &format!("<{}>", root.name), "the root element of a URDF must be <robot>".into())),
+            Some(root) => {
+                return Err(err(
+                    root.start,
+                    &format!("<{}>", root.name),
+                    "the root element of a URDF must be <robot>".into(),
+                ));
+            }
             None => return Err(input_err(source, 0, "robot", "no <robot> element: this is not a URDF")),
         }
         if let Some(at) = text.find("${") {
@@ -449,7 +489,9 @@ impl<'t> Doc<'t> {
     /// `tool`, on lines of its own before `</robot>`.
     fn tool_block_edit(&self, model_name: &str, tip_link: &str, link: &str, joint: &str, tool: &Pose) -> Result<Edit> {
         let root = &self.elements[0];
-        let close = self.text[..root.end].rfind("</").ok_or_else(|| self.err(0, "robot", "the <robot> element is empty".into()))?;
+        let close = self.text[..root.end]
+            .rfind("</")
+            .ok_or_else(|| self.err(0, "robot", "the <robot> element is empty".into()))?;
         let block = format!(
             "  <!-- planecal: tool frame of model `{}` -->\n  <joint name=\"{}\" type=\"fixed\">\n    <parent link=\"{}\"/>\n    <child link=\"{}\"/>\n    {}\n  </joint>\n  <link name=\"{}\"/>\n",
             xml_scan::escape_attr(model_name).replace("--", "- -"),
@@ -460,7 +502,11 @@ impl<'t> Doc<'t> {
             xml_scan::escape_attr(link),
         );
         let line_start = self.text[..close].rfind('\n').map_or(0, |p| p + 1);
-        Ok(if self.text[line_start..close].trim().is_empty() { (line_start, line_start, block) } else { (close, close, format!("\n{block}")) })
+        Ok(if self.text[line_start..close].trim().is_empty() {
+            (line_start, line_start, block)
+        } else {
+            (close, close, format!("\n{block}"))
+        })
     }
 
     /// First child element called `name` of `el`.
@@ -498,12 +544,20 @@ impl<'t> Doc<'t> {
             }
         }
         if base == tip {
-            return Err(self.err(self.link_line(tip), "tip_link", format!("base and tip are the same link `{base}`: the chain has no joint")));
+            return Err(self.err(
+                self.link_line(tip),
+                "tip_link",
+                format!("base and tip are the same link `{base}`: the chain has no joint"),
+            ));
         }
         let chain = self.path_down(base, tip)?;
         self.check_supported(&chain)?;
         if chain.iter().all(|&j| self.robot.joints[j].kind == JointKind::Fixed) {
-            return Err(self.err(self.link_line(tip), "tip_link", format!("the chain from `{base}` to `{tip}` has no moving joint")));
+            return Err(self.err(
+                self.link_line(tip),
+                "tip_link",
+                format!("the chain from `{base}` to `{tip}` has no moving joint"),
+            ));
         }
         Ok(chain)
     }
@@ -542,14 +596,25 @@ impl<'t> Doc<'t> {
                     return Err(self.err(
                         self.joint_line(js[1]),
                         "joint tree",
-                        format!("link `{cur}` is the child of several joints ({}): the URDF is not a tree", names.join(", ")),
+                        format!(
+                            "link `{cur}` is the child of several joints ({}): the URDF is not a tree",
+                            names.join(", ")
+                        ),
                     ));
                 }
                 if js.len() > self.robot.joints.len() {
                     return Err(self.err(0, "joint tree", format!("the joints above link `{tip}` form a cycle")));
                 }
-                let ends = if cur == tip { format!("`{tip}` is a root link") } else { format!("walking up from `{tip}` ends at the root `{cur}`") };
-                let hint = if walk_up(base, tip).is_ok() { format!(" (it is the other way round: `{base}` is below `{tip}`; swap them)") } else { String::new() };
+                let ends = if cur == tip {
+                    format!("`{tip}` is a root link")
+                } else {
+                    format!("walking up from `{tip}` ends at the root `{cur}`")
+                };
+                let hint = if walk_up(base, tip).is_ok() {
+                    format!(" (it is the other way round: `{base}` is below `{tip}`; swap them)")
+                } else {
+                    String::new()
+                };
                 return Err(self.err(
                     self.link_line(tip),
                     "tip_link",
@@ -591,7 +656,16 @@ impl<'t> Doc<'t> {
                 ));
             }
             if let Some(prev) = seen.insert(joint.name.as_str(), j) {
-                return Err(self.err(self.joint_line(j), &field, format!("two joints are named `{}` (lines {} and {})", joint.name, self.joint_line(prev), self.joint_line(j))));
+                return Err(self.err(
+                    self.joint_line(j),
+                    &field,
+                    format!(
+                        "two joints are named `{}` (lines {} and {})",
+                        joint.name,
+                        self.joint_line(prev),
+                        self.joint_line(j)
+                    ),
+                ));
             }
         }
         Ok(())
@@ -612,7 +686,11 @@ impl<'t> Doc<'t> {
         if kind != JointType::Fixed {
             let n = Vector3::from(axis).norm();
             if !(n.is_finite() && n > MIN_AXIS_LENGTH) {
-                return Err(self.err(line_of("axis"), &field, format!("joint axis {axis:?} has zero length or is not finite")));
+                return Err(self.err(
+                    line_of("axis"),
+                    &field,
+                    format!("joint axis {axis:?} has zero length or is not finite"),
+                ));
             }
         }
         let mut link = Link::frame(name, kind, xyz, rpy, axis);
@@ -621,7 +699,11 @@ impl<'t> Doc<'t> {
         if let Some(le) = limit_el.filter(|le| limited && (le.attr("lower").is_some() || le.attr("upper").is_some())) {
             let (lo, hi) = (joint.lower, joint.upper);
             if lo.is_nan() || hi.is_nan() || lo > hi {
-                return Err(self.err(self.line(le), &format!("{field} <limit>"), format!("limits lower={lo} upper={hi} are not an interval")));
+                return Err(self.err(
+                    self.line(le),
+                    &format!("{field} <limit>"),
+                    format!("limits lower={lo} upper={hi} are not an interval"),
+                ));
             }
             if lo.is_finite() || hi.is_finite() {
                 link = link.with_limits(lo, hi);
@@ -643,7 +725,8 @@ mod tests {
     fn rpy_round_trip_including_gimbal_lock() {
         use std::f64::consts::{FRAC_PI_2, PI};
         let angles = [-3.1, -2.0, -0.7, -1e-9, 0.0, 1e-9, 0.4, 1.5, 2.9, PI];
-        let pitches = [-FRAC_PI_2, -FRAC_PI_2 + 1e-7, -1.2, -1e-12, 0.0, 0.3, FRAC_PI_2 - 1e-9, FRAC_PI_2 - 1e-13, FRAC_PI_2];
+        let pitches =
+            [-FRAC_PI_2, -FRAC_PI_2 + 1e-7, -1.2, -1e-12, 0.0, 0.3, FRAC_PI_2 - 1e-9, FRAC_PI_2 - 1e-13, FRAC_PI_2];
         for r in angles {
             for p in pitches {
                 for y in angles {
@@ -658,7 +741,8 @@ mod tests {
             }
         }
         // Products of rotations that land exactly on gimbal lock.
-        let m = rpy_to_rotation([0.0, FRAC_PI_2, 0.0]) * Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3).into_inner();
+        let m =
+            rpy_to_rotation([0.0, FRAC_PI_2, 0.0]) * Rotation3::from_axis_angle(&Vector3::x_axis(), 0.3).into_inner();
         assert!(close(&rpy_to_rotation(rotation_to_rpy(&m)), &m, 1e-15));
     }
 

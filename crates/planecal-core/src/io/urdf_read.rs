@@ -156,11 +156,18 @@ const RULES: &[Rule] = &[
         ],
         ..rule("limit", "joint", &[])
     },
-    Rule { optional: &[("multiplier", Kind::Number), ("offset", Kind::Number)], ..rule("mimic", "joint", &[("joint", Kind::Text)]) },
+    Rule {
+        optional: &[("multiplier", Kind::Number), ("offset", Kind::Number)],
+        ..rule("mimic", "joint", &[("joint", Kind::Text)])
+    },
     Rule { optional: &[("rising", Kind::Number), ("falling", Kind::Number)], ..rule("calibration", "joint", &[]) },
     Rule { optional: &[("damping", Kind::Number), ("friction", Kind::Number)], ..rule("dynamics", "joint", &[]) },
     Rule {
-        optional: &[("soft_lower_limit", Kind::Number), ("soft_upper_limit", Kind::Number), ("k_position", Kind::Number)],
+        optional: &[
+            ("soft_lower_limit", Kind::Number),
+            ("soft_upper_limit", Kind::Number),
+            ("k_position", Kind::Number),
+        ],
         ..rule("safety_controller", "joint", &[("k_velocity", Kind::Number)])
     },
     Rule { children: &["mass", "inertia"], once: &["origin", "mass", "inertia"], ..rule("inertial", "link", &[]) },
@@ -168,7 +175,14 @@ const RULES: &[Rule] = &[
     rule(
         "inertia",
         "inertial",
-        &[("ixx", Kind::Number), ("ixy", Kind::Number), ("ixz", Kind::Number), ("iyy", Kind::Number), ("iyz", Kind::Number), ("izz", Kind::Number)],
+        &[
+            ("ixx", Kind::Number),
+            ("ixy", Kind::Number),
+            ("ixz", Kind::Number),
+            ("iyy", Kind::Number),
+            ("iyz", Kind::Number),
+            ("izz", Kind::Number),
+        ],
     ),
     Rule { children: &["geometry"], once: &["origin", "geometry", "material"], ..rule("visual", "link", &[]) },
     Rule { children: &["geometry"], once: &["origin", "geometry"], ..rule("collision", "link", &[]) },
@@ -248,20 +262,34 @@ fn check(el: &Element, elements: &[Element], children: &[Vec<usize>], version: (
     }
     for tag in rule.once {
         if let Some(second) = kids().filter(|c| c.name == *tag).nth(1) {
-            return Err((second.index, format!("<{}> <{tag}>", el.name), format!("a second <{tag}> in <{}>: the URDF specification allows one", el.name)));
+            return Err((
+                second.index,
+                format!("<{}> <{tag}>", el.name),
+                format!("a second <{tag}> in <{}>: the URDF specification allows one", el.name),
+            ));
         }
     }
     if el.name == "geometry" {
         if let Some(other) = kids().find(|c| !SHAPES.contains(&c.name.as_str())) {
-            return Err((other.index, format!("<{}>", other.name), format!("unknown geometry <{}>: a <geometry> holds one of {}", other.name, SHAPES.join(", "))));
+            return Err((
+                other.index,
+                format!("<{}>", other.name),
+                format!("unknown geometry <{}>: a <geometry> holds one of {}", other.name, SHAPES.join(", ")),
+            ));
         }
         if kids().count() != 1 {
-            return Err(problem("<geometry>".into(), format!("a <geometry> holds exactly one of {}", SHAPES.join(", "))));
+            return Err(problem(
+                "<geometry>".into(),
+                format!("a <geometry> holds exactly one of {}", SHAPES.join(", ")),
+            ));
         }
     }
     if el.name == "origin" && version >= V1_1 && el.attr("quat_xyzw").is_some() {
         if el.attr("rpy").is_some() {
-            return Err(problem("<origin> quat_xyzw".into(), "both rpy and quat_xyzw are given: use one or the other".into()));
+            return Err(problem(
+                "<origin> quat_xyzw".into(),
+                "both rpy and quat_xyzw are given: use one or the other".into(),
+            ));
         }
         numbers::<4>(el, "quat_xyzw")?;
     }
@@ -314,14 +342,23 @@ fn value(el: &Element, name: &str, kind: Kind, version: (u32, u32)) -> Result<()
 
 /// Attribute `name` of `el` as one number (`None` when absent).
 fn number(el: &Element, name: &str) -> Result<Option<f64>, Problem> {
-    el.attr(name).map(|v| parse(v).ok_or_else(|| (el.index, format!("<{}> {name}", el.name), format!("`{}` is not a number", super::echo(v))))).transpose()
+    el.attr(name)
+        .map(|v| {
+            parse(v).ok_or_else(|| {
+                (el.index, format!("<{}> {name}", el.name), format!("`{}` is not a number", super::echo(v)))
+            })
+        })
+        .transpose()
 }
 
 /// Attribute `name` of `el` as `N` numbers separated by spaces (`None` when absent).
 fn numbers<const N: usize>(el: &Element, name: &str) -> Result<Option<[f64; N]>, Problem> {
     let Some(v) = el.attr(name) else { return Ok(None) };
     let bad = |what: String| (el.index, format!("<{}> {name}", el.name), format!("`{}` {what}", super::echo(v)));
-    let values = v.split_whitespace().map(|t| parse(t).ok_or_else(|| bad(format!("holds `{}`, which is not a number", super::echo(t))))).collect::<Result<Vec<_>, _>>()?;
+    let values = v
+        .split_whitespace()
+        .map(|t| parse(t).ok_or_else(|| bad(format!("holds `{}`, which is not a number", super::echo(t)))))
+        .collect::<Result<Vec<_>, _>>()?;
     let len = values.len();
     values.try_into().map(Some).map_err(|_| bad(format!("has {len} values, not {N}")))
 }
@@ -336,23 +373,45 @@ fn joint(el: &Element, elements: &[Element], children: &[Vec<usize>], version: (
     let name = el.attr("name").unwrap_or_default().to_string();
     let type_ = el.attr("type").unwrap_or_default();
     let kind = JointKind::parse(type_).ok_or_else(|| {
-        (el.index, format!("joint `{}`", super::echo(&name)), format!("unknown joint type `{}` (revolute, continuous, prismatic, fixed, floating, planar, spherical)", super::echo(type_)))
+        (
+            el.index,
+            format!("joint `{}`", super::echo(&name)),
+            format!(
+                "unknown joint type `{}` (revolute, continuous, prismatic, fixed, floating, planar, spherical)",
+                super::echo(type_)
+            ),
+        )
     })?;
     let child = |tag: &str| children[el.index].iter().map(|&c| &elements[c]).find(|c| c.name == tag);
     let link_of = |tag: &str| child(tag).and_then(|c| c.attr("link")).unwrap_or_default().to_string();
     let origin = child("origin");
     let xyz = origin.map(|o| numbers::<3>(o, "xyz")).transpose()?.flatten().unwrap_or([0.0; 3]);
     let rpy = match origin {
-        Some(o) if version >= V1_1 && o.attr("quat_xyzw").is_some() => numbers::<4>(o, "quat_xyzw")?.map_or([0.0; 3], quaternion_rpy),
+        Some(o) if version >= V1_1 && o.attr("quat_xyzw").is_some() => {
+            numbers::<4>(o, "quat_xyzw")?.map_or([0.0; 3], quaternion_rpy)
+        }
         Some(o) => numbers::<3>(o, "rpy")?.unwrap_or([0.0; 3]),
         None => [0.0; 3],
     };
     let axis = child("axis").map(|a| numbers::<3>(a, "xyz")).transpose()?.flatten().unwrap_or([1.0, 0.0, 0.0]);
     let open = if version >= V1_2 { f64::INFINITY } else { 0.0 };
     let limit = child("limit");
-    let side = |attr: &str, default: f64| -> Result<f64, Problem> { Ok(limit.map(|l| number(l, attr)).transpose()?.flatten().unwrap_or(default)) };
+    let side = |attr: &str, default: f64| -> Result<f64, Problem> {
+        Ok(limit.map(|l| number(l, attr)).transpose()?.flatten().unwrap_or(default))
+    };
     let (lower, upper) = (side("lower", -open)?, side("upper", open)?);
-    Ok(Joint { name, kind, parent: link_of("parent"), child: link_of("child"), xyz, rpy, axis, lower, upper, element: el.index })
+    Ok(Joint {
+        name,
+        kind,
+        parent: link_of("parent"),
+        child: link_of("child"),
+        xyz,
+        rpy,
+        axis,
+        lower,
+        upper,
+        element: el.index,
+    })
 }
 
 /// `[roll, pitch, yaw]` of the quaternion `[x, y, z, w]` (normalised; the identity when zero).

@@ -137,7 +137,9 @@ fn start_tag(text: &str, start: usize) -> Result<StartTag, (usize, String)> {
         match b.get(j) {
             None => return Err((start, format!("unterminated start tag <{name}>"))),
             Some(b'>') => return Ok(StartTag { name, attrs, end: j + 1, self_closing: false }),
-            Some(b'/') if b.get(j + 1) == Some(&b'>') => return Ok(StartTag { name, attrs, end: j + 2, self_closing: true }),
+            Some(b'/') if b.get(j + 1) == Some(&b'>') => {
+                return Ok(StartTag { name, attrs, end: j + 2, self_closing: true });
+            }
             Some(b'/') => return Err((j, format!("stray '/' in start tag <{name}>"))),
             Some(_) => {}
         }
@@ -154,7 +156,8 @@ fn start_tag(text: &str, start: usize) -> Result<StartTag, (usize, String)> {
             _ => return Err((a0, format!("attribute `{key}` of <{name}> is not quoted"))),
         };
         let v0 = j + 1;
-        let v1 = find(text, v0, if q == b'"' { "\"" } else { "'" }).ok_or((a0, format!("unterminated value of attribute `{key}`")))?;
+        let v1 = find(text, v0, if q == b'"' { "\"" } else { "'" })
+            .ok_or((a0, format!("unterminated value of attribute `{key}`")))?;
         attrs.push((key, decode_entities(&text[v0..v1])));
         j = v1 + 1;
     }

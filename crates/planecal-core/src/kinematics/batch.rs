@@ -9,7 +9,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::forward::{check_params, walk};
-use super::{point_jacobian, projected_jacobian, Pose, Workspace};
+use super::{Pose, Workspace, point_jacobian, projected_jacobian};
 use crate::error::{Error, Result};
 use crate::model::Model;
 
@@ -22,13 +22,23 @@ const POSE_ROWS_PER_TASK: usize = 1024;
 pub fn tool_poses(model: &Model, params: &[f64], joints: &[f64], rows: usize) -> Result<Vec<Pose>> {
     check(model, params, joints, rows)?;
     let nj = model.n_joints();
-    Ok((0..rows).into_par_iter().with_min_len(POSE_ROWS_PER_TASK).map(|i| walk(model, params, &joints[i * nj..(i + 1) * nj], |_, _| {})).collect())
+    Ok((0..rows)
+        .into_par_iter()
+        .with_min_len(POSE_ROWS_PER_TASK)
+        .map(|i| walk(model, params, &joints[i * nj..(i + 1) * nj], |_, _| {}))
+        .collect())
 }
 
 /// Point Jacobians of `rows` joint vectors for the parameters `columns` (indices into the
 /// model's parameters, e.g. all or the free ones): `rows × 3 × columns.len()`, row-major (per
 /// reading, the x, y, z rows of `∂r/∂p` restricted to `columns`). Checked.
-pub fn point_jacobians(model: &Model, params: &[f64], joints: &[f64], rows: usize, columns: &[usize]) -> Result<Vec<f64>> {
+pub fn point_jacobians(
+    model: &Model,
+    params: &[f64],
+    joints: &[f64],
+    rows: usize,
+    columns: &[usize],
+) -> Result<Vec<f64>> {
     check(model, params, joints, rows)?;
     check_columns(model, columns)?;
     let (nj, nc) = (model.n_joints(), columns.len());
@@ -54,11 +64,21 @@ pub fn point_jacobians(model: &Model, params: &[f64], joints: &[f64], rows: usiz
 /// Projected rows `dᵀ ∂r/∂p` of `rows` joint vectors for the parameters `columns`:
 /// `rows × columns.len()`, row-major. `directions` holds one direction for every reading or
 /// one per reading (for touches, the plane normals). Checked.
-pub fn projected_jacobians(model: &Model, params: &[f64], joints: &[f64], rows: usize, directions: &[Vector3<f64>], columns: &[usize]) -> Result<Vec<f64>> {
+pub fn projected_jacobians(
+    model: &Model,
+    params: &[f64],
+    joints: &[f64],
+    rows: usize,
+    directions: &[Vector3<f64>],
+    columns: &[usize],
+) -> Result<Vec<f64>> {
     check(model, params, joints, rows)?;
     check_columns(model, columns)?;
     if directions.len() != 1 && directions.len() != rows {
-        return Err(Error::Data(format!("direction has {} rows; give one or one per joint vector ({rows} rows)", directions.len())));
+        return Err(Error::Data(format!(
+            "direction has {} rows; give one or one per joint vector ({rows} rows)",
+            directions.len()
+        )));
     }
     if let Some(i) = directions.iter().position(|d| !d.iter().all(|x| x.is_finite())) {
         return Err(Error::Data(format!("direction row {i} is not finite")));
@@ -99,7 +119,9 @@ fn check(model: &Model, params: &[f64], joints: &[f64], rows: usize) -> Result<(
 /// Rejects a column index beyond the model's parameters.
 fn check_columns(model: &Model, columns: &[usize]) -> Result<()> {
     match columns.iter().find(|&&p| p >= model.n_params()) {
-        Some(p) => Err(Error::Data(format!("parameter column {p} is beyond the model's {} parameters", model.n_params()))),
+        Some(p) => {
+            Err(Error::Data(format!("parameter column {p} is beyond the model's {} parameters", model.n_params())))
+        }
         None => Ok(()),
     }
 }

@@ -33,7 +33,11 @@ pub(crate) fn check(model: &Model, params: &[f64], q: &[f64]) -> Result<()> {
 /// Rejects a parameter vector of the wrong length.
 pub(crate) fn check_params(model: &Model, params: &[f64]) -> Result<()> {
     if params.len() != model.n_params() {
-        return Err(Error::Data(format!("{} parameter values given, the model has {}", params.len(), model.n_params())));
+        return Err(Error::Data(format!(
+            "{} parameter values given, the model has {}",
+            params.len(),
+            model.n_params()
+        )));
     }
     Ok(())
 }

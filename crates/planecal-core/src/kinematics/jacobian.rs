@@ -22,7 +22,13 @@ pub fn point_jacobian(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f6
 /// Cheaper than [`point_jacobian`]: one direction is carried instead of three. Unchecked hot
 /// path.
 #[inline]
-pub fn projected_jacobian(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f64], direction: &Vector3<f64>) -> Vector3<f64> {
+pub fn projected_jacobian(
+    model: &Model,
+    params: &[f64],
+    ws: &mut Workspace,
+    q: &[f64],
+    direction: &Vector3<f64>,
+) -> Vector3<f64> {
     ws.refresh(model, params);
     let tip = ws.sweep_back::<true>(params, q);
     ws.sweep_columns([*direction]);

@@ -2,8 +2,8 @@
 
 use nalgebra::{DMatrix, Vector3};
 
-use super::forward::{check, walk};
 use super::Pose;
+use super::forward::{check, walk};
 use crate::error::Result;
 use crate::model::Model;
 

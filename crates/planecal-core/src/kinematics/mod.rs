@@ -68,7 +68,10 @@ impl Pose {
 
     /// Composition `self · other`.
     pub fn compose(&self, other: &Pose) -> Pose {
-        Pose { rotation: self.rotation * other.rotation, translation: self.rotation * other.translation + self.translation }
+        Pose {
+            rotation: self.rotation * other.rotation,
+            translation: self.rotation * other.translation + self.translation,
+        }
     }
 
     /// Applies the transform to a point.
@@ -117,4 +120,3 @@ impl Pose {
         r.set_column(j, &(cj * c - ci * s));
     }
 }
-

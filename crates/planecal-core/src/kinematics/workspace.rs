@@ -103,7 +103,13 @@ impl Workspace {
             }
             match m.joint {
                 Some(j) => {
-                    self.spans.push(Span { first, end: k + 1, rotation: frame.rotation, translation: frame.translation, joint: Some((j, k)) });
+                    self.spans.push(Span {
+                        first,
+                        end: k + 1,
+                        rotation: frame.rotation,
+                        translation: frame.translation,
+                        joint: Some((j, k)),
+                    });
                     frame = Pose::identity();
                     first = k + 1;
                 }
@@ -114,7 +120,13 @@ impl Workspace {
                 None => frame.translate(m.axis, v),
             }
         }
-        self.spans.push(Span { first, end: self.motions.len(), rotation: frame.rotation, translation: frame.translation, joint: None });
+        self.spans.push(Span {
+            first,
+            end: self.motions.len(),
+            rotation: frame.rotation,
+            translation: frame.translation,
+            joint: None,
+        });
         self.compiled_for.clear();
         self.compiled_for.extend_from_slice(params);
     }
@@ -158,7 +170,14 @@ impl Workspace {
             let p = points[i];
             let wrenches = directions.map(|n| [p.cross(&n), n]);
             let range = span.first..span.end;
-            let (a, b, c, d, e, g) = (&l0[range.clone()], &l1[range.clone()], &l2[range.clone()], &l3[range.clone()], &l4[range.clone()], &l5[range.clone()]);
+            let (a, b, c, d, e, g) = (
+                &l0[range.clone()],
+                &l1[range.clone()],
+                &l2[range.clone()],
+                &l3[range.clone()],
+                &l4[range.clone()],
+                &l5[range.clone()],
+            );
             for (out, [f, n]) in columns.iter_mut().zip(&wrenches) {
                 let o = &mut out[range.clone()];
                 for k in 0..o.len() {

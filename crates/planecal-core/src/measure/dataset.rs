@@ -74,7 +74,10 @@ impl DataSet {
     pub fn add_touch(&mut self, plane: usize, q: &[f64]) -> Result<()> {
         let index = self.n_touches();
         if plane >= self.planes.len() {
-            return Err(Error::Data(format!("touch {index} names plane {plane}, but there are only {} planes", self.planes.len())));
+            return Err(Error::Data(format!(
+                "touch {index} names plane {plane}, but there are only {} planes",
+                self.planes.len()
+            )));
         }
         self.check_reading("touch", index, q)?;
         self.touch_joints.extend_from_slice(q);

@@ -6,5 +6,5 @@ mod problem;
 
 pub use dataset::{DataSet, PlaneEntry};
 pub use plane::Plane;
-pub use problem::{ColumnKind, Estimate, Layout, Problem};
 pub(crate) use problem::Reduced;
+pub use problem::{ColumnKind, Estimate, Layout, Problem};

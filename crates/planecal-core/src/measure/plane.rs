@@ -18,7 +18,10 @@ impl Plane {
     pub fn new(normal: Vector3<f64>, offset: f64) -> Result<Self> {
         let norm = normal.norm();
         if !(norm.is_finite() && offset.is_finite()) || norm < 1e-12 {
-            return Err(Error::Plane { name: String::new(), reason: format!("normal {:?} / offset {offset} is zero or not finite", normal.as_slice()) });
+            return Err(Error::Plane {
+                name: String::new(),
+                reason: format!("normal {:?} / offset {offset} is zero or not finite", normal.as_slice()),
+            });
         }
         Ok(Plane { normal: normal / norm, offset: offset / norm })
     }
@@ -41,7 +44,10 @@ impl Plane {
         let n = (b - a).cross(&(c - a));
         let scale = (b - a).norm() * (c - a).norm();
         if !(n.norm() > 1e-9 * scale && scale > 0.0) {
-            return Err(Error::Plane { name: String::new(), reason: "the three points are collinear or coincide".into() });
+            return Err(Error::Plane {
+                name: String::new(),
+                reason: "the three points are collinear or coincide".into(),
+            });
         }
         let n = n.normalize();
         Ok(Plane { normal: n, offset: -n.dot(a) })
@@ -50,7 +56,10 @@ impl Plane {
     /// The least-squares plane through `points` (total least squares) and the RMS distance.
     pub fn fit(points: &[Vector3<f64>]) -> Result<(Self, f64)> {
         if points.len() < 3 {
-            return Err(Error::Plane { name: String::new(), reason: format!("{} points cannot define a plane", points.len()) });
+            return Err(Error::Plane {
+                name: String::new(),
+                reason: format!("{} points cannot define a plane", points.len()),
+            });
         }
         let centroid = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
         let scatter: Matrix3<f64> = points.iter().map(|p| (p - centroid) * (p - centroid).transpose()).sum();

@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::dataset::DataSet;
 use super::plane::Plane;
 use crate::error::{Error, Result};
-use crate::kinematics::{point_jacobian, projected_jacobian, tool_point, Workspace};
+use crate::kinematics::{Workspace, point_jacobian, projected_jacobian, tool_point};
 use crate::model::{Model, ParamKind};
 
 /// Kind of an unknown (a column of the identification Jacobian).
@@ -145,7 +145,11 @@ impl Reduced {
         let (l, k) = (self.r.nrows(), keep.len());
         let t = faer::Mat::from_fn(l, k + 1, |i, j| if j < k { self.r[(i, keep[j])] } else { self.qtr[i] });
         let f = crate::linalg::r_factor(t.as_ref());
-        Reduced { r: nalgebra::DMatrix::from_fn(k, k, |i, j| f[(i, j)]), qtr: nalgebra::DVector::from_fn(k, |i, _| f[(i, k)]), cost: self.cost }
+        Reduced {
+            r: nalgebra::DMatrix::from_fn(k, k, |i, j| f[(i, j)]),
+            qtr: nalgebra::DVector::from_fn(k, |i, _| f[(i, k)]),
+            cost: self.cost,
+        }
     }
 }
 
@@ -295,18 +299,27 @@ impl<'a> Problem<'a> {
             (r_rest, j_rest) = (rt, jt);
             parts.push((obs, rh, jh));
         }
-        parts.into_par_iter().for_each_init(|| Workspace::new(self.model), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
+        parts
+            .into_par_iter()
+            .for_each_init(|| Workspace::new(self.model), |ws, (obs, rh, jh)| self.fill(est, obs, ws, rh, jh));
     }
 
     /// The triangular factor of the weighted, column-scaled active Jacobian augmented by the
     /// residual: `[W·J_A·S | W·r] = Q·T`, accumulated over row blocks so that the full Jacobian
     /// never exists (memory grows with the block, not with the touches). Blocks are grouped in a
     /// fixed way, so the result does not depend on the thread count.
-    pub(crate) fn reduce(&self, est: &Estimate, active: &[usize], scales: Option<&[f64]>, sqrt_w: Option<&[f64]>) -> Reduced {
+    pub(crate) fn reduce(
+        &self,
+        est: &Estimate,
+        active: &[usize],
+        scales: Option<&[f64]>,
+        sqrt_w: Option<&[f64]>,
+    ) -> Reduced {
         let (k, nc) = (active.len(), self.n_cols());
         let n_obs = self.n_obs();
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
-        let groups: Vec<std::ops::Range<usize>> = (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
+        let groups: Vec<std::ops::Range<usize>> =
+            (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
         let col_scale: Vec<f64> = (0..k).map(|j| scales.map_or(1.0, |s| s[j])).collect();
         let reduce_group = |obs: std::ops::Range<usize>| {
             let mut ws = Workspace::new(self.model);
@@ -332,18 +345,27 @@ impl<'a> Problem<'a> {
             }
             (tri.factor().to_owned(), cost)
         };
-        let parts: Vec<(faer::Mat<f64>, f64)> =
-            if groups.len() > 1 { groups.into_par_iter().map(reduce_group).collect() } else { groups.into_iter().map(reduce_group).collect() };
+        let parts: Vec<(faer::Mat<f64>, f64)> = if groups.len() > 1 {
+            groups.into_par_iter().map(reduce_group).collect()
+        } else {
+            groups.into_iter().map(reduce_group).collect()
+        };
         let mut t = faer::Mat::<f64>::zeros(k + 1, k + 1);
         let mut cost = 0.0;
         for (i, (part, c)) in parts.into_iter().enumerate() {
             cost += c;
-            t = if i == 0 {
-                part
-            } else {
-                let tr = t.nrows();
-                crate::linalg::r_factor(faer::Mat::from_fn(tr + part.nrows(), k + 1, |a, b| if a < tr { t[(a, b)] } else { part[(a - tr, b)] }).as_ref())
-            };
+            t =
+                if i == 0 {
+                    part
+                } else {
+                    let tr = t.nrows();
+                    crate::linalg::r_factor(
+                        faer::Mat::from_fn(tr + part.nrows(), k + 1, |a, b| {
+                            if a < tr { t[(a, b)] } else { part[(a - tr, b)] }
+                        })
+                        .as_ref(),
+                    )
+                };
         }
         Reduced {
             r: nalgebra::DMatrix::from_fn(k, k, |i, j| if i < t.nrows() { t[(i, j)] } else { 0.0 }),
@@ -378,7 +400,11 @@ impl<'a> Problem<'a> {
         let mut out = vec![0.0; 3 * readings.len() * nr];
         let mut ws = Workspace::new(self.model);
         for (row, &i) in readings.iter().enumerate() {
-            let q = if i < self.data.n_touches() { self.data.touch(i).1 } else { self.data.point(i - self.data.n_touches()).0 };
+            let q = if i < self.data.n_touches() {
+                self.data.touch(i).1
+            } else {
+                self.data.point(i - self.data.n_touches()).0
+            };
             point_jacobian(self.model, &est.values, &mut ws, q);
             for a in 0..3 {
                 let columns = ws.row(a);
@@ -395,7 +421,7 @@ impl<'a> Problem<'a> {
 mod tests {
     use super::*;
     use crate::measure::PlaneEntry;
-    use crate::model::{puma560, PumaOptions};
+    use crate::model::{PumaOptions, puma560};
     use nalgebra::{DMatrix, DVector, Vector3};
     use rand::Rng;
 
@@ -408,9 +434,13 @@ mod tests {
     fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduction() {
         let model = puma560(PumaOptions::default()).unwrap();
         let mut rng = crate::simulate::stream_rng(1999, &[78]);
-        let planes = [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
-        let entries: Vec<PlaneEntry> =
-            planes.iter().enumerate().map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 }).collect();
+        let planes =
+            [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
+        let entries: Vec<PlaneEntry> = planes
+            .iter()
+            .enumerate()
+            .map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 })
+            .collect();
         let mut data = DataSet::new(6, entries);
         for i in 0..3000 {
             let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
@@ -443,14 +473,23 @@ mod tests {
         close(&(red.r.transpose() * &red.r), &(a.transpose() * &a), "RᵀR vs JᵀJ");
         let col = |v: DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
         close(&col(red.r.transpose() * &red.qtr), &col(a.transpose() * &b), "Rᵀ(Qᵀr) vs Jᵀr");
-        assert!((red.cost - 0.5 * b.norm_squared()).abs() <= 1e-12 * red.cost, "cost {} vs {}", red.cost, 0.5 * b.norm_squared());
+        assert!(
+            (red.cost - 0.5 * b.norm_squared()).abs() <= 1e-12 * red.cost,
+            "cost {} vs {}",
+            red.cost,
+            0.5 * b.norm_squared()
+        );
 
         let all: Vec<usize> = (0..l).collect();
         let subset: Vec<usize> = (0..l).filter(|c| c % 4 != 2).collect();
         let restricted = problem.reduce(&est, &all, None, None).restrict(&subset);
         let fresh = problem.reduce(&est, &subset, None, None);
         close(&(restricted.r.transpose() * &restricted.r), &(fresh.r.transpose() * &fresh.r), "restricted RᵀR");
-        close(&col(restricted.r.transpose() * &restricted.qtr), &col(fresh.r.transpose() * &fresh.qtr), "restricted Rᵀ(Qᵀr)");
+        close(
+            &col(restricted.r.transpose() * &restricted.qtr),
+            &col(fresh.r.transpose() * &fresh.qtr),
+            "restricted Rᵀ(Qᵀr)",
+        );
         assert_eq!(restricted.cost, fresh.cost);
     }
 }

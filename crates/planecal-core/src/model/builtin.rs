@@ -1,7 +1,7 @@
 //! Built-in models: the PUMA 560 of the reference study (docs/theory.md#the-reference-study) and a SCARA (RRP).
 
-use super::link::{JointType, Link};
 use super::Model;
+use super::link::{JointType, Link};
 use crate::error::Result;
 
 const DEG: f64 = std::f64::consts::PI / 180.0;
@@ -37,9 +37,30 @@ impl Default for PumaOptions {
 
 /// The 24 parameters the study calibrates.
 pub const PUMA_STUDY_PARAMETERS: [&str; 24] = [
-    "link0.d", "link0.a", "link0.theta", "link1.a", "link1.alpha", "link1.theta", "link2.a", "link2.alpha",
-    "link2.beta", "link2.theta", "link3.d", "link3.a", "link3.alpha", "link3.theta", "link4.d", "link4.a",
-    "link4.alpha", "link4.theta", "link5.d", "link5.a", "link5.alpha", "link5.theta", "link6.d", "link6.a",
+    "link0.d",
+    "link0.a",
+    "link0.theta",
+    "link1.a",
+    "link1.alpha",
+    "link1.theta",
+    "link2.a",
+    "link2.alpha",
+    "link2.beta",
+    "link2.theta",
+    "link3.d",
+    "link3.a",
+    "link3.alpha",
+    "link3.theta",
+    "link4.d",
+    "link4.a",
+    "link4.alpha",
+    "link4.theta",
+    "link5.d",
+    "link5.a",
+    "link5.alpha",
+    "link5.theta",
+    "link6.d",
+    "link6.a",
 ];
 
 /// The PUMA 560 of the reference study: row 0 (no joint) then six joints, link 2 in Hayati form

@@ -83,7 +83,12 @@ impl Link {
 
     /// A Hayati link (revolute).
     pub fn hayati(name: &str, theta: f64, a: f64, alpha: f64, beta: f64) -> Self {
-        Link { name: name.into(), joint: JointType::Revolute, geometry: LinkGeometry::Hayati { theta, a, alpha, beta }, limits: None }
+        Link {
+            name: name.into(),
+            joint: JointType::Revolute,
+            geometry: LinkGeometry::Hayati { theta, a, alpha, beta },
+            limits: None,
+        }
     }
 
     /// A 6-parameter joint-origin frame link with the joint along `axis`.

@@ -5,10 +5,10 @@ mod builtin;
 mod link;
 mod params;
 
-pub use builtin::{puma560, scara_rrp, PumaOptions, PumaRow0, PUMA_STUDY_PARAMETERS};
+pub use builtin::{PUMA_STUDY_PARAMETERS, PumaOptions, PumaRow0, puma560, scara_rrp};
 pub use link::{JointType, Link, LinkGeometry};
-pub use params::{ParamKind, Parameter};
 use params::matches_pattern;
+pub use params::{ParamKind, Parameter};
 
 pub(crate) use link::{Axis, Elementary};
 
@@ -99,7 +99,8 @@ impl Model {
         all.extend(links);
         all.push(frame("tool", tool));
 
-        let (mut params, mut motions, mut segments, mut joints) = (vec![], vec![], Vec::<Segment>::new(), Vec::<Joint>::new());
+        let (mut params, mut motions, mut segments, mut joints) =
+            (vec![], vec![], Vec::<Segment>::new(), Vec::<Joint>::new());
         // A set of the names so far: a scan of the segments per link made a 20 000-joint URDF
         // load quadratic.
         let mut names = std::collections::HashSet::new();
@@ -108,7 +109,10 @@ impl Model {
                 return Err(Error::Model(format!("two links are named `{}`", link.name)));
             }
             if link.name.is_empty() || link.name.contains(['.', '*', ' ']) {
-                return Err(Error::Model(format!("link name `{}` must be non-empty without '.', '*' or spaces", link.name)));
+                return Err(Error::Model(format!(
+                    "link name `{}` must be non-empty without '.', '*' or spaces",
+                    link.name
+                )));
             }
             let joint = (link.joint != JointType::Fixed).then_some(joints.len());
             let fields = link::expand(&link, joint).map_err(|e| Error::Model(format!("link `{}`: {e}", link.name)))?;
@@ -122,7 +126,10 @@ impl Model {
             if let Some(_) = joint {
                 let limits = link.limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                 if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
-                    return Err(Error::Model(format!("link `{}`: joint limits {limits:?} are not an interval", link.name)));
+                    return Err(Error::Model(format!(
+                        "link `{}`: joint limits {limits:?} are not an interval",
+                        link.name
+                    )));
                 }
                 joints.push(Joint { name: link.name.clone(), kind: link.joint, limits });
             }
@@ -137,7 +144,12 @@ impl Model {
     /// A model with this one's structure and the given parameters (values and free flags).
     fn derive(&self, params: Vec<Parameter>) -> Model {
         let values = params.iter().map(|p| p.value).collect();
-        Model { structure: Arc::clone(&self.structure), params: params.into(), values, motions: Arc::clone(&self.motions) }
+        Model {
+            structure: Arc::clone(&self.structure),
+            params: params.into(),
+            values,
+            motions: Arc::clone(&self.motions),
+        }
     }
 
     /// The model's name.
@@ -179,7 +191,11 @@ impl Model {
     /// non-finite values. The model is immutable (see [`Model`]), so a new vector makes a new model.
     pub fn with_values(&self, values: &[f64]) -> Result<Model> {
         if values.len() != self.params.len() {
-            return Err(Error::Data(format!("{} parameter values given, the model has {}", values.len(), self.params.len())));
+            return Err(Error::Data(format!(
+                "{} parameter values given, the model has {}",
+                values.len(),
+                self.params.len()
+            )));
         }
         let mut params = self.params.to_vec();
         for (p, &v) in params.iter_mut().zip(values) {
@@ -278,7 +294,11 @@ impl Model {
 
     /// The segment that owns parameter `index`.
     pub fn segment_of(&self, index: usize) -> &Segment {
-        self.structure.segments.iter().find(|s| s.params.contains(&index)).expect("every parameter belongs to a segment")
+        self.structure
+            .segments
+            .iter()
+            .find(|s| s.params.contains(&index))
+            .expect("every parameter belongs to a segment")
     }
 }
 
@@ -286,7 +306,7 @@ impl Model {
 mod tests {
     use std::sync::Arc;
 
-    use super::{puma560, Model, PumaOptions};
+    use super::{Model, PumaOptions, puma560};
 
     fn shares_structure(a: &Model, b: &Model) -> bool {
         Arc::ptr_eq(&a.structure, &b.structure) && Arc::ptr_eq(&a.motions, &b.motions)
@@ -320,7 +340,8 @@ mod tests {
         let moved = model.with_value("link3.d", 0.2).unwrap();
         assert_eq!((moved.values()[i], moved.parameters()[i].value), (0.2, 0.2));
         assert_ne!(model.values()[i], 0.2);
-        let others = |m: &Model| m.values().iter().enumerate().filter(|&(k, _)| k != i).map(|(_, v)| *v).collect::<Vec<_>>();
+        let others =
+            |m: &Model| m.values().iter().enumerate().filter(|&(k, _)| k != i).map(|(_, v)| *v).collect::<Vec<_>>();
         assert_eq!(others(&moved), others(&model));
         assert_eq!(moved.free_indices(), model.free_indices());
 

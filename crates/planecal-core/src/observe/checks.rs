@@ -56,11 +56,20 @@ pub(crate) fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
         let smin = if used.len() >= 3 { sv.min() } else { 0.0 };
         let passed = used.len() >= 3 && smin > NORMALS_TOLERANCE;
         let message = if used.len() < 3 {
-            format!("{} touched plane(s): at least three planes with linearly independent normals are needed to see every direction of the tool point", used.len())
+            format!(
+                "{} touched plane(s): at least three planes with linearly independent normals are needed to see every direction of the tool point",
+                used.len()
+            )
         } else if passed {
-            format!("{} touched planes; σ_min of the normal matrix = {smin:.3}: the normals are linearly independent", used.len())
+            format!(
+                "{} touched planes; σ_min of the normal matrix = {smin:.3}: the normals are linearly independent",
+                used.len()
+            )
         } else {
-            format!("{} touched planes; σ_min of the normal matrix = {smin:.2e}: the normals are linearly dependent (parallel or coplanar normals), so a translation parallel to every plane is invisible", used.len())
+            format!(
+                "{} touched planes; σ_min of the normal matrix = {smin:.2e}: the normals are linearly dependent (parallel or coplanar normals), so a translation parallel to every plane is invisible",
+                used.len()
+            )
         };
         out.push(check("normals_independent", passed, message));
         match planes_meeting_point(problem, est) {
@@ -84,7 +93,8 @@ pub(crate) fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
             continue;
         }
         if entry.estimated {
-            let pts: Vec<Vector3<f64>> = (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).map(|i| tips[i]).collect();
+            let pts: Vec<Vector3<f64>> =
+                (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).map(|i| tips[i]).collect();
             let spread = spread_across_line(&pts);
             let passed = pts.len() >= 3 && spread > 1e-6;
             out.push(check(

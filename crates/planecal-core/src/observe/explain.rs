@@ -67,7 +67,8 @@ impl LossKind {
 
 impl crate::named::Named for LossKind {
     const WHAT: &'static str = "loss kind";
-    const ALL: &'static [Self] = &[LossKind::Redundant, LossKind::Gauge, LossKind::Scale, LossKind::MissingReference, LossKind::Unobservable];
+    const ALL: &'static [Self] =
+        &[LossKind::Redundant, LossKind::Gauge, LossKind::Scale, LossKind::MissingReference, LossKind::Unobservable];
 
     fn as_str(self) -> &'static str {
         match self {
@@ -125,7 +126,11 @@ pub(super) fn tool_jacobian(problem: &Problem<'_>, est: &Estimate) -> (DMatrix<f
     let tips = problem.tool_points(est, stride);
     let stack = problem.point_jacobian_stack(est, stride);
     // Without robot columns (only planes estimated) the Jacobian is 3·readings × 0.
-    let j3 = if n_robot == 0 { DMatrix::zeros(3 * tips.len(), 0) } else { DMatrix::from_row_slice(3 * tips.len(), n_robot, &stack) };
+    let j3 = if n_robot == 0 {
+        DMatrix::zeros(3 * tips.len(), 0)
+    } else {
+        DMatrix::from_row_slice(3 * tips.len(), n_robot, &stack)
+    };
     (j3, tips)
 }
 
@@ -195,10 +200,20 @@ impl ToolView {
         });
         let similarity_svd = similarity.clone().svd(true, true);
         let data = problem.data;
-        let known_touched = || data.planes().iter().zip(data.touches_per_plane()).filter(|(p, n)| !p.estimated && *n > 0);
+        let known_touched =
+            || data.planes().iter().zip(data.touches_per_plane()).filter(|(p, n)| !p.estimated && *n > 0);
         let known_datum = data.n_points() > 0 || known_touched().next().is_some();
         let known_normals = known_touched().map(|(p, _)| p.plane.normal()).collect();
-        ToolView { j3, tips, yardstick, similarity, similarity_svd, meet: planes_meeting_point(problem, est), known_datum, known_normals }
+        ToolView {
+            j3,
+            tips,
+            yardstick,
+            similarity,
+            similarity_svd,
+            meet: planes_meeting_point(problem, est),
+            known_datum,
+            known_normals,
+        }
     }
 }
 
@@ -252,7 +267,9 @@ pub(super) fn lost_directions(
     let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
     // Orthonormal basis of the tool fields a change of the base can make (rigid motions).
     let base = base_columns(problem);
-    let base_basis = orthonormal_columns(&DMatrix::from_fn(3 * view.tips.len(), base.len(), |i, j| view.j3[(i, base[j])] * scales[base[j]]));
+    let base_basis = orthonormal_columns(&DMatrix::from_fn(3 * view.tips.len(), base.len(), |i, j| {
+        view.j3[(i, base[j])] * scales[base[j]]
+    }));
     let mut chosen = split_into_layers(&dmat, &pmat, &base_basis);
     remove_base_motion(&mut chosen, &dmat, &base_basis);
     chosen.sort_by_key(|c| c.pivot);
@@ -311,7 +328,11 @@ fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMat
         }
         let want = basis.ncols().saturating_sub(chosen.len());
         let taken: Vec<usize> = chosen.iter().map(|c| c.pivot).collect();
-        chosen.extend(pivot_vectors(e, &taken, want).into_iter().map(|(pivot, y)| Assigned { layer: *layer, pivot, y }));
+        chosen.extend(pivot_vectors(e, &taken, want).into_iter().map(|(pivot, y)| Assigned {
+            layer: *layer,
+            pivot,
+            y,
+        }));
     }
     chosen
 }
@@ -353,7 +374,11 @@ fn pivot_vectors(mut e: DMatrix<f64>, taken: &[usize], want: usize) -> Vec<(usiz
 /// Lost directions beyond the base motions: removes the motion of base + planes they carry
 /// (with the gauge vectors) so their words describe what is really lost (e.g. scale).
 fn remove_base_motion(chosen: &mut [Assigned], dmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) {
-    let base_vectors: Vec<DVector<f64>> = chosen.iter().filter(|c| matches!(c.layer, Layer::BasePlanesFixed | Layer::Base)).map(|c| c.y.clone()).collect();
+    let base_vectors: Vec<DVector<f64>> = chosen
+        .iter()
+        .filter(|c| matches!(c.layer, Layer::BasePlanesFixed | Layer::Base))
+        .map(|c| c.y.clone())
+        .collect();
     if base_vectors.is_empty() {
         return;
     }
@@ -384,7 +409,8 @@ impl Words<'_> {
         let zmax = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let delta: Vec<f64> = z.iter().zip(self.scales).map(|(x, s)| x / zmax * s).collect();
         let above = |floor: f64| {
-            let mut v: Vec<(String, f64)> = (0..l).filter(|&j| (z[j] / zmax).abs() > floor).map(|j| (columns[j].clone(), delta[j])).collect();
+            let mut v: Vec<(String, f64)> =
+                (0..l).filter(|&j| (z[j] / zmax).abs() > floor).map(|j| (columns[j].clone(), delta[j])).collect();
             v.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
             v
         };
@@ -414,23 +440,37 @@ impl Words<'_> {
         if !moves && (m.layer == Layer::Redundant || !m.has_plane_part) {
             let mut words = redundancy_words(named, self.kinds, self.columns);
             if m.tool_motion > EXACT_NULL {
-                words += &format!(" (nearly: it moves the tool by {:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})", m.tool_motion);
+                words += &format!(
+                    " (nearly: it moves the tool by {:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})",
+                    m.tool_motion
+                );
             }
             return (LossKind::Redundant, words);
         }
         if !moves {
-            return (LossKind::Unobservable, format!("the touches do not fix the estimated plane coordinates {names} (too few or collinear touches)"));
+            return (
+                LossKind::Unobservable,
+                format!(
+                    "the touches do not fix the estimated plane coordinates {names} (too few or collinear touches)"
+                ),
+            );
         }
         let view = self.view;
         let coeffs = view.similarity_svd.solve(disp, SOLVE_TOLERANCE).unwrap_or_else(|_| DVector::zeros(7));
         let fit = (&view.similarity * &coeffs - disp).norm() / disp.norm();
-        let against_plane = if m.has_plane_part { " against the estimated plane(s): they were its only reference; touch a known plane, or fix one of them" } else { "" };
+        let against_plane = if m.has_plane_part {
+            " against the estimated plane(s): they were its only reference; touch a known plane, or fix one of them"
+        } else {
+            ""
+        };
         if fit < SIMILARITY_FIT {
             let (words, similarity) = similarity_words(&coeffs, &view.tips, view.meet.as_ref(), &view.known_normals);
             return match similarity {
                 Similarity::Scale => (
                     LossKind::Scale,
-                    format!("{words}: every touch stays on its plane, so the touches cannot fix the robot's size; fix one length, or add a known plane that does not pass through the centre ({names})"),
+                    format!(
+                        "{words}: every touch stays on its plane, so the touches cannot fix the robot's size; fix one length, or add a known plane that does not pass through the centre ({names})"
+                    ),
                 ),
                 // A motion of the base that the estimated planes follow is a gauge even when a
                 // known plane is touched (it then keeps the known planes in place: the frame they
@@ -438,16 +478,27 @@ impl Words<'_> {
                 // nothing known pins the frame.
                 Similarity::Rigid if m.layer != Layer::Any && (m.moves_a_plane || !view.known_datum) => {
                     let keeping = if view.known_datum { ", keeping the known plane(s) in place" } else { "" };
-                    (LossKind::Gauge, format!("{words} of the base together with the estimated planes{keeping} ({names})"))
+                    (
+                        LossKind::Gauge,
+                        format!("{words} of the base together with the estimated planes{keeping} ({names})"),
+                    )
                 }
-                Similarity::Rigid if m.has_plane_part => (LossKind::MissingReference, format!("{words} of the tool by robot parameters{against_plane} ({names})")),
-                Similarity::Rigid => (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({names})")),
+                Similarity::Rigid if m.has_plane_part => (
+                    LossKind::MissingReference,
+                    format!("{words} of the tool by robot parameters{against_plane} ({names})"),
+                ),
+                Similarity::Rigid => {
+                    (LossKind::Unobservable, format!("{words} of the tool, invisible to these measurements ({names})"))
+                }
             };
         }
         if m.has_plane_part {
             (LossKind::MissingReference, format!("a motion of the tool{against_plane} ({names})"))
         } else {
-            (LossKind::Unobservable, format!("a motion of the tool parallel to the planes, invisible to their normals ({names})"))
+            (
+                LossKind::Unobservable,
+                format!("a motion of the tool parallel to the planes, invisible to their normals ({names})"),
+            )
         }
     }
 }
@@ -518,7 +569,10 @@ fn redundancy_words(combination: &[(String, f64)], kinds: &[ColumnKind], columns
             } else if both_lengths && (ratio.abs() - 1.0).abs() < 1e-6 {
                 format!("{a} and {b} translate along the same line")
             } else {
-                format!("{a} and {b} move the tool point identically (a change of {a} equals {:.4} × that change of {b}, SI units)", 1.0 / ratio)
+                format!(
+                    "{a} and {b} move the tool point identically (a change of {a} equals {:.4} × that change of {b}, SI units)",
+                    1.0 / ratio
+                )
             }
         }
         [(a, _)] => format!("{a} does not move the tool point"),
@@ -538,7 +592,12 @@ enum Similarity {
 }
 
 /// Words for the similarity field `s·r + ω × r + v`, and which kind of field it is.
-fn similarity_words(a: &DVector<f64>, tips: &[Vector3<f64>], meet: Option<&Vector3<f64>>, normals: &[Vector3<f64>]) -> (String, Similarity) {
+fn similarity_words(
+    a: &DVector<f64>,
+    tips: &[Vector3<f64>],
+    meet: Option<&Vector3<f64>>,
+    normals: &[Vector3<f64>],
+) -> (String, Similarity) {
     let s = a[0];
     let w = Vector3::new(a[1], a[2], a[3]);
     let v = Vector3::new(a[4], a[5], a[6]);
@@ -568,6 +627,13 @@ fn similarity_words(a: &DVector<f64>, tips: &[Vector3<f64>], meet: Option<&Vecto
     } else {
         let u = v.normalize();
         let parallel = !normals.is_empty() && normals.iter().all(|n| n.dot(&u).abs() < 1e-6);
-        (format!("translation along {}{}", fmt_dir(&u), if parallel { ", parallel to every known plane" } else { "" }), Similarity::Rigid)
+        (
+            format!(
+                "translation along {}{}",
+                fmt_dir(&u),
+                if parallel { ", parallel to every known plane" } else { "" }
+            ),
+            Similarity::Rigid,
+        )
     }
 }

@@ -6,7 +6,7 @@ mod explain;
 mod indices;
 mod scale;
 
-pub use checks::{planes_meeting_point, Check, GUESS_MAX_TILT_DEG};
+pub use checks::{Check, GUESS_MAX_TILT_DEG, planes_meeting_point};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
 pub use indices::Indices;
 
@@ -90,7 +90,9 @@ impl ObserveOptions {
         if tol.is_finite() && tol > 0.0 && tol < 1.0 {
             Ok(())
         } else {
-            Err(Error::Data(format!("invalid analysis option `rank_tolerance` = {tol}: the rank tolerance must lie strictly between 0 and 1")))
+            Err(Error::Data(format!(
+                "invalid analysis option `rank_tolerance` = {tol}: the rank tolerance must lie strictly between 0 and 1"
+            )))
         }
     }
 }
@@ -265,14 +267,21 @@ fn hidden_scale(
     }
     let n_robot = problem.layout.robot.len();
     let base = explain::base_columns(problem);
-    let largest = (0..n_robot).filter(|&c| kinds[c] == crate::measure::ColumnKind::Length).map(|c| delta[c].abs()).fold(0.0, f64::max);
+    let largest = (0..n_robot)
+        .filter(|&c| kinds[c] == crate::measure::ColumnKind::Length)
+        .map(|c| delta[c].abs())
+        .fold(0.0, f64::max);
     // Holding a length blocks the scale only if the scale really moves it.
-    let pos = identifiable
-        .iter()
-        .rposition(|&c| c < n_robot && kinds[c] == crate::measure::ColumnKind::Length && delta[c].abs() > 1e-3 * largest && !base.contains(&c))?;
+    let pos = identifiable.iter().rposition(|&c| {
+        c < n_robot
+            && kinds[c] == crate::measure::ColumnKind::Length
+            && delta[c].abs() > 1e-3 * largest
+            && !base.contains(&c)
+    })?;
     let held = identifiable.remove(pos);
     let dmax = delta.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let mut combination: Vec<(String, f64)> = (0..columns.len()).filter(|&c| delta[c].abs() > 1e-9 * dmax).map(|c| (columns[c].clone(), delta[c])).collect();
+    let mut combination: Vec<(String, f64)> =
+        (0..columns.len()).filter(|&c| delta[c].abs() > 1e-9 * dmax).map(|c| (columns[c].clone(), delta[c])).collect();
     combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
     let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
     let robot = nalgebra::DVector::from_column_slice(&delta[..n_robot]);
@@ -340,7 +349,11 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
 /// [`analyze`], also returning the unweighted, unscaled reduction of all columns at `est` it
 /// was computed from (none without columns), so a fit can start from it instead of streaming
 /// the Jacobian again.
-pub(crate) fn analyze_factored(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<(ObservabilityReport, Option<Reduced>)> {
+pub(crate) fn analyze_factored(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    options: &ObserveOptions,
+) -> Result<(ObservabilityReport, Option<Reduced>)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);

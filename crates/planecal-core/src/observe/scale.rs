@@ -21,13 +21,19 @@ const EXACT_FIELD: f64 = 1e-8;
 
 /// The scale direction in column space (SI units, `ε = 1`) and its centre, when the free
 /// unknowns can express it; `j3` and `tips` are the tool Jacobian and points at the readings.
-pub(super) fn scale_direction(problem: &Problem<'_>, est: &Estimate, j3: &DMatrix<f64>, tips: &[Vector3<f64>]) -> Option<(Vec<f64>, Vector3<f64>)> {
+pub(super) fn scale_direction(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    j3: &DMatrix<f64>,
+    tips: &[Vector3<f64>],
+) -> Option<(Vec<f64>, Vector3<f64>)> {
     let (data, layout) = (problem.data, problem.layout);
     if data.n_points() > 0 || tips.is_empty() || j3.ncols() == 0 {
         return None; // a measured point fixes the size; without robot columns nothing scales
     }
     let touched = data.touches_per_plane();
-    let known: Vec<usize> = (0..data.planes().len()).filter(|&s| !data.planes()[s].estimated && touched[s] > 0).collect();
+    let known: Vec<usize> =
+        (0..data.planes().len()).filter(|&s| !data.planes()[s].estimated && touched[s] > 0).collect();
     // Centres allowed: c = c0 + N·w, every point common to the known planes.
     let (c0, free) = if known.is_empty() {
         (Vector3::zeros(), DMatrix::identity(3, 3))
@@ -49,7 +55,12 @@ pub(super) fn scale_direction(problem: &Problem<'_>, est: &Estimate, j3: &DMatri
     };
     let (n_robot, m) = (j3.ncols(), free.ncols());
     // [J3 | 1⊗N] (δ, w) = r_i − c0.
-    let a = DMatrix::from_fn(j3.nrows(), n_robot + m, |i, j| if j < n_robot { j3[(i, j)] } else { free[(i % 3, j - n_robot)] });
+    let a =
+        DMatrix::from_fn(
+            j3.nrows(),
+            n_robot + m,
+            |i, j| if j < n_robot { j3[(i, j)] } else { free[(i % 3, j - n_robot)] },
+        );
     let b = DVector::from_fn(j3.nrows(), |i, _| tips[i / 3][i % 3] - c0[i % 3]);
     let x = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
     if (&a * &x - &b).norm() > EXACT_FIELD * b.norm() {

@@ -9,16 +9,17 @@ use std::fmt::Write as _;
 
 use serde_json::Value;
 
-use super::svg::{self, escape, Frame, Mark, Series, AFTER, BEFORE, MARKED};
-use super::{CalibrationReport, Inputs, ObservationReport, VerificationReport, Verdict};
+use super::svg::{self, AFTER, BEFORE, Frame, MARKED, Mark, Series, escape};
+use super::{CalibrationReport, Inputs, ObservationReport, Verdict, VerificationReport};
+use crate::ParamKind;
 use crate::identify::ResidualStats;
 use crate::measure::PlaneEntry;
 use crate::observe::ObservabilityReport;
-use crate::select::{holdout_words, Selection};
-use crate::ParamKind;
+use crate::select::{Selection, holdout_words};
 
 /// The section ids of a calibration report, in page order (a test checks each is present).
-pub const CALIBRATION_SECTIONS: [&str; 8] = ["verdict", "inputs", "observability", "residuals", "parameters", "correlations", "accuracy", "holdout"];
+pub const CALIBRATION_SECTIONS: [&str; 8] =
+    ["verdict", "inputs", "observability", "residuals", "parameters", "correlations", "accuracy", "holdout"];
 /// The section ids of an observability report.
 pub const OBSERVATION_SECTIONS: [&str; 3] = ["verdict", "inputs", "observability"];
 /// The section ids of a verification report.
@@ -140,7 +141,13 @@ fn run_line(inputs: &Inputs, run_id: Option<&str>) -> String {
 }
 
 /// Inputs: files with size and SHA-256, the command, planes, conventions and the reader's notes.
-fn inputs(inputs: &Inputs, planes: &[PlaneEntry], counts: &[usize], notes: &[String], checks: Option<&Value>) -> String {
+fn inputs(
+    inputs: &Inputs,
+    planes: &[PlaneEntry],
+    counts: &[usize],
+    notes: &[String],
+    checks: Option<&Value>,
+) -> String {
     let mut b = String::new();
     if inputs.files.is_empty() {
         b += &para("No file: the data were given in memory.");
@@ -150,7 +157,14 @@ fn inputs(inputs: &Inputs, planes: &[PlaneEntry], counts: &[usize], notes: &[Str
     }
     b += "<table><tr><th>option</th><th>file</th><th>bytes</th><th>SHA-256 (check with sha256sum)</th></tr>";
     for f in &inputs.files {
-        let _ = write!(b, "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"hash\">{}</td></tr>", escape(&f.role), escape(&f.path), f.bytes, escape(&f.sha256));
+        let _ = write!(
+            b,
+            "<tr><td>{}</td><td>{}</td><td class=\"n\">{}</td><td class=\"hash\">{}</td></tr>",
+            escape(&f.role),
+            escape(&f.path),
+            f.bytes,
+            escape(&f.sha256)
+        );
     }
     b += "</table>";
     if !planes.is_empty() {
@@ -182,12 +196,16 @@ fn inputs(inputs: &Inputs, planes: &[PlaneEntry], counts: &[usize], notes: &[Str
 
 /// The declared conventions and the diagnosis finding, from the checks' JSON.
 fn conventions(checks: Option<&Value>) -> String {
-    let Some(c) = checks.filter(|c| !c.is_null()) else { return para("Not checked here (the command line's calibrate and observe check them).") };
+    let Some(c) = checks.filter(|c| !c.is_null()) else {
+        return para("Not checked here (the command line's calibrate and observe check them).");
+    };
     let mut b = match c.get("joint_conventions") {
         Some(Value::Object(j)) => {
             let file = j.get("file").and_then(Value::as_str).unwrap_or("");
             let joints = j.get("joints").and_then(Value::as_array).map_or(0, Vec::len);
-            let mut s = para(&format!("Declared in {file} for {joints} joint(s): q_model = sign · scale · q_log[SI] + offset."));
+            let mut s = para(&format!(
+                "Declared in {file} for {joints} joint(s): q_model = sign · scale · q_log[SI] + offset."
+            ));
             if let Some(arr) = j.get("joints").and_then(Value::as_array) {
                 let rows: Vec<Vec<String>> = arr
                     .iter()
@@ -208,7 +226,11 @@ fn conventions(checks: Option<&Value>) -> String {
     match c.pointer("/diagnosis/finding") {
         Some(Value::Object(f)) => {
             let d = f.get("description").and_then(Value::as_str).unwrap_or("");
-            let _ = write!(b, "<p class=\"warn\">Diagnosis: FINDING — {} (not applied; declare it in a --joints file).</p>", escape(d));
+            let _ = write!(
+                b,
+                "<p class=\"warn\">Diagnosis: FINDING — {} (not applied; declare it in a --joints file).</p>",
+                escape(d)
+            );
         }
         Some(_) => b += &para("Diagnosis of the joint conventions: no convention error found."),
         None => {}
@@ -269,14 +291,18 @@ fn residual_table(before: Option<&[ResidualStats]>, after: &[ResidualStats]) -> 
         })
         .collect();
     match before {
-        Some(_) => table(&["plane", "n", "RMS before (mm)", "max before (mm)", "RMS after (mm)", "max after (mm)"], &rows, 1),
+        Some(_) => {
+            table(&["plane", "n", "RMS before (mm)", "max before (mm)", "RMS after (mm)", "max after (mm)"], &rows, 1)
+        }
         None => table(&["plane", "n", "RMS (mm)", "max (mm)"], &rows, 1),
     }
 }
 
 fn residuals(rep: &CalibrationReport) -> String {
     let cal = &rep.calibration;
-    let mut b = para("Touches: signed distance to the plane; points: error norm. Before: the start model and planes; after: the calibrated ones.");
+    let mut b = para(
+        "Touches: signed distance to the plane; points: error norm. Before: the start model and planes; after: the calibrated ones.",
+    );
     b += &residual_table(Some(&cal.residuals_before), &cal.residuals_after);
     let outliers: HashMap<usize, bool> = cal.outliers.iter().map(|o| (o.touch, o.dropped)).collect();
     for (s, plane) in rep.planes.iter().enumerate() {
@@ -287,11 +313,28 @@ fn residuals(rep: &CalibrationReport) -> String {
         let before: Vec<f64> = idx.iter().map(|&i| rep.touch_residuals[i].before * 1e3).collect();
         let after: Vec<f64> = idx.iter().map(|&i| rep.touch_residuals[i].after * 1e3).collect();
         let _ = write!(b, "<h3>Plane {}</h3><div class=\"plots\">", escape(&plane.name));
-        let hist = Frame { title: format!("{}: residual distribution", plane.name), x_label: "signed distance (mm)".into(), y_label: "touches".into(), log_y: false, reference: None };
+        let hist = Frame {
+            title: format!("{}: residual distribution", plane.name),
+            x_label: "signed distance (mm)".into(),
+            y_label: "touches".into(),
+            log_y: false,
+            reference: None,
+        };
         b += &svg::histogram(&hist, &[("before", &before, BEFORE), ("after", &after, AFTER)]);
         let along = |v: &[f64]| v.iter().enumerate().map(|(k, r)| ((k + 1) as f64, *r)).collect::<Vec<_>>();
-        let marked: Vec<(f64, f64)> = idx.iter().enumerate().filter(|(_, i)| outliers.contains_key(i)).map(|(k, &i)| ((k + 1) as f64, rep.touch_residuals[i].after * 1e3)).collect();
-        let frame = Frame { title: format!("{}: residual per touch", plane.name), x_label: "touch on this plane (log order)".into(), y_label: "signed distance (mm)".into(), log_y: false, reference: Some((0.0, String::new())) };
+        let marked: Vec<(f64, f64)> = idx
+            .iter()
+            .enumerate()
+            .filter(|(_, i)| outliers.contains_key(i))
+            .map(|(k, &i)| ((k + 1) as f64, rep.touch_residuals[i].after * 1e3))
+            .collect();
+        let frame = Frame {
+            title: format!("{}: residual per touch", plane.name),
+            x_label: "touch on this plane (log order)".into(),
+            y_label: "signed distance (mm)".into(),
+            log_y: false,
+            reference: Some((0.0, String::new())),
+        };
         let mut series = vec![
             Series { label: "before".into(), points: along(&before), color: BEFORE, mark: Mark::Dots },
             Series { label: "after".into(), points: along(&after), color: AFTER, mark: Mark::Dots },
@@ -305,7 +348,13 @@ fn residuals(rep: &CalibrationReport) -> String {
     if !rep.point_residuals.is_empty() {
         let before: Vec<f64> = rep.point_residuals.iter().map(|p| p.0 * 1e3).collect();
         let after: Vec<f64> = rep.point_residuals.iter().map(|p| p.1 * 1e3).collect();
-        let hist = Frame { title: "Point measurements: error norm".into(), x_label: "|measured − model| (mm)".into(), y_label: "points".into(), log_y: false, reference: None };
+        let hist = Frame {
+            title: "Point measurements: error norm".into(),
+            x_label: "|measured − model| (mm)".into(),
+            y_label: "points".into(),
+            log_y: false,
+            reference: None,
+        };
         b += "<h3>Point measurements</h3><div class=\"plots\">";
         b += &svg::histogram(&hist, &[("before", &before, BEFORE), ("after", &after, AFTER)]);
         b += "</div>";
@@ -317,7 +366,14 @@ fn residuals(rep: &CalibrationReport) -> String {
         let rows: Vec<Vec<String>> = rep
             .outlier_sources
             .iter()
-            .map(|o| vec![o.source.clone(), if o.dropped { "dropped".into() } else { "down-weighted".into() }, mm(o.residual, 3), format!("{:.3}", o.weight)])
+            .map(|o| {
+                vec![
+                    o.source.clone(),
+                    if o.dropped { "dropped".into() } else { "down-weighted".into() },
+                    mm(o.residual, 3),
+                    format!("{:.3}", o.weight),
+                ]
+            })
             .collect();
         b += &table(&["touch", "treatment", "residual (mm)", "weight"], &rows, 2);
     }
@@ -326,8 +382,15 @@ fn residuals(rep: &CalibrationReport) -> String {
 
 fn parameters(rep: &CalibrationReport) -> String {
     let cal = &rep.calibration;
-    let std: HashMap<&str, f64> = cal.uncertainty.as_ref().map(|u| u.names.iter().map(String::as_str).zip(u.std_dev.iter().copied()).collect()).unwrap_or_default();
-    let mut b = para(&format!("Fit: {}; {} iterations. 1σ from σ̂²(JᵀJ)⁻¹ of the identified unknowns.", cal.termination, cal.iterations));
+    let std: HashMap<&str, f64> = cal
+        .uncertainty
+        .as_ref()
+        .map(|u| u.names.iter().map(String::as_str).zip(u.std_dev.iter().copied()).collect())
+        .unwrap_or_default();
+    let mut b = para(&format!(
+        "Fit: {}; {} iterations. 1σ from σ̂²(JᵀJ)⁻¹ of the identified unknowns.",
+        cal.termination, cal.iterations
+    ));
     let rows: Vec<Vec<String>> = rep
         .parameters
         .iter()
@@ -335,7 +398,14 @@ fn parameters(rep: &CalibrationReport) -> String {
         .map(|p| {
             let sd = std.get(p.name.as_str()).copied();
             let ratio = sd.filter(|s| *s > 0.0).map_or("—".into(), |s| format!("{:.1}", (p.change / s).abs()));
-            vec![p.name.clone(), value(p.kind, p.nominal, false), value(p.kind, p.calibrated, false), value(p.kind, p.change, true), sd.map_or("—".into(), |s| value(p.kind, s, false)), ratio]
+            vec![
+                p.name.clone(),
+                value(p.kind, p.nominal, false),
+                value(p.kind, p.calibrated, false),
+                value(p.kind, p.change, true),
+                sd.map_or("—".into(), |s| value(p.kind, s, false)),
+                ratio,
+            ]
         })
         .collect();
     b += &table(&["parameter", "nominal", "calibrated", "change", "1σ", "|change| / 1σ"], &rows, 1);
@@ -367,8 +437,11 @@ fn correlations(rep: &CalibrationReport) -> String {
         None => para("No uncertainty: the fit has no residual degrees of freedom."),
         Some(u) if u.correlated.is_empty() => para("No pair of estimated unknowns is correlated beyond |r| = 0.9."),
         Some(u) => {
-            let rows: Vec<Vec<String>> = u.correlated.iter().map(|(a, b, r)| vec![a.clone(), b.clone(), format!("{r:+.4}")]).collect();
-            para("Pairs with |correlation| ≥ 0.9, strongest first: the data barely tell them apart, whatever values they converged to.") + &table(&["unknown", "unknown", "correlation"], &rows, 2)
+            let rows: Vec<Vec<String>> =
+                u.correlated.iter().map(|(a, b, r)| vec![a.clone(), b.clone(), format!("{r:+.4}")]).collect();
+            para(
+                "Pairs with |correlation| ≥ 0.9, strongest first: the data barely tell them apart, whatever values they converged to.",
+            ) + &table(&["unknown", "unknown", "correlation"], &rows, 2)
         }
     };
     section("correlations", "Correlated pairs", &b)
@@ -389,10 +462,25 @@ fn accuracy(rep: &CalibrationReport) -> String {
                 mm(max, 3)
             ));
             let pts: Vec<(f64, f64)> = w.samples.iter().map(|(r, s)| (r * 1e3, s * 1e3)).collect();
-            let frame = Frame { title: "Predicted 1σ per sampled configuration".into(), x_label: "horizontal reach of the tool point (mm)".into(), y_label: "predicted 1σ (mm)".into(), log_y: false, reference: None };
+            let frame = Frame {
+                title: "Predicted 1σ per sampled configuration".into(),
+                x_label: "horizontal reach of the tool point (mm)".into(),
+                y_label: "predicted 1σ (mm)".into(),
+                log_y: false,
+                reference: None,
+            };
             b += "<div class=\"plots\">";
-            b += &svg::scatter(&frame, &[Series { label: "configuration".into(), points: pts, color: AFTER, mark: Mark::Dots }]);
-            let hist = Frame { title: "Distribution of the predicted 1σ".into(), x_label: "predicted 1σ (mm)".into(), y_label: "configurations".into(), log_y: false, reference: None };
+            b += &svg::scatter(
+                &frame,
+                &[Series { label: "configuration".into(), points: pts, color: AFTER, mark: Mark::Dots }],
+            );
+            let hist = Frame {
+                title: "Distribution of the predicted 1σ".into(),
+                x_label: "predicted 1σ (mm)".into(),
+                y_label: "configurations".into(),
+                log_y: false,
+                reference: None,
+            };
             let mm_std: Vec<f64> = stds.iter().map(|s| s * 1e3).collect();
             b += &svg::histogram(&hist, &[("configurations", &mm_std, AFTER)]);
             b += "</div>";
@@ -405,7 +493,8 @@ fn accuracy(rep: &CalibrationReport) -> String {
             mm(p.rms_std, 3),
             mm(p.max_std, 3),
             mm(p.rms_correction, 3),
-            p.attested_nominal_error.map_or(String::new(), |a| format!(" (the data attest a nominal error of {} mm)", mm(a, 3)))
+            p.attested_nominal_error
+                .map_or(String::new(), |a| format!(" (the data attest a nominal error of {} mm)", mm(a, 3)))
         ));
     }
     section("accuracy", "Predicted accuracy over the workspace", &b)
@@ -413,14 +502,26 @@ fn accuracy(rep: &CalibrationReport) -> String {
 
 fn holdout(sel: Option<&Selection>) -> String {
     let Some(sel) = sel else {
-        return section("holdout", "Held-out validation and the guard", &para("No held-out validation ran: calibrate with --select to choose the parameter set by held-out error and apply the guard."));
+        return section(
+            "holdout",
+            "Held-out validation and the guard",
+            &para(
+                "No held-out validation ran: calibrate with --select to choose the parameter set by held-out error and apply the guard.",
+            ),
+        );
     };
     let mut b = para(&format!("Held out: {}.", holdout_words(sel.folds)));
     b += &list(sel.explanation.iter().cloned());
-    let mut t = String::from("<table><tr><th>candidate</th><th>identified</th><th>in-sample RMS (mm)</th><th>held-out RMS (mm)</th><th>held-out max (mm)</th><th>per plane, held-out (mm)</th></tr>");
+    let mut t = String::from(
+        "<table><tr><th>candidate</th><th>identified</th><th>in-sample RMS (mm)</th><th>held-out RMS (mm)</th><th>held-out max (mm)</th><th>per plane, held-out (mm)</th></tr>",
+    );
     for (i, s) in sel.scores.iter().enumerate() {
         let planes: Vec<String> = s.planes.iter().map(|p| format!("{} {}", p.plane, mm(p.held_out_rms, 3))).collect();
-        let name = if s.usable { s.candidate.name.clone() } else { format!("{} (unusable: {})", s.candidate.name, s.problem.clone().unwrap_or_default()) };
+        let name = if s.usable {
+            s.candidate.name.clone()
+        } else {
+            format!("{} (unusable: {})", s.candidate.name, s.problem.clone().unwrap_or_default())
+        };
         let _ = write!(
             t,
             "<tr{}><td>{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td class=\"n\">{}</td><td>{}</td></tr>",
@@ -442,7 +543,13 @@ fn holdout(sel: Option<&Selection>) -> String {
             .map(|v| {
                 vec![
                     holdout_words(v.holdout),
-                    if !v.voted { "did not vote".into() } else if v.beats_nominal { "beats nominal".into() } else { "does not beat nominal".into() },
+                    if !v.voted {
+                        "did not vote".into()
+                    } else if v.beats_nominal {
+                        "beats nominal".into()
+                    } else {
+                        "does not beat nominal".into()
+                    },
                     format!("{}/{}", v.counted_folds, v.total_folds),
                     mm(v.held_out_rms, 3),
                     mm(v.nominal_rms, 3),
@@ -461,7 +568,8 @@ fn holdout(sel: Option<&Selection>) -> String {
 
 /// The page of a calibration (`planecal calibrate`, also with `--select`).
 pub fn calibration(rep: &CalibrationReport) -> String {
-    let counts: Vec<usize> = (0..rep.planes.len()).map(|s| rep.touch_residuals.iter().filter(|t| t.plane == s).count()).collect();
+    let counts: Vec<usize> =
+        (0..rep.planes.len()).map(|s| rep.touch_residuals.iter().filter(|t| t.plane == s).count()).collect();
     let sections = [
         inputs(&rep.inputs, &rep.planes, &counts, &rep.notes, Some(&rep.checks_before_fit)),
         observability(&rep.calibration.observability, "Observability at the start"),
@@ -477,7 +585,10 @@ pub fn calibration(rep: &CalibrationReport) -> String {
 /// The page of an observability analysis (`planecal observe`).
 pub fn observation(rep: &ObservationReport) -> String {
     let verdict = Verdict { headline: format!("Observability: {}", rep.verdict.headline), ..rep.verdict.clone() };
-    let sections = [inputs(&rep.inputs, &rep.planes, &rep.touches_per_plane, &rep.notes, Some(&rep.checks_before_fit)), observability(&rep.report, "Observability at the model's current values")];
+    let sections = [
+        inputs(&rep.inputs, &rep.planes, &rep.touches_per_plane, &rep.notes, Some(&rep.checks_before_fit)),
+        observability(&rep.report, "Observability at the model's current values"),
+    ];
     page("observability", &rep.model, &verdict, &run_line(&rep.inputs, None), &sections)
 }
 
@@ -498,18 +609,32 @@ pub fn verification(rep: &VerificationReport) -> String {
         ));
     }
     if !rep.plane_residuals.is_empty() {
-        b += &para("Signed distance of each held-out touch to its plane (estimated planes re-fitted through these touches).");
+        b += &para(
+            "Signed distance of each held-out touch to its plane (estimated planes re-fitted through these touches).",
+        );
         b += &residual_table(None, &rep.plane_residuals);
     }
     b += "<div class=\"plots\">";
     for p in &rep.plane_residuals {
         let v: Vec<f64> = rep.touches.iter().filter(|t| t.plane == p.name).map(|t| t.residual * 1e3).collect();
-        let hist = Frame { title: format!("{}: held-out residuals", p.name), x_label: "signed distance (mm)".into(), y_label: "touches".into(), log_y: false, reference: None };
+        let hist = Frame {
+            title: format!("{}: held-out residuals", p.name),
+            x_label: "signed distance (mm)".into(),
+            y_label: "touches".into(),
+            log_y: false,
+            reference: None,
+        };
         b += &svg::histogram(&hist, &[("held out", &v, AFTER)]);
     }
     if let Some(s) = &rep.point_errors {
         let v: Vec<f64> = rep.points.iter().map(|p| p.norm * 1e3).collect();
-        let hist = Frame { title: "Point errors".into(), x_label: "|measured − model| (mm)".into(), y_label: "points".into(), log_y: false, reference: None };
+        let hist = Frame {
+            title: "Point errors".into(),
+            x_label: "|measured − model| (mm)".into(),
+            y_label: "points".into(),
+            log_y: false,
+            reference: None,
+        };
         b += &svg::histogram(&hist, &[("held out", &v, AFTER)]);
         b += "</div>";
         b += &para(&format!(
@@ -527,7 +652,10 @@ pub fn verification(rep: &VerificationReport) -> String {
     } else {
         b += "</div>";
     }
-    let sections = [inputs(&rep.inputs, &rep.planes, &[], &rep.notes, None), section("residuals", "Residuals on the held-out data", &b)];
+    let sections = [
+        inputs(&rep.inputs, &rep.planes, &[], &rep.notes, None),
+        section("residuals", "Residuals on the held-out data", &b),
+    ];
     page("verification", &rep.model, &rep.verdict, &run_line(&rep.inputs, None), &sections)
 }
 

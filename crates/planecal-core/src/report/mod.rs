@@ -23,7 +23,7 @@ use crate::io::{LoadedData, RowOrigin};
 use crate::measure::{DataSet, PlaneEntry};
 use crate::named::Named;
 use crate::observe::ObservabilityReport;
-use crate::select::{workspace_samples, Selection};
+use crate::select::{Selection, workspace_samples};
 use crate::{Error, Model, ParamKind, Result};
 
 /// Configurations sampled over the joint limits for the predicted-accuracy plot.
@@ -48,7 +48,12 @@ impl InputFile {
     /// Reads `path` and digests it.
     pub fn read(role: &str, path: &Path) -> Result<InputFile> {
         let bytes = std::fs::read(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
-        Ok(InputFile { role: role.into(), path: path.display().to_string(), bytes: bytes.len() as u64, sha256: digest::sha256_hex(&bytes) })
+        Ok(InputFile {
+            role: role.into(),
+            path: path.display().to_string(),
+            bytes: bytes.len() as u64,
+            sha256: digest::sha256_hex(&bytes),
+        })
     }
 }
 
@@ -217,24 +222,47 @@ impl CalibrationReport {
             .iter()
             .zip(calibrated.parameters())
             .filter(|(a, _)| a.free)
-            .map(|(a, b)| ParameterChange { name: a.name.clone(), kind: a.kind, nominal: a.value, calibrated: b.value, change: b.value - a.value })
+            .map(|(a, b)| ParameterChange {
+                name: a.name.clone(),
+                kind: a.kind,
+                nominal: a.value,
+                calibrated: b.value,
+                change: b.value - a.value,
+            })
             .collect();
         let outlier_sources = cal
             .outliers
             .iter()
-            .map(|o| OutlierSource { touch: o.touch, source: loaded.touch_source(o.touch), residual: o.residual, weight: o.weight, dropped: o.dropped })
+            .map(|o| OutlierSource {
+                touch: o.touch,
+                source: loaded.touch_source(o.touch),
+                residual: o.residual,
+                weight: o.weight,
+                dropped: o.dropped,
+            })
             .collect();
         let data = &loaded.data;
         let touch_residuals = (0..data.n_touches())
             .map(|i| {
                 let (s, q) = data.touch(i);
-                Ok(TouchResidual { plane: s, before: data.planes()[s].plane.signed_distance(&crate::kinematics::tool_pose(model, model.values(), q)?.translation), after: cal.planes[s].plane.signed_distance(&crate::kinematics::tool_pose(calibrated, calibrated.values(), q)?.translation) })
+                Ok(TouchResidual {
+                    plane: s,
+                    before: data.planes()[s]
+                        .plane
+                        .signed_distance(&crate::kinematics::tool_pose(model, model.values(), q)?.translation),
+                    after: cal.planes[s].plane.signed_distance(
+                        &crate::kinematics::tool_pose(calibrated, calibrated.values(), q)?.translation,
+                    ),
+                })
             })
             .collect::<Result<_>>()?;
         let point_residuals = (0..data.n_points())
             .map(|j| {
                 let (q, t) = data.point(j);
-                Ok(((crate::kinematics::tool_pose(model, model.values(), q)?.translation - t).norm(), (crate::kinematics::tool_pose(calibrated, calibrated.values(), q)?.translation - t).norm()))
+                Ok((
+                    (crate::kinematics::tool_pose(model, model.values(), q)?.translation - t).norm(),
+                    (crate::kinematics::tool_pose(calibrated, calibrated.values(), q)?.translation - t).norm(),
+                ))
             })
             .collect::<Result<_>>()?;
         Ok(CalibrationReport {
@@ -264,14 +292,37 @@ impl CalibrationReport {
     /// The report of `cal`, fitted to `data` from `model`, without a command line's files and
     /// checks: what the Python layer renders (`Calibration.to_html`, `_repr_html_`).
     pub fn of_fit(model: &Model, data: &DataSet, cal: &Calibration) -> Result<CalibrationReport> {
-        Self::new(model, &unfiled(data), cal, None, "", Value::Null, Value::Null, Inputs::default(), Shipping { written: None, forced: false })
+        Self::new(
+            model,
+            &unfiled(data),
+            cal,
+            None,
+            "",
+            Value::Null,
+            Value::Null,
+            Inputs::default(),
+            Shipping { written: None, forced: false },
+        )
     }
 
     /// The report of a model selection (its chosen fit, the scores and the guard), as
     /// [`CalibrationReport::of_fit`]. Fails for a selection without a chosen fit.
     pub fn of_selection(model: &Model, data: &DataSet, selection: &Selection) -> Result<CalibrationReport> {
-        let cal = selection.calibration.as_ref().ok_or_else(|| Error::Data("the selection holds no chosen fit to report".into()))?;
-        Self::new(model, &unfiled(data), cal, Some(selection), "", Value::Null, Value::Null, Inputs::default(), Shipping { written: None, forced: false })
+        let cal = selection
+            .calibration
+            .as_ref()
+            .ok_or_else(|| Error::Data("the selection holds no chosen fit to report".into()))?;
+        Self::new(
+            model,
+            &unfiled(data),
+            cal,
+            Some(selection),
+            "",
+            Value::Null,
+            Value::Null,
+            Inputs::default(),
+            Shipping { written: None, forced: false },
+        )
     }
 
     /// The page: one self-contained HTML file.
@@ -283,7 +334,13 @@ impl CalibrationReport {
 /// `data` as read from no file: rows are named `row:N` (1-based, touches and points apart).
 fn unfiled(data: &DataSet) -> LoadedData {
     let origins = |n: usize| (0..n).map(|i| RowOrigin { file: 0, line: i + 1, pose: None }).collect();
-    LoadedData { data: data.clone(), notes: vec![], files: vec!["row".into()], touch_origins: origins(data.n_touches()), point_origins: origins(data.n_points()) }
+    LoadedData {
+        data: data.clone(),
+        notes: vec![],
+        files: vec!["row".into()],
+        touch_origins: origins(data.n_touches()),
+        point_origins: origins(data.n_points()),
+    }
 }
 
 /// The predicted tool-point 1σ at [`WORKSPACE_SAMPLES`] configurations within the joint limits
@@ -307,12 +364,32 @@ pub(crate) fn workspace_accuracy(cal: &Calibration) -> Result<Option<WorkspaceAc
 pub(crate) fn calibration_verdict(cal: &Calibration, guard: Option<&str>, shipping: Shipping) -> Verdict {
     let not_written = if shipping.written == Some(false) { " No model file was written." } else { "" };
     let (accepted, headline, reason) = match (&cal.termination, guard) {
-        (Termination::Diverged(w), _) => (false, "Calibration refused: the fit diverged".to_string(), format!("{}{not_written}", sentence(w))),
-        (Termination::IterationCap, _) => (false, "Not a calibration: the fit stopped at the iteration cap".into(), format!("It did not converge within the iteration cap.{not_written}")),
-        (Termination::RankDeficient(w), _) => (false, "Incomplete calibration: the data cannot determine some motion of the tool".into(), format!("{}{not_written}", sentence(w))),
-        (Termination::Converged(_), Some(g)) if shipping.forced => (false, "Written against the guard: the calibrated model does not beat the nominal one".into(), format!("{} Written because --force was given.", sentence(g))),
-        (Termination::Converged(_), Some(g)) => (false, "Calibration refused by the model-selection guard".into(), format!("{}{not_written}", sentence(g))),
-        (Termination::Converged(w), None) => (true, "Calibration accepted".into(), format!("The fit converged ({w}) and every free unknown that moves the tool was identified.")),
+        (Termination::Diverged(w), _) => {
+            (false, "Calibration refused: the fit diverged".to_string(), format!("{}{not_written}", sentence(w)))
+        }
+        (Termination::IterationCap, _) => (
+            false,
+            "Not a calibration: the fit stopped at the iteration cap".into(),
+            format!("It did not converge within the iteration cap.{not_written}"),
+        ),
+        (Termination::RankDeficient(w), _) => (
+            false,
+            "Incomplete calibration: the data cannot determine some motion of the tool".into(),
+            format!("{}{not_written}", sentence(w)),
+        ),
+        (Termination::Converged(_), Some(g)) if shipping.forced => (
+            false,
+            "Written against the guard: the calibrated model does not beat the nominal one".into(),
+            format!("{} Written because --force was given.", sentence(g)),
+        ),
+        (Termination::Converged(_), Some(g)) => {
+            (false, "Calibration refused by the model-selection guard".into(), format!("{}{not_written}", sentence(g)))
+        }
+        (Termination::Converged(w), None) => (
+            true,
+            "Calibration accepted".into(),
+            format!("The fit converged ({w}) and every free unknown that moves the tool was identified."),
+        ),
     };
     Verdict { accepted, headline, reason }
 }
@@ -359,7 +436,13 @@ pub struct ObservationReport {
 
 impl ObservationReport {
     /// Assembles the report of an observability analysis.
-    pub fn new(model: &Model, loaded: &LoadedData, report: ObservabilityReport, checks_before_fit: Value, inputs: Inputs) -> ObservationReport {
+    pub fn new(
+        model: &Model,
+        loaded: &LoadedData,
+        report: ObservabilityReport,
+        checks_before_fit: Value,
+        inputs: Inputs,
+    ) -> ObservationReport {
         ObservationReport {
             model: model.name().to_string(),
             free: model.free_indices().iter().map(|&i| model.parameters()[i].name.clone()).collect(),
@@ -391,12 +474,31 @@ impl ObservationReport {
 /// headline as its `verdict:` line).
 pub(crate) fn observability_verdict(report: &ObservabilityReport) -> Verdict {
     if report.has_unobservable() {
-        let kinds: Vec<String> = report.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{} ({})", l.parameter, l.kind.as_str().replace('_', " "))).collect();
-        Verdict { accepted: false, headline: format!("the calibration would be incomplete with these data: {} (see `not identifiable`).", kinds.join(", ")), reason: String::new() }
+        let kinds: Vec<String> = report
+            .lost
+            .iter()
+            .filter(|l| l.kind.is_incomplete())
+            .map(|l| format!("{} ({})", l.parameter, l.kind.as_str().replace('_', " ")))
+            .collect();
+        Verdict {
+            accepted: false,
+            headline: format!(
+                "the calibration would be incomplete with these data: {} (see `not identifiable`).",
+                kinds.join(", ")
+            ),
+            reason: String::new(),
+        }
     } else if report.full_rank() {
-        Verdict { accepted: true, headline: "every free unknown is identifiable from these data.".into(), reason: String::new() }
+        Verdict {
+            accepted: true,
+            headline: "every free unknown is identifiable from these data.".into(),
+            reason: String::new(),
+        }
     } else {
-        Verdict { accepted: true, headline: "the identifiable set is complete up to redundancies/gauge (held fixed without loss).".into(), reason: String::new() }
+        Verdict {
+            accepted: true,
+            headline: "the identifiable set is complete up to redundancies/gauge (held fixed without loss).".into(),
+            reason: String::new(),
+        }
     }
 }
-

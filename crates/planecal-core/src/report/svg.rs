@@ -140,17 +140,31 @@ fn open(out: &mut String, title: &str) {
 fn empty(title: &str) -> String {
     let mut out = String::new();
     open(&mut out, title);
-    let _ = write!(out, r#"<text x="{}" y="{}" class="empty" text-anchor="middle">no data</text></svg>"#, WIDTH / 2.0, HEIGHT / 2.0);
+    let _ = write!(
+        out,
+        r#"<text x="{}" y="{}" class="empty" text-anchor="middle">no data</text></svg>"#,
+        WIDTH / 2.0,
+        HEIGHT / 2.0
+    );
     out
 }
 
 /// Axes, ticks, grid and axis titles; returns the two scales.
 fn axes(out: &mut String, frame: &Frame, x: (f64, f64), y: (f64, f64)) -> (Scale, Scale) {
     let (x0, x1) = span(x.0, x.1);
-    let (y0, y1) = if frame.log_y { (y.0.log10().floor(), y.1.log10().ceil().max(y.0.log10().floor() + 1.0)) } else { span(y.0, y.1) };
+    let (y0, y1) = if frame.log_y {
+        (y.0.log10().floor(), y.1.log10().ceil().max(y.0.log10().floor() + 1.0))
+    } else {
+        span(y.0, y.1)
+    };
     let sx = Scale { lo: x0, hi: x1, from: LEFT, to: WIDTH - RIGHT, log: false };
     let sy = Scale { lo: y0, hi: y1, from: HEIGHT - BOTTOM, to: TOP, log: frame.log_y };
-    let _ = write!(out, r#"<rect x="{LEFT}" y="{TOP}" width="{}" height="{}" class="frame"/>"#, WIDTH - LEFT - RIGHT, HEIGHT - TOP - BOTTOM);
+    let _ = write!(
+        out,
+        r#"<rect x="{LEFT}" y="{TOP}" width="{}" height="{}" class="frame"/>"#,
+        WIDTH - LEFT - RIGHT,
+        HEIGHT - TOP - BOTTOM
+    );
     for t in ticks(x0, x1) {
         let px = sx.at(t);
         let _ = write!(
@@ -211,7 +225,12 @@ fn legend(out: &mut String, entries: &[(&str, &str)]) {
     for (label, color) in entries.iter().rev() {
         let w = 8.0 + 6.0 * label.chars().count() as f64;
         x -= w + 10.0;
-        let _ = write!(out, r#"<rect x="{x:.1}" y="21" width="8" height="8" fill="{color}"/><text x="{:.1}" y="29" class="tick">{}</text>"#, x + 11.0, escape(label));
+        let _ = write!(
+            out,
+            r#"<rect x="{x:.1}" y="21" width="8" height="8" fill="{color}"/><text x="{:.1}" y="29" class="tick">{}</text>"#,
+            x + 11.0,
+            escape(label)
+        );
     }
 }
 
@@ -226,7 +245,9 @@ pub(crate) fn scatter(frame: &Frame, series: &[Series]) -> String {
     if all.is_empty() {
         return empty(&frame.title);
     }
-    let fold = |f: fn(&(f64, f64)) -> f64| all.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let fold = |f: fn(&(f64, f64)) -> f64| {
+        all.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)))
+    };
     let x = fold(|p| p.0);
     let mut y = fold(|p| p.1);
     if !frame.log_y {
@@ -239,16 +260,26 @@ pub(crate) fn scatter(frame: &Frame, series: &[Series]) -> String {
         let pts: Vec<(f64, f64)> = usable(s, frame.log_y).map(|(a, b)| (sx.at(a), sy.at(b))).collect();
         if s.mark == Mark::Line && pts.len() > 1 {
             let path: Vec<String> = pts.iter().map(|(a, b)| format!("{a:.1},{b:.1}")).collect();
-            let _ = write!(out, r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="1.5"/>"#, path.join(" "), s.color);
+            let _ = write!(
+                out,
+                r#"<polyline points="{}" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                path.join(" "),
+                s.color
+            );
         }
         for (a, b) in pts {
             let _ = match s.mark {
-                Mark::Rings => write!(out, r#"<circle cx="{a:.1}" cy="{b:.1}" r="4" fill="none" stroke="{}" stroke-width="1.5"/>"#, s.color),
+                Mark::Rings => write!(
+                    out,
+                    r#"<circle cx="{a:.1}" cy="{b:.1}" r="4" fill="none" stroke="{}" stroke-width="1.5"/>"#,
+                    s.color
+                ),
                 _ => write!(out, r#"<circle cx="{a:.1}" cy="{b:.1}" r="2" fill="{}"/>"#, s.color),
             };
         }
     }
-    let entries: Vec<(&str, &str)> = series.iter().filter(|s| !s.label.is_empty()).map(|s| (s.label.as_str(), s.color)).collect();
+    let entries: Vec<(&str, &str)> =
+        series.iter().filter(|s| !s.label.is_empty()).map(|s| (s.label.as_str(), s.color)).collect();
     legend(&mut out, &entries);
     out.push_str("</svg>");
     out
@@ -287,7 +318,12 @@ pub(crate) fn histogram(frame: &Frame, series: &[(&str, &[f64], &'static str)]) 
         for (i, &n) in c.iter().enumerate().filter(|(_, n)| **n > 0) {
             let (x0, x1) = (sx.at(lo + i as f64 * width), sx.at(lo + (i + 1) as f64 * width));
             let (y0, y1) = (sy.at(0.0), sy.at(n as f64));
-            let _ = write!(out, r#"<rect x="{x0:.1}" y="{y1:.1}" width="{:.1}" height="{:.1}" fill="{color}" fill-opacity="0.55"/>"#, (x1 - x0).max(0.5), y0 - y1);
+            let _ = write!(
+                out,
+                r#"<rect x="{x0:.1}" y="{y1:.1}" width="{:.1}" height="{:.1}" fill="{color}" fill-opacity="0.55"/>"#,
+                (x1 - x0).max(0.5),
+                y0 - y1
+            );
         }
     }
     let entries: Vec<(&str, &str)> = series.iter().map(|(l, _, c)| (*l, *c)).collect();
@@ -301,13 +337,20 @@ mod tests {
     use super::*;
 
     fn frame(title: &str, log_y: bool) -> Frame {
-        Frame { title: title.into(), x_label: "x <m>".into(), y_label: "y & z".into(), log_y, reference: Some((1e-3, "tol".into())) }
+        Frame {
+            title: title.into(),
+            x_label: "x <m>".into(),
+            y_label: "y & z".into(),
+            log_y,
+            reference: Some((1e-3, "tol".into())),
+        }
     }
 
     #[test]
     fn escapes_markup_in_every_text() {
         assert_eq!(escape(r#"<b a="1">&'"#), "&lt;b a=&quot;1&quot;&gt;&amp;&#39;");
-        let s = Series { label: "<script>".into(), points: vec![(0.0, 1.0), (1.0, 2.0)], color: AFTER, mark: Mark::Line };
+        let s =
+            Series { label: "<script>".into(), points: vec![(0.0, 1.0), (1.0, 2.0)], color: AFTER, mark: Mark::Line };
         let svg = scatter(&frame("plane </svg><script>", false), &[s]);
         assert!(!svg.contains("<script>") && svg.contains("&lt;script&gt;"), "{svg}");
         assert!(svg.contains("x &lt;m&gt;") && svg.contains("y &amp; z"));
@@ -315,8 +358,17 @@ mod tests {
 
     #[test]
     fn empty_and_non_finite_data_say_no_data() {
-        let nan = Series { label: "a".into(), points: vec![(f64::NAN, 1.0), (0.0, f64::INFINITY)], color: AFTER, mark: Mark::Dots };
-        for svg in [scatter(&frame("t", false), &[]), scatter(&frame("t", false), &[nan]), histogram(&frame("h", false), &[("a", &[], AFTER)])] {
+        let nan = Series {
+            label: "a".into(),
+            points: vec![(f64::NAN, 1.0), (0.0, f64::INFINITY)],
+            color: AFTER,
+            mark: Mark::Dots,
+        };
+        for svg in [
+            scatter(&frame("t", false), &[]),
+            scatter(&frame("t", false), &[nan]),
+            histogram(&frame("h", false), &[("a", &[], AFTER)]),
+        ] {
             assert!(svg.contains("no data") && svg.starts_with("<svg") && svg.ends_with("</svg>"), "{svg}");
         }
         let log = Series { label: "a".into(), points: vec![(0.0, 0.0), (1.0, -1.0)], color: AFTER, mark: Mark::Dots };
@@ -330,8 +382,19 @@ mod tests {
         let svgs = [
             histogram(&frame("h", false), &[("before", &values, BEFORE), ("after", &same, AFTER)]),
             histogram(&frame("one", false), &[("a", &[3.0], AFTER)]),
-            scatter(&frame("s", true), &[Series { label: "σ".into(), points: vec![(1.0, 10.0), (2.0, 1e-12), (3.0, f64::NAN)], color: AFTER, mark: Mark::Line }]),
-            scatter(&frame("flat", false), &[Series { label: String::new(), points: vec![(1.0, 0.0); 3], color: MARKED, mark: Mark::Rings }]),
+            scatter(
+                &frame("s", true),
+                &[Series {
+                    label: "σ".into(),
+                    points: vec![(1.0, 10.0), (2.0, 1e-12), (3.0, f64::NAN)],
+                    color: AFTER,
+                    mark: Mark::Line,
+                }],
+            ),
+            scatter(
+                &frame("flat", false),
+                &[Series { label: String::new(), points: vec![(1.0, 0.0); 3], color: MARKED, mark: Mark::Rings }],
+            ),
         ];
         for svg in svgs {
             assert!(!svg.contains("NaN") && !svg.contains("inf"), "{svg}");

@@ -32,7 +32,8 @@ impl PointStats {
     pub fn of(e: &[Vector3<f64>], loaded: &LoadedData) -> PointStats {
         let n = e.len() as f64;
         let norms: Vec<f64> = e.iter().map(|v| v.norm()).collect();
-        let (imax, max) = norms.iter().copied().enumerate().fold((0, 0.0), |b, (i, x)| if x > b.1 { (i, x) } else { b });
+        let (imax, max) =
+            norms.iter().copied().enumerate().fold((0, 0.0), |b, (i, x)| if x > b.1 { (i, x) } else { b });
         let median = crate::identify::median(&mut norms.clone());
         let axis = |a: usize| (e.iter().map(|v| v[a] * v[a]).sum::<f64>() / n).sqrt();
         PointStats {
@@ -111,11 +112,22 @@ pub struct VerificationReport {
 
 impl VerificationReport {
     /// The verdict of a verification: only a base fit that did not converge fails it.
-    pub fn verdict(fit_base: Option<&BaseFit>, plane_residuals: &[ResidualStats], point_errors: Option<&PointStats>) -> Verdict {
+    pub fn verdict(
+        fit_base: Option<&BaseFit>,
+        plane_residuals: &[ResidualStats],
+        point_errors: Option<&PointStats>,
+    ) -> Verdict {
         if let Some(b) = fit_base.filter(|b| !matches!(b.termination, Termination::Converged(_))) {
-            return Verdict { accepted: false, headline: "Verification failed: the base-frame fit did not converge to a unique transform".into(), reason: b.termination.to_string() };
+            return Verdict {
+                accepted: false,
+                headline: "Verification failed: the base-frame fit did not converge to a unique transform".into(),
+                reason: b.termination.to_string(),
+            };
         }
-        let mut parts: Vec<String> = plane_residuals.iter().map(|s| format!("{} {:.3} mm RMS ({} touches)", s.name, s.rms * 1e3, s.count)).collect();
+        let mut parts: Vec<String> = plane_residuals
+            .iter()
+            .map(|s| format!("{} {:.3} mm RMS ({} touches)", s.name, s.rms * 1e3, s.count))
+            .collect();
         if let Some(p) = point_errors {
             parts.push(format!("points {:.3} mm RMS ({} points)", p.rms * 1e3, p.count));
         }

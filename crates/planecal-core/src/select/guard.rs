@@ -40,7 +40,8 @@ fn rms_over(h: &HeldOut, touches: &[usize], points: &[usize]) -> f64 {
     if n == 0 {
         return 0.0;
     }
-    let ss: f64 = touches.iter().map(|&i| h.touch[i].powi(2)).sum::<f64>() + points.iter().map(|&j| h.point[j].powi(2)).sum::<f64>();
+    let ss: f64 = touches.iter().map(|&i| h.touch[i].powi(2)).sum::<f64>()
+        + points.iter().map(|&j| h.point[j].powi(2)).sum::<f64>();
     (ss / n as f64).sqrt()
 }
 
@@ -74,7 +75,8 @@ pub(crate) fn vote(holdout: Folds, folds: &[Fold], nominal: &HeldOut, cand: &Hel
     let mut warnings = vec![];
     for (fold, problem) in folds.iter().zip(&cand.problems) {
         match problem {
-            Some(why) if !all_must_identify => warnings.push(format!("{}: its training fit does not identify the candidate ({why}); not counted", fold.name)),
+            Some(why) if !all_must_identify => warnings
+                .push(format!("{}: its training fit does not identify the candidate ({why}); not counted", fold.name)),
             _ => {
                 touches.extend_from_slice(&fold.touches);
                 points.extend_from_slice(&fold.points);
@@ -112,7 +114,10 @@ pub fn holdout_words(f: Folds) -> String {
 /// One line per vote for the explanation.
 pub(crate) fn vote_line(v: &Vote) -> String {
     if !v.voted {
-        return format!("{}: did not vote (no training fold identifies the chosen candidate)", holdout_words(v.holdout));
+        return format!(
+            "{}: did not vote (no training fold identifies the chosen candidate)",
+            holdout_words(v.holdout)
+        );
     }
     format!(
         "{} ({} of {} folds counted): held-out {:.4} mm vs nominal {:.4} mm — {}; attested nominal error {:.4} mm",

@@ -12,7 +12,7 @@ use nalgebra::Vector3;
 use rand::seq::SliceRandom;
 
 use crate::error::{Error, Result};
-use crate::identify::{calibrate, Calibration, FitOptions, Termination};
+use crate::identify::{Calibration, FitOptions, Termination, calibrate};
 use crate::measure::{DataSet, Plane};
 use crate::model::Model;
 use crate::simulate::stream_rng;
@@ -67,7 +67,12 @@ pub(crate) fn n_poses(data: &DataSet, touch_poses: Option<&[usize]>) -> usize {
 /// k folds over poses, stratified by plane (a pose's plane is its first touch's; point
 /// measurements form the last stratum), shuffled with `seed`. `touch_poses[i]` is the pose
 /// group of touch `i` (`None`: every touch is its own pose).
-pub(crate) fn kfold_over_poses(data: &DataSet, k: usize, seed: u64, touch_poses: Option<&[usize]>) -> Result<Vec<Fold>> {
+pub(crate) fn kfold_over_poses(
+    data: &DataSet,
+    k: usize,
+    seed: u64,
+    touch_poses: Option<&[usize]>,
+) -> Result<Vec<Fold>> {
     let nt = data.n_touches();
     if let Some(p) = touch_poses.filter(|p| p.len() != nt) {
         return Err(Error::Data(format!("{} pose labels for {nt} touches", p.len())));
@@ -100,7 +105,8 @@ pub(crate) fn kfold_over_poses(data: &DataSet, k: usize, seed: u64, touch_poses:
     let mut strata: Vec<usize> = units.iter().map(|u| u.0).collect();
     strata.sort_unstable();
     strata.dedup();
-    let mut out: Vec<Fold> = (0..k).map(|f| Fold { name: format!("fold {}", f + 1), touches: vec![], points: vec![] }).collect();
+    let mut out: Vec<Fold> =
+        (0..k).map(|f| Fold { name: format!("fold {}", f + 1), touches: vec![], points: vec![] }).collect();
     let mut next = 0;
     for s in strata {
         let mut idx: Vec<usize> = (0..units.len()).filter(|&u| units[u].0 == s).collect();
@@ -120,7 +126,11 @@ pub(crate) fn leave_one_plane_out(data: &DataSet) -> Result<Vec<Fold>> {
         .planes()
         .iter()
         .enumerate()
-        .map(|(s, p)| Fold { name: format!("plane {}", p.name), touches: (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).collect(), points: vec![] })
+        .map(|(s, p)| Fold {
+            name: format!("plane {}", p.name),
+            touches: (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).collect(),
+            points: vec![],
+        })
         .filter(|f| !f.touches.is_empty())
         .collect();
     if out.len() < 2 {
@@ -154,8 +164,13 @@ fn training_set(data: &DataSet, touches: &[usize], points: &[usize]) -> Result<(
 pub(crate) fn fit_problem(cal: &Calibration) -> Option<String> {
     if cal.observability.has_unobservable() {
         // Every loss that moves the tool (unobservable, scale, missing reference), in words.
-        let lost: Vec<String> =
-            cal.observability.lost.iter().filter(|l| l.kind.is_incomplete()).map(|l| format!("{} ({}): {}", l.parameter, l.kind, l.description)).collect();
+        let lost: Vec<String> = cal
+            .observability
+            .lost
+            .iter()
+            .filter(|l| l.kind.is_incomplete())
+            .map(|l| format!("{} ({}): {}", l.parameter, l.kind, l.description))
+            .collect();
         return Some(format!("unobservable: {}", lost.join("; ")));
     }
     match &cal.termination {
@@ -182,7 +197,8 @@ pub(crate) struct HeldOut {
 /// plane (`lopo`) that is estimated is refitted to the calibrated tool points, robot fixed, so
 /// its figure measures flatness; a known one keeps its given pose.
 pub(crate) fn held_out(m: &Model, data: &DataSet, folds: &[Fold], lopo: bool, fit: &FitOptions) -> Result<HeldOut> {
-    let mut out = HeldOut { touch: vec![f64::NAN; data.n_touches()], point: vec![f64::NAN; data.n_points()], problems: vec![] };
+    let mut out =
+        HeldOut { touch: vec![f64::NAN; data.n_touches()], point: vec![f64::NAN; data.n_points()], problems: vec![] };
     for fold in folds {
         let train_t: Vec<usize> = (0..data.n_touches()).filter(|i| !fold.touches.contains(i)).collect();
         let train_p: Vec<usize> = (0..data.n_points()).filter(|j| !fold.points.contains(j)).collect();
@@ -190,7 +206,11 @@ pub(crate) fn held_out(m: &Model, data: &DataSet, folds: &[Fold], lopo: bool, fi
         let cal = calibrate(m, &train, fit)?;
         out.problems.push(fit_problem(&cal));
         let fitted = cal.calibrated_model();
-        let tips: Vec<Vector3<f64>> = fold.touches.iter().map(|&i| crate::kinematics::tool_pose(&fitted, fitted.values(), data.touch(i).1).map(|p| p.translation)).collect::<Result<_>>()?;
+        let tips: Vec<Vector3<f64>> = fold
+            .touches
+            .iter()
+            .map(|&i| crate::kinematics::tool_pose(&fitted, fitted.values(), data.touch(i).1).map(|p| p.translation))
+            .collect::<Result<_>>()?;
         for (k, &i) in fold.touches.iter().enumerate() {
             let s = data.touch(i).0;
             let plane = match kept.iter().position(|&x| x == s) {
@@ -215,7 +235,13 @@ mod tests {
     use proptest::prelude::*;
 
     fn data(planes_of_touches: &[usize], points: usize) -> DataSet {
-        let planes = (0..3).map(|s| PlaneEntry { name: format!("P{s}"), plane: Plane::from_height_and_tilts(s as f64, 0.0, 0.0), estimated: false }).collect();
+        let planes = (0..3)
+            .map(|s| PlaneEntry {
+                name: format!("P{s}"),
+                plane: Plane::from_height_and_tilts(s as f64, 0.0, 0.0),
+                estimated: false,
+            })
+            .collect();
         let mut d = DataSet::new(1, planes);
         for &s in planes_of_touches {
             d.add_touch(s, &[0.0]).unwrap();

@@ -14,17 +14,17 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::identify::{calibrate, Calibration, FitOptions};
+use crate::identify::{Calibration, FitOptions, calibrate};
 use crate::measure::DataSet;
 use crate::model::{Model, ParamKind};
 use crate::register::register_base;
 use crate::simulate::stream_rng;
 
-pub use guard::{holdout_words, Vote};
+pub use guard::{Vote, holdout_words};
 pub use holdout::pose_ids;
 
 use guard::{clearly_below, vote, vote_line};
-use holdout::{fit_problem, held_out, kfold_over_poses, leave_one_plane_out, n_poses, Fold, HeldOut};
+use holdout::{Fold, HeldOut, fit_problem, held_out, kfold_over_poses, leave_one_plane_out, n_poses};
 
 /// The model segment whose parameters place the robot in the data's frame.
 const BASE_SEGMENT: &str = "base";
@@ -59,7 +59,9 @@ impl Folds {
         match name.trim().to_ascii_lowercase().as_str() {
             "kfold" | "k_fold" => Ok(Folds::KFold { k, seed }),
             "lopo" | "leave_one_plane_out" => Ok(Folds::LeaveOnePlaneOut),
-            other => Err(Error::Data(format!("unknown holdout {other:?}: expected one of {}", Folds::NAMES.join(", ")))),
+            other => {
+                Err(Error::Data(format!("unknown holdout {other:?}: expected one of {}", Folds::NAMES.join(", "))))
+            }
         }
     }
 }
@@ -200,16 +202,23 @@ pub fn default_candidates(model: &Model) -> Vec<Candidate> {
     let free = model.free_indices();
     let params = model.parameters();
     let registration: Vec<usize> = free.iter().copied().filter(|&i| model.segment_of(i).name == BASE_SEGMENT).collect();
-    let offsets: Vec<usize> = registration.iter().copied().chain(model.joint_offset_indices().into_iter().filter(|i| free.contains(i))).collect();
-    let last_link = model.segments().iter().rev().find(|s| s.link.joint != crate::model::JointType::Fixed).map(|s| s.name.clone());
+    let offsets: Vec<usize> = registration
+        .iter()
+        .copied()
+        .chain(model.joint_offset_indices().into_iter().filter(|i| free.contains(i)))
+        .collect();
+    let last_link =
+        model.segments().iter().rev().find(|s| s.link.joint != crate::model::JointType::Fixed).map(|s| s.name.clone());
     let is_tool = |i: usize| {
         let seg = &model.segment_of(i).name;
         (seg == "tool" || Some(seg) == last_link.as_ref()) && params[i].kind == ParamKind::Length
     };
     let tool: Vec<usize> = free.iter().copied().filter(|&i| offsets.contains(&i) || is_tool(i)).collect();
-    let lengths: Vec<usize> = free.iter().copied().filter(|&i| tool.contains(&i) || params[i].kind == ParamKind::Length).collect();
+    let lengths: Vec<usize> =
+        free.iter().copied().filter(|&i| tool.contains(&i) || params[i].kind == ParamKind::Length).collect();
     let mut out: Vec<Candidate> = vec![];
-    for (name, set) in [("joint offsets", offsets), ("+ tool point", tool), ("+ link lengths", lengths), ("full", free)] {
+    for (name, set) in [("joint offsets", offsets), ("+ tool point", tool), ("+ link lengths", lengths), ("full", free)]
+    {
         if set.len() == registration.len() || out.last().is_some_and(|c| c.parameters.len() == set.len()) {
             continue;
         }
@@ -248,9 +257,19 @@ pub fn predicted_accuracy(nominal: &Model, cal: &Calibration, joints: &[Vec<f64>
     for q in joints {
         let c = cal.predicted_point_covariance(q)?;
         stds.push(c.trace().max(0.0).sqrt());
-        corr.push((crate::kinematics::tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q)?.translation - crate::kinematics::tool_pose(&nominal, nominal.values(), q)?.translation).norm());
+        corr.push(
+            (crate::kinematics::tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q)?.translation
+                - crate::kinematics::tool_pose(&nominal, nominal.values(), q)?.translation)
+                .norm(),
+        );
     }
-    Ok(PredictedAccuracy { points: joints.len(), rms_std: rms(&stds), max_std: stds.iter().copied().fold(0.0, f64::max), rms_correction: rms(&corr), attested_nominal_error: None })
+    Ok(PredictedAccuracy {
+        points: joints.len(),
+        rms_std: rms(&stds),
+        max_std: stds.iter().copied().fold(0.0, f64::max),
+        rms_correction: rms(&corr),
+        attested_nominal_error: None,
+    })
 }
 
 /// `n` configurations drawn uniformly within the joint limits (±π where unlimited).
@@ -291,7 +310,9 @@ fn in_sample(data: &DataSet, full: &Calibration) -> Result<(Vec<f64>, Vec<f64>)>
     let fitted = full.calibrated_model();
     let touches = (0..data.n_touches()).map(|i| {
         let (s, q) = data.touch(i);
-        crate::kinematics::tool_pose(&fitted, fitted.values(), q).map(|p| p.translation).map(|p| full.planes[s].plane.signed_distance(&p))
+        crate::kinematics::tool_pose(&fitted, fitted.values(), q)
+            .map(|p| p.translation)
+            .map(|p| full.planes[s].plane.signed_distance(&p))
     });
     let points = (0..data.n_points()).map(|j| {
         let (q, t) = data.point(j);
@@ -380,11 +401,19 @@ pub fn select_model(
     }
     let schemes = schemes(data, folds, touch_poses)?;
     let registration = shared_registration(model, candidates);
-    let nominal_name = if registration.is_empty() { "nominal".to_string() } else { format!("nominal (registration {} free)", registration.join(", ")) };
+    let nominal_name = if registration.is_empty() {
+        "nominal".to_string()
+    } else {
+        format!("nominal (registration {} free)", registration.join(", "))
+    };
     // Point measurements in a tracker's frame: the nominal arm may sit metres from them,
     // farther than the run-away guard lets a fit move. Every fit starts from the closed-form
     // registration of the nominal model (a start point only: each fit moves it freely).
-    let start = if !registration.is_empty() && data.n_points() >= 3 { register_base(model, data, fit)?.calibrated_model().clone() } else { model.clone() };
+    let start = if !registration.is_empty() && data.n_points() >= 3 {
+        register_base(model, data, fit)?.calibrated_model().clone()
+    } else {
+        model.clone()
+    };
     let mut all = vec![Candidate { name: nominal_name, parameters: registration }];
     all.extend(candidates.iter().cloned());
     let mut scores = vec![];
@@ -393,7 +422,10 @@ pub fn select_model(
     for (c, cand) in all.iter().enumerate() {
         let m = with_free(&start, &cand.parameters)?;
         let full = calibrate(&m, data, fit)?;
-        let held: Vec<HeldOut> = schemes.iter().map(|(f, folds)| held_out(&m, data, folds, matches!(f, Folds::LeaveOnePlaneOut), fit)).collect::<Result<_>>()?;
+        let held: Vec<HeldOut> = schemes
+            .iter()
+            .map(|(f, folds)| held_out(&m, data, folds, matches!(f, Folds::LeaveOnePlaneOut), fit))
+            .collect::<Result<_>>()?;
         if c == 0 {
             nominal_held = held.clone();
         }
@@ -406,14 +438,33 @@ pub fn select_model(
 /// The scores of one candidate from its fit on all data (`full`) and its held-out residuals
 /// under each scheme (`held`, the nominal model's beside them): in-sample figures, the votes
 /// against the nominal model, and whether it is usable.
-fn score(data: &DataSet, cand: &Candidate, is_nominal: bool, full: &Calibration, schemes: &[(Folds, Vec<Fold>)], held: &[HeldOut], nominal_held: &[HeldOut]) -> Result<CandidateScore> {
+fn score(
+    data: &DataSet,
+    cand: &Candidate,
+    is_nominal: bool,
+    full: &Calibration,
+    schemes: &[(Folds, Vec<Fold>)],
+    held: &[HeldOut],
+    nominal_held: &[HeldOut],
+) -> Result<CandidateScore> {
     let (in_t, in_p) = in_sample(data, full)?;
-    let votes: Vec<Vote> = schemes.iter().zip(held).zip(nominal_held).map(|(((f, folds), h), h0)| vote(*f, folds, h0, h, matches!(f, Folds::KFold { .. }))).collect();
+    let votes: Vec<Vote> = schemes
+        .iter()
+        .zip(held)
+        .zip(nominal_held)
+        .map(|(((f, folds), h), h0)| vote(*f, folds, h0, h, matches!(f, Folds::KFold { .. })))
+        .collect();
     // A k-fold training set holds nearly all data: a fold that cannot identify the
     // candidate is the candidate's problem. So is a selection by leave-one-plane-out that
     // no fold can score.
-    let kfold_problem = schemes.iter().zip(held).find(|((f, _), _)| matches!(f, Folds::KFold { .. })).and_then(|(_, h)| h.problems.iter().flatten().next().cloned());
-    let problem = fit_problem(full).or(kfold_problem).or_else(|| (!votes[0].voted).then(|| "no leave-one-plane-out training fold identifies it".to_string()));
+    let kfold_problem = schemes
+        .iter()
+        .zip(held)
+        .find(|((f, _), _)| matches!(f, Folds::KFold { .. }))
+        .and_then(|(_, h)| h.problems.iter().flatten().next().cloned());
+    let problem = fit_problem(full)
+        .or(kfold_problem)
+        .or_else(|| (!votes[0].voted).then(|| "no leave-one-plane-out training fold identifies it".to_string()));
     let primary = &held[0];
     let in_all: Vec<f64> = in_t.iter().chain(&in_p).copied().collect();
     let rows = data.n_rows();
@@ -430,7 +481,8 @@ fn score(data: &DataSet, cand: &Candidate, is_nominal: bool, full: &Calibration,
         held_out_rms: votes[0].held_out_rms,
         held_out_max: max_abs(&held_all),
         // Leave-one-plane-out never holds a point out.
-        point_held_out_rms: (data.n_points() > 0 && primary.point.iter().all(|x| !x.is_nan())).then(|| rms(&primary.point)),
+        point_held_out_rms: (data.n_points() > 0 && primary.point.iter().all(|x| !x.is_nan()))
+            .then(|| rms(&primary.point)),
         planes: plane_scores(data, primary, &in_t),
         votes,
     })
@@ -445,7 +497,12 @@ fn plane_scores(data: &DataSet, primary: &HeldOut, in_touch: &[f64]) -> Vec<Plan
             let on = |i: &usize| data.touch(*i).0 == s;
             let h: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| primary.touch[i]).collect();
             let ins: Vec<f64> = (0..data.n_touches()).filter(on).map(|i| in_touch[i]).collect();
-            PlaneScore { plane: p.name.clone(), in_sample_rms: rms(&ins), held_out_rms: rms(&h), held_out_max: max_abs(&h) }
+            PlaneScore {
+                plane: p.name.clone(),
+                in_sample_rms: rms(&ins),
+                held_out_rms: rms(&h),
+                held_out_max: max_abs(&h),
+            }
         })
         .collect()
 }
@@ -459,7 +516,13 @@ fn max_abs(v: &[f64]) -> f64 {
 const PREDICTION_SAMPLES: usize = 500;
 
 /// The choice among scored candidates, the prediction and the guard.
-fn choose(model: &Model, scores: Vec<CandidateScore>, mut fits: Vec<Calibration>, folds: Folds, predict_at: Option<&[Vec<f64>]>) -> Result<Selection> {
+fn choose(
+    model: &Model,
+    scores: Vec<CandidateScore>,
+    mut fits: Vec<Calibration>,
+    folds: Folds,
+    predict_at: Option<&[Vec<f64>]>,
+) -> Result<Selection> {
     let (chosen, mut explanation) = tie_rule(&scores, folds);
     let (guard, predicted, votes) = if chosen == 0 {
         (Some(nominal_guard(&scores)), None, vec![])
@@ -483,7 +546,10 @@ fn choose(model: &Model, scores: Vec<CandidateScore>, mut fits: Vec<Calibration>
         // The correction is measured from the nominal model as registered (fits[0]).
         let mut p = predicted_accuracy(fits[0].calibrated_model(), &fits[chosen], at)?;
         let voting: Vec<&Vote> = votes.iter().filter(|v| v.voted).collect();
-        let weakest = voting.iter().min_by(|a, b| a.attested_nominal_error.total_cmp(&b.attested_nominal_error)).expect("the selection's own scheme voted");
+        let weakest = voting
+            .iter()
+            .min_by(|a, b| a.attested_nominal_error.total_cmp(&b.attested_nominal_error))
+            .expect("the selection's own scheme voted");
         p.attested_nominal_error = Some(weakest.attested_nominal_error);
         let guard = prediction_guard(&voting, weakest, &p);
         explanation.push(format!(
@@ -518,7 +584,12 @@ fn tie_rule(scores: &[CandidateScore], folds: Folds) -> (usize, Vec<String>) {
     // Leave-one-plane-out counts only the folds that identify a candidate, so candidates may
     // differ in what counts: compare each against the nominal model on its own measurements.
     let ratio = |s: &CandidateScore| s.votes[0].held_out_rms / s.votes[0].nominal_rms.max(f64::MIN_POSITIVE);
-    let mut explanation = vec![format!("{}: held-out RMS {:.4} mm ({})", scores[0].candidate.name, scores[0].held_out_rms * 1e3, holdout_words(folds))];
+    let mut explanation = vec![format!(
+        "{}: held-out RMS {:.4} mm ({})",
+        scores[0].candidate.name,
+        scores[0].held_out_rms * 1e3,
+        holdout_words(folds)
+    )];
     for (i, s) in scores.iter().enumerate().skip(1) {
         explanation.push(format!(
             "{} ({} parameters, {} identified): in-sample RMS {:.4} mm (σ̂ {:.4} mm), held-out {:.4} mm (nominal {:.4} mm on the same data){}",
@@ -544,7 +615,12 @@ fn nominal_guard(scores: &[CandidateScore]) -> String {
     // Say when better-scoring candidates were passed over because their fits were not
     // calibrations (on the CTU data at --rank-tolerance 1e-4 every candidate beats the
     // nominal model's held-out RMS, but each is rank-deficient or diverged).
-    let better_unusable: Vec<&str> = scores.iter().skip(1).filter(|s| !s.usable && clearly_below(s.held_out_rms, s.votes[0].nominal_rms)).map(|s| s.candidate.name.as_str()).collect();
+    let better_unusable: Vec<&str> = scores
+        .iter()
+        .skip(1)
+        .filter(|s| !s.usable && clearly_below(s.held_out_rms, s.votes[0].nominal_rms))
+        .map(|s| s.candidate.name.as_str())
+        .collect();
     let margin = TIE_MARGIN * 100.0;
     if better_unusable.is_empty() {
         format!("no candidate beats the nominal model on held-out data by more than {margin:.0} %")

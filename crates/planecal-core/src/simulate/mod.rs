@@ -4,6 +4,10 @@ mod sample;
 mod scenario;
 mod study;
 
-pub use sample::{patch_centre, perturb, place_touches, place_touches_at, stream_rng, JointNoise, NoiseShape, PlacedTouches, Sampling};
-pub use scenario::{NoiseSpec, PaperValues, PerturbationSpec, PlaneSpec, RobotSpec, SamplingSpec, Scenario, SetupSpec, PAPER_STUDY};
-pub use study::{run_study, run_study_cancellable, Cell, Repetition, Run, StudyReport};
+pub use sample::{
+    JointNoise, NoiseShape, PlacedTouches, Sampling, patch_centre, perturb, place_touches, place_touches_at, stream_rng,
+};
+pub use scenario::{
+    NoiseSpec, PAPER_STUDY, PaperValues, PerturbationSpec, PlaneSpec, RobotSpec, SamplingSpec, Scenario, SetupSpec,
+};
+pub use study::{Cell, Repetition, Run, StudyReport, run_study, run_study_cancellable};

@@ -81,7 +81,13 @@ pub struct Sampling {
 
 impl Default for Sampling {
     fn default() -> Self {
-        Sampling { patch: [0.8, 1.0], max_tilt: 30f64.to_radians(), constrain_axis: true, attempts_per_touch: 40, roughness: 10e-6 }
+        Sampling {
+            patch: [0.8, 1.0],
+            max_tilt: 30f64.to_radians(),
+            constrain_axis: true,
+            attempts_per_touch: 40,
+            roughness: 10e-6,
+        }
     }
 }
 
@@ -133,19 +139,39 @@ pub fn patch_centre(actual: &Model, plane: &Plane) -> Result<Vector3<f64>> {
 /// Places `n` touches of the actual robot on `plane`, on a patch around [`patch_centre`]. Fails,
 /// saying how many could be placed and why the others were rejected, when the arm cannot reach
 /// enough of the patch.
-pub fn place_touches(actual: &Model, plane: &Plane, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+pub fn place_touches(
+    actual: &Model,
+    plane: &Plane,
+    n: usize,
+    sampling: &Sampling,
+    rng: &mut impl Rng,
+) -> Result<PlacedTouches> {
     let centre = patch_centre(actual, plane)?;
     place_around(actual, plane, centre, n, sampling, rng)
 }
 
 /// [`place_touches`] on a patch around `centre` (projected onto the plane), given by the caller.
-pub fn place_touches_at(actual: &Model, plane: &Plane, centre: &Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+pub fn place_touches_at(
+    actual: &Model,
+    plane: &Plane,
+    centre: &Vector3<f64>,
+    n: usize,
+    sampling: &Sampling,
+    rng: &mut impl Rng,
+) -> Result<PlacedTouches> {
     place_around(actual, plane, plane.project(centre), n, sampling, rng)
 }
 
 /// Places the touches around `centre`, a point of the plane (used as given: the study's touches
 /// depend on its last bits).
-fn place_around(actual: &Model, plane: &Plane, centre: Vector3<f64>, n: usize, sampling: &Sampling, rng: &mut impl Rng) -> Result<PlacedTouches> {
+fn place_around(
+    actual: &Model,
+    plane: &Plane,
+    centre: Vector3<f64>,
+    n: usize,
+    sampling: &Sampling,
+    rng: &mut impl Rng,
+) -> Result<PlacedTouches> {
     let values = actual.values();
     let zero = vec![0.0; actual.n_joints()];
     let axes = crate::kinematics::joint_axes(&actual, actual.values(), &zero)?;

@@ -243,7 +243,13 @@ impl Scenario {
         }
         for n in &self.noise {
             if !(n.joint_urad.is_finite() && n.joint_urad >= 0.0 && n.joint_urad < 1e5) {
-                return bad("joint_urad", format!("noise type {}: {} µrad is not a possible joint noise (0 ≤ noise < 0.1 rad)", n.name, n.joint_urad));
+                return bad(
+                    "joint_urad",
+                    format!(
+                        "noise type {}: {} µrad is not a possible joint noise (0 ≤ noise < 0.1 rad)",
+                        n.name, n.joint_urad
+                    ),
+                );
             }
         }
         let s = &self.sampling;
@@ -269,19 +275,37 @@ impl Scenario {
         // Results are keyed by these names: two alike would merge two cells into one.
         if let Some((k, name)) = first_repeat(self.setups.iter().map(|s| s.name.as_str())) {
             let line = text.match_indices("[[setups]]").nth(k).map_or(0, |(at, _)| line_of(text, at));
-            return Err(Error::Input { path: source.into(), line, field: format!("setups[{k}].name"), message: format!("two set-ups are named `{}`; give each its own name", echo(name)) });
+            return Err(Error::Input {
+                path: source.into(),
+                line,
+                field: format!("setups[{k}].name"),
+                message: format!("two set-ups are named `{}`; give each its own name", echo(name)),
+            });
         }
         if let Some((k, name)) = first_repeat(self.noise.iter().map(|n| n.name.as_str())) {
             let line = text.match_indices("[[noise]]").nth(k).map_or(0, |(at, _)| line_of(text, at));
-            return Err(Error::Input { path: source.into(), line, field: format!("noise[{k}].name"), message: format!("two noise types are named `{}`; give each its own name", echo(name)) });
+            return Err(Error::Input {
+                path: source.into(),
+                line,
+                field: format!("noise[{k}].name"),
+                message: format!("two noise types are named `{}`; give each its own name", echo(name)),
+            });
         }
         for (si, setup) in self.setups.iter().enumerate() {
             if let Some((_, name)) = first_repeat(setup.planes.iter().map(|p| p.name.as_str())) {
-                return Err(self.located(text, source).plane_error(Some(si), name, format!("set-up {} has two planes named `{}`", echo(&setup.name), echo(name))));
+                return Err(self.located(text, source).plane_error(
+                    Some(si),
+                    name,
+                    format!("set-up {} has two planes named `{}`", echo(&setup.name), echo(name)),
+                ));
             }
         }
         if self.verification.touches == 0 {
-            return bad("touches", "the verification plane needs at least one touch (with none, every run would pass with an error of 0)".into());
+            return bad(
+                "touches",
+                "the verification plane needs at least one touch (with none, every run would pass with an error of 0)"
+                    .into(),
+            );
         }
         for setup in &self.setups {
             if setup.planes.is_empty() {
@@ -289,7 +313,10 @@ impl Scenario {
             }
             for pl in &setup.planes {
                 if ![pl.height_mm, pl.rx_deg, pl.ry_deg].iter().all(|x| x.is_finite()) {
-                    return bad("height_mm", format!("plane {} of set-up {} has a non-finite pose", pl.name, setup.name));
+                    return bad(
+                        "height_mm",
+                        format!("plane {} of set-up {} has a non-finite pose", pl.name, setup.name),
+                    );
                 }
             }
         }
@@ -298,7 +325,8 @@ impl Scenario {
                 return bad("figure_setup", format!("no set-up is named `{f}`"));
             }
         }
-        let max_touches: usize = self.setups.iter().map(|s| s.planes.iter().map(|p| p.touches).sum::<usize>()).min().unwrap_or(0);
+        let max_touches: usize =
+            self.setups.iter().map(|s| s.planes.iter().map(|p| p.touches).sum::<usize>()).min().unwrap_or(0);
         if let Some(&n) = self.touch_counts.iter().find(|&&n| n > max_touches || n == 0) {
             return bad("touch_counts", format!("{n} touches requested, the set-ups have at most {max_touches}"));
         }
@@ -315,7 +343,11 @@ impl Scenario {
     pub fn model(&self) -> Result<Model> {
         let r = &self.robot;
         let m = match r.builtin.as_str() {
-            "puma560" => model::puma560(model::PumaOptions { row0: r.row0, tool_d: r.tool_d_mm * 1e-3, tool_a: r.tool_a_mm * 1e-3 })?,
+            "puma560" => model::puma560(model::PumaOptions {
+                row0: r.row0,
+                tool_d: r.tool_d_mm * 1e-3,
+                tool_a: r.tool_a_mm * 1e-3,
+            })?,
             "scara_rrp" => model::scara_rrp()?,
             other => return Err(Error::Data(format!("unknown built-in robot `{other}` (known: puma560, scara_rrp)"))),
         };

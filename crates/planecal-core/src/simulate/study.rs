@@ -5,10 +5,10 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::sample::{perturb, place_touches, stream_rng, JointNoise, PlacedTouches};
+use super::sample::{JointNoise, PlacedTouches, perturb, place_touches, stream_rng};
 use super::scenario::Scenario;
 use crate::error::{Error, Result};
-use crate::identify::{calibrate, FitOptions, Status};
+use crate::identify::{FitOptions, Status, calibrate};
 use crate::measure::{DataSet, PlaneEntry};
 use crate::model::Model;
 
@@ -115,7 +115,8 @@ fn summarise(runs: &[&Run]) -> Cell {
         uncalibrated_mean: mean(&runs.iter().map(|r| r.uncalibrated_mean).collect::<Vec<_>>()),
         rank: upper_median(&mut runs.iter().map(|r| r.rank).collect::<Vec<_>>()).unwrap_or(0),
         unknowns: r0.unknowns,
-        condition_number: upper_median(&mut runs.iter().map(|r| r.condition_number).collect::<Vec<_>>()).unwrap_or(f64::NAN),
+        condition_number: upper_median(&mut runs.iter().map(|r| r.condition_number).collect::<Vec<_>>())
+            .unwrap_or(f64::NAN),
     }
 }
 
@@ -150,10 +151,15 @@ pub fn run_study(scenario: &Scenario, progress: &(dyn Fn() + Sync)) -> Result<St
 /// [`run_study`] that asks `cancelled` before every calibration (each takes milliseconds) and
 /// stops with [`Error::Cancelled`] when it says yes: the jobs not started return at once, so
 /// the whole study stops within about one calibration per thread.
-pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), cancelled: &(dyn Fn() -> bool + Sync)) -> Result<StudyReport> {
+pub fn run_study_cancellable(
+    scenario: &Scenario,
+    progress: &(dyn Fn() + Sync),
+    cancelled: &(dyn Fn() -> bool + Sync),
+) -> Result<StudyReport> {
     let nominal = scenario.model()?;
     let figure_setup = scenario.figure_setup.clone().unwrap_or_else(|| scenario.setups[0].name.clone());
-    let jobs: Vec<(usize, usize)> = (0..scenario.setups.len()).flat_map(|s| (0..scenario.repetitions).map(move |r| (s, r))).collect();
+    let jobs: Vec<(usize, usize)> =
+        (0..scenario.setups.len()).flat_map(|s| (0..scenario.repetitions).map(move |r| (s, r))).collect();
     let results: Vec<Result<Vec<Run>>> = jobs
         .par_iter()
         .map(|&(setup, repetition)| {
@@ -161,7 +167,8 @@ pub fn run_study_cancellable(scenario: &Scenario, progress: &(dyn Fn() + Sync), 
                 return Err(Error::Cancelled);
             }
             let counts = touch_counts(scenario, setup, &figure_setup);
-            let runs = Repetition::simulate(scenario, &nominal, setup, repetition)?.calibrate(scenario, &nominal, &counts, cancelled)?;
+            let runs = Repetition::simulate(scenario, &nominal, setup, repetition)?
+                .calibrate(scenario, &nominal, &counts, cancelled)?;
             progress();
             Ok(runs)
         })
@@ -206,27 +213,43 @@ pub struct Repetition {
 impl Repetition {
     /// Simulates repetition `repetition` of set-up `setup` (indices into the scenario).
     pub fn simulate(scenario: &Scenario, nominal: &Model, setup: usize, repetition: usize) -> Result<Repetition> {
-        let s = scenario.setups.get(setup).ok_or_else(|| Error::Data(format!("the scenario has {} set-ups, not {}", scenario.setups.len(), setup + 1)))?;
+        let s = scenario.setups.get(setup).ok_or_else(|| {
+            Error::Data(format!("the scenario has {} set-ups, not {}", scenario.setups.len(), setup + 1))
+        })?;
         let sampling = scenario.sampling();
         let mut rng = stream_rng(scenario.seed, &[setup as u64, repetition as u64]);
         let free = nominal.free_indices();
-        let actual = perturb(nominal, &free, scenario.perturbation.length_mm * 1e-3, scenario.perturbation.angle_deg.to_radians(), &mut rng)?;
+        let actual = perturb(
+            nominal,
+            &free,
+            scenario.perturbation.length_mm * 1e-3,
+            scenario.perturbation.angle_deg.to_radians(),
+            &mut rng,
+        )?;
         let mut placed = vec![];
         for p in &s.planes {
-            let touches = place_touches(&actual, &p.plane(), p.touches, &sampling, &mut rng).map_err(|e| scenario.plane_error(Some(setup), &p.name, e.to_string()))?;
+            let touches = place_touches(&actual, &p.plane(), p.touches, &sampling, &mut rng)
+                .map_err(|e| scenario.plane_error(Some(setup), &p.name, e.to_string()))?;
             placed.push(touches);
         }
         let v = &scenario.verification;
-        let verification = place_touches(&actual, &v.plane(), v.touches, &sampling, &mut rng).map_err(|e| scenario.plane_error(None, &v.name, e.to_string()))?;
+        let verification = place_touches(&actual, &v.plane(), v.touches, &sampling, &mut rng)
+            .map_err(|e| scenario.plane_error(None, &v.name, e.to_string()))?;
         let order = round_robin(&s.planes.iter().map(|p| p.touches).collect::<Vec<_>>());
-        let planes = s.planes.iter().map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: p.estimated }).collect();
+        let planes = s
+            .planes
+            .iter()
+            .map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: p.estimated })
+            .collect();
         Ok(Repetition { actual, setup, repetition, planes, order, placed, verification })
     }
 
     /// The joint readings with the scenario's noise type `noise`: the touches in the order they
     /// are added, then the verification touches.
     pub fn readings(&self, scenario: &Scenario, noise: usize) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
-        let n = scenario.noise.get(noise).ok_or_else(|| Error::Data(format!("the scenario has {} noise types, not {}", scenario.noise.len(), noise + 1)))?;
+        let n = scenario.noise.get(noise).ok_or_else(|| {
+            Error::Data(format!("the scenario has {} noise types, not {}", scenario.noise.len(), noise + 1))
+        })?;
         let jn = JointNoise { shape: n.shape, intensity: n.joint_urad * 1e-6 };
         jn.validate()?;
         let mut rng = stream_rng(scenario.seed, &[self.setup as u64, self.repetition as u64, 1 + noise as u64]);
@@ -250,7 +273,13 @@ impl Repetition {
     }
 
     /// Calibrates the nominal model on every noise type and touch count, one [`Run`] each.
-    fn calibrate(&self, scenario: &Scenario, nominal: &Model, counts: &[usize], cancelled: &(dyn Fn() -> bool + Sync)) -> Result<Vec<Run>> {
+    fn calibrate(
+        &self,
+        scenario: &Scenario,
+        nominal: &Model,
+        counts: &[usize],
+        cancelled: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Vec<Run>> {
         let fit = FitOptions::default();
         let setup = &scenario.setups[self.setup];
         let mut runs = vec![];
@@ -262,7 +291,8 @@ impl Repetition {
                     return Err(Error::Cancelled);
                 }
                 let cal = calibrate(nominal, &self.data(&readings, n)?, &fit)?;
-                let (mean_error, max_error) = verification_errors(cal.calibrated_model(), &ver_readings, &self.verification.points)?;
+                let (mean_error, max_error) =
+                    verification_errors(cal.calibrated_model(), &ver_readings, &self.verification.points)?;
                 runs.push(Run {
                     setup: setup.name.clone(),
                     noise: noise.name.clone(),
@@ -290,7 +320,9 @@ fn summarise_study(scenario: &Scenario, runs: &[Run], figure_setup: &str) -> (Ve
     for setup in &scenario.setups {
         let full: usize = setup.planes.iter().map(|p| p.touches).sum();
         for noise in &scenario.noise {
-            let cell = |n: usize| -> Vec<&Run> { runs.iter().filter(|r| r.setup == setup.name && r.noise == noise.name && r.touches == n).collect() };
+            let cell = |n: usize| -> Vec<&Run> {
+                runs.iter().filter(|r| r.setup == setup.name && r.noise == noise.name && r.touches == n).collect()
+            };
             table.push(summarise(&cell(full)));
             if setup.name == figure_setup {
                 let mut counts = scenario.touch_counts.clone();
@@ -322,9 +354,13 @@ mod tests {
         // Cancel after a few calibrations: the rest of the 4000 jobs must not run.
         let cancelled = || asked.fetch_add(1, Ordering::Relaxed) > 5;
         let done = AtomicUsize::new(0);
-        let r = run_study_cancellable(&s, &|| {
-            done.fetch_add(1, Ordering::Relaxed);
-        }, &cancelled);
+        let r = run_study_cancellable(
+            &s,
+            &|| {
+                done.fetch_add(1, Ordering::Relaxed);
+            },
+            &cancelled,
+        );
         assert!(matches!(r, Err(Error::Cancelled)), "{:?}", r.map(|_| ()));
         assert!(done.load(Ordering::Relaxed) < 20, "{} repetitions ran after the cancel", done.load(Ordering::Relaxed));
     }
