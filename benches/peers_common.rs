@@ -176,7 +176,7 @@ pub fn onto_plane(model: &Model, plane: &Plane, q0: &[f64]) -> Option<Vec<f64>> 
     let mut q = q0.to_vec();
     let n = plane.normal();
     for _ in 0..30 {
-        let (pose, jj) = joint_jacobian(&model, model.values(), &q).ok()?;
+        let (pose, jj) = joint_jacobian(model, model.values(), &q).ok()?;
         let f = plane.signed_distance(&pose.translation);
         if f.abs() < 1e-13 {
             return model.within_limits(&q).then_some(q);
@@ -231,7 +231,7 @@ pub fn points(actual: &Model, n: usize, seed: u64) -> DataSet {
         .map(|i| {
             let mut rng: ChaCha8Rng = stream_rng(seed, &[3, i as u64]);
             let q = draw_q(actual, &mut rng);
-            let target = tool_pose(&actual, actual.values(), &q).unwrap().translation;
+            let target = tool_pose(actual, actual.values(), &q).unwrap().translation;
             (NOISE.apply(&q, &mut rng), target)
         })
         .collect();
@@ -259,7 +259,7 @@ pub fn random_points(model: &Model, n: usize) -> DataSet {
     let mut data = DataSet::new(model.n_joints(), vec![]);
     for _ in 0..n {
         let q = draw_q(model, &mut rng);
-        data.add_point(&q, tool_pose(&model, model.values(), &q).unwrap().translation).unwrap();
+        data.add_point(&q, tool_pose(model, model.values(), &q).unwrap().translation).unwrap();
     }
     data
 }
@@ -277,8 +277,8 @@ pub fn point_error(model: &Model, actual: &Model, n: usize) -> (f64, f64) {
     let mut max = 0.0f64;
     for _ in 0..n {
         let q = draw_q(actual, &mut rng);
-        let e = (tool_pose(&model, model.values(), &q).unwrap().translation
-            - tool_pose(&actual, actual.values(), &q).unwrap().translation)
+        let e = (tool_pose(model, model.values(), &q).unwrap().translation
+            - tool_pose(actual, actual.values(), &q).unwrap().translation)
             .norm();
         sum += e;
         max = max.max(e);

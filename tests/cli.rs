@@ -364,7 +364,7 @@ fn fk_agree(a: &Model, b: &Model, tol: f64) {
     for k in 0..20 {
         let q: Vec<f64> = (0..a.n_joints()).map(|j| 1.3 * ((0.7 + j as f64) * (k as f64 + 0.3)).sin()).collect();
         let (pa, pb) =
-            (tool_pose(&a, a.values(), &q).unwrap().translation, tool_pose(&b, b.values(), &q).unwrap().translation);
+            (tool_pose(a, a.values(), &q).unwrap().translation, tool_pose(b, b.values(), &q).unwrap().translation);
         assert!((pa - pb).norm() < tol, "q = {q:?}: {pa:?} vs {pb:?}");
     }
 }

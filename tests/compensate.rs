@@ -20,7 +20,7 @@ fn targets(model: &Model, n: usize) -> (Vec<IkTarget>, Vec<f64>) {
         .joints
         .iter()
         .map(|q| {
-            let pose = tool_pose(&model, model.values(), q).unwrap();
+            let pose = tool_pose(model, model.values(), q).unwrap();
             IkTarget { point: pose.translation, axis: Some(pose.rotation.column(2).into_owned()) }
         })
         .collect();
@@ -70,7 +70,7 @@ fn compensated_targets_are_reached_within_the_verification_error() {
         .iter()
         .zip(&ver.points)
         .map(|(q, p)| {
-            (tool_pose(&calibrated, calibrated.values(), &noise.apply(q, &mut rng)).unwrap().translation - p).norm()
+            (tool_pose(calibrated, calibrated.values(), &noise.apply(q, &mut rng)).unwrap().translation - p).norm()
         })
         .collect();
     let verification = mean(&ver_err);

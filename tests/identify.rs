@@ -6,6 +6,8 @@
 //! Truth is always an "actual" robot made by perturbing the nominal PUMA 560 of the study
 //! (docs/theory.md#the-reference-study) and touches are placed by IK of that actual robot, so every expected
 //! value is known independently of the identifier.
+// Rotation matrices and Jacobian blocks are indexed as in the formulas they check.
+#![allow(clippy::needless_range_loop)]
 
 #[path = "common/setups.rs"]
 mod setups;
@@ -24,8 +26,6 @@ use rand::seq::index::sample;
 
 const DEG: f64 = PI / 180.0;
 const SEED: u64 = 1999;
-
-/// The study's calibration planes (docs/theory.md#the-reference-study).
 
 fn entries(planes: &[Plane], estimated: &[bool]) -> Vec<PlaneEntry> {
     planes
@@ -238,7 +238,7 @@ fn huber_loss_finds_gross_outliers_and_dropping_them_refits_within_noise() {
                         + f.planes[s].normal() * 2e-3,
                     axis: None,
                 };
-                q_true = ik::solve_from(&f.actual, &values, &target, q, &IkOptions::default())
+                q_true = ik::solve_from(&f.actual, values, &target, q, &IkOptions::default())
                     .expect("2 mm away is reachable")
                     .joints;
                 assert!(

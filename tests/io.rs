@@ -722,7 +722,7 @@ fn round_trip(model: &Model, dir: &Path, stem: &str) {
         let mut rng = ChaCha8Rng::seed_from_u64(10);
         for _ in 0..5 {
             let q = random_q(&mut rng, model);
-            assert_eq!(tool_pose(&back, back.values(), &q).unwrap(), tool_pose(&model, model.values(), &q).unwrap());
+            assert_eq!(tool_pose(&back, back.values(), &q).unwrap(), tool_pose(model, model.values(), &q).unwrap());
         }
         // Saving again gives the same bytes.
         let text = std::fs::read_to_string(&path).unwrap();
@@ -1133,7 +1133,7 @@ fn invalid_utf8_names_its_line() {
     std::fs::write(&log, b"# units: angle=rad, length=m\nplane,link1,link2,link3\na,0,0,0.1\na,0,\xff,0.1\n").unwrap();
     let (_, line, _, msg) = input_err(planecal_core::io::read_touch_log(&log, &m, Some(&planes)));
     assert_eq!(line, 4, "{msg}");
-    let (_, line, _, msg) = input_err(load_data(&m, Some(&planes_path), &[log.clone()], &[]));
+    let (_, line, _, msg) = input_err(load_data(&m, Some(&planes_path), std::slice::from_ref(&log), &[]));
     assert_eq!(line, 4, "{msg}");
     for (name, bytes) in
         [("m.toml", &b"name = \"x\"\n# \xfe\n"[..]), ("p2.toml", &b"units = { length = \"mm\" }\n\n\xc3("[..])]

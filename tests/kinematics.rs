@@ -4,6 +4,8 @@
 //! Every expected value here is computed independently of the crate: forward kinematics by
 //! explicit 4 × 4 homogeneous matrices written out below, Jacobians by central finite differences
 //! of `tool_point` / `tool_pose`, and one PUMA pose by hand.
+// Rotation matrices and Jacobian blocks are indexed as in the formulas they check.
+#![allow(clippy::needless_range_loop)]
 
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -249,7 +251,7 @@ fn check_param_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
     let ptip = projected_jacobian(model, model.values(), &mut ws, q, &direction);
     let projected = ws.row(0);
     prop_assert!((ptip - tip).norm() <= 1e-13, "projected_jacobian tip {ptip:?} != {tip:?}");
-    let r = tool_pose(&model, model.values(), q).map(|p| p.translation).map_err(fail)?;
+    let r = tool_pose(model, model.values(), q).map(|p| p.translation).map_err(fail)?;
     prop_assert!((tip - r).norm() <= 1e-13, "point_jacobian tip {tip:?} != tool_point {r:?}");
     prop_assert_eq!(jac.shape(), (3, n));
 
@@ -288,8 +290,8 @@ fn check_param_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
 /// angular velocity from `skew((R(q+h) R(q−h)ᵀ − I) / 2h)`.
 fn check_joint_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
     let nj = model.n_joints();
-    let (pose, jac) = joint_jacobian(&model, model.values(), q).map_err(fail)?;
-    let p = tool_pose(&model, model.values(), q).map_err(fail)?;
+    let (pose, jac) = joint_jacobian(model, model.values(), q).map_err(fail)?;
+    let p = tool_pose(model, model.values(), q).map_err(fail)?;
     prop_assert!(max_abs_diff(&m4_of(&pose), &m4_of(&p)) <= 1e-13, "joint_jacobian pose != tool_pose");
     prop_assert_eq!(jac.shape(), (6, nj));
     for j in 0..nj {
@@ -298,8 +300,8 @@ fn check_joint_jacobian(model: &Model, q: &[f64]) -> Result<(), TestCaseError> {
         let mut qm = q.to_vec();
         qm[j] -= H;
         let step = qp[j] - qm[j];
-        let pp = tool_pose(&model, model.values(), &qp).map_err(fail)?;
-        let pm = tool_pose(&model, model.values(), &qm).map_err(fail)?;
+        let pp = tool_pose(model, model.values(), &qp).map_err(fail)?;
+        let pm = tool_pose(model, model.values(), &qm).map_err(fail)?;
         let lin = (pp.translation - pm.translation) / step;
         let w = pp.rotation * pm.rotation.transpose();
         // Skew part of (W − I) / step; the identity drops out of W − Wᵀ.

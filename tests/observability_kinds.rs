@@ -3,6 +3,8 @@
 //! computed here independently (`kinematics::point_jacobian`), and the exact symmetries the
 //! tests build on purpose (gauge of base + estimated planes, uniform scale) are reported with
 //! the right kind. Theory: docs/observability.md.
+// Rotation matrices and Jacobian blocks are indexed as in the formulas they check.
+#![allow(clippy::needless_range_loop)]
 
 #[path = "common/random_models.rs"]
 mod random_models;
@@ -239,7 +241,7 @@ proptest! {
 /// extra rigid motions invisible, which is not what these tests are about.
 fn spreads_in_3d(model: &Model, data: &DataSet) -> bool {
     let tips: Vec<Vector3<f64>> =
-        readings(data).iter().map(|q| tool_pose(&model, model.values(), q).unwrap().translation).collect();
+        readings(data).iter().map(|q| tool_pose(model, model.values(), q).unwrap().translation).collect();
     let mean = tips.iter().sum::<Vector3<f64>>() / tips.len() as f64;
     let m = DMatrix::from_fn(tips.len(), 3, |i, a| tips[i][a] - mean[a]);
     let sv = m.singular_values();
@@ -279,7 +281,7 @@ fn random_model_data(
     for s in 0..n_planes {
         let q_ref = draw(&mut rng);
         let n = random_normal(&mut rng);
-        let plane = Plane::new(n, -n.dot(&tool_pose(&model, model.values(), &q_ref).unwrap().translation)).unwrap();
+        let plane = Plane::new(n, -n.dot(&tool_pose(model, model.values(), &q_ref).unwrap().translation)).unwrap();
         let mut qs = vec![q_ref];
         for _ in 0..200 {
             if qs.len() == 15 {
@@ -301,7 +303,7 @@ fn random_model_data(
     if points {
         for _ in 0..8 {
             let q = draw(&mut rng);
-            data.add_point(&q, tool_pose(&model, model.values(), &q).unwrap().translation).unwrap();
+            data.add_point(&q, tool_pose(model, model.values(), &q).unwrap().translation).unwrap();
         }
     }
     data

@@ -31,8 +31,6 @@ const SEED: u64 = 1999;
 // Helpers
 // ----------------------------------------------------------------------------------------------
 
-/// The study's calibration planes (docs/theory.md#the-reference-study): the z = 0 plane of Tz(h)·Rx(ax)·Ry(ay).
-
 /// Joint readings of `n` touches per plane placed by IK of `model` (true joints, no noise).
 fn place(model: &Model, planes: &[Plane], n: usize, sampling: &Sampling, seed: u64) -> Vec<Vec<Vec<f64>>> {
     planes
@@ -186,9 +184,9 @@ fn scara_touches(
         assert!(plane.signed_distance(&p).abs() < 1e-12, "the target must lie on the plane");
         let target = IkTarget { point: p, axis: None };
         let sol =
-            ik::solve(model, &values, &target, &[0.3, 0.5, 0.1], &IkOptions::default(), &mut rng).expect("reachable");
+            ik::solve(model, values, &target, &[0.3, 0.5, 0.1], &IkOptions::default(), &mut rng).expect("reachable");
         assert!(
-            plane.signed_distance(&tool_pose(&model, model.values(), &sol.joints).unwrap().translation).abs() < 1e-9
+            plane.signed_distance(&tool_pose(model, model.values(), &sol.joints).unwrap().translation).abs() < 1e-9
         );
         out.push(sol.joints);
     }
@@ -755,7 +753,7 @@ fn fewer_touches_than_parameters_gives_an_honest_report() {
     let enough = check(&report, "enough_measurements");
     assert!(!enough.passed, "{enough:?}");
     assert!(enough.message.contains("10 residual rows for 24 unknowns"), "{}", enough.message);
-    assert!(report.rank <= 10 && report.rank < 24, "{}", report.summary());
+    assert!(report.rank <= 10, "{}", report.summary());
     assert_eq!(report.identifiable.len(), report.rank);
     assert_eq!(report.lost.len(), 24 - report.rank);
     assert!(report.condition_number_all.is_infinite());

@@ -56,7 +56,7 @@ fn verification_error(model: &Model, sim: &Sim) -> f64 {
     sim.ver_readings
         .iter()
         .zip(&sim.ver_truth)
-        .map(|(q, p)| (tool_pose(&model, model.values(), q).unwrap().translation - p).norm())
+        .map(|(q, p)| (tool_pose(model, model.values(), q).unwrap().translation - p).norm())
         .sum::<f64>()
         / sim.ver_truth.len() as f64
 }

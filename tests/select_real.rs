@@ -87,7 +87,7 @@ fn tracker_errors(model: &Model, lr1: [f64; 3], pts: &Points) -> Vec<f64> {
     let reg = register_base(&m, &data, &FitOptions::default()).unwrap();
     assert!(matches!(reg.termination, Termination::Converged(_)), "tracker registration: {:?}", reg.termination);
     let fitted = reg.calibrated_model();
-    pts.0.iter().map(|(q, t)| (tool_pose(&fitted, fitted.values(), q).unwrap().translation - t).norm()).collect()
+    pts.0.iter().map(|(q, t)| (tool_pose(fitted, fitted.values(), q).unwrap().translation - t).norm()).collect()
 }
 
 /// (RMS, mean, max) in m.
@@ -190,7 +190,7 @@ fn ctu_selection_guard_agrees_with_the_laser_tracker() {
                 joints.iter().map(|q| tool_pose(&nominal, nominal.values(), q).unwrap().translation).collect();
             let b: Vec<Vector3<f64>> = joints
                 .iter()
-                .map(|q| tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q).unwrap().translation)
+                .map(|q| tool_pose(cal.calibrated_model(), cal.calibrated_model().values(), q).unwrap().translation)
                 .collect();
             let t = planecal_core::register::rigid_fit(&b, &a).unwrap();
             let e: Vec<f64> = a.iter().zip(&b).map(|(x, y)| (t.rotation * y + t.translation - x).norm()).collect();

@@ -81,7 +81,7 @@ pub fn rms_difference(a: &Model, b: &Model, n: usize, seed: u64) -> f64 {
     let sum: f64 = (0..n)
         .map(|_| {
             let q = draw_q(a, &mut rng);
-            (tool_pose(&a, a.values(), &q).unwrap().translation - tool_pose(&b, b.values(), &q).unwrap().translation)
+            (tool_pose(a, a.values(), &q).unwrap().translation - tool_pose(b, b.values(), &q).unwrap().translation)
                 .norm_squared()
         })
         .sum();

@@ -52,7 +52,9 @@ struct Cli {
     command: Command,
 }
 
+/// The subcommands. Parsed once per run, so the size of the largest variant does not matter.
 #[derive(Subcommand)]
+#[allow(clippy::large_enum_variant)]
 enum Command {
     /// Run a built-in study: `paper` is the reference study (PUMA 560, set-ups I–IV, noise I–III).
     Study(study::StudyArgs),

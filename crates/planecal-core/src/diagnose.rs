@@ -99,6 +99,9 @@ pub enum Hypothesis {
     PointsMillimetresDeclaredMetres,
 }
 
+/// How a hypothesis maps a logged joint value to the model's.
+type JointMap = Box<dyn Fn(f64) -> f64>;
+
 impl Hypothesis {
     /// In words, e.g. "`q_1` reversed".
     pub fn describe(&self) -> String {
@@ -149,7 +152,7 @@ impl Hypothesis {
         let index = |j: &str| model.joints().iter().position(|x| x.name == j);
         let of_kind =
             |k: JointType| -> Vec<usize> { (0..model.n_joints()).filter(|&j| model.joints()[j].kind == k).collect() };
-        let (joints, map, points_scale): (Vec<usize>, Box<dyn Fn(f64) -> f64>, f64) = match self {
+        let (joints, map, points_scale): (Vec<usize>, JointMap, f64) = match self {
             Hypothesis::Reversed { joint } => (index(joint).into_iter().collect(), Box::new(|q| -q), 1.0),
             Hypothesis::ZeroOffset { joint, offset } => {
                 let o = *offset;
@@ -368,7 +371,7 @@ fn with_fresh_plane_guesses(model: &Model, data: &DataSet) -> DataSet {
             let tips: Vec<_> = (0..data.n_touches())
                 .filter(|&i| data.touch(i).0 == s)
                 .filter_map(|i| {
-                    crate::kinematics::tool_pose(&model, model.values(), data.touch(i).1).map(|p| p.translation).ok()
+                    crate::kinematics::tool_pose(model, model.values(), data.touch(i).1).map(|p| p.translation).ok()
                 })
                 .collect();
             let plane: Plane = Plane::fit(&tips).map_or(p.plane, |(fit, _)| fit);
@@ -393,7 +396,7 @@ fn spread_sample(data: &DataSet) -> std::borrow::Cow<'_, DataSet> {
     let mut seen = vec![0usize; data.planes().len()];
     for i in 0..data.n_touches() {
         let (s, q) = data.touch(i);
-        if seen[s] < SAMPLE_MIN_PER_PLANE || seen[s] % step == 0 {
+        if seen[s] < SAMPLE_MIN_PER_PLANE || seen[s].is_multiple_of(step) {
             out.add_touch(s, q).expect("a touch of a valid data set");
         }
         seen[s] += 1;

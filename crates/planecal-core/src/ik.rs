@@ -249,7 +249,7 @@ mod tests {
     fn a_nan_target_has_no_solution() {
         let m = crate::model::scara_rrp().unwrap();
         let t = IkTarget { point: Vector3::new(f64::NAN, 0.1, 0.2), axis: None };
-        assert_eq!(solve_from(&m, &m.values(), &t, &[0.3, 0.5, 0.1], &IkOptions::default()), None);
+        assert_eq!(solve_from(&m, m.values(), &t, &[0.3, 0.5, 0.1], &IkOptions::default()), None);
     }
 
     #[test]
@@ -264,7 +264,7 @@ mod tests {
             calls.get() > 50
         };
         let mut rng = crate::simulate::stream_rng(0, &[]);
-        let r = solve_cancellable(&m, &m.values(), &t, &[0.0; 6], &options, &mut rng, &cancelled);
+        let r = solve_cancellable(&m, m.values(), &t, &[0.0; 6], &options, &mut rng, &cancelled);
         assert!(matches!(r, Err(Error::Cancelled)), "{r:?}");
         assert_eq!(calls.get(), 51);
     }

@@ -25,6 +25,9 @@
 //! Each entry point ([`load_data`], [`analyze`], [`calibrate`], [`select_model`],
 //! [`compensate()`]) carries an example that runs as a test.
 
+// Range checks are written `!(x <= limit)` on purpose: a NaN fails them, where `x > limit` would
+// let it through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 #![deny(missing_docs)]
 #![warn(unreachable_pub)]
 

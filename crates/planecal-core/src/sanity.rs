@@ -211,7 +211,7 @@ pub fn check_fit(model: &Model, data: &DataSet, cal: &Calibration, options: &Fit
             let (s, q) = data.touch(i);
             let residual = cal.planes[s]
                 .plane
-                .signed_distance(&crate::kinematics::tool_pose(&fitted, fitted.values(), q)?.translation);
+                .signed_distance(&crate::kinematics::tool_pose(fitted, fitted.values(), q)?.translation);
             let standardized = residual.abs() / u.sigma;
             if standardized > k {
                 out.large_residuals.push(LargeResidual { touch: i, residual, standardized });

@@ -135,8 +135,8 @@ pub(crate) fn run(
         iterations += 1;
         // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
         let (rmat, qtr) = (reduced.r, reduced.qtr);
-        for j in 0..k {
-            dscale[j] = dscale[j].max(rmat.column(j).norm()).max(SCALE_FLOOR);
+        for (j, d) in dscale.iter_mut().enumerate().take(k) {
+            *d = d.max(rmat.column(j).norm()).max(SCALE_FLOOR);
         }
         if gradient_small(&rmat, &qtr, &dscale, cost, opt.gradient_tolerance) {
             let factor = Some(Reduced { r: rmat, qtr, cost });

@@ -485,12 +485,12 @@ fn reweight(
     }
     problem.residuals(&run.estimate, &mut r);
     let s = robust_scale(&r).max(SCALE_FLOOR);
-    for i in 0..data.n_touches() {
-        let u = r[i] / s;
+    for (i, &ri) in r.iter().enumerate().take(data.n_touches()) {
+        let u = ri / s;
         if u.abs() > options.outlier_threshold {
             out.outliers.push(Outlier {
                 touch: i,
-                residual: r[i],
+                residual: ri,
                 weight: options.loss.weight(u),
                 dropped: options.drop_beyond.is_some_and(|t| u.abs() > t),
             });

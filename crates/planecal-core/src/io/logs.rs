@@ -1014,7 +1014,7 @@ impl<'m> Assembler<'m> {
                 let mut tips = vec![];
                 for i in (0..data.n_touches()).filter(|&i| data.touch(i).0 == s) {
                     tips.push(
-                        crate::kinematics::tool_pose(&self.model, self.model.values(), data.touch(i).1)?.translation,
+                        crate::kinematics::tool_pose(self.model, self.model.values(), data.touch(i).1)?.translation,
                     );
                 }
                 let (p, rms) = Plane::fit(&tips).map_err(|e| {

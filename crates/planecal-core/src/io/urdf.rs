@@ -268,7 +268,7 @@ fn check_export(
     let n = model.n_joints();
     for k in 0..CHECK_CONFIGURATIONS {
         let q: Vec<f64> = (0..n).map(|j| 0.7 * ((1.3 + j as f64) * (k as f64 + 0.4)).sin()).collect();
-        let want = crate::kinematics::tool_pose(&model, model.values(), &q)?;
+        let want = crate::kinematics::tool_pose(model, model.values(), &q)?;
         let scale = 1.0 + want.translation.norm();
         for got in [
             crate::kinematics::tool_pose(&back, back.values(), &q)?.translation,

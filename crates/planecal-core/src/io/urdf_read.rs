@@ -293,12 +293,12 @@ fn check(el: &Element, elements: &[Element], children: &[Vec<usize>], version: (
         }
         numbers::<4>(el, "quat_xyzw")?;
     }
-    if el.name == "limit" && version >= V1_2 {
-        if let (Some(lo), Some(hi)) = (number(el, "lower")?, number(el, "upper")?) {
-            if hi < lo {
-                return Err(problem("<limit> upper".into(), format!("upper limit {hi} is below lower limit {lo}")));
-            }
-        }
+    if el.name == "limit"
+        && version >= V1_2
+        && let (Some(lo), Some(hi)) = (number(el, "lower")?, number(el, "upper")?)
+        && hi < lo
+    {
+        return Err(problem("<limit> upper".into(), format!("upper limit {hi} is below lower limit {lo}")));
     }
     Ok(())
 }

@@ -123,7 +123,7 @@ impl Model {
                 params.push(Parameter { name, kind: f.kind, value: f.value, free: false });
                 motions.push(f.motion);
             }
-            if let Some(_) = joint {
+            if joint.is_some() {
                 let limits = link.limits.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                 if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
                     return Err(Error::Model(format!(

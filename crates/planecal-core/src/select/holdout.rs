@@ -209,7 +209,7 @@ pub(crate) fn held_out(m: &Model, data: &DataSet, folds: &[Fold], lopo: bool, fi
         let tips: Vec<Vector3<f64>> = fold
             .touches
             .iter()
-            .map(|&i| crate::kinematics::tool_pose(&fitted, fitted.values(), data.touch(i).1).map(|p| p.translation))
+            .map(|&i| crate::kinematics::tool_pose(fitted, fitted.values(), data.touch(i).1).map(|p| p.translation))
             .collect::<Result<_>>()?;
         for (k, &i) in fold.touches.iter().enumerate() {
             let s = data.touch(i).0;
@@ -222,7 +222,7 @@ pub(crate) fn held_out(m: &Model, data: &DataSet, folds: &[Fold], lopo: bool, fi
         }
         for &j in &fold.points {
             let (q, t) = data.point(j);
-            out.point[j] = (crate::kinematics::tool_pose(&fitted, fitted.values(), q)?.translation - t).norm();
+            out.point[j] = (crate::kinematics::tool_pose(fitted, fitted.values(), q)?.translation - t).norm();
         }
     }
     Ok(out)

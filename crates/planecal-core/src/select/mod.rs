@@ -258,8 +258,8 @@ pub fn predicted_accuracy(nominal: &Model, cal: &Calibration, joints: &[Vec<f64>
         let c = cal.predicted_point_covariance(q)?;
         stds.push(c.trace().max(0.0).sqrt());
         corr.push(
-            (crate::kinematics::tool_pose(&cal.calibrated_model(), cal.calibrated_model().values(), q)?.translation
-                - crate::kinematics::tool_pose(&nominal, nominal.values(), q)?.translation)
+            (crate::kinematics::tool_pose(cal.calibrated_model(), cal.calibrated_model().values(), q)?.translation
+                - crate::kinematics::tool_pose(nominal, nominal.values(), q)?.translation)
                 .norm(),
         );
     }
@@ -310,13 +310,13 @@ fn in_sample(data: &DataSet, full: &Calibration) -> Result<(Vec<f64>, Vec<f64>)>
     let fitted = full.calibrated_model();
     let touches = (0..data.n_touches()).map(|i| {
         let (s, q) = data.touch(i);
-        crate::kinematics::tool_pose(&fitted, fitted.values(), q)
+        crate::kinematics::tool_pose(fitted, fitted.values(), q)
             .map(|p| p.translation)
             .map(|p| full.planes[s].plane.signed_distance(&p))
     });
     let points = (0..data.n_points()).map(|j| {
         let (q, t) = data.point(j);
-        crate::kinematics::tool_pose(&fitted, fitted.values(), q).map(|p| p.translation).map(|p| (p - t).norm())
+        crate::kinematics::tool_pose(fitted, fitted.values(), q).map(|p| p.translation).map(|p| (p - t).norm())
     });
     Ok((touches.collect::<Result<_>>()?, points.collect::<Result<_>>()?))
 }

@@ -10,4 +10,4 @@ pub use sample::{
 pub use scenario::{
     NoiseSpec, PAPER_STUDY, PaperValues, PerturbationSpec, PlaneSpec, RobotSpec, SamplingSpec, Scenario, SetupSpec,
 };
-pub use study::{Cell, Repetition, Run, StudyReport, run_study, run_study_cancellable};
+pub use study::{Cell, Readings, Repetition, Run, StudyReport, run_study, run_study_cancellable};

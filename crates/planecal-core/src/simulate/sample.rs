@@ -123,7 +123,7 @@ fn reach_bound(model: &Model) -> f64 {
 /// meets it metres away) the point of the plane nearest the axis origin, the reachable part of
 /// the plane nearest the workspace.
 pub fn patch_centre(actual: &Model, plane: &Plane) -> Result<Vector3<f64>> {
-    let axes = crate::kinematics::joint_axes(&actual, actual.values(), &vec![0.0; actual.n_joints()])?;
+    let axes = crate::kinematics::joint_axes(actual, actual.values(), &vec![0.0; actual.n_joints()])?;
     let (w, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let nearest = plane.project(&o);
     let denom = plane.normal().dot(&w);
@@ -174,7 +174,7 @@ fn place_around(
 ) -> Result<PlacedTouches> {
     let values = actual.values();
     let zero = vec![0.0; actual.n_joints()];
-    let axes = crate::kinematics::joint_axes(&actual, actual.values(), &zero)?;
+    let axes = crate::kinematics::joint_axes(actual, actual.values(), &zero)?;
     let (_, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
     let normal = plane.normal();
     // The tool points into the plane, away from the robot's first axis.
@@ -201,7 +201,7 @@ fn place_around(
             Rotation3::from_axis_angle(&about, tilt) * (-towards_robot)
         });
         let target = IkTarget { point, axis };
-        if let Some(sol) = ik::solve(actual, &values, &target, &seed, &options, rng) {
+        if let Some(sol) = ik::solve(actual, values, &target, &seed, &options, rng) {
             seed.clone_from(&sol.joints);
             out.joints.push(sol.joints);
             out.points.push(point);

@@ -320,10 +320,10 @@ impl Scenario {
                 }
             }
         }
-        if let Some(f) = &self.figure_setup {
-            if !self.setups.iter().any(|s| &s.name == f) {
-                return bad("figure_setup", format!("no set-up is named `{f}`"));
-            }
+        if let Some(f) = &self.figure_setup
+            && !self.setups.iter().any(|s| &s.name == f)
+        {
+            return bad("figure_setup", format!("no set-up is named `{f}`"));
         }
         let max_touches: usize =
             self.setups.iter().map(|s| s.planes.iter().map(|p| p.touches).sum::<usize>()).min().unwrap_or(0);

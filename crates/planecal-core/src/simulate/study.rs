@@ -137,7 +137,7 @@ fn round_robin(per_plane: &[usize]) -> Vec<(usize, usize)> {
 fn verification_errors(model: &Model, readings: &[Vec<f64>], truth: &[Vector3<f64>]) -> Result<(f64, f64)> {
     let mut errs = Vec::with_capacity(readings.len());
     for (q, p) in readings.iter().zip(truth) {
-        errs.push((crate::kinematics::tool_pose(&model, model.values(), q)?.translation - p).norm());
+        errs.push((crate::kinematics::tool_pose(model, model.values(), q)?.translation - p).norm());
     }
     Ok((mean(&errs), errs.iter().copied().fold(0.0, f64::max)))
 }
@@ -193,6 +193,9 @@ fn touch_counts(scenario: &Scenario, setup: usize, figure_setup: &str) -> Vec<us
     counts
 }
 
+/// Joint readings, one vector per touch.
+pub type Readings = Vec<Vec<f64>>;
+
 /// One repetition of one set-up, as the study simulates it: the perturbed robot (the truth), the
 /// true joints of its touches on the set-up's planes and on the verification plane. Every draw
 /// comes from the repetition's own random stream (`stream_rng(seed, [setup, repetition])`, and
@@ -246,7 +249,7 @@ impl Repetition {
 
     /// The joint readings with the scenario's noise type `noise`: the touches in the order they
     /// are added, then the verification touches.
-    pub fn readings(&self, scenario: &Scenario, noise: usize) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+    pub fn readings(&self, scenario: &Scenario, noise: usize) -> Result<(Readings, Readings)> {
         let n = scenario.noise.get(noise).ok_or_else(|| {
             Error::Data(format!("the scenario has {} noise types, not {}", scenario.noise.len(), noise + 1))
         })?;
