@@ -486,24 +486,16 @@ impl Ctx<'_> {
         self.err(line, cut(&field, MESSAGE_CHARS), cut(message.trim(), MESSAGE_CHARS))
     }
 
+    /// The model of a parsed file: the header (name, base, tool), every link in SI units, then
+    /// the free set; each error at the line and key it is about.
     fn build(&self, file: FileModel) -> Result<Model> {
-        let ls = |v: f64| match file.units.length {
-            LengthUnit::M => v,
-            LengthUnit::Mm => v / 1000.0,
-        };
-        let an = |v: f64| match file.units.angle {
-            AngleUnit::Rad => v,
-            AngleUnit::Deg => v * (PI / 180.0),
-        };
-        let names: Vec<&str> = file.links.iter().map(|l| l.name.as_str()).collect();
-        let starts = self.link_lines(&names);
-
+        let si = ToSi { length: file.units.length, angle: file.units.angle };
         let frame6 = |key: &str, v: Option<[f64; 6]>| -> Result<[f64; 6]> {
             let v = v.unwrap_or([0.0; 6]);
             if let Some(x) = v.iter().find(|x| !x.is_finite()) {
                 return Err(self.err(self.top_line(key), key, format!("value {x} is not finite")));
             }
-            Ok([ls(v[0]), ls(v[1]), ls(v[2]), an(v[3]), an(v[4]), an(v[5])])
+            Ok([si.length(v[0]), si.length(v[1]), si.length(v[2]), si.angle(v[3]), si.angle(v[4]), si.angle(v[5])])
         };
         let base = frame6("base", file.base)?;
         let tool = frame6("tool", file.tool)?;
@@ -513,157 +505,22 @@ impl Ctx<'_> {
         if file.links.is_empty() {
             return Err(self.err(0, "link", "the model has no links"));
         }
-
+        let names: Vec<&str> = file.links.iter().map(|l| l.name.as_str()).collect();
+        let starts = self.link_lines(&names);
         let mut links = Vec::with_capacity(file.links.len());
         for (k, fl) in file.links.iter().enumerate() {
-            let label = format!("link[{}]", fl.name);
-            let at = |key: &str| self.field_line(&starts, k, key);
-            let bad = |key: &str, msg: String| self.err(at(key), format!("{label}.{key}"), msg);
-            let n = &fl.name;
-            if n.is_empty() || n.contains(['.', '*']) || n.contains(char::is_whitespace) {
-                return Err(bad("name", format!("link name `{n}` must be non-empty, without '.', '*' or spaces")));
-            }
-            if n == "base" || n == "tool" {
-                return Err(bad("name", format!("`{n}` is reserved for the model's {n} frame")));
-            }
-            if let Some(j) = names[..k].iter().position(|m| m == n) {
-                return Err(bad("name", format!("two links are named `{n}` (links {} and {})", j + 1, k + 1)));
-            }
-            let conv = fl.convention.as_str();
-            let allowed: &[&str] = match fl.convention {
-                Convention::Dh => &["theta", "d", "a", "alpha"],
-                Convention::Hayati => &["theta", "a", "alpha", "beta"],
-                Convention::Frame => &["xyz", "rpy", "axis", "offset"],
-            };
-            let present = [
-                ("theta", fl.theta.is_some()),
-                ("d", fl.d.is_some()),
-                ("a", fl.a.is_some()),
-                ("alpha", fl.alpha.is_some()),
-                ("beta", fl.beta.is_some()),
-                ("xyz", fl.xyz.is_some()),
-                ("rpy", fl.rpy.is_some()),
-                ("axis", fl.axis.is_some()),
-                ("offset", fl.offset.is_some()),
-            ];
-            for (key, there) in present {
-                if there && !allowed.contains(&key) {
-                    return Err(bad(
-                        key,
-                        format!("`{key}` is not a field of a {conv} link (its fields are {})", allowed.join(", ")),
-                    ));
-                }
-            }
-            let req = |key: &str, v: Option<f64>| -> Result<f64> {
-                let v = v.ok_or_else(|| {
-                    self.err(
-                        starts[k].unwrap_or(0),
-                        format!("{label}.{key}"),
-                        format!("link `{n}` ({conv}) is missing `{key}`"),
-                    )
-                })?;
-                if !v.is_finite() {
-                    return Err(bad(key, format!("value {v} is not finite")));
-                }
-                Ok(v)
-            };
-            let req3 = |key: &str, v: Option<[f64; 3]>| -> Result<[f64; 3]> {
-                let v = v.ok_or_else(|| {
-                    self.err(
-                        starts[k].unwrap_or(0),
-                        format!("{label}.{key}"),
-                        format!("link `{n}` ({conv}) is missing `{key}`"),
-                    )
-                })?;
-                if let Some(x) = v.iter().find(|x| !x.is_finite()) {
-                    return Err(bad(key, format!("value {x} is not finite")));
-                }
-                Ok(v)
-            };
-            let mut link = match fl.convention {
-                Convention::Dh => Link::dh(
-                    n,
-                    fl.joint,
-                    an(req("theta", fl.theta)?),
-                    ls(req("d", fl.d)?),
-                    ls(req("a", fl.a)?),
-                    an(req("alpha", fl.alpha)?),
-                ),
-                Convention::Hayati => {
-                    if fl.joint != JointType::Revolute {
-                        return Err(bad(
-                            "joint",
-                            format!("a hayati link must be revolute, `{n}` is {}", joint_str(fl.joint)),
-                        ));
-                    }
-                    Link::hayati(
-                        n,
-                        an(req("theta", fl.theta)?),
-                        ls(req("a", fl.a)?),
-                        an(req("alpha", fl.alpha)?),
-                        an(req("beta", fl.beta)?),
-                    )
-                }
-                Convention::Frame => {
-                    let xyz = req3("xyz", fl.xyz)?;
-                    let rpy = req3("rpy", fl.rpy)?;
-                    let axis = if fl.joint == JointType::Fixed {
-                        if fl.offset.is_some() {
-                            return Err(bad(
-                                "offset",
-                                format!("a fixed link has no joint offset; remove `offset` from `{n}`"),
-                            ));
-                        }
-                        match fl.axis {
-                            Some(_) => req3("axis", fl.axis)?,
-                            None => [0.0, 0.0, 1.0],
-                        }
-                    } else {
-                        let a = req3("axis", fl.axis)?;
-                        let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
-                        if norm.is_nan() || norm <= MIN_AXIS_LENGTH {
-                            return Err(bad("axis", format!("joint axis {a:?} has zero length")));
-                        }
-                        a
-                    };
-                    let offset = match fl.offset {
-                        None => 0.0,
-                        Some(_) => req("offset", fl.offset)?,
-                    };
-                    let offset = if fl.joint == JointType::Prismatic { ls(offset) } else { an(offset) };
-                    let mut l = Link::frame(
-                        n,
-                        fl.joint,
-                        [ls(xyz[0]), ls(xyz[1]), ls(xyz[2])],
-                        [an(rpy[0]), an(rpy[1]), an(rpy[2])],
-                        axis,
-                    );
-                    if let LinkGeometry::Frame { offset: o, .. } = &mut l.geometry {
-                        *o = offset;
-                    }
-                    l
-                }
-            };
-            if let Some([Bound(lo), Bound(hi)]) = fl.limits {
-                if fl.joint == JointType::Fixed {
-                    return Err(bad("limits", format!("a fixed link has no joint limits; remove `limits` from `{n}`")));
-                }
-                let lo = if lo.is_nan() { f64::NEG_INFINITY } else { lo };
-                let hi = if hi.is_nan() { f64::INFINITY } else { hi };
-                let conv = |v: f64| if fl.joint == JointType::Prismatic { ls(v) } else { an(v) };
-                let (lo, hi) = (conv(lo), conv(hi));
-                if lo > hi {
-                    return Err(bad("limits", format!("limits [{lo}, {hi}] (SI) are not an interval: lower > upper")));
-                }
-                if lo.is_finite() || hi.is_finite() {
-                    link = link.with_limits(lo, hi);
-                }
-            }
-            links.push(link);
+            let block = LinkBlock { ctx: self, starts: &starts, k, fl, label: format!("link[{}]", fl.name), si };
+            block.check_name(&names[..k])?;
+            block.check_fields()?;
+            links.push(block.limits(block.geometry()?)?);
         }
-
         let model = Model::new(&file.name, base, links, tool).map_err(|e| self.err(0, "link", e.to_string()))?;
-        let patterns: Vec<&str> = file.free.iter().map(String::as_str).collect();
+        self.free_set(model, &file.free)
+    }
+
+    /// The model with the file's free set (`free` patterns).
+    fn free_set(&self, model: Model, free: &[String]) -> Result<Model> {
+        let patterns: Vec<&str> = free.iter().map(String::as_str).collect();
         model.with_free_only(&patterns).map_err(|e| match e {
             Error::UnknownParameter(p) => {
                 let mut some: Vec<&str> =
@@ -679,5 +536,207 @@ impl Ctx<'_> {
             }
             other => other,
         })
+    }
+}
+
+/// The file's declared units, converted to SI.
+#[derive(Clone, Copy)]
+struct ToSi {
+    length: LengthUnit,
+    angle: AngleUnit,
+}
+
+impl ToSi {
+    fn length(self, v: f64) -> f64 {
+        match self.length {
+            LengthUnit::M => v,
+            LengthUnit::Mm => v / 1000.0,
+        }
+    }
+
+    fn angle(self, v: f64) -> f64 {
+        match self.angle {
+            AngleUnit::Rad => v,
+            AngleUnit::Deg => v * (PI / 180.0),
+        }
+    }
+
+    /// A joint value (offset, limit): a length for a prismatic joint, an angle otherwise.
+    fn joint(self, joint: JointType, v: f64) -> f64 {
+        if joint == JointType::Prismatic { self.length(v) } else { self.angle(v) }
+    }
+}
+
+/// One `[[link]]` block of the file being read, with what its errors need to point into the text.
+struct LinkBlock<'a> {
+    ctx: &'a Ctx<'a>,
+    starts: &'a [Option<usize>],
+    k: usize,
+    fl: &'a FileLink,
+    label: String,
+    si: ToSi,
+}
+
+impl LinkBlock<'_> {
+    /// An error about `key` of this link, at the key's line.
+    fn bad(&self, key: &str, msg: String) -> Error {
+        self.ctx.err(self.ctx.field_line(self.starts, self.k, key), format!("{}.{key}", self.label), msg)
+    }
+
+    fn missing(&self, key: &str) -> Error {
+        let (n, conv) = (&self.fl.name, self.fl.convention.as_str());
+        self.ctx.err(
+            self.starts[self.k].unwrap_or(0),
+            format!("{}.{key}", self.label),
+            format!("link `{n}` ({conv}) is missing `{key}`"),
+        )
+    }
+
+    /// A required number of this link's convention, finite.
+    fn required(&self, key: &str, v: Option<f64>) -> Result<f64> {
+        let v = v.ok_or_else(|| self.missing(key))?;
+        if !v.is_finite() {
+            return Err(self.bad(key, format!("value {v} is not finite")));
+        }
+        Ok(v)
+    }
+
+    /// A required 3-vector of this link's convention, finite.
+    fn required3(&self, key: &str, v: Option<[f64; 3]>) -> Result<[f64; 3]> {
+        let v = v.ok_or_else(|| self.missing(key))?;
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(self.bad(key, format!("value {x} is not finite")));
+        }
+        Ok(v)
+    }
+
+    /// The link name is usable in parameter names, not reserved and not used by an earlier link.
+    fn check_name(&self, earlier: &[&str]) -> Result<()> {
+        let n = &self.fl.name;
+        if n.is_empty() || n.contains(['.', '*']) || n.contains(char::is_whitespace) {
+            return Err(self.bad("name", format!("link name `{n}` must be non-empty, without '.', '*' or spaces")));
+        }
+        if n == "base" || n == "tool" {
+            return Err(self.bad("name", format!("`{n}` is reserved for the model's {n} frame")));
+        }
+        if let Some(j) = earlier.iter().position(|m| m == n) {
+            return Err(self.bad("name", format!("two links are named `{n}` (links {} and {})", j + 1, self.k + 1)));
+        }
+        Ok(())
+    }
+
+    /// Only the fields of the link's convention are given.
+    fn check_fields(&self) -> Result<()> {
+        let fl = self.fl;
+        let allowed: &[&str] = match fl.convention {
+            Convention::Dh => &["theta", "d", "a", "alpha"],
+            Convention::Hayati => &["theta", "a", "alpha", "beta"],
+            Convention::Frame => &["xyz", "rpy", "axis", "offset"],
+        };
+        let present = [
+            ("theta", fl.theta.is_some()),
+            ("d", fl.d.is_some()),
+            ("a", fl.a.is_some()),
+            ("alpha", fl.alpha.is_some()),
+            ("beta", fl.beta.is_some()),
+            ("xyz", fl.xyz.is_some()),
+            ("rpy", fl.rpy.is_some()),
+            ("axis", fl.axis.is_some()),
+            ("offset", fl.offset.is_some()),
+        ];
+        for (key, there) in present {
+            if there && !allowed.contains(&key) {
+                let conv = fl.convention.as_str();
+                return Err(self.bad(
+                    key,
+                    format!("`{key}` is not a field of a {conv} link (its fields are {})", allowed.join(", ")),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The link's geometry in SI, by its convention.
+    fn geometry(&self) -> Result<Link> {
+        let (fl, si, n) = (self.fl, self.si, &self.fl.name);
+        match fl.convention {
+            Convention::Dh => Ok(Link::dh(
+                n,
+                fl.joint,
+                si.angle(self.required("theta", fl.theta)?),
+                si.length(self.required("d", fl.d)?),
+                si.length(self.required("a", fl.a)?),
+                si.angle(self.required("alpha", fl.alpha)?),
+            )),
+            Convention::Hayati => {
+                if fl.joint != JointType::Revolute {
+                    return Err(
+                        self.bad("joint", format!("a hayati link must be revolute, `{n}` is {}", joint_str(fl.joint)))
+                    );
+                }
+                Ok(Link::hayati(
+                    n,
+                    si.angle(self.required("theta", fl.theta)?),
+                    si.length(self.required("a", fl.a)?),
+                    si.angle(self.required("alpha", fl.alpha)?),
+                    si.angle(self.required("beta", fl.beta)?),
+                ))
+            }
+            Convention::Frame => self.frame_link(),
+        }
+    }
+
+    /// A 6-parameter frame link: origin, roll-pitch-yaw, joint axis and joint offset.
+    fn frame_link(&self) -> Result<Link> {
+        let (fl, si, n) = (self.fl, self.si, &self.fl.name);
+        let xyz = self.required3("xyz", fl.xyz)?;
+        let rpy = self.required3("rpy", fl.rpy)?;
+        let axis = if fl.joint == JointType::Fixed {
+            if fl.offset.is_some() {
+                return Err(self.bad("offset", format!("a fixed link has no joint offset; remove `offset` from `{n}`")));
+            }
+            match fl.axis {
+                Some(_) => self.required3("axis", fl.axis)?,
+                None => [0.0, 0.0, 1.0],
+            }
+        } else {
+            let a = self.required3("axis", fl.axis)?;
+            let norm = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            if norm.is_nan() || norm <= MIN_AXIS_LENGTH {
+                return Err(self.bad("axis", format!("joint axis {a:?} has zero length")));
+            }
+            a
+        };
+        let offset = match fl.offset {
+            None => 0.0,
+            Some(_) => self.required("offset", fl.offset)?,
+        };
+        let mut link = Link::frame(
+            n,
+            fl.joint,
+            [si.length(xyz[0]), si.length(xyz[1]), si.length(xyz[2])],
+            [si.angle(rpy[0]), si.angle(rpy[1]), si.angle(rpy[2])],
+            axis,
+        );
+        if let LinkGeometry::Frame { offset: o, .. } = &mut link.geometry {
+            *o = si.joint(fl.joint, offset);
+        }
+        Ok(link)
+    }
+
+    /// `link` with the file's joint limits (SI; a NaN side is open), checked to be an interval.
+    fn limits(&self, link: Link) -> Result<Link> {
+        let (fl, n) = (self.fl, &self.fl.name);
+        let Some([Bound(lo), Bound(hi)]) = fl.limits else { return Ok(link) };
+        if fl.joint == JointType::Fixed {
+            return Err(self.bad("limits", format!("a fixed link has no joint limits; remove `limits` from `{n}`")));
+        }
+        let lo = if lo.is_nan() { f64::NEG_INFINITY } else { lo };
+        let hi = if hi.is_nan() { f64::INFINITY } else { hi };
+        let (lo, hi) = (self.si.joint(fl.joint, lo), self.si.joint(fl.joint, hi));
+        if lo > hi {
+            return Err(self.bad("limits", format!("limits [{lo}, {hi}] (SI) are not an interval: lower > upper")));
+        }
+        Ok(if lo.is_finite() || hi.is_finite() { link.with_limits(lo, hi) } else { link })
     }
 }
