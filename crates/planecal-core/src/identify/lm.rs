@@ -78,6 +78,20 @@ pub(crate) struct LmRun {
     pub factor: Option<Reduced>,
 }
 
+impl LmRun {
+    /// How a run ends: where it stopped, why, after how many iterations, the cost history and the
+    /// reduction at the end point when it has one.
+    fn ended(
+        estimate: Estimate,
+        stop: Stop,
+        iterations: usize,
+        cost_history: Vec<f64>,
+        factor: Option<Reduced>,
+    ) -> LmRun {
+        LmRun { estimate, stop, iterations, cost_history, factor }
+    }
+}
+
 /// Runs LM from `start`, moving only `active` columns, rows weighted by `sqrt_w` (or 1).
 /// `first`, if given, is the reduction at `start` with these columns and weights.
 pub(crate) fn run(
@@ -105,32 +119,20 @@ pub(crate) fn run(
         let reduced = first.take().unwrap_or_else(|| problem.reduce(&est, active, None, sqrt_w));
         let cost = reduced.cost;
         if !cost.is_finite() {
-            return LmRun {
-                estimate: est,
-                stop: Stop::Diverged("the residuals became non-finite".into()),
+            return LmRun::ended(
+                est,
+                Stop::Diverged("the residuals became non-finite".into()),
                 iterations,
-                cost_history: history,
-                factor: None,
-            };
+                history,
+                None,
+            );
         }
         history.push(cost);
         if k == 0 {
-            return LmRun {
-                estimate: est,
-                stop: Stop::Converged("no unknown to estimate".into()),
-                iterations,
-                cost_history: history,
-                factor: None,
-            };
+            return LmRun::ended(est, Stop::Converged("no unknown to estimate".into()), iterations, history, None);
         }
         if iterations >= opt.max_iterations {
-            return LmRun {
-                estimate: est,
-                stop: Stop::IterationCap,
-                iterations,
-                cost_history: history,
-                factor: Some(reduced),
-            };
+            return LmRun::ended(est, Stop::IterationCap, iterations, history, Some(reduced));
         }
         iterations += 1;
         // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
@@ -140,13 +142,7 @@ pub(crate) fn run(
         }
         if gradient_small(&rmat, &qtr, &dscale, cost, opt.gradient_tolerance) {
             let factor = Some(Reduced { r: rmat, qtr, cost });
-            return LmRun {
-                estimate: est,
-                stop: Stop::Converged("gradient below tolerance".into()),
-                iterations,
-                cost_history: history,
-                factor,
-            };
+            return LmRun::ended(est, Stop::Converged("gradient below tolerance".into()), iterations, history, factor);
         }
         // Inner loop: find an accepted step.
         loop {
@@ -154,13 +150,13 @@ pub(crate) fn run(
                 lambda *= nu;
                 nu *= 2.0;
                 if lambda > MAX_DAMPING_UNSOLVABLE {
-                    return LmRun {
-                        estimate: est,
-                        stop: Stop::Diverged("the damped step could not be solved".into()),
+                    return LmRun::ended(
+                        est,
+                        Stop::Diverged("the damped step could not be solved".into()),
                         iterations,
-                        cost_history: history,
-                        factor: None,
-                    };
+                        history,
+                        None,
+                    );
                 }
                 continue;
             };
@@ -175,36 +171,30 @@ pub(crate) fn run(
                     moved[j] += delta[j];
                 }
                 if let Some(why) = runaway(&moved, active, &kinds, &names, opt) {
-                    return LmRun {
-                        estimate: trial,
-                        stop: Stop::Diverged(why),
-                        iterations,
-                        cost_history: history,
-                        factor: None,
-                    };
+                    return LmRun::ended(trial, Stop::Diverged(why), iterations, history, None);
                 }
                 est = trial;
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
                 if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
                     history.push(cost_trial);
-                    return LmRun {
-                        estimate: est,
-                        stop: Stop::Converged("relative cost reduction below tolerance".into()),
+                    return LmRun::ended(
+                        est,
+                        Stop::Converged("relative cost reduction below tolerance".into()),
                         iterations,
-                        cost_history: history,
-                        factor: None,
-                    };
+                        history,
+                        None,
+                    );
                 }
                 if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
                     history.push(cost_trial);
-                    return LmRun {
-                        estimate: est,
-                        stop: Stop::Converged("step below tolerance".into()),
+                    return LmRun::ended(
+                        est,
+                        Stop::Converged("step below tolerance".into()),
                         iterations,
-                        cost_history: history,
-                        factor: None,
-                    };
+                        history,
+                        None,
+                    );
                 }
                 break;
             }
@@ -221,13 +211,13 @@ pub(crate) fn run(
             {
                 // No decrease is possible any more: we sit at a minimum to working precision.
                 let factor = Some(Reduced { r: rmat, qtr, cost });
-                return LmRun {
-                    estimate: est,
-                    stop: Stop::Converged("no further decrease at working precision".into()),
+                return LmRun::ended(
+                    est,
+                    Stop::Converged("no further decrease at working precision".into()),
                     iterations,
-                    cost_history: history,
+                    history,
                     factor,
-                };
+                );
             }
             lambda *= nu;
             nu *= 2.0;
