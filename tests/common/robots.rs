@@ -6,10 +6,9 @@
 use planecal_core::kinematics::tool_pose;
 use std::path::Path;
 
-use nalgebra::Vector3;
 use planecal_core::io::load_urdf;
-use planecal_core::measure::{DataSet, Plane, PlaneEntry};
-use planecal_core::model::{Model, PumaOptions, puma560};
+use planecal_core::measure::{DataSet, PlaneEntry};
+use planecal_core::model::Model;
 use planecal_core::simulate::{JointNoise, NoiseShape, stream_rng};
 
 /// The study's joint noise (noise type I).
@@ -29,30 +28,10 @@ pub fn panda(tool: [f64; 3]) -> Model {
     load_urdf(&urdf("panda.urdf"), "panda_link0", "panda_link8", tool).expect("tests/data/urdf/panda.urdf loads")
 }
 
-/// The PUMA 560 of the study (24 study parameters free).
-pub fn puma() -> Model {
-    puma560(PumaOptions::default()).expect("built-in PUMA")
-}
-
-/// Four planes with no common point within the reach `scale` (m) of an arm.
-pub fn four_planes(scale: f64, estimated: bool) -> Vec<PlaneEntry> {
-    let p = |name: &str, n: [f64; 3], through: [f64; 3]| {
-        let n = Vector3::from(n).normalize();
-        let x = Vector3::from(through) * scale;
-        PlaneEntry { name: name.into(), plane: Plane::new(n, -n.dot(&x)).unwrap(), estimated }
-    };
-    vec![
-        p("floor", [0.0, 0.0, 1.0], [0.0, 0.0, 0.15]),
-        p("wall_x", [1.0, 0.0, 0.0], [0.45, 0.0, 0.0]),
-        p("wall_y", [0.0, 1.0, 0.0], [0.0, 0.45, 0.0]),
-        p("slope", [1.0, 1.0, 1.0], [0.35, 0.35, 0.45]),
-    ]
-}
-
 // The touch-making pieces the benchmarks already have (one definition: benches/peers_common.rs).
 #[path = "../../benches/peers_common.rs"]
 mod peers;
-pub use peers::{actual_of, draw_q, onto_plane};
+pub use peers::{actual_of, draw_q, onto_plane, planes as four_planes, puma};
 
 /// `per_plane` touches on each of `planes` made by `actual`, with joint noise `noise`.
 pub fn touches(actual: &Model, planes: Vec<PlaneEntry>, per_plane: usize, noise: &JointNoise, seed: u64) -> DataSet {

@@ -16,6 +16,22 @@ import planecal as pc
 DEG = np.pi / 180.0
 
 
+
+def three_planes(actual, n=30, seed=0, noise=50e-6):
+    """Touches of `actual` on three tilted known planes (I, II, III), `n` per plane, with
+    Gaussian joint noise of `noise` rad."""
+    planes = [
+        pc.Plane.from_height_and_tilts(0.0, 0.0, 0.0),
+        pc.Plane.from_height_and_tilts(0.3, 10 * DEG, 0.0),
+        pc.Plane.from_height_and_tilts(0.5, -10 * DEG, 5 * DEG),
+    ]
+    rng = np.random.default_rng(seed)
+    data = pc.DataSet(actual.n_joints, planes, names=["I", "II", "III"])
+    for i, p in enumerate(planes):
+        q, _ = pc.place_touches(actual, p, n, seed=seed + i)
+        data.add_touches(i, q + rng.normal(0.0, noise, q.shape))
+    return data
+
 def paper_study_with_repetitions(n: int) -> str:
     """The shipped paper scenario with its `repetitions` line set to `n`."""
     text, count = re.subn(r"(?m)^repetitions = \d+$", f"repetitions = {n}", pc.PAPER_STUDY)

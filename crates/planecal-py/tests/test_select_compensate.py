@@ -9,27 +9,14 @@ import pytest
 
 import planecal as pc
 
-DEG = np.pi / 180.0
+from conftest import DEG, three_planes
 
-
-def setup_data(actual, n=30, seed=0, noise=50e-6):
-    planes = [
-        pc.Plane.from_height_and_tilts(0.0, 0.0, 0.0),
-        pc.Plane.from_height_and_tilts(0.3, 10 * DEG, 0.0),
-        pc.Plane.from_height_and_tilts(0.5, -10 * DEG, 5 * DEG),
-    ]
-    rng = np.random.default_rng(seed)
-    data = pc.DataSet(actual.n_joints, planes, names=["I", "II", "III"])
-    for i, p in enumerate(planes):
-        q, _ = pc.place_touches(actual, p, n, seed=seed + i)
-        data.add_touches(i, q + rng.normal(0.0, noise, q.shape))
-    return data
 
 
 def test_select_model_chooses_a_set_and_the_guard_fires_for_a_nominal_robot():
     nominal = pc.Model.puma560()
     actual = pc.perturb(nominal, 1e-3, 0.1 * DEG, seed=4)
-    report, cal = pc.select_model(nominal, setup_data(actual), folds=5)
+    report, cal = pc.select_model(nominal, three_planes(actual), folds=5)
     chosen = report.scores[report.chosen]
     assert chosen["candidate"]["name"] == "full" and report.guard is None, report.explanation
     assert cal.is_calibration and report.predicted["rms_std"] < report.predicted["rms_correction"]
@@ -40,14 +27,14 @@ def test_select_model_chooses_a_set_and_the_guard_fires_for_a_nominal_robot():
     with pytest.raises(AttributeError):
         report.chosen = 0
 
-    report, _ = pc.select_model(nominal, setup_data(nominal, seed=7), holdout="lopo")
+    report, _ = pc.select_model(nominal, three_planes(nominal, seed=7), holdout="lopo")
     assert report.guard is not None, report.explanation
 
 
 def test_select_model_holds_out_poses_and_reports_the_votes():
     nominal = pc.Model.puma560()
     actual = pc.perturb(nominal, 1e-3, 0.1 * DEG, seed=4)
-    data = setup_data(actual)
+    data = three_planes(actual)
     # Pairs of touches share a pose label; some touches have none (a pose of their own).
     poses = [f"p{i // 2}" if i % 5 else None for i in range(data.n_touches)]
     report, _ = pc.select_model(nominal, data, folds=5, touch_poses=poses)
@@ -82,7 +69,7 @@ def test_select_model_fits_with_the_given_fit_options():
     # Issue 17: select_model used FitOptions::default() whatever the caller wanted.
     nominal = pc.Model.puma560()
     actual = pc.perturb(nominal, 1e-3, 0.1 * DEG, seed=4)
-    data = setup_data(actual)
+    data = three_planes(actual)
     _, cal = pc.select_model(nominal, data, folds=5, rank_tolerance=1e-6, scaling="unit_columns")
     assert cal.observability.rank_tolerance == 1e-6
     assert cal.observability.scaling == "unit_columns"
