@@ -1432,3 +1432,27 @@ fn urdf_quaternion_origins_follow_the_version() {
     let old = urdf_from_str(&text, "h.urdf", "world", "l3", [0.0; 3]).unwrap();
     assert_eq!(old.value("j2.roll").unwrap(), 0.0);
 }
+
+/// A model file of many links: a repeated name is reported with both link numbers and the line of
+/// the second, and a long chain of distinct names loads (the duplicate check is a map lookup per
+/// link, not a scan of the earlier links).
+#[test]
+fn model_file_duplicate_link_names_name_both_links() {
+    let link = |name: &str| {
+        format!(
+            "[[link]]\nname = \"{name}\"\nconvention = \"frame\"\njoint = \"revolute\"\nxyz = [0, 0, 0.1]\nrpy = [0, 0, 0]\naxis = [0, 0, 1]\n"
+        )
+    };
+    let head = "name = \"chain\"\nunits = { length = \"m\", angle = \"rad\" }\n";
+    let mut text = head.to_string();
+    for k in 0..5000 {
+        text.push_str(&link(&format!("l{k}")));
+    }
+    assert_eq!(model_from_toml_str(&text, "chain.toml").unwrap().n_joints(), 5000);
+    text.push_str(&link("l17"));
+    let (path, line, field, message) = input_err(model_from_toml_str(&text, "chain.toml"));
+    assert_eq!(path, PathBuf::from("chain.toml"));
+    assert_eq!(field, "link[l17].name");
+    assert!(message.contains("links 18 and 5001"), "{message}");
+    assert_eq!(line, 3 + 5000 * 7 + 1, "{message}");
+}

@@ -508,9 +508,12 @@ impl Ctx<'_> {
         let names: Vec<&str> = file.links.iter().map(|l| l.name.as_str()).collect();
         let starts = self.link_lines(&names);
         let mut links = Vec::with_capacity(file.links.len());
+        // First link of each name: a map keeps the duplicate check linear in the number of links.
+        let mut first: std::collections::HashMap<&str, usize> = std::collections::HashMap::with_capacity(names.len());
         for (k, fl) in file.links.iter().enumerate() {
             let block = LinkBlock { ctx: self, starts: &starts, k, fl, label: format!("link[{}]", fl.name), si };
-            block.check_name(&names[..k])?;
+            block.check_name(first.get(fl.name.as_str()).copied())?;
+            first.entry(fl.name.as_str()).or_insert(k);
             block.check_fields()?;
             links.push(block.limits(block.geometry()?)?);
         }
@@ -611,7 +614,8 @@ impl LinkBlock<'_> {
     }
 
     /// The link name is usable in parameter names, not reserved and not used by an earlier link.
-    fn check_name(&self, earlier: &[&str]) -> Result<()> {
+    /// `earlier` is the index of an earlier link with the same name, if any.
+    fn check_name(&self, earlier: Option<usize>) -> Result<()> {
         let n = &self.fl.name;
         if n.is_empty() || n.contains(['.', '*']) || n.contains(char::is_whitespace) {
             return Err(self.bad("name", format!("link name `{n}` must be non-empty, without '.', '*' or spaces")));
@@ -619,7 +623,7 @@ impl LinkBlock<'_> {
         if n == "base" || n == "tool" {
             return Err(self.bad("name", format!("`{n}` is reserved for the model's {n} frame")));
         }
-        if let Some(j) = earlier.iter().position(|m| m == n) {
+        if let Some(j) = earlier {
             return Err(self.bad("name", format!("two links are named `{n}` (links {} and {})", j + 1, self.k + 1)));
         }
         Ok(())
