@@ -4,6 +4,7 @@ mod sample;
 mod scenario;
 mod study;
 
+pub(crate) use sample::Patch;
 pub use sample::{
     JointNoise, NoiseShape, PlacedTouches, Sampling, patch_centre, perturb, place_touches, place_touches_at, stream_rng,
 };

@@ -162,6 +162,68 @@ pub fn place_touches_at(
     place_around(actual, plane, plane.project(centre), n, sampling, rng)
 }
 
+/// A touch patch on one plane, ready for drawing targets: its centre and tangent basis, the
+/// side the robot stands on and the IK settings. The study and the planner's candidate pool
+/// both draw through [`Patch::draw`], so a planned candidate is drawn exactly like a study touch.
+pub(crate) struct Patch {
+    centre: Vector3<f64>,
+    normal: Vector3<f64>,
+    u: Vector3<f64>,
+    v: Vector3<f64>,
+    /// Direction the tool points along when untilted: into the plane, away from the first axis.
+    pub(crate) into_plane: Vector3<f64>,
+    constrain: bool,
+    options: IkOptions,
+}
+
+/// One drawn target and, when the IK reached it, the joint solution.
+pub(crate) struct Draw {
+    pub(crate) target: IkTarget,
+    pub(crate) joints: Option<Vec<f64>>,
+}
+
+impl Patch {
+    /// The patch around `centre` (a point of the plane, used as given: the study's touches depend
+    /// on its last bits), with the singularity floor `min_singular_value` of the IK.
+    pub(crate) fn new(
+        actual: &Model,
+        plane: &Plane,
+        centre: Vector3<f64>,
+        sampling: &Sampling,
+        min_singular_value: f64,
+    ) -> Result<Patch> {
+        let zero = vec![0.0; actual.n_joints()];
+        let axes = crate::kinematics::joint_axes(actual, actual.values(), &zero)?;
+        let (_, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
+        let normal = plane.normal();
+        let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
+        let (u, v) = plane.tangent_basis();
+        // An unreachable draw is simply redrawn, so a few short tries per draw are enough.
+        let options = IkOptions { max_iterations: 60, restarts: 3, min_singular_value, ..IkOptions::default() };
+        let constrain = sampling.constrain_axis && actual.n_joints() >= 5;
+        Ok(Patch { centre, normal, u, v, into_plane: -towards_robot, constrain, options })
+    }
+
+    /// Draws one target on the patch (position, roughness, tilt and spin, in that order from
+    /// `rng`) and solves the IK from `seed`.
+    pub(crate) fn draw(&self, actual: &Model, sampling: &Sampling, seed: &[f64], rng: &mut impl Rng) -> Draw {
+        let (u, v) = (self.u, self.v);
+        let a = rng.random_range(-0.5..0.5) * sampling.patch[0];
+        let b = rng.random_range(-0.5..0.5) * sampling.patch[1];
+        let rough = if sampling.roughness > 0.0 { rng.random_range(-1.0..1.0) * sampling.roughness } else { 0.0 };
+        let point = self.centre + u * a + v * b + self.normal * rough;
+        let axis = self.constrain.then(|| {
+            let tilt = rng.random_range(0.0..=sampling.max_tilt);
+            let spin = rng.random_range(0.0..std::f64::consts::TAU);
+            let about = Unit::new_normalize(u * spin.cos() + v * spin.sin());
+            Rotation3::from_axis_angle(&about, tilt) * self.into_plane
+        });
+        let target = IkTarget { point, axis };
+        let joints = ik::solve(actual, actual.values(), &target, seed, &self.options, rng).map(|s| s.joints);
+        Draw { target, joints }
+    }
+}
+
 /// Places the touches around `centre`, a point of the plane (used as given: the study's touches
 /// depend on its last bits).
 fn place_around(
@@ -172,44 +234,25 @@ fn place_around(
     sampling: &Sampling,
     rng: &mut impl Rng,
 ) -> Result<PlacedTouches> {
-    let values = actual.values();
-    let zero = vec![0.0; actual.n_joints()];
-    let axes = crate::kinematics::joint_axes(actual, actual.values(), &zero)?;
-    let (_, o) = *axes.first().ok_or_else(|| Error::Data("the model has no joint".into()))?;
-    let normal = plane.normal();
-    // The tool points into the plane, away from the robot's first axis.
-    let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
-    let (u, v) = plane.tangent_basis();
-    // An unreachable draw is simply redrawn, so a few short tries per draw are enough.
-    let options = IkOptions { max_iterations: 60, restarts: 3, ..IkOptions::default() };
-    let constrain = sampling.constrain_axis && actual.n_joints() >= 5;
+    let patch = Patch::new(actual, plane, centre, sampling, IkOptions::default().min_singular_value)?;
     let mut out = PlacedTouches { joints: vec![], points: vec![], rejected: 0 };
-    let mut seed = zero.clone();
+    let mut seed = vec![0.0; actual.n_joints()];
     let attempts = n * sampling.attempts_per_touch.max(1);
     for _ in 0..attempts {
         if out.joints.len() == n {
             break;
         }
-        let a = rng.random_range(-0.5..0.5) * sampling.patch[0];
-        let b = rng.random_range(-0.5..0.5) * sampling.patch[1];
-        let rough = if sampling.roughness > 0.0 { rng.random_range(-1.0..1.0) * sampling.roughness } else { 0.0 };
-        let point = centre + u * a + v * b + normal * rough;
-        let axis = constrain.then(|| {
-            let tilt = rng.random_range(0.0..=sampling.max_tilt);
-            let spin = rng.random_range(0.0..std::f64::consts::TAU);
-            let about = Unit::new_normalize(u * spin.cos() + v * spin.sin());
-            Rotation3::from_axis_angle(&about, tilt) * (-towards_robot)
-        });
-        let target = IkTarget { point, axis };
-        if let Some(sol) = ik::solve(actual, values, &target, &seed, &options, rng) {
-            seed.clone_from(&sol.joints);
-            out.joints.push(sol.joints);
-            out.points.push(point);
+        let draw = patch.draw(actual, sampling, &seed, rng);
+        if let Some(joints) = draw.joints {
+            seed.clone_from(&joints);
+            out.joints.push(joints);
+            out.points.push(draw.target.point);
         } else {
             out.rejected += 1;
         }
     }
     if out.joints.len() < n {
+        let normal = plane.normal();
         return Err(Error::Data(format!(
             "only {} of {n} touches could be placed on the plane (n = {:?}, d = {:.4} m) in {attempts} attempts: {} draws were rejected because the IK could not reach them (outside the workspace, beyond a joint limit, or singular) on the {:.2} m × {:.2} m patch centred at ({:.1}, {:.1}, {:.1}) mm",
             out.joints.len(),

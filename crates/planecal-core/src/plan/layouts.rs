@@ -1,0 +1,77 @@
+//! Ranking plate layouts by their plans: each layout is planned with the same options, a layout
+//! whose planned data leave the calibration incomplete is rejected with the observability
+//! report's reason, the others are ranked by predicted accuracy.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Plan, PlanOptions, plan};
+use crate::error::{Error, Result};
+use crate::measure::PlaneEntry;
+use crate::model::Model;
+
+/// One plate layout to compare.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LayoutCandidate {
+    /// Name used in the ranking.
+    pub name: String,
+    /// The planes of the layout.
+    pub planes: Vec<PlaneEntry>,
+}
+
+/// A layout's place in the ranking.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LayoutRank {
+    /// The layout's name.
+    pub name: String,
+    /// Its plan (absent when it could not be planned).
+    pub plan: Option<Plan>,
+    /// Why it is rejected: a direction its planned data cannot identify (from the observability
+    /// report), or why no plan could be made (an unreachable plate).
+    pub rejected: Option<String>,
+}
+
+/// Plans every layout with `options` and ranks them: accepted layouts by predicted mean error
+/// (best first), then the rejected ones in input order. `progress` is called
+/// [`super::progress_steps`] times per layout. Fails only on errors that are not about a
+/// layout (invalid options, names that repeat).
+pub fn rank_layouts(
+    model: &Model,
+    layouts: &[LayoutCandidate],
+    options: &PlanOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<LayoutRank>> {
+    options.validate()?;
+    for (i, l) in layouts.iter().enumerate() {
+        if layouts[..i].iter().any(|o| o.name == l.name) {
+            return Err(Error::Data(format!("two layouts are named `{}`", l.name)));
+        }
+    }
+    let mut ranks: Vec<LayoutRank> = vec![];
+    for l in layouts {
+        let rank = match plan(model, &l.planes, options, progress) {
+            Ok(p) => {
+                let incomplete: Vec<String> = p
+                    .observability
+                    .lost
+                    .iter()
+                    .filter(|d| d.kind.is_incomplete())
+                    .map(|d| format!("{} — {} ({})", d.parameter, d.description, d.kind))
+                    .collect();
+                let rejected = (!incomplete.is_empty()).then(|| incomplete.join("; "));
+                LayoutRank { name: l.name.clone(), plan: Some(p), rejected }
+            }
+            Err(e @ (Error::Plane { .. } | Error::Data(_) | Error::Numerical(_))) => {
+                LayoutRank { name: l.name.clone(), plan: None, rejected: Some(e.to_string()) }
+            }
+            Err(e) => return Err(e),
+        };
+        ranks.push(rank);
+    }
+    let key = |r: &LayoutRank| match (&r.plan, &r.rejected) {
+        (Some(p), None) => p.predicted.mean,
+        _ => f64::INFINITY,
+    };
+    // A stable sort keeps the rejected ones (all infinite) in input order.
+    ranks.sort_by(|a, b| key(a).total_cmp(&key(b)));
+    Ok(ranks)
+}

@@ -1,0 +1,84 @@
+//! The candidate pool: reachable touches drawn on every plane exactly as the study draws its
+//! touches (one patch per plane, tool tilts within the policy), solved by IK on the nominal
+//! model, rejecting targets outside the joint limits or within the singularity margin.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::spec::PlanOptions;
+use crate::error::{Error, Result};
+use crate::measure::PlaneEntry;
+use crate::model::Model;
+use crate::simulate::{Patch, patch_centre, stream_rng};
+use nalgebra::Vector3;
+
+/// First element of the pool's random streams `[POOL_STREAM, plane, candidate]`: one stream per
+/// candidate, so the pool is the same whatever the thread count and candidates can be solved
+/// in parallel.
+const POOL_STREAM: u64 = 1;
+
+/// One candidate touch: joint targets reaching a point of a plane with the tool along `approach`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Index of the plane touched.
+    pub plane: usize,
+    /// Joint targets (rad, m) on the nominal model.
+    pub joints: Vec<f64>,
+    /// Unit direction the tool moves along to touch: its axis when the policy constrains it,
+    /// else the plane normal; it points into the plane.
+    pub approach: Vector3<f64>,
+}
+
+/// Draws `options.pool` candidates on every plane and keeps the reachable ones, in plane order
+/// then draw order. `progress` is called once per draw (`planes × pool` times). Fails, naming
+/// the plane and why, when no draw on some plane could be reached.
+pub fn candidate_pool(
+    model: &Model,
+    planes: &[PlaneEntry],
+    options: &PlanOptions,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<Candidate>> {
+    options.validate()?;
+    if planes.is_empty() {
+        return Err(Error::Data("a plan needs at least one plane".into()));
+    }
+    let mut patches = Vec::with_capacity(planes.len());
+    for entry in planes {
+        let centre = patch_centre(model, &entry.plane)?;
+        patches.push((centre, Patch::new(model, &entry.plane, centre, &options.sampling, options.min_singular_value)?));
+    }
+    let jobs: Vec<(usize, usize)> = (0..planes.len()).flat_map(|s| (0..options.pool).map(move |k| (s, k))).collect();
+    let zero = vec![0.0; model.n_joints()];
+    let drawn: Vec<Option<Candidate>> = jobs
+        .par_iter()
+        .map(|&(s, k)| {
+            let mut rng = stream_rng(options.seed, &[POOL_STREAM, s as u64, k as u64]);
+            let patch = &patches[s].1;
+            let draw = patch.draw(model, &options.sampling, &zero, &mut rng);
+            progress();
+            let approach = draw.target.axis.unwrap_or(patch.into_plane);
+            draw.joints.map(|joints| Candidate { plane: s, joints, approach })
+        })
+        .collect();
+    let pool: Vec<Candidate> = drawn.into_iter().flatten().collect();
+    let mut counts = vec![0usize; planes.len()];
+    pool.iter().for_each(|c| counts[c.plane] += 1);
+    if let Some(s) = counts.iter().position(|&n| n == 0) {
+        let (centre, entry) = (patches[s].0, &planes[s]);
+        return Err(Error::Plane {
+            name: entry.name.clone(),
+            reason: format!(
+                "unreachable: none of the {} candidate touches drawn on its {:.0} mm × {:.0} mm patch centred at ({:.1}, {:.1}, {:.1}) mm could be reached by the nominal robot within its joint limits, with the tool tilted at most {:.1}° from the normal, and away from singular poses (margin {})",
+                options.pool,
+                options.sampling.patch[0] * 1e3,
+                options.sampling.patch[1] * 1e3,
+                centre.x * 1e3,
+                centre.y * 1e3,
+                centre.z * 1e3,
+                options.sampling.max_tilt.to_degrees(),
+                options.min_singular_value
+            ),
+        });
+    }
+    Ok(pool)
+}
