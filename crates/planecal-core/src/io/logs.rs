@@ -21,7 +21,9 @@
 //!   the planes file, and there is one column per joint of the model, named after the joint
 //!   ([`Model::joints`]`()[i].name`), in any order. An optional column `pose` (any
 //!   text) says which touches were recorded at one pose of the robot: held-out validation keeps
-//!   them together. Other columns are ignored, with a note returned to the caller.
+//!   them together. The columns of a touch program (`target`, `approach_x`, `approach_y`,
+//!   `approach_z`: [`super::touch_program`]) are known and skipped, so a program reads as a log.
+//!   Other columns are ignored, with a note returned to the caller.
 //! - Fields are separated by commas; a field may be double-quoted (`""` is a quote inside), but
 //!   a row is one line: a quoted line break is an error, so every error names its line.
 //! - Readings no joint can take are errors: non-finite values, angles beyond
@@ -215,6 +217,8 @@ enum Col {
     Plane,
     Coord(usize),
     Pose,
+    /// A known column this reader does not use (a touch program's): skipped without a note.
+    Skipped,
 }
 
 /// The optional touch-log column naming the pose a touch was recorded at.
@@ -456,12 +460,9 @@ fn stream_touches<R: BufRead>(
     let mut records = Records::new(source, path)?;
     let table = Table::of(&records, path);
     let mut notes = vec![];
-    let cols = table.layout(
-        model,
-        &[("plane", Col::Plane, "the name of the touched plane")],
-        &[(POSE_COLUMN, Col::Pose)],
-        &mut notes,
-    )?;
+    let mut optional = vec![(POSE_COLUMN, Col::Pose)];
+    optional.extend(super::touch_program::PROGRAM_COLUMNS.iter().map(|&name| (name, Col::Skipped)));
+    let cols = table.layout(model, &[("plane", Col::Plane, "the name of the touched plane")], &optional, &mut notes)?;
     let scales = table.joint_scales(model)?;
     let declared: Vec<f64> = scales.iter().map(|s| s.factor).collect();
     let plane_col = cols.iter().find(|(_, c)| matches!(c, Col::Plane)).map(|(c, _)| *c).expect("required above");

@@ -9,6 +9,7 @@ pub(crate) mod exact;
 pub mod logs;
 pub use logs::*;
 pub mod model_file;
+pub mod touch_program;
 pub mod urdf;
 mod urdf_read;
 mod xml_scan;
@@ -18,6 +19,7 @@ pub use model_file::{
     ModelFormat, load_model_file, model_from_json_str, model_from_toml_str, model_to_json_string,
     model_to_json_string_with_run_id, model_to_toml_string, save_model_file,
 };
+pub use touch_program::{ProgramUnits, TouchProgram, read_touch_program, touch_program_to_string, write_touch_program};
 pub use urdf::{TOOL_LINK, export_urdf, export_urdf_file, load_urdf, rotation_to_rpy, rpy_to_rotation, urdf_from_str};
 
 use std::fs;

@@ -1,9 +1,11 @@
 //! Simulation: touch data from an "actual" robot, scenario files, and the reference study.
 
+mod execute;
 mod sample;
 mod scenario;
 mod study;
 
+pub use execute::{Executed, Execution, execute};
 pub(crate) use sample::Patch;
 pub use sample::{
     JointNoise, NoiseShape, PlacedTouches, Sampling, patch_centre, perturb, place_touches, place_touches_at, stream_rng,
