@@ -9,12 +9,12 @@ use nalgebra::Vector3;
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};
 use planecal_core::io::logs::{AngleUnit, LengthUnit, PlanesFile, planes_from_toml_str, planes_to_toml_string};
 use planecal_core::io::touch_program::touch_program_from_str;
-use planecal_core::io::{ProgramUnits, touch_program_to_string};
+use planecal_core::io::{ProgramUnits, read_touch_program, touch_program_to_string, write_touch_program};
 use planecal_core::measure::PlaneEntry;
 use planecal_core::model::{JointType, Model};
-use planecal_core::plan::Candidate;
-use planecal_core::simulate::{Execution, JointNoise, execute, stream_rng};
-use planecal_core::{Error, scara_rrp};
+use planecal_core::plan::{Candidate, PlanOptions, TaskRegion};
+use planecal_core::simulate::{Execution, JointNoise, Sampling, execute, perturb, stream_rng};
+use planecal_core::{Error, FitOptions, calibrate, load_data_with_conventions, scara_rrp, tool_pose};
 use proptest::prelude::*;
 use rand::Rng;
 
@@ -249,4 +249,165 @@ fn execution_refuses_a_missed_contact() {
     far[2].joints = moved;
     let err = execute(&model, &planes, &far, &Execution::default(), &mut stream_rng(5, &[1])).unwrap_err();
     assert!(err.to_string().contains("target 3 on plane") && err.to_string().contains("travel"), "{err}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The round trip: plan → program in the controller's conventions → runs on perturbed robots →
+// logs → `load_data_with_conventions` + `calibrate` → the accuracy the plan predicted.
+
+/// The controller's conventions of the round trip: degrees, joint 2 turning the other way,
+/// joint 3 with its zero 90° off and joint 5 with a gear ratio.
+const CONTROLLER_JOINTS: &str = "[joint.link2]\nsign = -1\n[joint.link3]\noffset = 90\n[joint.link5]\nscale = 2.0\n";
+
+/// Margin kept from every joint limit when planning (deg): far more than the few mrad an
+/// actual robot 1 mm / 0.1° off needs beyond a target to reach its plate.
+const LIMIT_MARGIN_DEG: f64 = 1.0;
+
+/// `model` (all joints revolute) with every joint limit moved `margin_deg` inwards, through
+/// its model file (which writes them in rad).
+fn with_limit_margin(model: &Model, margin_deg: f64) -> Model {
+    let text = planecal_core::io::model_to_toml_string(model).unwrap();
+    let narrowed: Vec<String> = text
+        .lines()
+        .map(|l| match l.strip_prefix("limits = [").and_then(|r| r.strip_suffix(']')) {
+            Some(pair) => {
+                let (lo, hi) = pair.split_once(',').unwrap();
+                let (lo, hi): (f64, f64) = (lo.trim().parse().unwrap(), hi.trim().parse().unwrap());
+                format!("limits = [{:?}, {:?}]", lo + margin_deg.to_radians(), hi - margin_deg.to_radians())
+            }
+            None => l.to_string(),
+        })
+        .collect();
+    let narrowed = planecal_core::io::model_from_toml_str(&narrowed.join("\n"), "narrowed.toml").unwrap();
+    assert_eq!(narrowed.values(), model.values());
+    assert_eq!(narrowed.free_indices(), model.free_indices());
+    narrowed
+}
+
+/// What a round trip measured: the predicted mean 1σ tool-point error over the task region,
+/// and the simulated one over the same configurations (m).
+struct RoundTrip {
+    predicted: f64,
+    simulated: f64,
+    seeds: usize,
+}
+
+/// Plans the PUMA of the study on set-up I's planes (budget 60 from `pool` candidates per
+/// plane), writes the program in [`CONTROLLER_JOINTS`], runs it on `seeds` perturbed robots
+/// (the study's 1 mm / 0.1° perturbation, 50 µrad uniform noise, 10 µm roughness), writes each
+/// run as a log, reads it back with the conventions and calibrates.
+///
+/// Like is compared with like: the prediction at a task configuration is the RMS length of the
+/// tool-point error over repeated calibrations (√trace of its covariance), so the simulated
+/// figure is, at each configuration, the RMS over seeds of the length of the calibrated-minus-
+/// actual tool point; both are then averaged over the same configurations.
+fn round_trip(pool: usize, task_samples: usize, seeds: usize) -> RoundTrip {
+    let scenario = planecal_core::Scenario::from_toml(
+        planecal_core::simulate::PAPER_STUDY,
+        std::path::Path::new("paper_study.toml"),
+    )
+    .unwrap();
+    let nominal = scenario.model().unwrap();
+    let setup = scenario.setups.iter().find(|s| s.name == "I").unwrap();
+    let planes: Vec<PlaneEntry> = setup
+        .planes
+        .iter()
+        .map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: p.estimated })
+        .collect();
+    let mut rng = stream_rng(18, &[1]);
+    // Planned inside the limits by a margin: a target right at a limit (the pool keeps those)
+    // cannot be run by an actual robot that needs a little beyond it to reach its plate.
+    let planning = with_limit_margin(&nominal, LIMIT_MARGIN_DEG);
+    let task: Vec<Vec<f64>> = (0..task_samples).map(|_| robots::draw_q(&planning, &mut rng)).collect();
+    let options = PlanOptions {
+        budget: 60,
+        pool,
+        restarts: 1,
+        task: TaskRegion::Joints(task.clone()),
+        sampling: Sampling { roughness: 0.0, ..scenario.sampling() },
+        ..PlanOptions::default()
+    };
+    let plan = planecal_core::plan::plan(&planning, &planes, &options, &|| ()).unwrap();
+
+    let dir = std::env::temp_dir().join(format!("planecal-plan-roundtrip-{}-{seeds}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let planes_path = dir.join("planes.toml");
+    std::fs::write(&planes_path, planes_to_toml_string(&planes, "set-up I")).unwrap();
+    let joints_path = dir.join("joints.toml");
+    std::fs::write(&joints_path, CONTROLLER_JOINTS).unwrap();
+    let conventions = Conventions::load(&joints_path, &nominal).unwrap();
+    let units = ProgramUnits::default();
+    let program_path = dir.join("program.csv");
+    write_touch_program(&program_path, &nominal, &planes, &plan.touches, units, Some(&conventions), "round trip")
+        .unwrap();
+    let program = read_touch_program(&program_path, &nominal, &planes_file(&planes), Some(&conventions)).unwrap();
+    let targets: Vec<Candidate> = program.targets.into_iter().map(|t| t.touch).collect();
+
+    let execution = Execution {
+        noise: JointNoise { intensity: options.noise, ..robots::NOISE },
+        roughness: options.roughness,
+        ..Execution::default()
+    };
+    let mut squared = vec![0.0; task.len()];
+    for seed in 0..seeds as u64 {
+        let mut rng = stream_rng(seed, &[18]);
+        let actual = perturb(&nominal, &nominal.free_indices(), 1e-3, 0.1f64.to_radians(), &mut rng).unwrap();
+        let run = execute(&actual, &planes, &targets, &execution, &mut rng).unwrap();
+        let readings: Vec<Candidate> = (0..run.data.n_touches())
+            .map(|i| {
+                let (plane, q) = run.data.touch(i);
+                Candidate { plane, joints: q.to_vec(), approach: targets[i].approach }
+            })
+            .collect();
+        let log = dir.join(format!("run-{seed}.csv"));
+        write_touch_program(&log, &nominal, &planes, &readings, units, Some(&conventions), "a simulated run").unwrap();
+        let loaded = load_data_with_conventions(&nominal, Some(&planes_path), &[log], &[], Some(&conventions)).unwrap();
+        assert!(loaded.notes.is_empty(), "{:?}", loaded.notes);
+        let fit = calibrate(&nominal, &loaded.data, &FitOptions::default()).unwrap();
+        let calibrated = fit.calibrated_model();
+        for (s, q) in squared.iter_mut().zip(&task) {
+            let p = tool_pose(calibrated, calibrated.values(), q).unwrap().translation;
+            let a = tool_pose(&actual, actual.values(), q).unwrap().translation;
+            *s += (p - a).norm_squared();
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+    let simulated = squared.iter().map(|s| (s / seeds as f64).sqrt()).sum::<f64>() / task.len() as f64;
+    RoundTrip { predicted: plan.predicted.mean, simulated, seeds }
+}
+
+impl RoundTrip {
+    fn ratio(&self) -> f64 {
+        self.simulated / self.predicted
+    }
+
+    fn print(&self) {
+        println!(
+            "round trip, {} seeds: predicted {:.2} µm, simulated {:.2} µm, ratio {:.3}",
+            self.seeds,
+            self.predicted * 1e6,
+            self.simulated * 1e6,
+            self.ratio()
+        );
+    }
+}
+
+/// The round trip in CI: few seeds, so a wider band than 25 %: with 6 seeds the RMS over seeds
+/// is itself uncertain by about 1/√(2·6·3) ≈ 17 % (three coordinates per seed), and 1.7 of that
+/// on top of 25 % keeps a correct pipeline from failing by chance.
+#[test]
+fn round_trip_agrees_with_the_prediction() {
+    let r = round_trip(120, 60, 6);
+    r.print();
+    assert!((r.ratio() - 1.0).abs() <= 0.55, "simulated / predicted = {:.3}", r.ratio());
+}
+
+/// The must-show of issue 18: 40 seeds, within 25 % (`cargo test -p planecal-core --test
+/// plan_roundtrip -- --ignored --nocapture`; its output is quoted in docs/benchmarks.md).
+#[test]
+#[ignore = "6 s in a debug build, beyond the CI budget of a test"]
+fn round_trip_agrees_with_the_prediction_over_many_seeds() {
+    let r = round_trip(400, 400, 40);
+    r.print();
+    assert!((r.ratio() - 1.0).abs() <= 0.25, "simulated / predicted = {:.3}", r.ratio());
 }
