@@ -17,7 +17,7 @@ mod spec;
 pub use execute::execute;
 pub use layouts::{LayoutCandidate, LayoutRank, rank_layouts};
 pub use pool::{Candidate, candidate_pool};
-pub use predict::{Accuracy, predicted_accuracy};
+pub use predict::{Accuracy, predicted_accuracy, task_configurations};
 pub use spec::{Criterion, DEFAULT_TASK_SAMPLES, PlanOptions, TaskRegion};
 
 use serde::{Deserialize, Serialize};

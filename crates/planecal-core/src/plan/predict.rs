@@ -76,7 +76,7 @@ pub(crate) fn touch_rows(
 
 /// The configurations of the task region: sampled within the limits, checked against them, or
 /// reached by IK. Errors name the configuration or point and the joint.
-pub(crate) fn task_configurations(model: &Model, options: &PlanOptions) -> Result<Vec<Vec<f64>>> {
+pub fn task_configurations(model: &Model, options: &PlanOptions) -> Result<Vec<Vec<f64>>> {
     match &options.task {
         TaskRegion::Workspace { samples } => {
             let ranges = model

@@ -184,13 +184,13 @@ pub(crate) struct Draw {
 
 impl Patch {
     /// The patch around `centre` (a point of the plane, used as given: the study's touches depend
-    /// on its last bits), with the singularity floor `min_singular_value` of the IK.
+    /// on its last bits), solved with the IK settings `options`.
     pub(crate) fn new(
         actual: &Model,
         plane: &Plane,
         centre: Vector3<f64>,
         sampling: &Sampling,
-        min_singular_value: f64,
+        options: IkOptions,
     ) -> Result<Patch> {
         let zero = vec![0.0; actual.n_joints()];
         let axes = crate::kinematics::joint_axes(actual, actual.values(), &zero)?;
@@ -198,8 +198,6 @@ impl Patch {
         let normal = plane.normal();
         let towards_robot = if plane.signed_distance(&o) >= 0.0 { normal } else { -normal };
         let (u, v) = plane.tangent_basis();
-        // An unreachable draw is simply redrawn, so a few short tries per draw are enough.
-        let options = IkOptions { max_iterations: 60, restarts: 3, min_singular_value, ..IkOptions::default() };
         let constrain = sampling.constrain_axis && actual.n_joints() >= 5;
         Ok(Patch { centre, normal, u, v, into_plane: -towards_robot, constrain, options })
     }
@@ -234,7 +232,9 @@ fn place_around(
     sampling: &Sampling,
     rng: &mut impl Rng,
 ) -> Result<PlacedTouches> {
-    let patch = Patch::new(actual, plane, centre, sampling, IkOptions::default().min_singular_value)?;
+    // An unreachable draw is simply redrawn, so a few short tries per draw are enough.
+    let options = IkOptions { max_iterations: 60, restarts: 3, ..IkOptions::default() };
+    let patch = Patch::new(actual, plane, centre, sampling, options)?;
     let mut out = PlacedTouches { joints: vec![], points: vec![], rejected: 0 };
     let mut seed = vec![0.0; actual.n_joints()];
     let attempts = n * sampling.attempts_per_touch.max(1);
