@@ -43,6 +43,39 @@ pub fn study_options(scenario: &Scenario, budget: usize, pool: usize) -> PlanOpt
     }
 }
 
+/// The study's verification patch as a task region: `samples` reachable configurations touching
+/// the verification plane, drawn like the pool's candidates (a user naming the region where the
+/// robot will work).
+pub fn verification_task(scenario: &Scenario, nominal: &Model, samples: usize) -> plan::TaskRegion {
+    let v = &scenario.verification;
+    let planes = [PlaneEntry { name: v.name.clone(), plane: v.plane(), estimated: false }];
+    let options = PlanOptions { pool: samples, ..study_options(scenario, 1, samples) };
+    let pool = plan::candidate_pool(nominal, &planes, &options, &|| {}).expect("the verification plane is reachable");
+    plan::TaskRegion::Joints(pool.into_iter().map(|c| c.joints).collect())
+}
+
+/// Mean verification error of the actual robot itself over `seeds` (m): the floor that the
+/// verification readings' own noise sets.
+pub fn noise_floor(seeds: usize) -> f64 {
+    let scenario = paper();
+    let nominal = scenario.model().unwrap();
+    let per: Vec<f64> = (0..seeds)
+        .into_par_iter()
+        .map(|seed| {
+            let rep = Repetition::simulate(&scenario, &nominal, 0, seed).unwrap();
+            let (_, ver) = rep.readings(&scenario, 0).unwrap();
+            let a = &rep.actual;
+            let e: Vec<f64> = ver
+                .iter()
+                .zip(rep.verification_points())
+                .map(|(q, p)| (tool_pose(a, a.values(), q).unwrap().translation - p).norm())
+                .collect();
+            e.iter().sum::<f64>() / e.len() as f64
+        })
+        .collect();
+    per.iter().sum::<f64>() / per.len() as f64
+}
+
 /// Errors of one selection over the seeds.
 #[derive(Clone, Debug, Default)]
 pub struct Errors {

@@ -36,6 +36,7 @@ mod flags;
 mod model_args;
 mod observe;
 mod output;
+mod plan;
 mod report_html;
 mod study;
 mod verify;
@@ -71,6 +72,9 @@ enum Command {
     Export(export::ExportCmd),
     /// Joints and corrected targets that bring the calibrated robot's tool onto targets.
     Compensate(compensate::CompensateCmd),
+    /// Plan a calibration: the touches to make on the planes, the predicted accuracy beside a
+    /// random selection, or a ranking of plate layouts.
+    Plan(plan::PlanCmd),
 }
 
 fn main() -> ExitCode {
@@ -83,6 +87,7 @@ fn main() -> ExitCode {
         Command::Verify(a) => verify::run(a),
         Command::Export(a) => export::run(a),
         Command::Compensate(a) => compensate::run(a),
+        Command::Plan(a) => plan::run(a),
     };
     match result {
         Ok(code) => code,

@@ -17,9 +17,10 @@ use crate::flags;
 use crate::output::{self, Outputs, Target};
 
 /// Progress of a study: a bar on a terminal; elsewhere (a log file, CI) one line every
-/// `every`, so a long run shows it is alive without flooding the log.
-struct Ticker {
+/// `every`, so a long run shows it is alive without flooding the log. `planecal plan` shares it.
+pub(crate) struct Ticker {
     bar: Option<ProgressBar>,
+    unit: &'static str,
     done: AtomicU64,
     total: u64,
     every: Duration,
@@ -28,19 +29,21 @@ struct Ticker {
 }
 
 impl Ticker {
-    fn new(total: u64, every: Duration) -> Ticker {
+    /// A ticker of `total` steps called `unit` (e.g. `repetitions`).
+    pub(crate) fn new(total: u64, every: Duration, unit: &'static str) -> Ticker {
         let bar = std::io::stderr().is_terminal().then(|| {
             let b = ProgressBar::new(total);
             b.set_style(
-                ProgressStyle::with_template("{bar:40} {pos}/{len} repetitions, {elapsed}").expect("static template"),
+                ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{elapsed}}"))
+                    .expect("static template"),
             );
             b
         });
         let now = Instant::now();
-        Ticker { bar, done: AtomicU64::new(0), total, every, started: now, last_line: Mutex::new(now) }
+        Ticker { bar, unit, done: AtomicU64::new(0), total, every, started: now, last_line: Mutex::new(now) }
     }
 
-    fn tick(&self) {
+    pub(crate) fn tick(&self) {
         let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         if let Some(b) = &self.bar {
             b.inc(1);
@@ -49,11 +52,11 @@ impl Ticker {
         let mut last = self.last_line.lock().unwrap_or_else(|p| p.into_inner());
         if last.elapsed() >= self.every && done < self.total {
             *last = Instant::now();
-            eprintln!("planecal: {done}/{} repetitions, {:.0} s", self.total, self.started.elapsed().as_secs_f64());
+            eprintln!("planecal: {done}/{} {}, {:.0} s", self.total, self.unit, self.started.elapsed().as_secs_f64());
         }
     }
 
-    fn finish(&self) {
+    pub(crate) fn finish(&self) {
         if let Some(b) = &self.bar {
             b.finish_and_clear();
         }
@@ -84,7 +87,7 @@ pub struct ProgressArgs {
     /// Seconds between progress lines on stderr when it is not a terminal (a log file, CI);
     /// a terminal shows a progress bar instead.
     #[arg(long, value_name = "SECONDS", default_value_t = 10.0, value_parser = flags::positive, allow_negative_numbers = true)]
-    progress_every: f64,
+    pub(crate) progress_every: f64,
 }
 
 /// Arguments of `planecal simulate`.
@@ -149,7 +152,7 @@ fn run(
     }
     let jobs = (scenario.setups.len() * scenario.repetitions) as u64;
     let started = Instant::now();
-    let ticker = Ticker::new(jobs, Duration::from_secs_f64(progress.progress_every));
+    let ticker = Ticker::new(jobs, Duration::from_secs_f64(progress.progress_every), "repetitions");
     let report = run_study(&scenario, &|| ticker.tick())?;
     ticker.finish();
     let elapsed = started.elapsed().as_secs_f64();

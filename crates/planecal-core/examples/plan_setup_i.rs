@@ -15,6 +15,12 @@ fn main() {
     let nominal = scenario.model().unwrap();
     let mut options = plan_study::study_options(&scenario, 60, pool);
     options.restarts = restarts;
+    if std::env::var("PLAN_TASK").as_deref() == Ok("verification") {
+        options.task = plan_study::verification_task(&scenario, &nominal, 200);
+    }
+    if let Ok(c) = std::env::var("PLAN_CRITERION") {
+        options.criterion = c.parse().unwrap();
+    }
     let task = task_configurations(&nominal, &options).unwrap();
     let t0 = std::time::Instant::now();
     let out = plan_study::run(&options, seeds, &task);

@@ -75,3 +75,66 @@ pub fn rank_layouts(
     ranks.sort_by(|a, b| key(a).total_cmp(&key(b)));
     Ok(ranks)
 }
+
+/// The planes of a planes file as a plan needs them: every plane with its pose (for an
+/// estimated plane, the guessed pose the touches are drawn on).
+pub fn planes_for_plan(file: &crate::io::PlanesFile) -> Result<Vec<PlaneEntry>> {
+    file.planes
+        .iter()
+        .map(|r| match r.plane {
+            Some(plane) => Ok(PlaneEntry { name: r.name.clone(), plane, estimated: r.estimated }),
+            None => Err(Error::Input {
+                path: file.path.clone(),
+                line: r.line,
+                field: format!("plane[{}].normal", r.name),
+                message: "a plan draws touches on the plane, so an estimated plane needs its guessed pose (`normal` + `offset`, `normal` + `point`, or `points`)".into(),
+            }),
+        })
+        .collect()
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLayouts {
+    #[serde(rename = "layout", default)]
+    layouts: Vec<toml::Spanned<RawLayout>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawLayout {
+    name: String,
+    planes: std::path::PathBuf,
+}
+
+/// Reads a layouts file (TOML): `[[layout]]` tables, each with a `name` and `planes`, the path of
+/// a planes file (relative to the layouts file). Errors name the file, line and key.
+pub fn load_layouts(path: &std::path::Path) -> Result<Vec<LayoutCandidate>> {
+    use crate::io::logs::key_at_line;
+    use crate::io::{MESSAGE_CHARS, cut, input_err, line_of_offset, load_planes_file, read_text};
+    let text = read_text(path)?;
+    let raw: RawLayouts = toml::from_str(&text).map_err(|e| {
+        let line = e.span().map_or(0, |s| line_of_offset(&text, s.start));
+        input_err(
+            path,
+            line,
+            key_at_line(&text, line).unwrap_or_else(|| "toml".into()),
+            cut(e.message().trim(), MESSAGE_CHARS),
+        )
+    })?;
+    if raw.layouts.is_empty() {
+        return Err(input_err(path, 0, "layout", "the layouts file defines no `[[layout]]`"));
+    }
+    let dir = path.parent().unwrap_or(std::path::Path::new("."));
+    let mut out: Vec<LayoutCandidate> = vec![];
+    for l in &raw.layouts {
+        let line = line_of_offset(&text, l.span().start);
+        let l = l.get_ref();
+        if out.iter().any(|o| o.name == l.name) {
+            return Err(input_err(path, line, format!("layout[{}].name", l.name), "two layouts have this name"));
+        }
+        let file = load_planes_file(&dir.join(&l.planes))?;
+        out.push(LayoutCandidate { name: l.name.clone(), planes: planes_for_plan(&file)? });
+    }
+    Ok(out)
+}

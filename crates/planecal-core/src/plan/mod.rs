@@ -15,7 +15,7 @@ mod predict;
 mod spec;
 
 pub use execute::execute;
-pub use layouts::{LayoutCandidate, LayoutRank, rank_layouts};
+pub use layouts::{LayoutCandidate, LayoutRank, load_layouts, planes_for_plan, rank_layouts};
 pub use pool::{Candidate, candidate_pool};
 pub use predict::{Accuracy, predicted_accuracy, task_configurations};
 pub use spec::{Criterion, DEFAULT_TASK_SAMPLES, PlanOptions, TaskRegion};

@@ -171,3 +171,26 @@ impl PlanOptions {
         self.noise * self.noise * normal_joint_row_norm2 + self.roughness * self.roughness / 3.0
     }
 }
+
+impl PlanOptions {
+    /// Options from a plan TOML text (the fields of [`PlanOptions`], SI units; every field
+    /// optional), checked by [`PlanOptions::validate`]; `source` names the text in errors, which
+    /// give its line and key.
+    pub fn from_toml_str(text: &str, source: impl AsRef<std::path::Path>) -> Result<PlanOptions> {
+        use crate::io::logs::key_at_line;
+        use crate::io::{MESSAGE_CHARS, cut, input_err, line_of_offset};
+        let path = source.as_ref();
+        let options: PlanOptions = toml::from_str(text).map_err(|e| {
+            let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
+            let field = key_at_line(text, line).unwrap_or_else(|| "toml".into());
+            input_err(path, line, field, cut(e.message().trim(), MESSAGE_CHARS))
+        })?;
+        options.validate().map_err(|e| input_err(path, 0, "options", e.to_string()))?;
+        Ok(options)
+    }
+
+    /// [`PlanOptions::from_toml_str`] of a file.
+    pub fn load(path: &std::path::Path) -> Result<PlanOptions> {
+        Self::from_toml_str(&crate::io::read_text(path)?, path)
+    }
+}
