@@ -259,31 +259,6 @@ fn execution_refuses_a_missed_contact() {
 /// joint 3 with its zero 90° off and joint 5 with a gear ratio.
 const CONTROLLER_JOINTS: &str = "[joint.link2]\nsign = -1\n[joint.link3]\noffset = 90\n[joint.link5]\nscale = 2.0\n";
 
-/// Margin kept from every joint limit when planning (deg): far more than the few mrad an
-/// actual robot 1 mm / 0.1° off needs beyond a target to reach its plate.
-const LIMIT_MARGIN_DEG: f64 = 1.0;
-
-/// `model` (all joints revolute) with every joint limit moved `margin_deg` inwards, through
-/// its model file (which writes them in rad).
-fn with_limit_margin(model: &Model, margin_deg: f64) -> Model {
-    let text = planecal_core::io::model_to_toml_string(model).unwrap();
-    let narrowed: Vec<String> = text
-        .lines()
-        .map(|l| match l.strip_prefix("limits = [").and_then(|r| r.strip_suffix(']')) {
-            Some(pair) => {
-                let (lo, hi) = pair.split_once(',').unwrap();
-                let (lo, hi): (f64, f64) = (lo.trim().parse().unwrap(), hi.trim().parse().unwrap());
-                format!("limits = [{:?}, {:?}]", lo + margin_deg.to_radians(), hi - margin_deg.to_radians())
-            }
-            None => l.to_string(),
-        })
-        .collect();
-    let narrowed = planecal_core::io::model_from_toml_str(&narrowed.join("\n"), "narrowed.toml").unwrap();
-    assert_eq!(narrowed.values(), model.values());
-    assert_eq!(narrowed.free_indices(), model.free_indices());
-    narrowed
-}
-
 /// What a round trip measured: the predicted mean 1σ tool-point error over the task region,
 /// and the simulated one over the same configurations (m).
 struct RoundTrip {
@@ -315,10 +290,7 @@ fn round_trip(pool: usize, task_samples: usize, seeds: usize) -> RoundTrip {
         .map(|p| PlaneEntry { name: p.name.clone(), plane: p.plane(), estimated: p.estimated })
         .collect();
     let mut rng = stream_rng(18, &[1]);
-    // Planned inside the limits by a margin: a target right at a limit (the pool keeps those)
-    // cannot be run by an actual robot that needs a little beyond it to reach its plate.
-    let planning = with_limit_margin(&nominal, LIMIT_MARGIN_DEG);
-    let task: Vec<Vec<f64>> = (0..task_samples).map(|_| robots::draw_q(&planning, &mut rng)).collect();
+    let task: Vec<Vec<f64>> = (0..task_samples).map(|_| robots::draw_q(&nominal, &mut rng)).collect();
     let options = PlanOptions {
         budget: 60,
         pool,
@@ -327,7 +299,7 @@ fn round_trip(pool: usize, task_samples: usize, seeds: usize) -> RoundTrip {
         sampling: Sampling { roughness: 0.0, ..scenario.sampling() },
         ..PlanOptions::default()
     };
-    let plan = planecal_core::plan::plan(&planning, &planes, &options, &|| ()).unwrap();
+    let plan = planecal_core::plan::plan(&nominal, &planes, &options, &|| ()).unwrap();
 
     let dir = std::env::temp_dir().join(format!("planecal-plan-roundtrip-{}-{seeds}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -392,12 +364,12 @@ impl RoundTrip {
     }
 }
 
-/// The round trip in CI: few seeds, so a wider band than 25 %: with 6 seeds the RMS over seeds
-/// is itself uncertain by about 1/√(2·6·3) ≈ 17 % (three coordinates per seed), and 1.7 of that
+/// The round trip in CI: few seeds, so a wider band than 25 %: with 8 seeds the RMS over seeds
+/// is itself uncertain by about 1/√(2·8·3) ≈ 14 % (three coordinates per seed), and twice that
 /// on top of 25 % keeps a correct pipeline from failing by chance.
 #[test]
 fn round_trip_agrees_with_the_prediction() {
-    let r = round_trip(120, 60, 6);
+    let r = round_trip(60, 60, 8);
     r.print();
     assert!((r.ratio() - 1.0).abs() <= 0.55, "simulated / predicted = {:.3}", r.ratio());
 }
