@@ -8,6 +8,7 @@ mod conventions;
 mod errors;
 mod measure;
 mod model;
+mod plan;
 mod report;
 mod results;
 mod select;
@@ -37,6 +38,11 @@ fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(conventions::sanity_checks, m)?)?;
     m.add_class::<conventions::PyDiagnosis>()?;
     m.add_class::<conventions::PySanityReport>()?;
+    m.add_class::<plan::PyPlan>()?;
+    m.add_function(wrap_pyfunction!(plan::plan_py, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::plan_layouts, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::plan_pool, m)?)?;
+    m.add_function(wrap_pyfunction!(plan::predicted_accuracy, m)?)?;
     study::register(m)?;
     Ok(())
 }

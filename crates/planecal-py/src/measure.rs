@@ -190,7 +190,7 @@ impl PyDataSet {
     /// An empty data set for arms with n_joints joints over the given planes.
     #[new]
     #[pyo3(signature = (n_joints, planes, names = None, estimated = None))]
-    fn py_new(
+    pub(crate) fn py_new(
         n_joints: usize,
         planes: Vec<PyRef<'_, PyPlane>>,
         names: Option<Vec<String>>,

@@ -824,3 +824,184 @@ class SanityReport:
         """``{"k", "large_residuals", "degenerate"}`` with a calibration, else None."""
     def to_dict(self) -> dict[str, Any]: ...
     def __getitem__(self, key: Literal["data", "fit"], /) -> Any: ...
+
+# ----------------------------------------------------------------------------------------------
+# Planning a calibration
+# ----------------------------------------------------------------------------------------------
+
+class Accuracy(TypedDict):
+    """Predicted 1σ tool-point error over the task region (m): at each task configuration the
+    RMS length of the error, then its mean and 95th percentile over the configurations."""
+
+    mean: float
+    p95: float
+
+class Search(TypedDict):
+    """How the exchange went: the criterion (lower is better) of the greedy start and of the
+    selection returned, and the number of exchange runs."""
+
+    greedy: float
+    best: float
+    starts: int
+
+@final
+class Plan:
+    """A planned calibration (:func:`plan`): the touches to make in program order, the accuracy
+    they predict, and the same figures for a random selection of the same budget."""
+
+    @property
+    def identifiable(self) -> list[str]:
+        """Names of the identifiable unknowns, which the selection keeps."""
+    @property
+    def rank(self) -> int: ...
+    @property
+    def condition(self) -> float:
+        """Condition number of the planned data's identifiable set."""
+    @property
+    def predicted(self) -> Accuracy: ...
+    @property
+    def random(self) -> Accuracy:
+        """The accuracy of a random selection of the same budget from the same pool (its numbers
+        None when it leaves an identifiable direction undetermined)."""
+    @property
+    def random_condition(self) -> float: ...
+    @property
+    def pool_size(self) -> int:
+        """Reachable candidates in the pool."""
+    @property
+    def rejected(self) -> int:
+        """Candidates rejected by the IK (unreachable, beyond a limit or near-singular)."""
+    @property
+    def search(self) -> Search: ...
+    @property
+    def joints(self) -> _FloatArray:
+        """Joint targets of the touches, shape ``(N, n)`` (rad, m)."""
+    @property
+    def touch_planes(self) -> list[int]:
+        """Plane index of each touch, into :attr:`plane_names`."""
+    @property
+    def approach(self) -> _FloatArray:
+        """Approach direction of each touch, shape ``(N, 3)``: unit, into the plane, base frame."""
+    @property
+    def plane_names(self) -> list[str]: ...
+    @property
+    def observability(self) -> ObservabilityReport:
+        """Observability of the planned data (says when the scale or a direction is lost)."""
+    def data_set(self) -> DataSet:
+        """The planned touches as a data set (joint targets as readings)."""
+    def write_program(
+        self,
+        path: _PathLike,
+        conventions: Optional[JointConventions] = None,
+        angle: Literal["deg", "rad"] = "deg",
+        length: Literal["mm", "m"] = "mm",
+    ) -> None:
+        """Writes the touch program atomically: a CSV in the touch-log format ``calibrate``
+        reads back (columns ``target``, ``plane``, one per joint, ``approach_x/y/z``), joints in
+        the controller's ``conventions`` when given."""
+    def to_dict(self) -> dict[str, Any]: ...
+    def __getitem__(self, key: str, /) -> Any: ...
+
+def plan(
+    model: Model,
+    planes: Sequence[Plane],
+    names: Optional[Sequence[str]] = None,
+    estimated: Union[None, bool, Sequence[bool]] = None,
+    *,
+    budget: Optional[int] = None,
+    pool: Optional[int] = None,
+    criterion: Optional[Literal["i_optimal", "d_optimal"]] = None,
+    noise: Optional[float] = None,
+    roughness: Optional[float] = None,
+    patch: Optional[Tuple[float, float]] = None,
+    max_tilt: Optional[float] = None,
+    constrain_axis: Optional[bool] = None,
+    min_singular_value: Optional[float] = None,
+    task_samples: Optional[int] = None,
+    task_joints: Optional[_ArrayLike] = None,
+    task_points: Optional[_ArrayLike] = None,
+    restarts: Optional[int] = None,
+    seed: Optional[int] = None,
+) -> Plan:
+    """Plans the calibration of the model's free parameters on ``planes`` (named and estimated
+    as :class:`DataSet` takes them): a pool of ``pool`` reachable candidates per plane, ``budget``
+    touches selected by an exchange algorithm on ``criterion`` (default ``"i_optimal"``: the mean
+    predicted tool-point error over the task region), their predicted accuracy beside a random
+    selection. Options left None keep the core's defaults (budget 60, pool 1000, noise 50 µrad,
+    roughness 10 µm, 400 task configurations from the joint limits; at most one of
+    ``task_samples``, ``task_joints (N, n)``, ``task_points (N, 3)``)."""
+
+class LayoutRank(TypedDict):
+    """A plate layout's place in the ranking of :func:`plan_layouts`."""
+
+    name: str
+    plan: Optional[Plan]
+    rejected: Optional[str]
+
+def plan_layouts(
+    model: Model,
+    layouts: Sequence[Tuple[str, Sequence[Plane]]],
+    names: Optional[Sequence[str]] = None,
+    estimated: Union[None, bool, Sequence[bool]] = None,
+    *,
+    budget: Optional[int] = None,
+    pool: Optional[int] = None,
+    criterion: Optional[Literal["i_optimal", "d_optimal"]] = None,
+    noise: Optional[float] = None,
+    roughness: Optional[float] = None,
+    patch: Optional[Tuple[float, float]] = None,
+    max_tilt: Optional[float] = None,
+    constrain_axis: Optional[bool] = None,
+    min_singular_value: Optional[float] = None,
+    task_samples: Optional[int] = None,
+    task_joints: Optional[_ArrayLike] = None,
+    task_points: Optional[_ArrayLike] = None,
+    restarts: Optional[int] = None,
+    seed: Optional[int] = None,
+) -> list[LayoutRank]:
+    """Plans every layout ``(name, planes)`` with the same options (``names`` and ``estimated``
+    apply to every layout) and ranks them: accepted layouts by predicted mean error, best
+    first, then the rejected ones with the reason."""
+
+class PlanPool(TypedDict):
+    """The candidate pool of a plan (:func:`plan_pool`)."""
+
+    joints: _FloatArray
+    planes: list[int]
+    approach: _FloatArray
+    rows: _FloatArray
+    identifiable: list[str]
+
+def plan_pool(
+    model: Model,
+    planes: Sequence[Plane],
+    names: Optional[Sequence[str]] = None,
+    estimated: Union[None, bool, Sequence[bool]] = None,
+    *,
+    pool: Optional[int] = None,
+    noise: Optional[float] = None,
+    roughness: Optional[float] = None,
+    patch: Optional[Tuple[float, float]] = None,
+    max_tilt: Optional[float] = None,
+    constrain_axis: Optional[bool] = None,
+    min_singular_value: Optional[float] = None,
+    seed: Optional[int] = None,
+) -> PlanPool:
+    """The candidates :func:`plan` draws with the same options, for an outside optimiser:
+    ``joints (N, n)``, ``planes``, ``approach (N, 3)`` and ``rows (N, k)``, each candidate's
+    information row on the pool's identifiable set (divided by the touch's own standard
+    deviation: the information of a selection S is ``rows[S].T @ rows[S]``)."""
+
+def predicted_accuracy(
+    model: Model,
+    data: DataSet,
+    *,
+    noise: Optional[float] = None,
+    roughness: Optional[float] = None,
+    task_samples: Optional[int] = None,
+    task_joints: Optional[_ArrayLike] = None,
+    task_points: Optional[_ArrayLike] = None,
+    seed: Optional[int] = None,
+) -> Accuracy:
+    """The a-priori accuracy of calibrating the model's free parameters from the touches of
+    ``data`` (the prediction :func:`plan` uses), over the task region."""
