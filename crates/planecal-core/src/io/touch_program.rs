@@ -166,7 +166,8 @@ pub fn touch_program_to_string(
         let _ = writeln!(text, "# {l}");
     }
     if let Some(c) = conventions.filter(|c| c.declared().next().is_some()) {
-        let _ = writeln!(text, "# joints in the controller's conventions ({}):", c.path.display());
+        let from = if c.path.as_os_str().is_empty() { String::new() } else { format!(" ({})", c.path.display()) };
+        let _ = writeln!(text, "# joints in the controller's conventions{from}:");
         for j in c.declared() {
             let _ = writeln!(text, "#   {j}");
         }
