@@ -32,13 +32,12 @@ pub fn setup_planes(scenario: &Scenario, setup: usize) -> Vec<PlaneEntry> {
 /// Plan options with the study's noise type I, roughness and sampling.
 pub fn study_options(scenario: &Scenario, budget: usize, pool: usize) -> PlanOptions {
     let n = &scenario.noise[0];
-    let sampling = planecal_core::simulate::Sampling { roughness: 0.0, ..scenario.sampling() };
     PlanOptions {
         budget,
         pool,
         noise: n.joint_urad * 1e-6,
         roughness: scenario.sampling.roughness_um * 1e-6,
-        sampling,
+        sampling: scenario.sampling(),
         ..PlanOptions::default()
     }
 }

@@ -1,6 +1,9 @@
 //! The planning must-show, 100 seeds: PUMA, paper set-up I, budget 60 (docs/plan.md).
 //!
-//! `cargo run --release -p planecal-core --example plan_setup_i [pool per plane] [restarts] [seeds]`
+//! `PLAN_TASK=verification cargo run --release -p planecal-core --example plan_setup_i [pool per plane] [restarts] [seeds]`
+//! (defaults 1000, 8, 100). `PLAN_TASK=verification` makes the study's verification patch the task
+//! region (200 configurations); without it the task region is the workspace (400 configurations
+//! within the joint limits). `PLAN_CRITERION=d_optimal` plans D-optimally instead.
 
 #[path = "../../../tests/common/plan_study.rs"]
 mod plan_study;
@@ -52,6 +55,10 @@ fn main() {
             e.failed
         );
     }
+    println!(
+        "noise floor (the actual robot at the noisy verification readings): {:.4} mm",
+        plan_study::noise_floor(seeds) * 1e3
+    );
     println!(
         "ratios: planned / random 60 = {:.3}, planned / random 120 = {:.3}; predicted / simulated task = {:.3}",
         out.planned.mean_verification() / out.random.mean_verification(),

@@ -10,7 +10,7 @@ use crate::error::{Error, Result};
 use crate::ik::IkOptions;
 use crate::measure::PlaneEntry;
 use crate::model::Model;
-use crate::simulate::{Patch, patch_centre, stream_rng};
+use crate::simulate::{Patch, Sampling, patch_centre, stream_rng};
 use nalgebra::Vector3;
 
 /// First element of the pool's random streams `[POOL_STREAM, plane, candidate]`: one stream per
@@ -77,12 +77,14 @@ pub fn candidate_pool(
     }
     let jobs: Vec<(usize, usize)> = (0..planes.len()).flat_map(|s| (0..options.pool).map(move |k| (s, k))).collect();
     let zero = vec![0.0; model.n_joints()];
+    // Targets on the plane itself: the roughness belongs to the noise model.
+    let sampling = Sampling { roughness: 0.0, ..options.sampling.clone() };
     let drawn: Vec<Option<Candidate>> = jobs
         .par_iter()
         .map(|&(s, k)| {
             let mut rng = stream_rng(options.seed, &[POOL_STREAM, s as u64, k as u64]);
             let patch = &patches[s].1;
-            let draw = patch.draw(model, &options.sampling, &zero, &mut rng);
+            let draw = patch.draw(model, &sampling, &zero, &mut rng);
             progress();
             let approach = draw.target.axis.unwrap_or(patch.into_plane);
             draw.joints.filter(|q| clear_of_limits(model, q)).map(|joints| Candidate { plane: s, joints, approach })

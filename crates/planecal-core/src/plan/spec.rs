@@ -81,9 +81,9 @@ pub struct PlanOptions {
     pub noise: f64,
     /// Plane roughness: uniform ± this along the normal (m).
     pub roughness: f64,
-    /// Where touches are drawn and how the tool may tilt (patch, `max_tilt`, `constrain_axis`).
-    /// Its `roughness` must stay 0: the candidates are targets on the plane, the roughness of the
-    /// noise model is [`PlanOptions::roughness`].
+    /// Where touches are drawn and how the tool may tilt (`patch`, `max_tilt`, `constrain_axis`).
+    /// A plan reads only these three: the candidates are targets on the plane (the roughness of
+    /// the noise model is [`PlanOptions::roughness`]) and each is drawn once.
     pub sampling: Sampling,
     /// Singularity margin: a candidate pose whose constrained joint Jacobian has a smallest
     /// singular value below this is rejected (m for position rows, rad for axis rows).
@@ -104,7 +104,7 @@ impl Default for PlanOptions {
             criterion: Criterion::IOptimal,
             noise: 50e-6,
             roughness: 10e-6,
-            sampling: Sampling { roughness: 0.0, ..Sampling::default() },
+            sampling: Sampling::default(),
             min_singular_value: crate::ik::IkOptions::default().min_singular_value,
             task: TaskRegion::default(),
             restarts: 8,
@@ -116,8 +116,8 @@ impl Default for PlanOptions {
 impl PlanOptions {
     /// Refuses options that cannot give a plan or would switch a rule off silently: a zero
     /// budget, pool or task sample count, a NaN or negative noise, roughness or singularity
-    /// margin, a patch or tilt that is not a finite non-negative size, and a roughness set on the
-    /// sampling instead of the noise model. Every front calls it, and so does [`super::plan`].
+    /// margin, and a patch or tilt that is not a finite non-negative size. Every front calls it,
+    /// and so does [`super::plan`].
     pub fn validate(&self) -> Result<()> {
         let bad = |field: &str, v: String, rule: &str| {
             Err(Error::Data(format!("invalid plan option `{field}` = {v}: it must be {rule}")))
@@ -150,13 +150,6 @@ impl PlanOptions {
                 return bad(&format!("sampling.patch[{i}]"), p.to_string(), "a finite size ≥ 0 (m)");
             }
         }
-        if self.sampling.roughness != 0.0 {
-            return bad(
-                "sampling.roughness",
-                self.sampling.roughness.to_string(),
-                "0 in a plan (candidates are targets on the plane); set the noise model's `roughness` instead",
-            );
-        }
         match &self.task {
             TaskRegion::Workspace { samples: 0 } => bad("task.workspace.samples", "0".into(), "at least 1"),
             TaskRegion::Joints(q) if q.is_empty() => bad("task.joints", "[]".into(), "at least one configuration"),
@@ -185,7 +178,19 @@ impl PlanOptions {
             let field = key_at_line(text, line).unwrap_or_else(|| "toml".into());
             input_err(path, line, field, cut(e.message().trim(), MESSAGE_CHARS))
         })?;
-        options.validate().map_err(|e| input_err(path, 0, "options", e.to_string()))?;
+        options.validate().map_err(|e| match e {
+            Error::Data(message) => {
+                // The message names the field (`sampling.max_tilt`); its key is the last part.
+                let field = message.split('`').nth(1).unwrap_or("options").to_string();
+                let key = field.rsplit('.').next().unwrap_or(&field);
+                let line = text
+                    .lines()
+                    .position(|l| l.trim_start().strip_prefix(key).is_some_and(|r| r.trim_start().starts_with('=')))
+                    .map_or(0, |i| i + 1);
+                input_err(path, line, field, message)
+            }
+            other => other,
+        })?;
         Ok(options)
     }
 
