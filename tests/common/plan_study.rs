@@ -113,44 +113,53 @@ pub struct Outcome {
     pub random_double: Errors,
 }
 
-/// Calibrates `nominal` from `touches` run on the seed's actual robot; pushes the errors.
-fn run_one(
-    scenario: &Scenario,
-    nominal: &Model,
-    rep: &Repetition,
-    planes: &[PlaneEntry],
-    touches: &[Candidate],
-    task: &[Vec<f64>],
-    stream: u64,
+/// One calibrated run: its mean verification error and the squared task-region errors (m, m²);
+/// `None` when the fit returned no calibration.
+type Sample = Option<(f64, Vec<f64>)>;
+
+/// What the runs of one seed share.
+struct Trial<'a> {
+    scenario: &'a Scenario,
+    nominal: &'a Model,
+    rep: Repetition,
+    planes: &'a [PlaneEntry],
+    task: &'a [Vec<f64>],
     seed: usize,
-) -> Option<(f64, Vec<f64>)> {
-    let noise = &scenario.noise[0];
-    let jn = JointNoise { shape: NoiseShape::UniformStd, intensity: noise.joint_urad * 1e-6 };
-    let mut rng = stream_rng(scenario.seed, &[seed as u64, 1000 + stream]);
-    let data =
-        plan::execute(&rep.actual, planes, touches, &jn, scenario.sampling.roughness_um * 1e-6, &mut rng).unwrap();
-    let cal = calibrate(nominal, &data, &FitOptions::default()).unwrap();
-    if cal.termination.status() != Status::Converged {
-        return None;
-    }
-    let model = cal.calibrated_model();
-    let (_, ver) = rep.readings(scenario, 0).unwrap();
-    let errs: Vec<f64> = ver
-        .iter()
-        .zip(rep.verification_points())
-        .map(|(q, p)| (tool_pose(model, model.values(), q).unwrap().translation - p).norm())
-        .collect();
-    let task_sq = task
-        .iter()
-        .map(|q| {
-            let a = tool_pose(&rep.actual, rep.actual.values(), q).unwrap().translation;
-            (tool_pose(model, model.values(), q).unwrap().translation - a).norm_squared()
-        })
-        .collect();
-    Some((errs.iter().sum::<f64>() / errs.len() as f64, task_sq))
 }
 
-fn collect(results: Vec<Option<(f64, Vec<f64>)>>, n_task: usize) -> Errors {
+impl Trial<'_> {
+    /// Calibrates the nominal model from `touches` run on the seed's actual robot.
+    fn run(&self, touches: &[Candidate], stream: u64) -> Sample {
+        let (scenario, rep) = (self.scenario, &self.rep);
+        let noise = &scenario.noise[0];
+        let jn = JointNoise { shape: NoiseShape::UniformStd, intensity: noise.joint_urad * 1e-6 };
+        let mut rng = stream_rng(scenario.seed, &[self.seed as u64, 1000 + stream]);
+        let roughness = scenario.sampling.roughness_um * 1e-6;
+        let data = plan::execute(&rep.actual, self.planes, touches, &jn, roughness, &mut rng).unwrap();
+        let cal = calibrate(self.nominal, &data, &FitOptions::default()).unwrap();
+        if cal.termination.status() != Status::Converged {
+            return None;
+        }
+        let model = cal.calibrated_model();
+        let (_, ver) = rep.readings(scenario, 0).unwrap();
+        let errs: Vec<f64> = ver
+            .iter()
+            .zip(rep.verification_points())
+            .map(|(q, p)| (tool_pose(model, model.values(), q).unwrap().translation - p).norm())
+            .collect();
+        let task_sq = self
+            .task
+            .iter()
+            .map(|q| {
+                let a = tool_pose(&rep.actual, rep.actual.values(), q).unwrap().translation;
+                (tool_pose(model, model.values(), q).unwrap().translation - a).norm_squared()
+            })
+            .collect();
+        Some((errs.iter().sum::<f64>() / errs.len() as f64, task_sq))
+    }
+}
+
+fn collect(results: Vec<Sample>, n_task: usize) -> Errors {
     let mut e = Errors { task_sq: vec![vec![]; n_task], ..Errors::default() };
     for r in results {
         match r {
@@ -173,24 +182,20 @@ pub fn run(options: &PlanOptions, seeds: usize, task: &[Vec<f64>]) -> Outcome {
     let planes = setup_planes(&scenario, 0);
     let plan = plan::plan(&nominal, &planes, options, &|| {}).expect("set-up I plans");
     let pool = plan::candidate_pool(&nominal, &planes, options, &|| {}).unwrap();
-    let per_seed: Vec<[Option<(f64, Vec<f64>)>; 3]> = (0..seeds)
+    let per_seed: Vec<[Sample; 3]> = (0..seeds)
         .into_par_iter()
         .map(|seed| {
             let rep = Repetition::simulate(&scenario, &nominal, 0, seed).unwrap();
+            let trial = Trial { scenario: &scenario, nominal: &nominal, rep, planes: &planes, task, seed };
             let mut rng = stream_rng(scenario.seed, &[seed as u64, 999]);
-            let pick = |n: usize, rng: &mut rand_chacha::ChaCha8Rng| -> Vec<Candidate> {
-                rand::seq::index::sample(rng, pool.len(), n).into_iter().map(|i| pool[i].clone()).collect()
+            let mut pick = |n: usize| -> Vec<Candidate> {
+                rand::seq::index::sample(&mut rng, pool.len(), n).into_iter().map(|i| pool[i].clone()).collect()
             };
-            let r1 = pick(options.budget, &mut rng);
-            let r2 = pick(2 * options.budget, &mut rng);
-            [
-                run_one(&scenario, &nominal, &rep, &planes, &plan.touches, task, 0, seed),
-                run_one(&scenario, &nominal, &rep, &planes, &r1, task, 1, seed),
-                run_one(&scenario, &nominal, &rep, &planes, &r2, task, 2, seed),
-            ]
+            let (r1, r2) = (pick(options.budget), pick(2 * options.budget));
+            [trial.run(&plan.touches, 0), trial.run(&r1, 1), trial.run(&r2, 2)]
         })
         .collect();
-    let mut cols: [Vec<Option<(f64, Vec<f64>)>>; 3] = [vec![], vec![], vec![]];
+    let mut cols: [Vec<Sample>; 3] = [vec![], vec![], vec![]];
     for [a, b, c] in per_seed {
         cols[0].push(a);
         cols[1].push(b);
