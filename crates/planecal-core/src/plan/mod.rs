@@ -97,6 +97,33 @@ pub fn progress_steps(planes: usize, options: &PlanOptions) -> usize {
 /// `options.criterion`, and predicts their accuracy beside a random selection of the same size.
 /// `progress` is called [`progress_steps`] times. Deterministic for `options.seed`, whatever the
 /// thread count.
+///
+/// # Example
+///
+/// ```
+/// use planecal_core::plan::{PlanOptions, TaskRegion, plan};
+/// use planecal_core::{Plane, PlaneEntry, PumaOptions, puma560};
+/// # fn main() -> planecal_core::Result<()> {
+/// let robot = puma560(PumaOptions::default())?;
+/// // The study's set-up I: three known planes, tilted by up to 10°.
+/// let planes: Vec<PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
+///     .iter()
+///     .enumerate()
+///     .map(|(i, &(h, ax, ay)): (usize, &(f64, f64, f64))| {
+///         let plane = Plane::from_height_and_tilts(h, ax.to_radians(), ay.to_radians());
+///         PlaneEntry { name: format!("P{i}"), plane, estimated: false }
+///     })
+///     .collect();
+/// // A small pool, for the example's speed; the defaults draw 1000 candidates per plane.
+/// let task = TaskRegion::Workspace { samples: 20 };
+/// let options = PlanOptions { budget: 30, pool: 30, restarts: 0, task, ..Default::default() };
+/// let p = plan(&robot, &planes, &options, &|| {})?;
+/// assert_eq!(p.touches.len(), 30);
+/// assert_eq!(p.identifiable.len(), 23); // link0.theta and link1.theta turn about one axis
+/// assert!(p.predicted.mean < p.random.mean); // planned beats random from the same pool
+/// # Ok(())
+/// # }
+/// ```
 pub fn plan(model: &Model, planes: &[PlaneEntry], options: &PlanOptions, progress: &(dyn Fn() + Sync)) -> Result<Plan> {
     let pool = candidate_pool(model, planes, options, progress)?;
     let drawn = planes.len() * options.pool;

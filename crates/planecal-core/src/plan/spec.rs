@@ -56,8 +56,9 @@ pub enum TaskRegion {
     Points(Vec<[f64; 3]>),
 }
 
-/// Task configurations sampled by default: enough that the mean over them moves by well under
-/// 1 % between seeds (the predicted error varies smoothly over the workspace).
+/// Task configurations sampled by default: the predicted error's spread over the PUMA's
+/// workspace is about 20 % of its mean, so the mean over 400 samples carries a sampling error of
+/// about 1 %.
 pub const DEFAULT_TASK_SAMPLES: usize = 400;
 
 impl Default for TaskRegion {
