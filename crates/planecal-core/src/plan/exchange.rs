@@ -129,8 +129,7 @@ impl Design {
         let mut in_design = vec![false; self.len()];
         rows.iter().for_each(|&i| in_design[i] = true);
         for _ in 0..MAX_STEPS_PER_ROW * rows.len().max(1) {
-            let Some(swap) = self.best_swap(&rows, &in_design) else { break };
-            let (add, out) = swap;
+            let Some((_, add, out)) = self.best_swap(&rows, &in_design) else { break };
             let mut trial = rows.clone();
             trial[out] = add;
             // The updates only rank the swaps; the accepted one is re-evaluated from scratch so
@@ -148,8 +147,9 @@ impl Design {
         Selected { rows, value }
     }
 
-    /// The best swap (row to add, position in `rows` to replace), if any lowers the criterion.
-    fn best_swap(&self, rows: &[usize], in_design: &[bool]) -> Option<(usize, usize)> {
+    /// The best swap (its predicted change of the criterion, the row to add, the position in
+    /// `rows` to replace), if any lowers the criterion.
+    fn best_swap(&self, rows: &[usize], in_design: &[bool]) -> Option<(f64, usize, usize)> {
         let (p, q) = self.products(rows)?;
         let a_sel = self.a.select_rows(rows);
         let p_sel = p.select_rows(rows);
@@ -192,7 +192,7 @@ impl Design {
                 best.map(|(gain, pos)| (gain, i * rows.len() + pos))
             })
             .reduce_with(better)?;
-        (best.0 < 0.0).then(|| (best.1 / rows.len(), best.1 % rows.len()))
+        (best.0 < 0.0).then(|| (best.0, best.1 / rows.len(), best.1 % rows.len()))
     }
 
     /// The best of the exchange from the greedy start and from `restarts` random starts (each
@@ -227,6 +227,46 @@ fn better(x: (f64, usize), y: (f64, usize)) -> (f64, usize) {
             } else {
                 y
             }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::Rng;
+
+    /// The Woodbury scores of the swaps are the exact changes of the criterion: the best swap
+    /// found from them is the best of a brute-force search that re-evaluates every swap, with
+    /// the same change, for both criteria.
+    #[test]
+    fn the_scored_best_swap_is_the_brute_force_best() {
+        let mut rng = stream_rng(5, &[]);
+        let (n_pool, k) = (25, 4);
+        let a = DMatrix::from_fn(n_pool, k, |_, _| rng.random_range(-1.0..1.0));
+        let task: Vec<DMatrix<f64>> =
+            (0..5).map(|_| DMatrix::from_fn(3, k, |_, _| rng.random_range(-1.0..1.0))).collect();
+        for criterion in [Criterion::IOptimal, Criterion::DOptimal] {
+            let design = Design::new(&a, criterion, &task);
+            let rows: Vec<usize> = vec![0, 3, 7, 9, 12, 20];
+            let mut in_design = vec![false; n_pool];
+            rows.iter().for_each(|&i| in_design[i] = true);
+            let now = design.value(&rows).unwrap();
+            let mut brute: Option<(f64, usize, usize)> = None;
+            for add in (0..n_pool).filter(|&i| !in_design[i]) {
+                for pos in 0..rows.len() {
+                    let mut trial = rows.clone();
+                    trial[pos] = add;
+                    let change = design.value(&trial).unwrap() - now;
+                    if brute.is_none_or(|b| change < b.0) {
+                        brute = Some((change, add, pos));
+                    }
+                }
+            }
+            let (change, add, pos) = brute.unwrap();
+            let (scored, s_add, s_pos) = design.best_swap(&rows, &in_design).expect("a random design can be improved");
+            assert_eq!((s_add, s_pos), (add, pos), "{criterion:?}");
+            assert!((scored - change).abs() <= 1e-8 * now.abs(), "{criterion:?}: scored {scored} vs {change}");
         }
     }
 }
