@@ -141,3 +141,60 @@ fn bad_input_names_the_item_and_writes_nothing() {
     assert_eq!(std::fs::read_to_string(&clash).unwrap(), std::fs::read_to_string(&planes).unwrap());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--joints` writes the program in the controller's conventions: the file differs from the
+/// model's joints where a convention is declared, and `observe --joints` with the same file
+/// reads back the data the plan was made of (same touches, same rank).
+#[test]
+fn plan_writes_the_program_in_the_declared_joint_conventions() {
+    let dir = temp_dir("conventions");
+    let planes = planes_file(&dir, "planes.toml", &SETUP_I);
+    let joints = dir.join("joints.toml");
+    std::fs::write(&joints, "joint.link2 = { sign = -1 }\n[joint.link3]\noffset = 90.0\n").unwrap();
+    let (plain, conv) = (dir.join("plain"), dir.join("conv"));
+    for (out, extra) in [(&plain, None), (&conv, Some(&joints))] {
+        let mut args = vec!["plan", "--builtin", "puma560", "--planes", planes.to_str().unwrap()];
+        args.extend(CHEAP);
+        args.extend(["--out", out.to_str().unwrap()]);
+        if let Some(j) = extra {
+            args.extend(["--joints", j.to_str().unwrap()]);
+        }
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}\n{}", text(&o.stdout), text(&o.stderr));
+    }
+    let rows = |dir: &Path| -> Vec<Vec<f64>> {
+        let t = std::fs::read_to_string(dir.join("touches.csv")).unwrap();
+        t.lines()
+            .filter(|l| !l.starts_with('#'))
+            .skip(1)
+            .map(|l| l.split(',').skip(2).take(6).map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    let (a, b) = (rows(&plain), rows(&conv));
+    assert_eq!(a.len(), 40);
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x[0] - y[0]).abs() < 1e-9, "link1 has no convention: {x:?} {y:?}");
+        assert!((x[1] + y[1]).abs() < 1e-9, "link2 is reversed: {x:?} {y:?}");
+        assert!((x[2] - (y[2] + 90.0)).abs() < 1e-9, "link3 is offset by 90°: {x:?} {y:?}");
+    }
+    let program = std::fs::read_to_string(conv.join("touches.csv")).unwrap();
+    assert!(program.contains("# joints in the controller's conventions"), "{program}");
+    let observe = |out: &Path, joints: Option<&Path>| -> Value {
+        let touches = out.join("touches.csv");
+        let mut args = vec!["observe", "--builtin", "puma560", "--planes", planes.to_str().unwrap()];
+        args.extend(["--touches", touches.to_str().unwrap(), "--json", "--no-diagnosis"]);
+        if let Some(j) = joints {
+            args.extend(["--joints", j.to_str().unwrap()]);
+        }
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+        serde_json::from_str(&text(&o.stdout)).unwrap()
+    };
+    let (p, c) = (observe(&plain, None), observe(&conv, Some(&joints)));
+    assert_eq!(c["touches"], 40);
+    assert_eq!(c["report"]["rank"], p["report"]["rank"]);
+    // The same readings up to the last bits of the conventions' arithmetic.
+    let cond = |v: &Value| v["report"]["condition_number"].as_f64().unwrap();
+    assert!((cond(&c) / cond(&p) - 1.0).abs() < 1e-9, "{} vs {}", cond(&c), cond(&p));
+    let _ = std::fs::remove_dir_all(&dir);
+}

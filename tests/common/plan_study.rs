@@ -11,7 +11,9 @@ use planecal_core::kinematics::tool_pose;
 use planecal_core::measure::PlaneEntry;
 use planecal_core::model::Model;
 use planecal_core::plan::{self, Candidate, Plan, PlanOptions};
-use planecal_core::simulate::{JointNoise, NoiseShape, PAPER_STUDY, Repetition, Scenario, stream_rng};
+use planecal_core::simulate::{
+    Execution, JointNoise, NoiseShape, PAPER_STUDY, Repetition, Scenario, execute, stream_rng,
+};
 use planecal_core::{FitOptions, Status, calibrate};
 use rayon::prelude::*;
 
@@ -132,10 +134,13 @@ impl Trial<'_> {
     fn run(&self, touches: &[Candidate], stream: u64) -> Sample {
         let (scenario, rep) = (self.scenario, &self.rep);
         let noise = &scenario.noise[0];
-        let jn = JointNoise { shape: NoiseShape::UniformStd, intensity: noise.joint_urad * 1e-6 };
+        let execution = Execution {
+            noise: JointNoise { shape: NoiseShape::UniformStd, intensity: noise.joint_urad * 1e-6 },
+            roughness: scenario.sampling.roughness_um * 1e-6,
+            ..Execution::default()
+        };
         let mut rng = stream_rng(scenario.seed, &[self.seed as u64, 1000 + stream]);
-        let roughness = scenario.sampling.roughness_um * 1e-6;
-        let data = plan::execute(&rep.actual, self.planes, touches, &jn, roughness, &mut rng).unwrap();
+        let data = execute(&rep.actual, self.planes, touches, &execution, &mut rng).unwrap().data;
         let cal = calibrate(self.nominal, &data, &FitOptions::default()).unwrap();
         if cal.termination.status() != Status::Converged {
             return None;

@@ -8,13 +8,14 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use clap::Args;
-use planecal_core::io::load_planes_file;
+use planecal_core::io::conventions::Conventions;
+use planecal_core::io::{ProgramUnits, load_planes_file, touch_program_to_string};
 use planecal_core::measure::PlaneEntry;
 use planecal_core::plan::{
-    self, Candidate, Criterion, LayoutRank, Plan, PlanOptions, TaskRegion, load_layouts, planes_for_plan,
-    progress_steps, rank_layouts,
+    self, Criterion, LayoutRank, Plan, PlanOptions, TaskRegion, load_layouts, planes_for_plan, progress_steps,
+    rank_layouts,
 };
-use planecal_core::{Error, JointType, Model, Result};
+use planecal_core::{Error, Model, Result};
 use serde_json::json;
 
 use crate::flags;
@@ -61,6 +62,11 @@ pub struct PlanCmd {
     /// Seed of every random draw (default 0).
     #[arg(long, help_heading = "Plan")]
     pub seed: Option<u64>,
+    /// Joint conventions of the controller that runs the program (TOML, as `calibrate
+    /// --joints`): the joint targets are written in them, so the recorded log reads back with
+    /// the same file. Without it the program holds the model's joints (deg, mm).
+    #[arg(long, value_name = "FILE", help_heading = "Output")]
+    pub joints: Option<PathBuf>,
     /// Output directory for `touches.csv` (the touch program, in the touch-log format) and
     /// `plan.json`; created if missing. Nothing is written without it.
     #[arg(long, value_name = "DIR", help_heading = "Output")]
@@ -81,6 +87,7 @@ pub fn run(a: PlanCmd) -> Result<ExitCode> {
     inputs.extend(a.planes.as_deref().map(|p| ("--planes", p)));
     inputs.extend(a.layouts.as_deref().map(|p| ("--layouts", p)));
     inputs.extend(a.options.as_deref().map(|p| ("--options", p)));
+    inputs.extend(a.joints.as_deref().map(|p| ("--joints", p)));
     let paths: Vec<PathBuf> = a.out.iter().flat_map(|d| [d.join(PROGRAM_FILE), d.join(PLAN_FILE)]).collect();
     if let Some(dir) = &a.out {
         if dir.exists() && !dir.is_dir() {
@@ -95,6 +102,8 @@ pub fn run(a: PlanCmd) -> Result<ExitCode> {
     }
     let options = options(&a)?;
     let (model, _) = a.model.load()?;
+    let conventions = a.joints.as_deref().map(|p| Conventions::load(p, &model)).transpose()?;
+    let program = Program { model: &model, conventions: conventions.as_ref() };
     match &a.layouts {
         Some(path) => {
             let layouts = load_layouts(path)?;
@@ -109,7 +118,7 @@ pub fn run(a: PlanCmd) -> Result<ExitCode> {
                     let planes = &layouts.iter().find(|l| l.name == b.name).expect("ranked layouts exist").planes;
                     let plan = b.plan.as_ref().expect("an accepted layout has a plan");
                     let value = json!({ "units": "SI (m, rad)", "best": b.name, "ranking": ranks });
-                    write(dir, &inputs, &paths, &model, planes, plan, value)?
+                    write(dir, &inputs, &paths, &program, planes, plan, value)?
                 }
                 _ => vec![],
             };
@@ -135,7 +144,15 @@ pub fn run(a: PlanCmd) -> Result<ExitCode> {
             let written = match &a.out {
                 Some(dir) if !incomplete => {
                     let value = serde_json::to_value(&p).expect("plans serialise");
-                    write(dir, &inputs, &paths, &model, &planes, &p, json!({ "units": "SI (m, rad)", "plan": value }))?
+                    write(
+                        dir,
+                        &inputs,
+                        &paths,
+                        &program,
+                        &planes,
+                        &p,
+                        json!({ "units": "SI (m, rad)", "plan": value }),
+                    )?
                 }
                 _ => vec![],
             };
@@ -179,12 +196,21 @@ fn options(a: &PlanCmd) -> Result<PlanOptions> {
     Ok(o)
 }
 
-/// Writes the touch program and the JSON into `dir` (created if missing), all or nothing.
+/// What the touch program is written for: the model's joints, in the controller's conventions
+/// when `--joints` names them.
+struct Program<'a> {
+    model: &'a Model,
+    conventions: Option<&'a Conventions>,
+}
+
+/// Writes the touch program (`io::touch_program`: the touch-log format `calibrate` reads back,
+/// deg/mm, with target numbers and approach directions) and the JSON into `dir` (created if
+/// missing), all or nothing.
 fn write(
     dir: &Path,
     inputs: &[Target<'_>],
     paths: &[PathBuf],
-    model: &Model,
+    program: &Program<'_>,
     planes: &[PlaneEntry],
     plan: &Plan,
     mut value: serde_json::Value,
@@ -193,33 +219,18 @@ fn write(
     let mut outputs = Outputs::plan(inputs, &targets(paths))?;
     let run_id = outputs.run_id().to_string();
     value["run_id"] = json!(run_id);
-    outputs.add(paths[0].clone(), output::stamp_comment(&touch_program(model, planes, &plan.touches), &run_id, false));
+    let text = touch_program_to_string(
+        program.model,
+        planes,
+        &plan.touches,
+        ProgramUnits::default(),
+        program.conventions,
+        &format!("planecal run-id: {run_id}"),
+    )?;
+    outputs.add(paths[0].clone(), text);
     outputs.add(paths[1].clone(), output::json(&value) + "\n");
     outputs.write()?;
     Ok(outputs.paths())
-}
-
-/// The touch program in the touch-log format that `calibrate` reads back: the declared units,
-/// one row per touch with the plane, the joint targets (deg, mm) and the approach direction
-/// (unit, into the plane; columns `calibrate` ignores). Until the shared writer of the touch
-/// program lands in the core, this is the CLI's own.
-fn touch_program(model: &Model, planes: &[PlaneEntry], touches: &[Candidate]) -> String {
-    let joints = model.joints();
-    let mut s = String::from("# units: angle=deg, length=mm\nplane");
-    for j in joints {
-        s += &format!(",{}", j.name);
-    }
-    s += ",approach_x,approach_y,approach_z\n";
-    for t in touches {
-        s += &planes[t.plane].name;
-        for (v, j) in t.joints.iter().zip(joints) {
-            let shown = if j.kind == JointType::Prismatic { v * 1e3 } else { v.to_degrees() };
-            s += &format!(",{shown}");
-        }
-        let a = t.approach;
-        s += &format!(",{},{},{}\n", a.x, a.y, a.z);
-    }
-    s
 }
 
 fn task_words(model: &Model, options: &PlanOptions) -> String {

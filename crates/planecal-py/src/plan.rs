@@ -4,13 +4,12 @@
 
 use std::path::PathBuf;
 
+use planecal_core::Model;
 use planecal_core::io::conventions::Conventions;
 use planecal_core::io::logs::{AngleUnit, LengthUnit};
 use planecal_core::io::{ProgramUnits, write_touch_program};
-use planecal_core::measure::{DataSet, Estimate, Layout, PlaneEntry, Problem};
-use planecal_core::observe::{ObserveOptions, analyze};
+use planecal_core::measure::{DataSet, PlaneEntry};
 use planecal_core::plan::{self, Candidate, Criterion, LayoutCandidate, PlanOptions, TaskRegion};
-use planecal_core::{Model, Result as CoreResult};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
@@ -224,36 +223,6 @@ serde_result! {
     }
 }
 
-/// The weighted information rows of `data`'s touches on the identifiable set the data give:
-/// row i is the touch's identification row (SI columns) divided by its own standard deviation
-/// `√(σ²‖nᵀJ_q‖² + r²/3)`, so the information matrix is `AᵀA` — the design of the core's
-/// prediction (planecal_core::plan::predicted_accuracy), for an outside optimiser.
-fn information_rows(
-    model: &Model,
-    data: &DataSet,
-    options: &PlanOptions,
-) -> CoreResult<(Vec<f64>, usize, Vec<String>)> {
-    let layout = Layout::new(data, model.free_indices());
-    let problem = Problem::new(model, data, &layout)?;
-    let start = Estimate::initial(model, data);
-    let report = analyze(&problem, &start, &ObserveOptions::default())?;
-    let nc = layout.n_cols();
-    let mut r = vec![0.0; problem.n_rows()];
-    let mut jac = vec![0.0; problem.n_rows() * nc];
-    problem.linearize(&start, &mut r, &mut jac);
-    let columns = &report.identifiable;
-    let mut rows = Vec::with_capacity(data.n_touches() * columns.len());
-    for i in 0..data.n_touches() {
-        let (s, q) = data.touch(i);
-        let normal = data.planes()[s].plane.normal();
-        let (_, jq) = planecal_core::joint_jacobian(model, model.values(), q)?;
-        let along = (normal.transpose() * jq.rows(0, 3)).norm_squared();
-        let sd = (options.noise * options.noise * along + options.roughness * options.roughness / 3.0).sqrt();
-        rows.extend(columns.iter().map(|&c| jac[i * nc + c] / sd));
-    }
-    Ok((rows, columns.len(), columns.iter().map(|&c| report.columns[c].clone()).collect()))
-}
-
 /// Plans the calibration of the model's free parameters on `planes` (named `names`, estimated
 /// per `estimated`, as `DataSet` takes them): draws a pool of `pool` reachable candidates per
 /// plane, selects `budget` touches by an exchange algorithm on `criterion` ("i_optimal": the
@@ -431,8 +400,10 @@ pub(crate) fn plan_pool<'py>(
         for t in &touches {
             data.add_touch(t.plane, &t.joints)?;
         }
-        let rows = information_rows(&m, &data, &options)?;
-        Ok((touches, rows))
+        let info = plan::information_rows(&m, &data, &m.free_indices(), &options)?;
+        // Row-major, as numpy reads it.
+        let rows: Vec<f64> = info.rows.transpose().as_slice().to_vec();
+        Ok((touches, (rows, info.identifiable.len(), info.identifiable)))
     })?;
     let n = touches.len();
     let (joints, plane_of, approach) = program_arrays(py, &touches, m.n_joints())?;

@@ -4,20 +4,18 @@
 //! [`candidate_pool`] draws reachable touches on every plane; [`plan`] selects the budget from
 //! them by an exchange algorithm on the criterion of [`PlanOptions`] and predicts the accuracy
 //! of the selection ([`predicted_accuracy`]) beside that of a random selection of the same size;
-//! [`rank_layouts`] compares plate layouts by their plans; [`execute`] simulates running a touch
-//! program on an actual robot.
+//! [`rank_layouts`] compares plate layouts by their plans. [`crate::simulate::execute`] runs a
+//! planned program on a simulated actual robot.
 
 mod exchange;
-mod execute;
 mod layouts;
 mod pool;
 mod predict;
 mod spec;
 
-pub use execute::execute;
 pub use layouts::{LayoutCandidate, LayoutRank, load_layouts, planes_for_plan, rank_layouts};
 pub use pool::{Candidate, candidate_pool};
-pub use predict::{Accuracy, predicted_accuracy, task_configurations};
+pub use predict::{Accuracy, InformationRows, information_rows, predicted_accuracy, task_configurations};
 pub use spec::{Criterion, DEFAULT_TASK_SAMPLES, PlanOptions, TaskRegion};
 
 use serde::{Deserialize, Serialize};

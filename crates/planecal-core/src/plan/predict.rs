@@ -198,6 +198,34 @@ pub(crate) fn accuracy_of_rows(rows: &Rows, task: &[DMatrix<f64>]) -> Accuracy {
     }
 }
 
+/// The weighted design of a set of touches, for an outside optimiser (e.g. a convex D-optimal
+/// design over the same candidates): what [`predicted_accuracy`] inverts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InformationRows {
+    /// `n × k`: row `i` is touch `i`'s identification row on the identifiable columns (SI
+    /// units) divided by its own standard deviation, so the information matrix is `AᵀA`.
+    pub rows: DMatrix<f64>,
+    /// Names of the `k` identifiable columns (robot parameters, then plane charts).
+    pub identifiable: Vec<String>,
+}
+
+/// The weighted identification rows of the touches of `data` for the parameters `free`, on the
+/// identifiable set that [`analyze`] finds in `data` — the rows of [`predicted_accuracy`].
+pub fn information_rows(
+    model: &Model,
+    data: &DataSet,
+    free: &[usize],
+    options: &PlanOptions,
+) -> Result<InformationRows> {
+    options.validate()?;
+    let layout = Layout::new(data, free.to_vec());
+    let problem = Problem::new(model, data, &layout)?;
+    let report = analyze(&problem, &Estimate::initial(model, data), &ObserveOptions::default())?;
+    let rows = touch_rows(model, data, &layout, &report.identifiable, options)?;
+    let identifiable = report.identifiable.iter().map(|&c| report.columns[c].clone()).collect();
+    Ok(InformationRows { rows: rows.a, identifiable })
+}
+
 /// The predicted accuracy of calibrating the parameters `free` (model parameter indices) from
 /// the touches of `data`: the information matrix of the identification Jacobian (each row
 /// weighted by its touch's own variance `σ²‖nᵀJ_q‖² + r²/3`), restricted to the identifiable
