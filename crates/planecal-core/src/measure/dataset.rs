@@ -1,4 +1,5 @@
-//! Calibration data: planes (known or estimated), touches on them, and point measurements.
+//! Calibration data: planes (known or estimated), touches on them, point measurements, and
+//! gauge blocks (two planes of the set tied as the parallel faces of a block of known size).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -18,6 +19,33 @@ pub struct PlaneEntry {
     pub estimated: bool,
 }
 
+/// A gauge block: two planes of the data set that are the parallel faces of a block whose
+/// separation is known (docs/theory.md, "Gauge block"). The first face carries the pose; the
+/// second is the first moved by `separation` against its normal, so the first face's normal
+/// points out of the block and the second face's normal is its negative. An estimated gauge
+/// adds the three unknowns of its first face only, and its known separation is the length
+/// that every touch on planes alone lacks (it fixes the scale of an all-revolute arm).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GaugeBlock {
+    /// Name used in reports (the faces have their own plane names).
+    pub name: String,
+    /// Plane indices of the two faces: `[first, second]`.
+    pub faces: [usize; 2],
+    /// Distance between the faces (m), > 0.
+    pub separation: f64,
+    /// Half-width of the separation's uncertainty (m), when known: it enters the reports as the
+    /// relative scale uncertainty `tolerance / separation`, not the fit (see docs/theory.md).
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+}
+
+impl GaugeBlock {
+    /// The second face of a block whose first face is `first`.
+    pub fn second_face(&self, first: &Plane) -> Plane {
+        first.opposite_face(self.separation)
+    }
+}
+
 /// Touches (joint reading + plane) and point measurements (joint reading + measured point),
 /// joint vectors stored row-major so large sets stay compact.
 #[derive(Clone, Debug, PartialEq, Default, Serialize, Deserialize)]
@@ -28,6 +56,8 @@ pub struct DataSet {
     touch_planes: Vec<usize>,
     point_joints: Vec<f64>,
     point_targets: Vec<Vector3<f64>>,
+    #[serde(default)]
+    gauges: Vec<GaugeBlock>,
 }
 
 impl DataSet {
@@ -47,12 +77,66 @@ impl DataSet {
     }
 
     /// Replaces the planes (e.g. with estimated ones after a fit); the count must not change.
+    /// The second face of each gauge block follows its first face (its given pose is replaced).
     pub fn set_planes(&mut self, planes: Vec<PlaneEntry>) -> Result<()> {
         if planes.len() != self.planes.len() {
             return Err(Error::Data(format!("{} planes given, the data set has {}", planes.len(), self.planes.len())));
         }
         self.planes = planes;
+        self.tie_second_faces();
         Ok(())
+    }
+
+    /// The gauge blocks.
+    pub fn gauges(&self) -> &[GaugeBlock] {
+        &self.gauges
+    }
+
+    /// Adds a gauge block over two planes of the set. Refuses a separation that is not finite
+    /// and positive, a negative or non-finite tolerance, a face out of range, a block with one
+    /// plane as both faces, a face already in a block, and faces of which one is estimated and
+    /// the other not (the block is one rigid body). The second face's pose is replaced by the
+    /// first face moved by the separation.
+    pub fn add_gauge(&mut self, gauge: GaugeBlock) -> Result<()> {
+        let name = &gauge.name;
+        let bad = |reason: String| Err(Error::Data(format!("gauge block `{name}`: {reason}")));
+        if !(gauge.separation.is_finite() && gauge.separation > 0.0) {
+            return bad(format!("the separation {} m must be finite and positive", gauge.separation));
+        }
+        if let Some(t) = gauge.tolerance.filter(|t| !(t.is_finite() && *t >= 0.0)) {
+            return bad(format!("the tolerance {t} m must be finite and not negative"));
+        }
+        let [a, b] = gauge.faces;
+        if let Some(f) = [a, b].into_iter().find(|&f| f >= self.planes.len()) {
+            return bad(format!("face {f} is not a plane of the data set ({} planes)", self.planes.len()));
+        }
+        if a == b {
+            return bad(format!("plane `{}` is named as both faces", self.planes[a].name));
+        }
+        if let Some((f, other)) =
+            [a, b].into_iter().find_map(|f| self.gauges.iter().find(|g| g.faces.contains(&f)).map(|g| (f, g)))
+        {
+            return bad(format!("plane `{}` is already a face of gauge block `{}`", self.planes[f].name, other.name));
+        }
+        if self.planes[a].estimated != self.planes[b].estimated {
+            return bad("one face is estimated and the other not: the faces share one pose".into());
+        }
+        self.gauges.push(gauge);
+        self.tie_second_faces();
+        Ok(())
+    }
+
+    /// The gauge block having plane `s` as a face, and which face (0 or 1).
+    pub fn gauge_of(&self, s: usize) -> Option<(&GaugeBlock, usize)> {
+        self.gauges.iter().find_map(|g| g.faces.iter().position(|&f| f == s).map(|side| (g, side)))
+    }
+
+    /// Re-derives every gauge block's second face from its first.
+    fn tie_second_faces(&mut self) {
+        for g in &self.gauges {
+            let [a, b] = g.faces;
+            self.planes[b].plane = g.second_face(&self.planes[a].plane);
+        }
     }
 
     /// Index of the plane called `name`.
@@ -134,6 +218,7 @@ impl DataSet {
     /// A data set with only the chosen touches and points (for held-out validation).
     pub fn subset(&self, touches: &[usize], points: &[usize]) -> DataSet {
         let mut out = DataSet::new(self.n_joints, self.planes.clone());
+        out.gauges.clone_from(&self.gauges);
         for &i in touches {
             let (p, q) = self.touch(i);
             out.touch_joints.extend_from_slice(q);

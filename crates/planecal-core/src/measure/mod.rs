@@ -4,7 +4,7 @@ mod dataset;
 mod plane;
 mod problem;
 
-pub use dataset::{DataSet, PlaneEntry};
+pub use dataset::{DataSet, GaugeBlock, PlaneEntry};
 pub use plane::Plane;
 pub(crate) use problem::Reduced;
 pub use problem::{ColumnKind, Estimate, Layout, Problem};

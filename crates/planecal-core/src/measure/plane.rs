@@ -112,6 +112,13 @@ impl Plane {
         Plane { normal: n, offset: self.offset + delta[2] }
     }
 
+    /// The opposite face of a block of thickness `separation` whose one face is this plane with
+    /// its normal pointing out of the block: normal `−n`, offset `−d − separation` (the plane
+    /// moved by `separation` against `n`, facing the other way).
+    pub fn opposite_face(&self, separation: f64) -> Plane {
+        Plane { normal: -self.normal, offset: -self.offset - separation }
+    }
+
     /// The same plane seen in another frame: if `x_new = T · x_old`, returns the plane in `x_new`.
     pub fn transformed(&self, t: &Pose) -> Plane {
         let n = t.rotation * self.normal;

@@ -2,7 +2,9 @@
 //!
 //! Row of a touch `i` on plane `s`: residual `nₛᵀ r(p, qᵢ) + dₛ`, robot columns `nₛᵀ ∂r/∂p`, and
 //! for an estimated plane the chart columns `(uᵀr, vᵀr, 1)`. A point measurement gives three rows
-//! `r − target` with columns `∂r/∂p`. Rows: touches first, then points.
+//! `r − target` with columns `∂r/∂p`. Rows: touches first, then points. The second face of an
+//! estimated gauge block has no chart of its own: its rows take the first face's chart columns
+//! with the sign flipped (docs/theory.md, "Gauge block").
 
 use rayon::prelude::*;
 
@@ -31,26 +33,44 @@ pub enum ColumnKind {
 pub struct Layout {
     /// Model parameter index of each robot column.
     pub robot: Vec<usize>,
-    /// First column of each plane's chart, `None` for a known plane.
+    /// First column of each plane's chart, `None` for a known plane (and for the second face
+    /// of an estimated gauge block, which moves with its first face).
     pub plane_columns: Vec<Option<usize>>,
+    /// For the second face of an estimated gauge block: its first face and the separation (m).
+    tied: Vec<Option<(usize, f64)>>,
     n_cols: usize,
 }
 
 impl Layout {
     /// Robot columns `robot` (model parameter indices) followed by the estimated planes' charts.
     pub fn new(data: &DataSet, robot: Vec<usize>) -> Self {
+        let mut tied = vec![None; data.planes().len()];
+        for g in data.gauges().iter().filter(|g| data.planes()[g.faces[0]].estimated) {
+            tied[g.faces[1]] = Some((g.faces[0], g.separation));
+        }
         let mut col = robot.len();
         let plane_columns = data
             .planes()
             .iter()
-            .map(|p| {
-                p.estimated.then(|| {
+            .zip(&tied)
+            .map(|(p, t)| {
+                (p.estimated && t.is_none()).then(|| {
                     col += 3;
                     col - 3
                 })
             })
             .collect();
-        Layout { robot, plane_columns, n_cols: col }
+        Layout { robot, plane_columns, tied, n_cols: col }
+    }
+
+    /// The chart that moves plane `s`: its first column, the plane whose tangent basis it uses,
+    /// and the sign of its rows (−1 on the second face of a gauge block, whose normal and offset
+    /// are the first face's negated); `None` for a known plane.
+    fn chart(&self, s: usize) -> Option<(usize, usize, f64)> {
+        match self.tied[s] {
+            Some((first, _)) => self.plane_columns[first].map(|c| (c, first, -1.0)),
+            None => self.plane_columns[s].map(|c| (c, s, 1.0)),
+        }
     }
 
     /// Number of unknowns.
@@ -113,6 +133,11 @@ impl Estimate {
         for (s, col) in layout.plane_columns.iter().enumerate() {
             if let Some(c) = *col {
                 next.planes[s] = self.planes[s].retract([delta[c], delta[c + 1], delta[c + 2]]);
+            }
+        }
+        for (s, tie) in layout.tied.iter().enumerate() {
+            if let Some((first, separation)) = *tie {
+                next.planes[s] = next.planes[first].opposite_face(separation);
             }
         }
         next
@@ -257,11 +282,11 @@ impl<'a> Problem<'a> {
                     out[c] = columns[k];
                 }
                 out[robot.len()..].fill(0.0);
-                if let Some(c) = self.layout.plane_columns[s] {
-                    let (u, v) = plane.tangent_basis();
-                    out[c] = u.dot(&tip);
-                    out[c + 1] = v.dot(&tip);
-                    out[c + 2] = 1.0;
+                if let Some((c, owner, sign)) = self.layout.chart(s) {
+                    let (u, v) = est.planes[owner].tangent_basis();
+                    out[c] = sign * u.dot(&tip);
+                    out[c + 1] = sign * v.dot(&tip);
+                    out[c + 2] = sign;
                 }
                 row += 1;
             } else {

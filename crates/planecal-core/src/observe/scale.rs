@@ -32,6 +32,9 @@ pub(super) fn scale_direction(
         return None; // a measured point fixes the size; without robot columns nothing scales
     }
     let touched = data.touches_per_plane();
+    if data.gauges().iter().any(|g| g.faces.iter().all(|&f| touched[f] > 0)) {
+        return None; // a gauge block touched on both faces: its separation is a known length
+    }
     let known: Vec<usize> =
         (0..data.planes().len()).filter(|&s| !data.planes()[s].estimated && touched[s] > 0).collect();
     // Centres allowed: c = c0 + N·w, every point common to the known planes.
