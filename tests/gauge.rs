@@ -52,6 +52,16 @@ fn with_gauge(actual: &Model, per_plane: usize, actual_separation: f64, seed: u6
     data
 }
 
+/// `data`'s touches over `planes` (no gauge: with every face known the block is two planes).
+fn rebuilt(data: &DataSet, planes: Vec<PlaneEntry>) -> DataSet {
+    let mut out = DataSet::new(data.n_joints(), planes);
+    for i in 0..data.n_touches() {
+        let (s, q) = data.touch(i);
+        out.add_touch(s, q).unwrap();
+    }
+    out
+}
+
 /// RMS tool-point error of `fitted` against `actual` over `n` random configurations, after the
 /// best rigid registration of the fitted points onto the actual ones when `register` (with
 /// every plane estimated the base frame is a choice, not a result).
@@ -114,7 +124,8 @@ fn gauge_rows_match_finite_differences() {
 /// The UR5 must-show: with four estimated planes the report names the lost scale; with a gauge
 /// bar added (nominal separation, the actual one drawn within ±2 µm) the scale is identified
 /// and the tool-point error after the best rigid registration is within 1.5× of the same
-/// number of touches on known planes. `seeds` random actual robots.
+/// touches on the same planes known (registered too: like for like, the stricter comparison).
+/// `seeds` random actual robots; returns the RMS errors (m) of the gauge and known cases.
 fn ur5_gauge_against_known_planes(seeds: u64, per_plane: usize) -> (f64, f64) {
     let model = ur5_model();
     let (mut gauge_sq, mut known_sq, mut known_reg_sq) = (0.0, 0.0, 0.0);
@@ -128,23 +139,28 @@ fn ur5_gauge_against_known_planes(seeds: u64, per_plane: usize) -> (f64, f64) {
         assert_eq!(cal.observability.lost.iter().filter(|l| l.kind == LossKind::Scale).count(), 0);
         gauge_sq += tool_error(&actual, cal.calibrated_model(), true, 200, seed).powi(2);
 
-        // The same number of touches, on the four planes known.
-        let known = touches(&actual, four_planes(1.0, false), per_plane * 6 / 4, &NOISE, 300 + seed);
+        // The same touches on the same six planes, every one known (its actual pose given).
+        let mut known = data.clone();
+        let mut planes = known.planes().to_vec();
+        planes.iter_mut().for_each(|p| p.estimated = false);
+        planes[5].plane = planes[4].plane.opposite_face(separation);
+        known = rebuilt(&known, planes);
         let cal = calibrate(&model, &known, &FitOptions::default()).unwrap();
         assert!(cal.is_calibration(), "seed {seed}: {:?}", cal.termination);
         known_sq += tool_error(&actual, cal.calibrated_model(), false, 200, seed).powi(2);
         known_reg_sq += tool_error(&actual, cal.calibrated_model(), true, 200, seed).powi(2);
     }
-    let (gauge, known) = ((gauge_sq / seeds as f64).sqrt(), (known_sq / seeds as f64).sqrt());
+    let rms = |sq: f64| (sq / seeds as f64).sqrt();
+    let (gauge, known) = (rms(gauge_sq), rms(known_sq));
     eprintln!(
-        "UR5, {} touches, {seeds} seeds: gauge bar + 4 estimated planes {:.2} µm RMS (registered), 4 known planes {:.2} µm RMS ({:.2} µm registered): ratio {:.2}",
+        "UR5, {} touches, {seeds} seeds: gauge bar + 4 estimated planes {:.2} µm RMS (registered), the same 6 planes known {:.2} µm RMS ({:.2} µm registered): ratio to registered {:.2}",
         per_plane * 6,
         gauge * 1e6,
         known * 1e6,
-        (known_reg_sq / seeds as f64).sqrt() * 1e6,
-        gauge / known
+        rms(known_reg_sq) * 1e6,
+        gauge / rms(known_reg_sq)
     );
-    (gauge, known)
+    (gauge, rms(known_reg_sq))
 }
 
 #[test]
