@@ -6,7 +6,9 @@
 mod robots;
 
 use nalgebra::Vector3;
+use planecal_core::Error;
 use planecal_core::identify::{FitOptions, calibrate};
+use planecal_core::io::{assemble, planes_from_toml_str, touch_log_from_str};
 use planecal_core::kinematics::tool_pose;
 use planecal_core::measure::{DataSet, Estimate, GaugeBlock, Layout, Plane, PlaneEntry, Problem};
 use planecal_core::model::Model;
@@ -47,8 +49,13 @@ fn with_gauge(actual: &Model, per_plane: usize, actual_separation: f64, seed: u6
     planes.push(PlaneEntry { name: "bar.a".into(), plane: a, estimated: true });
     planes.push(PlaneEntry { name: "bar.b".into(), plane: a.opposite_face(actual_separation), estimated: true });
     let mut data = touches(actual, planes, per_plane, &NOISE, seed);
-    data.add_gauge(GaugeBlock { name: "bar".into(), faces: [4, 5], separation: SEPARATION, tolerance: Some(TOLERANCE) })
-        .unwrap();
+    data.add_gauge(GaugeBlock {
+        name: "bar".into(),
+        faces: [4, 5],
+        separation: SEPARATION,
+        tolerance: Some(TOLERANCE),
+    })
+    .unwrap();
     data
 }
 
@@ -192,4 +199,159 @@ fn ur5_gauge_error_is_within_1_5x_of_known_planes() {
 fn ur5_gauge_error_full_size() {
     let (gauge, known) = ur5_gauge_against_known_planes(100, 40);
     assert!(gauge <= 1.5 * known, "gauge {gauge:e} m vs known planes {known:e} m");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The planes file.
+
+/// A planes file (mm) with the bar of these tests, its first face given or not.
+fn bar_file(pose: &str) -> String {
+    format!(
+        "units = {{ length = \"mm\" }}\n\n[[plane]]\nname = \"floor\"\nestimated = true\n\n[[gauge]]\nname = \"bar\"\nseparation = 300\ntolerance = 0.002\n{pose}"
+    )
+}
+
+/// The file, line and key of an input error.
+fn where_of(e: Error) -> (String, usize, String, String) {
+    match e {
+        Error::Input { path, line, field, message } => (path.display().to_string(), line, field, message),
+        other => panic!("not an input error: {other}"),
+    }
+}
+
+#[test]
+fn planes_file_reads_a_gauge_block() {
+    let f = planes_from_toml_str(&bar_file("normal = [-1, 0.05, 0.02]\noffset = -150\n"), "p.toml").unwrap();
+    let names: Vec<&str> = f.planes.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["floor", "bar.a", "bar.b"]);
+    let g = &f.gauges[0];
+    assert_eq!((g.name.as_str(), g.faces, g.line), ("bar", [1, 2], 7));
+    assert!((g.separation - 0.3).abs() < 1e-15 && (g.tolerance.unwrap() - 2e-6).abs() < 1e-18);
+    let (a, b) = (f.planes[1].plane.unwrap(), f.planes[2].plane.unwrap());
+    assert!((a.normal() - first_face().normal()).norm() < 1e-15 && (a.offset() - first_face().offset()).abs() < 1e-15);
+    assert!((b.normal() + a.normal()).norm() < 1e-15 && (a.offset() + b.offset() + 0.3).abs() < 1e-15);
+    assert!(f.planes[1].estimated && f.planes[2].estimated, "a gauge is estimated by default");
+    let named = planes_from_toml_str(
+        "units = { length = \"m\" }\n[[gauge]]\nname = \"g\"\nfaces = [\"top\", \"bottom\"]\nseparation = 0.05\n",
+        "q.toml",
+    )
+    .unwrap();
+    assert_eq!(named.planes.iter().map(|p| p.name.as_str()).collect::<Vec<_>>(), ["top", "bottom"]);
+    assert_eq!(named.gauges[0].tolerance, None);
+}
+
+/// Each bad gauge input is an error naming the file, the line of the offending key and the key.
+#[test]
+fn planes_file_gauge_errors_name_file_line_and_key() {
+    let head = "units = { length = \"mm\" }\n[[plane]]\nname = \"top\"\nestimated = true\n[[gauge]]\nname = \"g\"\n";
+    let bad = [
+        ("separation = 0\n", 7, "gauge[g].separation"),
+        ("separation = -5\n", 7, "gauge[g].separation"),
+        ("separation = nan\n", 7, "gauge[g].separation"),
+        ("separation = inf\n", 7, "gauge[g].separation"),
+        ("separation = 5\ntolerance = -1\n", 8, "gauge[g].tolerance"),
+        ("separation = 5\nfaces = [\"x\", \"x\"]\n", 8, "gauge[g].faces"),
+        ("separation = 5\nfaces = [\"top\", \"x\"]\n", 8, "gauge[g].faces"),
+        ("separation = 5\nestimated = false\n", 5, "gauge[g].normal"),
+        ("separation = 5\nnormal = [0, 0, 0]\noffset = 1\n", 5, "gauge[g].normal"),
+        ("separation = 5\nthickness = 5\n", 8, "thickness"),
+        ("separation = 5\n[[gauge]]\nname = \"g\"\nseparation = 6\n", 9, "gauge[g].name"),
+        (
+            "separation = 5\nfaces = [\"p\", \"q\"]\n[[gauge]]\nname = \"h\"\nseparation = 6\nfaces = [\"q\", \"r\"]\n",
+            12,
+            "gauge[h].faces",
+        ),
+    ];
+    for (tail, line, key) in bad {
+        let text = format!("{head}{tail}");
+        let (path, l, field, msg) = where_of(planes_from_toml_str(&text, "bad.toml").unwrap_err());
+        assert_eq!((path.as_str(), l, field.as_str()), ("bad.toml", line, key), "{text}: {msg}");
+    }
+    // A missing separation is the TOML reader's error, at the gauge's table.
+    let (_, l, _, msg) =
+        where_of(planes_from_toml_str(&format!("{head}faces = [\"p\", \"q\"]\n"), "bad.toml").unwrap_err());
+    assert!(msg.contains("separation") && l >= 5, "line {l}: {msg}");
+}
+
+/// A touch log over a data set: one row per touch, joints in rad.
+fn log_text(model: &Model, data: &DataSet) -> String {
+    let names: Vec<&str> = model.joints().iter().map(|j| j.name.as_str()).collect();
+    let mut s = format!("# units: angle=rad\nplane,{}\n", names.join(","));
+    for i in 0..data.n_touches() {
+        let (p, q) = data.touch(i);
+        let q: Vec<String> = q.iter().map(|v| format!("{v:?}")).collect();
+        s += &format!("{},{}\n", data.planes()[p].name, q.join(","));
+    }
+    s
+}
+
+/// An estimated gauge given without a pose gets its first face fitted through its touches and
+/// turned to point away from the second face; a given pose pointing into the block is refused;
+/// touches on a face of a block the file lacks name the log's line and the `plane` column.
+#[test]
+fn logs_with_a_gauge_assemble_and_bad_poses_and_faces_are_refused() {
+    let model = ur5_model();
+    let data = with_gauge(&model, 6, SEPARATION, 9);
+    let file = "units = { length = \"mm\" }\n[[plane]]\nname = \"floor\"\nestimated = true\n[[plane]]\nname = \"wall_x\"\nestimated = true\n[[plane]]\nname = \"wall_y\"\nestimated = true\n[[plane]]\nname = \"slope\"\nestimated = true\n[[gauge]]\nname = \"bar\"\nseparation = 300\n";
+    let planes = planes_from_toml_str(file, "p.toml").unwrap();
+    let log = touch_log_from_str(&log_text(&model, &data), "t.csv", &model, Some(&planes)).unwrap();
+    let loaded = assemble(&model, Some(&planes), &[log.clone()], &[]).unwrap();
+    let d = &loaded.data;
+    assert_eq!(d.gauges().len(), 1);
+    let a = d.planes()[4].plane;
+    assert!(a.normal().dot(&first_face().normal()) > 1.0 - 1e-9, "{:?}", a.normal());
+    // Through noisy touches (50 µrad) with the model as loaded: tens of µm off.
+    assert!((a.offset() - first_face().offset()).abs() < 1e-4, "{}", a.offset());
+    assert!(loaded.notes.iter().any(|n| n.contains("gauge block `bar`")), "{:?}", loaded.notes);
+
+    let turned = format!("{file}normal = [1, 0, 0]\noffset = 150\n");
+    let planes = planes_from_toml_str(&turned, "p.toml").unwrap();
+    let (path, line, field, msg) = where_of(assemble(&model, Some(&planes), &[log], &[]).unwrap_err());
+    assert_eq!((path.as_str(), line, field.as_str()), ("p.toml", 14, "gauge[bar].normal"), "{msg}");
+
+    let renamed = log_text(&model, &data).replace("bar.a", "blok.a");
+    let planes = planes_from_toml_str(file, "p.toml").unwrap();
+    let (path, line, field, msg) = where_of(touch_log_from_str(&renamed, "t.csv", &model, Some(&planes)).unwrap_err());
+    assert_eq!((path.as_str(), field.as_str()), ("t.csv", "plane"), "{msg}");
+    assert!(line > 2 && msg.contains("gauge block `blok`"), "{msg}");
+}
+
+/// A data set with a gauge survives JSON and TOML (serde) round trips, gauge included, and a
+/// data set written before gauges existed still reads (no `gauges` key).
+#[test]
+fn data_set_with_a_gauge_round_trips_through_json_and_toml() {
+    let model = ur5_model();
+    let data = with_gauge(&model, 3, SEPARATION, 10);
+    let json = serde_json::to_string(&data).unwrap();
+    assert_eq!(serde_json::from_str::<DataSet>(&json).unwrap(), data);
+    let text = toml::to_string(&data).unwrap();
+    assert_eq!(toml::from_str::<DataSet>(&text).unwrap(), data);
+    let mut old: serde_json::Value = serde_json::from_str(&json).unwrap();
+    old.as_object_mut().unwrap().remove("gauges");
+    let back: DataSet = serde_json::from_value(old).unwrap();
+    assert!(back.gauges().is_empty() && back.n_touches() == data.n_touches());
+}
+
+/// The data set refuses gauges it cannot honour, naming the block.
+#[test]
+fn data_set_refuses_bad_gauges() {
+    let model = ur5_model();
+    let base = with_gauge(&model, 1, SEPARATION, 11);
+    let block =
+        |faces: [usize; 2], separation: f64| GaugeBlock { name: "x".into(), faces, separation, tolerance: None };
+    let mut known_and_estimated = four_planes(1.0, true);
+    known_and_estimated[1].estimated = false;
+    let mut mixed = DataSet::new(6, known_and_estimated);
+    assert!(mixed.add_gauge(block([0, 1], 0.1)).unwrap_err().to_string().contains("one face is estimated"));
+    for (faces, separation, says) in [
+        ([0, 1], 0.0, "finite and positive"),
+        ([0, 1], f64::NAN, "finite and positive"),
+        ([0, 0], 0.1, "both faces"),
+        ([0, 9], 0.1, "not a plane"),
+        ([4, 0], 0.1, "already a face"),
+    ] {
+        let mut d = base.clone();
+        let e = d.add_gauge(block(faces, separation)).unwrap_err().to_string();
+        assert!(e.contains("gauge block `x`") && e.contains(says), "{faces:?} {separation}: {e}");
+    }
 }

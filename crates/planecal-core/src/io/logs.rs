@@ -61,6 +61,18 @@
 //! A plane is given by exactly one of `normal` + `offset`, `normal` + `point`, or `points`.
 //! An estimated plane may omit its geometry: the initial guess is then the least-squares plane
 //! through its touches computed with the model as loaded (at least three, not collinear).
+//!
+//! A `[[gauge]]` table is a gauge block: two parallel faces a known `separation` apart (in the
+//! file's unit). Its faces become two planes of the file, `<name>.a` and `<name>.b` unless
+//! `faces = ["top", "bottom"]` names them; the geometry keys, optional for an estimated block
+//! (the default), give the first face with its normal pointing out of the block:
+//!
+//! ```toml
+//! [[gauge]]
+//! name = "block"
+//! separation = 50.000
+//! tolerance = 0.002                 # optional: known to ±
+//! ```
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -74,6 +86,7 @@ use serde::{Deserialize, Serialize};
 use super::conventions::Conventions;
 use super::csv_records::Records;
 use super::exact;
+pub use super::gauge::GaugeRecord;
 use super::{MESSAGE_CHARS, cut, echo, input_err, line_of_offset, read_text};
 use crate::error::{Error, Result};
 use crate::measure::{DataSet, Plane, PlaneEntry};
@@ -486,8 +499,9 @@ fn stream_touches<R: BufRead>(
                 line,
                 "plane",
                 format!(
-                    "unknown plane `{}`; {} defines: {}",
+                    "unknown plane `{}`{}; {} defines: {}",
                     echo(id),
+                    super::gauge::unknown_face_hint(id, &planes.gauges),
                     planes.path.display(),
                     if known.is_empty() { "no planes".to_string() } else { known.join(", ") }
                 ),
@@ -734,8 +748,10 @@ pub struct PlaneRecord {
 pub struct PlanesFile {
     /// The file (or the name given to the text).
     pub path: PathBuf,
-    /// The planes, in file order.
+    /// The planes, in file order, then the two faces of each gauge block.
     pub planes: Vec<PlaneRecord>,
+    /// The gauge blocks (their faces are among [`PlanesFile::planes`]).
+    pub gauges: Vec<GaugeRecord>,
 }
 
 impl PlanesFile {
@@ -751,6 +767,8 @@ struct RawPlanes {
     units: RawUnits,
     #[serde(rename = "plane", default)]
     planes: Vec<toml::Spanned<RawPlane>>,
+    #[serde(rename = "gauge", default)]
+    gauges: Vec<toml::Spanned<super::gauge::RawGauge>>,
 }
 
 #[derive(Deserialize)]
@@ -816,6 +834,43 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
                 format!("two planes are named `{name}` (the first on line {})", prev.line),
             ));
         }
+        let geometry = RawGeometry { normal: p.normal, offset: p.offset, point: p.point, points: p.points }
+            .plane(path, line, length, &field)?;
+        if geometry.is_none() && !p.estimated {
+            return Err(input_err(
+                path,
+                line,
+                field("normal"),
+                "a known plane needs its geometry: `normal` + `offset`, `normal` + `point`, or `points` (or set `estimated = true`)",
+            ));
+        }
+        planes.push(PlaneRecord { name, plane: geometry, estimated: p.estimated, line });
+    }
+    let gauges = super::gauge::parse_gauges(&raw.gauges, text, path, length, &mut planes)?;
+    if planes.is_empty() {
+        return Err(input_err(path, 0, "plane", "the planes file defines no `[[plane]]` and no `[[gauge]]`"));
+    }
+    Ok(PlanesFile { path: path.to_path_buf(), planes, gauges })
+}
+
+/// The geometry keys shared by a `[[plane]]` and a `[[gauge]]` (its first face).
+pub(super) struct RawGeometry {
+    pub(super) normal: Option<[f64; 3]>,
+    pub(super) offset: Option<f64>,
+    pub(super) point: Option<[f64; 3]>,
+    pub(super) points: Option<[[f64; 3]; 3]>,
+}
+
+impl RawGeometry {
+    /// The plane the keys give (SI; `length` is the file's unit in m), `None` without keys;
+    /// errors name `path`, `line` and `field(key)`.
+    pub(super) fn plane(
+        self,
+        path: &Path,
+        line: usize,
+        length: f64,
+        field: &dyn Fn(&str) -> String,
+    ) -> Result<Option<Plane>> {
         let finite = |key: &str, v: &[f64]| -> Result<()> {
             if v.iter().all(|x| x.is_finite()) {
                 Ok(())
@@ -827,7 +882,7 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
             Error::Plane { reason, .. } => input_err(path, line, field(key), reason),
             other => input_err(path, line, field(key), other.to_string()),
         };
-        let geometry = match (p.normal, p.offset, p.point, p.points) {
+        let geometry = match (self.normal, self.offset, self.point, self.points) {
             (None, None, None, None) => None,
             (Some(n), Some(d), None, None) => {
                 finite("normal", &n)?;
@@ -875,20 +930,8 @@ pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<Plan
                 ),
             ));
         }
-        if geometry.is_none() && !p.estimated {
-            return Err(input_err(
-                path,
-                line,
-                field("normal"),
-                "a known plane needs its geometry: `normal` + `offset`, `normal` + `point`, or `points` (or set `estimated = true`)",
-            ));
-        }
-        planes.push(PlaneRecord { name, plane: geometry, estimated: p.estimated, line });
+        Ok(geometry)
     }
-    if planes.is_empty() {
-        return Err(input_err(path, 0, "plane", "the planes file defines no `[[plane]]`"));
-    }
-    Ok(PlanesFile { path: path.to_path_buf(), planes })
 }
 
 /// The key assigned on 1-based `line` of a TOML text, if any (for parse-error messages).
@@ -1005,18 +1048,62 @@ impl<'m> Assembler<'m> {
         Ok(())
     }
 
-    fn finish(mut self) -> Result<LoadedData> {
+    /// Tool points (with the model as loaded) of the touches on plane `s`.
+    fn tips_on(&self, s: usize) -> Result<Vec<Vector3<f64>>> {
         let data = &self.out.data;
-        let counts = data.touches_per_plane();
-        let mut entries = data.planes().to_vec();
-        for (s, spec) in self.planes.planes.iter().enumerate() {
-            if spec.plane.is_none() {
-                let mut tips = vec![];
-                for i in (0..data.n_touches()).filter(|&i| data.touch(i).0 == s) {
-                    tips.push(
-                        crate::kinematics::tool_pose(self.model, self.model.values(), data.touch(i).1)?.translation,
-                    );
+        (0..data.n_touches())
+            .filter(|&i| data.touch(i).0 == s)
+            .map(|i| Ok(crate::kinematics::tool_pose(self.model, self.model.values(), data.touch(i).1)?.translation))
+            .collect()
+    }
+
+    /// Guesses the first face of each gauge block given without a pose, and checks that a
+    /// given first face points out of its block; returns which planes are done.
+    fn gauge_faces(&mut self, entries: &mut [PlaneEntry]) -> Result<Vec<bool>> {
+        let mut done = vec![false; entries.len()];
+        for g in &self.planes.gauges {
+            let [a, b] = g.faces;
+            let tips = [self.tips_on(a)?, self.tips_on(b)?];
+            match self.planes.planes[a].plane {
+                None => {
+                    let (p, rms) = super::gauge::guess_first_face(&tips, g.separation).ok_or_else(|| {
+                        input_err(
+                            &self.planes.path,
+                            g.line,
+                            format!("gauge[{}]", g.name),
+                            format!(
+                                "no pose given and none can be fitted: {} and {} touch(es) on its faces, three not collinear on one face needed; give `normal` + `offset`",
+                                tips[0].len(),
+                                tips[1].len()
+                            ),
+                        )
+                    })?;
+                    self.out.notes.push(format!(
+                        "gauge block `{}`: initial pose fitted through the touches of its faces with the model as loaded (RMS distance {:.3} mm)",
+                        g.name,
+                        rms * 1e3
+                    ));
+                    entries[a].plane = p;
                 }
+                Some(p) => {
+                    if let Some(reason) = super::gauge::check_orientation(&p, &tips[1], g.separation) {
+                        return Err(input_err(&self.planes.path, g.line, format!("gauge[{}].normal", g.name), reason));
+                    }
+                }
+            }
+            done[a] = true;
+            done[b] = true;
+        }
+        Ok(done)
+    }
+
+    fn finish(mut self) -> Result<LoadedData> {
+        let mut entries = self.out.data.planes().to_vec();
+        let done = self.gauge_faces(&mut entries)?;
+        let counts = self.out.data.touches_per_plane();
+        for (s, spec) in self.planes.planes.iter().enumerate() {
+            if spec.plane.is_none() && !done[s] {
+                let tips = self.tips_on(s)?;
                 let (p, rms) = Plane::fit(&tips).map_err(|e| {
                     let reason = match e {
                         Error::Plane { reason, .. } => reason,
@@ -1042,6 +1129,9 @@ impl<'m> Assembler<'m> {
             }
         }
         self.out.data.set_planes(entries)?;
+        for g in &self.planes.gauges {
+            self.out.data.add_gauge(g.block()).map_err(|e| super::gauge::at_gauge(&self.planes.path, g, e))?;
+        }
         Ok(self.out)
     }
 }

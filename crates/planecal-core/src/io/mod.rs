@@ -6,6 +6,7 @@ mod atomic;
 pub mod conventions;
 mod csv_records;
 pub(crate) mod exact;
+mod gauge;
 pub mod logs;
 pub use logs::*;
 pub mod model_file;
