@@ -12,7 +12,8 @@ use planecal_core::io::{assemble, planes_from_toml_str, touch_log_from_str};
 use planecal_core::kinematics::tool_pose;
 use planecal_core::measure::{DataSet, Estimate, GaugeBlock, Layout, Plane, PlaneEntry, Problem};
 use planecal_core::model::Model;
-use planecal_core::observe::{LossKind, ObservabilityReport, ObserveOptions, analyze};
+use planecal_core::observe::{FixKind, LossKind, ObservabilityReport, ObserveOptions, analyze, predict_fixes};
+use planecal_core::plan::{PlanOptions, TaskRegion};
 use planecal_core::register::rigid_fit;
 use planecal_core::simulate::stream_rng;
 use rand::Rng;
@@ -354,4 +355,67 @@ fn data_set_refuses_bad_gauges() {
         let e = d.add_gauge(block(faces, separation)).unwrap_err().to_string();
         assert!(e.contains("gauge block `x`") && e.contains(says), "{faces:?} {separation}: {e}");
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The length-reference diagnosis.
+
+/// Plan options of the predictions here: the study's noise, a small task region (CI time).
+fn prediction_options() -> PlanOptions {
+    PlanOptions { task: TaskRegion::Workspace { samples: 60 }, ..PlanOptions::default() }
+}
+
+/// Estimated planes on the all-revolute UR5: the report says the scale is lost and offers the
+/// three fixes — known planes, a named length held, a gauge block — each with a finite
+/// predicted effect; with the gauge the report lists it as the length reference instead.
+#[test]
+fn lost_scale_is_diagnosed_with_three_predicted_fixes() {
+    let model = ur5_model();
+    let actual = actual_of(&model, 1);
+    let data = touches(&actual, four_planes(1.0, true), 30, &NOISE, 2);
+    let mut report = report_of(&model, &data);
+    let lr = &report.length_reference;
+    assert!(lr.scale_lost && lr.references.is_empty(), "{}", lr.summary());
+    let kinds: Vec<FixKind> = lr.fixes.iter().map(|f| f.kind).collect();
+    assert_eq!(kinds, [FixKind::KnownPlane, FixKind::KnownLength, FixKind::GaugeBlock]);
+    let held = report.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap().parameter.clone();
+    assert_eq!(lr.fixes[1].parameter.as_deref(), Some(held.as_str()));
+    assert!(lr.fixes[1].description.contains(&held));
+    assert_eq!(lr.fixes[0].make_known, ["floor", "wall_x", "wall_y", "slope"]);
+    assert!(report.summary().contains("the data lose the robot's scale"), "{}", report.summary());
+
+    predict_fixes(&model, &data, &model.free_indices(), &mut report, &prediction_options()).unwrap();
+    for f in &report.length_reference.fixes {
+        let a = f.predicted.unwrap_or_else(|| panic!("{:?} not predicted", f.kind));
+        assert!(a.mean.is_finite() && a.mean > 0.0 && a.mean < 1e-3 && a.p95 >= a.mean, "{:?}: {a:?}", f.kind);
+    }
+    eprintln!("{}", report.length_reference.summary());
+
+    let with = with_gauge(&actual, 30, SEPARATION, 2);
+    let lr = report_of(&model, &with).length_reference;
+    assert!(!lr.scale_lost && lr.fixes.is_empty());
+    assert_eq!(lr.gauges.len(), 1);
+    assert!((lr.gauges[0].relative_scale_uncertainty.unwrap() - TOLERANCE / SEPARATION).abs() < 1e-18);
+    assert!(lr.references[0].starts_with("gauge block `bar`"), "{:?}", lr.references);
+}
+
+/// Three known planes through one point with a complete base (the PUMA): the scale about the
+/// point is lost, and the known-plane fix is a fourth plane that does not pass through it.
+#[test]
+fn three_known_planes_through_a_point_are_offered_a_fourth_plane() {
+    let model = puma().with_free(&["base.*"], true).unwrap();
+    let actual = actual_of(&model, 3);
+    let planes: Vec<PlaneEntry> = four_planes(1.0, false).into_iter().take(3).collect();
+    let data = touches(&actual, planes, 40, &NOISE, 4);
+    let mut report = report_of(&model, &data);
+    let lr = &report.length_reference;
+    assert!(lr.scale_lost, "{}", report.summary());
+    let fourth = &lr.fixes[0];
+    assert_eq!(fourth.kind, FixKind::KnownPlane);
+    assert!(fourth.description.starts_with("add a fourth known plane"), "{}", fourth.description);
+    let meet = Vector3::new(0.45, 0.45, 0.15);
+    assert!(fourth.planes[0].plane.signed_distance(&meet).abs() > 0.01, "the fourth plane must miss the point");
+    predict_fixes(&model, &data, &model.free_indices(), &mut report, &prediction_options()).unwrap();
+    let predicted = report.length_reference.fixes[0].predicted.expect("the fourth plane is predicted");
+    assert!(predicted.mean.is_finite(), "{predicted:?}");
 }

@@ -4,11 +4,13 @@
 mod checks;
 mod explain;
 mod indices;
+mod length_reference;
 mod scale;
 
 pub use checks::{Check, GUESS_MAX_TILT_DEG, planes_meeting_point};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
 pub use indices::Indices;
+pub use length_reference::{FixKind, GaugeReference, LengthFix, LengthReference, predict_fixes};
 
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};
@@ -124,6 +126,9 @@ pub struct ObservabilityReport {
     pub indices: Indices,
     /// The paper's conditions.
     pub checks: Vec<Check>,
+    /// What fixes the robot's size, or the fixes when nothing does.
+    #[serde(default)]
+    pub length_reference: LengthReference,
 }
 
 impl ObservabilityReport {
@@ -160,6 +165,10 @@ impl ObservabilityReport {
         }
         for c in &self.checks {
             s += &format!("[{}] {}\n", if c.passed { "ok" } else { "!!" }, c.message);
+        }
+        // Said when it matters: a lost scale, or a gauge block the user added for it.
+        if self.length_reference.scale_lost || !self.length_reference.gauges.is_empty() {
+            s += &self.length_reference.summary();
         }
         let i = &self.indices;
         s += &format!("indices: O1 {:.3e} O2 {:.3e} O3 {:.3e} O4 {:.3e} O5 {:.3e}\n", i.o1, i.o2, i.o3, i.o4, i.o5);
@@ -371,6 +380,7 @@ pub(crate) fn analyze_factored(
             lost: vec![],
             indices: Indices::from_singular_values(&[], problem.n_rows()),
             checks: checks::run(problem, est),
+            length_reference: length_reference::diagnose(problem, est, &[]),
         };
         return Ok((report, None));
     }
@@ -403,6 +413,7 @@ pub(crate) fn analyze_factored(
     };
     let smin = sv.last().copied().unwrap_or(0.0);
     let condition_number_all = if rank == sv.len() && smin > 0.0 { s1 / smin } else { f64::INFINITY };
+    let length_reference = length_reference::diagnose(problem, est, &lost);
     let report = ObservabilityReport {
         scaling: options.scaling,
         columns,
@@ -416,6 +427,7 @@ pub(crate) fn analyze_factored(
         lost,
         indices: Indices::from_singular_values(&sub_sv, problem.n_rows()),
         checks: checks::run(problem, est),
+        length_reference,
     };
     Ok((report, Some(raw)))
 }
