@@ -378,9 +378,11 @@ fn lost_scale_is_diagnosed_with_three_predicted_fixes() {
     assert!(lr.scale_lost && lr.references.is_empty(), "{}", lr.summary());
     let kinds: Vec<FixKind> = lr.fixes.iter().map(|f| f.kind).collect();
     assert_eq!(kinds, [FixKind::KnownPlane, FixKind::KnownLength, FixKind::GaugeBlock]);
-    let held = report.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap().parameter.clone();
-    assert_eq!(lr.fixes[1].parameter.as_deref(), Some(held.as_str()));
-    assert!(lr.fixes[1].description.contains(&held));
+    // The length to hold: the robot length the scale moves most.
+    let scale = report.lost.iter().find(|l| l.kind == LossKind::Scale).unwrap();
+    let length = scale.combination.iter().find(|(n, _)| model.param_index(n).is_ok()).unwrap().0.clone();
+    assert_eq!(lr.fixes[1].parameter.as_deref(), Some(length.as_str()));
+    assert!(lr.fixes[1].description.contains(&length));
     assert_eq!(lr.fixes[0].make_known, ["floor", "wall_x", "wall_y", "slope"]);
     assert!(report.summary().contains("the data lose the robot's scale"), "{}", report.summary());
 

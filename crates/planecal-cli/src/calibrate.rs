@@ -125,12 +125,13 @@ pub fn run(a: CalibrateCmd) -> Result<ExitCode> {
     let before = BeforeFit::run(&model, &loaded, conventions, &a.diagnosis)?;
     let selection =
         if a.select || !a.candidates.is_empty() { Some(select(&a, &model, &loaded, &options)?) } else { None };
-    let cal = match &selection {
+    let mut cal = match &selection {
         Some(sel) => {
             sel.calibration.clone().ok_or_else(|| Error::Numerical("the model selection returned no fit".into()))?
         }
         None => calibrate(&model, &loaded.data, &options)?,
     };
+    crate::observe::price_length_fixes(&model, &loaded.data, &mut cal.observability)?;
     let after = planecal_core::sanity::check_fit(&model, &loaded.data, &cal, &options)?;
     let guard = selection.as_ref().and_then(|s| s.guard.clone());
 

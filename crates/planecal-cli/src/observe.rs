@@ -3,10 +3,11 @@
 use std::process::ExitCode;
 
 use clap::Args;
-use planecal_core::Result;
-use planecal_core::measure::{Estimate, Layout, Problem};
-use planecal_core::observe::{ObserveOptions, Scaling, analyze};
+use planecal_core::measure::{DataSet, Estimate, Layout, Problem};
+use planecal_core::observe::{ObservabilityReport, ObserveOptions, Scaling, analyze, predict_fixes};
+use planecal_core::plan::PlanOptions;
 use planecal_core::report::ObservationReport;
+use planecal_core::{Model, Result};
 
 use crate::model_args::{DataArgs, ModelArgs};
 use crate::output::{self, Outputs};
@@ -31,6 +32,16 @@ impl ObserveArgs {
     pub fn options(&self) -> ObserveOptions {
         ObserveOptions { scaling: self.scaling, rank_tolerance: self.rank_tolerance, prefer: self.prefer.clone() }
     }
+}
+
+/// When the data lose the scale, the predicted effect of each fix the report offers, with the
+/// plan's default noise model and task region (the study's 50 µrad, the workspace): a user
+/// deciding between a gauge block and a known length wants the numbers, not only the words.
+pub fn price_length_fixes(model: &Model, data: &DataSet, report: &mut ObservabilityReport) -> Result<()> {
+    if !report.length_reference.scale_lost {
+        return Ok(());
+    }
+    predict_fixes(model, data, &model.free_indices(), report, &PlanOptions::default())
 }
 
 /// Arguments of `planecal observe`.
@@ -60,7 +71,8 @@ pub fn run(a: ObserveCmd) -> Result<ExitCode> {
     let layout = Layout::new(&loaded.data, model.free_indices());
     let problem = Problem::new(&model, &loaded.data, &layout)?;
     let est = Estimate::initial(&model, &loaded.data);
-    let analysis = analyze(&problem, &est, &a.analysis.options())?;
+    let mut analysis = analyze(&problem, &est, &a.analysis.options())?;
+    price_length_fixes(&model, &loaded.data, &mut analysis)?;
     let full = ObservationReport::new(&model, &loaded, analysis, before.json(&loaded), a.html.inputs(&inputs)?);
     if let Some(path) = &a.html.report_html {
         outputs.add(path.clone(), full.to_html());

@@ -65,6 +65,11 @@ pub fn data_lines(loaded: &LoadedData) -> String {
         let _ = write!(s, " on {} planes [{}]", per.len(), per.join(", "));
     }
     let _ = writeln!(s, ", {} point measurements", d.n_points());
+    for g in d.gauges() {
+        let tol = g.tolerance.map_or(String::new(), |t| format!(" ± {:.4} mm", t * 1e3));
+        let [a, b] = g.faces.map(|f| d.planes()[f].name.as_str());
+        let _ = writeln!(s, "gauge block `{}`: faces {a} and {b}, {:.4} mm apart{tol}", g.name, g.separation * 1e3);
+    }
     for n in &loaded.notes {
         let _ = writeln!(s, "note: {n}");
     }

@@ -178,6 +178,7 @@ impl Hypothesis {
             q
         };
         let mut out = DataSet::new(data.n_joints(), data.planes().to_vec());
+        out.copy_gauges_from(data);
         for i in 0..data.n_touches() {
             let (s, q) = data.touch(i);
             out.add_touch(s, &reread(q)).expect("same planes, finite joints");
@@ -356,6 +357,8 @@ fn registered(model: &Model, data: &DataSet) -> Result<Vec<ResidualStats>> {
 
 /// An estimated plane's initial guess from the log as declared is no guess for the log re-read
 /// under a hypothesis: each is re-fitted through its touches (kept when that is impossible).
+/// Gauge blocks are let go: under a wrong hypothesis their faces are not parallel, and the
+/// registration that scores it needs no length reference.
 fn with_fresh_plane_guesses(model: &Model, data: &DataSet) -> DataSet {
     if !data.planes().iter().any(|p| p.estimated) {
         return data.clone();
@@ -379,6 +382,7 @@ fn with_fresh_plane_guesses(model: &Model, data: &DataSet) -> DataSet {
         })
         .collect();
     let mut out = data.clone();
+    out.drop_gauges();
     out.set_planes(planes).expect("same number of planes");
     out
 }

@@ -131,6 +131,19 @@ impl DataSet {
         self.gauges.iter().find_map(|g| g.faces.iter().position(|&f| f == s).map(|side| (g, side)))
     }
 
+    /// The gauge blocks of `other`, a data set over the same planes (the log re-read under a
+    /// hypothesis): they were checked when added there.
+    pub(crate) fn copy_gauges_from(&mut self, other: &DataSet) {
+        debug_assert_eq!(self.planes.len(), other.planes.len());
+        self.gauges.clone_from(&other.gauges);
+        self.tie_second_faces();
+    }
+
+    /// Lets the gauge blocks go: their faces stay, as independent planes.
+    pub(crate) fn drop_gauges(&mut self) {
+        self.gauges.clear();
+    }
+
     /// Re-derives every gauge block's second face from its first.
     fn tie_second_faces(&mut self) {
         for g in &self.gauges {

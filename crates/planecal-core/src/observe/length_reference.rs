@@ -168,19 +168,26 @@ pub(super) fn diagnose(problem: &Problem<'_>, est: &Estimate, lost: &[LostDirect
     let tips = problem.tool_points(est, 1);
     let per_plane = (data.n_touches() / touched.iter().filter(|&&n| n > 0).count().max(1)).max(MIN_FIX_TOUCHES);
     let mut fixes = vec![known_plane_fix(data, est, &tips, per_plane)];
-    fixes.push(LengthFix {
-        kind: FixKind::KnownLength,
-        description: format!(
-            "hold a known length fixed: measure `{}` (or another robot length the scale moves) and fix it at its measured value",
-            scale.parameter
-        ),
-        parameter: Some(scale.parameter.clone()),
-        planes: vec![],
-        make_known: vec![],
-        gauge: None,
-        touches_per_plane: 0,
-        predicted: None,
+    // The robot length the scale moves most (the combination is sorted, largest first): the
+    // held unknown may be a plane offset, which no data sheet gives.
+    let model = problem.model();
+    let length = scale.combination.iter().map(|(name, _)| name).find(|name| {
+        model.param_index(name).is_ok_and(|i| model.parameters()[i].kind == crate::model::ParamKind::Length)
     });
+    if let Some(length) = length {
+        fixes.push(LengthFix {
+            kind: FixKind::KnownLength,
+            description: format!(
+                "hold a known length fixed: measure `{length}` (the robot length the scale moves most) and fix it at its measured value"
+            ),
+            parameter: Some(length.clone()),
+            planes: vec![],
+            make_known: vec![],
+            gauge: None,
+            touches_per_plane: 0,
+            predicted: None,
+        });
+    }
     fixes.extend(gauge_fix(data, &tips, per_plane));
     LengthReference { scale_lost: true, references: vec![], gauges, fixes }
 }

@@ -268,12 +268,31 @@ fn observability(r: &ObservabilityReport, title: &str) -> String {
         b += "<h3>Not identifiable (held fixed)</h3>";
         b += &list(r.lost.iter().map(|l| format!("{} — {} ({})", l.parameter, l.description, l.kind)));
     }
+    b += &length_reference(&r.length_reference);
     let failed: Vec<String> = r.checks.iter().filter(|c| !c.passed).map(|c| c.message.clone()).collect();
     if !failed.is_empty() {
         b += "<h3>Conditions not met</h3>";
         b += &list(failed);
     }
     section("observability", title, &b)
+}
+
+/// The length reference: the gauge blocks (and other references), or the fixes for a lost scale
+/// with their predicted effect.
+fn length_reference(lr: &crate::observe::LengthReference) -> String {
+    let mut b = "<h3>Length reference</h3>".to_string();
+    if lr.scale_lost {
+        b += &para("None: the data lose the robot's scale. Each fix with its predicted tool-point error:");
+        b += &list(lr.fixes.iter().map(|f| match f.predicted {
+            Some(a) if a.mean.is_finite() => {
+                format!("{} — predicted {} mm mean, {} mm 95th percentile", f.description, mm(a.mean, 3), mm(a.p95, 3))
+            }
+            _ => f.description.clone(),
+        }));
+    } else {
+        b += &list(lr.references.iter().cloned());
+    }
+    b
 }
 
 /// Residual statistics per plane before/after.

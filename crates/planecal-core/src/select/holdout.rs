@@ -155,6 +155,11 @@ fn training_set(data: &DataSet, touches: &[usize], points: &[usize]) -> Result<(
         let (q, t) = data.point(j);
         out.add_point(q, t)?;
     }
+    for g in data.gauges() {
+        if let (Ok(a), Ok(b)) = (used.binary_search(&g.faces[0]), used.binary_search(&g.faces[1])) {
+            out.add_gauge(crate::measure::GaugeBlock { faces: [a, b], ..g.clone() })?;
+        }
+    }
     Ok((out, used))
 }
 
