@@ -156,6 +156,13 @@ impl PyObservabilityReport {
         self.inner.has_unobservable()
     }
 
+    /// What fixes the robot's size: {scale_lost, references, gauges, fixes}; when the scale is
+    /// lost, each fix with its predicted tool-point accuracy (m).
+    #[getter]
+    fn length_reference<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::results::to_plain(py, &self.inner.length_reference)
+    }
+
     /// A few lines for people.
     fn summary(&self) -> String {
         self.inner.summary()
@@ -219,7 +226,13 @@ pub(crate) fn observe_py(
     let inner = run_core(py, || {
         let layout = Layout::new(d, m.free_indices());
         let problem = Problem::new(m, d, &layout)?;
-        observe::analyze(&problem, &Estimate::initial(m, d), &options)
+        let mut report = observe::analyze(&problem, &Estimate::initial(m, d), &options)?;
+        // Priced like the CLI's: the plan's default noise model and task region.
+        if report.length_reference.scale_lost {
+            let plan = planecal_core::plan::PlanOptions::default();
+            observe::predict_fixes(m, d, &m.free_indices(), &mut report, &plan)?;
+        }
+        Ok(report)
     })?;
     Ok(PyObservabilityReport { inner, inputs: report::inputs(m, d) })
 }

@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 use numpy::{PyArray1, PyArrayDyn};
-use planecal_core::measure::{DataSet, Plane, PlaneEntry};
+use planecal_core::measure::{DataSet, GaugeBlock, Plane, PlaneEntry};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
@@ -158,6 +158,9 @@ fn plane_from_parts(normal: [f64; 3], offset: f64) -> PyResult<Plane> {
 /// The pickled state of a data set: n_joints, planes, names, estimated flags, touch planes,
 /// touch joints (flat), point joints (flat), point targets (flat).
 type DataSetState = (usize, Vec<PlaneParts>, Vec<String>, Vec<bool>, Vec<usize>, Vec<f64>, Vec<f64>, Vec<f64>);
+/// A gauge block in a pickle: name, faces, separation, tolerance (a second argument of
+/// `_from_state`, so pickles written before gauges existed still load).
+type GaugeState = (String, [usize; 2], f64, Option<f64>);
 
 /// Touches (joint reading + plane) and point measurements (joint reading + measured point).
 #[pyclass(module = "planecal", name = "DataSet")]
@@ -345,6 +348,27 @@ impl PyDataSet {
         self.inner.touches_per_plane()
     }
 
+    /// Ties two planes (indices or names) as the parallel faces of a gauge block `separation`
+    /// (m) apart: the first face carries the pose (its normal out of the block), the second is
+    /// it moved by the separation. `tolerance` (m, ±) enters the reports only.
+    #[pyo3(signature = (name, faces, separation, tolerance = None))]
+    fn add_gauge(
+        &mut self,
+        name: String,
+        faces: (Bound<'_, PyAny>, Bound<'_, PyAny>),
+        separation: f64,
+        tolerance: Option<f64>,
+    ) -> PyResult<()> {
+        let faces = [self.plane_index(&faces.0)?, self.plane_index(&faces.1)?];
+        self.inner.add_gauge(GaugeBlock { name, faces, separation, tolerance }).or_py()
+    }
+
+    /// The gauge blocks: list of {name, faces (two plane indices), separation, tolerance} (m).
+    #[getter]
+    fn gauges<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        crate::results::to_plain(py, &self.inner.gauges())
+    }
+
     /// (plane index per touch (N,) int64, joint readings (N, n)).
     fn touches<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray1<i64>>, NdArray<'py>)> {
         let nt = self.inner.n_touches();
@@ -405,7 +429,8 @@ impl PyDataSet {
 
     /// Rebuilds a data set from its pickled state (validated like any input).
     #[staticmethod]
-    fn _from_state(state: DataSetState) -> PyResult<Self> {
+    #[pyo3(signature = (state, gauges = None))]
+    fn _from_state(state: DataSetState, gauges: Option<Vec<GaugeState>>) -> PyResult<Self> {
         let (n, planes, names, estimated, touch_planes, touch_joints, point_joints, point_targets) = state;
         if names.len() != planes.len() || estimated.len() != planes.len() {
             return Err(data_err("inconsistent data set state"));
@@ -428,10 +453,13 @@ impl PyDataSet {
         for (i, t) in point_targets.chunks_exact(3).enumerate() {
             d.add_point(&point_joints[i * n..(i + 1) * n], Vector3::new(t[0], t[1], t[2])).or_py()?;
         }
+        for (name, faces, separation, tolerance) in gauges.unwrap_or_default() {
+            d.add_gauge(GaugeBlock { name, faces, separation, tolerance }).or_py()?;
+        }
         Ok(PyDataSet { inner: d })
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (DataSetState,))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (DataSetState, Vec<GaugeState>))> {
         let d = &slf.borrow().inner;
         let planes = d
             .planes()
@@ -452,7 +480,8 @@ impl PyDataSet {
             pt.extend_from_slice(t.as_slice());
         }
         let state = (d.n_joints(), planes, names, estimated, tp, tj, pj, pt);
-        Ok((slf.get_type().getattr("_from_state")?, (state,)))
+        let gauges = d.gauges().iter().map(|g| (g.name.clone(), g.faces, g.separation, g.tolerance)).collect();
+        Ok((slf.get_type().getattr("_from_state")?, (state, gauges)))
     }
 
     fn __repr__(&self) -> String {

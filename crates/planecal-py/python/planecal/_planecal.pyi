@@ -313,6 +313,19 @@ class DataSet:
     def estimated(self) -> list[bool]: ...
     @property
     def touches_per_plane(self) -> list[int]: ...
+    def add_gauge(
+        self,
+        name: str,
+        faces: Tuple[Union[int, str], Union[int, str]],
+        separation: float,
+        tolerance: Optional[float] = None,
+    ) -> None:
+        """Ties two planes (indices or names) as the parallel faces of a gauge block
+        ``separation`` (m) apart: the first face carries the pose (its normal out of the block),
+        the second is it moved by the separation. ``tolerance`` (m, ±) enters the reports only."""
+    @property
+    def gauges(self) -> list[dict[str, Any]]:
+        """The gauge blocks: ``{name, faces, separation, tolerance}`` (faces as plane indices, m)."""
     def touches(self) -> Tuple[npt.NDArray[np.int64], _FloatArray]:
         """``(plane index per touch (N,), joint readings (N, n))``."""
     def points(self) -> Tuple[_FloatArray, _FloatArray]:
@@ -402,6 +415,11 @@ class ObservabilityReport:
     def full_rank(self) -> bool: ...
     @property
     def has_unobservable(self) -> bool: ...
+    @property
+    def length_reference(self) -> dict[str, Any]:
+        """What fixes the robot's size: ``{scale_lost, references, gauges, fixes}``; when the
+        scale is lost each fix (``kind`` known_plane | known_length | gauge_block) carries its
+        ``predicted`` tool-point accuracy ``{mean, p95}`` (m)."""
     def summary(self) -> str:
         """A few lines for people (also ``str(report)``)."""
     def to_json(self) -> str:
