@@ -16,6 +16,7 @@ use planecal_core::observe::{FixKind, LossKind, ObservabilityReport, ObserveOpti
 use planecal_core::plan::{PlanOptions, TaskRegion};
 use planecal_core::register::rigid_fit;
 use planecal_core::simulate::stream_rng;
+use proptest::prelude::*;
 use rand::Rng;
 use robots::*;
 
@@ -420,4 +421,68 @@ fn three_known_planes_through_a_point_are_offered_a_fourth_plane() {
     predict_fixes(&model, &data, &model.free_indices(), &mut report, &prediction_options()).unwrap();
     let predicted = report.length_reference.fixes[0].predicted.expect("the fourth plane is predicted");
     assert!(predicted.mean.is_finite(), "{predicted:?}");
+}
+
+// ---------------------------------------------------------------------------------------------
+// Property: a gauge never hurts, and restores the scale of an all-revolute arm.
+
+/// The robots of the property (complete base: every rigid motion expressible), the patterns
+/// freed, their reach scale and whether every joint is revolute.
+fn robot(which: usize) -> (Model, Vec<&'static str>, f64, bool) {
+    match which {
+        0 => (puma(), vec!["link*"], 1.0, true),
+        1 => (planecal_core::model::scara_rrp().unwrap(), vec!["link*"], 0.8, false),
+        _ => (ur5([0.01, 0.02, 0.1]), vec!["shoulder_*", "elbow_*", "wrist_*"], 1.0, true),
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// Random robots, free sets (complete or each parameter with probability ½) and 3–4
+    /// estimated planes: adding a gauge bar touched on both faces never lowers the rank, and on
+    /// an all-revolute arm the scale is never lost with it (whenever it was without).
+    #[test]
+    fn a_gauge_never_lowers_the_rank_and_restores_the_scale(
+        which in 0usize..3,
+        complete in any::<bool>(),
+        free_bits in prop::collection::vec(any::<bool>(), 64),
+        planes_used in 3usize..=4,
+        seed in 0u64..1000,
+    ) {
+        let (mut model, patterns, reach, revolute) = robot(which);
+        model = model.with_free_only(&patterns).unwrap().with_free(&["base.*"], true).unwrap();
+        if !complete {
+            let free = model.free_indices();
+            let names: Vec<String> = free.iter().zip(free_bits.iter().cycle()).filter(|(_, b)| !**b).map(|(&k, _)| model.parameters()[k].name.clone()).collect();
+            let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+            model = model.with_free(&refs, false).unwrap();
+        }
+        let mut planes = four_planes(reach, true);
+        planes.truncate(planes_used);
+        let k = planes.len();
+        let first = Plane::new(Vector3::new(-1.0, 0.05, 0.02), -0.15 * reach).unwrap();
+        planes.push(PlaneEntry { name: "bar.a".into(), plane: first, estimated: true });
+        planes.push(PlaneEntry { name: "bar.b".into(), plane: first.opposite_face(0.3 * reach), estimated: true });
+        let actual = actual_of(&model, seed);
+        let mut with = touches(&actual, planes.clone(), 20, &NOISE, seed);
+        with.add_gauge(GaugeBlock { name: "bar".into(), faces: [k, k + 1], separation: 0.3 * reach, tolerance: None }).unwrap();
+        let mut without = DataSet::new(with.n_joints(), planes[..k].to_vec());
+        for i in 0..with.n_touches() {
+            let (s, q) = with.touch(i);
+            if s < k {
+                without.add_touch(s, q).unwrap();
+            }
+        }
+        let (a, b) = (report_of(&model, &without), report_of(&model, &with));
+        prop_assert!(b.rank >= a.rank, "rank {} with the gauge, {} without\n{}\n{}", b.rank, a.rank, b.summary(), a.summary());
+        let scale = |r: &ObservabilityReport| r.lost.iter().filter(|l| l.kind == LossKind::Scale).count();
+        if revolute {
+            prop_assert_eq!(scale(&b), 0, "{}", b.summary());
+            prop_assert!(!b.length_reference.scale_lost && b.length_reference.gauges.len() == 1);
+            if complete {
+                prop_assert_eq!(scale(&a), 1, "{}", a.summary());
+            }
+        }
+    }
 }

@@ -93,16 +93,21 @@ pub(crate) fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
             continue;
         }
         if entry.estimated {
+            // A gauge block's faces share one tilt: their touches together fix it, checked once.
+            let (faces, name) = match data.gauge_of(s) {
+                Some((_, 1)) => continue,
+                Some((g, _)) => (g.faces.to_vec(), format!("gauge block `{}`", g.name)),
+                None => (vec![s], format!("plane `{}`", entry.name)),
+            };
             let pts: Vec<Vector3<f64>> =
-                (0..data.n_touches()).filter(|&i| data.touch(i).0 == s).map(|i| tips[i]).collect();
+                (0..data.n_touches()).filter(|&i| faces.contains(&data.touch(i).0)).map(|i| tips[i]).collect();
             let spread = spread_across_line(&pts);
             let passed = pts.len() >= 3 && spread > 1e-6;
             out.push(check(
                 "touches_not_collinear",
                 passed,
                 format!(
-                    "estimated plane `{}`: {} touches, {:.3} mm off their best line{}",
-                    entry.name,
+                    "estimated {name}: {} touches, {:.3} mm off their best line{}",
                     pts.len(),
                     spread * 1e3,
                     if passed { "" } else { ": collinear touches cannot fix the plane's tilt about that line" }
