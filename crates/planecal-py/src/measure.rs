@@ -161,6 +161,8 @@ type DataSetState = (usize, Vec<PlaneParts>, Vec<String>, Vec<bool>, Vec<usize>,
 /// A gauge block in a pickle: name, faces, separation, tolerance (a second argument of
 /// `_from_state`, so pickles written before gauges existed still load).
 type GaugeState = (String, [usize; 2], f64, Option<f64>);
+/// The arguments `__reduce__` hands to `_from_state`.
+type ReduceArgs = (DataSetState, Vec<GaugeState>);
 
 /// Touches (joint reading + plane) and point measurements (joint reading + measured point).
 #[pyclass(module = "planecal", name = "DataSet")]
@@ -459,7 +461,7 @@ impl PyDataSet {
         Ok(PyDataSet { inner: d })
     }
 
-    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (DataSetState, Vec<GaugeState>))> {
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, ReduceArgs)> {
         let d = &slf.borrow().inner;
         let planes = d
             .planes()
