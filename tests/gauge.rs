@@ -486,3 +486,16 @@ proptest! {
         }
     }
 }
+
+/// A plan over four estimated planes on the UR5 reports the lost scale through the
+/// observability report it carries, with every fix priced.
+#[test]
+fn a_plan_that_loses_the_scale_offers_priced_fixes() {
+    let model = ur5_model();
+    let options = PlanOptions { budget: 80, pool: 40, restarts: 0, ..prediction_options() };
+    let p = planecal_core::plan::plan(&model, &four_planes(1.0, true), &options, &|| {}).unwrap();
+    let lr = &p.observability.length_reference;
+    assert!(lr.scale_lost, "{}", p.observability.summary());
+    assert_eq!(lr.fixes.len(), 3);
+    assert!(lr.fixes.iter().all(|f| f.predicted.is_some_and(|a| a.mean.is_finite())), "{}", lr.summary());
+}

@@ -260,6 +260,9 @@ fn print_plan(model: &Model, planes: &[PlaneEntry], options: &PlanOptions, p: &P
     for l in &p.observability.lost {
         println!("not identifiable: {} — {} ({})", l.parameter, l.description, l.kind);
     }
+    if p.observability.length_reference.scale_lost {
+        print!("\n{}", p.observability.length_reference.summary());
+    }
     println!("\npredicted 1σ tool-point error over the task region (RMS length per configuration), mm:");
     println!("  {:<28} {:>10} {:>16}", "", "planned", "random");
     println!("  {:<28} {:>10} {:>16}", "", "", "(same budget and pool)");

@@ -137,7 +137,12 @@ pub fn plan(model: &Model, planes: &[PlaneEntry], options: &PlanOptions, progres
         let sub = predict::Rows { a: rows.a.select_rows(sel) };
         Ok((predict::accuracy_of_rows(&sub, &task), report))
     };
-    let (predicted, observability) = judge(&chosen)?;
+    let (predicted, mut observability) = judge(&chosen)?;
+    if observability.length_reference.scale_lost {
+        // The planned data lose the scale: price the fixes the report offers.
+        let data = data_of(&touches, planes, model.n_joints())?;
+        crate::observe::predict_fixes(model, &data, &layout.robot, &mut observability, options)?;
+    }
     let (random_accuracy, random_report) = judge(&random)?;
     Ok(Plan {
         touches,
