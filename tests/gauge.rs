@@ -297,7 +297,7 @@ fn logs_with_a_gauge_assemble_and_bad_poses_and_faces_are_refused() {
     let file = "units = { length = \"mm\" }\n[[plane]]\nname = \"floor\"\nestimated = true\n[[plane]]\nname = \"wall_x\"\nestimated = true\n[[plane]]\nname = \"wall_y\"\nestimated = true\n[[plane]]\nname = \"slope\"\nestimated = true\n[[gauge]]\nname = \"bar\"\nseparation = 300\n";
     let planes = planes_from_toml_str(file, "p.toml").unwrap();
     let log = touch_log_from_str(&log_text(&model, &data), "t.csv", &model, Some(&planes)).unwrap();
-    let loaded = assemble(&model, Some(&planes), &[log.clone()], &[]).unwrap();
+    let loaded = assemble(&model, Some(&planes), std::slice::from_ref(&log), &[]).unwrap();
     let d = &loaded.data;
     assert_eq!(d.gauges().len(), 1);
     let a = d.planes()[4].plane;
