@@ -143,3 +143,20 @@ fn a_gauge_in_the_planes_file_is_the_length_reference_and_calibrate_ships() {
     let page = std::fs::read_to_string(&html).unwrap();
     assert!(page.contains("Length reference") && page.contains("gauge block `bar`"));
 }
+
+/// Model selection fits its candidates on training folds: they keep the gauge block (its faces
+/// re-indexed), so no candidate loses the scale there. (The exact data give nothing to beat the
+/// nominal model by, so the guard withholds the model: exit 3.)
+#[test]
+fn calibrate_select_keeps_the_gauge_in_its_training_folds() {
+    let (planes, touches) = files(true);
+    let out = run("calibrate", &planes, &touches, &["--select", "--json"]);
+    assert_eq!(out.status.code(), Some(3), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let scores = v["selection"]["scores"].as_array().unwrap();
+    assert!(scores.len() > 1);
+    for s in scores {
+        assert!(s["problem"].is_null(), "{}: {}", s["candidate"]["name"], s["problem"]);
+        assert_eq!(s["usable"], true);
+    }
+}
