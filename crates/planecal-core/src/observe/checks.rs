@@ -93,9 +93,10 @@ pub(crate) fn run(problem: &Problem<'_>, est: &Estimate) -> Vec<Check> {
             continue;
         }
         if entry.estimated {
-            // A gauge block's faces share one tilt: their touches together fix it, checked once.
+            // A gauge block's faces share one tilt: their touches together fix it, checked once
+            // (at the first face, or at the second when the first has no touches).
             let (faces, name) = match data.gauge_of(s) {
-                Some((_, 1)) => continue,
+                Some((g, 1)) if touched[g.faces[0]] > 0 => continue,
                 Some((g, _)) => (g.faces.to_vec(), format!("gauge block `{}`", g.name)),
                 None => (vec![s], format!("plane `{}`", entry.name)),
             };
