@@ -4,6 +4,7 @@
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::{qr::no_pivoting::factor as qr, svd};
 use faer::{Mat, MatRef, Par};
+use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
 
@@ -31,6 +32,21 @@ pub(crate) fn r_factor(a: MatRef<'_, f64>) -> Mat<f64> {
         }
     }
     r
+}
+
+/// `(Qᵀa, Qᵀb)` with `[a | b] = Q·R`, the zero rows below `R` dropped: at most `cols(a) + cols(b)`
+/// rows instead of `rows(a)`. Norms, inner products, singular values and least-squares fits of
+/// the columns of `a` and `b` are those of the originals (an orthogonal change of the row space);
+/// the matrices are returned unchanged when they are not taller than wide.
+pub(crate) fn compress_rows(a: &DMatrix<f64>, b: DMatrix<f64>) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (rows, na, nb) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert_eq!(rows, b.nrows());
+    if rows <= na + nb {
+        return (a.clone(), b);
+    }
+    let stacked = Mat::from_fn(rows, na + nb, |i, j| if j < na { a[(i, j)] } else { b[(i, j - na)] });
+    let r = r_factor(stacked.as_ref());
+    (DMatrix::from_fn(na + nb, na, |i, j| r[(i, j)]), DMatrix::from_fn(na + nb, nb, |i, j| r[(i, na + j)]))
 }
 
 /// Streamed triangularisation: a `(cols + max_block) × cols` buffer whose top `cols` rows hold
@@ -97,13 +113,15 @@ impl Triangularizer {
     }
 }
 
-/// Singular values (non-increasing) and right singular vectors (columns of `V`) of `a`.
-pub(crate) fn svd_values_vectors(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f64>)> {
+/// The `cols` singular values (non-increasing) of `a` (a wide `a` is first reduced to its square
+/// factor, so the missing values are zeros). No singular vectors: the analysis reads only the
+/// values, and the vectors cost most of a small SVD.
+pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     let (m, n) = a.shape();
     if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
         return Err(Error::Numerical("the matrix to decompose contains NaN or infinite entries".into()));
     }
-    // Work on a square factor so V is always n × n.
+    // Work on a square factor so there are always `n` values (the missing ones are zeros).
     let square;
     let a = if m < n {
         square = r_factor(a);
@@ -115,16 +133,15 @@ pub(crate) fn svd_values_vectors(a: MatRef<'_, f64>) -> Result<(Vec<f64>, Mat<f6
     let k = m.min(n);
     let par = par_for(m, n);
     let mut s = faer::diag::Diag::<f64>::zeros(k);
-    let mut v = Mat::<f64>::zeros(n, k);
     let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
         m,
         n,
         svd::ComputeSvdVectors::No,
-        svd::ComputeSvdVectors::Thin,
+        svd::ComputeSvdVectors::No,
         par,
         Default::default(),
     ));
-    svd::svd(a, s.as_mut(), None, Some(v.as_mut()), par, MemStack::new(&mut buf), Default::default())
+    svd::svd(a, s.as_mut(), None, None, par, MemStack::new(&mut buf), Default::default())
         .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
-    Ok((s.column_vector().iter().copied().collect(), v))
+    Ok(s.column_vector().iter().copied().collect())
 }

@@ -323,10 +323,16 @@ impl<'a> Problem<'a> {
         let col_scale: Vec<f64> = (0..k).map(|j| scales.map_or(1.0, |s| s[j])).collect();
         let reduce_group = |obs: std::ops::Range<usize>| {
             let mut ws = Workspace::new(self.model);
-            let mut tri = crate::linalg::Triangularizer::new(k + 1, 3 * REDUCE_BLOCK);
+            // Buffers for the largest block of this group, not of any group: a small fit would
+            // otherwise allocate and zero 768 rows per pass to fill a hundred.
+            let block_rows = (obs.clone().step_by(REDUCE_BLOCK))
+                .map(|s| self.row_of((s + REDUCE_BLOCK).min(obs.end)) - self.row_of(s))
+                .max()
+                .unwrap_or(0);
+            let mut tri = crate::linalg::Triangularizer::new(k + 1, block_rows);
             let mut cost = 0.0;
-            let mut r = vec![0.0; 3 * REDUCE_BLOCK];
-            let mut jac = vec![0.0; 3 * REDUCE_BLOCK * nc];
+            let mut r = vec![0.0; block_rows];
+            let mut jac = vec![0.0; block_rows * nc];
             for start in obs.clone().step_by(REDUCE_BLOCK) {
                 let block = start..(start + REDUCE_BLOCK).min(obs.end);
                 let (row0, rows) = (self.row_of(block.start), self.row_of(block.end) - self.row_of(block.start));
@@ -393,11 +399,16 @@ impl<'a> Problem<'a> {
 
     /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every `stride`-th reading
     /// (touches, then points), stacked row-major (`3·readings × n_robot`): what a point sensor
-    /// would see.
-    pub(crate) fn point_jacobian_stack(&self, est: &Estimate, stride: usize) -> Vec<f64> {
+    /// would see; with the tool points there, which the same walk yields.
+    pub(crate) fn point_jacobian_stack(
+        &self,
+        est: &Estimate,
+        stride: usize,
+    ) -> (Vec<nalgebra::Vector3<f64>>, Vec<f64>) {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
         let mut out = vec![0.0; 3 * readings.len() * nr];
+        let mut tips = Vec::with_capacity(readings.len());
         let mut ws = Workspace::new(self.model);
         for (row, &i) in readings.iter().enumerate() {
             let q = if i < self.data.n_touches() {
@@ -405,7 +416,7 @@ impl<'a> Problem<'a> {
             } else {
                 self.data.point(i - self.data.n_touches()).0
             };
-            point_jacobian(self.model, &est.values, &mut ws, q);
+            tips.push(point_jacobian(self.model, &est.values, &mut ws, q));
             for a in 0..3 {
                 let columns = ws.row(a);
                 for (c, &k) in self.layout.robot.iter().enumerate() {
@@ -413,7 +424,7 @@ impl<'a> Problem<'a> {
                 }
             }
         }
-        out
+        (tips, out)
     }
 }
 

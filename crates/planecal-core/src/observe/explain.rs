@@ -118,20 +118,29 @@ fn fmt_mm(v: &Vector3<f64>) -> String {
     format!("({:.1}, {:.1}, {:.1}) mm", v.x * 1e3, v.y * 1e3, v.z * 1e3)
 }
 
-/// The tool-point Jacobians (`3·readings × robot columns`, SI) and tool points at the readings
-/// used to classify lost directions (every k-th one beyond [`EXPLAIN_READINGS`]).
-pub(super) fn tool_jacobian(problem: &Problem<'_>, est: &Estimate) -> (DMatrix<f64>, Vec<Vector3<f64>>) {
-    let n_robot = problem.layout.robot.len();
-    let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
-    let tips = problem.tool_points(est, stride);
-    let stack = problem.point_jacobian_stack(est, stride);
-    // Without robot columns (only planes estimated) the Jacobian is 3·readings × 0.
-    let j3 = if n_robot == 0 {
-        DMatrix::zeros(3 * tips.len(), 0)
-    } else {
-        DMatrix::from_row_slice(3 * tips.len(), n_robot, &stack)
-    };
-    (j3, tips)
+/// The tool-point Jacobian and tool points at the readings used to classify lost directions
+/// (every k-th one beyond [`EXPLAIN_READINGS`]): made once per analysis, read by the explanation
+/// and by the test for a hidden scale.
+pub(super) struct ToolSample {
+    /// Tool-point Jacobians, `3·readings × robot columns`, SI, stacked by reading.
+    pub(super) j3: DMatrix<f64>,
+    /// Tool points at those readings.
+    pub(super) tips: Vec<Vector3<f64>>,
+}
+
+impl ToolSample {
+    pub(super) fn new(problem: &Problem<'_>, est: &Estimate) -> Self {
+        let n_robot = problem.layout.robot.len();
+        let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
+        let (tips, stack) = problem.point_jacobian_stack(est, stride);
+        // Without robot columns (only planes estimated) the Jacobian is 3·readings × 0.
+        let j3 = if n_robot == 0 {
+            DMatrix::zeros(3 * tips.len(), 0)
+        } else {
+            DMatrix::from_row_slice(3 * tips.len(), n_robot, &stack)
+        };
+        ToolSample { j3, tips }
+    }
 }
 
 /// Robot columns that move the whole arm as one body: the parameters up to and including the
@@ -167,14 +176,21 @@ const SIMILARITY_FIT: f64 = 1e-5;
 
 /// What the classification measures a lost direction against: the tool's motion at the
 /// readings, the similarity fields there, and what the data know of the frame.
+///
+/// Every use of the tool Jacobian and of the similarity fields below is a norm, an inner product
+/// or a least-squares fit in the space of the stacked tool coordinates, all unchanged by one
+/// orthogonal change of that space. So both are held through the triangular factor `R` of
+/// `[J_tool | S] = Q·R` (at most `robot columns + 7` rows instead of 3 per reading): the SVDs and
+/// products of the classification then cost as for a few dozen readings, whatever their number.
 struct ToolView {
-    /// Tool-point Jacobian at the readings (`3·readings × robot columns`, SI).
+    /// `Qᵀ·J_tool`: the tool-point Jacobian at the readings in the factor's basis (SI).
     j3: DMatrix<f64>,
     /// Tool points at those readings.
     tips: Vec<Vector3<f64>>,
     /// ‖J_tool‖₂ in the report's column scaling, the unit of every motion.
     yardstick: f64,
-    /// The similarity fields `D_i = s·r_i + ω × r_i + v` at the tips, columns (s, ω, v).
+    /// `Qᵀ·S`: the similarity fields `D_i = s·r_i + ω × r_i + v` at the tips, columns (s, ω, v),
+    /// in the factor's basis.
     similarity: DMatrix<f64>,
     similarity_svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
     /// Where the planes meet (the centre of a scale the planes cannot see).
@@ -185,11 +201,13 @@ struct ToolView {
     known_normals: Vec<Vector3<f64>>,
 }
 
+/// Columns of the similarity fields: scale, rotation (3), translation (3).
+const SIMILARITY_COLUMNS: usize = 7;
+
 impl ToolView {
-    fn new(problem: &Problem<'_>, est: &Estimate, scales: &[f64]) -> Self {
-        let (j3, tips) = tool_jacobian(problem, est);
-        let yardstick = tool_norm(&j3, scales);
-        let similarity = DMatrix::from_fn(3 * tips.len(), 7, |row, col| {
+    fn new(problem: &Problem<'_>, est: &Estimate, tool: &ToolSample, scales: &[f64]) -> Self {
+        let tips = &tool.tips;
+        let similarity = DMatrix::from_fn(3 * tips.len(), SIMILARITY_COLUMNS, |row, col| {
             let (i, a) = (row / 3, row % 3);
             let p = tips[i];
             match col {
@@ -198,6 +216,8 @@ impl ToolView {
                 _ => f64::from(u8::from(col - 4 == a)),
             }
         });
+        let (j3, similarity) = crate::linalg::compress_rows(&tool.j3, similarity);
+        let yardstick = tool_norm(&j3, scales);
         let similarity_svd = similarity.clone().svd(true, true);
         let data = problem.data;
         let known_touched =
@@ -206,7 +226,7 @@ impl ToolView {
         let known_normals = known_touched().map(|(p, _)| p.plane.normal()).collect();
         ToolView {
             j3,
-            tips,
+            tips: tips.clone(),
             yardstick,
             similarity,
             similarity_svd,
@@ -244,6 +264,7 @@ struct Assigned {
 pub(super) fn lost_directions(
     problem: &Problem<'_>,
     est: &Estimate,
+    tool: &ToolSample,
     r: MatRef<'_, f64>,
     scales: &[f64],
     identifiable: &[usize],
@@ -256,18 +277,18 @@ pub(super) fn lost_directions(
         return Ok(vec![]);
     }
     let n_robot = problem.layout.robot.len();
-    let view = ToolView::new(problem, est, scales);
+    let view = ToolView::new(problem, est, tool, scales);
     let zmat = null_vectors(r, identifiable, &dropped);
     // Tool displacement (in units of ‖J_tool‖) and plane part of every per-column null vector.
     let disp_of = |z: &DVector<f64>| &view.j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
-    let mut dmat = DMatrix::zeros(3 * view.tips.len(), dropped.len());
+    let mut dmat = DMatrix::zeros(view.j3.nrows(), dropped.len());
     for jj in 0..dropped.len() {
         dmat.set_column(jj, &(disp_of(&zmat.column(jj).into_owned()) / view.yardstick));
     }
     let pmat = zmat.rows(n_robot, l - n_robot).into_owned();
     // Orthonormal basis of the tool fields a change of the base can make (rigid motions).
     let base = base_columns(problem);
-    let base_basis = orthonormal_columns(&DMatrix::from_fn(3 * view.tips.len(), base.len(), |i, j| {
+    let base_basis = orthonormal_columns(&DMatrix::from_fn(view.j3.nrows(), base.len(), |i, j| {
         view.j3[(i, base[j])] * scales[base[j]]
     }));
     let mut chosen = split_into_layers(&dmat, &pmat, &base_basis);
@@ -306,15 +327,21 @@ fn null_vectors(r: MatRef<'_, f64>, identifiable: &[usize], dropped: &[usize]) -
 /// pivoting on the dropped coordinates, to one vector of the smallest layer that holds it.
 fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) -> Vec<Assigned> {
     let k = dmat.ncols();
-    let off_base = dmat - base_basis * (base_basis.transpose() * dmat);
-    let layers = [
-        (Layer::Redundant, null_space(&stack_rows(dmat, pmat), MOTION_TOLERANCE)),
-        (Layer::BasePlanesFixed, null_space(&stack_rows(&off_base, pmat), EXACT_NULL)),
-        (Layer::Base, null_space(&off_base, EXACT_NULL)),
-        (Layer::Any, DMatrix::identity(k, k)),
-    ];
+    let off_base = std::cell::OnceCell::new();
+    let off_base = || off_base.get_or_init(|| dmat - base_basis * (base_basis.transpose() * dmat));
     let mut chosen: Vec<Assigned> = vec![];
-    for (layer, basis) in &layers {
+    for layer in [Layer::Redundant, Layer::BasePlanesFixed, Layer::Base, Layer::Any] {
+        // Once every dropped coordinate is assigned (all redundant, the usual case) the larger
+        // layers can add nothing: their SVDs are skipped.
+        if chosen.len() == k {
+            break;
+        }
+        let basis = match layer {
+            Layer::Redundant => null_space(&stack_rows(dmat, pmat), MOTION_TOLERANCE),
+            Layer::BasePlanesFixed => null_space(&stack_rows(off_base(), pmat), EXACT_NULL),
+            Layer::Base => null_space(off_base(), EXACT_NULL),
+            Layer::Any => DMatrix::identity(k, k),
+        };
         let mut e = basis.clone();
         // Remove what earlier layers already account for: zero their pivot coordinates. The
         // earlier vectors restricted to their pivots form a unit lower-triangular matrix.
@@ -328,11 +355,7 @@ fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMat
         }
         let want = basis.ncols().saturating_sub(chosen.len());
         let taken: Vec<usize> = chosen.iter().map(|c| c.pivot).collect();
-        chosen.extend(pivot_vectors(e, &taken, want).into_iter().map(|(pivot, y)| Assigned {
-            layer: *layer,
-            pivot,
-            y,
-        }));
+        chosen.extend(pivot_vectors(e, &taken, want).into_iter().map(|(pivot, y)| Assigned { layer, pivot, y }));
     }
     chosen
 }

@@ -243,6 +243,7 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
+    tool: &explain::ToolSample,
     raw: &Reduced,
     scales: &[f64],
     threshold: f64,
@@ -250,8 +251,8 @@ fn hidden_scale(
     columns: &[String],
     kinds: &[crate::measure::ColumnKind],
 ) -> Option<LostDirection> {
-    let (j3, tips) = explain::tool_jacobian(problem, est);
-    let (delta, centre) = scale::scale_direction(problem, est, &j3, &tips)?;
+    let (j3, tips) = (&tool.j3, &tool.tips);
+    let (delta, centre) = scale::scale_direction(problem, est, j3, tips)?;
     // ‖Jδ‖ = ‖Rδ‖ and ‖Jδ − r‖² = ‖Rδ − Qᵀr‖² + (‖r‖² − ‖Qᵀr‖²).
     let image = &raw.r * nalgebra::DVector::from_column_slice(&delta);
     let norm = image.norm();
@@ -285,7 +286,7 @@ fn hidden_scale(
     combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
     let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
     let robot = nalgebra::DVector::from_column_slice(&delta[..n_robot]);
-    let tool_motion = (&j3 * robot).norm() / (explain::tool_norm(&j3, scales) * scaled_norm);
+    let tool_motion = (j3 * robot).norm() / (explain::tool_norm(j3, scales) * scaled_norm);
     Some(LostDirection {
         parameter: columns[held].clone(),
         kind: LossKind::Scale,
@@ -378,7 +379,7 @@ pub(crate) fn analyze_factored(
     let raw = problem.reduce(est, &all, None, None);
     let scales = column_scales(&raw.r, options.scaling);
     let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
-    let (sv, _) = linalg::svd_values_vectors(r.as_ref())?;
+    let sv = linalg::svd_values(r.as_ref())?;
     let s1 = sv.first().copied().unwrap_or(0.0);
     let threshold = options.rank_tolerance * s1;
     let rank = sv.iter().filter(|&&s| s > threshold).count();
@@ -391,12 +392,13 @@ pub(crate) fn analyze_factored(
     }
     let mut identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
     let kinds = problem.layout.column_kinds(problem.model);
-    let mut lost = explain::lost_directions(problem, est, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
-    if let Some(l) = hidden_scale(problem, est, &raw, &scales, threshold, &mut identifiable, &columns, &kinds) {
+    let tool = explain::ToolSample::new(problem, est);
+    let mut lost = explain::lost_directions(problem, est, &tool, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
+    if let Some(l) = hidden_scale(problem, est, &tool, &raw, &scales, threshold, &mut identifiable, &columns, &kinds) {
         lost.push(l);
     }
     let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
-    let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values_vectors(sub.as_ref())?.0 };
+    let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values(sub.as_ref())? };
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
         _ => f64::INFINITY,

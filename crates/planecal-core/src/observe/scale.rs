@@ -62,6 +62,9 @@ pub(super) fn scale_direction(
             |i, j| if j < n_robot { j3[(i, j)] } else { free[(i % 3, j - n_robot)] },
         );
     let b = DVector::from_fn(j3.nrows(), |i, _| tips[i / 3][i % 3] - c0[i % 3]);
+    if !field_may_be_exact(&a, &b) {
+        return None;
+    }
     let x = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
     if (&a * &x - &b).norm() > EXACT_FIELD * b.norm() {
         return None;
@@ -76,4 +79,19 @@ pub(super) fn scale_direction(
         }
     }
     Some((delta, centre))
+}
+
+/// Whether the fit `a·x ≈ b` can meet [`EXACT_FIELD`]: the same fit on the triangular factor of
+/// `[a | b]` (equal misfit and ‖b‖ up to round-off, an SVD of a few dozen rows instead of three
+/// per reading), with a margin far above that round-off. Most data sets fix the scale, so this
+/// refusal is the usual answer; when it passes, the fit is made on `a` itself, so the direction
+/// reported is the one of the full system to the last digit.
+fn field_may_be_exact(a: &DMatrix<f64>, b: &DVector<f64>) -> bool {
+    /// Factor by which the triangular fit's misfit may exceed [`EXACT_FIELD`] before the full
+    /// fit is skipped: round-off of either fit is ~1e-14 of ‖b‖, far below the 1e-8 test.
+    const MARGIN: f64 = 2.0;
+    let (ra, rb) = crate::linalg::compress_rows(a, DMatrix::from_column_slice(b.len(), 1, b.as_slice()));
+    let rb = rb.column(0).into_owned();
+    let Ok(x) = ra.clone().svd(true, true).solve(&rb, 1e-12) else { return true };
+    (&ra * &x - &rb).norm() <= MARGIN * EXACT_FIELD * rb.norm()
 }
