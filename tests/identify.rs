@@ -433,3 +433,54 @@ fn monte_carlo_scatter_matches_the_predicted_standard_deviations() {
     println!("mean variance ratio {mean_ratio:.3}");
     assert!((0.85..=1.15).contains(&mean_ratio), "{mean_ratio}");
 }
+
+/// The reported covariance is σ̂²(JᵀJ)⁻¹ with the Jacobian and residuals AT the returned estimate
+/// (a dense computation here), over noisy data sets whose fits stop on different rules — also
+/// when the fit stopped on its cost or step tolerance and the covariance reuses the factor its
+/// last step was solved from instead of a new pass over the data.
+#[test]
+fn the_covariance_is_that_of_the_jacobian_at_the_returned_estimate() {
+    use nalgebra::DMatrix;
+    use planecal_core::measure::{Estimate, Layout, Problem};
+    let f = fixture();
+    let noise = JointNoise { shape: NoiseShape::UniformStd, intensity: 50e-6 };
+    let mut stops = vec![];
+    for seed in 0..8 {
+        let mut rng = stream_rng(SEED, &[19, seed]);
+        let mut data = DataSet::new(6, entries(&f.planes, &[false; 3]));
+        for (s, joints) in f.joints.iter().enumerate() {
+            for q in joints {
+                data.add_touch(s, &noise.apply(q, &mut rng)).unwrap();
+            }
+        }
+        let cal = calibrate(&f.nominal, &data, &FitOptions::default()).unwrap();
+        let Termination::Converged(why) = &cal.termination else { panic!("{:?}", cal.termination) };
+        stops.push(why.clone());
+        let u = cal.uncertainty.as_ref().unwrap();
+
+        let model = cal.calibrated_model();
+        let layout = Layout::new(&data, model.free_indices());
+        let problem = Problem::new(model, &data, &layout).unwrap();
+        let (m, l) = (problem.n_rows(), problem.n_cols());
+        let (mut r, mut jac) = (vec![0.0; m], vec![0.0; m * l]);
+        problem.linearize(&Estimate::initial(model, &data), &mut r, &mut jac);
+        let names = layout.column_names(model, &data);
+        let cols: Vec<usize> = u.names.iter().map(|n| names.iter().position(|c| c == n).unwrap()).collect();
+        let k = cols.len();
+        let j = DMatrix::from_fn(m, k, |i, a| jac[i * l + cols[a]]);
+        let sigma2 = r.iter().map(|x| x * x).sum::<f64>() / (m - k) as f64;
+        let cov = (j.transpose() * &j).try_inverse().unwrap() * sigma2;
+        assert!((u.sigma / sigma2.sqrt() - 1.0).abs() < 1e-9, "{why}: σ̂ {} vs {}", u.sigma, sigma2.sqrt());
+        for a in 0..k {
+            for b in 0..k {
+                let scale = (cov[(a, a)] * cov[(b, b)]).sqrt();
+                let (got, want) = (u.covariance[a * k + b], cov[(a, b)]);
+                assert!((got - want).abs() <= 1e-6 * scale, "{why}: covariance ({a}, {b}) {got} vs {want}");
+            }
+        }
+    }
+    assert!(
+        stops.iter().any(|w| w.contains("cost") || w.contains("step")),
+        "no fit reached a tolerance stop, so the reused factor is not tested: {stops:?}"
+    );
+}

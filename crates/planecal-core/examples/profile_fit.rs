@@ -45,7 +45,7 @@ fn main() {
         data.n_rows(),
         cal.estimated.len(),
         cal.iterations,
-        cal.termination.status(),
+        cal.termination,
         ms(times[times.len() / 2]),
         ms(times[0]),
         ms(times[times.len() - 1]),

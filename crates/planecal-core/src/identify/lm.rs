@@ -73,8 +73,12 @@ pub(crate) struct LmRun {
     pub stop: Stop,
     pub iterations: usize,
     pub cost_history: Vec<f64>,
-    /// The reduction at `estimate`, when the run ended at the point it last reduced (gradient
-    /// test, no further decrease, iteration cap): the covariance needs no further pass then.
+    /// A reduction whose `R` serves the covariance at `estimate`, and the cost there: the
+    /// reduction at `estimate` when the run ended at the point it last reduced (gradient test,
+    /// no further decrease, iteration cap), or the one the last step was solved from when that
+    /// step met the cost or step tolerance (it moved the estimate by less than the tolerance of
+    /// the fit itself, so the Jacobian there is the same to that tolerance). Either way the
+    /// covariance needs no further pass over the data. (`qtr` belongs to the reduced point.)
     pub factor: Option<Reduced>,
 }
 
@@ -176,25 +180,17 @@ pub(crate) fn run(
                 est = trial;
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
-                if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
+                let converged = if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
+                    Some("relative cost reduction below tolerance")
+                } else if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
+                    Some("step below tolerance")
+                } else {
+                    None
+                };
+                if let Some(why) = converged {
                     history.push(cost_trial);
-                    return LmRun::ended(
-                        est,
-                        Stop::Converged("relative cost reduction below tolerance".into()),
-                        iterations,
-                        history,
-                        None,
-                    );
-                }
-                if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
-                    history.push(cost_trial);
-                    return LmRun::ended(
-                        est,
-                        Stop::Converged("step below tolerance".into()),
-                        iterations,
-                        history,
-                        None,
-                    );
+                    let factor = Some(Reduced { r: rmat, qtr, cost: cost_trial });
+                    return LmRun::ended(est, Stop::Converged(why.into()), iterations, history, factor);
                 }
                 break;
             }
