@@ -81,17 +81,25 @@ pub(super) fn scale_direction(
     Some((delta, centre))
 }
 
-/// Whether the fit `a·x ≈ b` can meet [`EXACT_FIELD`]: the same fit on the triangular factor of
-/// `[a | b]` (equal misfit and ‖b‖ up to round-off, an SVD of a few dozen rows instead of three
-/// per reading), with a margin far above that round-off. Most data sets fix the scale, so this
-/// refusal is the usual answer; when it passes, the fit is made on `a` itself, so the direction
-/// reported is the one of the full system to the last digit.
+/// Whether the fit `a·x ≈ b` (rows in triples, one per reading) can meet [`EXACT_FIELD`]: the
+/// same fit on a spread subset of the readings, about twice as many rows as columns, can only
+/// fit better than the whole, so a subset misfit above the test (against the whole ‖b‖) refuses
+/// the scale at the cost of a small SVD instead of one of three rows per reading. Most data sets
+/// fix the scale, so this is the usual answer; when it passes, the fit is made on the whole
+/// system, as before.
 fn field_may_be_exact(a: &DMatrix<f64>, b: &DVector<f64>) -> bool {
-    /// Factor by which the triangular fit's misfit may exceed [`EXACT_FIELD`] before the full
-    /// fit is skipped: round-off of either fit is ~1e-14 of ‖b‖, far below the 1e-8 test.
+    /// Factor by which the subset's misfit must exceed the test before the full fit is skipped:
+    /// round-off of either fit is ~1e-14 of ‖b‖, far below the 1e-8 test.
     const MARGIN: f64 = 2.0;
-    let (ra, rb) = crate::linalg::compress_rows(a, DMatrix::from_column_slice(b.len(), 1, b.as_slice()));
-    let rb = rb.column(0).into_owned();
-    let Ok(x) = ra.clone().svd(true, true).solve(&rb, 1e-12) else { return true };
-    (&ra * &x - &rb).norm() <= MARGIN * EXACT_FIELD * rb.norm()
+    let readings = a.nrows() / 3;
+    let wanted = (2 * a.ncols()).div_ceil(3).max(1);
+    let stride = (readings / wanted).max(1);
+    if stride == 1 {
+        return true; // the subset would be the whole: test the whole
+    }
+    let rows: Vec<usize> = (0..readings).step_by(stride).flat_map(|i| 3 * i..3 * i + 3).collect();
+    let sub_a = DMatrix::from_fn(rows.len(), a.ncols(), |i, j| a[(rows[i], j)]);
+    let sub_b = DVector::from_fn(rows.len(), |i, _| b[rows[i]]);
+    let Ok(x) = sub_a.clone().svd(true, true).solve(&sub_b, 1e-12) else { return true };
+    (&sub_a * &x - &sub_b).norm() <= MARGIN * EXACT_FIELD * b.norm()
 }
