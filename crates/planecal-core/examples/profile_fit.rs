@@ -15,7 +15,6 @@
 //! to fit the same thing.
 
 #[path = "../../../benches/peers_common.rs"]
-#[allow(dead_code)]
 mod common;
 
 use std::time::Instant;

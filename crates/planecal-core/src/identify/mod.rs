@@ -376,21 +376,43 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
-    let (mut report, all_columns, pending) = observe::analyze_split(&problem, &start, &options.observe)?;
+    let (report, all_columns) = observe::analyze_factored(&problem, &start, &options.observe)?;
     let mut active = report.identifiable.clone();
     active.sort_unstable();
     // The analysis reduced every column at the start: the first LM iteration needs only the active ones.
     let first = all_columns.map(|f| f.restrict(&active));
     let names = report.columns.clone();
-    // The fit needs the identifiable set, not the words for what is lost: on a second core the
-    // explanation runs beside it (a third of a small calibration).
-    let (explained, fitted) = rayon::join(
-        || pending.map_or(Ok(vec![]), |p| p.explain(&problem, &start, &names)),
-        || fit(&problem, &start, &active, first, &names, options),
-    );
-    report.complete(explained?);
-    let Fitted { run, iterations, residuals_before, residuals_after, uncertainty, outliers } = fitted?;
+
+    let mut r0 = vec![0.0; problem.n_rows()];
+    problem.residuals(&start, &mut r0);
+    let residuals_before = residual_stats(data, &r0);
+
+    let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
+    let mut iterations = run.iterations;
+    let robust = if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
+        reweight(&problem, &active, &mut run, &mut iterations, options)?
+    } else {
+        Robust::default()
+    };
+    let Robust { weights, mut run_weights, outliers, working } = robust;
+    let final_problem;
+    let problem = if let Some(working) = &working {
+        final_problem = Problem::new(model, working, &layout)?;
+        let start_again = run.estimate.clone();
+        run = lm::run(&final_problem, &start_again, &active, None, None, &options.lm);
+        run_weights = None;
+        iterations += run.iterations;
+        &final_problem
+    } else {
+        &problem
+    };
     let termination = termination(&run.stop, &report);
+
+    let mut r = vec![0.0; data.n_rows()];
+    Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
+    let residuals_after = residual_stats(data, &r);
+    let factor = if run_weights == weights { run.factor.take() } else { None };
+    let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), factor, &names);
 
     let calibrated = model.with_values(&run.estimate.values)?;
     let mut planes = data.planes().to_vec();
@@ -413,60 +435,6 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
         uncertainty,
         outliers,
     })
-}
-
-/// What the fit of a calibration yields, before its termination is judged against the lost
-/// directions.
-struct Fitted {
-    run: lm::LmRun,
-    iterations: usize,
-    residuals_before: Vec<ResidualStats>,
-    residuals_after: Vec<ResidualStats>,
-    uncertainty: Option<Uncertainty>,
-    outliers: Vec<Outlier>,
-}
-
-/// LM on the `active` columns from `start` (`first`: the reduction there), the robust stage, the
-/// residual statistics and the covariance.
-fn fit(
-    problem: &Problem<'_>,
-    start: &Estimate,
-    active: &[usize],
-    first: Option<Reduced>,
-    names: &[String],
-    options: &FitOptions,
-) -> Result<Fitted> {
-    let (model, data, layout) = (problem.model, problem.data, problem.layout);
-    let mut r0 = vec![0.0; problem.n_rows()];
-    problem.residuals(start, &mut r0);
-    let residuals_before = residual_stats(data, &r0);
-
-    let mut run = lm::run(problem, start, active, None, first, &options.lm);
-    let mut iterations = run.iterations;
-    let robust = if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
-        reweight(problem, active, &mut run, &mut iterations, options)?
-    } else {
-        Robust::default()
-    };
-    let Robust { weights, mut run_weights, outliers, working } = robust;
-    let final_problem;
-    let fit_problem = if let Some(working) = &working {
-        final_problem = Problem::new(model, working, layout)?;
-        let start_again = run.estimate.clone();
-        run = lm::run(&final_problem, &start_again, active, None, None, &options.lm);
-        run_weights = None;
-        iterations += run.iterations;
-        &final_problem
-    } else {
-        problem
-    };
-
-    let mut r = vec![0.0; data.n_rows()];
-    problem.residuals(&run.estimate, &mut r);
-    let residuals_after = residual_stats(data, &r);
-    let factor = if run_weights == weights { run.factor.take() } else { None };
-    let uncertainty = uncertainty(fit_problem, &run.estimate, active, weights.as_deref(), factor, names);
-    Ok(Fitted { run, iterations, residuals_before, residuals_after, uncertainty, outliers })
 }
 
 /// What the robust stage leaves for the final fit and the covariance.

@@ -344,73 +344,17 @@ fn hidden_scale(
 /// # }
 /// ```
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
-    let (mut report, _, pending) = analyze_split(problem, est, options)?;
-    if let Some(pending) = pending {
-        pending.finish(problem, est, &mut report)?;
-    }
-    Ok(report)
+    Ok(analyze_factored(problem, est, options)?.0)
 }
 
-/// The explanation of the lost directions an analysis leaves to do ([`analyze_split`]): only the
-/// report's `lost` needs it, not the identifiable set a fit starts from, so a fit can run beside
-/// it (it is a third of a small calibration).
-pub(crate) struct PendingExplanation {
-    tool: explain::ToolSample,
-    /// The column-scaled triangular factor of the Jacobian.
-    r: Mat<f64>,
-    scales: Vec<f64>,
-    /// The selected columns before the hidden scale held one of them.
-    selected: Vec<usize>,
-    kinds: Vec<crate::measure::ColumnKind>,
-}
-
-impl PendingExplanation {
-    /// The lost directions of the columns left out of the selection, in words.
-    pub(crate) fn explain(
-        &self,
-        problem: &Problem<'_>,
-        est: &Estimate,
-        columns: &[String],
-    ) -> Result<Vec<LostDirection>> {
-        explain::lost_directions(
-            problem,
-            est,
-            &self.tool,
-            self.r.as_ref(),
-            &self.scales,
-            &self.selected,
-            columns,
-            &self.kinds,
-        )
-    }
-
-    /// Completes `report` (from the same [`analyze_split`]) with the explained directions, put
-    /// before the hidden scale it already holds, as [`analyze`] reports them.
-    pub(crate) fn finish(self, problem: &Problem<'_>, est: &Estimate, report: &mut ObservabilityReport) -> Result<()> {
-        let explained = self.explain(problem, est, &report.columns)?;
-        report.complete(explained);
-        Ok(())
-    }
-}
-
-impl ObservabilityReport {
-    /// Puts the explained lost directions before those already listed (the hidden scale).
-    pub(crate) fn complete(&mut self, explained: Vec<LostDirection>) {
-        let hidden = std::mem::replace(&mut self.lost, explained);
-        self.lost.extend(hidden);
-    }
-}
-
-/// [`analyze`] without the explanation of the lost directions (returned to do, none without
-/// columns): the report's `lost` holds only a hidden scale until
-/// [`PendingExplanation::finish`] or [`ObservabilityReport::complete`]. Also returns the
-/// unweighted, unscaled reduction of all columns at `est` it was computed from (none without
-/// columns), so a fit can start from it instead of streaming the Jacobian again.
-pub(crate) fn analyze_split(
+/// [`analyze`], also returning the unweighted, unscaled reduction of all columns at `est` it
+/// was computed from (none without columns), so a fit can start from it instead of streaming
+/// the Jacobian again.
+pub(crate) fn analyze_factored(
     problem: &Problem<'_>,
     est: &Estimate,
     options: &ObserveOptions,
-) -> Result<(ObservabilityReport, Option<Reduced>, Option<PendingExplanation>)> {
+) -> Result<(ObservabilityReport, Option<Reduced>)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
@@ -429,7 +373,7 @@ pub(crate) fn analyze_split(
             indices: Indices::from_singular_values(&[], problem.n_rows()),
             checks: checks::run(problem, est),
         };
-        return Ok((report, None, None));
+        return Ok((report, None));
     }
     let all: Vec<usize> = (0..columns.len()).collect();
     let raw = problem.reduce(est, &all, None, None);
@@ -449,11 +393,10 @@ pub(crate) fn analyze_split(
     let mut identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
     let kinds = problem.layout.column_kinds(problem.model);
     let tool = explain::ToolSample::new(problem, est);
-    let selected = identifiable.clone();
-    let lost: Vec<LostDirection> =
-        hidden_scale(problem, est, &tool, &raw, &scales, threshold, &mut identifiable, &columns, &kinds)
-            .into_iter()
-            .collect();
+    let mut lost = explain::lost_directions(problem, est, &tool, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
+    if let Some(l) = hidden_scale(problem, est, &tool, &raw, &scales, threshold, &mut identifiable, &columns, &kinds) {
+        lost.push(l);
+    }
     let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
     let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values(sub.as_ref())? };
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
@@ -476,5 +419,5 @@ pub(crate) fn analyze_split(
         indices: Indices::from_singular_values(&sub_sv, problem.n_rows()),
         checks: checks::run(problem, est),
     };
-    Ok((report, Some(raw), Some(PendingExplanation { tool, r, scales, selected, kinds })))
+    Ok((report, Some(raw)))
 }
