@@ -42,6 +42,7 @@ pub fn point_jacobians(
     check(model, params, joints, rows)?;
     check_columns(model, columns)?;
     let (nj, nc) = (model.n_joints(), columns.len());
+    let every = every_parameter(columns, model.n_params());
     let mut out = vec![0.0; rows * 3 * nc];
     if nc == 0 {
         return Ok(out);
@@ -51,10 +52,7 @@ pub fn point_jacobians(
         |ws, (i, o)| {
             point_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj]);
             for (a, o) in o.chunks_exact_mut(nc).enumerate() {
-                let row = ws.row(a);
-                for (o, &p) in o.iter_mut().zip(columns) {
-                    *o = row[p];
-                }
+                select(ws.row(a), columns, every, o);
             }
         },
     );
@@ -84,6 +82,7 @@ pub fn projected_jacobians(
         return Err(Error::Data(format!("direction row {i} is not finite")));
     }
     let (nj, nc) = (model.n_joints(), columns.len());
+    let every = every_parameter(columns, model.n_params());
     let mut out = vec![0.0; rows * nc];
     if nc == 0 {
         return Ok(out);
@@ -93,13 +92,27 @@ pub fn projected_jacobians(
         |ws, (i, o)| {
             let direction = &directions[if directions.len() == 1 { 0 } else { i }];
             projected_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj], direction);
-            let row = ws.row(0);
-            for (o, &p) in o.iter_mut().zip(columns) {
-                *o = row[p];
-            }
+            select(ws.row(0), columns, every, o);
         },
     );
     Ok(out)
+}
+
+/// Whether `columns` are all `n` parameters in order (the default of the fronts).
+fn every_parameter(columns: &[usize], n: usize) -> bool {
+    columns.len() == n && columns.iter().enumerate().all(|(i, &p)| p == i)
+}
+
+/// `row[columns]` into `out`: one copy when the columns are `every` parameter, else a gather.
+#[inline]
+fn select(row: &[f64], columns: &[usize], every: bool, out: &mut [f64]) {
+    if every {
+        out.copy_from_slice(row);
+    } else {
+        for (o, &p) in out.iter_mut().zip(columns) {
+            *o = row[p];
+        }
+    }
 }
 
 /// Rejects a parameter vector of the wrong length, a joint array that is not `rows` rows of

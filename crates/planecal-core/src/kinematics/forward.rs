@@ -19,8 +19,7 @@ pub fn tool_pose(model: &Model, params: &[f64], q: &[f64]) -> Result<Pose> {
 /// model changed). Hot path of residual evaluation: unchecked beyond debug assertions.
 #[inline]
 pub fn tool_point(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f64]) -> Vector3<f64> {
-    ws.refresh(model, params);
-    ws.sweep_back::<false>(params, q)
+    ws.sweep(model, params, q, [])
 }
 
 /// Rejects a parameter vector of the wrong length and a joint vector that

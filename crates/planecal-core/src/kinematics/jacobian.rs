@@ -11,10 +11,7 @@ use crate::model::Model;
 /// checks beyond debug assertions.
 #[inline]
 pub fn point_jacobian(model: &Model, params: &[f64], ws: &mut Workspace, q: &[f64]) -> Vector3<f64> {
-    ws.refresh(model, params);
-    let tip = ws.sweep_back::<true>(params, q);
-    ws.sweep_columns([Vector3::x(), Vector3::y(), Vector3::z()]);
-    tip
+    ws.sweep(model, params, q, [Vector3::x(), Vector3::y(), Vector3::z()])
 }
 
 /// Tool point and `dᵀ ∂r/∂p` at joints `q`, left in [`Workspace::row`]`(0)`: the parameter
@@ -29,8 +26,5 @@ pub fn projected_jacobian(
     q: &[f64],
     direction: &Vector3<f64>,
 ) -> Vector3<f64> {
-    ws.refresh(model, params);
-    let tip = ws.sweep_back::<true>(params, q);
-    ws.sweep_columns([*direction]);
-    tip
+    ws.sweep(model, params, q, [*direction])
 }

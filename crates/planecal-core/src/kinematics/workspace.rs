@@ -5,8 +5,13 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 
 use super::Pose;
+use super::simd::{LANES, Width};
 use crate::model::{Axis, Elementary, Model};
-use crate::trig::sin_cos;
+use crate::trig::{sin_cos, sin_cos_lanes};
+
+/// `LANES` motions' Plücker lines, one array per coordinate (`w.x, w.y, w.z, m.x, m.y, m.z`),
+/// so the columns of a block are six vector products and five vector sums.
+type Block = [[f64; LANES]; 6];
 
 /// The chain between two joints, compiled for one parameter vector: a constant rigid motion
 /// `C`, then (except for the last) the joint's own motion.
@@ -15,11 +20,20 @@ struct Span {
     /// Motions of the span: `first..end` of the model's list, the joint's motion last.
     first: usize,
     end: usize,
+    /// The span's first line block; it has `(end − first).div_ceil(LANES)` blocks.
+    block: usize,
     /// `C`, the product of the span's constant motions.
     rotation: Matrix3<f64>,
     translation: Vector3<f64>,
     /// The joint motion closing the span: (joint index, motion index).
     joint: Option<(usize, usize)>,
+}
+
+impl Span {
+    /// Number of line blocks of the span.
+    fn blocks(&self) -> usize {
+        (self.end - self.first).div_ceil(LANES)
+    }
 }
 
 /// Reusable buffers of the Jacobian sweeps, so the hot path does not allocate (Pinocchio's
@@ -32,6 +46,12 @@ struct Span {
 /// `n · (w × (p − o)) = w · (p × n) + (o × w) · n`: one 6-term dot product with the direction's
 /// wrench `(p × n, n)`, the same for all motions of the span.
 ///
+/// The lines are stored in blocks of [`LANES`] motions, each span starting a new block (its
+/// last block padded with zero lines), so a span's columns are whole vectors; the columns of a
+/// block are written to the row from the block's first motion on, and the padding lanes of a
+/// span's last block land on the next span's first columns, which that span writes afterwards
+/// (the row buffers carry `LANES − 1` values past the last parameter for the last span).
+///
 /// The workspace knows what it is compiled for by the model's shared motion list (it keeps a
 /// handle on it, so the pointer cannot be reused by another model while compared) and a bitwise
 /// copy of the parameter vector: no process-wide counter, and clones of a model share the
@@ -43,28 +63,38 @@ pub struct Workspace {
     /// The parameter vector the spans and lines were compiled at (NaN before the first).
     compiled_for: Vec<f64>,
     spans: Vec<Span>,
-    /// Plücker lines, one array per coordinate (`w.x, w.y, w.z, m.x, m.y, m.z`).
-    lines: [Vec<f64>; 6],
-    /// Each span's joint motion at the current reading: sine and cosine, or the displacement.
-    joint: Vec<(f64, f64)>,
+    /// The motions' Plücker lines, span by span.
+    blocks: Vec<Block>,
+    /// Each span's joint angle at the current reading (0 for a prismatic joint or none), then
+    /// its sine and cosine, or for a prismatic joint the displacement and 0; padded to whole
+    /// vectors.
+    angles: Vec<f64>,
+    sines: Vec<f64>,
+    cosines: Vec<f64>,
     /// The tool point in each span's start frame at the current reading.
     points: Vec<Vector3<f64>>,
-    /// Columns of the current reading, one array per measuring direction.
+    /// Columns of the current reading, one array per measuring direction (padded).
     columns: [Vec<f64>; 3],
+    /// The vector width of the sweeps on this CPU.
+    width: Width,
 }
 
 impl Workspace {
     /// Buffers sized for `model`.
     pub fn new(model: &Model) -> Self {
         let (n, spans) = (model.n_params(), model.n_joints() + 1);
+        let joints = spans.div_ceil(LANES) * LANES;
         Workspace {
             motions: Arc::clone(&model.motions),
             compiled_for: vec![f64::NAN; n],
             spans: Vec::with_capacity(spans),
-            lines: std::array::from_fn(|_| vec![0.0; n]),
-            joint: vec![(0.0, 1.0); spans],
+            blocks: Vec::with_capacity(n.div_ceil(LANES) + spans),
+            angles: vec![0.0; joints],
+            sines: vec![0.0; joints],
+            cosines: vec![1.0; joints],
             points: vec![Vector3::zeros(); spans],
-            columns: std::array::from_fn(|_| vec![0.0; n]),
+            columns: std::array::from_fn(|_| vec![0.0; n + LANES - 1]),
+            width: Width::detect(),
         }
     }
 
@@ -72,63 +102,126 @@ impl Workspace {
     /// components of `∂r/∂p`) or [`super::projected_jacobian`] (`a` = 0), one value per
     /// parameter in the model's order.
     pub fn row(&self, a: usize) -> &[f64] {
-        &self.columns[a]
+        &self.columns[a][..self.motions.len()]
+    }
+
+    /// The tool point at joints `q`, and if `D > 0` the columns of the `D` measuring
+    /// `directions` (in the reference frame) in [`Workspace::row`]: the one entry of the
+    /// algorithms, which picks the vector width.
+    #[inline]
+    pub(crate) fn sweep<const D: usize>(
+        &mut self,
+        model: &Model,
+        params: &[f64],
+        q: &[f64],
+        directions: [Vector3<f64>; D],
+    ) -> Vector3<f64> {
+        match self.width {
+            Width::Baseline => self.sweep_any::<D, false>(model, params, q, directions),
+            // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
+            #[cfg(target_arch = "x86_64")]
+            Width::Avx2 => unsafe { self.sweep_avx2::<D>(model, params, q, directions) },
+        }
+    }
+
+    /// [`Workspace::sweep_any`] compiled with AVX2: the same operations, four lanes at a time.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sweep_avx2<const D: usize>(
+        &mut self,
+        model: &Model,
+        params: &[f64],
+        q: &[f64],
+        directions: [Vector3<f64>; D],
+    ) -> Vector3<f64> {
+        self.sweep_any::<D, true>(model, params, q, directions)
+    }
+
+    /// The body of [`Workspace::sweep`], inlined into each width's function; `AVX2`: the
+    /// columns with AVX2 vectors (only when the CPU has them).
+    #[inline(always)]
+    fn sweep_any<const D: usize, const AVX2: bool>(
+        &mut self,
+        model: &Model,
+        params: &[f64],
+        q: &[f64],
+        directions: [Vector3<f64>; D],
+    ) -> Vector3<f64> {
+        self.refresh(model, params);
+        if D == 0 {
+            return self.sweep_back::<false>(params, q);
+        }
+        let tip = self.sweep_back::<true>(params, q);
+        self.sweep_columns::<D, AVX2>(directions);
+        tip
     }
 
     /// Compiles `model` at `params` unless already done: a pointer comparison of the structure
-    /// and a bitwise one of the values, cheap next to a sweep, so every algorithm calls it.
-    #[inline]
-    pub(crate) fn refresh(&mut self, model: &Model, params: &[f64]) {
+    /// and a bitwise one of the values, cheap next to a sweep, so every call makes it.
+    #[inline(always)]
+    fn refresh(&mut self, model: &Model, params: &[f64]) {
         debug_assert_eq!(params.len(), model.n_params());
         if !Arc::ptr_eq(&self.motions, &model.motions) {
             *self = Workspace::new(model);
         }
-        let changed = self.compiled_for.iter().zip(params).fold(0u64, |acc, (a, b)| acc | (a.to_bits() ^ b.to_bits()));
-        if changed == 0 && !self.spans.is_empty() {
-            return;
+        if self.spans.is_empty() || !same_bits(&self.compiled_for, params) {
+            self.compile(params);
         }
-        self.compile(params);
     }
 
     /// Compiles the spans and lines at `params`.
     fn compile(&mut self, params: &[f64]) {
         self.spans.clear();
+        self.blocks.clear();
         let mut frame = Pose::identity();
         let mut first = 0;
-        for (k, (m, &v)) in self.motions.iter().zip(params).enumerate() {
+        let motions = Arc::clone(&self.motions);
+        for (k, (m, &v)) in motions.iter().zip(params).enumerate() {
             let w = frame.world_axis(m.axis);
             let line = if m.rotation { [w, frame.translation.cross(&w)] } else { [Vector3::zeros(), w] };
-            for (c, x) in line.iter().flat_map(|u| u.iter()).enumerate() {
-                self.lines[c][k] = *x;
+            let lane = (k - first) % LANES;
+            if lane == 0 {
+                self.blocks.push([[0.0; LANES]; 6]);
             }
-            match m.joint {
-                Some(j) => {
-                    self.spans.push(Span {
-                        first,
-                        end: k + 1,
-                        rotation: frame.rotation,
-                        translation: frame.translation,
-                        joint: Some((j, k)),
-                    });
-                    frame = Pose::identity();
-                    first = k + 1;
-                }
+            let block = self.blocks.last_mut().expect("a block was pushed at the span's first motion");
+            for (c, x) in line.iter().flat_map(|u| u.iter()).enumerate() {
+                block[c][lane] = *x;
+            }
+            let span_end = match m.joint {
+                Some(j) => Some(Some((j, k))),
                 None if m.rotation => {
                     let (s, c) = sin_cos(v);
                     frame.rotate(m.axis, s, c);
+                    None
                 }
-                None => frame.translate(m.axis, v),
+                None => {
+                    frame.translate(m.axis, v);
+                    None
+                }
+            };
+            if let Some(joint) = span_end {
+                self.push_span(first, k + 1, &frame, joint);
+                frame = Pose::identity();
+                first = k + 1;
             }
         }
-        self.spans.push(Span {
-            first,
-            end: self.motions.len(),
-            rotation: frame.rotation,
-            translation: frame.translation,
-            joint: None,
-        });
+        self.push_span(first, motions.len(), &frame, None);
         self.compiled_for.clear();
         self.compiled_for.extend_from_slice(params);
+    }
+
+    /// Records the span `first..end` with constant motion `frame`, closed by `joint`; its
+    /// blocks are the last ones pushed (none if the span is empty).
+    fn push_span(&mut self, first: usize, end: usize, frame: &Pose, joint: Option<(usize, usize)>) {
+        let blocks = (end - first).div_ceil(LANES);
+        self.spans.push(Span {
+            first,
+            end,
+            block: self.blocks.len() - blocks,
+            rotation: frame.rotation,
+            translation: frame.translation,
+            joint,
+        });
     }
 
     /// Backward sweep: carries the tool origin from the last span to the reference frame —
@@ -136,24 +229,29 @@ impl Workspace {
     /// every span's start frame if `RECORD`. Returns the tool point. The workspace must be
     /// compiled for `params`.
     #[inline(always)]
-    pub(crate) fn sweep_back<const RECORD: bool>(&mut self, params: &[f64], q: &[f64]) -> Vector3<f64> {
-        let Workspace { motions, spans, joint, points, .. } = self;
-        // The joints' sines first, in a loop of independent iterations the CPU can overlap.
-        for (span, motion) in spans.iter().zip(joint.iter_mut()) {
-            if let Some((j, k)) = span.joint {
-                let v = params[k] + q[j];
-                *motion = if motions[k].rotation { sin_cos(v) } else { (v, 0.0) };
-            }
+    fn sweep_back<const RECORD: bool>(&mut self, params: &[f64], q: &[f64]) -> Vector3<f64> {
+        let Workspace { motions, spans, angles, sines, cosines, points, .. } = self;
+        // All joints' sines and cosines first, a vector of joints at a time.
+        for (span, angle) in spans.iter().zip(angles.iter_mut()) {
+            *angle = match span.joint {
+                Some((j, k)) if motions[k].rotation => params[k] + q[j],
+                _ => 0.0,
+            };
         }
+        sin_cos_lanes(angles, sines, cosines);
         let mut p = Vector3::zeros();
-        for ((span, &(s, c)), point) in spans.iter().zip(joint.iter()).zip(points.iter_mut()).rev() {
-            if let Some((_, k)) = span.joint {
+        for (i, span) in spans.iter().enumerate().rev() {
+            if let Some((j, k)) = span.joint {
                 let m = &motions[k];
-                p = if m.rotation { rotate_point(m.axis, s, c, &p) } else { p + axis_vector(m.axis) * s };
+                p = if m.rotation {
+                    rotate_point(m.axis, sines[i], cosines[i], &p)
+                } else {
+                    p + axis_vector(m.axis) * (params[k] + q[j])
+                };
             }
             p = span.rotation * p + span.translation;
             if RECORD {
-                *point = p;
+                points[i] = p;
             }
         }
         p
@@ -163,26 +261,22 @@ impl Workspace {
     /// frame) after a recording [`Workspace::sweep_back`]: per span, the wrenches `(p × n, n)`
     /// and every motion's column.
     #[inline(always)]
-    pub(crate) fn sweep_columns<const D: usize>(&mut self, mut directions: [Vector3<f64>; D]) {
-        let Workspace { motions, spans, lines, joint, points, columns, .. } = self;
-        let [l0, l1, l2, l3, l4, l5] = lines;
+    fn sweep_columns<const D: usize, const AVX2: bool>(&mut self, mut directions: [Vector3<f64>; D]) {
+        let Workspace { motions, spans, blocks, sines, cosines, points, columns, .. } = self;
         for (i, span) in spans.iter().enumerate() {
             let p = points[i];
-            let wrenches = directions.map(|n| [p.cross(&n), n]);
-            let range = span.first..span.end;
-            let (a, b, c, d, e, g) = (
-                &l0[range.clone()],
-                &l1[range.clone()],
-                &l2[range.clone()],
-                &l3[range.clone()],
-                &l4[range.clone()],
-                &l5[range.clone()],
-            );
-            for (out, [f, n]) in columns.iter_mut().zip(&wrenches) {
-                let o = &mut out[range.clone()];
-                for k in 0..o.len() {
-                    o[k] = a[k] * f.x + b[k] * f.y + c[k] * f.z + d[k] * n.x + e[k] * n.y + g[k] * n.z;
+            let (blocks, start) = (&blocks[span.block..span.block + span.blocks()], span.first);
+            for (out, n) in columns.iter_mut().zip(&directions) {
+                let f = p.cross(n);
+                let out = &mut out[start..start + blocks.len() * LANES];
+                let wrench = [f.x, f.y, f.z, n.x, n.y, n.z];
+                #[cfg(target_arch = "x86_64")]
+                if AVX2 {
+                    // SAFETY: `AVX2` is set only by `sweep_avx2`, run only on CPUs with AVX2.
+                    unsafe { block_columns_avx2(blocks, wrench, out) };
+                    continue;
                 }
+                block_columns(blocks, wrench, out);
             }
             // The directions in the next span's frame: undo C, then the joint's rotation.
             let Some((_, k)) = span.joint else { break };
@@ -190,12 +284,56 @@ impl Workspace {
             for n in directions.iter_mut() {
                 *n = span.rotation.tr_mul(n);
                 if m.rotation {
-                    let (s, c) = joint[i];
-                    *n = rotate_point(m.axis, -s, c, n);
+                    *n = rotate_point(m.axis, -sines[i], cosines[i], n);
                 }
             }
         }
     }
+}
+
+/// The columns `lines · wrench` of `blocks`, into `out` (`LANES` values per block), summed in
+/// the same order at every vector width.
+#[inline(always)]
+fn block_columns(blocks: &[Block], wrench: [f64; 6], out: &mut [f64]) {
+    let [f0, f1, f2, n0, n1, n2] = wrench;
+    for (o, [a, b, c, d, e, g]) in out.chunks_exact_mut(LANES).zip(blocks) {
+        let o: &mut [f64; LANES] = o.try_into().expect("a chunk of LANES values");
+        for j in 0..LANES {
+            o[j] = a[j] * f0 + b[j] * f1 + c[j] * f2 + d[j] * n0 + e[j] * n1 + g[j] * n2;
+        }
+    }
+}
+
+/// [`block_columns`] with AVX2 vectors, one block per vector: the same products and sums in
+/// the same order. (Written with intrinsics because the compiler, left to itself, vectorises
+/// across blocks with gathers instead.)
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn block_columns_avx2(blocks: &[Block], wrench: [f64; 6], out: &mut [f64]) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
+    const { assert!(LANES == 4, "an AVX2 vector holds four f64") };
+    let [f0, f1, f2, n0, n1, n2] = wrench;
+    let (f0, f1, f2) = (_mm256_set1_pd(f0), _mm256_set1_pd(f1), _mm256_set1_pd(f2));
+    let (n0, n1, n2) = (_mm256_set1_pd(n0), _mm256_set1_pd(n1), _mm256_set1_pd(n2));
+    for (o, [a, b, c, d, e, g]) in out.chunks_exact_mut(LANES).zip(blocks) {
+        // SAFETY: every row of a block and every chunk of `out` holds LANES = 4 values.
+        unsafe {
+            let mut sum = _mm256_mul_pd(_mm256_loadu_pd(a.as_ptr()), f0);
+            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(b.as_ptr()), f1));
+            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(c.as_ptr()), f2));
+            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(d.as_ptr()), n0));
+            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(e.as_ptr()), n1));
+            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(g.as_ptr()), n2));
+            _mm256_storeu_pd(o.as_mut_ptr(), sum);
+        }
+    }
+}
+
+/// Whether two slices hold the same bits (the parameter vector compiled for and the one given).
+#[inline(always)]
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0, |diff, (x, y)| diff | (x.to_bits() ^ y.to_bits())) == 0
 }
 
 /// `Rot(axis, s, c) · p`.
@@ -218,5 +356,40 @@ fn axis_vector(axis: Axis) -> Vector3<f64> {
         Axis::Y => Vector3::y(),
         Axis::Z => Vector3::z(),
         Axis::Unit(u) => u,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::{Width, Workspace};
+    use crate::model::{PumaOptions, puma560};
+
+    /// Every vector width gives the same bits: the tool point, the three rows of the point
+    /// Jacobian and a projected row, at random joints (PUMA 560 with its offsets perturbed, so
+    /// no line is axis-aligned by accident).
+    #[test]
+    fn every_width_gives_the_same_bits() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(19);
+        let params: Vec<f64> = model.values().iter().map(|v| v + rng.random_range(-1e-3..1e-3)).collect();
+        let mut baseline = Workspace::new(&model);
+        baseline.width = Width::Baseline;
+        let mut detected = Workspace::new(&model);
+        for _ in 0..200 {
+            let q: Vec<f64> = (0..model.n_joints()).map(|_| rng.random_range(-7.0..7.0)).collect();
+            let n = Vector3::new(rng.random_range(-1.0..1.0), 0.3, -0.5).normalize();
+            let rows = |ws: &mut Workspace| {
+                let tip = ws.sweep(&model, &params, &q, [Vector3::x(), Vector3::y(), Vector3::z()]);
+                let point: Vec<u64> = (0..3).flat_map(|a| ws.row(a).to_vec()).map(f64::to_bits).collect();
+                let tip_row = ws.sweep(&model, &params, &q, [n]);
+                let row: Vec<u64> = ws.row(0).iter().map(|x| x.to_bits()).collect();
+                (tip.map(f64::to_bits), point, tip_row.map(f64::to_bits), row)
+            };
+            assert_eq!(rows(&mut baseline), rows(&mut detected), "q = {q:?}");
+        }
     }
 }
