@@ -5,6 +5,8 @@
 //! rows, hence the explicit row count). Every reading is checked first, so an error names the
 //! first bad row and no thread panics.
 
+use std::mem::MaybeUninit;
+
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -43,20 +45,12 @@ pub fn point_jacobians(
     check_columns(model, columns)?;
     let (nj, nc) = (model.n_joints(), columns.len());
     let every = every_parameter(columns, model.n_params());
-    let mut out = vec![0.0; rows * 3 * nc];
-    if nc == 0 {
-        return Ok(out);
-    }
-    out.par_chunks_mut(3 * nc).enumerate().with_min_len(JACOBIAN_ROWS_PER_TASK).for_each_init(
-        || Workspace::new(model),
-        |ws, (i, o)| {
-            point_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj]);
-            for (a, o) in o.chunks_exact_mut(nc).enumerate() {
-                select(ws.row(a), columns, every, o);
-            }
-        },
-    );
-    Ok(out)
+    Ok(par_rows(model, rows, 3 * nc, |ws, i, o| {
+        point_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj]);
+        for (a, o) in o.chunks_exact_mut(nc).enumerate() {
+            select(ws.row(a), columns, every, o);
+        }
+    }))
 }
 
 /// Projected rows `dᵀ ∂r/∂p` of `rows` joint vectors for the parameters `columns`:
@@ -83,19 +77,36 @@ pub fn projected_jacobians(
     }
     let (nj, nc) = (model.n_joints(), columns.len());
     let every = every_parameter(columns, model.n_params());
-    let mut out = vec![0.0; rows * nc];
-    if nc == 0 {
-        return Ok(out);
+    Ok(par_rows(model, rows, nc, |ws, i, o| {
+        let direction = &directions[if directions.len() == 1 { 0 } else { i }];
+        projected_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj], direction);
+        select(ws.row(0), columns, every, o);
+    }))
+}
+
+/// `rows × width` values, row `i` written by `fill(ws, i, row)` — which must write every value
+/// of the row — in parallel with one [`Workspace`] per task. The rows go straight into
+/// uninitialised memory: zeroing a 10⁴ × 3 × 60 result first cost about a third as many
+/// instructions as computing it (callgrind, from Python).
+fn par_rows(
+    model: &Model,
+    rows: usize,
+    width: usize,
+    fill: impl Fn(&mut Workspace, usize, &mut [MaybeUninit<f64>]) + Sync,
+) -> Vec<f64> {
+    let len = rows * width;
+    let mut out: Vec<f64> = Vec::with_capacity(len);
+    if width > 0 {
+        out.spare_capacity_mut()[..len]
+            .par_chunks_mut(width)
+            .enumerate()
+            .with_min_len(JACOBIAN_ROWS_PER_TASK)
+            .for_each_init(|| Workspace::new(model), |ws, (i, row)| fill(ws, i, row));
     }
-    out.par_chunks_mut(nc).enumerate().with_min_len(JACOBIAN_ROWS_PER_TASK).for_each_init(
-        || Workspace::new(model),
-        |ws, (i, o)| {
-            let direction = &directions[if directions.len() == 1 { 0 } else { i }];
-            projected_jacobian(model, params, ws, &joints[i * nj..(i + 1) * nj], direction);
-            select(ws.row(0), columns, every, o);
-        },
-    );
-    Ok(out)
+    // SAFETY: the capacity is `len`, and every one of the `rows` chunks of `width` values was
+    // written by `fill` (a panic in it propagates before this line, leaving the vector empty).
+    unsafe { out.set_len(len) };
+    out
 }
 
 /// Whether `columns` are all `n` parameters in order (the default of the fronts).
@@ -103,14 +114,17 @@ fn every_parameter(columns: &[usize], n: usize) -> bool {
     columns.len() == n && columns.iter().enumerate().all(|(i, &p)| p == i)
 }
 
-/// `row[columns]` into `out`: one copy when the columns are `every` parameter, else a gather.
+/// `row[columns]` into `out` (as long as `columns`, every value written): a straight copy when
+/// the columns are `every` parameter, else a gather.
 #[inline]
-fn select(row: &[f64], columns: &[usize], every: bool, out: &mut [f64]) {
+fn select(row: &[f64], columns: &[usize], every: bool, out: &mut [MaybeUninit<f64>]) {
     if every {
-        out.copy_from_slice(row);
+        for (o, &x) in out.iter_mut().zip(row) {
+            o.write(x);
+        }
     } else {
         for (o, &p) in out.iter_mut().zip(columns) {
-            *o = row[p];
+            o.write(row[p]);
         }
     }
 }
