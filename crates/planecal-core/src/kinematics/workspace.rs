@@ -17,23 +17,25 @@ type Block = [[f64; LANES]; 6];
 /// `C`, then (except for the last) the joint's own motion.
 #[derive(Clone, Debug)]
 struct Span {
-    /// Motions of the span: `first..end` of the model's list, the joint's motion last.
+    /// The span's first motion (of the model's list): its first column.
     first: usize,
-    end: usize,
-    /// The span's first line block; it has `(end − first).div_ceil(LANES)` blocks.
-    block: usize,
+    /// Its line blocks, `start..end` of the workspace's.
+    blocks: (usize, usize),
     /// `C`, the product of the span's constant motions.
     rotation: Matrix3<f64>,
     translation: Vector3<f64>,
-    /// The joint motion closing the span: (joint index, motion index).
-    joint: Option<(usize, usize)>,
+    /// The joint motion closing the span, copied here so the sweeps read one record per span.
+    joint: Option<JointMotion>,
 }
 
-impl Span {
-    /// Number of line blocks of the span.
-    fn blocks(&self) -> usize {
-        (self.end - self.first).div_ceil(LANES)
-    }
+/// A joint's elementary motion, as the sweeps need it.
+#[derive(Clone, Copy, Debug)]
+struct JointMotion {
+    /// Index of the joint (into the readings) and of its motion (into the parameters).
+    joint: usize,
+    param: usize,
+    rotation: bool,
+    axis: Axis,
 }
 
 /// Reusable buffers of the Jacobian sweeps, so the hot path does not allocate (Pinocchio's
@@ -188,7 +190,7 @@ impl Workspace {
                 block[c][lane] = *x;
             }
             let span_end = match m.joint {
-                Some(j) => Some(Some((j, k))),
+                Some(joint) => Some(Some(JointMotion { joint, param: k, rotation: m.rotation, axis: m.axis })),
                 None if m.rotation => {
                     let (s, c) = sin_cos(v);
                     frame.rotate(m.axis, s, c);
@@ -200,24 +202,23 @@ impl Workspace {
                 }
             };
             if let Some(joint) = span_end {
-                self.push_span(first, k + 1, &frame, joint);
+                self.push_span(first, &frame, joint);
                 frame = Pose::identity();
                 first = k + 1;
             }
         }
-        self.push_span(first, motions.len(), &frame, None);
+        self.push_span(first, &frame, None);
         self.compiled_for.clear();
         self.compiled_for.extend_from_slice(params);
     }
 
-    /// Records the span `first..end` with constant motion `frame`, closed by `joint`; its
-    /// blocks are the last ones pushed (none if the span is empty).
-    fn push_span(&mut self, first: usize, end: usize, frame: &Pose, joint: Option<(usize, usize)>) {
-        let blocks = (end - first).div_ceil(LANES);
+    /// Records the span from motion `first` with constant motion `frame`, closed by `joint`;
+    /// its blocks are those pushed since the previous span's.
+    fn push_span(&mut self, first: usize, frame: &Pose, joint: Option<JointMotion>) {
+        let start = self.spans.last().map_or(0, |s| s.blocks.1);
         self.spans.push(Span {
             first,
-            end,
-            block: self.blocks.len() - blocks,
+            blocks: (start, self.blocks.len()),
             rotation: frame.rotation,
             translation: frame.translation,
             joint,
@@ -230,23 +231,22 @@ impl Workspace {
     /// compiled for `params`.
     #[inline(always)]
     fn sweep_back<const RECORD: bool>(&mut self, params: &[f64], q: &[f64]) -> Vector3<f64> {
-        let Workspace { motions, spans, angles, sines, cosines, points, .. } = self;
+        let Workspace { spans, angles, sines, cosines, points, .. } = self;
         // All joints' sines and cosines first, a vector of joints at a time.
         for (span, angle) in spans.iter().zip(angles.iter_mut()) {
             *angle = match span.joint {
-                Some((j, k)) if motions[k].rotation => params[k] + q[j],
+                Some(m) if m.rotation => params[m.param] + q[m.joint],
                 _ => 0.0,
             };
         }
         sin_cos_lanes(angles, sines, cosines);
         let mut p = Vector3::zeros();
         for (i, span) in spans.iter().enumerate().rev() {
-            if let Some((j, k)) = span.joint {
-                let m = &motions[k];
+            if let Some(m) = span.joint {
                 p = if m.rotation {
                     rotate_point(m.axis, sines[i], cosines[i], &p)
                 } else {
-                    p + axis_vector(m.axis) * (params[k] + q[j])
+                    p + axis_vector(m.axis) * (params[m.param] + q[m.joint])
                 };
             }
             p = span.rotation * p + span.translation;
@@ -262,10 +262,10 @@ impl Workspace {
     /// and every motion's column.
     #[inline(always)]
     fn sweep_columns<const D: usize, const AVX2: bool>(&mut self, mut directions: [Vector3<f64>; D]) {
-        let Workspace { motions, spans, blocks, sines, cosines, points, columns, .. } = self;
+        let Workspace { spans, blocks, sines, cosines, points, columns, .. } = self;
         for (i, span) in spans.iter().enumerate() {
             let p = points[i];
-            let (blocks, start) = (&blocks[span.block..span.block + span.blocks()], span.first);
+            let (blocks, start) = (&blocks[span.blocks.0..span.blocks.1], span.first);
             for (out, n) in columns.iter_mut().zip(&directions) {
                 let f = p.cross(n);
                 let out = &mut out[start..start + blocks.len() * LANES];
@@ -279,8 +279,7 @@ impl Workspace {
                 block_columns(blocks, wrench, out);
             }
             // The directions in the next span's frame: undo C, then the joint's rotation.
-            let Some((_, k)) = span.joint else { break };
-            let m = &motions[k];
+            let Some(m) = span.joint else { break };
             for n in directions.iter_mut() {
                 *n = span.rotation.tr_mul(n);
                 if m.rotation {
