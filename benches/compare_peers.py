@@ -4,7 +4,9 @@
     python benches/compare_peers.py                       # everything installed
     python benches/compare_peers.py --sizes 120 --skip figaroh
     python benches/compare_peers.py --json out.json       # also write the figures as JSON
-    python benches/compare_peers.py --skip jacobian scipy --sizes 1000 --joint-noise 0   # exact readings
+    python benches/compare_peers.py --skip jacobian scipy --figaroh-sizes 1000 --joint-noise 0   # exact readings
+    python benches/compare_peers.py --figaroh-10k          # add the FIGAROH row at 10⁴ points (≈ 90 s more)
+    python benches/compare_peers.py --anchor ur5=ur5.log panda=panda.log   # + Pinocchio C++ figures
 
 Set-up (one venv)::
 
@@ -25,7 +27,7 @@ Sections (a peer that is not installed is skipped with a message saying what to 
    (``point_jacobian(free_only=True)`` projected on the plane normals), and with scipy's
    finite differences (``jac="2-point"``). Both against ``planecal.calibrate`` on the same data.
 3. **FIGAROH geometric calibration** of the UR5 from point measurements (positions of a probe on
-   ``ee_link``, the probe offset estimated), at each ``--sizes`` count, against
+   ``ee_link``, the probe offset estimated), at each ``--figaroh-sizes`` count, against
    ``planecal.calibrate`` on the same readings. FIGAROH is driven through its own API: a unified
    YAML config and a CSV file written to a temporary folder, ``BaseCalibration(robot, cfg)``,
    ``initialize()``, ``solve()``. FIGAROH 1.0.2's unified-config conversion never sets
@@ -39,6 +41,15 @@ on the planes by Newton steps on ``nᵀr(q) + d = 0`` from random joints (batche
 ``fk``/``joint_jacobian``); point targets are the actual robot's exact tool points. Accuracy is
 the tool-point error of each calibrated model against the actual robot on 2000 held-out random
 configurations (mean / max, mm).
+
+4. **The ratios of issue 19's table**, from the figures above and, for the per-touch rows, the
+   Rust kernel timed in the same run (``target/release/examples/touch_kernel``, built by
+   ``cargo build --release -p planecal-core --example touch_kernel``; one core, no Python) and
+   a Pinocchio C++ benchmark's output (``--anchor ARM=FILE``: lines ``fk+regressor X ns, fk Y ns,
+   frame jacobian Z ns``, the median over them is taken): plane row against FK + frame
+   regressor, point Jacobian against the frame Jacobian, the batched Python ``point_jacobian``
+   against the Rust kernel, ``planecal.calibrate`` against scipy with planecal's Jacobian, and
+   against FIGAROH.
 
 Timing: median wall time of ``--repeats`` runs after one warm-up (FIGAROH: fewer at large sizes,
 see ``--figaroh-repeats``). planecal runs its batched work on all cores (rayon); FIGAROH and the
@@ -58,7 +69,9 @@ import logging
 import os
 import pathlib
 import platform
+import re
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -477,7 +490,7 @@ def section_figaroh(pc, pin, figaroh_cal, args, results, tmp):
     Qv = random_q(rng_val, N_VALIDATION)
     truth = actual.fk(Qv)
     print(f"  nominal model error vs actual: {mm(point_errors(nominal.fk(Qv), truth))} mm (mean / max, {N_VALIDATION} held-out configurations)")
-    for n in args.sizes:
+    for n in args.figaroh_sizes:
         rng = np.random.default_rng(200 + n)
         q_true = random_q(rng, n)
         targets = actual.fk(q_true)
@@ -516,10 +529,81 @@ def section_figaroh(pc, pin, figaroh_cal, args, results, tmp):
 # ----------------------------------------------------------------------------------------------
 
 
+# ----------------------------------------------------------------------------------------------
+# 4. The ratios of issue 19's table
+# ----------------------------------------------------------------------------------------------
+
+KERNEL_CALLS = 1_000_000  # per timing of the Rust kernel: ≈ 0.2–0.5 s
+KERNEL_REPEATS = 5
+
+
+def rust_kernel_ns(binary: pathlib.Path, arm: str, kernel: str):
+    """Median ns per call of `touch_kernel ARM KERNEL` over KERNEL_REPEATS runs, or None."""
+    if not binary.exists():
+        return None
+    ns = []
+    for _ in range(KERNEL_REPEATS):
+        out = subprocess.run([str(binary), arm, kernel, str(KERNEL_CALLS)], capture_output=True, text=True, check=True).stdout
+        ns.append(float(re.search(r"([0-9.]+) ns per call", out).group(1)))
+    return statistics.median(ns), min(ns), max(ns)
+
+
+def anchor_ns(path: pathlib.Path):
+    """Median (fk+regressor, fk, frame jacobian) ns over the repetitions of a Pinocchio C++ run."""
+    reps = re.findall(r"fk\+regressor ([0-9.]+) ns, fk ([0-9.]+) ns, frame jacobian ([0-9.]+) ns", path.read_text())
+    if not reps:
+        raise ValueError(f"{path}: no line `fk+regressor X ns, fk Y ns, frame jacobian Z ns`")
+    return tuple(statistics.median(float(r[i]) for r in reps) for i in range(3))
+
+
+def section_ratios(args, results):
+    print("\n== 4. Issue 19's table: ratios (> 1: planecal faster) ==")
+    anchors = {}
+    for spec in args.anchor:
+        arm, _, path = spec.partition("=")
+        anchors[arm] = anchor_ns(pathlib.Path(path))
+    rows = []
+    kernel = {}
+    for arm in ["ur5", "panda"]:
+        for k in ["row", "point"]:
+            kernel[arm, k] = rust_kernel_ns(args.kernel_bin, arm, k)
+    if kernel["ur5", "row"] is None:
+        print(f"  (no Rust kernel timer at {args.kernel_bin}: `cargo build --release -p planecal-core --example touch_kernel`)")
+    results["rust_kernel_ns"] = {f"{a}_{k}": v for (a, k), v in kernel.items() if v}
+    results["anchor_ns"] = anchors
+    span = lambda v: f"{v[0]:.0f} ns [{v[1]:.0f}, {v[2]:.0f}]"
+    for arm in ["ur5", "panda"]:
+        row, point, anchor = kernel[arm, "row"], kernel[arm, "point"], anchors.get(arm)
+        if row and anchor:
+            rows.append((f"{arm} plane row (1 × n_params), one core", span(row), f"Pinocchio C++ FK + frame regressor {anchor[0]:.0f} ns (FK alone {anchor[1]:.0f} ns)", anchor[0] / row[0]))
+        if point and anchor:
+            rows.append((f"{arm} full point Jacobian (3 × n_params)", span(point), f"Pinocchio C++ frame Jacobian {anchor[2]:.0f} ns", anchor[2] / point[0]))
+    batched = results.get("planecal_jacobian_batched_s")
+    if batched and kernel["ur5", "point"]:
+        rows.append(("ur5 point Jacobian from Python, batched (10⁴)", f"{batched * 1e9:.0f} ns", f"the Rust kernel {kernel['ur5', 'point'][0]:.0f} ns (target: ratio ≥ 1/1.5)", kernel["ur5", "point"][0] / (batched * 1e9)))
+    for r in results.get("scipy_planes", []):
+        if "scipy_analytic" in r:
+            rows.append((f"ur5, 4 planes, {r['n']} touches, Python calibrate", fmt_t(r["planecal_s"]), f"scipy lm + planecal Jacobian {fmt_t(r['scipy_analytic']['s'])}", r["scipy_analytic"]["s"] / r["planecal_s"]))
+    for r in results.get("figaroh_points", []):
+        if "figaroh_s" in r:
+            rows.append((f"ur5 points, {r['n']}, vs FIGAROH", fmt_t(r["planecal_s"]), f"FIGAROH {fmt_t(r['figaroh_s']['total'])}", r["ratio_total"]))
+    if not rows:
+        print("  (no figure pairs: install the peers, build the kernel timer, pass --anchor)")
+    print("  | work | planecal | peer | ratio |")
+    print("  |---|---|---|---|")
+    for work, ours, peer, ratio in rows:
+        print(f"  | {work} | {ours} | {peer} | {ratio:.2f}× |")
+    results["ratios"] = [{"work": w, "planecal": o, "peer": p, "ratio": r} for w, o, p, r in rows]
+
+
 def main():
     global NOISE
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[120, 10_000], help="touch / point counts (default 120 10000)")
+    ap.add_argument("--sizes", type=int, nargs="+", default=[120, 10_000], help="touch counts of the scipy section (default 120 10000)")
+    ap.add_argument("--figaroh-sizes", type=int, nargs="+", default=[120], help="point counts of the FIGAROH section (default 120)")
+    ap.add_argument("--figaroh-10k", action="store_true", help="add 10⁴ points to the FIGAROH section (FIGAROH takes 70–95 s there)")
+    ap.add_argument("--anchor", nargs="*", default=[], metavar="ARM=FILE", help="Pinocchio C++ benchmark output per arm (ur5, panda)")
+    ap.add_argument("--kernel-bin", type=pathlib.Path, default=ROOT / "target" / "release" / "examples" / "touch_kernel", help="the Rust per-touch kernel timer (benches/touch_kernel.rs)")
     ap.add_argument("--repeats", type=int, default=5, help="timed runs per figure after a warm-up (default 5)")
     ap.add_argument("--figaroh-repeats", type=int, default=3, help="FIGAROH runs at sizes ≤ 1000 (larger: 1)")
     ap.add_argument("--jac-n", type=int, default=10_000, help="configurations for the batched Jacobian")
@@ -529,6 +613,8 @@ def main():
     ap.add_argument("--joint-noise", type=float, default=NOISE, help="σ of the uniform joint-reading noise, rad (default 50e-6; 0 = exact readings)")
     ap.add_argument("--json", type=pathlib.Path, help="also write the figures to this JSON file")
     args = ap.parse_args()
+    if args.figaroh_10k and 10_000 not in args.figaroh_sizes:
+        args.figaroh_sizes.append(10_000)
     NOISE = args.joint_noise
     logging.disable(logging.WARNING)
     sys.stdout.reconfigure(line_buffering=True)  # progress shows through pipes
@@ -556,7 +642,7 @@ def main():
     if figaroh_cal is not None and pin is None:
         print("  [skip] FIGAROH needs Pinocchio (`pip install pin`)")
 
-    results = {"load_start": os.getloadavg(), "sizes": args.sizes}
+    results = {"load_start": os.getloadavg(), "sizes": args.sizes, "figaroh_sizes": args.figaroh_sizes}
     with tempfile.TemporaryDirectory(prefix="compare-peers-") as tmp:
         if "jacobian" not in args.skip:
             section_jacobian(pc, pin, args, results, tmp)
@@ -564,6 +650,7 @@ def main():
             section_scipy(pc, scipy_opt, args, results, tmp)
         if "figaroh" not in args.skip:
             section_figaroh(pc, pin, figaroh_cal, args, results, tmp)
+    section_ratios(args, results)
     results["load_end"] = os.getloadavg()
     print(f"\ndone; {load_avg()}")
     if args.json:
