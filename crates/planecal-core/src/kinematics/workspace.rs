@@ -315,8 +315,12 @@ unsafe fn block_columns_avx2(blocks: &[Block], wrench: [f64; 6], out: &mut [f64]
     let [f0, f1, f2, n0, n1, n2] = wrench;
     let (f0, f1, f2) = (_mm256_set1_pd(f0), _mm256_set1_pd(f1), _mm256_set1_pd(f2));
     let (n0, n1, n2) = (_mm256_set1_pd(n0), _mm256_set1_pd(n1), _mm256_set1_pd(n2));
-    for (o, [a, b, c, d, e, g]) in out.chunks_exact_mut(LANES).zip(blocks) {
-        // SAFETY: every row of a block and every chunk of `out` holds LANES = 4 values.
+    // Checked once, so the loop stores through a pointer without a per-block bounds check.
+    assert_eq!(out.len(), blocks.len() * LANES, "one vector of columns per block");
+    let out = out.as_mut_ptr();
+    for (i, [a, b, c, d, e, g]) in blocks.iter().enumerate() {
+        // SAFETY: every row of a block holds LANES = 4 values, and `out` holds LANES values
+        // per block (asserted above), so `out + LANES·i` has 4 values.
         unsafe {
             let mut sum = _mm256_mul_pd(_mm256_loadu_pd(a.as_ptr()), f0);
             sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(b.as_ptr()), f1));
@@ -324,7 +328,7 @@ unsafe fn block_columns_avx2(blocks: &[Block], wrench: [f64; 6], out: &mut [f64]
             sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(d.as_ptr()), n0));
             sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(e.as_ptr()), n1));
             sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(g.as_ptr()), n2));
-            _mm256_storeu_pd(o.as_mut_ptr(), sum);
+            _mm256_storeu_pd(out.add(i * LANES), sum);
         }
     }
 }
