@@ -136,6 +136,10 @@ def load(name: str, install: str):
         return None
 
 
+# Calls after which the batched Jacobian reuses freed memory (see section 1).
+STEADY_REPEATS = 15
+
+
 def timed(f, repeats: int, warmup: bool = True):
     """(median seconds, last result) of `repeats` calls after one warm-up call."""
     out = f() if warmup else None
@@ -266,13 +270,19 @@ def section_jacobian(pc, pin, args, results, tmp):
         print("  [skip] planecal is not importable (`pip install ./crates/planecal-py`)")
     else:
         nominal, _ = planecal_models(pc, tmp)
-        t, J = timed(lambda: nominal.point_jacobian(Q), args.repeats)
+        # The first calls of a process each get fresh pages for the 14 MB result (glibc maps a
+        # large block anew until its adaptive mmap threshold has grown past it) and pay their
+        # page faults; a loop of calls soon reuses freed memory. Both regimes are printed; the
+        # ratio table uses the steady one, what a calibration loop sees.
+        t_cold, _ = timed(lambda: nominal.point_jacobian(Q), args.repeats, warmup=False)
+        t, J = timed(lambda: nominal.point_jacobian(Q), max(args.repeats, STEADY_REPEATS))
         t1, _ = timed(lambda: nominal.point_jacobian(Q[0]), 2000 if args.repeats > 1 else 1)
         tf, _ = timed(lambda: nominal.fk(Q), args.repeats)
-        print(f"  planecal point_jacobian, batched over {len(Q)} configurations ({J.shape[1]}×{J.shape[2]}, all cores): {fmt_t(t / len(Q))} per touch")
+        print(f"  planecal point_jacobian, batched over {len(Q)} configurations ({J.shape[1]}×{J.shape[2]}, all cores): {fmt_t(t / len(Q))} per touch (steady), {fmt_t(t_cold / len(Q))} in the first {args.repeats} calls of the process (fresh pages)")
         print(f"  planecal point_jacobian, one configuration per Python call: {fmt_t(t1)} per touch (binding overhead included)")
         print(f"  planecal fk, batched: {fmt_t(tf / len(Q))} per configuration")
         results["planecal_jacobian_batched_s"] = t / len(Q)
+        results["planecal_jacobian_batched_cold_s"] = t_cold / len(Q)
         results["planecal_jacobian_single_call_s"] = t1
         est = ROOT / "target" / "criterion" / "per_touch" / f"ur5_{nominal.n_params}p" / "new" / "estimates.json"
         try:
