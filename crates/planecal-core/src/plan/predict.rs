@@ -217,13 +217,30 @@ pub fn information_rows(
     free: &[usize],
     options: &PlanOptions,
 ) -> Result<InformationRows> {
-    options.validate()?;
-    let layout = Layout::new(data, free.to_vec());
-    let problem = Problem::new(model, data, &layout)?;
-    let report = analyze(&problem, &Estimate::initial(model, data), &ObserveOptions::default())?;
-    let rows = touch_rows(model, data, &layout, &report.identifiable, options)?;
-    let identifiable = report.identifiable.iter().map(|&c| report.columns[c].clone()).collect();
-    Ok(InformationRows { rows: rows.a, identifiable })
+    let design = Design::of(model, data, free, options)?;
+    Ok(InformationRows { rows: design.rows.a, identifiable: design.names })
+}
+
+/// The design of `data` on the identifiable set `analyze` finds in it: what
+/// [`information_rows`] returns and [`predicted_accuracy`] inverts, built once for both.
+struct Design {
+    layout: Layout,
+    /// Identifiable columns (indices into `layout`) and their names.
+    identifiable: Vec<usize>,
+    names: Vec<String>,
+    rows: Rows,
+}
+
+impl Design {
+    fn of(model: &Model, data: &DataSet, free: &[usize], options: &PlanOptions) -> Result<Design> {
+        options.validate()?;
+        let layout = Layout::new(data, free.to_vec());
+        let problem = Problem::new(model, data, &layout)?;
+        let report = analyze(&problem, &Estimate::initial(model, data), &ObserveOptions::default())?;
+        let rows = touch_rows(model, data, &layout, &report.identifiable, options)?;
+        let names = report.identifiable.iter().map(|&c| report.columns[c].clone()).collect();
+        Ok(Design { layout, identifiable: report.identifiable, names, rows })
+    }
 }
 
 /// The predicted accuracy of calibrating the parameters `free` (model parameter indices) from
@@ -233,13 +250,10 @@ pub fn information_rows(
 /// columns), inverted and propagated to the tool point at the task configurations of
 /// `options.task`. Fails when the information is singular (then `analyze` says why).
 pub fn predicted_accuracy(model: &Model, data: &DataSet, free: &[usize], options: &PlanOptions) -> Result<Accuracy> {
-    options.validate()?;
-    let layout = Layout::new(data, free.to_vec());
-    let problem = Problem::new(model, data, &layout)?;
-    let report = analyze(&problem, &Estimate::initial(model, data), &ObserveOptions::default())?;
-    let rows = touch_rows(model, data, &layout, &report.identifiable, options)?;
-    let task = task_jacobians(model, &task_configurations(model, options)?, &layout, &report.identifiable)?;
-    let cov = spd_inverse(&(rows.a.transpose() * &rows.a)).ok_or_else(|| {
+    let design = Design::of(model, data, free, options)?;
+    let task = task_jacobians(model, &task_configurations(model, options)?, &design.layout, &design.identifiable)?;
+    let a = &design.rows.a;
+    let cov = spd_inverse(&(a.transpose() * a)).ok_or_else(|| {
         Error::Numerical("the information matrix of the identifiable set is not positive definite".into())
     })?;
     Ok(accuracy_of(&cov, &task))
