@@ -151,13 +151,40 @@ pub(super) fn base_columns(problem: &Problem<'_>) -> Vec<usize> {
     problem.layout.robot.iter().enumerate().filter(|(_, i)| **i <= first_joint).map(|(c, _)| c).collect()
 }
 
-/// Spectral norm of the column-scaled tool Jacobian, the yardstick of [`MOTION_TOLERANCE`].
+/// Spectral norm of the column-scaled tool Jacobian, the yardstick of [`MOTION_TOLERANCE`]: the
+/// square root of the largest eigenvalue of its Gram matrix `S·J_toolᵀ·J_tool·S`, which is
+/// `columns × columns` whatever the number of readings. Squaring loses the small singular values'
+/// precision, not the largest one's (its relative error stays at round-off).
 pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
     if j3.is_empty() {
         return f64::MIN_POSITIVE;
     }
-    let scaled = DMatrix::from_fn(j3.nrows(), j3.ncols(), |i, j| j3[(i, j)] * scales[j]);
-    scaled.singular_values().max().max(f64::MIN_POSITIVE)
+    let (m, n) = j3.shape();
+    let a = faer::MatRef::from_column_major_slice(j3.as_slice(), m, n);
+    let mut gram = faer::Mat::<f64>::zeros(n, n);
+    faer::linalg::matmul::matmul(gram.as_mut(), faer::Accum::Replace, a.transpose(), a, 1.0, faer::Par::Seq);
+    let scaled = faer::Mat::from_fn(n, n, |i, j| gram[(i, j)] * scales[i] * scales[j]);
+    // A matrix the eigenvalue solver refuses (non-finite entries) measures nothing: no motion is
+    // then below the tolerance, which sends every direction to the classification's checks.
+    largest_eigenvalue(scaled.as_ref()).map_or(f64::MIN_POSITIVE, |t| t.max(0.0).sqrt()).max(f64::MIN_POSITIVE)
+}
+
+/// The largest eigenvalue of the symmetric matrix `a` (its lower triangle is read), without
+/// eigenvectors; `None` when `a` holds a non-finite entry or the solver fails.
+fn largest_eigenvalue(a: MatRef<'_, f64>) -> Option<f64> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd;
+    if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+        return None;
+    }
+    let n = a.nrows();
+    let mut values = faer::diag::Diag::<f64>::zeros(n);
+    let scratch =
+        evd::self_adjoint_evd_scratch::<f64>(n, evd::ComputeEigenvectors::No, faer::Par::Seq, Default::default());
+    let mut buf = MemBuffer::new(scratch);
+    evd::self_adjoint_evd(a, values.as_mut(), None, faer::Par::Seq, MemStack::new(&mut buf), Default::default())
+        .ok()?;
+    values.column_vector().iter().copied().reduce(f64::max)
 }
 
 /// Tolerance of the least-squares solves by SVD below (relative to the largest singular value):
@@ -205,7 +232,8 @@ struct ToolView {
 const SIMILARITY_COLUMNS: usize = 7;
 
 impl ToolView {
-    fn new(problem: &Problem<'_>, est: &Estimate, tool: &ToolSample, scales: &[f64]) -> Self {
+    /// `yardstick`: ‖J_tool‖₂ in the report's column scaling ([`tool_norm`]).
+    fn new(problem: &Problem<'_>, est: &Estimate, tool: &ToolSample, yardstick: f64) -> Self {
         let tips = &tool.tips;
         let similarity = DMatrix::from_fn(3 * tips.len(), SIMILARITY_COLUMNS, |row, col| {
             let (i, a) = (row / 3, row % 3);
@@ -217,7 +245,6 @@ impl ToolView {
             }
         });
         let (j3, similarity) = crate::linalg::compress_rows(&tool.j3, similarity);
-        let yardstick = tool_norm(&j3, scales);
         let similarity_svd = similarity.clone().svd(true, true);
         let data = problem.data;
         let known_touched =
@@ -277,8 +304,28 @@ pub(super) fn lost_directions(
         return Ok(vec![]);
     }
     let n_robot = problem.layout.robot.len();
-    let view = ToolView::new(problem, est, tool, scales);
     let zmat = null_vectors(r, identifiable, &dropped);
+    let yardstick = tool_norm(&tool.j3, scales);
+    let full = Words { j3: &tool.j3, yardstick, scales, columns, kinds, n_robot };
+    Ok(match all_redundant(&full, &zmat, &dropped) {
+        Some(lost) => lost,
+        None => split_and_classify(problem, est, tool, &zmat, &dropped, &full),
+    })
+}
+
+/// The lost directions in general: the null space split into layers (tool motion, base motion,
+/// the rest), each dropped column assigned to one vector of the smallest layer that holds it, and
+/// each classified against the similarity fields on the compressed tool Jacobian.
+fn split_and_classify(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    tool: &ToolSample,
+    zmat: &DMatrix<f64>,
+    dropped: &[usize],
+    full: &Words<'_>,
+) -> Vec<LostDirection> {
+    let (l, n_robot, scales) = (zmat.nrows(), full.n_robot, full.scales);
+    let view = ToolView::new(problem, est, tool, full.yardstick);
     // Tool displacement (in units of ‖J_tool‖) and plane part of every per-column null vector.
     let disp_of = |z: &DVector<f64>| &view.j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
     let mut dmat = DMatrix::zeros(view.j3.nrows(), dropped.len());
@@ -294,22 +341,81 @@ pub(super) fn lost_directions(
     let mut chosen = split_into_layers(&dmat, &pmat, &base_basis);
     remove_base_motion(&mut chosen, &dmat, &base_basis);
     chosen.sort_by_key(|c| c.pivot);
-    let words = Words { view: &view, scales, columns, kinds, n_robot };
-    Ok(chosen.iter().map(|a| words.direction(columns[dropped[a.pivot]].clone(), a.layer, &(&zmat * &a.y))).collect())
+    let words = Words { j3: &view.j3, ..*full };
+    chosen
+        .iter()
+        .map(|a| words.direction(&view, full.columns[dropped[a.pivot]].clone(), a.layer, &(zmat * &a.y)))
+        .collect()
+}
+
+/// Margin of the shortcut below: the bound it checks is taken against half the tolerance, so the
+/// round-off between the full tool Jacobian it reads and the compressed one the layer split reads
+/// can never put a direction on the other side of [`MOTION_TOLERANCE`].
+const SHORTCUT_MARGIN: f64 = 0.5;
+
+/// The lost directions when every one of them is a redundancy (the usual case: a joint-frame
+/// model has many), without the layer split and its compression of the tool Jacobian.
+///
+/// The split's first layer is the null space of `[D; P]` (`D` the tool motions of the per-column
+/// null vectors in units of ‖J_tool‖, `P` their plane parts), the vectors with `‖[D; P]·y‖ ≤
+/// MOTION_TOLERANCE·‖y‖`. Its Frobenius norm bounds its largest singular value, so when
+/// `‖[D; P]‖_F` is below the tolerance that layer is the whole space, the pivoting assigns every
+/// dropped coordinate its own unit vector (exactly: each vector is 1 at its pivot and 0 at the
+/// others', and every coordinate is a pivot), and the lost directions are the per-column null
+/// vectors themselves, each a redundancy. The split would return the same directions in the same
+/// order; `None` sends the case to it when the bound does not hold.
+fn all_redundant(words: &Words<'_>, zmat: &DMatrix<f64>, dropped: &[usize]) -> Option<Vec<LostDirection>> {
+    let (l, n_robot) = (zmat.nrows(), words.n_robot);
+    let mut frobenius2 = zmat.rows(n_robot, l - n_robot).norm_squared();
+    // The tool displacements of all per-column null vectors in one product (the tool Jacobian
+    // has 3 rows per reading: one product instead of one per direction).
+    let zs = faer::Mat::from_fn(n_robot, dropped.len(), |i, jj| zmat[(i, jj)] * words.scales[i]);
+    let j3 = words.j3;
+    let mut disp = faer::Mat::<f64>::zeros(j3.nrows(), dropped.len());
+    let j3_view = faer::MatRef::from_column_major_slice(j3.as_slice(), j3.nrows(), j3.ncols());
+    faer::linalg::matmul::matmul(disp.as_mut(), faer::Accum::Replace, j3_view, zs.as_ref(), 1.0, faer::Par::Seq);
+    let mut measured = Vec::with_capacity(dropped.len());
+    for jj in 0..dropped.len() {
+        let jz = DVector::from_iterator(j3.nrows(), disp.col(jj).iter().copied());
+        frobenius2 += jz.norm_squared() / words.yardstick.powi(2);
+        measured.push(words.measure(Layer::Redundant, &zmat.column(jj).into_owned(), jz));
+    }
+    if frobenius2.sqrt() > SHORTCUT_MARGIN * MOTION_TOLERANCE {
+        return None;
+    }
+    dropped
+        .iter()
+        .zip(measured)
+        .map(|(&c, m)| {
+            let description = words.redundancy(&m)?;
+            Some(LostDirection {
+                parameter: words.columns[c].clone(),
+                kind: LossKind::Redundant,
+                description,
+                combination: m.combination,
+                tool_motion: m.motion.tool_motion,
+            })
+        })
+        .collect()
 }
 
 /// The per-column null vectors `z_c` of `r` (columns of the result): 1 at dropped column `c`,
-/// 0 at the other dropped ones, the kept columns solved for.
+/// 0 at the other dropped ones, the kept columns solved for by least squares.
+///
+/// The kept columns are independent by construction (each was chosen with a component above the
+/// rank threshold), so a QR solve gives the least-squares solution (no singular value to cut off).
 fn null_vectors(r: MatRef<'_, f64>, identifiable: &[usize], dropped: &[usize]) -> DMatrix<f64> {
-    let kept = DMatrix::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
-    let kept_svd = kept.svd(true, true);
+    use faer::linalg::solvers::SolveLstsq;
+    let kept = faer::Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
+    let mut solved = faer::Mat::from_fn(r.nrows(), dropped.len(), |i, jj| r[(i, dropped[jj])]);
+    if !identifiable.is_empty() {
+        kept.qr().solve_lstsq_in_place(solved.as_mut());
+    }
     let mut zmat = DMatrix::zeros(r.ncols(), dropped.len());
     for (jj, &c) in dropped.iter().enumerate() {
-        let rc = DVector::from_fn(r.nrows(), |i, _| r[(i, c)]);
-        let a = kept_svd.solve(&rc, SOLVE_TOLERANCE).unwrap_or_else(|_| DVector::zeros(identifiable.len()));
         zmat[(c, jj)] = 1.0;
         for (kk, &j) in identifiable.iter().enumerate() {
-            zmat[(j, jj)] = -a[kk];
+            zmat[(j, jj)] = -solved[(kk, jj)];
         }
     }
     zmat
@@ -416,18 +522,44 @@ fn remove_base_motion(chosen: &mut [Assigned], dmat: &DMatrix<f64>, base_basis: 
     }
 }
 
-/// Puts lost directions in words.
+/// Puts lost directions in words, measuring their tool motion with `j3` (the tool Jacobian at the
+/// readings, or its compressed form: the same norms).
+#[derive(Clone, Copy)]
 struct Words<'a> {
-    view: &'a ToolView,
+    j3: &'a DMatrix<f64>,
+    /// ‖J_tool‖₂ in the report's column scaling, the unit of every motion.
+    yardstick: f64,
     scales: &'a [f64],
     columns: &'a [String],
     kinds: &'a [ColumnKind],
     n_robot: usize,
 }
 
+/// A lost direction measured: its motion, its coefficients and its tool displacement.
+struct Measured {
+    motion: Motion,
+    /// Coefficients above [`COEFFICIENT_FLOOR`] and above [`NAMED_COEFFICIENT`], SI, largest first.
+    combination: Vec<(String, f64)>,
+    named: Vec<(String, f64)>,
+    /// Tool displacement of the direction (SI, normalised to a largest coefficient of 1).
+    disp: DVector<f64>,
+}
+
 impl Words<'_> {
     /// The lost direction `z` (over all columns, scaled) of unknown `parameter`, found in `layer`.
-    fn direction(&self, parameter: String, layer: Layer, z: &DVector<f64>) -> LostDirection {
+    fn direction(&self, view: &ToolView, parameter: String, layer: Layer, z: &DVector<f64>) -> LostDirection {
+        let jz = self.j3 * DVector::from_fn(self.n_robot, |i, _| z[i] * self.scales[i]);
+        let m = self.measure(layer, z, jz);
+        let (kind, description) = match self.redundancy(&m) {
+            Some(words) => (LossKind::Redundant, words),
+            None => self.classify(view, &m.motion, &m.named, &m.disp),
+        };
+        LostDirection { parameter, kind, description, combination: m.combination, tool_motion: m.motion.tool_motion }
+    }
+
+    /// Coefficients, tool displacement and motion of the direction `z` found in `layer`, whose
+    /// tool displacement is `jz` (`J_tool` times its robot part, unscaled to SI).
+    fn measure(&self, layer: Layer, z: &DVector<f64>, jz: DVector<f64>) -> Measured {
         let (l, n_robot, columns) = (z.len(), self.n_robot, self.columns);
         let zmax = z.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let delta: Vec<f64> = z.iter().zip(self.scales).map(|(x, s)| x / zmax * s).collect();
@@ -439,10 +571,10 @@ impl Words<'_> {
         };
         let combination = above(COEFFICIENT_FLOOR);
         let named = above(NAMED_COEFFICIENT);
-        let disp = &self.view.j3 * DVector::from_fn(n_robot, |i, _| delta[i]);
+        let disp = jz / zmax;
         // The checked motion, in the scaled coordinates the tolerance is stated in.
         let z_norm = z.iter().map(|x| (x / zmax).powi(2)).sum::<f64>().sqrt();
-        let tool_motion = disp.norm() / (self.view.yardstick * z_norm);
+        let tool_motion = disp.norm() / (self.yardstick * z_norm);
         let motion = Motion {
             layer,
             tool_motion,
@@ -451,26 +583,37 @@ impl Words<'_> {
             // small (an estimated plane nearly parallel to the motion) is still a gauge, not a loss.
             moves_a_plane: (n_robot..l).any(|j| (z[j] / zmax).abs() > EXACT_NULL),
         };
-        let (kind, description) = self.classify(&motion, &named, &disp);
-        LostDirection { parameter, kind, description, combination, tool_motion }
+        Measured { motion, combination, named, disp }
+    }
+
+    /// The words of a redundancy when the measured direction is one: it does not move the tool,
+    /// and it lies in the redundant layer or moves no estimated plane.
+    fn redundancy(&self, m: &Measured) -> Option<String> {
+        let motion = &m.motion;
+        if motion.tool_motion > MOTION_TOLERANCE || (motion.layer != Layer::Redundant && motion.has_plane_part) {
+            return None;
+        }
+        let mut words = redundancy_words(&m.named, self.kinds, self.columns);
+        if motion.tool_motion > EXACT_NULL {
+            words += &format!(
+                " (nearly: it moves the tool by {:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})",
+                motion.tool_motion
+            );
+        }
+        Some(words)
     }
 
     /// The kind of a lost direction and its words (module docs), from its motion, its named
     /// coefficients and its tool displacement `disp` (SI).
-    fn classify(&self, m: &Motion, named: &[(String, f64)], disp: &DVector<f64>) -> (LossKind, String) {
+    fn classify(
+        &self,
+        view: &ToolView,
+        m: &Motion,
+        named: &[(String, f64)],
+        disp: &DVector<f64>,
+    ) -> (LossKind, String) {
         let names = named.iter().map(|x| x.0.as_str()).collect::<Vec<_>>().join(", ");
-        let moves = m.tool_motion > MOTION_TOLERANCE;
-        if !moves && (m.layer == Layer::Redundant || !m.has_plane_part) {
-            let mut words = redundancy_words(named, self.kinds, self.columns);
-            if m.tool_motion > EXACT_NULL {
-                words += &format!(
-                    " (nearly: it moves the tool by {:.1e} of ‖J_tool‖, below the tolerance {MOTION_TOLERANCE:.0e})",
-                    m.tool_motion
-                );
-            }
-            return (LossKind::Redundant, words);
-        }
-        if !moves {
+        if m.tool_motion <= MOTION_TOLERANCE {
             return (
                 LossKind::Unobservable,
                 format!(
@@ -478,7 +621,6 @@ impl Words<'_> {
                 ),
             );
         }
-        let view = self.view;
         let coeffs = view.similarity_svd.solve(disp, SOLVE_TOLERANCE).unwrap_or_else(|_| DVector::zeros(7));
         let fit = (&view.similarity * &coeffs - disp).norm() / disp.norm();
         let against_plane = if m.has_plane_part {
@@ -658,5 +800,121 @@ fn similarity_words(
             ),
             Similarity::Rigid,
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{DEFAULT_RANK_TOLERANCE, Scaling, column_scales, select_columns};
+    use super::*;
+    use crate::measure::{DataSet, Layout, PlaneEntry};
+    use crate::model::{PumaOptions, puma560};
+    use crate::simulate::{Sampling, place_touches, stream_rng};
+    use crate::{Model, Plane};
+    use proptest::prelude::*;
+
+    /// Heights (m) and tilts (deg) of the planes the cases draw from: the study's set-up I and a
+    /// fourth plate.
+    const PLATES: [(f64, f64, f64); 4] = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0), (0.2, 0.0, 25.0)];
+
+    /// The lost directions of a PUMA 560 data set both ways, as the analysis finds them at the
+    /// nominal values: through the shortcut (`None` when it refuses) and through the layer split.
+    fn both_ways(
+        model: &Model,
+        planes: &[PlaneEntry],
+        scaling: Scaling,
+        seed: u64,
+    ) -> (Option<Vec<LostDirection>>, Vec<LostDirection>) {
+        let mut rng = stream_rng(seed, &[]);
+        let mut data = DataSet::new(model.n_joints(), planes.to_vec());
+        for (s, entry) in planes.iter().enumerate() {
+            for q in place_touches(model, &entry.plane, 12, &Sampling::default(), &mut rng).unwrap().joints {
+                data.add_touch(s, &q).unwrap();
+            }
+        }
+        let layout = Layout::new(&data, model.free_indices());
+        let problem = Problem::new(model, &data, &layout).unwrap();
+        let est = Estimate::initial(model, &data);
+        let l = layout.n_cols();
+        let raw = problem.reduce(&est, &(0..l).collect::<Vec<_>>(), None, None);
+        let scales = column_scales(&raw.r, scaling);
+        let r = faer::Mat::from_fn(l, l, |i, j| raw.r[(i, j)] * scales[j]);
+        let sv = crate::linalg::svd_values(r.as_ref()).unwrap();
+        let threshold = DEFAULT_RANK_TOLERANCE * sv[0];
+        let rank = sv.iter().filter(|&&s| s > threshold).count();
+        let identifiable = select_columns(r.as_ref(), &[], rank, threshold);
+        let dropped: Vec<usize> = (0..l).filter(|c| !identifiable.contains(c)).collect();
+        let (columns, kinds) = (layout.column_names(model, &data), layout.column_kinds(model));
+        let tool = ToolSample::new(&problem, &est);
+        let zmat = null_vectors(r.as_ref(), &identifiable, &dropped);
+        let yardstick = tool_norm(&tool.j3, &scales);
+        let n_robot = layout.robot.len();
+        let words = Words { j3: &tool.j3, yardstick, scales: &scales, columns: &columns, kinds: &kinds, n_robot };
+        (all_redundant(&words, &zmat, &dropped), split_and_classify(&problem, &est, &tool, &zmat, &dropped, &words))
+    }
+
+    fn plates(estimated: &[bool]) -> Vec<PlaneEntry> {
+        PLATES
+            .iter()
+            .zip(estimated)
+            .enumerate()
+            .map(|(i, (&(h, ax, ay), &estimated))| PlaneEntry {
+                name: format!("P{i}"),
+                plane: Plane::from_height_and_tilts(h, ax.to_radians(), ay.to_radians()),
+                estimated,
+            })
+            .collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+        /// Whenever the shortcut answers, the layer split gives the same lost directions: the
+        /// same unknowns in the same order, kinds, words and combinations, and the same tool
+        /// motions to round-off (the split measures them on the compressed tool Jacobian). Random
+        /// free sets of the PUMA's 40 parameters, 3–4 plates each known or estimated, both scalings.
+        #[test]
+        fn the_shortcut_gives_what_the_layer_split_gives(
+            free_bits in prop::collection::vec(any::<bool>(), 40),
+            estimated in prop::collection::vec(prop::bool::weighted(0.2), 4),
+            n_planes in 3usize..=4,
+            unit_columns in any::<bool>(),
+            seed in 0u64..1000,
+        ) {
+            let nominal = puma560(PumaOptions::default()).unwrap().with_free(&["*"], true).unwrap();
+            let held: Vec<String> = nominal.parameters().iter().zip(&free_bits).filter(|(_, b)| !**b).map(|(p, _)| p.name.clone()).collect();
+            let model = nominal.with_free(&held.iter().map(String::as_str).collect::<Vec<_>>(), false).unwrap();
+            let scaling = if unit_columns { Scaling::UnitColumns } else { Scaling::Si };
+            let planes = plates(&estimated[..n_planes]);
+            let (short, split) = both_ways(&model, &planes, scaling, seed);
+            let Some(short) = short else {
+                // The usual case must take the shortcut: exact redundancies with known plates.
+                let exact = split.iter().all(|l| l.kind == LossKind::Redundant && l.tool_motion <= EXACT_NULL);
+                prop_assert!(!exact || planes.iter().any(|p| p.estimated), "refused exact redundancies: {split:?}");
+                return Ok(());
+            };
+            prop_assert_eq!(short.len(), split.len());
+            for (a, b) in short.iter().zip(&split) {
+                prop_assert_eq!((&a.parameter, a.kind, &a.description), (&b.parameter, b.kind, &b.description));
+                prop_assert!((a.tool_motion - b.tool_motion).abs() <= 1e-9 * a.tool_motion.max(b.tool_motion) + 1e-12, "{a:?} vs {b:?}");
+                prop_assert_eq!(a.combination.len(), b.combination.len());
+                for (x, y) in a.combination.iter().zip(&b.combination) {
+                    prop_assert!(x.0 == y.0 && x.1 == y.1, "{a:?} vs {b:?}");
+                }
+            }
+        }
+    }
+
+    /// With every plate estimated the losses include the gauge and the scale: the shortcut
+    /// refuses and the layer split names them.
+    #[test]
+    fn the_shortcut_refuses_when_a_loss_moves_the_tool() {
+        let model = puma560(PumaOptions::default()).unwrap().with_free(&["*"], true).unwrap();
+        let (short, split) = both_ways(&model, &plates(&[true; 3]), Scaling::UnitColumns, 3);
+        assert!(short.is_none());
+        assert!(split.iter().any(|l| l.kind == LossKind::Gauge), "{split:?}");
+        // And with known plates the PUMA's losses are all redundancies, which it answers.
+        let (short, _) = both_ways(&model, &plates(&[false; 3]), Scaling::UnitColumns, 3);
+        assert!(short.is_some_and(|l| !l.is_empty() && l.iter().all(|l| l.kind == LossKind::Redundant)));
     }
 }
