@@ -250,20 +250,45 @@ fn try_step(
 }
 
 /// The LM step for damping `lambda`: the least-squares solution of `[R; √λ·D] δ = [−Qᵀr; 0]`
-/// (QR of the small stacked matrix, never `(JᵀJ + λD²)⁻¹`); `None` when it cannot be solved.
+/// (an orthogonal triangularisation of the stacked matrix, never `(JᵀJ + λD²)⁻¹`); `None` when
+/// it cannot be solved.
+///
+/// `R` is already triangular and `√λ·D` diagonal, so Givens rotations fold each damping row into
+/// a copy of `R` (MINPACK's `qrsolv`): about k³ operations, where a dense QR of the 2k × k stack
+/// would redo the triangle's work (a third of a small fit's LM outside the passes over the data,
+/// in the profile). nalgebra and faer offer only the dense factorisations.
 fn damped_step(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], lambda: f64) -> Option<DVector<f64>> {
     let k = dscale.len();
-    let mut big = DMatrix::zeros(2 * k, k);
-    big.view_mut((0, 0), (k, k)).copy_from(rmat);
+    let mut tri = rmat.clone();
+    let mut rhs = -qtr;
+    let mut row = vec![0.0; k];
     for j in 0..k {
-        big[(k + j, j)] = lambda.sqrt() * dscale[j];
+        row.fill(0.0);
+        row[j] = lambda.sqrt() * dscale[j];
+        // The damping row's right-hand side is 0; the rotations mix it with R's.
+        let mut row_rhs = 0.0;
+        for c in j..k {
+            if row[c] == 0.0 {
+                continue;
+            }
+            let (cos, sin) = givens(tri[(c, c)], row[c]);
+            for cc in c..k {
+                let (x, y) = (tri[(c, cc)], row[cc]);
+                tri[(c, cc)] = cos * x + sin * y;
+                row[cc] = cos * y - sin * x;
+            }
+            let (x, y) = (rhs[c], row_rhs);
+            rhs[c] = cos * x + sin * y;
+            row_rhs = cos * y - sin * x;
+        }
     }
-    let mut rhs = DVector::zeros(2 * k);
-    rhs.rows_mut(0, k).copy_from(&(-qtr));
-    let qr = big.qr();
-    let mut qtb = rhs;
-    qr.q_tr_mul(&mut qtb); // Qᵀb from the Householder reflectors, without forming Q
-    qr.r().solve_upper_triangular(&qtb.rows(0, k).into_owned())
+    tri.solve_upper_triangular(&rhs)
+}
+
+/// The rotation `(cos, sin)` that maps `(a, b)` to `(√(a² + b²), 0)`.
+fn givens(a: f64, b: f64) -> (f64, f64) {
+    let r = a.hypot(b);
+    (a / r, b / r)
 }
 
 /// ‖D·x‖ over the active robot columns of the estimate, the scale of the step test. Plane
@@ -304,6 +329,57 @@ fn runaway(moved: &[f64], active: &[usize], kinds: &[ColumnKind], names: &[Strin
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    /// The dense form of [`damped_step`]: the QR of the stacked `[R; √λ·D]`.
+    fn dense_step(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], lambda: f64) -> Option<DVector<f64>> {
+        let k = dscale.len();
+        let big = DMatrix::from_fn(2 * k, k, |i, j| {
+            if i < k {
+                rmat[(i, j)]
+            } else if i - k == j {
+                lambda.sqrt() * dscale[j]
+            } else {
+                0.0
+            }
+        });
+        let rhs = DVector::from_fn(2 * k, |i, _| if i < k { -qtr[i] } else { 0.0 });
+        let qr = big.qr();
+        let mut qtb = rhs;
+        qr.q_tr_mul(&mut qtb);
+        qr.r().solve_upper_triangular(&qtb.rows(0, k).into_owned())
+    }
+
+    proptest! {
+        /// The Givens step equals the dense QR's, for triangular factors with columns of very
+        /// different sizes (and some dependent), damping from Gauss–Newton to gradient steps,
+        /// and a column scale of 0 (an unknown nothing moves yet).
+        #[test]
+        fn the_givens_step_is_the_dense_qr_step(
+            k in 1usize..12,
+            entries in prop::collection::vec(-1.0..1.0f64, 144),
+            sizes in prop::collection::vec(-6.0..3.0f64, 12),
+            lambda_exp in -12.0..6.0f64,
+            zero_scale in prop::option::of(0usize..12),
+        ) {
+            let rmat = DMatrix::from_fn(k, k, |i, j| if i <= j { entries[i * 12 + j] * 10f64.powf(sizes[j]) } else { 0.0 });
+            let qtr = DVector::from_fn(k, |i, _| entries[140 - i]);
+            let mut dscale: Vec<f64> = (0..k).map(|j| rmat.column(j).norm().max(SCALE_FLOOR)).collect();
+            if let Some(z) = zero_scale.filter(|&z| z < k) {
+                dscale[z] = SCALE_FLOOR;
+            }
+            let lambda = 10f64.powf(lambda_exp);
+            let (fast, dense) = (damped_step(&rmat, &qtr, &dscale, lambda), dense_step(&rmat, &qtr, &dscale, lambda));
+            prop_assert_eq!(fast.is_some(), dense.is_some());
+            if let (Some(f), Some(d)) = (fast, dense) {
+                // Both solve the same well-posed damped problem: compare the residuals they leave.
+                let cost = |x: &DVector<f64>| (&rmat * x + &qtr).norm_squared() + lambda * (0..k).map(|j| (dscale[j] * x[j]).powi(2)).sum::<f64>();
+                prop_assert!((cost(&f) - cost(&d)).abs() <= 1e-10 * qtr.norm_squared(), "{} vs {}", cost(&f), cost(&d));
+                let scaled = |x: &DVector<f64>| DVector::from_fn(k, |j, _| dscale[j] * x[j]);
+                prop_assert!((scaled(&f) - scaled(&d)).norm() <= 1e-8 * (1.0 + scaled(&d).norm()), "{f} vs {d}");
+            }
+        }
+    }
 
     /// The prediction equals the exact decrease of the linear model, also when the residual has
     /// a part outside the columns' range (then ½‖r‖² − ½‖Rδ + Qᵀr‖² would overstate it).

@@ -551,7 +551,8 @@ fn uncertainty(
         return None;
     }
     let reduced = factor.unwrap_or_else(|| problem.reduce(est, active, None, sqrt_w));
-    let rinv = reduced.r.try_inverse()?;
+    // R is upper triangular: its inverse by back-substitution (a general inverse costs an LU).
+    let rinv = reduced.r.solve_upper_triangular(&nalgebra::DMatrix::identity(k, k))?;
     let ssr = 2.0 * reduced.cost;
     let sigma2 = ssr / (m - k) as f64;
     let cov = &rinv * rinv.transpose() * sigma2;
