@@ -439,7 +439,7 @@ fn monte_carlo_scatter_matches_the_predicted_standard_deviations() {
 /// when the fit stopped on its cost or step tolerance and the covariance reuses the factor its
 /// last step was solved from instead of a new pass over the data.
 #[test]
-fn the_covariance_is_that_of_the_jacobian_at_the_returned_estimate() {
+fn the_covariance_and_the_residuals_are_those_at_the_returned_estimate() {
     use nalgebra::DMatrix;
     use planecal_core::measure::{Estimate, Layout, Problem};
     let f = fixture();
@@ -462,6 +462,11 @@ fn the_covariance_is_that_of_the_jacobian_at_the_returned_estimate() {
         let layout = Layout::new(&data, model.free_indices());
         let problem = Problem::new(model, &data, &layout).unwrap();
         let (m, l) = (problem.n_rows(), problem.n_cols());
+        // The reported residuals (reused from the fit's last evaluation) are those at the
+        // returned estimate, bit for bit.
+        let mut fresh = vec![0.0; m];
+        problem.residuals(&Estimate::initial(model, &data), &mut fresh);
+        assert_eq!(cal.residuals_after, planecal_core::identify::residual_stats(&data, &fresh), "{why}");
         let (mut r, mut jac) = (vec![0.0; m], vec![0.0; m * l]);
         problem.linearize(&Estimate::initial(model, &data), &mut r, &mut jac);
         let names = layout.column_names(model, &data);

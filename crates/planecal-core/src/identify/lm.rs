@@ -80,6 +80,9 @@ pub(crate) struct LmRun {
     /// the fit itself, so the Jacobian there is the same to that tolerance). Either way the
     /// covariance needs no further pass over the data. (`qtr` belongs to the reduced point.)
     pub factor: Option<Reduced>,
+    /// The unweighted residuals at `estimate`, when the run evaluated them there (every accepted
+    /// step does; a run that never moved did not): the report's residuals need no further pass.
+    pub residuals: Option<Vec<f64>>,
 }
 
 impl LmRun {
@@ -91,8 +94,9 @@ impl LmRun {
         iterations: usize,
         cost_history: Vec<f64>,
         factor: Option<Reduced>,
+        residuals: Option<Vec<f64>>,
     ) -> LmRun {
-        LmRun { estimate, stop, iterations, cost_history, factor }
+        LmRun { estimate, stop, iterations, cost_history, factor, residuals }
     }
 }
 
@@ -119,6 +123,8 @@ pub(crate) fn run(
     let mut moved = vec![0.0f64; k];
     let mut iterations = 0;
     let mut first = first;
+    // Residuals at `est`, once a step has been accepted.
+    let mut at_est: Option<Vec<f64>> = None;
     loop {
         let reduced = first.take().unwrap_or_else(|| problem.reduce(&est, active, None, sqrt_w));
         let cost = reduced.cost;
@@ -129,14 +135,22 @@ pub(crate) fn run(
                 iterations,
                 history,
                 None,
+                None,
             );
         }
         history.push(cost);
         if k == 0 {
-            return LmRun::ended(est, Stop::Converged("no unknown to estimate".into()), iterations, history, None);
+            return LmRun::ended(
+                est,
+                Stop::Converged("no unknown to estimate".into()),
+                iterations,
+                history,
+                None,
+                at_est,
+            );
         }
         if iterations >= opt.max_iterations {
-            return LmRun::ended(est, Stop::IterationCap, iterations, history, Some(reduced));
+            return LmRun::ended(est, Stop::IterationCap, iterations, history, Some(reduced), at_est);
         }
         iterations += 1;
         // R and Qᵀr of [W·J_active | W·r], streamed over row blocks.
@@ -146,7 +160,14 @@ pub(crate) fn run(
         }
         if gradient_small(&rmat, &qtr, &dscale, cost, opt.gradient_tolerance) {
             let factor = Some(Reduced { r: rmat, qtr, cost });
-            return LmRun::ended(est, Stop::Converged("gradient below tolerance".into()), iterations, history, factor);
+            return LmRun::ended(
+                est,
+                Stop::Converged("gradient below tolerance".into()),
+                iterations,
+                history,
+                factor,
+                at_est,
+            );
         }
         // Inner loop: find an accepted step.
         loop {
@@ -160,11 +181,12 @@ pub(crate) fn run(
                         iterations,
                         history,
                         None,
+                        None,
                     );
                 }
                 continue;
             };
-            let (trial, cost_trial) = try_step(problem, &est, active, &delta, sqrt_w);
+            let (trial, cost_trial, r_trial) = try_step(problem, &est, active, &delta, sqrt_w);
             let predicted = predicted_decrease(&rmat, &qtr, &delta);
             let actual = cost - cost_trial;
             let dnorm = (0..k).map(|j| (dscale[j] * delta[j]).powi(2)).sum::<f64>().sqrt();
@@ -175,9 +197,10 @@ pub(crate) fn run(
                     moved[j] += delta[j];
                 }
                 if let Some(why) = runaway(&moved, active, &kinds, &names, opt) {
-                    return LmRun::ended(trial, Stop::Diverged(why), iterations, history, None);
+                    return LmRun::ended(trial, Stop::Diverged(why), iterations, history, None, None);
                 }
                 est = trial;
+                at_est = Some(r_trial);
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
                 let converged = if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
@@ -190,7 +213,7 @@ pub(crate) fn run(
                 if let Some(why) = converged {
                     history.push(cost_trial);
                     let factor = Some(Reduced { r: rmat, qtr, cost: cost_trial });
-                    return LmRun::ended(est, Stop::Converged(why.into()), iterations, history, factor);
+                    return LmRun::ended(est, Stop::Converged(why.into()), iterations, history, factor, at_est);
                 }
                 break;
             }
@@ -213,6 +236,7 @@ pub(crate) fn run(
                     iterations,
                     history,
                     factor,
+                    at_est,
                 );
             }
             lambda *= nu;
@@ -230,14 +254,15 @@ fn gradient_small(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], cost:
     rnorm == 0.0 || gmax <= tol * rnorm * dscale.iter().copied().fold(0.0, f64::max).max(1.0)
 }
 
-/// The estimate after step `delta` on the active columns, and its cost ½Σwr².
+/// The estimate after step `delta` on the active columns, its cost ½Σwr² and its (unweighted)
+/// residuals.
 fn try_step(
     problem: &Problem<'_>,
     est: &Estimate,
     active: &[usize],
     delta: &DVector<f64>,
     sqrt_w: Option<&[f64]>,
-) -> (Estimate, f64) {
+) -> (Estimate, f64, Vec<f64>) {
     let mut full = vec![0.0; problem.n_cols()];
     for (j, &c) in active.iter().enumerate() {
         full[c] = delta[j];
@@ -246,7 +271,7 @@ fn try_step(
     let mut r = vec![0.0; problem.n_rows()];
     problem.residuals(&trial, &mut r);
     let cost = 0.5 * r.iter().enumerate().map(|(i, x)| sqrt_w.map_or(1.0, |w| w[i] * w[i]) * x * x).sum::<f64>();
-    (trial, cost)
+    (trial, cost, r)
 }
 
 /// The LM step for damping `lambda`: the least-squares solution of `[R; √λ·D] δ = [−Qᵀr; 0]`

@@ -408,8 +408,15 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     };
     let termination = termination(&run.stop, &report);
 
-    let mut r = vec![0.0; data.n_rows()];
-    Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
+    // The last run's residuals are those of the data when no touch was dropped.
+    let r = match run.residuals.take().filter(|_| working.is_none()) {
+        Some(r) => r,
+        None => {
+            let mut r = vec![0.0; data.n_rows()];
+            Problem::new(model, data, &layout)?.residuals(&run.estimate, &mut r);
+            r
+        }
+    };
     let residuals_after = residual_stats(data, &r);
     let factor = if run_weights == weights { run.factor.take() } else { None };
     let uncertainty = uncertainty(problem, &run.estimate, &active, weights.as_deref(), factor, &names);
