@@ -68,7 +68,7 @@ pub(super) fn scale_direction(
     if !field_may_be_exact(&a, &b) {
         return None;
     }
-    let x = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
+    let x = a.clone().svd(true, true).solve(&b, SOLVE_CUTOFF).ok()?;
     if (&a * &x - &b).norm() > EXACT_FIELD * b.norm() {
         return None;
     }
@@ -103,6 +103,59 @@ fn field_may_be_exact(a: &DMatrix<f64>, b: &DVector<f64>) -> bool {
     let rows: Vec<usize> = (0..readings).step_by(stride).flat_map(|i| 3 * i..3 * i + 3).collect();
     let sub_a = DMatrix::from_fn(rows.len(), a.ncols(), |i, j| a[(rows[i], j)]);
     let sub_b = DVector::from_fn(rows.len(), |i, _| b[rows[i]]);
-    let Ok(x) = sub_a.clone().svd(true, true).solve(&sub_b, 1e-12) else { return true };
-    (&sub_a * &x - &sub_b).norm() <= MARGIN * EXACT_FIELD * b.norm()
+    misfit(sub_a, sub_b, SOLVE_CUTOFF) <= MARGIN * EXACT_FIELD * b.norm()
+}
+
+/// Size at or below which the fits here count a direction of the columns as absent (absolute:
+/// the columns are SI tool motions of order 0.1–1 m): round-off of exactly dependent columns.
+const SOLVE_CUTOFF: f64 = 1e-12;
+
+/// `‖b − a·x‖` of the least-squares fit `a·x ≈ b` on the columns a column-pivoted QR keeps (those
+/// whose remaining part exceeds `cutoff`): the part of `b` outside their span, read off `Qᵀb`.
+/// The span of the kept columns lies in the range of `a`, so this never understates the misfit
+/// beyond the directions of size `cutoff` that the SVD's solve leaves out as well. Only the
+/// misfit is needed here, not `x`: a pivoted QR costs a fraction of the SVD with vectors.
+fn misfit(a: DMatrix<f64>, mut b: DVector<f64>, cutoff: f64) -> f64 {
+    let qr = a.col_piv_qr();
+    let r = qr.r();
+    let rank = (0..r.nrows().min(r.ncols())).take_while(|&i| r[(i, i)].abs() > cutoff).count();
+    qr.q_tr_mul(&mut b);
+    b.rows(rank, b.len() - rank).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The pivoted-QR misfit equals the misfit of the SVD's least-squares solve, also with
+        /// exactly dependent columns (a redundancy of the robot's parameters repeats a column).
+        #[test]
+        fn the_pivoted_misfit_is_the_svd_fit_misfit(
+            rows in 6usize..40,
+            cols in 1usize..6,
+            entries in prop::collection::vec(-1.0..1.0f64, 40 * 8),
+            repeat in prop::option::of(0usize..6),
+            in_range in any::<bool>(),
+        ) {
+            let cols = cols.min(rows - 1);
+            let mut a = DMatrix::from_fn(rows, cols + 1, |i, j| entries[i * 8 + j]);
+            // The extra column repeats one of the others (scaled), or is independent.
+            if let Some(c) = repeat {
+                let c = c % cols;
+                let col = a.column(c) * -2.5;
+                a.set_column(cols, &col);
+            }
+            let b = if in_range {
+                &a * DVector::from_fn(cols + 1, |i, _| entries[300 + i])
+            } else {
+                DVector::from_fn(rows, |i, _| entries[(i * 8 + 7) % 320])
+            };
+            let svd_fit = a.clone().svd(true, true).solve(&b, SOLVE_CUTOFF).unwrap();
+            let want = (&a * svd_fit - &b).norm();
+            let got = misfit(a, b.clone(), SOLVE_CUTOFF);
+            prop_assert!((got - want).abs() <= 1e-10 * b.norm(), "{got} vs {want}");
+        }
+    }
 }
