@@ -161,9 +161,12 @@ pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
     }
     let (m, n) = j3.shape();
     let a = faer::MatRef::from_column_major_slice(j3.as_slice(), m, n);
+    // The eigenvalue solver reads the lower half only: the product fills only that half.
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
     let mut gram = faer::Mat::<f64>::zeros(n, n);
-    faer::linalg::matmul::matmul(gram.as_mut(), faer::Accum::Replace, a.transpose(), a, 1.0, faer::Par::Seq);
-    let scaled = faer::Mat::from_fn(n, n, |i, j| gram[(i, j)] * scales[i] * scales[j]);
+    let (lower, full) = (BlockStructure::TriangularLower, BlockStructure::Rectangular);
+    matmul(gram.as_mut(), lower, faer::Accum::Replace, a.transpose(), full, a, full, 1.0, faer::Par::Seq);
+    let scaled = faer::Mat::from_fn(n, n, |i, j| if i >= j { gram[(i, j)] * scales[i] * scales[j] } else { 0.0 });
     // A matrix the eigenvalue solver refuses (non-finite entries) measures nothing: no motion is
     // then below the tolerance, which sends every direction to the classification's checks.
     largest_eigenvalue(scaled.as_ref()).map_or(f64::MIN_POSITIVE, |t| t.max(0.0).sqrt()).max(f64::MIN_POSITIVE)
