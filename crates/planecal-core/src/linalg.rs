@@ -145,3 +145,116 @@ pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
         .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
     Ok(s.column_vector().iter().copied().collect())
 }
+
+/// A thin singular value decomposition `a = U·diag(s)·Vᵀ` (faer): `U` is `m × p`, `V` is
+/// `n × p`, `p = min(m, n)`, the values non-increasing. Pad a wide matrix with zero rows to get
+/// the whole of `V`.
+///
+/// nalgebra's SVD is not used for vectors: on rank-deficient matrices — the null spaces the
+/// observability is about — it can return factors whose product is not the matrix (nalgebra
+/// issue 1172; the rank-1 18 × 2 case of `tests::the_svd_of_a_rank_deficient_matrix_is_exact`
+/// is reconstructed with an error of 1.45 and solved with a misfit of 0.14 by nalgebra 0.34).
+pub(crate) struct Svd {
+    pub(crate) u: DMatrix<f64>,
+    pub(crate) s: Vec<f64>,
+    pub(crate) v: DMatrix<f64>,
+}
+
+/// The thin SVD of `a` ([`Svd`]); an error for non-finite entries or a failed iteration.
+pub(crate) fn thin_svd(a: &DMatrix<f64>) -> Result<Svd> {
+    let (m, n) = a.shape();
+    if a.iter().any(|x| !x.is_finite()) {
+        return Err(Error::Numerical("the matrix to decompose contains NaN or infinite entries".into()));
+    }
+    if m == 0 || n == 0 {
+        return Ok(Svd { u: DMatrix::zeros(m, 0), s: vec![], v: DMatrix::zeros(n, 0) });
+    }
+    let f = MatRef::from_column_major_slice(a.as_slice(), m, n)
+        .thin_svd()
+        .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
+    let (u, v, s) = (f.U(), f.V(), f.S().column_vector());
+    let p = m.min(n);
+    Ok(Svd {
+        u: DMatrix::from_fn(m, p, |i, j| u[(i, j)]),
+        s: (0..p).map(|i| s[i]).collect(),
+        v: DMatrix::from_fn(n, p, |i, j| v[(i, j)]),
+    })
+}
+
+impl Svd {
+    /// The minimum-norm least-squares solution of `a·x ≈ b`, singular values at or below
+    /// `cutoff` (absolute) counted as zero.
+    pub(crate) fn solve(&self, b: &nalgebra::DVector<f64>, cutoff: f64) -> nalgebra::DVector<f64> {
+        let mut x = nalgebra::DVector::zeros(self.v.nrows());
+        for (i, &s) in self.s.iter().enumerate().filter(|(_, s)| **s > cutoff) {
+            x.axpy(self.u.column(i).dot(b) / s, &self.v.column(i), 1.0);
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod svd_tests {
+    use super::*;
+    use nalgebra::DVector;
+    use proptest::prelude::*;
+
+    /// A rank-1 18 × 2 matrix (a column and −2.5 times it), the case nalgebra 0.34 decomposes
+    /// wrongly: faer's factors reproduce it and the solve fits a right-hand side in its range.
+    #[test]
+    fn the_svd_of_a_rank_deficient_matrix_is_exact() {
+        let c = [
+            0.6194569133859396,
+            0.3539471886212002,
+            -0.7825734926498276,
+            0.06233136019622424,
+            -0.09943556782241504,
+            0.39305694979046535,
+            0.32614009469404537,
+            -0.907745282020165,
+            -0.007020565344172421,
+            -0.7891681717308819,
+            0.33205979649134465,
+            0.7733310349813429,
+            0.5369503394942523,
+            0.25702167562782535,
+            -0.7518898354860899,
+            0.2118889827859566,
+            0.22393337300200658,
+            -0.37116206448709227,
+        ];
+        let a = DMatrix::from_fn(18, 2, |i, j| if j == 0 { c[i] } else { -2.5 * c[i] });
+        let b = &a * DVector::from_vec(vec![0.0, 0.45847872101663867]);
+        let f = thin_svd(&a).unwrap();
+        let rebuilt = &f.u * DMatrix::from_diagonal(&DVector::from_vec(f.s.clone())) * f.v.transpose();
+        assert!((rebuilt - &a).norm() < 1e-14 * a.norm());
+        let x = f.solve(&b, 1e-12);
+        assert!((&a * x - &b).norm() < 1e-14 * b.norm());
+    }
+
+    proptest! {
+        /// Rank-deficient matrices of every shape (repeated and combined columns): the factors
+        /// reproduce the matrix, `U` and `V` are orthonormal, and a right-hand side in the range
+        /// is fitted exactly.
+        #[test]
+        fn the_svd_reproduces_rank_deficient_matrices(
+            rows in 1usize..20,
+            rank in 1usize..5,
+            cols in 1usize..8,
+            entries in prop::collection::vec(-1.0..1.0f64, 20 * 5 + 5 * 8 + 8),
+        ) {
+            let left = DMatrix::from_fn(rows, rank, |i, j| entries[i * 5 + j]);
+            let right = DMatrix::from_fn(rank, cols, |i, j| entries[100 + i * 8 + j]);
+            let a = &left * &right;
+            let f = thin_svd(&a).unwrap();
+            let p = rows.min(cols);
+            let rebuilt = &f.u * DMatrix::from_diagonal(&DVector::from_vec(f.s.clone())) * f.v.transpose();
+            prop_assert!((rebuilt - &a).norm() <= 1e-13 * (1.0 + a.norm()));
+            prop_assert!((f.u.transpose() * &f.u - DMatrix::identity(p, p)).norm() < 1e-12);
+            prop_assert!((f.v.transpose() * &f.v - DMatrix::identity(p, p)).norm() < 1e-12);
+            let b = &a * DVector::from_fn(cols, |i, _| entries[140 + i]);
+            let x = f.solve(&b, 1e-12 * f.s[0].max(1e-300));
+            prop_assert!((&a * x - &b).norm() <= 1e-11 * (1.0 + b.norm()));
+        }
+    }
+}

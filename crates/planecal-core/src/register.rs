@@ -20,14 +20,16 @@ pub fn rigid_fit(p: &[Vector3<f64>], q: &[Vector3<f64>]) -> Option<Pose> {
     let cp = p.iter().sum::<Vector3<f64>>() / n;
     let cq = q.iter().sum::<Vector3<f64>>() / n;
     let h: Matrix3<f64> = p.iter().zip(q).map(|(a, b)| (a - cp) * (b - cq).transpose()).sum();
-    let svd = h.svd(true, true);
-    let (u, vt) = (svd.u?, svd.v_t?);
+    // faer's SVD: nalgebra's can return wrong factors for a rank-deficient `h` (coplanar points;
+    // `linalg::Svd`).
+    let svd = crate::linalg::thin_svd(&nalgebra::DMatrix::from_column_slice(3, 3, h.as_slice())).ok()?;
+    let (u, v) = (Matrix3::from_column_slice(svd.u.as_slice()), Matrix3::from_column_slice(svd.v.as_slice()));
     let mut s = Matrix3::identity();
-    if (vt.transpose() * u.transpose()).determinant() < 0.0 {
+    if (v * u.transpose()).determinant() < 0.0 {
         s[(2, 2)] = -1.0;
     }
-    let r = vt.transpose() * s * u.transpose();
-    let sv = svd.singular_values;
+    let r = v * s * u.transpose();
+    let sv = svd.s;
     if sv[1].is_nan() || sv[1] <= 1e-12 * sv[0].max(f64::MIN_POSITIVE) || !r.iter().all(|x| x.is_finite()) {
         return None;
     }

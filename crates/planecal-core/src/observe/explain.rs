@@ -222,7 +222,7 @@ struct ToolView {
     /// `Qᵀ·S`: the similarity fields `D_i = s·r_i + ω × r_i + v` at the tips, columns (s, ω, v),
     /// in the factor's basis.
     similarity: DMatrix<f64>,
-    similarity_svd: nalgebra::SVD<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    similarity_svd: crate::linalg::Svd,
     /// Where the planes meet (the centre of a scale the planes cannot see).
     meet: Option<Vector3<f64>>,
     /// Whether something known (a touched known plane, a point) pins the frame.
@@ -236,7 +236,7 @@ const SIMILARITY_COLUMNS: usize = 7;
 
 impl ToolView {
     /// `yardstick`: ‖J_tool‖₂ in the report's column scaling ([`tool_norm`]).
-    fn new(problem: &Problem<'_>, est: &Estimate, tool: &ToolSample, yardstick: f64) -> Self {
+    fn new(problem: &Problem<'_>, est: &Estimate, tool: &ToolSample, yardstick: f64) -> Result<Self> {
         let tips = &tool.tips;
         let similarity = DMatrix::from_fn(3 * tips.len(), SIMILARITY_COLUMNS, |row, col| {
             let (i, a) = (row / 3, row % 3);
@@ -248,13 +248,13 @@ impl ToolView {
             }
         });
         let (j3, similarity) = crate::linalg::compress_rows(&tool.j3, similarity);
-        let similarity_svd = similarity.clone().svd(true, true);
+        let similarity_svd = crate::linalg::thin_svd(&similarity)?;
         let data = problem.data;
         let known_touched =
             || data.planes().iter().zip(data.touches_per_plane()).filter(|(p, n)| !p.estimated && *n > 0);
         let known_datum = data.n_points() > 0 || known_touched().next().is_some();
         let known_normals = known_touched().map(|(p, _)| p.plane.normal()).collect();
-        ToolView {
+        Ok(ToolView {
             j3,
             tips: tips.clone(),
             yardstick,
@@ -263,7 +263,7 @@ impl ToolView {
             meet: planes_meeting_point(problem, est),
             known_datum,
             known_normals,
-        }
+        })
     }
 }
 
@@ -310,10 +310,10 @@ pub(super) fn lost_directions(
     let zmat = null_vectors(r, identifiable, &dropped);
     let yardstick = tool_norm(&tool.j3, scales);
     let full = Words { j3: &tool.j3, yardstick, scales, columns, kinds, n_robot };
-    Ok(match all_redundant(&full, &zmat, &dropped) {
-        Some(lost) => lost,
+    match all_redundant(&full, &zmat, &dropped) {
+        Some(lost) => Ok(lost),
         None => split_and_classify(problem, est, tool, &zmat, &dropped, &full),
-    })
+    }
 }
 
 /// The lost directions in general: the null space split into layers (tool motion, base motion,
@@ -326,9 +326,9 @@ fn split_and_classify(
     zmat: &DMatrix<f64>,
     dropped: &[usize],
     full: &Words<'_>,
-) -> Vec<LostDirection> {
+) -> Result<Vec<LostDirection>> {
     let (l, n_robot, scales) = (zmat.nrows(), full.n_robot, full.scales);
-    let view = ToolView::new(problem, est, tool, full.yardstick);
+    let view = ToolView::new(problem, est, tool, full.yardstick)?;
     // Tool displacement (in units of ‖J_tool‖) and plane part of every per-column null vector.
     let disp_of = |z: &DVector<f64>| &view.j3 * DVector::from_fn(n_robot, |i, _| z[i] * scales[i]);
     let mut dmat = DMatrix::zeros(view.j3.nrows(), dropped.len());
@@ -341,14 +341,14 @@ fn split_and_classify(
     let base_basis = orthonormal_columns(&DMatrix::from_fn(view.j3.nrows(), base.len(), |i, j| {
         view.j3[(i, base[j])] * scales[base[j]]
     }));
-    let mut chosen = split_into_layers(&dmat, &pmat, &base_basis);
-    remove_base_motion(&mut chosen, &dmat, &base_basis);
+    let mut chosen = split_into_layers(&dmat, &pmat, &base_basis)?;
+    remove_base_motion(&mut chosen, &dmat, &base_basis)?;
     chosen.sort_by_key(|c| c.pivot);
     let words = Words { j3: &view.j3, ..*full };
-    chosen
+    Ok(chosen
         .iter()
         .map(|a| words.direction(&view, full.columns[dropped[a.pivot]].clone(), a.layer, &(zmat * &a.y)))
-        .collect()
+        .collect())
 }
 
 /// Margin of the shortcut below: the bound it checks is taken against half the tolerance, so the
@@ -434,7 +434,7 @@ fn null_vectors(r: MatRef<'_, f64>, identifiable: &[usize], dropped: &[usize]) -
 /// redundant with, is dropped too, and gauge translations as "uniform scale" mixtures). So the
 /// null space is split into nested subspaces ([`Layer`]) and each dropped column is assigned, by
 /// pivoting on the dropped coordinates, to one vector of the smallest layer that holds it.
-fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) -> Vec<Assigned> {
+fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) -> Result<Vec<Assigned>> {
     let k = dmat.ncols();
     let off_base = std::cell::OnceCell::new();
     let off_base = || off_base.get_or_init(|| dmat - base_basis * (base_basis.transpose() * dmat));
@@ -446,9 +446,9 @@ fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMat
             break;
         }
         let basis = match layer {
-            Layer::Redundant => null_space(&stack_rows(dmat, pmat), MOTION_TOLERANCE),
-            Layer::BasePlanesFixed => null_space(&stack_rows(off_base(), pmat), EXACT_NULL),
-            Layer::Base => null_space(off_base(), EXACT_NULL),
+            Layer::Redundant => null_space(&stack_rows(dmat, pmat), MOTION_TOLERANCE)?,
+            Layer::BasePlanesFixed => null_space(&stack_rows(off_base(), pmat), EXACT_NULL)?,
+            Layer::Base => null_space(off_base(), EXACT_NULL)?,
             Layer::Any => DMatrix::identity(k, k),
         };
         let mut e = basis.clone();
@@ -466,7 +466,7 @@ fn split_into_layers(dmat: &DMatrix<f64>, pmat: &DMatrix<f64>, base_basis: &DMat
         let taken: Vec<usize> = chosen.iter().map(|c| c.pivot).collect();
         chosen.extend(pivot_vectors(e, &taken, want).into_iter().map(|(pivot, y)| Assigned { layer, pivot, y }));
     }
-    chosen
+    Ok(chosen)
 }
 
 /// Gauss–Jordan with full pivoting on the coordinates not in `taken`: up to `want` vectors of
@@ -505,24 +505,23 @@ fn pivot_vectors(mut e: DMatrix<f64>, taken: &[usize], want: usize) -> Vec<(usiz
 
 /// Lost directions beyond the base motions: removes the motion of base + planes they carry
 /// (with the gauge vectors) so their words describe what is really lost (e.g. scale).
-fn remove_base_motion(chosen: &mut [Assigned], dmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) {
+fn remove_base_motion(chosen: &mut [Assigned], dmat: &DMatrix<f64>, base_basis: &DMatrix<f64>) -> Result<()> {
     let base_vectors: Vec<DVector<f64>> = chosen
         .iter()
         .filter(|c| matches!(c.layer, Layer::BasePlanesFixed | Layer::Base))
         .map(|c| c.y.clone())
         .collect();
     if base_vectors.is_empty() {
-        return;
+        return Ok(());
     }
     let yg = DMatrix::from_columns(&base_vectors);
     let dg = base_basis.transpose() * dmat * &yg;
-    let dg_svd = dg.svd(true, true);
+    let dg_svd = crate::linalg::thin_svd(&dg)?;
     for c in chosen.iter_mut().filter(|c| c.layer == Layer::Any) {
         let du = base_basis.transpose() * (dmat * &c.y);
-        if let Ok(x) = dg_svd.solve(&du, BASE_SOLVE_TOLERANCE) {
-            c.y -= &yg * x;
-        }
+        c.y -= &yg * dg_svd.solve(&du, BASE_SOLVE_TOLERANCE);
     }
+    Ok(())
 }
 
 /// Puts lost directions in words, measuring their tool motion with `j3` (the tool Jacobian at the
@@ -624,7 +623,7 @@ impl Words<'_> {
                 ),
             );
         }
-        let coeffs = view.similarity_svd.solve(disp, SOLVE_TOLERANCE).unwrap_or_else(|_| DVector::zeros(7));
+        let coeffs = view.similarity_svd.solve(disp, SOLVE_TOLERANCE);
         let fit = (&view.similarity * &coeffs - disp).norm() / disp.norm();
         let against_plane = if m.has_plane_part {
             " against the estimated plane(s): they were its only reference; touch a known plane, or fix one of them"
@@ -715,14 +714,13 @@ fn stack_rows(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
 }
 
 /// Orthonormal basis (columns) of the vectors `y` with `‖a·y‖ ≤ tol·‖y‖`.
-fn null_space(a: &DMatrix<f64>, tol: f64) -> DMatrix<f64> {
+fn null_space(a: &DMatrix<f64>, tol: f64) -> Result<DMatrix<f64>> {
     let k = a.ncols();
     // Pad to at least k rows so the SVD returns all k right singular vectors.
     let padded = if a.nrows() < k { stack_rows(a, &DMatrix::zeros(k - a.nrows(), k)) } else { a.clone() };
-    let svd = padded.svd(false, true);
-    let vt = svd.v_t.expect("requested");
-    let null: Vec<usize> = (0..svd.singular_values.len()).filter(|&i| svd.singular_values[i] <= tol).collect();
-    DMatrix::from_fn(k, null.len(), |i, j| vt[(null[j], i)])
+    let svd = crate::linalg::thin_svd(&padded)?;
+    let null: Vec<usize> = (0..svd.s.len()).filter(|&i| svd.s[i] <= tol).collect();
+    Ok(DMatrix::from_fn(k, null.len(), |i, j| svd.v[(i, null[j])]))
 }
 
 fn redundancy_words(combination: &[(String, f64)], kinds: &[ColumnKind], columns: &[String]) -> String {
@@ -853,7 +851,10 @@ mod tests {
         let yardstick = tool_norm(&tool.j3, &scales);
         let n_robot = layout.robot.len();
         let words = Words { j3: &tool.j3, yardstick, scales: &scales, columns: &columns, kinds: &kinds, n_robot };
-        (all_redundant(&words, &zmat, &dropped), split_and_classify(&problem, &est, &tool, &zmat, &dropped, &words))
+        (
+            all_redundant(&words, &zmat, &dropped),
+            split_and_classify(&problem, &est, &tool, &zmat, &dropped, &words).unwrap(),
+        )
     }
 
     fn plates(estimated: &[bool]) -> Vec<PlaneEntry> {

@@ -126,7 +126,7 @@ fn known_planes_point(data: &DataSet, est: &Estimate) -> Option<Vector3<f64>> {
     }
     let a = nalgebra::DMatrix::from_fn(known.len(), 3, |i, j| est.planes[known[i]].normal()[j]);
     let b = nalgebra::DVector::from_fn(known.len(), |i, _| -est.planes[known[i]].offset());
-    let x = a.clone().svd(true, true).solve(&b, 1e-9).ok()?;
+    let x = crate::linalg::thin_svd(&a).ok()?.solve(&b, 1e-9);
     ((&a * &x - &b).amax() < 1e-9).then(|| Vector3::new(x[0], x[1], x[2]))
 }
 

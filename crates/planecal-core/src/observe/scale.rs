@@ -45,15 +45,14 @@ pub(super) fn scale_direction(
         let b = DVector::from_fn(known.len(), |i, _| -est.planes[known[i]].offset());
         // Padded to at least three rows so the SVD returns the whole of V.
         let padded = DMatrix::from_fn(known.len().max(3), 3, |i, j| if i < known.len() { a[(i, j)] } else { 0.0 });
-        let svd = padded.svd(true, true);
+        let svd = crate::linalg::thin_svd(&padded).ok()?;
         let bp = DVector::from_fn(known.len().max(3), |i, _| if i < known.len() { b[i] } else { 0.0 });
-        let c = svd.solve(&bp, 1e-9).ok()?;
+        let c = svd.solve(&bp, 1e-9);
         if (&a * &c - &b).amax() > 1e-9 {
             return None; // the known planes share no point: they fix scale
         }
-        let vt = svd.v_t.expect("requested");
-        let rank = svd.singular_values.iter().filter(|&&s| s > 1e-9).count();
-        let null = DMatrix::from_fn(3, 3 - rank, |i, j| vt[(rank + j, i)]);
+        let rank = svd.s.iter().filter(|&&s| s > 1e-9).count();
+        let null = DMatrix::from_fn(3, 3 - rank, |i, j| svd.v[(i, rank + j)]);
         (Vector3::new(c[0], c[1], c[2]), null)
     };
     let (n_robot, m) = (j3.ncols(), free.ncols());
@@ -68,7 +67,7 @@ pub(super) fn scale_direction(
     if !field_may_be_exact(&a, &b) {
         return None;
     }
-    let x = a.clone().svd(true, true).solve(&b, SOLVE_CUTOFF).ok()?;
+    let x = crate::linalg::thin_svd(&a).ok()?.solve(&b, SOLVE_CUTOFF);
     if (&a * &x - &b).norm() > EXACT_FIELD * b.norm() {
         return None;
     }
@@ -131,6 +130,7 @@ mod tests {
     proptest! {
         /// The pivoted-QR misfit equals the misfit of the SVD's least-squares solve, also with
         /// exactly dependent columns (a redundancy of the robot's parameters repeats a column).
+        /// (This test found nalgebra's SVD failing on such a matrix: `linalg::Svd`.)
         #[test]
         fn the_pivoted_misfit_is_the_svd_fit_misfit(
             rows in 6usize..40,
@@ -152,7 +152,7 @@ mod tests {
             } else {
                 DVector::from_fn(rows, |i, _| entries[(i * 8 + 7) % 320])
             };
-            let svd_fit = a.clone().svd(true, true).solve(&b, SOLVE_CUTOFF).unwrap();
+            let svd_fit = crate::linalg::thin_svd(&a).unwrap().solve(&b, SOLVE_CUTOFF);
             let want = (&a * svd_fit - &b).norm();
             let got = misfit(a, b.clone(), SOLVE_CUTOFF);
             prop_assert!((got - want).abs() <= 1e-10 * b.norm(), "{got} vs {want}");
