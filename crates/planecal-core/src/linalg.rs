@@ -7,6 +7,7 @@ use faer::{Mat, MatRef, Par};
 use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
+use crate::kinematics::Width;
 
 /// Parallelism for a dense operation on a `rows × cols` matrix.
 pub(crate) fn par_for(rows: usize, cols: usize) -> Par {
@@ -49,67 +50,210 @@ pub(crate) fn compress_rows(a: &DMatrix<f64>, b: DMatrix<f64>) -> (DMatrix<f64>,
     (DMatrix::from_fn(na + nb, na, |i, j| r[(i, j)]), DMatrix::from_fn(na + nb, nb, |i, j| r[(i, na + j)]))
 }
 
-/// Streamed triangularisation: a `(cols + max_block) × cols` buffer whose top `cols` rows hold
-/// the running factor `T` and whose rows below receive each new block; [`Triangularizer::fold`]
-/// re-factors `[T; block]` in place. Buffers are allocated once, not per block.
+/// Streamed triangularisation: a column-major `(cols + max_block) × cols` buffer whose top
+/// `cols` rows hold the running factor `T` (zero before the first block) and whose rows below
+/// receive each new block; [`Triangularizer::fold`] re-factors `[T; block]` in place. Buffers
+/// are allocated once, not per block.
+///
+/// The fold exploits that `T` is already triangular (LAPACK's `dtpqrt`, unblocked): the
+/// reflector that zeroes column `j` of the block touches row `j` of `T` and the block only, so a
+/// fold costs `2·rows·cols²` flops and no triangular bookkeeping. faer (the kept linear-algebra
+/// library) has no such structured update, and its dense blocked QR of the stacked
+/// `(cols + rows) × cols` matrix spent most of its instructions on block reflectors and
+/// triangular products at these sizes (a 146 × 26 fold: ≈ 400 000 instructions; this one
+/// ≈ 90 000).
 pub(crate) struct Triangularizer {
-    work: Mat<f64>,
-    coeff: Mat<f64>,
-    buf: MemBuffer,
-    /// Rows of `work` currently holding `T` (0 before the first block).
-    t_rows: usize,
+    /// Column-major, leading dimension `cols + max_block`: `T` on top, the block below.
+    work: Vec<f64>,
+    cols: usize,
+    /// The vector width of the fold on this CPU.
+    width: Width,
 }
 
 impl Triangularizer {
     /// For `cols` columns and blocks of at most `max_block` rows.
     pub(crate) fn new(cols: usize, max_block: usize) -> Self {
-        let rows = cols + max_block;
-        let bs = qr::recommended_block_size::<f64>(rows, cols);
-        let scratch = qr::qr_in_place_scratch::<f64>(rows, cols, bs, Par::Seq, Default::default());
-        Triangularizer {
-            work: Mat::zeros(rows, cols),
-            coeff: Mat::zeros(bs, cols),
-            buf: MemBuffer::new(scratch),
-            t_rows: 0,
-        }
+        Triangularizer { work: vec![0.0; (cols + max_block) * cols], cols, width: Width::detect() }
+    }
+
+    /// Rows of the buffer (its leading dimension).
+    fn ld(&self) -> usize {
+        self.work.len().checked_div(self.cols).unwrap_or(0)
     }
 
     /// The rows below `T` that the next block fills (`rows` of them, all columns).
     pub(crate) fn block_mut(&mut self, rows: usize) -> faer::MatMut<'_, f64> {
-        let (t, n) = (self.t_rows, self.work.ncols());
-        self.work.as_mut().submatrix_mut(t, 0, rows, n)
+        let (n, ld) = (self.cols, self.ld());
+        assert!(n + rows <= ld, "a block of {rows} rows in a buffer for {}", ld - n);
+        let tail = self.work.get_mut(n..).unwrap_or_default();
+        faer::MatMut::from_column_major_slice_with_stride_mut(tail, rows, n, ld)
     }
 
     /// Folds the `rows` rows just written by [`Triangularizer::block_mut`] into `T`.
     pub(crate) fn fold(&mut self, rows: usize) {
-        let n = self.work.ncols();
-        // Fewer rows than columns: pad with zero rows so `T` stays square.
-        let total = (self.t_rows + rows).max(n);
-        for i in self.t_rows + rows..total {
-            self.work.as_mut().row_mut(i).fill(0.0);
+        let (n, ld) = (self.cols, self.ld());
+        assert!(n + rows <= ld, "a block of {rows} rows in a buffer for {}", ld - n);
+        match self.width {
+            Width::Baseline => fold_columns::<false>(&mut self.work, ld, n, rows),
+            // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
+            #[cfg(target_arch = "x86_64")]
+            Width::Avx2 => unsafe { fold_columns_avx2(&mut self.work, ld, n, rows) },
         }
-        let bs = self.coeff.nrows();
-        let coeff = self.coeff.as_mut().submatrix_mut(0, 0, bs.min(qr::recommended_block_size::<f64>(total, n)), n);
-        qr::qr_in_place(
-            self.work.as_mut().submatrix_mut(0, 0, total, n),
-            coeff,
-            Par::Seq,
-            MemStack::new(&mut self.buf),
-            Default::default(),
-        );
-        // Keep R; the reflectors stored below its diagonal are not needed.
-        for j in 0..n {
-            for i in j + 1..n {
-                self.work[(i, j)] = 0.0;
-            }
-        }
-        self.t_rows = n;
     }
 
     /// The factor `T` (`cols × cols`, upper triangular; zero before any block).
     pub(crate) fn factor(&self) -> MatRef<'_, f64> {
-        let n = self.work.ncols();
-        self.work.as_ref().submatrix(0, 0, n, n)
+        let (n, ld) = (self.cols, self.ld());
+        MatRef::from_column_major_slice_with_stride(&self.work, n, n, ld)
+    }
+}
+
+/// [`fold_columns`] compiled with AVX2: the same operations in the same order, four lanes at a
+/// time, so the same bits as the baseline.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn fold_columns_avx2(work: &mut [f64], ld: usize, n: usize, rows: usize) {
+    fold_columns::<true>(work, ld, n, rows)
+}
+
+/// One Householder reflector per column `j` of `[T; B]` (column-major, leading dimension `ld`,
+/// `T` the top `n` rows, upper triangular, `B` the `rows` rows from row `n`): it maps
+/// `(T[j, j], B[:, j])` to `(β, 0)` and is applied to the columns right of `j`. Afterwards `T`
+/// is the factor of the stack and `B` holds the reflectors (not needed: the caller overwrites
+/// it with the next block). `T` keeps zeros below its diagonal, so `RᵀR` of the result equals
+/// that of the stack up to round-off. `AVX2`: the dot products and updates with AVX2 vectors
+/// (only when the CPU has them).
+#[inline(always)]
+fn fold_columns<const AVX2: bool>(work: &mut [f64], ld: usize, n: usize, rows: usize) {
+    for j in 0..n {
+        let (left, right) = work.split_at_mut((j + 1) * ld);
+        let col = &mut left[j * ld..];
+        let (head, tail) = col.split_at_mut(n);
+        let v = &mut tail[..rows];
+        let Some(tau) = make_reflector::<AVX2>(&mut head[j], v) else { continue };
+        for other in right.chunks_exact_mut(ld).take(n - j - 1) {
+            let (t, b) = other.split_at_mut(n);
+            let b = &mut b[..rows];
+            let s = tau * (t[j] + dot::<AVX2>(v, b));
+            t[j] -= s;
+            axpy::<AVX2>(-s, v, b);
+        }
+    }
+}
+
+/// Turns `(α, x)` into the reflector `I − τ·(1, v)(1, v)ᵀ` that maps it to `(β, 0)`: `α ← β`,
+/// `x ← v`; returns `τ`, or `None` when `x` is already zero (the identity). Squares are summed
+/// unscaled: the reduced columns are weighted, scaled Jacobian entries and residuals, many
+/// orders of magnitude inside the range where a sum of squares neither overflows nor
+/// underflows to zero.
+#[inline(always)]
+fn make_reflector<const AVX2: bool>(alpha: &mut f64, x: &mut [f64]) -> Option<f64> {
+    let sq = dot::<AVX2>(x, x);
+    if sq == 0.0 {
+        return None;
+    }
+    let a = *alpha;
+    let norm = (a * a + sq).sqrt();
+    let beta = if a >= 0.0 { -norm } else { norm };
+    let scale = 1.0 / (a - beta);
+    for e in x.iter_mut() {
+        *e *= scale;
+    }
+    *alpha = beta;
+    Some((beta - a) / beta)
+}
+
+/// Lanes of the dot product's partial sums: one AVX2 vector (two SSE2 ones), summed in the same
+/// order at every width.
+const DOT_LANES: usize = 4;
+
+/// `a · b` (equal lengths) in [`DOT_LANES`] partial sums, `((s₀ + s₁) + (s₂ + s₃))` plus the
+/// tail in order: the same sums at every width. `AVX2`: with AVX2 vectors.
+#[inline(always)]
+fn dot<const AVX2: bool>(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "a dot product of equal lengths");
+    let whole = a.len() / DOT_LANES * DOT_LANES;
+    let acc = if AVX2 {
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; both
+        // slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
+        unsafe {
+            dot_lanes_avx2(a.as_ptr(), b.as_ptr(), whole)
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        unreachable!("AVX2 is an x86-64 width")
+    } else {
+        let mut acc = [0.0; DOT_LANES];
+        for (x, y) in a[..whole].chunks_exact(DOT_LANES).zip(b[..whole].chunks_exact(DOT_LANES)) {
+            for l in 0..DOT_LANES {
+                acc[l] += x[l] * y[l];
+            }
+        }
+        acc
+    };
+    let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (x, y) in a[whole..].iter().zip(&b[whole..]) {
+        sum += x * y;
+    }
+    sum
+}
+
+/// The [`DOT_LANES`] partial sums of `a · b` over the first `len` values (a multiple of the
+/// lanes), one AVX2 vector: lane `l` sums `a[i]·b[i]` for `i ≡ l`, in order, as the baseline.
+///
+/// # Safety
+/// The CPU has AVX2; `a` and `b` point to `len` readable values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn dot_lanes_avx2(a: *const f64, b: *const f64, len: usize) -> [f64; DOT_LANES] {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+    const { assert!(DOT_LANES == 4, "an AVX2 vector holds four f64") };
+    let mut acc = _mm256_setzero_pd();
+    let mut out = [0.0; DOT_LANES];
+    // SAFETY: `i + 4 ≤ len` values are readable at `a` and `b` (the caller's contract), and
+    // `out` holds four values.
+    unsafe {
+        for i in (0..len).step_by(DOT_LANES) {
+            acc = _mm256_add_pd(acc, _mm256_mul_pd(_mm256_loadu_pd(a.add(i)), _mm256_loadu_pd(b.add(i))));
+        }
+        _mm256_storeu_pd(out.as_mut_ptr(), acc);
+    }
+    out
+}
+
+/// `y ← y + s·x` (equal lengths; a multiply and an add per value at every width).
+#[inline(always)]
+fn axpy<const AVX2: bool>(s: f64, x: &[f64], y: &mut [f64]) {
+    assert_eq!(x.len(), y.len(), "an update of equal lengths");
+    let whole = if AVX2 { x.len() / DOT_LANES * DOT_LANES } else { 0 };
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; both
+        // slices hold `whole` values.
+        unsafe { axpy_avx2(s, x.as_ptr(), y.as_mut_ptr(), whole) };
+    }
+    for (y, x) in y[whole..].iter_mut().zip(&x[whole..]) {
+        *y += s * x;
+    }
+}
+
+/// `y ← y + s·x` over the first `len` values (a multiple of four), with AVX2 vectors.
+///
+/// # Safety
+/// The CPU has AVX2; `x` points to `len` readable values, `y` to `len` writable ones.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn axpy_avx2(s: f64, x: *const f64, y: *mut f64, len: usize) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
+    let s = _mm256_set1_pd(s);
+    // SAFETY: `i + 4 ≤ len` values are readable at `x` and writable at `y` (the caller's contract).
+    unsafe {
+        for i in (0..len).step_by(DOT_LANES) {
+            let sum = _mm256_add_pd(_mm256_loadu_pd(y.add(i)), _mm256_mul_pd(s, _mm256_loadu_pd(x.add(i))));
+            _mm256_storeu_pd(y.add(i), sum);
+        }
     }
 }
 
@@ -144,4 +288,76 @@ pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     svd::svd(a, s.as_mut(), None, None, par, MemStack::new(&mut buf), Default::default())
         .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
     Ok(s.column_vector().iter().copied().collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use faer::Mat;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use super::{Triangularizer, Width, r_factor};
+
+    /// Random blocks of `rows` rows and `cols` columns, with one exactly zero column (a
+    /// reflector of nothing) and one column a multiple of another (rank deficiency).
+    fn blocks(rng: &mut ChaCha8Rng, cols: usize, rows: &[usize]) -> Vec<Mat<f64>> {
+        rows.iter()
+            .map(|&m| {
+                let mut b = Mat::from_fn(m, cols, |_, _| rng.random_range(-1.0..1.0));
+                for i in 0..m {
+                    b[(i, 2)] = 0.0;
+                    b[(i, 5)] = 3.0 * b[(i, 1)];
+                }
+                b
+            })
+            .collect()
+    }
+
+    /// Folds `blocks` with the vector width `width`.
+    fn fold_all(blocks: &[Mat<f64>], width: Width) -> Mat<f64> {
+        let cols = blocks[0].ncols();
+        let mut tri = Triangularizer::new(cols, blocks.iter().map(|b| b.nrows()).max().unwrap_or(0));
+        tri.width = width;
+        for b in blocks {
+            tri.block_mut(b.nrows()).copy_from(b);
+            tri.fold(b.nrows());
+        }
+        tri.factor().to_owned()
+    }
+
+    /// The structured fold of `[T; block]` (blocks shorter and longer than the width, odd
+    /// lengths for the vector tails) gives an upper-triangular `T` with `TᵀT` = `AᵀA` of all
+    /// blocks stacked, to round-off, like faer's dense QR; and every vector width gives the
+    /// same bits.
+    #[test]
+    fn the_fold_keeps_the_normal_equations_at_every_width() {
+        let mut rng = ChaCha8Rng::seed_from_u64(19);
+        for (cols, rows) in [(26, vec![120, 120, 37]), (9, vec![3, 1, 14, 9]), (44, vec![256, 5])] {
+            let blocks = blocks(&mut rng, cols, &rows);
+            let t = fold_all(&blocks, Width::detect());
+            for j in 0..cols {
+                for i in j + 1..cols {
+                    assert_eq!(t[(i, j)], 0.0, "below the diagonal at ({i}, {j})");
+                }
+            }
+            let total: usize = rows.iter().sum();
+            let mut stacked = Mat::<f64>::zeros(total, cols);
+            let mut at = 0;
+            for b in &blocks {
+                stacked.as_mut().submatrix_mut(at, 0, b.nrows(), cols).copy_from(b);
+                at += b.nrows();
+            }
+            let dense = r_factor(stacked.as_ref());
+            let (ata, ttt, rtr) = (stacked.transpose() * &stacked, t.transpose() * &t, dense.transpose() * &dense);
+            let scale = ata.norm_max();
+            assert!((&ttt - &ata).norm_max() <= 1e-13 * scale, "TᵀT vs AᵀA: {:e}", (&ttt - &ata).norm_max());
+            assert!((&rtr - &ata).norm_max() <= 1e-13 * scale, "faer's RᵀR vs AᵀA");
+            let baseline = fold_all(&blocks, Width::Baseline);
+            for j in 0..cols {
+                for i in 0..cols {
+                    assert_eq!(t[(i, j)].to_bits(), baseline[(i, j)].to_bits(), "width bits at ({i}, {j})");
+                }
+            }
+        }
+    }
 }

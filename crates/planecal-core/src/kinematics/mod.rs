@@ -36,7 +36,7 @@ pub use axes::joint_axes;
 pub use forward::{tool_point, tool_pose};
 pub use jacobian::{point_jacobian, projected_jacobian};
 pub use joint_jacobian::joint_jacobian;
-pub(crate) use simd::LANES;
+pub(crate) use simd::{LANES, Width};
 pub use workspace::Workspace;
 
 #[cfg(doc)]

@@ -1,6 +1,7 @@
-//! Which vector width the Jacobian sweeps run at, chosen once per [`super::Workspace`] from
-//! what the CPU running the program offers (the pip wheel and the binaries are built for the
-//! baseline x86-64, which has SSE2 only; `-C target-cpu=native` would make them unportable).
+//! Which vector width the Jacobian sweeps (and the streamed QR fold of `linalg`) run at, chosen
+//! once per [`super::Workspace`] (and `Triangularizer`) from what the CPU running the program
+//! offers (the pip wheel and the binaries are built for the baseline x86-64, which has SSE2
+//! only; `-C target-cpu=native` would make them unportable).
 //!
 //! The kernels are one body compiled twice: at the baseline (two lanes) and inside a
 //! `#[target_feature(enable = "avx2")]` wrapper (four lanes), over arrays of [`LANES`] values. Both evaluate every column with
