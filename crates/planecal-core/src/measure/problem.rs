@@ -151,6 +151,62 @@ const REDUCE_BLOCK: usize = 256;
 /// Blocks per independently reduced group (the unit of parallel work).
 const REDUCE_GROUP: usize = 4;
 
+/// The active columns of a reduction, split by where their values come from, each with its
+/// column in the reduced block and its scale: robot columns read the kinematic row, chart
+/// columns the touch's plane chart (zero for another plane's chart and for point rows).
+struct ActiveColumns {
+    /// (block column, model parameter, scale).
+    robot: Vec<(usize, usize, f64)>,
+    /// (block column, layout column, scale).
+    chart: Vec<(usize, usize, f64)>,
+    /// The block column of the residual (the number of active columns).
+    residual: usize,
+}
+
+impl ActiveColumns {
+    /// `active` (layout columns) with `scales` (one per active column, 1 if `None`).
+    fn new(layout: &Layout, active: &[usize], scales: Option<&[f64]>) -> Self {
+        let (mut robot, mut chart) = (vec![], vec![]);
+        for (j, &c) in active.iter().enumerate() {
+            let scale = scales.map_or(1.0, |s| s[j]);
+            match layout.robot.get(c) {
+                Some(&p) => robot.push((j, p, scale)),
+                None => chart.push((j, c, scale)),
+            }
+        }
+        ActiveColumns { robot, chart, residual: active.len() }
+    }
+
+    /// One row of the block: `w · x · scale` of each active column's Jacobian entry `x` (the
+    /// kinematic row `kinematic`, the chart values `(first column, values)` of the row's plane),
+    /// then `w · residual`; adds ½(w · residual)² to `cost`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn write(
+        &self,
+        out: &mut faer::MatMut<'_, f64>,
+        row: usize,
+        w: f64,
+        kinematic: &[f64],
+        chart: Option<(usize, [f64; 3])>,
+        residual: f64,
+        cost: &mut f64,
+    ) {
+        for &(j, p, scale) in &self.robot {
+            out[(row, j)] = w * kinematic[p] * scale;
+        }
+        for &(j, c, scale) in &self.chart {
+            let x = match chart {
+                Some((first, values)) if (first..first + 3).contains(&c) => values[c - first],
+                _ => 0.0,
+            };
+            out[(row, j)] = w * x * scale;
+        }
+        out[(row, self.residual)] = w * residual;
+        *cost += 0.5 * (w * residual).powi(2);
+    }
+}
+
 /// The reduced least-squares problem: `R` (k × k upper triangular), `Qᵀr` and the cost ½‖W r‖².
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct Reduced {
@@ -306,6 +362,49 @@ impl<'a> Problem<'a> {
         }
     }
 
+    /// The reduction's rows of observations `obs` straight into `out` (`rows × (k + 1)`): the
+    /// active columns weighted and scaled, then the weighted residual, adding ½(w r)² per row to
+    /// `cost`. Each value is `w · x · scale` of the Jacobian entry `x` that [`Problem::fill`]
+    /// writes, so the block is bit for bit the gather of those rows, without the full-width rows
+    /// (zeros in every other plane's columns) and the second copy.
+    #[allow(clippy::too_many_arguments)]
+    fn fill_reduced(
+        &self,
+        est: &Estimate,
+        obs: std::ops::Range<usize>,
+        ws: &mut Workspace,
+        columns: &ActiveColumns,
+        sqrt_w: Option<&[f64]>,
+        mut out: faer::MatMut<'_, f64>,
+        cost: &mut f64,
+    ) {
+        let nt = self.data.n_touches();
+        let mut row = 0;
+        for o in obs {
+            if o < nt {
+                let (s, q) = self.data.touch(o);
+                let plane = &est.planes[s];
+                let tip = projected_jacobian(self.model, &est.values, ws, q, &plane.normal());
+                let chart = self.layout.chart(s).map(|(c, owner, sign)| {
+                    let (u, v) = est.planes[owner].tangent_basis();
+                    (c, [sign * u.dot(&tip), sign * v.dot(&tip), sign])
+                });
+                let w = sqrt_w.map_or(1.0, |w| w[o]);
+                columns.write(&mut out, row, w, ws.row(0), chart, plane.signed_distance(&tip), cost);
+                row += 1;
+            } else {
+                let (q, target) = self.data.point(o - nt);
+                let tip = point_jacobian(self.model, &est.values, ws, q);
+                let first = self.row_of(o);
+                for a in 0..3 {
+                    let w = sqrt_w.map_or(1.0, |w| w[first + a]);
+                    columns.write(&mut out, row, w, ws.row(a), None, tip[a] - target[a], cost);
+                    row += 1;
+                }
+            }
+        }
+    }
+
     /// Residuals into `r` and the identification Jacobian, row-major `n_rows × n_cols`, into `jac`.
     pub fn linearize(&self, est: &Estimate, r: &mut [f64], jac: &mut [f64]) {
         let nc = self.n_cols();
@@ -340,12 +439,12 @@ impl<'a> Problem<'a> {
         scales: Option<&[f64]>,
         sqrt_w: Option<&[f64]>,
     ) -> Reduced {
-        let (k, nc) = (active.len(), self.n_cols());
+        let k = active.len();
         let n_obs = self.n_obs();
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
         let groups: Vec<std::ops::Range<usize>> =
             (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
-        let col_scale: Vec<f64> = (0..k).map(|j| scales.map_or(1.0, |s| s[j])).collect();
+        let columns = ActiveColumns::new(self.layout, active, scales);
         let reduce_group = |obs: std::ops::Range<usize>| {
             let mut ws = Workspace::new(self.model);
             // Buffers for the largest block of this group, not of any group: a small fit would
@@ -356,48 +455,33 @@ impl<'a> Problem<'a> {
                 .unwrap_or(0);
             let mut tri = crate::linalg::Triangularizer::new(k + 1, block_rows);
             let mut cost = 0.0;
-            let mut r = vec![0.0; block_rows];
-            let mut jac = vec![0.0; block_rows * nc];
             for start in obs.clone().step_by(REDUCE_BLOCK) {
                 let block = start..(start + REDUCE_BLOCK).min(obs.end);
-                let (row0, rows) = (self.row_of(block.start), self.row_of(block.end) - self.row_of(block.start));
-                self.fill(est, block, &mut ws, &mut r, &mut jac);
-                let mut out = tri.block_mut(rows);
-                for row in 0..rows {
-                    let w = sqrt_w.map_or(1.0, |w| w[row0 + row]);
-                    let jrow = &jac[row * nc..(row + 1) * nc];
-                    for (j, (&c, &sc)) in active.iter().zip(&col_scale).enumerate() {
-                        out[(row, j)] = w * jrow[c] * sc;
-                    }
-                    out[(row, k)] = w * r[row];
-                    cost += 0.5 * (w * r[row]).powi(2);
-                }
+                let rows = self.row_of(block.end) - self.row_of(block.start);
+                self.fill_reduced(est, block, &mut ws, &columns, sqrt_w, tri.block_mut(rows), &mut cost);
                 tri.fold(rows);
             }
             (tri.factor().to_owned(), cost)
         };
-        let parts: Vec<(faer::Mat<f64>, f64)> = if groups.len() > 1 {
+        let mut parts: Vec<(faer::Mat<f64>, f64)> = if groups.len() > 1 {
             groups.into_par_iter().map(reduce_group).collect()
         } else {
             groups.into_iter().map(reduce_group).collect()
         };
-        let mut t = faer::Mat::<f64>::zeros(k + 1, k + 1);
-        let mut cost = 0.0;
-        for (i, (part, c)) in parts.into_iter().enumerate() {
-            cost += c;
-            t =
-                if i == 0 {
-                    part
-                } else {
-                    let tr = t.nrows();
-                    crate::linalg::r_factor(
-                        faer::Mat::from_fn(tr + part.nrows(), k + 1, |a, b| {
-                            if a < tr { t[(a, b)] } else { part[(a - tr, b)] }
-                        })
-                        .as_ref(),
-                    )
-                };
-        }
+        let cost = parts.iter().map(|(_, c)| c).sum();
+        let t = match parts.as_mut_slice() {
+            [] => faer::Mat::<f64>::zeros(k + 1, k + 1),
+            [(t, _)] => std::mem::replace(t, faer::Mat::new()),
+            // The groups' factors, stacked in group order, are folded like blocks.
+            _ => {
+                let mut tri = crate::linalg::Triangularizer::new(k + 1, k + 1);
+                for (part, _) in &parts {
+                    tri.block_mut(k + 1).copy_from(part);
+                    tri.fold(k + 1);
+                }
+                tri.factor().to_owned()
+            }
+        };
         Reduced {
             r: nalgebra::DMatrix::from_fn(k, k, |i, j| if i < t.nrows() { t[(i, j)] } else { 0.0 }),
             qtr: nalgebra::DVector::from_fn(k, |i, _| if i < t.nrows() { t[(i, k)] } else { 0.0 }),
@@ -460,6 +544,56 @@ mod tests {
     use crate::model::{PumaOptions, puma560};
     use nalgebra::{DMatrix, DVector, Vector3};
     use rand::Rng;
+
+    /// The reduction's rows written straight into the block equal, bit for bit, the gather of
+    /// the full-width rows of [`Problem::fill`] weighted and scaled (`w · x · scale`): touches on
+    /// a known and an estimated plane, point rows, a subset of columns of both kinds.
+    #[test]
+    fn the_block_rows_are_the_weighted_scaled_gather_of_the_full_rows() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let mut rng = crate::simulate::stream_rng(2026, &[19]);
+        let planes =
+            [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
+        let entries: Vec<PlaneEntry> = planes
+            .iter()
+            .enumerate()
+            .map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 })
+            .collect();
+        let mut data = DataSet::new(6, entries);
+        for i in 0..40 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+            data.add_touch(i % 2, &q).unwrap();
+        }
+        for _ in 0..7 {
+            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
+            data.add_point(&q, Vector3::new(0.3, 0.1, 0.2)).unwrap();
+        }
+        let layout = Layout::new(&data, (0..model.n_params()).collect());
+        let problem = Problem::new(&model, &data, &layout).unwrap();
+        let est = Estimate::initial(&model, &data);
+        let (m, l) = (problem.n_rows(), problem.n_cols());
+        let active: Vec<usize> = (0..l).filter(|c| c % 3 != 1).collect();
+        assert!(active.iter().any(|&c| c >= layout.robot.len()), "a chart column is active");
+        let scales: Vec<f64> = (0..active.len()).map(|_| rng.random_range(0.5..2.0)).collect();
+        let sqrt_w: Vec<f64> = (0..m).map(|_| rng.random_range(0.2..1.0)).collect();
+        let mut ws = Workspace::new(&model);
+        let (mut r, mut rows) = (vec![0.0; m], vec![0.0; m * l]);
+        problem.fill(&est, 0..problem.n_obs(), &mut ws, &mut r, &mut rows);
+        let columns = ActiveColumns::new(&layout, &active, Some(&scales));
+        let mut block = faer::Mat::<f64>::zeros(m, active.len() + 1);
+        let mut cost = 0.0;
+        problem.fill_reduced(&est, 0..problem.n_obs(), &mut ws, &columns, Some(&sqrt_w), block.as_mut(), &mut cost);
+        let mut expected_cost = 0.0;
+        for i in 0..m {
+            let w = sqrt_w[i];
+            for (j, (&c, &sc)) in active.iter().zip(&scales).enumerate() {
+                assert_eq!(block[(i, j)].to_bits(), (w * rows[i * l + c] * sc).to_bits(), "({i}, {j})");
+            }
+            assert_eq!(block[(i, active.len())].to_bits(), (w * r[i]).to_bits(), "residual {i}");
+            expected_cost += 0.5 * (w * r[i]).powi(2);
+        }
+        assert_eq!(cost.to_bits(), expected_cost.to_bits());
+    }
 
     /// The streamed reduction (row blocks folded into a triangular factor, groups merged) carries
     /// exactly the normal-equation information of the dense, weighted, scaled Jacobian — over
