@@ -60,8 +60,8 @@ pub(crate) fn compress_rows(a: &DMatrix<f64>, b: DMatrix<f64>) -> (DMatrix<f64>,
 /// fold costs `2·rows·cols²` flops and no triangular bookkeeping. faer (the kept linear-algebra
 /// library) has no such structured update, and its dense blocked QR of the stacked
 /// `(cols + rows) × cols` matrix spent most of its instructions on block reflectors and
-/// triangular products at these sizes (a 146 × 26 fold: ≈ 400 000 instructions; this one
-/// ≈ 90 000).
+/// triangular products at these sizes (the four folds of a 120-touch UR5 calibration, 146 × 44
+/// once and 146 × 26 three times: 1.61 M instructions; these 0.51 M).
 pub(crate) struct Triangularizer {
     /// Column-major, leading dimension `cols + max_block`: `T` on top, the block below.
     work: Vec<f64>,
@@ -131,8 +131,20 @@ fn fold_columns<const AVX2: bool>(work: &mut [f64], ld: usize, n: usize, rows: u
         let (head, tail) = col.split_at_mut(n);
         let v = &mut tail[..rows];
         let Some(tau) = make_reflector::<AVX2>(&mut head[j], v) else { continue };
-        for other in right.chunks_exact_mut(ld).take(n - j - 1) {
-            let (t, b) = other.split_at_mut(n);
+        // Two columns at a time share the loads of `v`; each column's sums are those of one.
+        let mut pairs = right.chunks_exact_mut(2 * ld);
+        for pair in &mut pairs {
+            let (first, second) = pair.split_at_mut(ld);
+            let ((t1, b1), (t2, b2)) = (first.split_at_mut(n), second.split_at_mut(n));
+            let (b1, b2) = (&mut b1[..rows], &mut b2[..rows]);
+            let (d1, d2) = dot2::<AVX2>(v, b1, b2);
+            let (s1, s2) = (tau * (t1[j] + d1), tau * (t2[j] + d2));
+            t1[j] -= s1;
+            t2[j] -= s2;
+            axpy2::<AVX2>(-s1, -s2, v, b1, b2);
+        }
+        if let Some(last) = pairs.into_remainder().get_mut(..ld) {
+            let (t, b) = last.split_at_mut(n);
             let b = &mut b[..rows];
             let s = tau * (t[j] + dot::<AVX2>(v, b));
             t[j] -= s;
@@ -191,11 +203,65 @@ fn dot<const AVX2: bool>(a: &[f64], b: &[f64]) -> f64 {
         }
         acc
     };
+    finish_dot(acc, &a[whole..], &b[whole..])
+}
+
+/// A dot product from its partial sums and the values past the whole vectors:
+/// `((s₀ + s₁) + (s₂ + s₃))`, then the tail in order.
+#[inline(always)]
+fn finish_dot(acc: [f64; DOT_LANES], a: &[f64], b: &[f64]) -> f64 {
     let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (x, y) in a[whole..].iter().zip(&b[whole..]) {
+    for (x, y) in a.iter().zip(b) {
         sum += x * y;
     }
     sum
+}
+
+/// `(a · b, a · c)`, each summed exactly as [`dot`] sums it; with AVX2 the loads of `a` are
+/// shared.
+#[inline(always)]
+fn dot2<const AVX2: bool>(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        assert!(a.len() == b.len() && a.len() == c.len(), "dot products of equal lengths");
+        let whole = a.len() / DOT_LANES * DOT_LANES;
+        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; the
+        // three slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
+        let (ab, ac) = unsafe { dot2_lanes_avx2(a.as_ptr(), b.as_ptr(), c.as_ptr(), whole) };
+        return (finish_dot(ab, &a[whole..], &b[whole..]), finish_dot(ac, &a[whole..], &c[whole..]));
+    }
+    (dot::<AVX2>(a, b), dot::<AVX2>(a, c))
+}
+
+/// The partial sums of `a · b` and `a · c` over the first `len` values, as
+/// [`dot_lanes_avx2`] computes each.
+///
+/// # Safety
+/// The CPU has AVX2; `a`, `b` and `c` point to `len` readable values.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn dot2_lanes_avx2(
+    a: *const f64,
+    b: *const f64,
+    c: *const f64,
+    len: usize,
+) -> ([f64; DOT_LANES], [f64; DOT_LANES]) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd};
+    let (mut ab, mut ac) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+    let mut out = ([0.0; DOT_LANES], [0.0; DOT_LANES]);
+    // SAFETY: `i + 4 ≤ len` values are readable at `a`, `b` and `c` (the caller's contract),
+    // and each output holds four values.
+    unsafe {
+        for i in (0..len).step_by(DOT_LANES) {
+            let x = _mm256_loadu_pd(a.add(i));
+            ab = _mm256_add_pd(ab, _mm256_mul_pd(x, _mm256_loadu_pd(b.add(i))));
+            ac = _mm256_add_pd(ac, _mm256_mul_pd(x, _mm256_loadu_pd(c.add(i))));
+        }
+        _mm256_storeu_pd(out.0.as_mut_ptr(), ab);
+        _mm256_storeu_pd(out.1.as_mut_ptr(), ac);
+    }
+    out
 }
 
 /// The [`DOT_LANES`] partial sums of `a · b` over the first `len` values (a multiple of the
@@ -253,6 +319,49 @@ unsafe fn axpy_avx2(s: f64, x: *const f64, y: *mut f64, len: usize) {
         for i in (0..len).step_by(DOT_LANES) {
             let sum = _mm256_add_pd(_mm256_loadu_pd(y.add(i)), _mm256_mul_pd(s, _mm256_loadu_pd(x.add(i))));
             _mm256_storeu_pd(y.add(i), sum);
+        }
+    }
+}
+
+/// `y ← y + s·x` and `z ← z + t·x`, each as [`axpy`] computes it; with AVX2 the loads of `x`
+/// are shared.
+#[inline(always)]
+fn axpy2<const AVX2: bool>(s: f64, t: f64, x: &[f64], y: &mut [f64], z: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        assert!(x.len() == y.len() && x.len() == z.len(), "updates of equal lengths");
+        let whole = x.len() / DOT_LANES * DOT_LANES;
+        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; the
+        // three slices hold `whole` values, and `y`, `z` are distinct (two `&mut`).
+        unsafe { axpy2_avx2(s, t, x.as_ptr(), y.as_mut_ptr(), z.as_mut_ptr(), whole) };
+        for ((y, z), x) in y[whole..].iter_mut().zip(&mut z[whole..]).zip(&x[whole..]) {
+            *y += s * x;
+            *z += t * x;
+        }
+        return;
+    }
+    axpy::<AVX2>(s, x, y);
+    axpy::<AVX2>(t, x, z);
+}
+
+/// `y ← y + s·x`, `z ← z + t·x` over the first `len` values (a multiple of four), with AVX2.
+///
+/// # Safety
+/// The CPU has AVX2; `x` points to `len` readable values, `y` and `z` to `len` writable ones
+/// each, not overlapping.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn axpy2_avx2(s: f64, t: f64, x: *const f64, y: *mut f64, z: *mut f64, len: usize) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
+    let (s, t) = (_mm256_set1_pd(s), _mm256_set1_pd(t));
+    // SAFETY: `i + 4 ≤ len` values are readable at `x` and writable at `y` and `z` (the
+    // caller's contract).
+    unsafe {
+        for i in (0..len).step_by(DOT_LANES) {
+            let v = _mm256_loadu_pd(x.add(i));
+            _mm256_storeu_pd(y.add(i), _mm256_add_pd(_mm256_loadu_pd(y.add(i)), _mm256_mul_pd(s, v)));
+            _mm256_storeu_pd(z.add(i), _mm256_add_pd(_mm256_loadu_pd(z.add(i)), _mm256_mul_pd(t, v)));
         }
     }
 }
