@@ -161,6 +161,8 @@ struct ActiveColumns {
     chart: Vec<(usize, usize, f64)>,
     /// The block column of the residual (the number of active columns).
     residual: usize,
+    /// One past the largest model parameter of `robot` (the kinematic row must be this long).
+    params_end: usize,
 }
 
 impl ActiveColumns {
@@ -174,7 +176,8 @@ impl ActiveColumns {
                 None => chart.push((j, c, scale)),
             }
         }
-        ActiveColumns { robot, chart, residual: active.len() }
+        let params_end = robot.iter().map(|&(_, p, _)| p + 1).max().unwrap_or(0);
+        ActiveColumns { robot, chart, residual: active.len(), params_end }
     }
 
     /// One row of the block: `w · x · scale` of each active column's Jacobian entry `x` (the
@@ -192,8 +195,15 @@ impl ActiveColumns {
         residual: f64,
         cost: &mut f64,
     ) {
+        // The robot columns are most of a row: written without per-value bounds checks (the
+        // checked form cost twice the instructions of the value itself), after one check here.
+        assert!(row < out.nrows() && self.residual < out.ncols() && self.params_end <= kinematic.len());
+        let (at, cs) = (out.as_mut().row_mut(row).as_ptr_mut(), out.col_stride());
         for &(j, p, scale) in &self.robot {
-            out[(row, j)] = w * kinematic[p] * scale;
+            // SAFETY: `j < residual < out.ncols()` (`j` enumerates the active columns, asserted
+            // above) and `row < out.nrows()`, so `at + j·cs` is the element (row, j) of `out`;
+            // `p < params_end ≤ kinematic.len()`.
+            unsafe { *at.offset(j as isize * cs) = w * *kinematic.get_unchecked(p) * scale };
         }
         for &(j, c, scale) in &self.chart {
             let x = match chart {
