@@ -240,6 +240,9 @@ impl Workspace {
             };
         }
         sin_cos_lanes(angles, sines, cosines);
+        // One length for the per-span arrays, so the loop indexes them without checks.
+        let count = spans.len();
+        let (sines, cosines, points) = (&sines[..count], &cosines[..count], &mut points[..count]);
         let mut p = Vector3::zeros();
         for (i, span) in spans.iter().enumerate().rev() {
             if let Some(m) = span.joint {
@@ -263,9 +266,16 @@ impl Workspace {
     #[inline(always)]
     fn sweep_columns<const D: usize, const AVX2: bool>(&mut self, mut directions: [Vector3<f64>; D]) {
         let Workspace { spans, blocks, sines, cosines, points, columns, .. } = self;
+        // One length for the per-span arrays, so the loop indexes them without checks.
+        let count = spans.len();
+        let (sines, cosines, points) = (&sines[..count], &cosines[..count], &points[..count]);
+        // The spans' blocks follow one another: each span takes its own off the front.
+        let mut rest = &blocks[..];
         for (i, span) in spans.iter().enumerate() {
             let p = points[i];
-            let (blocks, start) = (&blocks[span.blocks.0..span.blocks.1], span.first);
+            let (blocks, tail) = rest.split_at(span.blocks.1 - span.blocks.0);
+            rest = tail;
+            let start = span.first;
             for (out, n) in columns.iter_mut().zip(&directions) {
                 let f = p.cross(n);
                 let out = &mut out[start..start + blocks.len() * LANES];
