@@ -11,7 +11,10 @@
 //!
 //! Arms: `puma560`, `ur5`, `panda` (every parameter a column, as `benches/peers_rust.rs`).
 //! Kernels: `row` (`projected_jacobian`, the identification row of a touch), `point`
-//! (`point_jacobian`, 3 rows), `fk` (`tool_point`). The instructions of one call are the
+//! (`point_jacobian`, 3 rows), `fk` (`tool_point`); `urdf` prints the arm's URDF (the chain
+//! timed here; `ur5` and `panda` only) for the Pinocchio C++ anchor to run on the same arm:
+//! `touch_kernel panda urdf 0 > panda.urdf && bash ../shared/bench/pinocchio-anchor/run.sh VENV
+//! panda.urdf panda_link8`. The instructions of one call are the
 //! difference of two runs divided by the difference of their call counts (the set-up cancels):
 //! e.g. `(I(200000) − I(100000)) / 100000`.
 
@@ -25,12 +28,23 @@ use planecal_core::kinematics::{Workspace, point_jacobian, projected_jacobian, t
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: touch_kernel {puma560|ur5|panda} {row|point|fk} CALLS";
+    let usage = "usage: touch_kernel {puma560|ur5|panda} {row|point|fk|urdf} CALLS";
     let (Some(arm), Some(kernel), Some(calls)) = (args.get(1), args.get(2), args.get(3).and_then(|s| s.parse().ok()))
     else {
         eprintln!("{usage}");
         std::process::exit(2);
     };
+    if kernel == "urdf" {
+        match arm.as_str() {
+            "ur5" => print!("{}", common::UR5_URDF),
+            "panda" => print!("{}", common::PANDA_URDF),
+            _ => {
+                eprintln!("touch_kernel: no URDF for {arm} (ur5 and panda have one)");
+                std::process::exit(2);
+            }
+        }
+        return;
+    }
     let model = match arm.as_str() {
         "puma560" => common::puma(),
         "ur5" => common::ur5(),
