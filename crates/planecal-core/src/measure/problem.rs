@@ -555,13 +555,9 @@ mod tests {
     use nalgebra::{DMatrix, DVector, Vector3};
     use rand::Rng;
 
-    /// The reduction's rows written straight into the block equal, bit for bit, the gather of
-    /// the full-width rows of [`Problem::fill`] weighted and scaled (`w · x · scale`): touches on
-    /// a known and an estimated plane, point rows, a subset of columns of both kinds.
-    #[test]
-    fn the_block_rows_are_the_weighted_scaled_gather_of_the_full_rows() {
-        let model = puma560(PumaOptions::default()).unwrap();
-        let mut rng = crate::simulate::stream_rng(2026, &[19]);
+    /// PUMA readings at random joints (not on the planes: the tests compare reductions, not
+    /// fits) on a known floor and an estimated tilted plane, alternately, then point readings.
+    fn two_plane_data(rng: &mut impl Rng, touches: usize, points: usize) -> DataSet {
         let planes =
             [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
         let entries: Vec<PlaneEntry> = planes
@@ -570,14 +566,25 @@ mod tests {
             .map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 })
             .collect();
         let mut data = DataSet::new(6, entries);
-        for i in 0..40 {
+        for i in 0..touches {
             let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
             data.add_touch(i % 2, &q).unwrap();
         }
-        for _ in 0..7 {
+        for _ in 0..points {
             let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
             data.add_point(&q, Vector3::new(0.3, 0.1, 0.2)).unwrap();
         }
+        data
+    }
+
+    /// The reduction's rows written straight into the block equal, bit for bit, the gather of
+    /// the full-width rows of [`Problem::fill`] weighted and scaled (`w · x · scale`): touches on
+    /// a known and an estimated plane, point rows, a subset of columns of both kinds.
+    #[test]
+    fn the_block_rows_are_the_weighted_scaled_gather_of_the_full_rows() {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let mut rng = crate::simulate::stream_rng(2026, &[19]);
+        let data = two_plane_data(&mut rng, 40, 7);
         let layout = Layout::new(&data, (0..model.n_params()).collect());
         let problem = Problem::new(&model, &data, &layout).unwrap();
         let est = Estimate::initial(&model, &data);
@@ -614,22 +621,7 @@ mod tests {
     fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduction() {
         let model = puma560(PumaOptions::default()).unwrap();
         let mut rng = crate::simulate::stream_rng(1999, &[78]);
-        let planes =
-            [Plane::from_height_and_tilts(0.0, 0.0, 0.0), Plane::new(Vector3::new(0.2, 1.0, 0.1), -0.3).unwrap()];
-        let entries: Vec<PlaneEntry> = planes
-            .iter()
-            .enumerate()
-            .map(|(s, p)| PlaneEntry { name: format!("P{s}"), plane: *p, estimated: s == 1 })
-            .collect();
-        let mut data = DataSet::new(6, entries);
-        for i in 0..3000 {
-            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
-            data.add_touch(i % 2, &q).unwrap();
-        }
-        for _ in 0..700 {
-            let q: Vec<f64> = (0..6).map(|_| rng.random_range(-1.5..1.5)).collect();
-            data.add_point(&q, Vector3::new(0.3, 0.1, 0.2)).unwrap();
-        }
+        let data = two_plane_data(&mut rng, 3000, 700);
         // Every parameter a column, without touching the model's free set.
         let layout = Layout::new(&data, (0..model.n_params()).collect());
         let problem = Problem::new(&model, &data, &layout).unwrap();
