@@ -555,6 +555,21 @@ mod tests {
     use nalgebra::{DMatrix, DVector, Vector3};
     use rand::Rng;
 
+    /// The PUMA 560 with every parameter a column (without touching the model's free set), data
+    /// from [`two_plane_data`], and the random stream `(seed, stream)` after drawing it.
+    fn two_plane_set_up(
+        seed: u64,
+        stream: u64,
+        touches: usize,
+        points: usize,
+    ) -> (crate::model::Model, DataSet, Layout, rand_chacha::ChaCha8Rng) {
+        let model = puma560(PumaOptions::default()).unwrap();
+        let mut rng = crate::simulate::stream_rng(seed, &[stream]);
+        let data = two_plane_data(&mut rng, touches, points);
+        let layout = Layout::new(&data, (0..model.n_params()).collect());
+        (model, data, layout, rng)
+    }
+
     /// PUMA readings at random joints (not on the planes: the tests compare reductions, not
     /// fits) on a known floor and an estimated tilted plane, alternately, then point readings.
     fn two_plane_data(rng: &mut impl Rng, touches: usize, points: usize) -> DataSet {
@@ -582,10 +597,7 @@ mod tests {
     /// a known and an estimated plane, point rows, a subset of columns of both kinds.
     #[test]
     fn the_block_rows_are_the_weighted_scaled_gather_of_the_full_rows() {
-        let model = puma560(PumaOptions::default()).unwrap();
-        let mut rng = crate::simulate::stream_rng(2026, &[19]);
-        let data = two_plane_data(&mut rng, 40, 7);
-        let layout = Layout::new(&data, (0..model.n_params()).collect());
+        let (model, data, layout, mut rng) = two_plane_set_up(2026, 19, 40, 7);
         let problem = Problem::new(&model, &data, &layout).unwrap();
         let est = Estimate::initial(&model, &data);
         let (m, l) = (problem.n_rows(), problem.n_cols());
@@ -619,11 +631,7 @@ mod tests {
     /// internal to the crate.)
     #[test]
     fn reduce_carries_the_dense_normal_equations_and_restrict_matches_a_fresh_reduction() {
-        let model = puma560(PumaOptions::default()).unwrap();
-        let mut rng = crate::simulate::stream_rng(1999, &[78]);
-        let data = two_plane_data(&mut rng, 3000, 700);
-        // Every parameter a column, without touching the model's free set.
-        let layout = Layout::new(&data, (0..model.n_params()).collect());
+        let (model, data, layout, mut rng) = two_plane_set_up(1999, 78, 3000, 700);
         let problem = Problem::new(&model, &data, &layout).unwrap();
         let est = Estimate::initial(&model, &data);
         let (m, l) = (problem.n_rows(), problem.n_cols());
