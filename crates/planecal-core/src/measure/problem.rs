@@ -517,19 +517,21 @@ impl<'a> Problem<'a> {
     }
 
     /// Full 3-D point Jacobians `∂r/∂p` of the robot columns at every `stride`-th reading
-    /// (touches, then points), stacked row-major (`3·readings × n_robot`): what a point sensor
-    /// would see; with the tool points there, which the same walk yields.
+    /// (touches, then points), stacked by reading (`3·readings × n_robot`, column-major as
+    /// nalgebra keeps it, written in place): what a point sensor would see; with the tool points
+    /// there, which the same walk yields.
     pub(crate) fn point_jacobian_stack(
         &self,
         est: &Estimate,
         stride: usize,
-    ) -> (Vec<nalgebra::Vector3<f64>>, Vec<f64>) {
+    ) -> (Vec<nalgebra::Vector3<f64>>, nalgebra::DMatrix<f64>) {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
-        let mut out = vec![0.0; 3 * readings.len() * nr];
+        let rows = 3 * readings.len();
+        let mut out = nalgebra::DMatrix::zeros(rows, nr);
         let mut tips = Vec::with_capacity(readings.len());
         let mut ws = Workspace::new(self.model);
-        for (row, &i) in readings.iter().enumerate() {
+        for (reading, &i) in readings.iter().enumerate() {
             let q = if i < self.data.n_touches() {
                 self.data.touch(i).1
             } else {
@@ -539,7 +541,7 @@ impl<'a> Problem<'a> {
             for a in 0..3 {
                 let columns = ws.row(a);
                 for (c, &k) in self.layout.robot.iter().enumerate() {
-                    out[(3 * row + a) * nr + c] = columns[k];
+                    out[(3 * reading + a, c)] = columns[k];
                 }
             }
         }

@@ -130,15 +130,9 @@ pub(super) struct ToolSample {
 
 impl ToolSample {
     pub(super) fn new(problem: &Problem<'_>, est: &Estimate) -> Self {
-        let n_robot = problem.layout.robot.len();
         let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
-        let (tips, stack) = problem.point_jacobian_stack(est, stride);
         // Without robot columns (only planes estimated) the Jacobian is 3·readings × 0.
-        let j3 = if n_robot == 0 {
-            DMatrix::zeros(3 * tips.len(), 0)
-        } else {
-            DMatrix::from_row_slice(3 * tips.len(), n_robot, &stack)
-        };
+        let (tips, j3) = problem.point_jacobian_stack(est, stride);
         ToolSample { j3, tips }
     }
 }
