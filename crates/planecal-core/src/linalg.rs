@@ -399,7 +399,9 @@ pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     Ok(s.column_vector().iter().copied().collect())
 }
 
-/// A thin singular value decomposition `a = U·diag(s)·Vᵀ` (faer): `U` is `m × p`, `V` is
+/// A thin singular value decomposition `a = U·diag(s)·Vᵀ` (faer, with the parallelism chosen
+/// here: faer's convenience methods read its global setting, which hands even a 43 × 24 solve to
+/// rayon's threads): `U` is `m × p`, `V` is
 /// `n × p`, `p = min(m, n)`, the values non-increasing. Pad a wide matrix with zero rows to get
 /// the whole of `V`.
 ///
@@ -422,11 +424,15 @@ pub(crate) fn thin_svd(a: &DMatrix<f64>) -> Result<Svd> {
     if m == 0 || n == 0 {
         return Ok(Svd { u: DMatrix::zeros(m, 0), s: vec![], v: DMatrix::zeros(n, 0) });
     }
-    let f = MatRef::from_column_major_slice(a.as_slice(), m, n)
-        .thin_svd()
-        .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
-    let (u, v, s) = (f.U(), f.V(), f.S().column_vector());
     let p = m.min(n);
+    let par = par_for(m, n);
+    let (mut s, mut u, mut v) = (faer::diag::Diag::<f64>::zeros(p), Mat::<f64>::zeros(m, p), Mat::<f64>::zeros(n, p));
+    let thin = svd::ComputeSvdVectors::Thin;
+    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(m, n, thin, thin, par, Default::default()));
+    let a = MatRef::from_column_major_slice(a.as_slice(), m, n);
+    svd::svd(a, s.as_mut(), Some(u.as_mut()), Some(v.as_mut()), par, MemStack::new(&mut buf), Default::default())
+        .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
+    let s = s.column_vector();
     Ok(Svd {
         u: DMatrix::from_fn(m, p, |i, j| u[(i, j)]),
         s: (0..p).map(|i| s[i]).collect(),
@@ -444,6 +450,49 @@ impl Svd {
         }
         x
     }
+}
+
+/// The least-squares solutions `x` of `a·x ≈ b` (one per column of `b`, `n × cols(b)`) for `a`
+/// of full column rank with at least as many rows as columns, by faer's QR.
+pub(crate) fn lstsq(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
+    use faer::linalg::qr::no_pivoting::{factor, solve};
+    let (m, n) = a.shape();
+    debug_assert!(m >= n && b.nrows() == m);
+    let par = par_for(m, n);
+    let bs = factor::recommended_block_size::<f64>(m, n);
+    let (mut qr, mut coeff, mut rhs) = (a.to_owned(), Mat::<f64>::zeros(bs, n), b.to_owned());
+    let mut buf = MemBuffer::new(faer::dyn_stack::StackReq::any_of(&[
+        factor::qr_in_place_scratch::<f64>(m, n, bs, par, Default::default()),
+        solve::solve_lstsq_in_place_scratch::<f64>(m, n, bs, b.ncols(), par),
+    ]));
+    factor::qr_in_place(qr.as_mut(), coeff.as_mut(), par, MemStack::new(&mut buf), Default::default());
+    let conj = faer::Conj::No;
+    solve::solve_lstsq_in_place_with_conj(
+        qr.as_ref(),
+        coeff.as_ref(),
+        qr.as_ref(),
+        conj,
+        rhs.as_mut(),
+        par,
+        MemStack::new(&mut buf),
+    );
+    rhs.subrows(0, n).to_owned()
+}
+
+/// The largest eigenvalue of the symmetric matrix `a` (its lower triangle is read), without
+/// eigenvectors; `None` when `a` holds a non-finite entry or the solver fails.
+pub(crate) fn largest_eigenvalue(a: MatRef<'_, f64>) -> Option<f64> {
+    use faer::linalg::evd;
+    if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
+        return None;
+    }
+    let n = a.nrows();
+    let par = par_for(n, n);
+    let mut values = faer::diag::Diag::<f64>::zeros(n);
+    let mut buf =
+        MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(n, evd::ComputeEigenvectors::No, par, Default::default()));
+    evd::self_adjoint_evd(a, values.as_mut(), None, par, MemStack::new(&mut buf), Default::default()).ok()?;
+    values.column_vector().iter().copied().reduce(f64::max)
 }
 
 #[cfg(test)]

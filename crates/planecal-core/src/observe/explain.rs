@@ -163,25 +163,9 @@ pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
     let scaled = faer::Mat::from_fn(n, n, |i, j| if i >= j { gram[(i, j)] * scales[i] * scales[j] } else { 0.0 });
     // A matrix the eigenvalue solver refuses (non-finite entries) measures nothing: no motion is
     // then below the tolerance, which sends every direction to the classification's checks.
-    largest_eigenvalue(scaled.as_ref()).map_or(f64::MIN_POSITIVE, |t| t.max(0.0).sqrt()).max(f64::MIN_POSITIVE)
-}
-
-/// The largest eigenvalue of the symmetric matrix `a` (its lower triangle is read), without
-/// eigenvectors; `None` when `a` holds a non-finite entry or the solver fails.
-fn largest_eigenvalue(a: MatRef<'_, f64>) -> Option<f64> {
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::evd;
-    if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
-        return None;
-    }
-    let n = a.nrows();
-    let mut values = faer::diag::Diag::<f64>::zeros(n);
-    let scratch =
-        evd::self_adjoint_evd_scratch::<f64>(n, evd::ComputeEigenvectors::No, faer::Par::Seq, Default::default());
-    let mut buf = MemBuffer::new(scratch);
-    evd::self_adjoint_evd(a, values.as_mut(), None, faer::Par::Seq, MemStack::new(&mut buf), Default::default())
-        .ok()?;
-    values.column_vector().iter().copied().reduce(f64::max)
+    crate::linalg::largest_eigenvalue(scaled.as_ref())
+        .map_or(f64::MIN_POSITIVE, |t| t.max(0.0).sqrt())
+        .max(f64::MIN_POSITIVE)
 }
 
 /// Tolerance of the least-squares solves by SVD below (relative to the largest singular value):
@@ -402,12 +386,9 @@ fn all_redundant(words: &Words<'_>, zmat: &DMatrix<f64>, dropped: &[usize]) -> O
 /// The kept columns are independent by construction (each was chosen with a component above the
 /// rank threshold), so a QR solve gives the least-squares solution (no singular value to cut off).
 fn null_vectors(r: MatRef<'_, f64>, identifiable: &[usize], dropped: &[usize]) -> DMatrix<f64> {
-    use faer::linalg::solvers::SolveLstsq;
     let kept = faer::Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
-    let mut solved = faer::Mat::from_fn(r.nrows(), dropped.len(), |i, jj| r[(i, dropped[jj])]);
-    if !identifiable.is_empty() {
-        kept.qr().solve_lstsq_in_place(solved.as_mut());
-    }
+    let rhs = faer::Mat::from_fn(r.nrows(), dropped.len(), |i, jj| r[(i, dropped[jj])]);
+    let solved = if identifiable.is_empty() { rhs } else { crate::linalg::lstsq(kept.as_ref(), rhs.as_ref()) };
     let mut zmat = DMatrix::zeros(r.ncols(), dropped.len());
     for (jj, &c) in dropped.iter().enumerate() {
         zmat[(c, jj)] = 1.0;
