@@ -355,19 +355,21 @@ fn all_redundant(words: &Words<'_>, zmat: &DMatrix<f64>, dropped: &[usize]) -> O
     let mut disp = faer::Mat::<f64>::zeros(j3.nrows(), dropped.len());
     let j3_view = faer::MatRef::from_column_major_slice(j3.as_slice(), j3.nrows(), j3.ncols());
     faer::linalg::matmul::matmul(disp.as_mut(), faer::Accum::Replace, j3_view, zs.as_ref(), 1.0, faer::Par::Seq);
-    let mut measured = Vec::with_capacity(dropped.len());
-    for jj in 0..dropped.len() {
-        let jz = DVector::from_iterator(j3.nrows(), disp.col(jj).iter().copied());
+    let tool: Vec<DVector<f64>> =
+        (0..dropped.len()).map(|jj| DVector::from_iterator(j3.nrows(), disp.col(jj).iter().copied())).collect();
+    for jz in &tool {
         frobenius2 += jz.norm_squared() / words.yardstick.powi(2);
-        measured.push(words.measure(Layer::Redundant, &zmat.column(jj).into_owned(), jz));
     }
+    // Refused before any direction is put in words: the layer split will word them.
     if frobenius2.sqrt() > SHORTCUT_MARGIN * MOTION_TOLERANCE {
         return None;
     }
     dropped
         .iter()
-        .zip(measured)
-        .map(|(&c, m)| {
+        .zip(tool)
+        .enumerate()
+        .map(|(jj, (&c, jz))| {
+            let m = words.measure(Layer::Redundant, &zmat.column(jj).into_owned(), jz);
             let description = words.redundancy(&m)?;
             Some(LostDirection {
                 parameter: words.columns[c].clone(),
