@@ -187,7 +187,7 @@ fn dot<const AVX2: bool>(a: &[f64], b: &[f64]) -> f64 {
     let whole = a.len() / DOT_LANES * DOT_LANES;
     let acc = if AVX2 {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; both
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; both
         // slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
         unsafe {
             dot_lanes_avx2(a.as_ptr(), b.as_ptr(), whole)
@@ -225,7 +225,7 @@ fn dot2<const AVX2: bool>(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
     if AVX2 {
         assert!(a.len() == b.len() && a.len() == c.len(), "dot products of equal lengths");
         let whole = a.len() / DOT_LANES * DOT_LANES;
-        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; the
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; the
         // three slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
         let (ab, ac) = unsafe { dot2_lanes_avx2(a.as_ptr(), b.as_ptr(), c.as_ptr(), whole) };
         return (finish_dot(ab, &a[whole..], &b[whole..]), finish_dot(ac, &a[whole..], &c[whole..]));
@@ -295,7 +295,7 @@ fn axpy<const AVX2: bool>(s: f64, x: &[f64], y: &mut [f64]) {
     let whole = if AVX2 { x.len() / DOT_LANES * DOT_LANES } else { 0 };
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
-        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; both
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; both
         // slices hold `whole` values.
         unsafe { axpy_avx2(s, x.as_ptr(), y.as_mut_ptr(), whole) };
     }
@@ -331,7 +331,7 @@ fn axpy2<const AVX2: bool>(s: f64, t: f64, x: &[f64], y: &mut [f64], z: &mut [f6
     if AVX2 {
         assert!(x.len() == y.len() && x.len() == z.len(), "updates of equal lengths");
         let whole = x.len() / DOT_LANES * DOT_LANES;
-        // SAFETY: `AVX2` is set only by `fold_columns_avx2`, run only on CPUs with AVX2; the
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; the
         // three slices hold `whole` values, and `y`, `z` are distinct (two `&mut`).
         unsafe { axpy2_avx2(s, t, x.as_ptr(), y.as_mut_ptr(), z.as_mut_ptr(), whole) };
         for ((y, z), x) in y[whole..].iter_mut().zip(&mut z[whole..]).zip(&x[whole..]) {
@@ -364,6 +364,37 @@ unsafe fn axpy2_avx2(s: f64, t: f64, x: *const f64, y: *mut f64, z: *mut f64, le
             _mm256_storeu_pd(z.add(i), _mm256_add_pd(_mm256_loadu_pd(z.add(i)), _mm256_mul_pd(t, v)));
         }
     }
+}
+
+/// Euclidean norm of `v`, summed as [`dot`] sums (four partial sums: vectorised at the baseline
+/// width, where a running sum would not be).
+pub(crate) fn norm(v: &[f64]) -> f64 {
+    dot::<false>(v, v).sqrt()
+}
+
+/// `v ← v − (b·v)·b`: takes the component along the unit vector `b` out of `v` (one modified
+/// Gram–Schmidt update), four lanes at a time where the CPU has AVX2 (the same sums and so the
+/// same bits at every width).
+pub(crate) fn project_out(v: &mut [f64], b: &[f64], width: Width) {
+    match width {
+        Width::Baseline => project_out_at::<false>(v, b),
+        // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
+        #[cfg(target_arch = "x86_64")]
+        Width::Avx2 => unsafe { project_out_avx2(v, b) },
+    }
+}
+
+#[inline(always)]
+fn project_out_at<const AVX2: bool>(v: &mut [f64], b: &[f64]) {
+    let d = dot::<AVX2>(b, v);
+    axpy::<AVX2>(-d, b, v);
+}
+
+/// [`project_out_at`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn project_out_avx2(v: &mut [f64], b: &[f64]) {
+    project_out_at::<true>(v, b)
 }
 
 /// The `cols` singular values (non-increasing) of `a` (a wide `a` is first reduced to its square
@@ -480,19 +511,134 @@ pub(crate) fn lstsq(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
 }
 
 /// The largest eigenvalue of the symmetric matrix `a` (its lower triangle is read), without
-/// eigenvectors; `None` when `a` holds a non-finite entry or the solver fails.
+/// eigenvectors; `None` when `a` holds a non-finite entry.
+///
+/// faer tridiagonalizes `a` (the kept library does the `n³` work); the largest eigenvalue of the
+/// tridiagonal `T` is then found by bisection on Sturm counts ([`eigenvalues_below`]) instead of
+/// faer's QR iteration for every eigenvalue: the yardstick of the explanation needs only this
+/// one, and the iteration for all 42 of a UR5's columns cost 0.16 M instructions, a third of the
+/// solve (bisection: about 60 halvings of `n` divisions).
 pub(crate) fn largest_eigenvalue(a: MatRef<'_, f64>) -> Option<f64> {
-    use faer::linalg::evd;
+    use faer::linalg::evd::tridiag;
     if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
         return None;
     }
     let n = a.nrows();
+    if n == 0 {
+        return None;
+    }
     let par = par_for(n, n);
-    let mut values = faer::diag::Diag::<f64>::zeros(n);
-    let mut buf =
-        MemBuffer::new(evd::self_adjoint_evd_scratch::<f64>(n, evd::ComputeEigenvectors::No, par, Default::default()));
-    evd::self_adjoint_evd(a, values.as_mut(), None, par, MemStack::new(&mut buf), Default::default()).ok()?;
-    values.column_vector().iter().copied().reduce(f64::max)
+    let mut t = Mat::<f64>::zeros(n, n);
+    t.copy_from_triangular_lower(a);
+    let block = qr::recommended_block_size::<f64>(n, n);
+    let mut householder = Mat::<f64>::zeros(block, n - 1);
+    let mut buf = MemBuffer::new(tridiag::tridiag_in_place_scratch::<f64>(n, par, Default::default()));
+    tridiag::tridiag_in_place(t.as_mut(), householder.as_mut(), par, MemStack::new(&mut buf), Default::default());
+    let diag: Vec<f64> = (0..n).map(|i| t[(i, i)]).collect();
+    let off: Vec<f64> = (1..n).map(|i| t[(i, i - 1)]).collect();
+    Some(largest_tridiagonal_eigenvalue(&diag, &off))
+}
+
+/// The largest eigenvalue of the symmetric tridiagonal matrix with diagonal `diag` and
+/// off-diagonal `off`, by bisection between Gershgorin's bounds (LAPACK `dstebz`'s method): to
+/// the last bits of the bracket, since each Sturm count is exact for a matrix within a few
+/// round-offs of `T` (Kahan).
+fn largest_tridiagonal_eigenvalue(diag: &[f64], off: &[f64]) -> f64 {
+    let n = diag.len();
+    let radius = |i: usize| off.get(i.wrapping_sub(1)).map_or(0.0, |e| e.abs()) + off.get(i).map_or(0.0, |e| e.abs());
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (i, d) in diag.iter().enumerate() {
+        lo = lo.min(d - radius(i));
+        hi = hi.max(d + radius(i));
+    }
+    // LAPACK's floor of a pivot: keeps the count's divisions finite.
+    let pivot_floor = f64::MIN_POSITIVE * off.iter().fold(1.0f64, |m, e| m.max(e * e));
+    // Widened by a few round-offs so that every eigenvalue lies strictly below `hi` and the
+    // largest at or above `lo`.
+    let margin = 4.0 * f64::EPSILON * lo.abs().max(hi.abs()) + pivot_floor;
+    (lo, hi) = (lo - margin, hi + margin);
+    loop {
+        let mid = 0.5 * (lo + hi);
+        // Done at the bracket's last bits (or at the pivot floor, for a zero matrix).
+        if mid <= lo || mid >= hi || hi - lo <= 2.0 * f64::EPSILON * lo.abs().max(hi.abs()) + pivot_floor {
+            return hi;
+        }
+        if eigenvalues_below(diag, off, mid, pivot_floor) == n {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+}
+
+/// How many eigenvalues of the symmetric tridiagonal `(diag, off)` lie below `x`: the negative
+/// pivots of the `LDLᵀ` factorization of `T − x·I` (Sylvester's law of inertia), a pivot below
+/// `pivot_floor` in size taken as `−pivot_floor`.
+fn eigenvalues_below(diag: &[f64], off: &[f64], x: f64, pivot_floor: f64) -> usize {
+    let mut count = 0;
+    let mut pivot = 1.0;
+    for (i, d) in diag.iter().enumerate() {
+        let coupling = if i == 0 { 0.0 } else { off[i - 1] * off[i - 1] / pivot };
+        pivot = d - x - coupling;
+        if pivot.abs() < pivot_floor {
+            pivot = -pivot_floor;
+        }
+        if pivot < 0.0 {
+            count += 1;
+        }
+    }
+    count
+}
+
+#[cfg(test)]
+mod eigenvalue_tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// faer's full eigenvalue solve, the reference.
+    fn largest_by_faer(a: MatRef<'_, f64>) -> f64 {
+        a.self_adjoint_eigenvalues(faer::Side::Lower).unwrap().into_iter().fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    proptest! {
+        /// Symmetric matrices of every kind the yardstick meets and more: Gram matrices of
+        /// rank-deficient tall matrices (a redundant parameterisation), indefinite ones, repeated
+        /// columns (repeated eigenvalues), widely scaled columns (SI lengths against angles).
+        #[test]
+        fn the_largest_eigenvalue_is_faers(
+            n in 1usize..30,
+            rank in 1usize..30,
+            entries in prop::collection::vec(-1.0..1.0f64, 30 * 30),
+            gram in any::<bool>(),
+            repeat in any::<bool>(),
+            scale_exp in prop::collection::vec(-3i32..3, 30),
+        ) {
+            let a = if gram {
+                let rank = rank.min(n);
+                let b = Mat::from_fn(2 * n, n, |i, j| {
+                    let c = if repeat && j + 1 == n && n > 1 { 0 } else { j };
+                    (0..rank).map(|r| entries[(i % 30) * 30 + r] * entries[r * 30 + c]).sum::<f64>()
+                        * 10f64.powi(scale_exp[c])
+                });
+                b.transpose() * &b
+            } else {
+                Mat::from_fn(n, n, |i, j| entries[i.max(j) * 30 + i.min(j)])
+            };
+            let want = largest_by_faer(a.as_ref());
+            let got = largest_eigenvalue(a.as_ref()).unwrap();
+            let size = a.norm_max().max(f64::MIN_POSITIVE);
+            prop_assert!((got - want).abs() <= 1e-12 * size, "{got} vs {want} (size {size})");
+        }
+    }
+
+    #[test]
+    fn the_zero_matrix_and_a_single_value() {
+        assert!(largest_eigenvalue(Mat::<f64>::zeros(5, 5).as_ref()).unwrap().abs() <= 1e-300);
+        assert!((largest_eigenvalue(Mat::from_fn(1, 1, |_, _| -3.5).as_ref()).unwrap() + 3.5).abs() <= 1e-15);
+        let a = Mat::from_fn(3, 3, |i, j| if i == j { 2.0 } else { 0.0 });
+        assert!((largest_eigenvalue(a.as_ref()).unwrap() - 2.0).abs() <= 4.0 * f64::EPSILON * 2.0);
+        assert_eq!(largest_eigenvalue(Mat::from_fn(2, 2, |_, _| f64::NAN).as_ref()), None);
+    }
 }
 
 #[cfg(test)]

@@ -376,15 +376,20 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
-    let (report, all_columns) = observe::analyze_factored(&problem, &start, &options.observe)?;
+    let (report, analysed) = observe::analyze_factored(&problem, &start, &options.observe)?;
     let mut active = report.identifiable.clone();
     active.sort_unstable();
-    // The analysis reduced every column at the start: the first LM iteration needs only the active ones.
-    let first = all_columns.map(|f| f.restrict(&active));
     let names = report.columns.clone();
 
-    let mut r0 = vec![0.0; problem.n_rows()];
-    problem.residuals(&start, &mut r0);
+    // The analysis reduced the active columns and computed the residuals at the start.
+    let (first, r0) = match analysed {
+        Some(observe::Start { factor, residuals }) => (Some(factor), residuals),
+        None => {
+            let mut r0 = vec![0.0; problem.n_rows()];
+            problem.residuals(&start, &mut r0);
+            (None, r0)
+        }
+    };
     let residuals_before = residual_stats(data, &r0);
 
     let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);

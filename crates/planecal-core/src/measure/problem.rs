@@ -449,13 +449,45 @@ impl<'a> Problem<'a> {
         scales: Option<&[f64]>,
         sqrt_w: Option<&[f64]>,
     ) -> Reduced {
+        self.reduce_rows(est, active, scales, sqrt_w, None)
+    }
+
+    /// [`Problem::reduce`] without weights or scales, also writing the residuals at `est` into
+    /// `r` (length `n_rows`): the block's residual column before each fold, so a caller that
+    /// needs both makes one pass over the data instead of two.
+    pub(crate) fn reduce_with_residuals(&self, est: &Estimate, active: &[usize], r: &mut [f64]) -> Reduced {
+        assert_eq!(r.len(), self.n_rows(), "one residual per row");
+        self.reduce_rows(est, active, None, None, Some(r))
+    }
+
+    fn reduce_rows(
+        &self,
+        est: &Estimate,
+        active: &[usize],
+        scales: Option<&[f64]>,
+        sqrt_w: Option<&[f64]>,
+        residuals: Option<&mut [f64]>,
+    ) -> Reduced {
         let k = active.len();
         let n_obs = self.n_obs();
         let group_obs = REDUCE_BLOCK * REDUCE_GROUP;
-        let groups: Vec<std::ops::Range<usize>> =
-            (0..n_obs).step_by(group_obs.max(1)).map(|s| s..(s + group_obs).min(n_obs)).collect();
+        // Each group with its rows of `residuals`, when they are kept.
+        let mut rest = residuals;
+        let groups: Vec<(std::ops::Range<usize>, Option<&mut [f64]>)> = (0..n_obs)
+            .step_by(group_obs.max(1))
+            .map(|s| {
+                let obs = s..(s + group_obs).min(n_obs);
+                let rows = self.row_of(obs.end) - self.row_of(obs.start);
+                let mine = rest.take().map(|r| {
+                    let (head, tail) = r.split_at_mut(rows);
+                    rest = Some(tail);
+                    head
+                });
+                (obs, mine)
+            })
+            .collect();
         let columns = ActiveColumns::new(self.layout, active, scales);
-        let reduce_group = |obs: std::ops::Range<usize>| {
+        let reduce_group = |(obs, mut residuals): (std::ops::Range<usize>, Option<&mut [f64]>)| {
             let mut ws = Workspace::new(self.model);
             // Buffers for the largest block of this group, not of any group: a small fit would
             // otherwise allocate and zero 768 rows per pass to fill a hundred.
@@ -465,11 +497,16 @@ impl<'a> Problem<'a> {
                 .unwrap_or(0);
             let mut tri = crate::linalg::Triangularizer::new(k + 1, block_rows);
             let mut cost = 0.0;
+            let first_row = self.row_of(obs.start);
             for start in obs.clone().step_by(REDUCE_BLOCK) {
                 let block = start..(start + REDUCE_BLOCK).min(obs.end);
-                let rows = self.row_of(block.end) - self.row_of(block.start);
-                self.fill_reduced(est, block, &mut ws, &columns, sqrt_w, tri.block_mut(rows), &mut cost);
-                tri.fold(rows);
+                let (from, to) = (self.row_of(block.start) - first_row, self.row_of(block.end) - first_row);
+                self.fill_reduced(est, block, &mut ws, &columns, sqrt_w, tri.block_mut(to - from), &mut cost);
+                if let Some(r) = residuals.as_deref_mut() {
+                    // Unweighted here (`reduce_with_residuals`), so the column is the residuals.
+                    r[from..to].iter_mut().zip(tri.block_mut(to - from).col(k).iter()).for_each(|(r, x)| *r = *x);
+                }
+                tri.fold(to - from);
             }
             (tri.factor().to_owned(), cost)
         };
@@ -528,7 +565,7 @@ impl<'a> Problem<'a> {
         let nr = self.layout.robot.len();
         let readings: Vec<usize> = (0..self.n_obs()).step_by(stride.max(1)).collect();
         let rows = 3 * readings.len();
-        let mut out = nalgebra::DMatrix::zeros(rows, nr);
+        let mut out = vec![0.0; rows * nr];
         let mut tips = Vec::with_capacity(readings.len());
         let mut ws = Workspace::new(self.model);
         for (reading, &i) in readings.iter().enumerate() {
@@ -538,14 +575,14 @@ impl<'a> Problem<'a> {
                 self.data.point(i - self.data.n_touches()).0
             };
             tips.push(point_jacobian(self.model, &est.values, &mut ws, q));
-            for a in 0..3 {
-                let columns = ws.row(a);
-                for (c, &k) in self.layout.robot.iter().enumerate() {
-                    out[(3 * reading + a, c)] = columns[k];
-                }
+            // Column `c` starts at `c·rows` (column-major).
+            let (x, y, z) = (ws.row(0), ws.row(1), ws.row(2));
+            for (c, &k) in self.layout.robot.iter().enumerate() {
+                let at = &mut out[c * rows + 3 * reading..c * rows + 3 * reading + 3];
+                at.copy_from_slice(&[x[k], y[k], z[k]]);
             }
         }
-        (tips, out)
+        (tips, nalgebra::DMatrix::from_vec(rows, nr, out))
     }
 }
 
@@ -673,5 +710,26 @@ mod tests {
             "restricted Rᵀ(Qᵀr)",
         );
         assert_eq!(restricted.cost, fresh.cost);
+    }
+
+    /// The residuals the reduction keeps are bit for bit those of [`Problem::residuals`] (the tip
+    /// of the Jacobian's walk is the tip of the pose's walk), over several groups with point rows, and
+    /// keeping them leaves the factor bit for bit as it was.
+    #[test]
+    fn the_reduction_keeps_the_residuals_of_a_residual_pass_and_the_same_factor() {
+        let (model, data, layout, _) = two_plane_set_up(7, 19, 3000, 700);
+        let problem = Problem::new(&model, &data, &layout).unwrap();
+        let est = Estimate::initial(&model, &data);
+        let m = problem.n_rows();
+        assert!(problem.n_obs() > REDUCE_BLOCK * REDUCE_GROUP, "more than one group");
+        let active: Vec<usize> = (0..problem.n_cols()).filter(|c| c % 3 != 1).collect();
+        let mut kept = vec![f64::NAN; m];
+        let with = problem.reduce_with_residuals(&est, &active, &mut kept);
+        let mut expected = vec![0.0; m];
+        problem.residuals(&est, &mut expected);
+        for (i, (a, b)) in kept.iter().zip(&expected).enumerate() {
+            assert_eq!(a.to_bits(), b.to_bits(), "row {i}: {a} vs {b}");
+        }
+        assert_eq!(with, problem.reduce(&est, &active, None, None));
     }
 }

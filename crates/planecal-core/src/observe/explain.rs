@@ -126,6 +126,9 @@ pub(super) struct ToolSample {
     pub(super) j3: DMatrix<f64>,
     /// Tool points at those readings.
     pub(super) tips: Vec<Vector3<f64>>,
+    /// `J_toolᵀ·J_tool` (SI), its lower triangle only: what [`ToolSample::yardstick`] reads,
+    /// `columns × columns` whatever the number of readings.
+    gram: faer::Mat<f64>,
 }
 
 impl ToolSample {
@@ -133,7 +136,31 @@ impl ToolSample {
         let stride = (problem.data.n_touches() + problem.data.n_points()).div_ceil(EXPLAIN_READINGS);
         // Without robot columns (only planes estimated) the Jacobian is 3·readings × 0.
         let (tips, j3) = problem.point_jacobian_stack(est, stride);
-        ToolSample { j3, tips }
+        let (m, n) = j3.shape();
+        let a = faer::MatRef::from_column_major_slice(j3.as_slice(), m, n);
+        // The eigenvalue solver reads the lower half only: the product fills only that half.
+        use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+        let mut gram = faer::Mat::<f64>::zeros(n, n);
+        let (lower, full) = (BlockStructure::TriangularLower, BlockStructure::Rectangular);
+        matmul(gram.as_mut(), lower, faer::Accum::Replace, a.transpose(), full, a, full, 1.0, faer::Par::Seq);
+        ToolSample { j3, tips, gram }
+    }
+
+    /// Spectral norm of the column-scaled tool Jacobian, the yardstick of [`MOTION_TOLERANCE`]:
+    /// the square root of the largest eigenvalue of its Gram matrix `S·J_toolᵀ·J_tool·S`.
+    /// Squaring loses the small singular values' precision, not the largest one's (its relative
+    /// error stays at round-off).
+    pub(super) fn yardstick(&self, scales: &[f64]) -> f64 {
+        if self.j3.is_empty() {
+            return f64::MIN_POSITIVE;
+        }
+        let (n, gram) = (self.gram.nrows(), &self.gram);
+        let scaled = faer::Mat::from_fn(n, n, |i, j| if i >= j { gram[(i, j)] * scales[i] * scales[j] } else { 0.0 });
+        // A matrix the eigenvalue solver refuses (non-finite entries) measures nothing: no motion
+        // is then below the tolerance, which sends every direction to the classification's checks.
+        crate::linalg::largest_eigenvalue(scaled.as_ref())
+            .map_or(f64::MIN_POSITIVE, |t| t.max(0.0).sqrt())
+            .max(f64::MIN_POSITIVE)
     }
 }
 
@@ -143,29 +170,6 @@ pub(super) fn base_columns(problem: &Problem<'_>) -> Vec<usize> {
     let motions = &problem.model.motions;
     let first_joint = motions.iter().position(|m| m.joint.is_some()).unwrap_or(motions.len());
     problem.layout.robot.iter().enumerate().filter(|(_, i)| **i <= first_joint).map(|(c, _)| c).collect()
-}
-
-/// Spectral norm of the column-scaled tool Jacobian, the yardstick of [`MOTION_TOLERANCE`]: the
-/// square root of the largest eigenvalue of its Gram matrix `S·J_toolᵀ·J_tool·S`, which is
-/// `columns × columns` whatever the number of readings. Squaring loses the small singular values'
-/// precision, not the largest one's (its relative error stays at round-off).
-pub(super) fn tool_norm(j3: &DMatrix<f64>, scales: &[f64]) -> f64 {
-    if j3.is_empty() {
-        return f64::MIN_POSITIVE;
-    }
-    let (m, n) = j3.shape();
-    let a = faer::MatRef::from_column_major_slice(j3.as_slice(), m, n);
-    // The eigenvalue solver reads the lower half only: the product fills only that half.
-    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
-    let mut gram = faer::Mat::<f64>::zeros(n, n);
-    let (lower, full) = (BlockStructure::TriangularLower, BlockStructure::Rectangular);
-    matmul(gram.as_mut(), lower, faer::Accum::Replace, a.transpose(), full, a, full, 1.0, faer::Par::Seq);
-    let scaled = faer::Mat::from_fn(n, n, |i, j| if i >= j { gram[(i, j)] * scales[i] * scales[j] } else { 0.0 });
-    // A matrix the eigenvalue solver refuses (non-finite entries) measures nothing: no motion is
-    // then below the tolerance, which sends every direction to the classification's checks.
-    crate::linalg::largest_eigenvalue(scaled.as_ref())
-        .map_or(f64::MIN_POSITIVE, |t| t.max(0.0).sqrt())
-        .max(f64::MIN_POSITIVE)
 }
 
 /// Tolerance of the least-squares solves by SVD below (relative to the largest singular value):
@@ -213,7 +217,7 @@ struct ToolView {
 const SIMILARITY_COLUMNS: usize = 7;
 
 impl ToolView {
-    /// `yardstick`: ‖J_tool‖₂ in the report's column scaling ([`tool_norm`]).
+    /// `yardstick`: ‖J_tool‖₂ in the report's column scaling ([`ToolSample::yardstick`]).
     fn new(problem: &Problem<'_>, est: &Estimate, tool: &ToolSample, yardstick: f64) -> Result<Self> {
         let tips = &tool.tips;
         let similarity = DMatrix::from_fn(3 * tips.len(), SIMILARITY_COLUMNS, |row, col| {
@@ -267,12 +271,14 @@ struct Assigned {
 }
 
 /// Names the unknowns left out of the identifiable set (columns of `r` not in `identifiable`)
-/// and classifies the tool motion of each lost direction (module docs).
+/// and classifies the tool motion of each lost direction (module docs); `yardstick` is
+/// `tool.yardstick(scales)`.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn lost_directions(
     problem: &Problem<'_>,
     est: &Estimate,
     tool: &ToolSample,
+    yardstick: f64,
     r: MatRef<'_, f64>,
     scales: &[f64],
     identifiable: &[usize],
@@ -286,7 +292,6 @@ pub(super) fn lost_directions(
     }
     let n_robot = problem.layout.robot.len();
     let zmat = null_vectors(r, identifiable, &dropped);
-    let yardstick = tool_norm(&tool.j3, scales);
     let full = Words { j3: &tool.j3, yardstick, scales, columns, kinds, n_robot };
     match all_redundant(&full, &zmat, &dropped) {
         Some(lost) => Ok(lost),
@@ -825,7 +830,7 @@ mod tests {
         let (columns, kinds) = (layout.column_names(model, &data), layout.column_kinds(model));
         let tool = ToolSample::new(&problem, &est);
         let zmat = null_vectors(r.as_ref(), &identifiable, &dropped);
-        let yardstick = tool_norm(&tool.j3, &scales);
+        let yardstick = tool.yardstick(&scales);
         let n_robot = layout.robot.len();
         let words = Words { j3: &tool.j3, yardstick, scales: &scales, columns: &columns, kinds: &kinds, n_robot };
         (

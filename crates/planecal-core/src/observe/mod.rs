@@ -195,50 +195,61 @@ fn column_scales(r: &nalgebra::DMatrix<f64>, scaling: Scaling) -> Vec<f64> {
 /// pivoting), ties to the lower index. Stops at `rank` columns. Every column's component
 /// orthogonal to the chosen ones is kept up to date (modified Gram–Schmidt), and a chosen one is
 /// orthogonalised once more before it joins the basis.
+///
+/// Hand-written rather than faer's column-pivoted QR: the preferred columns come first and
+/// near ties go to the lower index, which a library's pivoting does not promise. A column whose
+/// component falls to the threshold is out for good (projections only shorten it), so it is
+/// no longer updated: with a redundant parameterisation most columns end so.
 fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshold: f64) -> Vec<usize> {
-    let n = r.ncols();
-    let mut residual: Vec<Vec<f64>> = (0..n).map(|c| r.col(c).iter().copied().collect()).collect();
-    let mut basis: Vec<Vec<f64>> = vec![];
+    let (m, n) = (r.nrows(), r.ncols());
+    let mut residual = r.to_owned();
+    let mut basis = Mat::<f64>::zeros(m, rank);
+    // Columns still to update: not chosen and not fallen to the threshold.
+    let mut open = vec![true; n];
     let mut chosen: Vec<usize> = vec![];
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let project_out = |v: &mut [f64], b: &[f64]| {
-        let d: f64 = b.iter().zip(v.iter()).map(|(x, y)| x * y).sum();
-        v.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
-    };
-    let accept = |residual: &mut Vec<Vec<f64>>, basis: &mut Vec<Vec<f64>>, chosen: &mut Vec<usize>, c: usize| {
-        let mut v = std::mem::take(&mut residual[c]);
-        for b in basis.iter() {
-            project_out(&mut v, b);
-        }
-        let len = norm(&v);
-        v.iter_mut().for_each(|x| *x /= len);
-        for (j, other) in residual.iter_mut().enumerate() {
-            if !chosen.contains(&j) && j != c {
-                project_out(other, &v);
+    let width = crate::kinematics::Width::detect();
+    let accept =
+        |residual: &mut Mat<f64>, basis: &mut Mat<f64>, open: &mut [bool], chosen: &mut Vec<usize>, c: usize| {
+            let mut v: Vec<f64> = residual.col(c).iter().copied().collect();
+            for b in 0..chosen.len() {
+                let b = basis.col(b).try_as_col_major().expect("owned columns are contiguous").as_slice();
+                linalg::project_out(&mut v, b, width);
             }
-        }
-        basis.push(v);
-        chosen.push(c);
+            let len = linalg::norm(&v);
+            v.iter_mut().for_each(|x| *x /= len);
+            open[c] = false;
+            for (j, _) in open.iter().enumerate().filter(|(_, o)| **o) {
+                let col =
+                    residual.col_mut(j).try_as_col_major_mut().expect("owned columns are contiguous").as_slice_mut();
+                linalg::project_out(col, &v, width);
+            }
+            basis.col_mut(chosen.len()).iter_mut().zip(&v).for_each(|(b, x)| *b = *x);
+            chosen.push(c);
+        };
+    let length = |residual: &Mat<f64>, c: usize| {
+        linalg::norm(residual.col(c).try_as_col_major().expect("owned columns are contiguous").as_slice())
     };
     for &c in preferred {
-        if chosen.len() == rank || chosen.contains(&c) {
+        if chosen.len() == rank || !open[c] {
             continue;
         }
-        if norm(&residual[c]) > threshold {
-            accept(&mut residual, &mut basis, &mut chosen, c);
+        if length(&residual, c) > threshold {
+            accept(&mut residual, &mut basis, &mut open, &mut chosen, c);
         }
     }
     while chosen.len() < rank {
         let mut best: Option<(usize, f64)> = None;
-        for c in (0..n).filter(|c| !chosen.contains(c)) {
-            let len = norm(&residual[c]);
-            if best.is_none_or(|b| len > b.1 * (1.0 + 1e-9)) {
+        for (c, is_open) in open.iter_mut().enumerate().filter(|(_, o)| **o) {
+            let len = length(&residual, c);
+            if len <= threshold {
+                *is_open = false;
+            } else if best.is_none_or(|b| len > b.1 * (1.0 + 1e-9)) {
                 best = Some((c, len));
             }
         }
         match best {
-            Some((c, len)) if len > threshold => accept(&mut residual, &mut basis, &mut chosen, c),
-            _ => break,
+            Some((c, _)) => accept(&mut residual, &mut basis, &mut open, &mut chosen, c),
+            None => break,
         }
     }
     chosen
@@ -253,6 +264,7 @@ fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
     tool: &explain::ToolSample,
+    yardstick: f64,
     raw: &Reduced,
     scales: &[f64],
     threshold: f64,
@@ -295,7 +307,7 @@ fn hidden_scale(
     combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
     let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
     let robot = nalgebra::DVector::from_column_slice(&delta[..n_robot]);
-    let tool_motion = (j3 * robot).norm() / (explain::tool_norm(j3, scales) * scaled_norm);
+    let tool_motion = (j3 * robot).norm() / (yardstick * scaled_norm);
     Some(LostDirection {
         parameter: columns[held].clone(),
         kind: LossKind::Scale,
@@ -356,14 +368,51 @@ pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) 
     Ok(analyze_factored(problem, est, options)?.0)
 }
 
-/// [`analyze`], also returning the unweighted, unscaled reduction of all columns at `est` it
-/// was computed from (none without columns), so a fit can start from it instead of streaming
-/// the Jacobian again.
+/// The identification side of the analysis: the reduction of every column at the start, the
+/// column scales, the scaled triangle `r` and its singular values, the rank and the greedy
+/// identifiable set.
+struct Selection {
+    raw: Reduced,
+    /// The residuals at the start (from the same pass).
+    residuals: Vec<f64>,
+    scales: Vec<f64>,
+    r: Mat<f64>,
+    sv: Vec<f64>,
+    threshold: f64,
+    rank: usize,
+    identifiable: Vec<usize>,
+}
+
+/// Reduces every column at `est`, scales, takes the SVD and chooses the identifiable set
+/// (`preferred` columns first).
+fn select(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions, preferred: &[usize]) -> Result<Selection> {
+    let all: Vec<usize> = (0..problem.n_cols()).collect();
+    let mut residuals = vec![0.0; problem.n_rows()];
+    let raw = problem.reduce_with_residuals(est, &all, &mut residuals);
+    let scales = column_scales(&raw.r, options.scaling);
+    let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
+    let sv = linalg::svd_values(r.as_ref())?;
+    let threshold = options.rank_tolerance * sv.first().copied().unwrap_or(0.0);
+    let rank = sv.iter().filter(|&&s| s > threshold).count();
+    let identifiable = select_columns(r.as_ref(), preferred, rank, threshold);
+    Ok(Selection { raw, residuals, scales, r, sv, threshold, rank, identifiable })
+}
+
+/// What the analysis leaves for a fit that starts where it looked (the same `est`), so the fit
+/// needs no pass over the data before its first step.
+pub(crate) struct Start {
+    /// The unweighted, unscaled reduction of the identifiable columns in ascending order.
+    pub(crate) factor: Reduced,
+    /// The residuals.
+    pub(crate) residuals: Vec<f64>,
+}
+
+/// [`analyze`], also returning what a fit from `est` can start from (none without columns).
 pub(crate) fn analyze_factored(
     problem: &Problem<'_>,
     est: &Estimate,
     options: &ObserveOptions,
-) -> Result<(ObservabilityReport, Option<Reduced>)> {
+) -> Result<(ObservabilityReport, Option<Start>)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
@@ -385,14 +434,6 @@ pub(crate) fn analyze_factored(
         };
         return Ok((report, None));
     }
-    let all: Vec<usize> = (0..columns.len()).collect();
-    let raw = problem.reduce(est, &all, None, None);
-    let scales = column_scales(&raw.r, options.scaling);
-    let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
-    let sv = linalg::svd_values(r.as_ref())?;
-    let s1 = sv.first().copied().unwrap_or(0.0);
-    let threshold = options.rank_tolerance * s1;
-    let rank = sv.iter().filter(|&&s| s > threshold).count();
     let mut preferred = vec![];
     for name in &options.prefer {
         match columns.iter().position(|c| c == name) {
@@ -400,14 +441,38 @@ pub(crate) fn analyze_factored(
             None => return Err(Error::UnknownParameter(name.clone())),
         }
     }
-    let mut identifiable = select_columns(r.as_ref(), &preferred, rank, threshold);
+    // Two independent halves, each about half of a small analysis: the tool Jacobian at the
+    // readings with its yardstick (when the scaling does not wait for the reduction), and the
+    // identification Jacobian's reduction, SVD and selection. One join: each half is a few
+    // hundred microseconds at a hundred touches, far above the cost of handing one to the
+    // other core (RAYON_NUM_THREADS=1 runs them one after the other, with the same results).
+    let unit_scales = (options.scaling == Scaling::Si).then(|| vec![1.0; columns.len()]);
+    let ((tool, early_yardstick), chosen) = rayon::join(
+        || {
+            let tool = explain::ToolSample::new(problem, est);
+            let yardstick = unit_scales.as_deref().map(|s| tool.yardstick(s));
+            (tool, yardstick)
+        },
+        || select(problem, est, options, &preferred),
+    );
+    let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } = chosen?;
+    let s1 = sv.first().copied().unwrap_or(0.0);
+    let yardstick = early_yardstick.unwrap_or_else(|| tool.yardstick(&scales));
     let kinds = problem.layout.column_kinds(problem.model);
-    let tool = explain::ToolSample::new(problem, est);
-    let mut lost = explain::lost_directions(problem, est, &tool, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
-    if let Some(l) = hidden_scale(problem, est, &tool, &raw, &scales, threshold, &mut identifiable, &columns, &kinds) {
+    let mut lost =
+        explain::lost_directions(problem, est, &tool, yardstick, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
+    if let Some(l) =
+        hidden_scale(problem, est, &tool, yardstick, &raw, &scales, threshold, &mut identifiable, &columns, &kinds)
+    {
         lost.push(l);
     }
-    let sub = Mat::from_fn(r.nrows(), identifiable.len(), |i, j| r[(i, identifiable[j])]);
+    // The identifiable columns' reduction, in column order: the fit's first iteration, and the
+    // factor whose singular values are those of the identifiable columns of `r` (the same column
+    // geometry), from a k × k triangle instead of the `l × k` columns.
+    let mut ascending = identifiable.clone();
+    ascending.sort_unstable();
+    let kept = raw.restrict(&ascending);
+    let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
     let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values(sub.as_ref())? };
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
@@ -431,5 +496,93 @@ pub(crate) fn analyze_factored(
         checks: checks::run(problem, est),
         length_reference,
     };
-    Ok((report, Some(raw)))
+    Ok((report, Some(Start { factor: kept, residuals })))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// The greedy selection written plainly (one vector per column, every column updated every
+    /// step, the dependence test at each scan): the reference `select_columns` must equal.
+    fn plain_selection(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshold: f64) -> Vec<usize> {
+        let n = r.ncols();
+        let mut residual: Vec<Vec<f64>> = (0..n).map(|c| r.col(c).iter().copied().collect()).collect();
+        let mut chosen: Vec<usize> = vec![];
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let mut basis: Vec<Vec<f64>> = vec![];
+        let mut accept = |residual: &mut Vec<Vec<f64>>, chosen: &mut Vec<usize>, c: usize| {
+            let mut v = residual[c].clone();
+            for b in &basis {
+                let d: f64 = b.iter().zip(&v).map(|(x, y)| x * y).sum();
+                v.iter_mut().zip(b).for_each(|(x, y)| *x -= d * y);
+            }
+            let len = norm(&v);
+            v.iter_mut().for_each(|x| *x /= len);
+            for (j, other) in residual.iter_mut().enumerate() {
+                if !chosen.contains(&j) && j != c {
+                    let d: f64 = v.iter().zip(other.iter()).map(|(x, y)| x * y).sum();
+                    other.iter_mut().zip(&v).for_each(|(x, y)| *x -= d * y);
+                }
+            }
+            basis.push(v);
+            chosen.push(c);
+        };
+        for &c in preferred {
+            if chosen.len() < rank && !chosen.contains(&c) && norm(&residual[c]) > threshold {
+                accept(&mut residual, &mut chosen, c);
+            }
+        }
+        while chosen.len() < rank {
+            let mut best: Option<(usize, f64)> = None;
+            for c in (0..n).filter(|c| !chosen.contains(c)) {
+                let len = norm(&residual[c]);
+                if best.is_none_or(|b| len > b.1 * (1.0 + 1e-9)) {
+                    best = Some((c, len));
+                }
+            }
+            match best {
+                Some((c, len)) if len > threshold => accept(&mut residual, &mut chosen, c),
+                _ => break,
+            }
+        }
+        chosen
+    }
+
+    proptest! {
+        /// Over rank-deficient matrices with repeated columns (exact ties), columns scaled over
+        /// six decades (lengths against angles) and preferred columns, some dependent: the
+        /// vectorised selection that stops updating fallen columns chooses what the plain one does.
+        #[test]
+        fn the_selection_is_the_plain_gram_schmidt_selection(
+            rows in 2usize..20,
+            cols in 1usize..24,
+            rank in 1usize..12,
+            entries in prop::collection::vec(-1.0..1.0f64, 24 * 24),
+            repeats in prop::collection::vec(0usize..24, 0..6),
+            decades in prop::collection::vec(-3i32..3, 24),
+            preferred in prop::collection::vec(0usize..24, 0..5),
+        ) {
+            let rank = rank.min(rows).min(cols);
+            let mut columns: Vec<usize> = (0..cols).collect();
+            for (i, &c) in repeats.iter().enumerate() {
+                if i + 1 < cols {
+                    columns[cols - 1 - i] = c % cols;
+                }
+            }
+            let r = Mat::from_fn(rows, cols, |i, j| {
+                let c = columns[j];
+                (0..rank).map(|k| entries[i * 24 + k] * entries[(12 + k) * 24 + c]).sum::<f64>() * 10f64.powi(decades[c])
+            });
+            let preferred: Vec<usize> = preferred.iter().map(|c| c % cols).collect();
+            let sv = linalg::svd_values(r.as_ref()).unwrap();
+            let threshold = DEFAULT_RANK_TOLERANCE * sv[0];
+            let numerical = sv.iter().filter(|&&s| s > threshold).count();
+            prop_assert_eq!(
+                select_columns(r.as_ref(), &preferred, numerical, threshold),
+                plain_selection(r.as_ref(), &preferred, numerical, threshold)
+            );
+        }
+    }
 }
