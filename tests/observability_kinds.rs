@@ -357,6 +357,45 @@ proptest! {
 }
 
 proptest! {
+    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+
+    /// The analysis runs its halves side by side on rayon's pool: over random chains, free
+    /// sets, known and estimated planes, points and both column scalings, the calibration is
+    /// the same, to the last bit, from outside any pool and inside pools of one, two and three
+    /// threads.
+    #[test]
+    fn the_calibration_does_not_depend_on_the_threads(
+        base in pose6_s(),
+        geoms in prop::collection::vec(geometry_of(moving_joint_s()), 2..=6),
+        tool in prop::array::uniform3(-0.2..0.2f64),
+        free_bits in prop::collection::vec(any::<bool>(), 64),
+        estimated in prop::collection::vec(any::<bool>(), 4),
+        planes_used in 3usize..=4,
+        points in any::<bool>(),
+        unit_columns in any::<bool>(),
+        seed in 0u64..1000,
+    ) {
+        let links = links_of(geoms);
+        let model = Model::new("random", base, links.clone(), [tool[0], tool[1], tool[2], 0.0, 0.0, 0.0]).unwrap();
+        let names: Vec<String> = model.parameters().iter().zip(free_bits.iter().cycle()).filter(|(_, b)| **b).map(|(p, _)| p.name.clone()).collect();
+        let refs: Vec<&str> = names.iter().map(String::as_str).collect();
+        let model = model.with_free(&["*"], true).unwrap().with_free(&refs, false).unwrap();
+        let data = random_model_data(&model, &links, planes_used, &estimated, points, seed);
+        let mut options = FitOptions::default();
+        if unit_columns {
+            options.observe.scaling = planecal_core::observe::Scaling::UnitColumns;
+        }
+        // Debug prints every f64 to its last bit (and errors, which have no equality).
+        let outside = format!("{:?}", calibrate(&model, &data, &options));
+        for threads in 1..=3 {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let inside = format!("{:?}", pool.install(|| calibrate(&model, &data, &options)));
+            prop_assert!(inside == outside, "{threads} threads differ");
+        }
+    }
+}
+
+proptest! {
     #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
 
     /// The symmetries built on purpose, on random models with every parameter free and no

@@ -33,6 +33,24 @@ const EXPLAIN_READINGS: usize = 500;
 /// scale of a metre-sized arm).
 pub const MOTION_TOLERANCE: f64 = 1e-3;
 
+/// Relative resolution at which the sizes of a combination's coefficients are compared: sizes
+/// that agree to it are ties, kept in column order. Round-off (about 1e-16 of the largest) then
+/// never reorders the words of a combination whose coefficients are equal in exact arithmetic
+/// (two angles about one axis, ±1); real differences of coefficients are far above it.
+const TIE_RESOLUTION: f64 = 1e-12;
+
+/// Sorts `(unknown, coefficient)` pairs largest first by size, ties ([`TIE_RESOLUTION`]) in the
+/// order given (column order).
+pub(super) fn largest_first(v: &mut [(String, f64)]) {
+    let largest = v.iter().fold(0.0f64, |m, x| m.max(x.1.abs()));
+    if !(largest.is_finite() && largest > 0.0) {
+        return;
+    }
+    // Sizes on a grid of the resolution: a total order (a tolerance in the comparison is not).
+    let size = |x: f64| (x.abs() / largest / TIE_RESOLUTION).round();
+    v.sort_by(|x, y| size(y.1).total_cmp(&size(x.1)));
+}
+
 /// Relative size below which a coefficient of a lost combination is numerical noise and left out
 /// (the combination is otherwise reported in full, so `J_tool v` can be checked from it).
 const COEFFICIENT_FLOOR: f64 = 1e-9;
@@ -550,7 +568,7 @@ impl Words<'_> {
         let above = |floor: f64| {
             let mut v: Vec<(String, f64)> =
                 (0..l).filter(|&j| (z[j] / zmax).abs() > floor).map(|j| (columns[j].clone(), delta[j])).collect();
-            v.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
+            largest_first(&mut v);
             v
         };
         let combination = above(COEFFICIENT_FLOOR);
@@ -837,6 +855,36 @@ mod tests {
             all_redundant(&words, &zmat, &dropped),
             split_and_classify(&problem, &est, &tool, &zmat, &dropped, &words).unwrap(),
         )
+    }
+
+    proptest! {
+        /// Combinations with equal sizes in exact arithmetic (±1, ±0.5: angles about one axis,
+        /// a half-ratio pair) among distinct ones: moving every coefficient by a few units of
+        /// round-off never changes the order of the words, and the sizes are non-increasing.
+        #[test]
+        fn round_off_does_not_reorder_a_combination(
+            sizes in prop::collection::vec(prop_oneof![Just(1.0), Just(0.5), 0.01..2.0f64], 1..8),
+            signs in prop::collection::vec(any::<bool>(), 8),
+            ulps in prop::collection::vec(-4i64..=4, 8),
+        ) {
+            let exact: Vec<(String, f64)> = sizes
+                .iter()
+                .zip(&signs)
+                .enumerate()
+                .map(|(i, (x, &neg))| (format!("c{i}"), if neg { -x } else { *x }))
+                .collect();
+            let mut moved: Vec<(String, f64)> = exact
+                .iter()
+                .zip(&ulps)
+                .map(|((n, x), &u)| (n.clone(), f64::from_bits((x.to_bits() as i64 + u) as u64)))
+                .collect();
+            let mut exact = exact;
+            largest_first(&mut exact);
+            largest_first(&mut moved);
+            let order = |v: &[(String, f64)]| v.iter().map(|x| x.0.clone()).collect::<Vec<_>>();
+            prop_assert_eq!(order(&exact), order(&moved));
+            prop_assert!(exact.windows(2).all(|w| w[0].1.abs() >= w[1].1.abs() * (1.0 - 1e-9)));
+        }
     }
 
     fn plates(estimated: &[bool]) -> Vec<PlaneEntry> {

@@ -304,7 +304,7 @@ fn hidden_scale(
     let dmax = delta.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let mut combination: Vec<(String, f64)> =
         (0..columns.len()).filter(|&c| delta[c].abs() > 1e-9 * dmax).map(|c| (columns[c].clone(), delta[c])).collect();
-    combination.sort_by(|x, y| y.1.abs().total_cmp(&x.1.abs()));
+    explain::largest_first(&mut combination);
     let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
     let robot = nalgebra::DVector::from_column_slice(&delta[..n_robot]);
     let tool_motion = (j3 * robot).norm() / (yardstick * scaled_norm);
@@ -442,38 +442,59 @@ pub(crate) fn analyze_factored(
         }
     }
     // Two independent halves, each about half of a small analysis: the tool Jacobian at the
-    // readings with its yardstick (when the scaling does not wait for the reduction), and the
-    // identification Jacobian's reduction, SVD and selection. One join: each half is a few
-    // hundred microseconds at a hundred touches, far above the cost of handing one to the
-    // other core (RAYON_NUM_THREADS=1 runs them one after the other, with the same results).
+    // readings with its yardstick (when the scaling does not wait for the reduction), handed to
+    // rayon's pool, and the identification Jacobian's reduction, SVD and selection, on this
+    // thread meanwhile. Each is a few hundred microseconds at a hundred touches, far above the
+    // cost of the hand-off; the caller's thread keeps working (a `join` from outside the pool
+    // would park it and wake two workers). The results do not depend on who runs what.
     let unit_scales = (options.scaling == Scaling::Si).then(|| vec![1.0; columns.len()]);
-    let ((tool, early_yardstick), chosen) = rayon::join(
-        || {
+    let mut tool_side = None;
+    let chosen = rayon::in_place_scope(|scope| {
+        scope.spawn(|_| {
             let tool = explain::ToolSample::new(problem, est);
             let yardstick = unit_scales.as_deref().map(|s| tool.yardstick(s));
-            (tool, yardstick)
-        },
-        || select(problem, est, options, &preferred),
-    );
+            tool_side = Some((tool, yardstick));
+        });
+        select(problem, est, options, &preferred)
+    });
+    let (tool, early_yardstick) = tool_side.expect("the scope ends after its spawned work");
     let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } = chosen?;
     let s1 = sv.first().copied().unwrap_or(0.0);
     let yardstick = early_yardstick.unwrap_or_else(|| tool.yardstick(&scales));
     let kinds = problem.layout.column_kinds(problem.model);
-    let mut lost =
-        explain::lost_directions(problem, est, &tool, yardstick, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
-    if let Some(l) =
-        hidden_scale(problem, est, &tool, yardstick, &raw, &scales, threshold, &mut identifiable, &columns, &kinds)
-    {
-        lost.push(l);
-    }
-    // The identifiable columns' reduction, in column order: the fit's first iteration, and the
-    // factor whose singular values are those of the identifiable columns of `r` (the same column
-    // geometry), from a k × k triangle instead of the `l × k` columns.
-    let mut ascending = identifiable.clone();
-    ascending.sort_unstable();
-    let kept = raw.restrict(&ascending);
-    let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
-    let sub_sv = if identifiable.is_empty() { vec![] } else { linalg::svd_values(sub.as_ref())? };
+    // The chosen set's lost directions in words on the pool, while this thread looks for a
+    // hidden scale (which may hold one more column) and factors the final identifiable set.
+    let chosen_set = identifiable.clone();
+    let mut named = None;
+    let rest = rayon::in_place_scope(|scope| {
+        scope.spawn(|_| {
+            named = Some(explain::lost_directions(
+                problem,
+                est,
+                &tool,
+                yardstick,
+                r.as_ref(),
+                &scales,
+                &chosen_set,
+                &columns,
+                &kinds,
+            ));
+        });
+        let hidden =
+            hidden_scale(problem, est, &tool, yardstick, &raw, &scales, threshold, &mut identifiable, &columns, &kinds);
+        // The identifiable columns' reduction, in column order: the fit's first iteration, and
+        // the factor whose singular values are those of the identifiable columns of `r` (the
+        // same column geometry), from a k × k triangle instead of the `l × k` columns.
+        let mut ascending = identifiable.clone();
+        ascending.sort_unstable();
+        let kept = raw.restrict(&ascending);
+        let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
+        let sub_sv = if ascending.is_empty() { vec![] } else { linalg::svd_values(sub.as_ref())? };
+        Ok::<_, Error>((hidden, kept, sub_sv))
+    });
+    let mut lost = named.expect("the scope ends after its spawned work")?;
+    let (hidden, kept, sub_sv) = rest?;
+    lost.extend(hidden);
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
         _ => f64::INFINITY,
