@@ -8,6 +8,8 @@
 //! target/release/examples/profile_fit paper_puma560 120 2000   # (n is ignored: 120)
 //! # instruction counts, which repeat on a noisy machine (one calibration after a warm-up):
 //! valgrind --tool=callgrind --callgrind-out-file=/tmp/cg.out target/release/examples/profile_fit ur5_planes 120 1
+//! # every calibration inside a one-thread rayon pool: the analysis's halves one after the other
+//! target/release/examples/profile_fit ur5_planes 120 2000 serial
 //! ```
 //!
 //! The data are made before the timing starts; the driver prints the median and the range of
@@ -26,15 +28,27 @@ fn main() {
     let name = args.get(1).map_or("ur5_planes", String::as_str);
     let n: usize = args.get(2).map_or(120, |s| s.replace('_', "").parse().expect("touches: an integer"));
     let repeats: usize = args.get(3).map_or(1000, |s| s.parse().expect("calibrations: an integer"));
+    let serial = match args.get(4).map(String::as_str) {
+        None => false,
+        Some("serial") => true,
+        Some(other) => panic!("the fourth argument is `serial` or nothing, not `{other}`"),
+    };
     let (nominal, _actual, data) = common::setup(name, n);
     let options = FitOptions::default();
     let mut times = Vec::with_capacity(repeats);
     let mut last = None;
-    for _ in 0..repeats.max(1) {
-        let t = Instant::now();
-        let cal = calibrate(&nominal, &data, &options).expect("calibrate");
-        times.push(t.elapsed().as_secs_f64());
-        last = Some(cal);
+    let mut run = || {
+        for _ in 0..repeats.max(1) {
+            let t = Instant::now();
+            let cal = calibrate(&nominal, &data, &options).expect("calibrate");
+            times.push(t.elapsed().as_secs_f64());
+            last = Some(cal);
+        }
+    };
+    if serial {
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("a one-thread pool").install(run);
+    } else {
+        run();
     }
     times.sort_by(f64::total_cmp);
     let cal = last.expect("at least one calibration");
