@@ -187,8 +187,9 @@ fn dot<const AVX2: bool>(a: &[f64], b: &[f64]) -> f64 {
     let whole = a.len() / DOT_LANES * DOT_LANES;
     let acc = if AVX2 {
         #[cfg(target_arch = "x86_64")]
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; both
-        // slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
+        // `project_out_avx2`), run only on CPUs with AVX2; both slices hold `whole` values
+        // (asserted equal lengths, `whole ≤ a.len()`).
         unsafe {
             dot_lanes_avx2(a.as_ptr(), b.as_ptr(), whole)
         }
@@ -225,8 +226,9 @@ fn dot2<const AVX2: bool>(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
     if AVX2 {
         assert!(a.len() == b.len() && a.len() == c.len(), "dot products of equal lengths");
         let whole = a.len() / DOT_LANES * DOT_LANES;
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; the
-        // three slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
+        // `project_out_avx2`), run only on CPUs with AVX2; the three slices hold `whole` values
+        // (asserted equal lengths, `whole ≤ a.len()`).
         let (ab, ac) = unsafe { dot2_lanes_avx2(a.as_ptr(), b.as_ptr(), c.as_ptr(), whole) };
         return (finish_dot(ab, &a[whole..], &b[whole..]), finish_dot(ac, &a[whole..], &c[whole..]));
     }
@@ -295,8 +297,8 @@ fn axpy<const AVX2: bool>(s: f64, x: &[f64], y: &mut [f64]) {
     let whole = if AVX2 { x.len() / DOT_LANES * DOT_LANES } else { 0 };
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; both
-        // slices hold `whole` values.
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
+        // `project_out_avx2`), run only on CPUs with AVX2; both slices hold `whole` values.
         unsafe { axpy_avx2(s, x.as_ptr(), y.as_mut_ptr(), whole) };
     }
     for (y, x) in y[whole..].iter_mut().zip(&x[whole..]) {
@@ -331,8 +333,9 @@ fn axpy2<const AVX2: bool>(s: f64, t: f64, x: &[f64], y: &mut [f64], z: &mut [f6
     if AVX2 {
         assert!(x.len() == y.len() && x.len() == z.len(), "updates of equal lengths");
         let whole = x.len() / DOT_LANES * DOT_LANES;
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`, `project_out_avx2`), run only on CPUs with AVX2; the
-        // three slices hold `whole` values, and `y`, `z` are distinct (two `&mut`).
+        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
+        // `project_out_avx2`), run only on CPUs with AVX2; the three slices hold `whole` values,
+        // and `y`, `z` are distinct (two `&mut`).
         unsafe { axpy2_avx2(s, t, x.as_ptr(), y.as_mut_ptr(), z.as_mut_ptr(), whole) };
         for ((y, z), x) in y[whole..].iter_mut().zip(&mut z[whole..]).zip(&x[whole..]) {
             *y += s * x;
@@ -384,6 +387,7 @@ pub(crate) fn project_out(v: &mut [f64], b: &[f64], width: Width) {
     }
 }
 
+/// [`project_out`] at one width (`AVX2`: with AVX2 vectors).
 #[inline(always)]
 fn project_out_at<const AVX2: bool>(v: &mut [f64], b: &[f64]) {
     let d = dot::<AVX2>(b, v);

@@ -330,46 +330,59 @@ impl<'a> Problem<'a> {
         if o <= nt { o } else { nt + 3 * (o - nt) }
     }
 
-    /// Residuals and Jacobian rows (row-major, `n_cols` wide) of observations `obs`, into the
-    /// front of `r` and `jac`, which must hold that many rows.
-    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, ws: &mut Workspace, r: &mut [f64], jac: &mut [f64]) {
-        let (nt, nc) = (self.data.n_touches(), self.n_cols());
-        let robot = &self.layout.robot;
-        let mut row = 0;
+    /// The identification rows of observations `obs` at `est`, in order: for each row its index
+    /// among all rows, its kinematic row (every model parameter's entry, from `ws`), the values
+    /// of its plane's chart columns `(first column, values)` when the plane is estimated, and
+    /// its residual, handed to `row`. The one walk behind [`Problem::fill`] and
+    /// [`Problem::fill_reduced`], so both write the same values.
+    #[inline(always)]
+    fn walk_rows(
+        &self,
+        est: &Estimate,
+        obs: std::ops::Range<usize>,
+        ws: &mut Workspace,
+        mut row: impl FnMut(usize, &[f64], Option<(usize, [f64; 3])>, f64),
+    ) {
+        let nt = self.data.n_touches();
         for o in obs {
             if o < nt {
                 let (s, q) = self.data.touch(o);
                 let plane = &est.planes[s];
                 let tip = projected_jacobian(self.model, &est.values, ws, q, &plane.normal());
-                r[row] = plane.signed_distance(&tip);
-                let out = &mut jac[row * nc..(row + 1) * nc];
-                let columns = ws.row(0);
-                for (c, &k) in robot.iter().enumerate() {
-                    out[c] = columns[k];
-                }
-                out[robot.len()..].fill(0.0);
-                if let Some((c, owner, sign)) = self.layout.chart(s) {
+                let chart = self.layout.chart(s).map(|(c, owner, sign)| {
                     let (u, v) = est.planes[owner].tangent_basis();
-                    out[c] = sign * u.dot(&tip);
-                    out[c + 1] = sign * v.dot(&tip);
-                    out[c + 2] = sign;
-                }
-                row += 1;
+                    (c, [sign * u.dot(&tip), sign * v.dot(&tip), sign])
+                });
+                row(o, ws.row(0), chart, plane.signed_distance(&tip));
             } else {
                 let (q, target) = self.data.point(o - nt);
                 let tip = point_jacobian(self.model, &est.values, ws, q);
-                r[row..row + 3].copy_from_slice((tip - target).as_slice());
-                let out = &mut jac[row * nc..(row + 3) * nc];
-                out.fill(0.0);
+                let first = self.row_of(o);
                 for a in 0..3 {
-                    let columns = ws.row(a);
-                    for (c, &k) in robot.iter().enumerate() {
-                        out[a * nc + c] = columns[k];
-                    }
+                    row(first + a, ws.row(a), None, tip[a] - target[a]);
                 }
-                row += 3;
             }
         }
+    }
+
+    /// Residuals and Jacobian rows (row-major, `n_cols` wide) of observations `obs`, into the
+    /// front of `r` and `jac`, which must hold that many rows.
+    fn fill(&self, est: &Estimate, obs: std::ops::Range<usize>, ws: &mut Workspace, r: &mut [f64], jac: &mut [f64]) {
+        let nc = self.n_cols();
+        let robot = &self.layout.robot;
+        let mut i = 0;
+        self.walk_rows(est, obs, ws, |_, kinematic, chart, residual| {
+            r[i] = residual;
+            let out = &mut jac[i * nc..(i + 1) * nc];
+            for (c, &k) in robot.iter().enumerate() {
+                out[c] = kinematic[k];
+            }
+            out[robot.len()..].fill(0.0);
+            if let Some((c, values)) = chart {
+                out[c..c + 3].copy_from_slice(&values);
+            }
+            i += 1;
+        });
     }
 
     /// The reduction's rows of observations `obs` straight into `out` (`rows × (k + 1)`): the
@@ -388,31 +401,19 @@ impl<'a> Problem<'a> {
         mut out: faer::MatMut<'_, f64>,
         cost: &mut f64,
     ) {
-        let nt = self.data.n_touches();
-        let mut row = 0;
-        for o in obs {
-            if o < nt {
-                let (s, q) = self.data.touch(o);
-                let plane = &est.planes[s];
-                let tip = projected_jacobian(self.model, &est.values, ws, q, &plane.normal());
-                let chart = self.layout.chart(s).map(|(c, owner, sign)| {
-                    let (u, v) = est.planes[owner].tangent_basis();
-                    (c, [sign * u.dot(&tip), sign * v.dot(&tip), sign])
-                });
-                let w = sqrt_w.map_or(1.0, |w| w[o]);
-                columns.write(&mut out, row, w, ws.row(0), chart, plane.signed_distance(&tip), cost);
-                row += 1;
-            } else {
-                let (q, target) = self.data.point(o - nt);
-                let tip = point_jacobian(self.model, &est.values, ws, q);
-                let first = self.row_of(o);
-                for a in 0..3 {
-                    let w = sqrt_w.map_or(1.0, |w| w[first + a]);
-                    columns.write(&mut out, row, w, ws.row(a), None, tip[a] - target[a], cost);
-                    row += 1;
-                }
-            }
-        }
+        let mut i = 0;
+        // Inlined into both branches of the walk: called once per row of every pass.
+        self.walk_rows(
+            est,
+            obs,
+            ws,
+            #[inline(always)]
+            |row, kinematic, chart, residual| {
+                let w = sqrt_w.map_or(1.0, |w| w[row]);
+                columns.write(&mut out, i, w, kinematic, chart, residual, cost);
+                i += 1;
+            },
+        );
     }
 
     /// Residuals into `r` and the identification Jacobian, row-major `n_rows × n_cols`, into `jac`.
