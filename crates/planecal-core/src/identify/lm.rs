@@ -110,6 +110,20 @@ pub(crate) fn run(
     first: Option<Reduced>,
     opt: &LmOptions,
 ) -> LmRun {
+    run_speculating(problem, start, active, sqrt_w, first, opt, true)
+}
+
+/// [`run`], reducing at each trial point beside its residuals when `speculate` (see
+/// [`try_step`]); without, the plain iteration, which the tests hold the speculating one to.
+fn run_speculating(
+    problem: &Problem<'_>,
+    start: &Estimate,
+    active: &[usize],
+    sqrt_w: Option<&[f64]>,
+    first: Option<Reduced>,
+    opt: &LmOptions,
+    speculate: bool,
+) -> LmRun {
     let k = active.len();
     let kinds = problem.layout.column_kinds(problem.model);
     let names = problem.layout.column_names(problem.model, problem.data);
@@ -122,11 +136,12 @@ pub(crate) fn run(
     // Total step per active column, for the run-away rule.
     let mut moved = vec![0.0f64; k];
     let mut iterations = 0;
-    let mut first = first;
+    // The reduction at `est` when it is already made (given, or by the accepted trial).
+    let mut reduced_at_est = first;
     // Residuals at `est`, once a step has been accepted.
     let mut at_est: Option<Vec<f64>> = None;
     loop {
-        let reduced = first.take().unwrap_or_else(|| problem.reduce(&est, active, None, sqrt_w));
+        let reduced = reduced_at_est.take().unwrap_or_else(|| problem.reduce(&est, active, None, sqrt_w));
         let cost = reduced.cost;
         if !cost.is_finite() {
             return LmRun::ended(
@@ -186,11 +201,18 @@ pub(crate) fn run(
                 }
                 continue;
             };
-            let (trial, cost_trial, r_trial) = try_step(problem, &est, active, &delta, sqrt_w);
             let predicted = predicted_decrease(&rmat, &qtr, &delta);
-            let actual = cost - cost_trial;
             let dnorm = (0..k).map(|j| (dscale[j] * delta[j]).powi(2)).sum::<f64>().sqrt();
             let xnorm = scaled_estimate_norm(problem, &est, active, &dscale);
+            // The reduction at the trial point is not needed when the step is below the step
+            // tolerance (the run ends whether it is accepted or not), and probably not when the
+            // predicted decrease is round-off: the actual one is round-off too, of either sign,
+            // so the trial is as likely rejected (λ grows, a new trial) or ends the run.
+            let ends =
+                dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || predicted <= opt.cost_tolerance * cost;
+            let (trial, cost_trial, r_trial, reduced_trial) =
+                try_step(problem, &est, active, &delta, sqrt_w, speculate && !ends);
+            let actual = cost - cost_trial;
             if cost_trial.is_finite() && actual > 0.0 && predicted > 0.0 {
                 let rho = actual / predicted;
                 for j in 0..k {
@@ -201,6 +223,7 @@ pub(crate) fn run(
                 }
                 est = trial;
                 at_est = Some(r_trial);
+                reduced_at_est = reduced_trial;
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
                 let converged = if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
@@ -254,24 +277,37 @@ fn gradient_small(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], cost:
     rnorm == 0.0 || gmax <= tol * rnorm * dscale.iter().copied().fold(0.0, f64::max).max(1.0)
 }
 
-/// The estimate after step `delta` on the active columns, its cost ½Σwr² and its (unweighted)
-/// residuals.
+/// The estimate after step `delta` on the active columns, its cost ½Σwr², its (unweighted)
+/// residuals and, if `reduce`, the reduction there.
+///
+/// The reduction is speculative: it is the next iteration's if the step is accepted, and it
+/// walks the rows the residuals need anyway (the tool point is the sweep's first half), so an
+/// accepted step costs one pass over the data instead of a residual pass and a reduction; a
+/// rejected one wastes it. The residuals and the cost are bit for bit those of a residual pass,
+/// and the reduction those of [`Problem::reduce`] at the trial point, so the run is the same
+/// either way.
 fn try_step(
     problem: &Problem<'_>,
     est: &Estimate,
     active: &[usize],
     delta: &DVector<f64>,
     sqrt_w: Option<&[f64]>,
-) -> (Estimate, f64, Vec<f64>) {
+    reduce: bool,
+) -> (Estimate, f64, Vec<f64>, Option<Reduced>) {
     let mut full = vec![0.0; problem.n_cols()];
     for (j, &c) in active.iter().enumerate() {
         full[c] = delta[j];
     }
     let trial = est.step(problem.layout, &full);
     let mut r = vec![0.0; problem.n_rows()];
-    problem.residuals(&trial, &mut r);
+    let reduced = if reduce {
+        Some(problem.reduce_with_residuals(&trial, active, sqrt_w, &mut r))
+    } else {
+        problem.residuals(&trial, &mut r);
+        None
+    };
     let cost = 0.5 * r.iter().enumerate().map(|(i, x)| sqrt_w.map_or(1.0, |w| w[i] * w[i]) * x * x).sum::<f64>();
-    (trial, cost, r)
+    (trial, cost, r, reduced)
 }
 
 /// The LM step for damping `lambda`: the least-squares solution of `[R; √λ·D] δ = [−Qᵀr; 0]`
@@ -403,6 +439,55 @@ mod tests {
                 let scaled = |x: &DVector<f64>| DVector::from_fn(k, |j, _| dscale[j] * x[j]);
                 prop_assert!((scaled(&f) - scaled(&d)).norm() <= 1e-8 * (1.0 + scaled(&d).norm()), "{f} vs {d}");
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// The reductions made beside the trials' residuals change nothing: the run — estimate,
+        /// stop, iterations, costs, final factor and residuals — is bit for bit the plain
+        /// iteration's, weighted or not, over perturbed PUMAs touching three planes with some
+        /// columns held (so some runs end on the step test, some on the gradient, some after
+        /// rejected trials).
+        #[test]
+        fn the_speculative_reductions_change_nothing(
+            seed in 0u64..10_000,
+            touches in 4usize..30,
+            held in 0usize..6,
+            weighted in any::<bool>(),
+            size in prop::sample::select(vec![1e-5, 1e-3, 2e-2]),
+        ) {
+            use crate::measure::{DataSet, Layout};
+            use crate::simulate::{Sampling, perturb, place_touches, stream_rng};
+            use rand::Rng;
+            let nominal = crate::model::puma560(crate::model::PumaOptions::default()).unwrap();
+            let mut rng = stream_rng(seed, &[]);
+            let actual = perturb(&nominal, &nominal.free_indices(), size, size, &mut rng).unwrap();
+            let planes: Vec<crate::measure::PlaneEntry> = [(0.0, 0.0, 0.0), (0.3, 10.0, 0.0), (0.5, -10.0, 5.0)]
+                .iter()
+                .enumerate()
+                .map(|(i, &(h, ax, ay))| crate::measure::PlaneEntry {
+                    name: format!("P{i}"),
+                    plane: crate::measure::Plane::from_height_and_tilts(h, f64::to_radians(ax), f64::to_radians(ay)),
+                    estimated: false,
+                })
+                .collect();
+            let mut data = DataSet::new(6, planes.clone());
+            for (s, entry) in planes.iter().enumerate() {
+                for q in place_touches(&actual, &entry.plane, touches, &Sampling::default(), &mut rng).unwrap().joints {
+                    data.add_touch(s, &q).unwrap();
+                }
+            }
+            let layout = Layout::new(&data, nominal.free_indices());
+            let problem = Problem::new(&nominal, &data, &layout).unwrap();
+            let start = Estimate::initial(&nominal, &data);
+            let active: Vec<usize> = (0..problem.n_cols()).filter(|c| c % 6 != held).collect();
+            let weights: Option<Vec<f64>> =
+                weighted.then(|| (0..problem.n_rows()).map(|_| rng.random_range(0.3..1.0)).collect());
+            let opt = LmOptions::default();
+            let plain = run_speculating(&problem, &start, &active, weights.as_deref(), None, &opt, false);
+            let speculating = run_speculating(&problem, &start, &active, weights.as_deref(), None, &opt, true);
+            prop_assert_eq!(format!("{speculating:?}"), format!("{plain:?}"));
         }
     }
 

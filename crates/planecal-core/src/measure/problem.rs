@@ -387,9 +387,10 @@ impl<'a> Problem<'a> {
 
     /// The reduction's rows of observations `obs` straight into `out` (`rows × (k + 1)`): the
     /// active columns weighted and scaled, then the weighted residual, adding ½(w r)² per row to
-    /// `cost`. Each value is `w · x · scale` of the Jacobian entry `x` that [`Problem::fill`]
-    /// writes, so the block is bit for bit the gather of those rows, without the full-width rows
-    /// (zeros in every other plane's columns) and the second copy.
+    /// `cost`, and the unweighted residuals into `kept` when given (one per row). Each value is
+    /// `w · x · scale` of the Jacobian entry `x` that [`Problem::fill`] writes, so the block is
+    /// bit for bit the gather of those rows, without the full-width rows (zeros in every other
+    /// plane's columns) and the second copy.
     #[allow(clippy::too_many_arguments)]
     fn fill_reduced(
         &self,
@@ -399,6 +400,7 @@ impl<'a> Problem<'a> {
         columns: &ActiveColumns,
         sqrt_w: Option<&[f64]>,
         mut out: faer::MatMut<'_, f64>,
+        mut kept: Option<&mut [f64]>,
         cost: &mut f64,
     ) {
         let mut i = 0;
@@ -411,6 +413,9 @@ impl<'a> Problem<'a> {
             |row, kinematic, chart, residual| {
                 let w = sqrt_w.map_or(1.0, |w| w[row]);
                 columns.write(&mut out, i, w, kinematic, chart, residual, cost);
+                if let Some(r) = kept.as_deref_mut() {
+                    r[i] = residual;
+                }
                 i += 1;
             },
         );
@@ -453,12 +458,18 @@ impl<'a> Problem<'a> {
         self.reduce_rows(est, active, scales, sqrt_w, None)
     }
 
-    /// [`Problem::reduce`] without weights or scales, also writing the residuals at `est` into
-    /// `r` (length `n_rows`): the block's residual column before each fold, so a caller that
-    /// needs both makes one pass over the data instead of two.
-    pub(crate) fn reduce_with_residuals(&self, est: &Estimate, active: &[usize], r: &mut [f64]) -> Reduced {
+    /// [`Problem::reduce`] without scales, also writing the (unweighted) residuals at `est` into
+    /// `r` (length `n_rows`) as the rows are walked, so a caller that needs both makes one pass
+    /// over the data instead of two.
+    pub(crate) fn reduce_with_residuals(
+        &self,
+        est: &Estimate,
+        active: &[usize],
+        sqrt_w: Option<&[f64]>,
+        r: &mut [f64],
+    ) -> Reduced {
         assert_eq!(r.len(), self.n_rows(), "one residual per row");
-        self.reduce_rows(est, active, None, None, Some(r))
+        self.reduce_rows(est, active, None, sqrt_w, Some(r))
     }
 
     fn reduce_rows(
@@ -502,11 +513,8 @@ impl<'a> Problem<'a> {
             for start in obs.clone().step_by(REDUCE_BLOCK) {
                 let block = start..(start + REDUCE_BLOCK).min(obs.end);
                 let (from, to) = (self.row_of(block.start) - first_row, self.row_of(block.end) - first_row);
-                self.fill_reduced(est, block, &mut ws, &columns, sqrt_w, tri.block_mut(to - from), &mut cost);
-                if let Some(r) = residuals.as_deref_mut() {
-                    // Unweighted here (`reduce_with_residuals`), so the column is the residuals.
-                    r[from..to].iter_mut().zip(tri.block_mut(to - from).col(k).iter()).for_each(|(r, x)| *r = *x);
-                }
+                let kept = residuals.as_deref_mut().map(|r| &mut r[from..to]);
+                self.fill_reduced(est, block, &mut ws, &columns, sqrt_w, tri.block_mut(to - from), kept, &mut cost);
                 tri.fold(to - from);
             }
             (tri.factor().to_owned(), cost)
@@ -651,7 +659,16 @@ mod tests {
         let columns = ActiveColumns::new(&layout, &active, Some(&scales));
         let mut block = faer::Mat::<f64>::zeros(m, active.len() + 1);
         let mut cost = 0.0;
-        problem.fill_reduced(&est, 0..problem.n_obs(), &mut ws, &columns, Some(&sqrt_w), block.as_mut(), &mut cost);
+        problem.fill_reduced(
+            &est,
+            0..problem.n_obs(),
+            &mut ws,
+            &columns,
+            Some(&sqrt_w),
+            block.as_mut(),
+            None,
+            &mut cost,
+        );
         let mut expected_cost = 0.0;
         for i in 0..m {
             let w = sqrt_w[i];
@@ -714,23 +731,27 @@ mod tests {
     }
 
     /// The residuals the reduction keeps are bit for bit those of [`Problem::residuals`] (the tip
-    /// of the Jacobian's walk is the tip of the pose's walk), over several groups with point rows, and
-    /// keeping them leaves the factor bit for bit as it was.
+    /// of the Jacobian's walk is the tip of the pose's walk, and the weights do not touch them),
+    /// over several groups with point rows, and keeping them leaves the factor bit for bit as it
+    /// was, weighted or not.
     #[test]
     fn the_reduction_keeps_the_residuals_of_a_residual_pass_and_the_same_factor() {
-        let (model, data, layout, _) = two_plane_set_up(7, 19, 3000, 700);
+        let (model, data, layout, mut rng) = two_plane_set_up(7, 19, 3000, 700);
         let problem = Problem::new(&model, &data, &layout).unwrap();
         let est = Estimate::initial(&model, &data);
         let m = problem.n_rows();
         assert!(problem.n_obs() > REDUCE_BLOCK * REDUCE_GROUP, "more than one group");
         let active: Vec<usize> = (0..problem.n_cols()).filter(|c| c % 3 != 1).collect();
-        let mut kept = vec![f64::NAN; m];
-        let with = problem.reduce_with_residuals(&est, &active, &mut kept);
         let mut expected = vec![0.0; m];
         problem.residuals(&est, &mut expected);
-        for (i, (a, b)) in kept.iter().zip(&expected).enumerate() {
-            assert_eq!(a.to_bits(), b.to_bits(), "row {i}: {a} vs {b}");
+        let sqrt_w: Vec<f64> = (0..m).map(|_| rng.random_range(0.2..1.0)).collect();
+        for weights in [None, Some(sqrt_w.as_slice())] {
+            let mut kept = vec![f64::NAN; m];
+            let with = problem.reduce_with_residuals(&est, &active, weights, &mut kept);
+            for (i, (a, b)) in kept.iter().zip(&expected).enumerate() {
+                assert_eq!(a.to_bits(), b.to_bits(), "row {i}: {a} vs {b} (weighted: {})", weights.is_some());
+            }
+            assert_eq!(with, problem.reduce(&est, &active, None, weights));
         }
-        assert_eq!(with, problem.reduce(&est, &active, None, None));
     }
 }

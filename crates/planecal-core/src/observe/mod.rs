@@ -388,7 +388,7 @@ struct Selection {
 fn select(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions, preferred: &[usize]) -> Result<Selection> {
     let all: Vec<usize> = (0..problem.n_cols()).collect();
     let mut residuals = vec![0.0; problem.n_rows()];
-    let raw = problem.reduce_with_residuals(est, &all, &mut residuals);
+    let raw = problem.reduce_with_residuals(est, &all, None, &mut residuals);
     let scales = column_scales(&raw.r, options.scaling);
     let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
     let sv = linalg::svd_values(r.as_ref())?;
