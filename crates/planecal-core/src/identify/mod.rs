@@ -376,23 +376,26 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
-    let (report, analysed) = observe::analyze_factored(&problem, &start, &options.observe)?;
-    let mut active = report.identifiable.clone();
-    active.sort_unstable();
+    // The first fit needs only the identifiable set: it runs while the analysis words the lost
+    // directions, from the analysis's reduction of the set and its residuals at the start.
+    let (report, (active, r0, mut run)) =
+        observe::analyze_then(&problem, &start, &options.observe, |identifiable, analysed| {
+            let mut active = identifiable.to_vec();
+            active.sort_unstable();
+            let (first, r0) = match analysed {
+                Some(observe::Start { factor, residuals }) => (Some(factor), residuals),
+                None => {
+                    let mut r0 = vec![0.0; problem.n_rows()];
+                    problem.residuals(&start, &mut r0);
+                    (None, r0)
+                }
+            };
+            let run = lm::run(&problem, &start, &active, None, first, &options.lm);
+            (active, r0, run)
+        })?;
     let names = report.columns.clone();
-
-    // The analysis reduced the active columns and computed the residuals at the start.
-    let (first, r0) = match analysed {
-        Some(observe::Start { factor, residuals }) => (Some(factor), residuals),
-        None => {
-            let mut r0 = vec![0.0; problem.n_rows()];
-            problem.residuals(&start, &mut r0);
-            (None, r0)
-        }
-    };
     let residuals_before = residual_stats(data, &r0);
 
-    let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
     let mut iterations = run.iterations;
     let robust = if options.loss.is_robust() && matches!(run.stop, Stop::Converged(_)) {
         reweight(&problem, &active, &mut run, &mut iterations, options)?

@@ -365,7 +365,7 @@ fn hidden_scale(
 /// # }
 /// ```
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
-    Ok(analyze_factored(problem, est, options)?.0)
+    Ok(analyze_then(problem, est, options, |_, _| ())?.0)
 }
 
 /// The identification side of the analysis: the reduction of every column at the start, the
@@ -407,12 +407,18 @@ pub(crate) struct Start {
     pub(crate) residuals: Vec<f64>,
 }
 
-/// [`analyze`], also returning what a fit from `est` can start from (none without columns).
-pub(crate) fn analyze_factored(
+/// [`analyze`], running `then` on the calling thread once the identifiable set is chosen, with
+/// that set (in selection order) and what a fit from `est` can start from (none without
+/// columns), while the pool words the lost directions and takes the identifiable set's singular
+/// values: a fit that needs only the set runs beside the rest of its own analysis. The report
+/// is the same whether or not `then` does anything, and `then`'s result is returned with it (it
+/// is thrown away when the analysis fails).
+pub(crate) fn analyze_then<T>(
     problem: &Problem<'_>,
     est: &Estimate,
     options: &ObserveOptions,
-) -> Result<(ObservabilityReport, Option<Start>)> {
+    then: impl FnOnce(&[usize], Option<Start>) -> T,
+) -> Result<(ObservabilityReport, T)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
@@ -432,7 +438,8 @@ pub(crate) fn analyze_factored(
             checks: checks::run(problem, est),
             length_reference: length_reference::diagnose(problem, est, &[]),
         };
-        return Ok((report, None));
+        let fitted = then(&[], None);
+        return Ok((report, fitted));
     }
     let mut preferred = vec![];
     for name in &options.prefer {
@@ -462,13 +469,23 @@ pub(crate) fn analyze_factored(
     let s1 = sv.first().copied().unwrap_or(0.0);
     let yardstick = early_yardstick.unwrap_or_else(|| tool.yardstick(&scales));
     let kinds = problem.layout.column_kinds(problem.model);
-    // The chosen set's lost directions in words on the pool, while this thread looks for a
-    // hidden scale (which may hold one more column) and factors the final identifiable set.
+    // The words are those of the chosen set; a hidden scale may hold one more column of it.
     let chosen_set = identifiable.clone();
-    let mut named = None;
-    let rest = rayon::in_place_scope(|scope| {
+    let hidden =
+        hidden_scale(problem, est, &tool, yardstick, &raw, &scales, threshold, &mut identifiable, &columns, &kinds);
+    // The identifiable columns' reduction, in column order: the fit's first iteration, and
+    // the factor whose singular values are those of the identifiable columns of `r` (the
+    // same column geometry), from a k × k triangle instead of the `l × k` columns.
+    let mut ascending = identifiable.clone();
+    ascending.sort_unstable();
+    let kept = raw.restrict(&ascending);
+    let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
+    // The chosen set's lost directions in words and the identifiable set's singular values on
+    // the pool, while this thread runs `then` (a fit: several passes over the data, longer).
+    let mut words = None;
+    let fitted = rayon::in_place_scope(|scope| {
         scope.spawn(|_| {
-            named = Some(explain::lost_directions(
+            let named = explain::lost_directions(
                 problem,
                 est,
                 &tool,
@@ -478,22 +495,15 @@ pub(crate) fn analyze_factored(
                 &chosen_set,
                 &columns,
                 &kinds,
-            ));
+            );
+            let sub_sv = if ascending.is_empty() { Ok(vec![]) } else { linalg::svd_values(sub.as_ref()) };
+            words = Some((named, sub_sv));
         });
-        let hidden =
-            hidden_scale(problem, est, &tool, yardstick, &raw, &scales, threshold, &mut identifiable, &columns, &kinds);
-        // The identifiable columns' reduction, in column order: the fit's first iteration, and
-        // the factor whose singular values are those of the identifiable columns of `r` (the
-        // same column geometry), from a k × k triangle instead of the `l × k` columns.
-        let mut ascending = identifiable.clone();
-        ascending.sort_unstable();
-        let kept = raw.restrict(&ascending);
-        let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
-        let sub_sv = if ascending.is_empty() { vec![] } else { linalg::svd_values(sub.as_ref())? };
-        Ok::<_, Error>((hidden, kept, sub_sv))
+        then(&identifiable, Some(Start { factor: kept, residuals }))
     });
-    let mut lost = named.expect("the scope ends after its spawned work")?;
-    let (hidden, kept, sub_sv) = rest?;
+    let (named, sub_sv) = words.expect("the scope ends after its spawned work");
+    let mut lost = named?;
+    let sub_sv = sub_sv?;
     lost.extend(hidden);
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
@@ -517,7 +527,7 @@ pub(crate) fn analyze_factored(
         checks: checks::run(problem, est),
         length_reference,
     };
-    Ok((report, Some(Start { factor: kept, residuals })))
+    Ok((report, fitted))
 }
 
 #[cfg(test)]
