@@ -9,6 +9,8 @@ use nalgebra::DMatrix;
 use crate::error::{Error, Result};
 use crate::kinematics::Width;
 
+mod singular_values;
+
 /// Parallelism for a dense operation on a `rows × cols` matrix.
 pub(crate) fn par_for(rows: usize, cols: usize) -> Par {
     if rows * cols >= 1 << 18 { Par::rayon(0) } else { Par::Seq }
@@ -403,7 +405,8 @@ unsafe fn project_out_avx2(v: &mut [f64], b: &[f64]) {
 
 /// The `cols` singular values (non-increasing) of `a` (a wide `a` is first reduced to its square
 /// factor, so the missing values are zeros). No singular vectors: the analysis reads only the
-/// values, and the vectors cost most of a small SVD.
+/// values, and the vectors cost most of a small SVD (see [`singular_values`] for why the values
+/// are not faer's).
 pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     let (m, n) = a.shape();
     if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
@@ -417,21 +420,7 @@ pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     } else {
         a
     };
-    let (m, n) = (a.nrows(), n);
-    let k = m.min(n);
-    let par = par_for(m, n);
-    let mut s = faer::diag::Diag::<f64>::zeros(k);
-    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(
-        m,
-        n,
-        svd::ComputeSvdVectors::No,
-        svd::ComputeSvdVectors::No,
-        par,
-        Default::default(),
-    ));
-    svd::svd(a, s.as_mut(), None, None, par, MemStack::new(&mut buf), Default::default())
-        .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
-    Ok(s.column_vector().iter().copied().collect())
+    singular_values::singular_values(a)
 }
 
 /// A thin singular value decomposition `a = U·diag(s)·Vᵀ` (faer, with the parallelism chosen
