@@ -259,11 +259,13 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 /// so away from an exact fit it looks identifiable although its only signal is the misfit itself
 /// (and the cost falls as the arm shrinks). Holds one length of the identifiable set fixed (the
 /// last chosen robot length the scale moves) and says why, so the fit never runs along it.
+/// `scale` is [`scale::scale_direction`]'s answer at `est` (it reads only the tool side).
 #[allow(clippy::too_many_arguments)]
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
     tool: &explain::ToolSample,
+    scale: Option<(Vec<f64>, nalgebra::Vector3<f64>)>,
     yardstick: f64,
     raw: &Reduced,
     scales: &[f64],
@@ -272,8 +274,8 @@ fn hidden_scale(
     columns: &[String],
     kinds: &[crate::measure::ColumnKind],
 ) -> Option<LostDirection> {
-    let (j3, tips) = (&tool.j3, &tool.tips);
-    let (delta, centre) = scale::scale_direction(problem, est, j3, tips)?;
+    let j3 = &tool.j3;
+    let (delta, centre) = scale?;
     // ‖Jδ‖ = ‖Rδ‖ and ‖Jδ − r‖² = ‖Rδ − Qᵀr‖² + (‖r‖² − ‖Qᵀr‖²).
     let image = &raw.r * nalgebra::DVector::from_column_slice(&delta);
     let norm = image.norm();
@@ -449,30 +451,43 @@ pub(crate) fn analyze_then<T>(
         }
     }
     // Two independent halves, each about half of a small analysis: the tool Jacobian at the
-    // readings with its yardstick (when the scaling does not wait for the reduction), handed to
-    // rayon's pool, and the identification Jacobian's reduction, SVD and selection, on this
-    // thread meanwhile. Each is a few hundred microseconds at a hundred touches, far above the
-    // cost of the hand-off; the caller's thread keeps working (a `join` from outside the pool
-    // would park it and wake two workers). The results do not depend on who runs what.
+    // readings with its yardstick (when the scaling does not wait for the reduction) and the
+    // scale direction it can express, handed to rayon's pool, and the identification
+    // Jacobian's reduction, SVD and selection, on this thread meanwhile. Each is a few hundred
+    // microseconds at a hundred touches, far above the cost of the hand-off; the caller's thread
+    // keeps working (a `join` from outside the pool would park it and wake two workers). The
+    // results do not depend on who runs what.
     let unit_scales = (options.scaling == Scaling::Si).then(|| vec![1.0; columns.len()]);
     let mut tool_side = None;
     let chosen = rayon::in_place_scope(|scope| {
         scope.spawn(|_| {
             let tool = explain::ToolSample::new(problem, est);
             let yardstick = unit_scales.as_deref().map(|s| tool.yardstick(s));
-            tool_side = Some((tool, yardstick));
+            let scale = scale::scale_direction(problem, est, &tool.j3, &tool.tips);
+            tool_side = Some((tool, yardstick, scale));
         });
         select(problem, est, options, &preferred)
     });
-    let (tool, early_yardstick) = tool_side.expect("the scope ends after its spawned work");
+    let (tool, early_yardstick, scale) = tool_side.expect("the scope ends after its spawned work");
     let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } = chosen?;
     let s1 = sv.first().copied().unwrap_or(0.0);
     let yardstick = early_yardstick.unwrap_or_else(|| tool.yardstick(&scales));
     let kinds = problem.layout.column_kinds(problem.model);
     // The words are those of the chosen set; a hidden scale may hold one more column of it.
     let chosen_set = identifiable.clone();
-    let hidden =
-        hidden_scale(problem, est, &tool, yardstick, &raw, &scales, threshold, &mut identifiable, &columns, &kinds);
+    let hidden = hidden_scale(
+        problem,
+        est,
+        &tool,
+        scale,
+        yardstick,
+        &raw,
+        &scales,
+        threshold,
+        &mut identifiable,
+        &columns,
+        &kinds,
+    );
     // The identifiable columns' reduction, in column order: the fit's first iteration, and
     // the factor whose singular values are those of the identifiable columns of `r` (the
     // same column geometry), from a k × k triangle instead of the `l × k` columns.
