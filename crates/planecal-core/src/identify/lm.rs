@@ -126,7 +126,6 @@ fn run_speculating(
 ) -> LmRun {
     let k = active.len();
     let kinds = problem.layout.column_kinds(problem.model);
-    let names = problem.layout.column_names(problem.model, problem.data);
     let mut est = start.clone();
     let mut dscale = vec![0.0f64; k];
     let mut lambda: f64 = INITIAL_DAMPING;
@@ -218,7 +217,7 @@ fn run_speculating(
                 for j in 0..k {
                     moved[j] += delta[j];
                 }
-                if let Some(why) = runaway(&moved, active, &kinds, &names, opt) {
+                if let Some(why) = runaway(problem, &moved, active, &kinds, opt) {
                     return LmRun::ended(trial, Stop::Diverged(why), iterations, history, None, None);
                 }
                 est = trial;
@@ -320,8 +319,16 @@ fn try_step(
 /// in the profile). nalgebra and faer offer only the dense factorisations.
 fn damped_step(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], lambda: f64) -> Option<DVector<f64>> {
     let k = dscale.len();
-    let mut tri = rmat.clone();
-    let mut rhs = -qtr;
+    // `R` row by row: each rotation updates a row of the triangle against the damping row, so
+    // both are contiguous (and the updates vectorise); the values are those of a column-major
+    // walk, elementwise the same operations.
+    let mut tri = vec![0.0; k * k];
+    for i in 0..k {
+        for j in i..k {
+            tri[i * k + j] = rmat[(i, j)];
+        }
+    }
+    let mut rhs: Vec<f64> = qtr.iter().map(|x| -x).collect();
     let mut row = vec![0.0; k];
     for j in 0..k {
         row.fill(0.0);
@@ -332,18 +339,30 @@ fn damped_step(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], lambda: 
             if row[c] == 0.0 {
                 continue;
             }
-            let (cos, sin) = givens(tri[(c, c)], row[c]);
-            for cc in c..k {
-                let (x, y) = (tri[(c, cc)], row[cc]);
-                tri[(c, cc)] = cos * x + sin * y;
-                row[cc] = cos * y - sin * x;
+            let (cos, sin) = givens(tri[c * k + c], row[c]);
+            for (t, r) in tri[c * k + c..(c + 1) * k].iter_mut().zip(&mut row[c..]) {
+                let (x, y) = (*t, *r);
+                *t = cos * x + sin * y;
+                *r = cos * y - sin * x;
             }
             let (x, y) = (rhs[c], row_rhs);
             rhs[c] = cos * x + sin * y;
             row_rhs = cos * y - sin * x;
         }
     }
-    tri.solve_upper_triangular(&rhs)
+    // Back substitution by columns, as nalgebra's `solve_upper_triangular` (the same sums).
+    for i in (0..k).rev() {
+        let diagonal = tri[i * k + i];
+        if diagonal == 0.0 {
+            return None;
+        }
+        let coeff = rhs[i] / diagonal;
+        rhs[i] = coeff;
+        for r in 0..i {
+            rhs[r] += -coeff * tri[r * k + i];
+        }
+    }
+    Some(DVector::from_vec(rhs))
 }
 
 /// The rotation `(cos, sin)` that maps `(a, b)` to `(√(a² + b²), 0)`.
@@ -374,13 +393,22 @@ fn predicted_decrease(r: &DMatrix<f64>, qtr: &DVector<f64>, delta: &DVector<f64>
     0.5 * (qtr.norm_squared() - (r * delta + qtr).norm_squared())
 }
 
-fn runaway(moved: &[f64], active: &[usize], kinds: &[ColumnKind], names: &[String], opt: &LmOptions) -> Option<String> {
+/// Why the fit has run away, naming the first active column moved beyond its limit (the names
+/// are made only then: a fit that stays in bounds never needs them).
+fn runaway(
+    problem: &Problem<'_>,
+    moved: &[f64],
+    active: &[usize],
+    kinds: &[ColumnKind],
+    opt: &LmOptions,
+) -> Option<String> {
     for (j, &c) in active.iter().enumerate() {
         let (limit, unit) = match kinds[c] {
             ColumnKind::Length | ColumnKind::PlaneOffset => (opt.max_length_change, "m"),
             ColumnKind::Angle | ColumnKind::PlaneTilt => (opt.max_angle_change, "rad"),
         };
         if !moved[j].is_finite() || moved[j].abs() > limit {
+            let names = problem.layout.column_names(problem.model, problem.data);
             return Some(format!("{} moved {:.3} {unit} from its start (limit {limit} {unit})", names[c], moved[j]));
         }
     }
