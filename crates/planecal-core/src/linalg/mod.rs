@@ -64,6 +64,11 @@ pub(crate) fn compress_rows(a: &DMatrix<f64>, b: DMatrix<f64>) -> (DMatrix<f64>,
 /// `(cols + rows) × cols` matrix spent most of its instructions on block reflectors and
 /// triangular products at these sizes (the four folds of a 120-touch UR5 calibration, 146 × 44
 /// once and 146 × 26 three times: 1.61 M instructions; these 0.51 M).
+///
+/// The buffer comes from, and goes back to, a few kept on each thread ([`SPARE_BUFFERS`]): a
+/// fit reduces at every iteration with the same sizes, and zeroing a fresh buffer of a hundred
+/// block rows cost about a third of the fold itself. Only `T` must start at zero; every block
+/// entry is written before a fold reads it ([`Triangularizer::block_mut`]).
 pub(crate) struct Triangularizer {
     /// Column-major, leading dimension `cols + max_block`: `T` on top, the block below.
     work: Vec<f64>,
@@ -72,10 +77,33 @@ pub(crate) struct Triangularizer {
     width: Width,
 }
 
+/// Buffers kept per thread for the next [`Triangularizer`]: a fit's reductions (one width) and
+/// its analysis's (another), with a spare.
+const SPARE_BUFFERS: usize = 3;
+
+thread_local! {
+    static SPARE: std::cell::RefCell<Vec<Vec<f64>>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
 impl Triangularizer {
     /// For `cols` columns and blocks of at most `max_block` rows.
     pub(crate) fn new(cols: usize, max_block: usize) -> Self {
-        Triangularizer { work: vec![0.0; (cols + max_block) * cols], cols, width: Width::detect() }
+        let (ld, len) = (cols + max_block, (cols + max_block) * cols);
+        let kept = SPARE.with_borrow_mut(|spare| {
+            let fits = spare.iter().position(|b| b.len() == len)?;
+            Some(spare.swap_remove(fits))
+        });
+        let work = match kept {
+            Some(mut work) => {
+                // T's columns start at zero; the block rows below are written before use.
+                for column in work.chunks_exact_mut(ld.max(1)) {
+                    column[..cols].fill(0.0);
+                }
+                work
+            }
+            None => vec![0.0; len],
+        };
+        Triangularizer { work, cols, width: Width::detect() }
     }
 
     /// Rows of the buffer (its leading dimension).
@@ -83,7 +111,8 @@ impl Triangularizer {
         self.work.len().checked_div(self.cols).unwrap_or(0)
     }
 
-    /// The rows below `T` that the next block fills (`rows` of them, all columns).
+    /// The rows below `T` that the next block fills (`rows` of them, all columns): the caller
+    /// writes every entry (they may hold an earlier block's values).
     pub(crate) fn block_mut(&mut self, rows: usize) -> faer::MatMut<'_, f64> {
         let (n, ld) = (self.cols, self.ld());
         assert!(n + rows <= ld, "a block of {rows} rows in a buffer for {}", ld - n);
@@ -107,6 +136,21 @@ impl Triangularizer {
     pub(crate) fn factor(&self) -> MatRef<'_, f64> {
         let (n, ld) = (self.cols, self.ld());
         MatRef::from_column_major_slice_with_stride(&self.work, n, n, ld)
+    }
+}
+
+impl Drop for Triangularizer {
+    /// Keeps the buffer for the thread's next triangularisation (up to [`SPARE_BUFFERS`]).
+    fn drop(&mut self) {
+        let work = std::mem::take(&mut self.work);
+        // `try_with`: a thread being torn down has no spare list left, and needs none.
+        let _ = SPARE.try_with(|spare| {
+            if let Ok(mut spare) = spare.try_borrow_mut()
+                && spare.len() < SPARE_BUFFERS
+            {
+                spare.push(work);
+            }
+        });
     }
 }
 
