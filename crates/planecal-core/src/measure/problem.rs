@@ -232,10 +232,21 @@ impl Reduced {
     /// The reduction of the columns `keep` only (indices into this one's columns), without a
     /// new pass over the data: `[R | Qᵀr]` restricted to them and re-triangularised spans the
     /// same column geometry, so it equals a fresh reduction up to the signs of its rows.
+    ///
+    /// The kept columns are folded like a block of rows of the data (`l` rows, the factor's),
+    /// the structured fold's cost instead of a dense QR's.
     pub(crate) fn restrict(&self, keep: &[usize]) -> Reduced {
         let (l, k) = (self.r.nrows(), keep.len());
-        let t = faer::Mat::from_fn(l, k + 1, |i, j| if j < k { self.r[(i, keep[j])] } else { self.qtr[i] });
-        let f = crate::linalg::r_factor(t.as_ref());
+        let mut tri = crate::linalg::Triangularizer::new(k + 1, l);
+        let mut block = tri.block_mut(l);
+        for i in 0..l {
+            for (j, &c) in keep.iter().enumerate() {
+                block[(i, j)] = self.r[(i, c)];
+            }
+            block[(i, k)] = self.qtr[i];
+        }
+        tri.fold(l);
+        let f = tri.factor();
         Reduced {
             r: nalgebra::DMatrix::from_fn(k, k, |i, j| f[(i, j)]),
             qtr: nalgebra::DVector::from_fn(k, |i, _| f[(i, k)]),
