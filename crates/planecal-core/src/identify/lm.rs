@@ -74,9 +74,9 @@ pub(crate) struct LmRun {
     pub iterations: usize,
     pub cost_history: Vec<f64>,
     /// A reduction whose `R` serves the covariance at `estimate`, and the cost there: the
-    /// reduction at `estimate` when the run ended at the point it last reduced (gradient test,
-    /// no further decrease, iteration cap), or the one the last step was solved from when that
-    /// step met the cost or step tolerance (it moved the estimate by less than the tolerance of
+    /// reduction at `estimate` when the run ended at the point it last reduced (gradient or
+    /// step test, no further decrease, iteration cap), or the one the last step was solved from
+    /// when that step met the cost tolerance (it changed the cost by less than the tolerance of
     /// the fit itself, so the Jacobian there is the same to that tolerance). Either way the
     /// covariance needs no further pass over the data. (`qtr` belongs to the reduced point.)
     pub factor: Option<Reduced>,
@@ -200,17 +200,29 @@ fn run_speculating(
                 }
                 continue;
             };
-            let predicted = predicted_decrease(&rmat, &qtr, &delta);
             let dnorm = (0..k).map(|j| (dscale[j] * delta[j]).powi(2)).sum::<f64>().sqrt();
             let xnorm = scaled_estimate_norm(problem, &est, active, &dscale);
-            // The reduction at the trial point is not needed when the step is below the step
-            // tolerance (the run ends whether it is accepted or not), and probably not when the
-            // predicted decrease is round-off: the actual one is round-off too, of either sign,
-            // so the trial is as likely rejected (λ grows, a new trial) or ends the run.
-            let ends =
-                dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) || predicted <= opt.cost_tolerance * cost;
+            if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
+                // The step would move the estimate by less than the fit's own tolerance: the
+                // estimate is converged, and trying the step (a pass over the data) could only
+                // accept or refuse a change below it. `R` is the one at the estimate.
+                let factor = Some(Reduced { r: rmat, qtr, cost });
+                return LmRun::ended(
+                    est,
+                    Stop::Converged("step below tolerance".into()),
+                    iterations,
+                    history,
+                    factor,
+                    at_est,
+                );
+            }
+            let predicted = predicted_decrease(&rmat, &qtr, &delta);
+            // The reduction at the trial point is probably not needed when the predicted
+            // decrease is round-off: the actual one is round-off too, of either sign, so the
+            // trial is as likely rejected (λ grows, a new trial) as it ends the run.
+            let speculate = speculate && predicted > opt.cost_tolerance * cost;
             let (trial, cost_trial, r_trial, reduced_trial) =
-                try_step(problem, &est, active, &delta, sqrt_w, speculate && !ends);
+                try_step(problem, &est, active, &delta, sqrt_w, speculate);
             let actual = cost - cost_trial;
             if cost_trial.is_finite() && actual > 0.0 && predicted > 0.0 {
                 let rho = actual / predicted;
@@ -225,17 +237,11 @@ fn run_speculating(
                 reduced_at_est = reduced_trial;
                 lambda *= (1.0 / 3.0f64).max(1.0 - (2.0 * rho - 1.0).powi(3));
                 nu = 2.0;
-                let converged = if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
-                    Some("relative cost reduction below tolerance")
-                } else if dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance) {
-                    Some("step below tolerance")
-                } else {
-                    None
-                };
-                if let Some(why) = converged {
+                if actual <= opt.cost_tolerance * cost && predicted <= opt.cost_tolerance * cost {
                     history.push(cost_trial);
                     let factor = Some(Reduced { r: rmat, qtr, cost: cost_trial });
-                    return LmRun::ended(est, Stop::Converged(why.into()), iterations, history, factor, at_est);
+                    let why = Stop::Converged("relative cost reduction below tolerance".into());
+                    return LmRun::ended(est, why, iterations, history, factor, at_est);
                 }
                 break;
             }
@@ -245,11 +251,7 @@ fn run_speculating(
             let at_minimum = cost_trial.is_finite()
                 && predicted.abs() <= opt.cost_tolerance * cost
                 && actual.abs() <= opt.cost_tolerance * cost;
-            if at_minimum
-                || !cost_trial.is_finite()
-                || dnorm <= opt.step_tolerance * (xnorm + opt.step_tolerance)
-                || lambda > MAX_DAMPING
-            {
+            if at_minimum || !cost_trial.is_finite() || lambda > MAX_DAMPING {
                 // No decrease is possible any more: we sit at a minimum to working precision.
                 let factor = Some(Reduced { r: rmat, qtr, cost });
                 return LmRun::ended(
@@ -476,7 +478,8 @@ mod tests {
         /// stop, iterations, costs, final factor and residuals — is bit for bit the plain
         /// iteration's, weighted or not, over perturbed PUMAs touching three planes with some
         /// columns held (so some runs end on the step test, some on the gradient, some after
-        /// rejected trials).
+        /// rejected trials); and the factor and residuals a run hands over are those at its
+        /// estimate.
         #[test]
         fn the_speculative_reductions_change_nothing(
             seed in 0u64..10_000,
@@ -516,6 +519,18 @@ mod tests {
             let plain = run_speculating(&problem, &start, &active, weights.as_deref(), None, &opt, false);
             let speculating = run_speculating(&problem, &start, &active, weights.as_deref(), None, &opt, true);
             prop_assert_eq!(format!("{speculating:?}"), format!("{plain:?}"));
+            // Every stop but the cost test hands over the reduction at the estimate itself (the
+            // covariance's factor), and the residuals there when a step was accepted.
+            if let (Stop::Converged(why), Some(factor)) = (&plain.stop, &plain.factor)
+                && why != "relative cost reduction below tolerance"
+            {
+                prop_assert_eq!(factor, &problem.reduce(&plain.estimate, &active, None, weights.as_deref()), "{}", why);
+                if let Some(r) = &plain.residuals {
+                    let mut expected = vec![0.0; problem.n_rows()];
+                    problem.residuals(&plain.estimate, &mut expected);
+                    prop_assert_eq!(r, &expected);
+                }
+            }
         }
     }
 
