@@ -259,21 +259,21 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 /// so away from an exact fit it looks identifiable although its only signal is the misfit itself
 /// (and the cost falls as the arm shrinks). Holds one length of the identifiable set fixed (the
 /// last chosen robot length the scale moves) and says why, so the fit never runs along it.
-/// `scale` is [`scale::scale_direction`]'s answer at `est` (it reads only the tool side).
+/// `scale` is [`scale::scale_direction`]'s answer at `est` (it reads only the tool side). The
+/// direction's tool motion waits for the yardstick, which the pool computes beside the fit.
 #[allow(clippy::too_many_arguments)]
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
     tool: &explain::ToolSample,
     scale: Option<(Vec<f64>, nalgebra::Vector3<f64>)>,
-    yardstick: f64,
     raw: &Reduced,
     scales: &[f64],
     threshold: f64,
     identifiable: &mut Vec<usize>,
     columns: &[String],
     kinds: &[crate::measure::ColumnKind],
-) -> Option<LostDirection> {
+) -> Option<HiddenScale> {
     let j3 = &tool.j3;
     let (delta, centre) = scale?;
     // ‖Jδ‖ = ‖Rδ‖ and ‖Jδ − r‖² = ‖Rδ − Qᵀr‖² + (‖r‖² − ‖Qᵀr‖²).
@@ -309,8 +309,7 @@ fn hidden_scale(
     explain::largest_first(&mut combination);
     let on_planes = planes_meeting_point(problem, est).is_some_and(|p| (p - centre).norm() < 1e-6);
     let robot = nalgebra::DVector::from_column_slice(&delta[..n_robot]);
-    let tool_motion = (j3 * robot).norm() / (yardstick * scaled_norm);
-    Some(LostDirection {
+    let lost = LostDirection {
         parameter: columns[held].clone(),
         kind: LossKind::Scale,
         description: format!(
@@ -322,8 +321,24 @@ fn hidden_scale(
             columns[held]
         ),
         combination,
-        tool_motion,
-    })
+        tool_motion: f64::NAN,
+    };
+    Some(HiddenScale { lost, motion: (j3 * robot).norm(), scaled_norm })
+}
+
+/// A hidden scale before the yardstick is known: the lost direction but for its tool motion
+/// (NaN until [`HiddenScale::measured`]), the tool's motion along it and the step's scaled size.
+struct HiddenScale {
+    lost: LostDirection,
+    motion: f64,
+    scaled_norm: f64,
+}
+
+impl HiddenScale {
+    /// The lost direction, its tool motion per unit scaled step relative to `yardstick`.
+    fn measured(self, yardstick: f64) -> LostDirection {
+        LostDirection { tool_motion: self.motion / (yardstick * self.scaled_norm), ..self.lost }
+    }
 }
 
 /// Analyses the data set at `est`: singular values, rank, identifiable set, lost directions
@@ -451,43 +466,28 @@ pub(crate) fn analyze_then<T>(
         }
     }
     // Two independent halves, each about half of a small analysis: the tool Jacobian at the
-    // readings with its yardstick (when the scaling does not wait for the reduction) and the
-    // scale direction it can express, handed to rayon's pool, and the identification
-    // Jacobian's reduction, SVD and selection, on this thread meanwhile. Each is a few hundred
-    // microseconds at a hundred touches, far above the cost of the hand-off; the caller's thread
-    // keeps working (a `join` from outside the pool would park it and wake two workers). The
-    // results do not depend on who runs what.
-    let unit_scales = (options.scaling == Scaling::Si).then(|| vec![1.0; columns.len()]);
+    // readings and the scale direction it can express, handed to rayon's pool, and the
+    // identification Jacobian's reduction, SVD and selection, on this thread meanwhile. Each is
+    // a few hundred microseconds at a hundred touches, far above the cost of the hand-off; the
+    // caller's thread keeps working (a `join` from outside the pool would park it and wake two
+    // workers). The results do not depend on who runs what.
     let mut tool_side = None;
     let chosen = rayon::in_place_scope(|scope| {
         scope.spawn(|_| {
             let tool = explain::ToolSample::new(problem, est);
-            let yardstick = unit_scales.as_deref().map(|s| tool.yardstick(s));
             let scale = scale::scale_direction(problem, est, &tool.j3, &tool.tips);
-            tool_side = Some((tool, yardstick, scale));
+            tool_side = Some((tool, scale));
         });
         select(problem, est, options, &preferred)
     });
-    let (tool, early_yardstick, scale) = tool_side.expect("the scope ends after its spawned work");
+    let (tool, scale) = tool_side.expect("the scope ends after its spawned work");
     let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } = chosen?;
     let s1 = sv.first().copied().unwrap_or(0.0);
-    let yardstick = early_yardstick.unwrap_or_else(|| tool.yardstick(&scales));
     let kinds = problem.layout.column_kinds(problem.model);
     // The words are those of the chosen set; a hidden scale may hold one more column of it.
     let chosen_set = identifiable.clone();
-    let hidden = hidden_scale(
-        problem,
-        est,
-        &tool,
-        scale,
-        yardstick,
-        &raw,
-        &scales,
-        threshold,
-        &mut identifiable,
-        &columns,
-        &kinds,
-    );
+    let hidden =
+        hidden_scale(problem, est, &tool, scale, &raw, &scales, threshold, &mut identifiable, &columns, &kinds);
     // The identifiable columns' reduction, in column order: the fit's first iteration, and
     // the factor whose singular values are those of the identifiable columns of `r` (the
     // same column geometry), from a k × k triangle instead of the `l × k` columns.
@@ -495,11 +495,13 @@ pub(crate) fn analyze_then<T>(
     ascending.sort_unstable();
     let kept = raw.restrict(&ascending);
     let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
-    // The chosen set's lost directions in words and the identifiable set's singular values on
-    // the pool, while this thread runs `then` (a fit: several passes over the data, longer).
+    // The yardstick, the chosen set's lost directions in words and the identifiable set's
+    // singular values on the pool, while this thread runs `then` (a fit: several passes over
+    // the data, longer).
     let mut words = None;
     let fitted = rayon::in_place_scope(|scope| {
         scope.spawn(|_| {
+            let yardstick = tool.yardstick(&scales);
             let named = explain::lost_directions(
                 problem,
                 est,
@@ -512,14 +514,14 @@ pub(crate) fn analyze_then<T>(
                 &kinds,
             );
             let sub_sv = if ascending.is_empty() { Ok(vec![]) } else { linalg::svd_values(sub.as_ref()) };
-            words = Some((named, sub_sv));
+            words = Some((yardstick, named, sub_sv));
         });
         then(&identifiable, Some(Start { factor: kept, residuals }))
     });
-    let (named, sub_sv) = words.expect("the scope ends after its spawned work");
+    let (yardstick, named, sub_sv) = words.expect("the scope ends after its spawned work");
     let mut lost = named?;
     let sub_sv = sub_sv?;
-    lost.extend(hidden);
+    lost.extend(hidden.map(|h| h.measured(yardstick)));
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
         _ => f64::INFINITY,
