@@ -447,6 +447,31 @@ unsafe fn project_out_avx2(v: &mut [f64], b: &[f64]) {
     project_out_at::<true>(v, b)
 }
 
+/// [`project_out`], then the Euclidean norm of the result: bit for bit [`norm`] of it (the same
+/// four partial sums), at the width of the update, while `v` is in cache.
+pub(crate) fn project_out_norm(v: &mut [f64], b: &[f64], width: Width) -> f64 {
+    match width {
+        Width::Baseline => project_out_norm_at::<false>(v, b),
+        // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
+        #[cfg(target_arch = "x86_64")]
+        Width::Avx2 => unsafe { project_out_norm_avx2(v, b) },
+    }
+}
+
+/// [`project_out_norm`] at one width (`AVX2`: with AVX2 vectors).
+#[inline(always)]
+fn project_out_norm_at<const AVX2: bool>(v: &mut [f64], b: &[f64]) -> f64 {
+    project_out_at::<AVX2>(v, b);
+    dot::<AVX2>(v, v).sqrt()
+}
+
+/// [`project_out_norm_at`] compiled with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn project_out_norm_avx2(v: &mut [f64], b: &[f64]) -> f64 {
+    project_out_norm_at::<true>(v, b)
+}
+
 /// The `cols` singular values (non-increasing) of `a` (a wide `a` is first reduced to its square
 /// factor, so the missing values are zeros). No singular vectors: the analysis reads only the
 /// values, and the vectors cost most of a small SVD (see [`singular_values`] for why the values

@@ -206,41 +206,46 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
     let mut basis = Mat::<f64>::zeros(m, rank);
     // Columns still to update: not chosen and not fallen to the threshold.
     let mut open = vec![true; n];
+    // Each column's current length, kept as its update leaves it (the same bits as measuring
+    // it again before each choice).
+    let mut lengths: Vec<f64> = (0..n)
+        .map(|c| linalg::norm(residual.col(c).try_as_col_major().expect("owned columns are contiguous").as_slice()))
+        .collect();
     let mut chosen: Vec<usize> = vec![];
     let width = crate::kinematics::Width::detect();
-    let accept =
-        |residual: &mut Mat<f64>, basis: &mut Mat<f64>, open: &mut [bool], chosen: &mut Vec<usize>, c: usize| {
-            let mut v: Vec<f64> = residual.col(c).iter().copied().collect();
-            for b in 0..chosen.len() {
-                let b = basis.col(b).try_as_col_major().expect("owned columns are contiguous").as_slice();
-                linalg::project_out(&mut v, b, width);
-            }
-            let len = linalg::norm(&v);
-            v.iter_mut().for_each(|x| *x /= len);
-            open[c] = false;
-            for (j, _) in open.iter().enumerate().filter(|(_, o)| **o) {
-                let col =
-                    residual.col_mut(j).try_as_col_major_mut().expect("owned columns are contiguous").as_slice_mut();
-                linalg::project_out(col, &v, width);
-            }
-            basis.col_mut(chosen.len()).iter_mut().zip(&v).for_each(|(b, x)| *b = *x);
-            chosen.push(c);
-        };
-    let length = |residual: &Mat<f64>, c: usize| {
-        linalg::norm(residual.col(c).try_as_col_major().expect("owned columns are contiguous").as_slice())
+    let accept = |residual: &mut Mat<f64>,
+                  basis: &mut Mat<f64>,
+                  open: &mut [bool],
+                  lengths: &mut [f64],
+                  chosen: &mut Vec<usize>,
+                  c: usize| {
+        let mut v: Vec<f64> = residual.col(c).iter().copied().collect();
+        for b in 0..chosen.len() {
+            let b = basis.col(b).try_as_col_major().expect("owned columns are contiguous").as_slice();
+            linalg::project_out(&mut v, b, width);
+        }
+        let len = linalg::norm(&v);
+        v.iter_mut().for_each(|x| *x /= len);
+        open[c] = false;
+        for (j, _) in open.iter().enumerate().filter(|(_, o)| **o) {
+            let col = residual.col_mut(j).try_as_col_major_mut().expect("owned columns are contiguous").as_slice_mut();
+            lengths[j] = linalg::project_out_norm(col, &v, width);
+        }
+        basis.col_mut(chosen.len()).iter_mut().zip(&v).for_each(|(b, x)| *b = *x);
+        chosen.push(c);
     };
     for &c in preferred {
         if chosen.len() == rank || !open[c] {
             continue;
         }
-        if length(&residual, c) > threshold {
-            accept(&mut residual, &mut basis, &mut open, &mut chosen, c);
+        if lengths[c] > threshold {
+            accept(&mut residual, &mut basis, &mut open, &mut lengths, &mut chosen, c);
         }
     }
     while chosen.len() < rank {
         let mut best: Option<(usize, f64)> = None;
         for (c, is_open) in open.iter_mut().enumerate().filter(|(_, o)| **o) {
-            let len = length(&residual, c);
+            let len = lengths[c];
             if len <= threshold {
                 *is_open = false;
             } else if best.is_none_or(|b| len > b.1 * (1.0 + 1e-9)) {
@@ -248,7 +253,7 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
             }
         }
         match best {
-            Some((c, _)) => accept(&mut residual, &mut basis, &mut open, &mut chosen, c),
+            Some((c, _)) => accept(&mut residual, &mut basis, &mut open, &mut lengths, &mut chosen, c),
             None => break,
         }
     }
