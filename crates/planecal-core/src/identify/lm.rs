@@ -98,6 +98,19 @@ impl LmRun {
     ) -> LmRun {
         LmRun { estimate, stop, iterations, cost_history, factor, residuals }
     }
+
+    /// A run that converged at the point it last reduced, for the reason `why`: `factor` is the
+    /// reduction there (gradient and step tests, no further decrease).
+    fn converged_at(
+        estimate: Estimate,
+        why: &str,
+        iterations: usize,
+        cost_history: Vec<f64>,
+        factor: Reduced,
+        residuals: Option<Vec<f64>>,
+    ) -> LmRun {
+        LmRun::ended(estimate, Stop::Converged(why.into()), iterations, cost_history, Some(factor), residuals)
+    }
 }
 
 /// Runs LM from `start`, moving only `active` columns, rows weighted by `sqrt_w` (or 1).
@@ -173,15 +186,8 @@ fn run_speculating(
             *d = d.max(rmat.column(j).norm()).max(SCALE_FLOOR);
         }
         if gradient_small(&rmat, &qtr, &dscale, cost, opt.gradient_tolerance) {
-            let factor = Some(Reduced { r: rmat, qtr, cost });
-            return LmRun::ended(
-                est,
-                Stop::Converged("gradient below tolerance".into()),
-                iterations,
-                history,
-                factor,
-                at_est,
-            );
+            let factor = Reduced { r: rmat, qtr, cost };
+            return LmRun::converged_at(est, "gradient below tolerance", iterations, history, factor, at_est);
         }
         // Inner loop: find an accepted step.
         loop {
@@ -206,15 +212,8 @@ fn run_speculating(
                 // The step would move the estimate by less than the fit's own tolerance: the
                 // estimate is converged, and trying the step (a pass over the data) could only
                 // accept or refuse a change below it. `R` is the one at the estimate.
-                let factor = Some(Reduced { r: rmat, qtr, cost });
-                return LmRun::ended(
-                    est,
-                    Stop::Converged("step below tolerance".into()),
-                    iterations,
-                    history,
-                    factor,
-                    at_est,
-                );
+                let factor = Reduced { r: rmat, qtr, cost };
+                return LmRun::converged_at(est, "step below tolerance", iterations, history, factor, at_est);
             }
             let predicted = predicted_decrease(&rmat, &qtr, &delta);
             // The reduction at the trial point is probably not needed when the predicted
@@ -253,15 +252,9 @@ fn run_speculating(
                 && actual.abs() <= opt.cost_tolerance * cost;
             if at_minimum || !cost_trial.is_finite() || lambda > MAX_DAMPING {
                 // No decrease is possible any more: we sit at a minimum to working precision.
-                let factor = Some(Reduced { r: rmat, qtr, cost });
-                return LmRun::ended(
-                    est,
-                    Stop::Converged("no further decrease at working precision".into()),
-                    iterations,
-                    history,
-                    factor,
-                    at_est,
-                );
+                let factor = Reduced { r: rmat, qtr, cost };
+                let why = "no further decrease at working precision";
+                return LmRun::converged_at(est, why, iterations, history, factor, at_est);
             }
             lambda *= nu;
             nu *= 2.0;
