@@ -387,7 +387,7 @@ impl HiddenScale {
 /// # }
 /// ```
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
-    Ok(analyze_then(problem, est, options, |_, _| ())?.0)
+    Ok(analyze_then(problem, est, options, None::<fn(&[usize], Option<Start>)>)?.0)
 }
 
 /// The identification side of the analysis: the reduction of every column at the start, the
@@ -429,18 +429,20 @@ pub(crate) struct Start {
     pub(crate) residuals: Vec<f64>,
 }
 
-/// [`analyze`], running `then` on the calling thread once the identifiable set is chosen, with
-/// that set (in selection order) and what a fit from `est` can start from (none without
-/// columns), while the pool words the lost directions and takes the identifiable set's singular
-/// values: a fit that needs only the set runs beside the rest of its own analysis. The report
-/// is the same whether or not `then` does anything, and `then`'s result is returned with it (it
-/// is thrown away when the analysis fails).
+/// [`analyze`], running `then` (a fit) on the calling thread once the identifiable set is
+/// chosen, with that set (in selection order) and what a fit from `est` can start from (none
+/// without columns), while the pool computes the yardstick, words the lost directions and takes
+/// the identifiable set's singular values: a fit that needs only the set runs beside the rest
+/// of its own analysis. Without `then` the yardstick is computed beside the selection instead,
+/// where the pool has time (with a fit it has time beside the fit, and the selection is the
+/// longer half). The report is the same either way, and to the last bit whoever runs what;
+/// `then`'s result is returned with it (thrown away when the analysis fails).
 pub(crate) fn analyze_then<T>(
     problem: &Problem<'_>,
     est: &Estimate,
     options: &ObserveOptions,
-    then: impl FnOnce(&[usize], Option<Start>) -> T,
-) -> Result<(ObservabilityReport, T)> {
+    then: Option<impl FnOnce(&[usize], Option<Start>) -> T>,
+) -> Result<(ObservabilityReport, Option<T>)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
@@ -460,7 +462,7 @@ pub(crate) fn analyze_then<T>(
             checks: checks::run(problem, est),
             length_reference: length_reference::diagnose(problem, est, &[]),
         };
-        let fitted = then(&[], None);
+        let fitted = then.map(|fit| fit(&[], None));
         return Ok((report, fitted));
     }
     let mut preferred = vec![];
@@ -476,16 +478,19 @@ pub(crate) fn analyze_then<T>(
     // a few hundred microseconds at a hundred touches, far above the cost of the hand-off; the
     // caller's thread keeps working (a `join` from outside the pool would park it and wake two
     // workers). The results do not depend on who runs what.
+    // SI columns are not scaled (all scales 1), so the yardstick needs nothing of the selection.
+    let early_yardstick = then.is_none() && options.scaling == Scaling::Si;
     let mut tool_side = None;
     let chosen = rayon::in_place_scope(|scope| {
         scope.spawn(|_| {
             let tool = explain::ToolSample::new(problem, est);
             let scale = scale::scale_direction(problem, est, &tool.j3, &tool.tips);
-            tool_side = Some((tool, scale));
+            let yardstick = early_yardstick.then(|| tool.yardstick(&vec![1.0; columns.len()]));
+            tool_side = Some((tool, scale, yardstick));
         });
         select(problem, est, options, &preferred)
     });
-    let (tool, scale) = tool_side.expect("the scope ends after its spawned work");
+    let (tool, scale, yardstick) = tool_side.expect("the scope ends after its spawned work");
     let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } = chosen?;
     let s1 = sv.first().copied().unwrap_or(0.0);
     let kinds = problem.layout.column_kinds(problem.model);
@@ -500,13 +505,17 @@ pub(crate) fn analyze_then<T>(
     ascending.sort_unstable();
     let kept = raw.restrict(&ascending);
     let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
-    // The yardstick, the chosen set's lost directions in words and the identifiable set's
-    // singular values on the pool, while this thread runs `then` (a fit: several passes over
-    // the data, longer).
+    // The yardstick and the chosen set's lost directions in words on the pool, while this
+    // thread runs `then` (a fit: several passes over the data, longer). The identifiable set's
+    // singular values go to whichever thread is free first (the pool after the words, or this
+    // thread after `then`); the values are the same either way.
+    let values_claimed = std::sync::atomic::AtomicBool::new(false);
+    let claim = || !values_claimed.swap(true, std::sync::atomic::Ordering::Relaxed);
+    let values = || if ascending.is_empty() { Ok(vec![]) } else { linalg::svd_values(sub.as_ref()) };
     let mut words = None;
-    let fitted = rayon::in_place_scope(|scope| {
+    let (fitted, caller_values) = rayon::in_place_scope(|scope| {
         scope.spawn(|_| {
-            let yardstick = tool.yardstick(&scales);
+            let yardstick = yardstick.unwrap_or_else(|| tool.yardstick(&scales));
             let named = explain::lost_directions(
                 problem,
                 est,
@@ -518,14 +527,14 @@ pub(crate) fn analyze_then<T>(
                 &columns,
                 &kinds,
             );
-            let sub_sv = if ascending.is_empty() { Ok(vec![]) } else { linalg::svd_values(sub.as_ref()) };
-            words = Some((yardstick, named, sub_sv));
+            words = Some((yardstick, named, claim().then(values)));
         });
-        then(&identifiable, Some(Start { factor: kept, residuals }))
+        let fitted = then.map(|fit| fit(&identifiable, Some(Start { factor: kept, residuals })));
+        (fitted, claim().then(values))
     });
-    let (yardstick, named, sub_sv) = words.expect("the scope ends after its spawned work");
+    let (yardstick, named, pool_values) = words.expect("the scope ends after its spawned work");
     let mut lost = named?;
-    let sub_sv = sub_sv?;
+    let sub_sv = pool_values.or(caller_values).expect("one thread claims the values")?;
     lost.extend(hidden.map(|h| h.measured(yardstick)));
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
