@@ -17,13 +17,14 @@ use crate::error::{Error, Result};
 use crate::kinematics::Width;
 
 /// Most QR sweeps per value before the iteration counts as failed: a bidiagonal's values
-/// converge in two or three sweeps each (the shift converges cubically); LAPACK's `dbdsqr`
-/// allows six per value and row, this allows more.
+/// converge in two or three sweeps each (the Wilkinson shift converges cubically), so the cap
+/// only stops a cycle.
 const MAX_SWEEPS_PER_VALUE: usize = 30;
 
 /// The `n` singular values, non-increasing, of the `m × n` matrix `a` with `m ≥ n` (finite
 /// entries; the caller checks both). The matrix is scaled by its largest entry first, so no sum
-/// of squares overflows or underflows whatever its units.
+/// of squares overflows whatever its units, and an entry small enough to underflow when squared
+/// is below the round-off of the largest anyway.
 pub(crate) fn singular_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     let (m, n) = a.shape();
     assert!(m >= n, "a matrix at least as tall as wide ({m} × {n})");
