@@ -435,7 +435,8 @@ pub(crate) struct Start {
 /// the identifiable set's singular values: a fit that needs only the set runs beside the rest
 /// of its own analysis. Without `then` the yardstick is computed beside the selection instead,
 /// where the pool has time (with a fit it has time beside the fit, and the selection is the
-/// longer half). The report is the same either way, and to the last bit whoever runs what;
+/// longer half), and the identifiable set's singular values on the calling thread beside the
+/// words. The report is the same either way, and to the last bit whoever runs what;
 /// `then`'s result is returned with it (thrown away when the analysis fails).
 pub(crate) fn analyze_then<T>(
     problem: &Problem<'_>,
@@ -507,10 +508,9 @@ pub(crate) fn analyze_then<T>(
     let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
     // The yardstick and the chosen set's lost directions in words on the pool, while this
     // thread runs `then` (a fit: several passes over the data, longer). The identifiable set's
-    // singular values go to whichever thread is free first (the pool after the words, or this
-    // thread after `then`); the values are the same either way.
-    let values_claimed = std::sync::atomic::AtomicBool::new(false);
-    let claim = || !values_claimed.swap(true, std::sync::atomic::Ordering::Relaxed);
+    // singular values go to the pool after the words when a fit runs here, and to this thread
+    // otherwise (it has nothing else to do); the values are the same either way.
+    let pool_takes_values = then.is_some();
     let values = || if ascending.is_empty() { Ok(vec![]) } else { linalg::svd_values(sub.as_ref()) };
     let mut words = None;
     let (fitted, caller_values) = rayon::in_place_scope(|scope| {
@@ -527,14 +527,14 @@ pub(crate) fn analyze_then<T>(
                 &columns,
                 &kinds,
             );
-            words = Some((yardstick, named, claim().then(values)));
+            words = Some((yardstick, named, pool_takes_values.then(values)));
         });
         let fitted = then.map(|fit| fit(&identifiable, Some(Start { factor: kept, residuals })));
-        (fitted, claim().then(values))
+        (fitted, (!pool_takes_values).then(values))
     });
     let (yardstick, named, pool_values) = words.expect("the scope ends after its spawned work");
     let mut lost = named?;
-    let sub_sv = pool_values.or(caller_values).expect("one thread claims the values")?;
+    let sub_sv = pool_values.or(caller_values).expect("one side takes the values")?;
     lost.extend(hidden.map(|h| h.measured(yardstick)));
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
