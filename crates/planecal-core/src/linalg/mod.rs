@@ -1,5 +1,9 @@
-//! Thin wrappers over faer's dense decompositions with the parallelism chosen per call:
-//! small per-iteration work stays sequential (faer's threads cost more than they save there).
+//! Dense linear algebra of the core: thin wrappers over faer's decompositions with the
+//! parallelism chosen per call (small per-iteration work stays sequential: faer's threads cost
+//! more than they save there), and the few kernels faer has no form of — the structured fold of
+//! the streamed reduction, the Gram–Schmidt update of the column selection, the largest
+//! eigenvalue by bisection and (`singular_values`) singular values without vectors — on one set
+//! of dot products and updates that give the same bits at every vector width.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::{qr::no_pivoting::factor as qr, svd};
@@ -203,7 +207,7 @@ fn fold_columns<const AVX2: bool>(work: &mut [f64], ld: usize, n: usize, rows: u
 /// `x ← v`; returns `τ`, or `None` when `x` is already zero (the identity). Squares are summed
 /// unscaled: the reduced columns are weighted, scaled Jacobian entries and residuals, many
 /// orders of magnitude inside the range where a sum of squares neither overflows nor
-/// underflows to zero.
+/// underflows to zero, and the bidiagonalization scales its matrix to entries of at most 1.
 #[inline(always)]
 fn make_reflector<const AVX2: bool>(alpha: &mut f64, x: &mut [f64]) -> Option<f64> {
     let sq = dot::<AVX2>(x, x);
@@ -234,8 +238,8 @@ fn dot<const AVX2: bool>(a: &[f64], b: &[f64]) -> f64 {
     let acc = if AVX2 {
         #[cfg(target_arch = "x86_64")]
         // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out_avx2`), run only on CPUs with AVX2; both slices hold `whole` values
-        // (asserted equal lengths, `whole ≤ a.len()`).
+        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; both
+        // slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
         unsafe {
             dot_lanes_avx2(a.as_ptr(), b.as_ptr(), whole)
         }
@@ -273,8 +277,8 @@ fn dot2<const AVX2: bool>(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
         assert!(a.len() == b.len() && a.len() == c.len(), "dot products of equal lengths");
         let whole = a.len() / DOT_LANES * DOT_LANES;
         // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out_avx2`), run only on CPUs with AVX2; the three slices hold `whole` values
-        // (asserted equal lengths, `whole ≤ a.len()`).
+        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; the
+        // three slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
         let (ab, ac) = unsafe { dot2_lanes_avx2(a.as_ptr(), b.as_ptr(), c.as_ptr(), whole) };
         return (finish_dot(ab, &a[whole..], &b[whole..]), finish_dot(ac, &a[whole..], &c[whole..]));
     }
@@ -344,7 +348,8 @@ fn axpy<const AVX2: bool>(s: f64, x: &[f64], y: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     if AVX2 {
         // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out_avx2`), run only on CPUs with AVX2; both slices hold `whole` values.
+        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; both
+        // slices hold `whole` values.
         unsafe { axpy_avx2(s, x.as_ptr(), y.as_mut_ptr(), whole) };
     }
     for (y, x) in y[whole..].iter_mut().zip(&x[whole..]) {
@@ -380,8 +385,8 @@ fn axpy2<const AVX2: bool>(s: f64, t: f64, x: &[f64], y: &mut [f64], z: &mut [f6
         assert!(x.len() == y.len() && x.len() == z.len(), "updates of equal lengths");
         let whole = x.len() / DOT_LANES * DOT_LANES;
         // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out_avx2`), run only on CPUs with AVX2; the three slices hold `whole` values,
-        // and `y`, `z` are distinct (two `&mut`).
+        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; the
+        // three slices hold `whole` values, and `y`, `z` are distinct (two `&mut`).
         unsafe { axpy2_avx2(s, t, x.as_ptr(), y.as_mut_ptr(), z.as_mut_ptr(), whole) };
         for ((y, z), x) in y[whole..].iter_mut().zip(&mut z[whole..]).zip(&x[whole..]) {
             *y += s * x;
