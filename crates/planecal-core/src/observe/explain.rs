@@ -41,14 +41,28 @@ const TIE_RESOLUTION: f64 = 1e-12;
 
 /// Sorts `(unknown, coefficient)` pairs largest first by size, ties ([`TIE_RESOLUTION`]) in the
 /// order given (column order).
+///
+/// Ties are runs of sizes whose neighbours in size order are within the resolution of each
+/// other, each run put back in the order given. A grid of the resolution instead (rounding
+/// each size to it) splits two equal sizes moved by round-off whenever they straddle one of its
+/// boundaries; a run has a boundary only where two sizes really differ by the resolution.
 pub(super) fn largest_first(v: &mut [(String, f64)]) {
     let largest = v.iter().fold(0.0f64, |m, x| m.max(x.1.abs()));
     if !(largest.is_finite() && largest > 0.0) {
         return;
     }
-    // Sizes on a grid of the resolution: a total order (a tolerance in the comparison is not).
-    let size = |x: f64| (x.abs() / largest / TIE_RESOLUTION).round();
-    v.sort_by(|x, y| size(y.1).total_cmp(&size(x.1)));
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&a, &b| v[b].1.abs().total_cmp(&v[a].1.abs()).then(a.cmp(&b)));
+    let tie = TIE_RESOLUTION * largest;
+    let mut start = 0;
+    for i in 1..=order.len() {
+        if i == order.len() || v[order[i - 1]].1.abs() - v[order[i]].1.abs() > tie {
+            order[start..i].sort_unstable();
+            start = i;
+        }
+    }
+    let sorted: Vec<(String, f64)> = order.iter().map(|&i| v[i].clone()).collect();
+    v.clone_from_slice(&sorted);
 }
 
 /// Relative size below which a coefficient of a lost combination is numerical noise and left out
@@ -859,14 +873,20 @@ mod tests {
 
     proptest! {
         /// Combinations with equal sizes in exact arithmetic (±1, ±0.5: angles about one axis,
-        /// a half-ratio pair) among distinct ones: moving every coefficient by a few units of
-        /// round-off never changes the order of the words, and the sizes are non-increasing.
+        /// a half-ratio pair; and ties at any size, which sit anywhere relative to the largest)
+        /// among distinct ones: moving every coefficient by up to 64 units of round-off (far
+        /// below the resolution) never changes the order of the words, and the sizes are
+        /// non-increasing.
         #[test]
         fn round_off_does_not_reorder_a_combination(
-            sizes in prop::collection::vec(prop_oneof![Just(1.0), Just(0.5), 0.01..2.0f64], 1..8),
+            tie in 0.01..2.0f64,
+            picks in prop::collection::vec(0usize..4, 1..8),
+            others in prop::collection::vec(0.01..2.0f64, 8),
             signs in prop::collection::vec(any::<bool>(), 8),
-            ulps in prop::collection::vec(-4i64..=4, 8),
+            ulps in prop::collection::vec(-64i64..=64, 8),
         ) {
+            let sizes: Vec<f64> =
+                picks.iter().zip(&others).map(|(&p, &o)| [1.0, 0.5, tie, o][p]).collect();
             let exact: Vec<(String, f64)> = sizes
                 .iter()
                 .zip(&signs)
@@ -885,6 +905,24 @@ mod tests {
             prop_assert_eq!(order(&exact), order(&moved));
             prop_assert!(exact.windows(2).all(|w| w[0].1.abs() >= w[1].1.abs() * (1.0 - 1e-9)));
         }
+    }
+
+    /// Two equal sizes one unit of round-off apart, at a place where rounding to a grid of the
+    /// resolution would split them (the boundary sought near ½ of the largest), keep their
+    /// column order: only a real difference of the resolution separates a tie.
+    #[test]
+    fn a_tie_across_a_grid_boundary_keeps_its_order() {
+        let on_grid = |x: f64| (x / TIE_RESOLUTION).round();
+        let t = std::iter::successors(Some(0.5f64), |x| Some(f64::from_bits(x.to_bits() + 1)))
+            .take(1 << 16)
+            .find(|&x| on_grid(x) != on_grid(f64::from_bits(x.to_bits() + 1)))
+            .expect("a grid boundary within 2^16 units of round-off of ½");
+        let moved = f64::from_bits(t.to_bits() + 1);
+        // The later column is the one round-off made larger: a grid puts it first.
+        let mut v = vec![("c0".to_string(), t), ("c1".to_string(), moved), ("c2".to_string(), 1.0)];
+        largest_first(&mut v);
+        let order: Vec<&str> = v.iter().map(|x| x.0.as_str()).collect();
+        assert_eq!(order, ["c2", "c0", "c1"]);
     }
 
     fn plates(estimated: &[bool]) -> Vec<PlaneEntry> {
