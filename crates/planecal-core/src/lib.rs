@@ -34,6 +34,7 @@
 pub mod compensate;
 pub mod diagnose;
 pub mod error;
+mod handoff;
 pub mod identify;
 pub mod ik;
 pub mod io;

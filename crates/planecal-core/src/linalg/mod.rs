@@ -15,9 +15,30 @@ use crate::kinematics::Width;
 
 mod singular_values;
 
-/// Parallelism for a dense operation on a `rows × cols` matrix.
+/// Parallelism for a dense operation on a `rows × cols` matrix: sequential inside
+/// [`sequential`].
 pub(crate) fn par_for(rows: usize, cols: usize) -> Par {
-    if rows * cols >= 1 << 18 { Par::rayon(0) } else { Par::Seq }
+    if rows * cols >= 1 << 18 && !SEQUENTIAL.get() { Par::rayon(0) } else { Par::Seq }
+}
+
+thread_local! {
+    /// Set while [`sequential`] runs its work on this thread.
+    static SEQUENTIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `work` with every dense operation of this module on this thread: for work another
+/// thread may wait for (crate::handoff), which must not enter rayon (a join could run another
+/// job in the meantime, one that waits in turn for the waiter). The results are those of the
+/// same work anywhere else under `sequential`.
+pub(crate) fn sequential<T>(work: impl FnOnce() -> T) -> T {
+    struct Restore(bool);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SEQUENTIAL.set(self.0);
+        }
+    }
+    let _restore = Restore(SEQUENTIAL.replace(true));
+    work()
 }
 
 /// The `cols × cols` upper-triangular factor `R` of `A = QR` (rows shorter than `cols` are

@@ -6,6 +6,7 @@ mod explain;
 mod indices;
 mod length_reference;
 mod scale;
+mod side;
 
 pub use checks::{Check, GUESS_MAX_TILT_DEG, planes_meeting_point};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
@@ -265,13 +266,13 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 /// (and the cost falls as the arm shrinks). Holds one length of the identifiable set fixed (the
 /// last chosen robot length the scale moves) and says why, so the fit never runs along it.
 /// `scale` is [`scale::scale_direction`]'s answer at `est` (it reads only the tool side). The
-/// direction's tool motion waits for the yardstick, which the pool computes beside the fit.
+/// direction's tool motion waits for the yardstick, which the side work makes (side.rs).
 #[allow(clippy::too_many_arguments)]
 fn hidden_scale(
     problem: &Problem<'_>,
     est: &Estimate,
     tool: &explain::ToolSample,
-    scale: Option<(Vec<f64>, nalgebra::Vector3<f64>)>,
+    scale: Option<&(Vec<f64>, nalgebra::Vector3<f64>)>,
     raw: &Reduced,
     scales: &[f64],
     threshold: f64,
@@ -282,7 +283,7 @@ fn hidden_scale(
     let j3 = &tool.j3;
     let (delta, centre) = scale?;
     // ‖Jδ‖ = ‖Rδ‖ and ‖Jδ − r‖² = ‖Rδ − Qᵀr‖² + (‖r‖² − ‖Qᵀr‖²).
-    let image = &raw.r * nalgebra::DVector::from_column_slice(&delta);
+    let image = &raw.r * nalgebra::DVector::from_column_slice(delta);
     let norm = image.norm();
     let scaled_norm = delta.iter().zip(scales).map(|(d, s)| (d / s).powi(2)).sum::<f64>().sqrt();
     // Inside the numerical null space the rank test already lost it and the explanation named it.
@@ -406,12 +407,20 @@ struct Selection {
 }
 
 /// Reduces every column at `est`, scales, takes the SVD and chooses the identifiable set
-/// (`preferred` columns first).
-fn select(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions, preferred: &[usize]) -> Result<Selection> {
+/// (`preferred` columns first); `scales_known` gets the column scales as soon as they are.
+fn select(
+    problem: &Problem<'_>,
+    est: &Estimate,
+    options: &ObserveOptions,
+    preferred: &[usize],
+    scales_known: impl FnOnce(Vec<f64>),
+) -> Result<Selection> {
     let all: Vec<usize> = (0..problem.n_cols()).collect();
     let mut residuals = vec![0.0; problem.n_rows()];
     let raw = problem.reduce_with_residuals(est, &all, None, &mut residuals);
     let scales = column_scales(&raw.r, options.scaling);
+    // The yardstick needs only the scales: the side takes it beside the SVD and the selection.
+    scales_known(scales.clone());
     let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
     let sv = linalg::svd_values(r.as_ref())?;
     let threshold = options.rank_tolerance * sv.first().copied().unwrap_or(0.0);
@@ -431,13 +440,11 @@ pub(crate) struct Start {
 
 /// [`analyze`], running `then` (a fit) on the calling thread once the identifiable set is
 /// chosen, with that set (in selection order) and what a fit from `est` can start from (none
-/// without columns), while the pool computes the yardstick, words the lost directions and takes
-/// the identifiable set's singular values: a fit that needs only the set runs beside the rest
-/// of its own analysis. Without `then` the yardstick is computed beside the selection instead,
-/// where the pool has time (with a fit it has time beside the fit, and the selection is the
-/// longer half), and the identifiable set's singular values on the calling thread beside the
-/// words. The report is the same either way, and to the last bit whoever runs what;
-/// `then`'s result is returned with it (thrown away when the analysis fails).
+/// without columns), while a pool job does the side work (side.rs: the tool sample, the
+/// yardstick beside the SVD and the selection, the words of the lost directions and the
+/// identifiable set's singular values beside the fit): a fit that needs only the set runs
+/// beside the rest of its own analysis. The report is the same, to the last bit, whoever runs
+/// what; `then`'s result is returned with it (thrown away when the analysis fails).
 pub(crate) fn analyze_then<T>(
     problem: &Problem<'_>,
     est: &Estimate,
@@ -473,68 +480,53 @@ pub(crate) fn analyze_then<T>(
             None => return Err(Error::UnknownParameter(name.clone())),
         }
     }
-    // Two independent halves, each about half of a small analysis: the tool Jacobian at the
-    // readings and the scale direction it can express, handed to rayon's pool, and the
-    // identification Jacobian's reduction, SVD and selection, on this thread meanwhile. Each is
-    // a few hundred microseconds at a hundred touches, far above the cost of the hand-off; the
-    // caller's thread keeps working (a `join` from outside the pool would park it and wake two
-    // workers). The results do not depend on who runs what.
-    // SI columns are not scaled (all scales 1), so the yardstick needs nothing of the selection.
-    let early_yardstick = then.is_none() && options.scaling == Scaling::Si;
-    let mut tool_side = None;
-    let chosen = rayon::in_place_scope(|scope| {
-        scope.spawn(|_| {
-            let tool = explain::ToolSample::new(problem, est);
-            let scale = scale::scale_direction(problem, est, &tool.j3, &tool.tips);
-            let yardstick = early_yardstick.then(|| tool.yardstick(&vec![1.0; columns.len()]));
-            tool_side = Some((tool, scale, yardstick));
-        });
-        select(problem, est, options, &preferred)
-    });
-    let (tool, scale, yardstick) = tool_side.expect("the scope ends after its spawned work");
-    let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } = chosen?;
-    let s1 = sv.first().copied().unwrap_or(0.0);
+    // The side work (tool sample, scale direction, yardstick, words, the identifiable set's
+    // values) goes to one pool job that walks it as the inputs arrive, while this thread
+    // reduces, selects and fits (side.rs); a piece the job has not reached when this thread
+    // needs it runs here. The results do not depend on who runs what.
     let kinds = problem.layout.column_kinds(problem.model);
-    // The words are those of the chosen set; a hidden scale may hold one more column of it.
-    let chosen_set = identifiable.clone();
-    let hidden =
-        hidden_scale(problem, est, &tool, scale, &raw, &scales, threshold, &mut identifiable, &columns, &kinds);
-    // The identifiable columns' reduction, in column order: the fit's first iteration, and
-    // the factor whose singular values are those of the identifiable columns of `r` (the
-    // same column geometry), from a k × k triangle instead of the `l × k` columns.
-    let mut ascending = identifiable.clone();
-    ascending.sort_unstable();
-    let kept = raw.restrict(&ascending);
-    let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
-    // The yardstick and the chosen set's lost directions in words on the pool, while this
-    // thread runs `then` (a fit: several passes over the data, longer). The identifiable set's
-    // singular values go to the pool after the words when a fit runs here, and to this thread
-    // otherwise (it has nothing else to do); the values are the same either way.
-    let pool_takes_values = then.is_some();
-    let values = || if ascending.is_empty() { Ok(vec![]) } else { linalg::svd_values(sub.as_ref()) };
-    let mut words = None;
-    let (fitted, caller_values) = rayon::in_place_scope(|scope| {
-        scope.spawn(|_| {
-            let yardstick = yardstick.unwrap_or_else(|| tool.yardstick(&scales));
-            let named = explain::lost_directions(
-                problem,
-                est,
-                &tool,
-                yardstick,
-                r.as_ref(),
-                &scales,
-                &chosen_set,
-                &columns,
-                &kinds,
-            );
-            words = Some((yardstick, named, pool_takes_values.then(values)));
-        });
+    let at = side::Inputs { problem, est, columns: &columns, kinds: &kinds };
+    let side = side::Side::default();
+    let caller = rayon::in_place_scope(|scope| {
+        scope.spawn(|_| side.work(at));
+        let _leave = side::AbandonOnExit(&side);
+        let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } =
+            select(problem, est, options, &preferred, |scales| side.put_scales(scales, at, scope))?;
+        // The words are those of the chosen set; a hidden scale may hold one more column of it.
+        side.put_chosen(r, identifiable.clone(), at, scope);
+        let (tool, scale) = side.tool(at);
+        let hidden = hidden_scale(
+            problem,
+            est,
+            tool,
+            scale.as_ref(),
+            &raw,
+            &scales,
+            threshold,
+            &mut identifiable,
+            &columns,
+            &kinds,
+        );
+        // The identifiable columns' reduction, in column order: the fit's first iteration, and
+        // the factor whose singular values are those of the identifiable columns of `r` (the
+        // same column geometry), from a k × k triangle instead of the `l × k` columns.
+        let mut ascending = identifiable.clone();
+        ascending.sort_unstable();
+        let kept = raw.restrict(&ascending);
+        let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
+        side.put_identifiable(sub, at, scope);
         let fitted = then.map(|fit| fit(&identifiable, Some(Start { factor: kept, residuals })));
-        (fitted, (!pool_takes_values).then(values))
+        side.finish(at);
+        Ok((sv, threshold, rank, identifiable, hidden, fitted))
     });
-    let (yardstick, named, pool_values) = words.expect("the scope ends after its spawned work");
+    let (sv, rank, identifiable, hidden, fitted) = match caller {
+        Ok((sv, _, rank, identifiable, hidden, fitted)) => (sv, rank, identifiable, hidden, fitted),
+        Err(e) => return Err(e),
+    };
+    let s1 = sv.first().copied().unwrap_or(0.0);
+    let (sub_sv, yardstick, named) = side.into_results();
     let mut lost = named?;
-    let sub_sv = pool_values.or(caller_values).expect("one side takes the values")?;
+    let sub_sv = sub_sv?;
     lost.extend(hidden.map(|h| h.measured(yardstick)));
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
