@@ -482,7 +482,7 @@ pub(crate) fn analyze_then<T>(
     }
     // The side work (tool sample, scale direction, yardstick, words, the identifiable set's
     // values) goes to one pool job that walks it as the inputs arrive, while this thread
-    // reduces, selects and fits (side.rs); a piece the job has not reached when this thread
+    // reduces, selects and fits (side.rs); a piece the job has not claimed when this thread
     // needs it runs here. The results do not depend on who runs what.
     let kinds = problem.layout.column_kinds(problem.model);
     let at = side::Inputs { problem, est, columns: &columns, kinds: &kinds };
@@ -517,12 +517,9 @@ pub(crate) fn analyze_then<T>(
         side.put_identifiable(sub, at, scope);
         let fitted = then.map(|fit| fit(&identifiable, Some(Start { factor: kept, residuals })));
         side.finish(at);
-        Ok((sv, threshold, rank, identifiable, hidden, fitted))
+        Ok((sv, rank, identifiable, hidden, fitted))
     });
-    let (sv, rank, identifiable, hidden, fitted) = match caller {
-        Ok((sv, _, rank, identifiable, hidden, fitted)) => (sv, rank, identifiable, hidden, fitted),
-        Err(e) => return Err(e),
-    };
+    let (sv, rank, identifiable, hidden, fitted) = caller?;
     let s1 = sv.first().copied().unwrap_or(0.0);
     let (sub_sv, yardstick, named) = side.into_results();
     let mut lost = named?;
