@@ -30,6 +30,11 @@ use crate::measure::{ColumnKind, Estimate, Problem};
 /// on the UR5 at 120 touches), where a hand-over would cost a wake-up (20–40 µs); at large
 /// sizes the caller's passes are long and the job helps with them while it waits.
 const PATIENCE: Duration = Duration::from_micros(100);
+/// How long the job, its pieces done, stays awake for the end of the caller's chain (the fit
+/// after the words, ≈ 60 µs at 120 touches on the UR5): rayon puts an idle worker to sleep
+/// within tens of microseconds, and the next calibration's job then starts a wake-up late
+/// (20–40 µs), after the caller has begun the tool sample itself. Past it the worker is free.
+const LINGER: Duration = Duration::from_micros(200);
 /// Spins between two looks at the clock and at other rayon work.
 const SPINS_PER_LOOK: u32 = 64;
 
@@ -49,6 +54,8 @@ pub(super) struct Side {
     /// Input: the identifiable columns' scaled triangle (after the hidden-scale check).
     identifiable: Handoff<Mat<f64>>,
     values: Handoff<Result<Vec<f64>>>,
+    /// Input: the caller's chain has ended (the job lingers for it, [`LINGER`]).
+    caller_done: Handoff<()>,
     /// The job handed over (ran out of patience): the caller's next input spawns a new one.
     handed_over: AtomicBool,
 }
@@ -76,24 +83,16 @@ impl Side {
         self.words.try_run(|| words(at, tool, yardstick, r, scales, chosen));
         let Some(sub) = self.input(&self.identifiable) else { return };
         self.values.try_run(|| values(sub));
+        // Awake until the caller's chain ends: a worker that went to sleep here would take a
+        // wake-up to start the next analysis's job (the caller's next call comes soon after).
+        self.wait_for(&self.caller_done, LINGER);
     }
 
     /// An input of the caller's, or `None` when it is given up or late (the job then hands
     /// over, unless the input came meanwhile and the caller has not taken the hand-over).
     fn input<'a, T>(&self, input: &'a Handoff<T>) -> Option<&'a T> {
-        let start = Instant::now();
-        loop {
-            for _ in 0..SPINS_PER_LOOK {
-                if let Some(value) = input.peek() {
-                    return value;
-                }
-                std::hint::spin_loop();
-            }
-            if start.elapsed() >= PATIENCE {
-                break;
-            }
-            // The caller's parallel passes, or anything else queued, while the input is late.
-            let _ = rayon::yield_now();
+        if let Some(value) = self.wait_for(input, PATIENCE) {
+            return value;
         }
         self.handed_over.store(true, Ordering::SeqCst);
         // Both sides look after writing (sequentially consistent): the caller sees the
@@ -101,6 +100,25 @@ impl Side {
         match input.peek() {
             Some(value) if self.take_over() => value,
             _ => None,
+        }
+    }
+
+    /// `input` once it is final (`Some(None)`: given up), or `None` after `patience`; other
+    /// rayon work runs meanwhile (the caller's parallel passes at large sizes, or anything else
+    /// queued).
+    fn wait_for<'a, T>(&self, input: &'a Handoff<T>, patience: Duration) -> Option<Option<&'a T>> {
+        let start = Instant::now();
+        loop {
+            for _ in 0..SPINS_PER_LOOK {
+                if let Some(value) = input.peek() {
+                    return Some(value);
+                }
+                std::hint::spin_loop();
+            }
+            if start.elapsed() >= patience {
+                return None;
+            }
+            let _ = rayon::yield_now();
         }
     }
 
@@ -148,6 +166,7 @@ impl Side {
         let yardstick = *self.yardstick.run_or_wait(|| yardstick_of(tool, scales)).expect(GONE);
         let (r, chosen) = self.chosen.wait().expect("the caller put the chosen set");
         self.words.run_or_wait(|| words(at, tool, yardstick, r, scales, chosen)).expect(GONE);
+        self.caller_done.put(());
     }
 
     /// The identifiable set's singular values, the yardstick and the words, once
@@ -168,6 +187,7 @@ impl Side {
         self.words.abandon();
         self.identifiable.abandon();
         self.values.abandon();
+        self.caller_done.abandon();
     }
 }
 
