@@ -51,7 +51,8 @@ configurations (mean / max, mm).
    against the Rust kernel, ``planecal.calibrate`` against scipy with planecal's Jacobian, and
    against FIGAROH.
 
-Timing: median wall time of ``--repeats`` runs after one warm-up (FIGAROH: fewer at large sizes,
+Timing: median wall time of ``--repeats`` runs after a warm-up of at least 0.2 s of calls, at least
+one (``WARMUP_S``; FIGAROH: fewer at large sizes,
 see ``--figaroh-repeats``). planecal runs its batched work on all cores (rayon); FIGAROH and the
 Pinocchio loop are single-threaded Python. The load average is printed at start and end: other
 jobs on the machine slow every figure.
@@ -140,9 +141,21 @@ def load(name: str, install: str):
 STEADY_REPEATS = 15
 
 
+# Warm-up before a timed series: calls for at least this long (at least one). Right after the
+# set-up's burst of two-thread work this VM ran a two-thread calibration at its one-thread speed
+# for the first ~30 ms (docs/benchmarks.md, "session 6"): one warm-up call measured that transient
+# instead of the steady figure. Every contender gets the same warm-up.
+WARMUP_S = 0.2
+
+
 def timed(f, repeats: int, warmup: bool = True):
-    """(median seconds, last result) of `repeats` calls after one warm-up call."""
-    out = f() if warmup else None
+    """(median seconds, last result) of `repeats` calls after warming up (`WARMUP_S`)."""
+    out = None
+    if warmup:
+        start = time.perf_counter()
+        out = f()
+        while time.perf_counter() - start < WARMUP_S:
+            out = f()
     ts = []
     for _ in range(max(1, repeats)):
         t = time.perf_counter()
