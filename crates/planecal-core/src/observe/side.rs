@@ -8,9 +8,9 @@
 //! The job waits for an input for [`PATIENCE`] at most, running other rayon work meanwhile
 //! (the caller's own parallel passes at large sizes); then it hands over, and the caller
 //! spawns a new job when it puts that input. So a pool worker is never held by a caller that
-//! is slow or has not started, and no wait can close a cycle: the job waits only for a bounded
-//! time, the caller only for pieces already claimed, and a piece never waits (nor enters
-//! rayon: [`linalg::sequential`]).
+//! is slow or has not started, and no wait can close a cycle: the job waits for the caller
+//! only a bounded time, either thread otherwise waits only for a piece the other has claimed,
+//! and a piece never waits (nor enters rayon: [`linalg::sequential`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
