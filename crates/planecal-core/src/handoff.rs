@@ -133,7 +133,9 @@ impl<T> Handoff<T> {
     /// Gives it up if nobody made or claimed it: a thread waiting for it (or about to) gets
     /// `None`. Work already claimed is left to its runner.
     pub(crate) fn abandon(&self) {
-        if self.state.compare_exchange(OPEN, ABANDONED, Ordering::AcqRel, Ordering::Acquire).is_ok() {
+        // Sequentially consistent, as `finish`'s store: the state's change and the look at
+        // the waiters must be in one order with the waiters' count and look (`wake`).
+        if self.state.compare_exchange(OPEN, ABANDONED, Ordering::SeqCst, Ordering::SeqCst).is_ok() {
             self.wake();
         }
     }
