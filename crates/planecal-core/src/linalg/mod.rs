@@ -801,7 +801,25 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    use super::{Triangularizer, Width, r_factor};
+    /// Inside `sequential` a large operation stays on this thread; outside it goes to rayon;
+    /// the flag comes back after nested calls and after a panic inside.
+    #[test]
+    fn sequential_keeps_large_operations_on_the_thread_and_restores_after_nesting_and_panics() {
+        let large = || par_for(1 << 10, 1 << 10);
+        assert!(matches!(large(), Par::Rayon(_)));
+        sequential(|| {
+            assert!(matches!(large(), Par::Seq));
+            sequential(|| assert!(matches!(large(), Par::Seq)));
+            assert!(matches!(large(), Par::Seq), "still sequential after a nested call");
+        });
+        assert!(matches!(large(), Par::Rayon(_)));
+        let caught = std::panic::catch_unwind(|| sequential(|| panic!("inside")));
+        assert!(caught.is_err());
+        assert!(matches!(large(), Par::Rayon(_)), "restored after the panic");
+        assert!(matches!(par_for(10, 10), Par::Seq), "small operations are sequential anyway");
+    }
+
+    use super::{Par, Triangularizer, Width, par_for, r_factor, sequential};
 
     /// Random blocks of `rows` rows and `cols` columns, with one exactly zero column (a
     /// reflector of nothing) and one column a multiple of another (rank deficiency).
