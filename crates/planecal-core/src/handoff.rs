@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 /// better of the two); blocking at once pays the wake-up on every short wait.
 const SPIN_BEFORE_BLOCKING: Duration = Duration::from_micros(50);
 /// Spins between two looks at the clock (a look costs a few tens of nanoseconds).
-const SPINS_PER_CLOCK: u32 = 64;
+const SPINS_PER_LOOK: u32 = 64;
 
 /// Nobody runs it yet.
 const OPEN: u8 = 0;
@@ -98,22 +98,30 @@ impl<T> Handoff<T> {
         }
     }
 
+    /// The value once it is final (`Some(None)`: abandoned), or `None` after spinning for
+    /// `patience`; `between` runs at every look at the clock (a waiter with other work to do).
+    pub(crate) fn wait_for(&self, patience: Duration, mut between: impl FnMut()) -> Option<Option<&T>> {
+        let start = Instant::now();
+        loop {
+            for _ in 0..SPINS_PER_LOOK {
+                if let Some(value) = self.peek() {
+                    return Some(value);
+                }
+                std::hint::spin_loop();
+            }
+            if start.elapsed() >= patience {
+                return None;
+            }
+            between();
+        }
+    }
+
     /// The value another thread publishes or is making; `None` when it was abandoned. Call
     /// only when that thread will set it without waiting for this one: it owns the input and
     /// is not waiting, or it claimed the work (which never waits).
     pub(crate) fn wait(&self) -> Option<&T> {
-        let start = Instant::now();
-        'spin: loop {
-            for _ in 0..SPINS_PER_CLOCK {
-                match self.state.load(Ordering::Acquire) {
-                    READY => return self.value.get(),
-                    ABANDONED => return None,
-                    _ => std::hint::spin_loop(),
-                }
-            }
-            if start.elapsed() >= SPIN_BEFORE_BLOCKING {
-                break 'spin;
-            }
+        if let Some(value) = self.wait_for(SPIN_BEFORE_BLOCKING, || {}) {
+            return value;
         }
         let mut guard = self.lock.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         self.sleepers.fetch_add(1, Ordering::SeqCst);

@@ -378,11 +378,8 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     let start = Estimate::initial(model, data);
     // The first fit needs only the identifiable set: it runs while the analysis words the lost
     // directions, from the analysis's reduction of the set and its residuals at the start.
-    let (report, fitted) = observe::analyze_then(
-        &problem,
-        &start,
-        &options.observe,
-        Some(|identifiable: &[usize], analysed| {
+    let (report, (active, r0, mut run)) =
+        observe::analyze_then(&problem, &start, &options.observe, |identifiable, analysed| {
             let mut active = identifiable.to_vec();
             active.sort_unstable();
             let (first, r0) = match analysed {
@@ -395,9 +392,7 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
             };
             let run = lm::run(&problem, &start, &active, None, first, &options.lm);
             (active, r0, run)
-        }),
-    )?;
-    let (active, r0, mut run) = fitted.expect("the analysis runs the fit it is given");
+        })?;
     let names = report.columns.clone();
     let residuals_before = residual_stats(data, &r0);
 

@@ -801,6 +801,8 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    use super::{Par, Triangularizer, Width, par_for, r_factor, sequential};
+
     /// Inside `sequential` a large operation stays on this thread; outside it goes to rayon;
     /// the flag comes back after nested calls and after a panic inside.
     #[test]
@@ -818,8 +820,6 @@ mod tests {
         assert!(matches!(large(), Par::Rayon(_)), "restored after the panic");
         assert!(matches!(par_for(10, 10), Par::Seq), "small operations are sequential anyway");
     }
-
-    use super::{Par, Triangularizer, Width, par_for, r_factor, sequential};
 
     /// Random blocks of `rows` rows and `cols` columns, with one exactly zero column (a
     /// reflector of nothing) and one column a multiple of another (rank deficiency).

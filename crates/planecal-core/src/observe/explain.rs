@@ -61,8 +61,8 @@ pub(super) fn largest_first(v: &mut [(String, f64)]) {
             start = i;
         }
     }
-    let sorted: Vec<(String, f64)> = order.iter().map(|&i| v[i].clone()).collect();
-    v.clone_from_slice(&sorted);
+    let sorted: Vec<(String, f64)> = order.iter().map(|&i| std::mem::take(&mut v[i])).collect();
+    v.iter_mut().zip(sorted).for_each(|(slot, pair)| *slot = pair);
 }
 
 /// Relative size below which a coefficient of a lost combination is numerical noise and left out

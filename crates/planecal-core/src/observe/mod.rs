@@ -388,7 +388,7 @@ impl HiddenScale {
 /// # }
 /// ```
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
-    Ok(analyze_then(problem, est, options, None::<fn(&[usize], Option<Start>)>)?.0)
+    Ok(analyze_then(problem, est, options, |_, _| ())?.0)
 }
 
 /// The identification side of the analysis: the reduction of every column at the start, the
@@ -438,7 +438,7 @@ pub(crate) struct Start {
     pub(crate) residuals: Vec<f64>,
 }
 
-/// [`analyze`], running `then` (a fit) on the calling thread once the identifiable set is
+/// [`analyze`], running `then` (a fit, or nothing) on the calling thread once the identifiable set is
 /// chosen, with that set (in selection order) and what a fit from `est` can start from (none
 /// without columns), while a pool job does the side work (side.rs: the tool sample, the
 /// yardstick beside the SVD and the selection, the words of the lost directions and the
@@ -449,8 +449,8 @@ pub(crate) fn analyze_then<T>(
     problem: &Problem<'_>,
     est: &Estimate,
     options: &ObserveOptions,
-    then: Option<impl FnOnce(&[usize], Option<Start>) -> T>,
-) -> Result<(ObservabilityReport, Option<T>)> {
+    then: impl FnOnce(&[usize], Option<Start>) -> T,
+) -> Result<(ObservabilityReport, T)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
@@ -470,7 +470,7 @@ pub(crate) fn analyze_then<T>(
             checks: checks::run(problem, est),
             length_reference: length_reference::diagnose(problem, est, &[]),
         };
-        let fitted = then.map(|fit| fit(&[], None));
+        let fitted = then(&[], None);
         return Ok((report, fitted));
     }
     let mut preferred = vec![];
@@ -515,7 +515,7 @@ pub(crate) fn analyze_then<T>(
         let kept = raw.restrict(&ascending);
         let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
         side.put_identifiable(sub, at, scope);
-        let fitted = then.map(|fit| fit(&identifiable, Some(Start { factor: kept, residuals })));
+        let fitted = then(&identifiable, Some(Start { factor: kept, residuals }));
         side.finish(at);
         Ok((sv, rank, identifiable, hidden, fitted))
     });

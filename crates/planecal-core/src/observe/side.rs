@@ -13,7 +13,7 @@
 //! and a piece never waits (nor enters rayon: [`linalg::sequential`]).
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use faer::Mat;
 use nalgebra::Vector3;
@@ -35,8 +35,6 @@ const PATIENCE: Duration = Duration::from_micros(100);
 /// within tens of microseconds, and the next calibration's job then starts a wake-up late
 /// (20–40 µs), after the caller has begun the tool sample itself. Past it the worker is free.
 const LINGER: Duration = Duration::from_micros(200);
-/// Spins between two looks at the clock and at other rayon work.
-const SPINS_PER_LOOK: u32 = 64;
 
 /// The tool sample and the scale direction it can express (with its centre), if any.
 pub(super) type ToolSide = (ToolSample, Option<(Vec<f64>, Vector3<f64>)>);
@@ -107,19 +105,9 @@ impl Side {
     /// rayon work runs meanwhile (the caller's parallel passes at large sizes, or anything else
     /// queued).
     fn wait_for<'a, T>(&self, input: &'a Handoff<T>, patience: Duration) -> Option<Option<&'a T>> {
-        let start = Instant::now();
-        loop {
-            for _ in 0..SPINS_PER_LOOK {
-                if let Some(value) = input.peek() {
-                    return Some(value);
-                }
-                std::hint::spin_loop();
-            }
-            if start.elapsed() >= patience {
-                return None;
-            }
+        input.wait_for(patience, || {
             let _ = rayon::yield_now();
-        }
+        })
     }
 
     /// Takes back a handed-over job: true for the one thread that does.
