@@ -29,10 +29,7 @@ pub fn panda(tool: [f64; 3]) -> Model {
 }
 
 // The touch-making pieces the benchmarks already have (one definition: benches/peers_common.rs).
-#[path = "../../benches/peers_common.rs"]
-mod peers;
-#[allow(unused_imports)] // not every test that includes this file uses every robot
-pub use peers::{actual_of, draw_q, onto_plane, planes as four_planes, puma};
+pub use super::peers::{actual_of, draw_q, onto_plane, planes as four_planes, puma};
 
 /// `per_plane` touches on each of `planes` made by `actual`, with joint noise `noise`.
 pub fn touches(actual: &Model, planes: Vec<PlaneEntry>, per_plane: usize, noise: &JointNoise, seed: u64) -> DataSet {

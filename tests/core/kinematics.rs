@@ -16,8 +16,7 @@ use planecal_core::{Error, JointType, Link, LinkGeometry, Model, ParamKind, Pose
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
 
-#[path = "common/random_models.rs"]
-mod random_models;
+use crate::common::random_models;
 use random_models::*;
 
 const DEG: f64 = PI / 180.0;

@@ -6,8 +6,7 @@
 //! for each case, and the numbers (singular values, condition number, indices) are recomputed
 //! independently from the Jacobian with nalgebra or worked out in closed form.
 
-#[path = "common/setups.rs"]
-mod setups;
+use crate::common::setups;
 use planecal_core::kinematics::tool_pose;
 use setups::setup_planes;
 use std::f64::consts::PI;

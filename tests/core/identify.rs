@@ -9,8 +9,7 @@
 // Rotation matrices and Jacobian blocks are indexed as in the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "common/setups.rs"]
-mod setups;
+use crate::common::setups;
 use planecal_core::kinematics::tool_pose;
 use setups::setup_planes;
 use std::f64::consts::PI;

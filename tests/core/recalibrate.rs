@@ -3,10 +3,8 @@
 //! redundant, `link0.a ≠ 0`) — and must be a converged calibration that moves the tool by less
 //! than 1 µm RMS over the workspace.
 
-#[path = "common/robots.rs"]
-mod robots;
-#[path = "common/setups.rs"]
-mod setups;
+use crate::common::robots;
+use crate::common::setups;
 
 use planecal_core::identify::{FitOptions, Termination, calibrate};
 use planecal_core::measure::{DataSet, PlaneEntry};

@@ -6,10 +6,8 @@
 // Rotation matrices and Jacobian blocks are indexed as in the formulas they check.
 #![allow(clippy::needless_range_loop)]
 
-#[path = "common/random_models.rs"]
-mod random_models;
-#[path = "common/robots.rs"]
-mod robots;
+use crate::common::random_models;
+use crate::common::robots;
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use planecal_core::Error;

@@ -2,8 +2,7 @@
 //! that estimated planes lack. Theory: docs/theory.md, "Gauge block"; the length-reference
 //! diagnosis: docs/observability.md, "Length reference".
 
-#[path = "common/robots.rs"]
-mod robots;
+use crate::common::robots;
 
 use nalgebra::Vector3;
 use planecal_core::Error;

@@ -8,8 +8,7 @@ use planecal_core::sanity::{
     DEGENERATE_CORRELATION, Degenerate, Duplicate, LARGE_ANGLE_STD, LARGE_LENGTH_STD, Reading, check_data, check_fit,
 };
 
-#[path = "../benches/peers_common.rs"]
-mod peers;
+use crate::common::peers;
 
 /// UR5 (nominal, joint-frame parameters free) and 160 touches of its ±1 mm / 0.1° actual robot.
 fn ur5_case(seed: u64) -> (Model, DataSet) {

@@ -15,8 +15,7 @@ use planecal_core::Model;
 use planecal_core::io::{TOOL_LINK, load_model_file, load_urdf};
 use serde_json::Value;
 
-#[path = "common/ctu.rs"]
-mod ctu;
+use crate::ctu;
 
 const BIN: &str = env!("CARGO_BIN_EXE_planecal");
 

@@ -153,7 +153,7 @@ proptest! {
         values in proptest::collection::vec(-0.05f64..0.05, 64),
         q in proptest::collection::vec(-3.0f64..3.0, 3),
     ) {
-        let text = include_str!("../fuzz/corpus/urdf/hand.urdf");
+        let text = include_str!("../../fuzz/corpus/urdf/hand.urdf");
         let mut m = urdf_from_str(text, "h.urdf", "world", "l3", [0.01, 0.02, 0.03]).unwrap();
         let names: Vec<String> = m.parameters().iter().map(|p| p.name.clone()).collect();
         for (name, dv) in names.iter().zip(&values) {

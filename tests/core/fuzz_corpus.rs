@@ -3,7 +3,7 @@
 //! fuzzes (`fuzz/entries.rs`, the same code), which must return without a panic. The fuzzing
 //! itself is `scripts/fuzz.sh` (nightly features, not in CI).
 
-#[path = "../fuzz/entries.rs"]
+#[path = "../../fuzz/entries.rs"]
 mod entries;
 
 use std::path::{Path, PathBuf};

@@ -5,8 +5,7 @@
 //! bad input fails naming the item. The 100-seed figures are the `#[ignore]`d test at the end
 //! (command and output in docs/plan.md).
 
-#[path = "common/plan_study.rs"]
-mod plan_study;
+use crate::common::plan_study;
 
 use nalgebra::DMatrix;
 use planecal_core::measure::{Estimate, Layout, PlaneEntry, Problem};

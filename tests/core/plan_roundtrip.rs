@@ -2,8 +2,7 @@
 //! (bit for bit), executed on a simulated robot, and — the round trip of issue 18 — a plan's
 //! program run on perturbed robots and calibrated gives the accuracy the plan predicted.
 
-#[path = "common/robots.rs"]
-mod robots;
+use crate::common::robots;
 
 use nalgebra::Vector3;
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};

@@ -20,8 +20,7 @@
 use planecal_core::kinematics::tool_pose;
 use std::path::Path;
 
-#[path = "common/ctu.rs"]
-mod ctu;
+use crate::common::ctu;
 
 use nalgebra::Vector3;
 use planecal_core::Model;

@@ -13,8 +13,7 @@ use planecal_core::simulate::stream_rng;
 use rand::Rng;
 use rayon::prelude::*;
 
-#[path = "../benches/peers_common.rs"]
-mod peers;
+use crate::common::peers;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
