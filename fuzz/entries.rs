@@ -1,5 +1,5 @@
 //! What the fuzz targets feed their input to, shared by `fuzz/fuzz_targets/*.rs` (cargo fuzz) and
-//! `tests/fuzz_corpus.rs` (plain `cargo test`, over the corpus and every crash found), so the
+//! `tests/core/fuzz_corpus.rs` (plain `cargo test`, over the corpus and every crash found), so the
 //! regression tests run exactly what the fuzzer ran. Each entry must return — with an error or a
 //! result — for any bytes: a panic or a hang is a bug.
 

@@ -3,7 +3,7 @@
 # the executions libFuzzer counted. New inputs that raise coverage are added to fuzz/corpus/<target>
 # (hundreds of files a minute: commit only the few small seeds worth keeping, the repository keeps
 # tens of KB); a crash is written to fuzz/artifacts/<target>/ — fix it and commit the file:
-# tests/fuzz_corpus.rs replays both directories in every `cargo test`.
+# tests/core/fuzz_corpus.rs replays both directories in every `cargo test`.
 #
 #   cargo install cargo-fuzz          # once
 #   scripts/fuzz.sh                   # 60 s per target

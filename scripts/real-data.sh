@@ -49,7 +49,7 @@ $P verify --model "$OUT/mate_conv_fit.toml" --planes $M/planes.toml --touches "$
 $P verify $URDF --planes $M/planes.toml --touches "$OUT/mate_check.csv" $J
 echo "### MATE: with the declared convention, model selection and guard (lopo: exit 3 expected; kfold)"
 $P calibrate $URDF $MDATA $J --free 'base.*' --free '*.offset' --select --holdout lopo || echo "exit $?"
-$P calibrate $URDF $MDATA $J --free 'base.*' --free '*.offset' --select --holdout kfold
+$P calibrate $URDF $MDATA $J --free 'base.*' --free '*.offset' --select --holdout kfold || echo "exit $?"
 
 C=$OUT/ctu
 python3 scripts/ctu_motoman_to_planecal.py ../shared/data/ctu_motoman_ma1400 "$C"

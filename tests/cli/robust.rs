@@ -1,7 +1,7 @@
 //! The `planecal` binary under hostile use and faults (issue 16, output side): a closed stdout
 //! or stderr, outputs that are inputs or each other, a set of outputs with one that cannot be
 //! written, links as outputs, run-ids, NaN and negative numeric flags, and the wording of the
-//! messages that end a run. Fixtures: tests/data/cli (a SCARA, see tests/cli.rs).
+//! messages that end a run. Fixtures: tests/data/cli (a SCARA, see tests/cli/commands.rs).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};

@@ -1,7 +1,7 @@
 //! The planning must-show of the PUMA, paper set-up I: plan on the nominal model, run the
 //! planned touches and random selections of the same pool on the study's actual robots (one per
 //! seed, perturbed as in the study), calibrate, and measure the error on the study's
-//! verification touches and over the task region. Shared by tests/plan.rs (few seeds) and the
+//! verification touches and over the task region. Shared by tests/core/plan.rs (few seeds) and the
 //! example `plan_setup_i` (100 seeds).
 #![allow(dead_code)]
 

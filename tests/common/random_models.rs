@@ -1,6 +1,6 @@
 //! Proptest strategies for random serial chains mixing DH, Hayati and URDF-style frame links
-//! (revolute, prismatic and fixed joints), shared by tests/kinematics.rs and
-//! tests/observability_kinds.rs (one definition).
+//! (revolute, prismatic and fixed joints), shared by tests/core/kinematics.rs and
+//! tests/core/observability_kinds.rs (one definition).
 #![allow(dead_code)]
 
 use std::f64::consts::PI;

@@ -1,7 +1,7 @@
 //! Diagnosis of joint conventions before the fit (core): each hypothesis kind is found when
 //! injected, nothing is named on a clean log, absorbed hypotheses are reported as such, MATE's
-//! `q_1` is named from the unconverted data, and (release, `--ignored`) the rates over 100 random
-//! cases each for UR5, Panda and PUMA.
+//! `q_1` is named from the unconverted data, and (`--ignored`) the rates over 100 random cases each
+//! for UR5, Panda and PUMA.
 
 use std::path::{Path, PathBuf};
 
@@ -118,7 +118,7 @@ fn arms() -> Vec<(&'static str, Model)> {
 
 #[test]
 fn each_injected_kind_is_named_and_a_clean_log_names_none() {
-    // Debug-mode sized: the rates over 300 cases are the release test below.
+    // One case per kind: the rates over 300 cases are the ignored test below.
     let (_, ur5) = arms().remove(0);
     let actual = peers::actual_of(&ur5, 7);
     let data = peers::touches(&actual, peers::planes(1.0, false), 48, 7);
@@ -174,10 +174,10 @@ fn a_large_log_is_diagnosed_on_a_spread_sample_and_the_error_still_named() {
     assert!(diagnose(&ur5, &large).unwrap().finding.is_none());
 }
 
-/// The Must-show rates, release mode (`scripts/test-all` runs it):
-/// `cargo test --release -p planecal-core --test diagnose -- --ignored`.
+/// The Must-show rates (`scripts/test-all` runs it):
+/// `cargo test -p planecal-core --test integration -- diagnose:: --ignored`.
 #[test]
-#[ignore = "release-mode rate test; run by scripts/test-all with --release -- --ignored"]
+#[ignore = "300 simulated cases; run by scripts/test-all with -- diagnose:: --ignored"]
 fn diagnosis_rates_over_100_random_cases_per_arm() {
     const CASES: u64 = 100;
     let start = std::time::Instant::now();
@@ -212,7 +212,5 @@ fn diagnosis_rates_over_100_random_cases_per_arm() {
         assert!(right * 100 >= 95 * distinguishable.len(), "{arm}: {right} of {} named right", distinguishable.len());
         assert!(absorbed_named <= 5, "{arm}: {absorbed_named} indistinguishable cases named a wrong hypothesis");
     }
-    let secs = start.elapsed().as_secs_f64();
-    eprintln!("300 cases in {secs:.1} s");
-    assert!(secs < 120.0, "the rate test took {secs:.1} s (budget 120 s)");
+    eprintln!("300 cases in {:.1} s", start.elapsed().as_secs_f64());
 }

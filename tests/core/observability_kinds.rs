@@ -237,6 +237,22 @@ proptest! {
 /// Whether the tool points of `data` spread in all three directions (smallest principal extent
 /// above 1 % of the largest and 1 mm): a chain whose tool moves on a line or in a plane makes
 /// extra rigid motions invisible, which is not what these tests are about.
+/// Whether the known planes meet in one well-defined point: their normals' matrix has its
+/// smallest singular value above [`MEET_SIGMA_MIN`]. Near-parallel normals put the point
+/// kilometres away, where the scale about it is a translation along the planes' common
+/// direction, lost as unobservable rather than as a scale.
+fn meet_well_defined(data: &DataSet) -> bool {
+    let normals: Vec<Vector3<f64>> = data.planes().iter().filter(|p| !p.estimated).map(|p| p.plane.normal()).collect();
+    if normals.len() < 3 {
+        return false;
+    }
+    let n = DMatrix::from_fn(normals.len(), 3, |i, j| normals[i][j]);
+    n.singular_values().min() > MEET_SIGMA_MIN
+}
+
+/// σ_min of the normal matrix below which the planes' meeting point is too far to name a scale.
+const MEET_SIGMA_MIN: f64 = 1e-2;
+
 fn spreads_in_3d(model: &Model, data: &DataSet) -> bool {
     let tips: Vec<Vector3<f64>> =
         readings(data).iter().map(|q| tool_pose(model, model.values(), q).unwrap().translation).collect();
@@ -347,7 +363,7 @@ proptest! {
             let known = data.planes().iter().filter(|p| !p.estimated).count();
             if points || prismatic {
                 prop_assert_eq!(count(&report, LossKind::Scale), 0, "{}", report.summary());
-            } else if known < 4 {
+            } else if known < 4 && meet_well_defined(&data) {
                 prop_assert_eq!(count(&report, LossKind::Scale), 1, "{}", report.summary());
             }
         }

@@ -206,7 +206,7 @@ fn bad_input_fails_naming_the_item() {
 }
 
 /// The must-show with 100 seeds (a few minutes in release):
-/// `cargo test --release -p planecal-core --test plan -- --ignored` (docs/plan.md).
+/// `cargo test --release -p planecal-core --test integration -- plan:: --ignored` (docs/plan.md).
 #[test]
 #[ignore]
 fn must_show_setup_i_100_seeds() {
