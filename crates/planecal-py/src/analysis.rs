@@ -223,7 +223,7 @@ pub(crate) fn observe_py(
 ) -> PyResult<PyObservabilityReport> {
     let options = observe_options(scaling, rank_tolerance, prefer)?;
     let (m, d) = (&model.inner, &data.inner);
-    let inner = run_core(py, || {
+    let (inner, inputs) = run_core(py, || {
         let layout = Layout::new(d, m.free_indices());
         let problem = Problem::new(m, d, &layout)?;
         let mut report = observe::analyze(&problem, &Estimate::initial(m, d), &options)?;
@@ -232,9 +232,9 @@ pub(crate) fn observe_py(
             let plan = planecal_core::plan::PlanOptions::default();
             observe::predict_fixes(m, d, &m.free_indices(), &mut report, &plan)?;
         }
-        Ok(report)
+        Ok((report, report::inputs(m, d)))
     })?;
-    Ok(PyObservabilityReport { inner, inputs: report::inputs(m, d) })
+    Ok(PyObservabilityReport { inner, inputs })
 }
 
 /// The result of a calibration (planecal_core::identify::Calibration).
@@ -569,10 +569,11 @@ pub(crate) fn calibrate(
     }
     .options()?;
     let (m, d) = (&model.inner, &data.inner);
-    let inner = run_core(py, || identify::calibrate(m, d, &options))?;
+    // The copies of the inputs the result keeps are made without the GIL too.
+    let (inner, inputs) = run_core(py, || Ok((identify::calibrate(m, d, &options)?, report::inputs(m, d))))?;
     // `calibrate` always sets the model; make the invariant explicit instead of panicking later.
     if inner.model.is_none() {
         return Err(planecal_core::Error::Numerical("the calibration returned no model".into())).or_py();
     }
-    Ok(PyCalibration { inner, inputs: report::inputs(m, d) })
+    Ok(PyCalibration { inner, inputs })
 }

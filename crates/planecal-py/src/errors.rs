@@ -118,9 +118,9 @@ where
 /// waits for, long against the microseconds the check costs.
 const SIGNAL_POLL: Duration = Duration::from_millis(50);
 
-/// Like [`run_core`], for long calls that must stop on Ctrl-C: `f` runs on a worker thread
-/// with a cancellation hook, while this (the main) thread — the only one on which Python runs
-/// signal handlers — checks for signals every [`SIGNAL_POLL`]. A signal whose handler raises
+/// Like [`run_core`], for long calls that must stop on Ctrl-C: called from Python's main thread
+/// (the only one on which Python runs signal handlers), `f` runs on a worker thread with a
+/// cancellation hook while this thread checks for signals every [`SIGNAL_POLL`]. A signal whose handler raises
 /// (KeyboardInterrupt) sets the hook, the core stops at its next check, and that exception is
 /// what the caller gets.
 pub(crate) fn run_core_interruptible<T, F>(py: Python<'_>, f: F) -> PyResult<T>
@@ -128,6 +128,11 @@ where
     T: Send,
     F: Send + FnOnce(&(dyn Fn() -> bool + Sync)) -> planecal_core::Result<T>,
 {
+    // Python runs signal handlers on its main thread only: from any other thread a poll would
+    // only take the GIL, so the call runs as a plain one there.
+    if !on_main_thread(py)? {
+        return run_core(py, || f(&|| false));
+    }
     let cancel = AtomicBool::new(false);
     let mut interrupt: Option<PyErr> = None;
     let outcome = py.detach(|| {
@@ -163,6 +168,12 @@ where
         Ok(result) => result.or_py(),
         Err(msg) => Err(PlanecalError::new_err(format!("internal error in planecal-core (please report): {msg}"))),
     }
+}
+
+/// Whether the calling thread is Python's main thread (the one that runs signal handlers).
+fn on_main_thread(py: Python<'_>) -> PyResult<bool> {
+    let threading = py.import("threading")?;
+    Ok(threading.call_method0("current_thread")?.is(&threading.call_method0("main_thread")?))
 }
 
 /// Like [`run_core`] but keeps the GIL (for short calls).

@@ -9,7 +9,7 @@ use pyo3::types::PyDict;
 
 use crate::analysis::{FitArgs, PyCalibration};
 use crate::arrays::{out, rows, vector};
-use crate::errors::{OrPy, data_err, guard, run_core};
+use crate::errors::{OrPy, data_err, run_core};
 use crate::measure::PyDataSet;
 use crate::model::PyModel;
 use crate::report::{self, Inputs};
@@ -109,10 +109,6 @@ pub(crate) fn select_model<'py>(
     }
     .options()?;
     let m = &model.inner;
-    let cands = match candidates {
-        None => select::default_candidates(m),
-        Some(lists) => guard(|| select::candidates_from_patterns(m, &lists))?,
-    };
     let folds = Folds::from_name(holdout, folds, seed).or_py()?;
     let at: Option<Vec<Vec<f64>>> = match predict_at {
         None => None,
@@ -123,9 +119,15 @@ pub(crate) fn select_model<'py>(
     };
     let d = &data.inner;
     let poses = touch_poses.map(select::pose_ids);
-    let sel = run_core(py, || select::select_model(m, d, &cands, folds, poses.as_deref(), &fit, at.as_deref()))?;
+    let (sel, inputs) = run_core(py, || {
+        let cands = match candidates {
+            None => select::default_candidates(m),
+            Some(lists) => select::candidates_from_patterns(m, &lists)?,
+        };
+        let sel = select::select_model(m, d, &cands, folds, poses.as_deref(), &fit, at.as_deref())?;
+        Ok((sel, report::inputs(m, d)))
+    })?;
     let calibration = sel.calibration.clone().ok_or_else(|| data_err("the selection returned no calibration"))?;
-    let inputs = report::inputs(m, d);
     Ok((PySelection { inner: sel, inputs: inputs.clone() }, PyCalibration { inner: calibration, inputs }))
 }
 
