@@ -271,6 +271,19 @@ fn random_model_data(
     points: bool,
     seed: u64,
 ) -> DataSet {
+    random_model_data_sized(model, links, n_planes, estimated, points, seed, 15)
+}
+
+/// [`random_model_data`] with up to `per_plane` touches on each plane.
+fn random_model_data_sized(
+    model: &Model,
+    links: &[planecal_core::Link],
+    n_planes: usize,
+    estimated: &[bool],
+    points: bool,
+    seed: u64,
+    per_plane: usize,
+) -> DataSet {
     let mut rng = stream_rng(seed, &[3]);
     let draw = |rng: &mut rand_chacha::ChaCha8Rng| {
         let raw: Vec<f64> = (0..links.len()).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -283,8 +296,8 @@ fn random_model_data(
         let n = random_normal(&mut rng);
         let plane = Plane::new(n, -n.dot(&tool_pose(model, model.values(), &q_ref).unwrap().translation)).unwrap();
         let mut qs = vec![q_ref];
-        for _ in 0..200 {
-            if qs.len() == 15 {
+        for _ in 0..200 * per_plane.div_ceil(15) {
+            if qs.len() == per_plane {
                 break;
             }
             if let Some(q) = onto_plane(model, &plane, &draw(&mut rng)) {
@@ -359,12 +372,14 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
 
-    /// The analysis runs its halves side by side on rayon's pool: over random chains, free
-    /// sets, known and estimated planes, points and both column scalings, the calibration is
-    /// the same, to the last bit, from outside any pool and inside pools of one, two and three
-    /// threads.
+    /// A calibration runs on the calling thread, and on rayon's threads only the row blocks of
+    /// large data sets: over random chains, free sets, known and estimated planes, points, both
+    /// column scalings, and data sets small or large enough for parallel row blocks, the
+    /// calibration is the same, to the last bit, from outside any pool and inside pools of one,
+    /// two and three threads.
     #[test]
     fn the_calibration_does_not_depend_on_the_threads(
+        large in any::<bool>(),
         base in pose6_s(),
         geoms in prop::collection::vec(geometry_of(moving_joint_s()), 2..=6),
         tool in prop::array::uniform3(-0.2..0.2f64),
@@ -380,7 +395,9 @@ proptest! {
         let names: Vec<String> = model.parameters().iter().zip(free_bits.iter().cycle()).filter(|(_, b)| **b).map(|(p, _)| p.name.clone()).collect();
         let refs: Vec<&str> = names.iter().map(String::as_str).collect();
         let model = model.with_free(&["*"], true).unwrap().with_free(&refs, false).unwrap();
-        let data = random_model_data(&model, &links, planes_used, &estimated, points, seed);
+        // 400 touches per plane: above the rows of one parallel block (1024 readings).
+        let per_plane = if large { 400 } else { 15 };
+        let data = random_model_data_sized(&model, &links, planes_used, &estimated, points, seed, per_plane);
         let mut options = FitOptions::default();
         if unit_columns {
             options.observe.scaling = planecal_core::observe::Scaling::UnitColumns;

@@ -62,8 +62,8 @@ pub const PLAUSIBLE_ANGLE: f64 = std::f64::consts::TAU;
 const ZERO_OFFSETS_DEG: [f64; 3] = [90.0, -90.0, 180.0];
 /// Readings scored per hypothesis (a spread sample beyond this): a convention error moves the
 /// residuals by millimetres to metres, which a few thousand readings resolve as well as a
-/// million, and every hypothesis costs a base registration over them (a 10⁶-touch log took
-/// 45–55 s to diagnose in full, against under 2 s for the whole fit).
+/// million, and every hypothesis costs a base registration over them (a full diagnosis of a
+/// 10⁶-touch log takes far longer than its fit: docs/benchmarks.md).
 pub const DIAGNOSIS_READINGS: usize = 2000;
 /// Touches of each plane always kept in the sample, so that an estimated plane keeps enough
 /// touches for its guess to be refitted under each hypothesis.

@@ -34,7 +34,6 @@
 pub mod compensate;
 pub mod diagnose;
 pub mod error;
-mod handoff;
 pub mod identify;
 pub mod ik;
 pub mod io;
@@ -49,6 +48,7 @@ pub mod register;
 pub mod report;
 pub mod sanity;
 pub mod select;
+mod simd;
 pub mod simulate;
 mod trig;
 

@@ -5,7 +5,7 @@
 //! about one ulp, at a fraction of the cost of the general libm call, which must also serve
 //! huge arguments. Large or non-finite arguments go to the standard library.
 
-use crate::kinematics::LANES;
+use crate::simd::LANES;
 
 /// Beyond this the reduction below loses exactness (`k · PIO2_HI` must stay exact).
 const LIMIT: f64 = 1.0e5;

@@ -310,8 +310,8 @@ fn try_step(
 ///
 /// `R` is already triangular and `√λ·D` diagonal, so Givens rotations fold each damping row into
 /// a copy of `R` (MINPACK's `qrsolv`): about k³ operations, where a dense QR of the 2k × k stack
-/// would redo the triangle's work (a third of a small fit's LM outside the passes over the data,
-/// in the profile). nalgebra and faer offer only the dense factorisations.
+/// would redo the triangle's work (docs/benchmarks.md has the profile). nalgebra and faer offer
+/// only the dense factorisations.
 fn damped_step(rmat: &DMatrix<f64>, qtr: &DVector<f64>, dscale: &[f64], lambda: f64) -> Option<DVector<f64>> {
     let k = dscale.len();
     // `R` row by row: each rotation updates a row of the triangle against the damping row, so

@@ -376,23 +376,20 @@ pub fn calibrate(model: &Model, data: &DataSet, options: &FitOptions) -> Result<
     let layout = Layout::new(data, model.free_indices());
     let problem = Problem::new(model, data, &layout)?;
     let start = Estimate::initial(model, data);
-    // The first fit needs only the identifiable set: it runs while the analysis words the lost
-    // directions, from the analysis's reduction of the set and its residuals at the start.
-    let (report, (active, r0, mut run)) =
-        observe::analyze_then(&problem, &start, &options.observe, |identifiable, analysed| {
-            let mut active = identifiable.to_vec();
-            active.sort_unstable();
-            let (first, r0) = match analysed {
-                Some(observe::Start { factor, residuals }) => (Some(factor), residuals),
-                None => {
-                    let mut r0 = vec![0.0; problem.n_rows()];
-                    problem.residuals(&start, &mut r0);
-                    (None, r0)
-                }
-            };
-            let run = lm::run(&problem, &start, &active, None, first, &options.lm);
-            (active, r0, run)
-        })?;
+    // The fit starts from the analysis's reduction of the identifiable set and its residuals
+    // at the start: no pass over the data before the first step.
+    let (report, analysed) = observe::analyze_for_fit(&problem, &start, &options.observe)?;
+    let mut active = report.identifiable.clone();
+    active.sort_unstable();
+    let (first, r0) = match analysed {
+        Some(observe::Start { factor, residuals }) => (Some(factor), residuals),
+        None => {
+            let mut r0 = vec![0.0; problem.n_rows()];
+            problem.residuals(&start, &mut r0);
+            (None, r0)
+        }
+    };
+    let mut run = lm::run(&problem, &start, &active, None, first, &options.lm);
     let names = report.columns.clone();
     let residuals_before = residual_stats(data, &r0);
 

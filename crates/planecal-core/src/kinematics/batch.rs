@@ -86,8 +86,8 @@ pub fn projected_jacobians(
 
 /// `rows × width` values, row `i` written by `fill(ws, i, row)` — which must write every value
 /// of the row — in parallel with one [`Workspace`] per task. The rows go straight into
-/// uninitialised memory: zeroing a 10⁴ × 3 × 60 result first cost about a third as many
-/// instructions as computing it (callgrind, from Python).
+/// uninitialised memory: zeroing a large result first is a pass over it as long as a good part
+/// of computing it (docs/benchmarks.md).
 fn par_rows(
     model: &Model,
     rows: usize,

@@ -29,14 +29,12 @@ pub mod batch;
 mod forward;
 mod jacobian;
 mod joint_jacobian;
-mod simd;
 mod workspace;
 
 pub use axes::joint_axes;
 pub use forward::{tool_point, tool_pose};
 pub use jacobian::{point_jacobian, projected_jacobian};
 pub use joint_jacobian::joint_jacobian;
-pub(crate) use simd::{LANES, Width};
 pub use workspace::Workspace;
 
 #[cfg(doc)]

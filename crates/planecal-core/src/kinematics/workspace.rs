@@ -5,13 +5,13 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 
 use super::Pose;
-use super::simd::{LANES, Width};
 use crate::model::{Axis, Elementary, Model};
+use crate::simd::{Kernel, LANES, Lanes, Vector, Width};
 use crate::trig::{sin_cos, sin_cos_lanes};
 
 /// `LANES` motions' Plücker lines, one array per coordinate (`w.x, w.y, w.z, m.x, m.y, m.z`),
 /// so the columns of a block are six vector products and five vector sums.
-type Block = [[f64; LANES]; 6];
+type Block = [Vector; 6];
 
 /// The chain between two joints, compiled for one parameter vector: a constant rigid motion
 /// `C`, then (except for the last) the joint's own motion.
@@ -118,32 +118,30 @@ impl Workspace {
         q: &[f64],
         directions: [Vector3<f64>; D],
     ) -> Vector3<f64> {
-        match self.width {
-            Width::Baseline => self.sweep_any::<D, false>(model, params, q, directions),
-            // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
-            #[cfg(target_arch = "x86_64")]
-            Width::Avx2 => unsafe { self.sweep_avx2::<D>(model, params, q, directions) },
+        /// The sweep as a kernel of the workspace's width.
+        struct Sweep<'a, const D: usize> {
+            ws: &'a mut Workspace,
+            model: &'a Model,
+            params: &'a [f64],
+            q: &'a [f64],
+            directions: [Vector3<f64>; D],
         }
+        impl<const D: usize> Kernel for Sweep<'_, D> {
+            type Output = Vector3<f64>;
+            #[inline(always)]
+            fn run<L: Lanes>(self, lanes: L) -> Vector3<f64> {
+                self.ws.sweep_any(lanes, self.model, self.params, self.q, self.directions)
+            }
+        }
+        let width = self.width;
+        width.run(Sweep { ws: self, model, params, q, directions })
     }
 
-    /// [`Workspace::sweep_any`] compiled with AVX2: the same operations, four lanes at a time.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn sweep_avx2<const D: usize>(
-        &mut self,
-        model: &Model,
-        params: &[f64],
-        q: &[f64],
-        directions: [Vector3<f64>; D],
-    ) -> Vector3<f64> {
-        self.sweep_any::<D, true>(model, params, q, directions)
-    }
-
-    /// The body of [`Workspace::sweep`], inlined into each width's function; `AVX2`: the
-    /// columns with AVX2 vectors (only when the CPU has them).
+    /// The body of [`Workspace::sweep`], inlined into each width's function.
     #[inline(always)]
-    fn sweep_any<const D: usize, const AVX2: bool>(
+    fn sweep_any<const D: usize, L: Lanes>(
         &mut self,
+        lanes: L,
         model: &Model,
         params: &[f64],
         q: &[f64],
@@ -154,7 +152,7 @@ impl Workspace {
             return self.sweep_back::<false>(params, q);
         }
         let tip = self.sweep_back::<true>(params, q);
-        self.sweep_columns::<D, AVX2>(directions);
+        self.sweep_columns(lanes, directions);
         tip
     }
 
@@ -264,7 +262,7 @@ impl Workspace {
     /// frame) after a recording [`Workspace::sweep_back`]: per span, the wrenches `(p × n, n)`
     /// and every motion's column.
     #[inline(always)]
-    fn sweep_columns<const D: usize, const AVX2: bool>(&mut self, mut directions: [Vector3<f64>; D]) {
+    fn sweep_columns<const D: usize, L: Lanes>(&mut self, lanes: L, mut directions: [Vector3<f64>; D]) {
         let Workspace { spans, blocks, sines, cosines, points, columns, .. } = self;
         // One length for the per-span arrays, so the loop indexes them without checks.
         let count = spans.len();
@@ -280,13 +278,7 @@ impl Workspace {
                 let f = p.cross(n);
                 let out = &mut out[start..start + blocks.len() * LANES];
                 let wrench = [f.x, f.y, f.z, n.x, n.y, n.z];
-                #[cfg(target_arch = "x86_64")]
-                if AVX2 {
-                    // SAFETY: `AVX2` is set only by `sweep_avx2`, run only on CPUs with AVX2.
-                    unsafe { block_columns_avx2(blocks, wrench, out) };
-                    continue;
-                }
-                block_columns(blocks, wrench, out);
+                lanes.block_columns(blocks, wrench, out);
             }
             // The directions in the next span's frame: undo C, then the joint's rotation.
             let Some(m) = span.joint else { break };
@@ -296,49 +288,6 @@ impl Workspace {
                     *n = rotate_point(m.axis, -sines[i], cosines[i], n);
                 }
             }
-        }
-    }
-}
-
-/// The columns `lines · wrench` of `blocks`, into `out` (`LANES` values per block), summed in
-/// the same order at every vector width.
-#[inline(always)]
-fn block_columns(blocks: &[Block], wrench: [f64; 6], out: &mut [f64]) {
-    let [f0, f1, f2, n0, n1, n2] = wrench;
-    for (o, [a, b, c, d, e, g]) in out.chunks_exact_mut(LANES).zip(blocks) {
-        let o: &mut [f64; LANES] = o.try_into().expect("a chunk of LANES values");
-        for j in 0..LANES {
-            o[j] = a[j] * f0 + b[j] * f1 + c[j] * f2 + d[j] * n0 + e[j] * n1 + g[j] * n2;
-        }
-    }
-}
-
-/// [`block_columns`] with AVX2 vectors, one block per vector: the same products and sums in
-/// the same order. (Written with intrinsics because the compiler, left to itself, vectorises
-/// across blocks with gathers instead.)
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn block_columns_avx2(blocks: &[Block], wrench: [f64; 6], out: &mut [f64]) {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
-    const { assert!(LANES == 4, "an AVX2 vector holds four f64") };
-    let [f0, f1, f2, n0, n1, n2] = wrench;
-    let (f0, f1, f2) = (_mm256_set1_pd(f0), _mm256_set1_pd(f1), _mm256_set1_pd(f2));
-    let (n0, n1, n2) = (_mm256_set1_pd(n0), _mm256_set1_pd(n1), _mm256_set1_pd(n2));
-    // Checked once, so the loop stores through a pointer without a per-block bounds check.
-    assert_eq!(out.len(), blocks.len() * LANES, "one vector of columns per block");
-    let out = out.as_mut_ptr();
-    for (i, [a, b, c, d, e, g]) in blocks.iter().enumerate() {
-        // SAFETY: every row of a block holds LANES = 4 values, and `out` holds LANES values
-        // per block (asserted above), so `out + LANES·i` has 4 values.
-        unsafe {
-            let mut sum = _mm256_mul_pd(_mm256_loadu_pd(a.as_ptr()), f0);
-            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(b.as_ptr()), f1));
-            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(c.as_ptr()), f2));
-            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(d.as_ptr()), n0));
-            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(e.as_ptr()), n1));
-            sum = _mm256_add_pd(sum, _mm256_mul_pd(_mm256_loadu_pd(g.as_ptr()), n2));
-            _mm256_storeu_pd(out.add(i * LANES), sum);
         }
     }
 }

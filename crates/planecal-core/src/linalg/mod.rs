@@ -1,9 +1,10 @@
-//! Dense linear algebra of the core: thin wrappers over faer's decompositions with the
-//! parallelism chosen per call (small per-iteration work stays sequential: faer's threads cost
-//! more than they save there), and the few kernels faer has no form of — the structured fold of
-//! the streamed reduction, the Gram–Schmidt update of the column selection, the largest
-//! eigenvalue by bisection and (`singular_values`) singular values without vectors — on one set
-//! of dot products and updates that give the same bits at every vector width.
+//! Dense linear algebra of the core: faer's decompositions (QR, SVD, tridiagonalisation) called
+//! with the parallelism chosen per size (small per-iteration work stays on the thread: faer's
+//! threads cost more than they save there), and the kernels faer has no form of — the
+//! structured fold of the streamed reduction, the Gram–Schmidt update of the column selection,
+//! the largest eigenvalue by bisection and (`singular_values`) singular values without vectors.
+//! The fold and the update are hand-written over [`crate::simd`]'s vector operations, which
+//! give the same bits at every vector width.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::{qr::no_pivoting::factor as qr, svd};
@@ -11,34 +12,17 @@ use faer::{Mat, MatRef, Par};
 use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
-use crate::kinematics::Width;
+use crate::simd::{Baseline, Kernel, LANES, Lanes, Vector, Width};
 
 mod singular_values;
 
-/// Parallelism for a dense operation on a `rows × cols` matrix: sequential inside
-/// [`sequential`].
+/// Entries from which a dense operation goes to rayon's threads: below it, faer's threads cost
+/// more than they save (the per-iteration factors of a fit are far smaller).
+const PARALLEL_ENTRIES: usize = 1 << 18;
+
+/// Parallelism for a dense operation on a `rows × cols` matrix.
 pub(crate) fn par_for(rows: usize, cols: usize) -> Par {
-    if rows * cols >= 1 << 18 && !SEQUENTIAL.get() { Par::rayon(0) } else { Par::Seq }
-}
-
-thread_local! {
-    /// Set while [`sequential`] runs its work on this thread.
-    static SEQUENTIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
-}
-
-/// Runs `work` with every dense operation of this module on this thread: for work another
-/// thread may wait for (crate::handoff), which must not enter rayon (a join could run another
-/// job in the meantime, one that waits in turn for the waiter). The results are those of the
-/// same work anywhere else under `sequential`.
-pub(crate) fn sequential<T>(work: impl FnOnce() -> T) -> T {
-    struct Restore(bool);
-    impl Drop for Restore {
-        fn drop(&mut self) {
-            SEQUENTIAL.set(self.0);
-        }
-    }
-    let _restore = Restore(SEQUENTIAL.replace(true));
-    work()
+    if rows * cols >= PARALLEL_ENTRIES { Par::rayon(0) } else { Par::Seq }
 }
 
 /// The `cols × cols` upper-triangular factor `R` of `A = QR` (rows shorter than `cols` are
@@ -86,13 +70,12 @@ pub(crate) fn compress_rows(a: &DMatrix<f64>, b: DMatrix<f64>) -> (DMatrix<f64>,
 /// reflector that zeroes column `j` of the block touches row `j` of `T` and the block only, so a
 /// fold costs `2·rows·cols²` flops and no triangular bookkeeping. faer (the kept linear-algebra
 /// library) has no such structured update, and its dense blocked QR of the stacked
-/// `(cols + rows) × cols` matrix spent most of its instructions on block reflectors and
-/// triangular products at these sizes (the four folds of a 120-touch UR5 calibration, 146 × 44
-/// once and 146 × 26 three times: 1.61 M instructions; these 0.51 M).
+/// `(cols + rows) × cols` matrix spends most of its work at these sizes on block reflectors and
+/// triangular products (docs/benchmarks.md has the profile).
 ///
 /// The buffer comes from, and goes back to, a few kept on each thread ([`SPARE_BUFFERS`]): a
 /// fit reduces at every iteration with the same sizes, and zeroing a fresh buffer of a hundred
-/// block rows cost about a third of the fold itself. Only `T` must start at zero; every block
+/// block rows is a pass as long as a good part of the fold itself. Only `T` must start at zero; every block
 /// entry is written before a fold reads it ([`Triangularizer::block_mut`]).
 pub(crate) struct Triangularizer {
     /// Column-major, leading dimension `cols + max_block`: `T` on top, the block below.
@@ -149,12 +132,21 @@ impl Triangularizer {
     pub(crate) fn fold(&mut self, rows: usize) {
         let (n, ld) = (self.cols, self.ld());
         assert!(n + rows <= ld, "a block of {rows} rows in a buffer for {}", ld - n);
-        match self.width {
-            Width::Baseline => fold_columns::<false>(&mut self.work, ld, n, rows),
-            // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
-            #[cfg(target_arch = "x86_64")]
-            Width::Avx2 => unsafe { fold_columns_avx2(&mut self.work, ld, n, rows) },
+        /// The fold as a kernel of the triangularizer's width.
+        struct Fold<'a> {
+            work: &'a mut [f64],
+            ld: usize,
+            n: usize,
+            rows: usize,
         }
+        impl Kernel for Fold<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn run<L: Lanes>(self, lanes: L) {
+                fold_columns(lanes, self.work, self.ld, self.n, self.rows);
+            }
+        }
+        self.width.run(Fold { work: &mut self.work, ld, n, rows });
     }
 
     /// The factor `T` (`cols × cols`, upper triangular; zero before any block).
@@ -179,47 +171,38 @@ impl Drop for Triangularizer {
     }
 }
 
-/// [`fold_columns`] compiled with AVX2: the same operations in the same order, four lanes at a
-/// time, so the same bits as the baseline.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn fold_columns_avx2(work: &mut [f64], ld: usize, n: usize, rows: usize) {
-    fold_columns::<true>(work, ld, n, rows)
-}
-
 /// One Householder reflector per column `j` of `[T; B]` (column-major, leading dimension `ld`,
 /// `T` the top `n` rows, upper triangular, `B` the `rows` rows from row `n`): it maps
 /// `(T[j, j], B[:, j])` to `(β, 0)` and is applied to the columns right of `j`. Afterwards `T`
 /// is the factor of the stack and `B` holds the reflectors (not needed: the caller overwrites
 /// it with the next block). `T` keeps zeros below its diagonal, so `RᵀR` of the result equals
-/// that of the stack up to round-off. `AVX2`: the dot products and updates with AVX2 vectors
-/// (only when the CPU has them).
+/// that of the stack up to round-off.
 #[inline(always)]
-fn fold_columns<const AVX2: bool>(work: &mut [f64], ld: usize, n: usize, rows: usize) {
+fn fold_columns<L: Lanes>(lanes: L, work: &mut [f64], ld: usize, n: usize, rows: usize) {
     for j in 0..n {
         let (left, right) = work.split_at_mut((j + 1) * ld);
         let col = &mut left[j * ld..];
         let (head, tail) = col.split_at_mut(n);
         let v = &mut tail[..rows];
-        let Some(tau) = make_reflector::<AVX2>(&mut head[j], v) else { continue };
+        let Some(tau) = make_reflector(lanes, &mut head[j], v) else { continue };
         // Two columns at a time share the loads of `v`; each column's sums are those of one.
         let mut pairs = right.chunks_exact_mut(2 * ld);
         for pair in &mut pairs {
             let (first, second) = pair.split_at_mut(ld);
             let ((t1, b1), (t2, b2)) = (first.split_at_mut(n), second.split_at_mut(n));
             let (b1, b2) = (&mut b1[..rows], &mut b2[..rows]);
-            let (d1, d2) = dot2::<AVX2>(v, b1, b2);
+            let (d1, d2) = dot2(lanes, v, b1, b2);
             let (s1, s2) = (tau * (t1[j] + d1), tau * (t2[j] + d2));
             t1[j] -= s1;
             t2[j] -= s2;
-            axpy2::<AVX2>(-s1, -s2, v, b1, b2);
+            axpy2(lanes, -s1, -s2, v, b1, b2);
         }
         if let Some(last) = pairs.into_remainder().get_mut(..ld) {
             let (t, b) = last.split_at_mut(n);
             let b = &mut b[..rows];
-            let s = tau * (t[j] + dot::<AVX2>(v, b));
+            let s = tau * (t[j] + dot(lanes, v, b));
             t[j] -= s;
-            axpy::<AVX2>(-s, v, b);
+            axpy(lanes, -s, v, b);
         }
     }
 }
@@ -228,10 +211,10 @@ fn fold_columns<const AVX2: bool>(work: &mut [f64], ld: usize, n: usize, rows: u
 /// `x ← v`; returns `τ`, or `None` when `x` is already zero (the identity). Squares are summed
 /// unscaled: the reduced columns are weighted, scaled Jacobian entries and residuals, many
 /// orders of magnitude inside the range where a sum of squares neither overflows nor
-/// underflows to zero, and the bidiagonalization scales its matrix to entries of at most 1.
+/// underflows to zero.
 #[inline(always)]
-fn make_reflector<const AVX2: bool>(alpha: &mut f64, x: &mut [f64]) -> Option<f64> {
-    let sq = dot::<AVX2>(x, x);
+fn make_reflector<L: Lanes>(lanes: L, alpha: &mut f64, x: &mut [f64]) -> Option<f64> {
+    let sq = dot(lanes, x, x);
     if sq == 0.0 {
         return None;
     }
@@ -246,42 +229,25 @@ fn make_reflector<const AVX2: bool>(alpha: &mut f64, x: &mut [f64]) -> Option<f6
     Some((beta - a) / beta)
 }
 
-/// Lanes of the dot product's partial sums: one AVX2 vector (two SSE2 ones), summed in the same
-/// order at every width.
-const DOT_LANES: usize = 4;
-
-/// `a · b` (equal lengths) in [`DOT_LANES`] partial sums, `((s₀ + s₁) + (s₂ + s₃))` plus the
-/// tail in order: the same sums at every width. `AVX2`: with AVX2 vectors.
+/// The values of `len` that fill whole vectors.
 #[inline(always)]
-fn dot<const AVX2: bool>(a: &[f64], b: &[f64]) -> f64 {
+fn whole(len: usize) -> usize {
+    len / LANES * LANES
+}
+
+/// `a · b` (equal lengths) in [`LANES`] partial sums, `((s₀ + s₁) + (s₂ + s₃))` plus the tail
+/// in order: the same sums at every width.
+#[inline(always)]
+fn dot<L: Lanes>(lanes: L, a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len(), "a dot product of equal lengths");
-    let whole = a.len() / DOT_LANES * DOT_LANES;
-    let acc = if AVX2 {
-        #[cfg(target_arch = "x86_64")]
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; both
-        // slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
-        unsafe {
-            dot_lanes_avx2(a.as_ptr(), b.as_ptr(), whole)
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        unreachable!("AVX2 is an x86-64 width")
-    } else {
-        let mut acc = [0.0; DOT_LANES];
-        for (x, y) in a[..whole].chunks_exact(DOT_LANES).zip(b[..whole].chunks_exact(DOT_LANES)) {
-            for l in 0..DOT_LANES {
-                acc[l] += x[l] * y[l];
-            }
-        }
-        acc
-    };
-    finish_dot(acc, &a[whole..], &b[whole..])
+    let w = whole(a.len());
+    finish_dot(lanes.dot(&a[..w], &b[..w]), &a[w..], &b[w..])
 }
 
 /// A dot product from its partial sums and the values past the whole vectors:
 /// `((s₀ + s₁) + (s₂ + s₃))`, then the tail in order.
 #[inline(always)]
-fn finish_dot(acc: [f64; DOT_LANES], a: &[f64], b: &[f64]) -> f64 {
+fn finish_dot(acc: Vector, a: &[f64], b: &[f64]) -> f64 {
     let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     for (x, y) in a.iter().zip(b) {
         sum += x * y;
@@ -289,213 +255,72 @@ fn finish_dot(acc: [f64; DOT_LANES], a: &[f64], b: &[f64]) -> f64 {
     sum
 }
 
-/// `(a · b, a · c)`, each summed exactly as [`dot`] sums it; with AVX2 the loads of `a` are
-/// shared.
+/// `(a · b, a · c)`, each summed exactly as [`dot`] sums it.
 #[inline(always)]
-fn dot2<const AVX2: bool>(a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        assert!(a.len() == b.len() && a.len() == c.len(), "dot products of equal lengths");
-        let whole = a.len() / DOT_LANES * DOT_LANES;
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; the
-        // three slices hold `whole` values (asserted equal lengths, `whole ≤ a.len()`).
-        let (ab, ac) = unsafe { dot2_lanes_avx2(a.as_ptr(), b.as_ptr(), c.as_ptr(), whole) };
-        return (finish_dot(ab, &a[whole..], &b[whole..]), finish_dot(ac, &a[whole..], &c[whole..]));
-    }
-    (dot::<AVX2>(a, b), dot::<AVX2>(a, c))
-}
-
-/// The partial sums of `a · b` and `a · c` over the first `len` values, as
-/// [`dot_lanes_avx2`] computes each.
-///
-/// # Safety
-/// The CPU has AVX2; `a`, `b` and `c` point to `len` readable values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn dot2_lanes_avx2(
-    a: *const f64,
-    b: *const f64,
-    c: *const f64,
-    len: usize,
-) -> ([f64; DOT_LANES], [f64; DOT_LANES]) {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd};
-    let (mut ab, mut ac) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-    let mut out = ([0.0; DOT_LANES], [0.0; DOT_LANES]);
-    // SAFETY: `i + 4 ≤ len` values are readable at `a`, `b` and `c` (the caller's contract),
-    // and each output holds four values.
-    unsafe {
-        for i in (0..len).step_by(DOT_LANES) {
-            let x = _mm256_loadu_pd(a.add(i));
-            ab = _mm256_add_pd(ab, _mm256_mul_pd(x, _mm256_loadu_pd(b.add(i))));
-            ac = _mm256_add_pd(ac, _mm256_mul_pd(x, _mm256_loadu_pd(c.add(i))));
-        }
-        _mm256_storeu_pd(out.0.as_mut_ptr(), ab);
-        _mm256_storeu_pd(out.1.as_mut_ptr(), ac);
-    }
-    out
-}
-
-/// The [`DOT_LANES`] partial sums of `a · b` over the first `len` values (a multiple of the
-/// lanes), one AVX2 vector: lane `l` sums `a[i]·b[i]` for `i ≡ l`, in order, as the baseline.
-///
-/// # Safety
-/// The CPU has AVX2; `a` and `b` point to `len` readable values.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn dot_lanes_avx2(a: *const f64, b: *const f64, len: usize) -> [f64; DOT_LANES] {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_setzero_pd, _mm256_storeu_pd};
-    const { assert!(DOT_LANES == 4, "an AVX2 vector holds four f64") };
-    let mut acc = _mm256_setzero_pd();
-    let mut out = [0.0; DOT_LANES];
-    // SAFETY: `i + 4 ≤ len` values are readable at `a` and `b` (the caller's contract), and
-    // `out` holds four values.
-    unsafe {
-        for i in (0..len).step_by(DOT_LANES) {
-            acc = _mm256_add_pd(acc, _mm256_mul_pd(_mm256_loadu_pd(a.add(i)), _mm256_loadu_pd(b.add(i))));
-        }
-        _mm256_storeu_pd(out.as_mut_ptr(), acc);
-    }
-    out
+fn dot2<L: Lanes>(lanes: L, a: &[f64], b: &[f64], c: &[f64]) -> (f64, f64) {
+    assert!(a.len() == b.len() && a.len() == c.len(), "dot products of equal lengths");
+    let w = whole(a.len());
+    let (ab, ac) = lanes.dot2(&a[..w], &b[..w], &c[..w]);
+    (finish_dot(ab, &a[w..], &b[w..]), finish_dot(ac, &a[w..], &c[w..]))
 }
 
 /// `y ← y + s·x` (equal lengths; a multiply and an add per value at every width).
 #[inline(always)]
-fn axpy<const AVX2: bool>(s: f64, x: &[f64], y: &mut [f64]) {
+fn axpy<L: Lanes>(lanes: L, s: f64, x: &[f64], y: &mut [f64]) {
     assert_eq!(x.len(), y.len(), "an update of equal lengths");
-    let whole = if AVX2 { x.len() / DOT_LANES * DOT_LANES } else { 0 };
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; both
-        // slices hold `whole` values.
-        unsafe { axpy_avx2(s, x.as_ptr(), y.as_mut_ptr(), whole) };
-    }
-    for (y, x) in y[whole..].iter_mut().zip(&x[whole..]) {
+    let w = whole(x.len());
+    lanes.axpy(s, &x[..w], &mut y[..w]);
+    for (y, x) in y[w..].iter_mut().zip(&x[w..]) {
         *y += s * x;
     }
 }
 
-/// `y ← y + s·x` over the first `len` values (a multiple of four), with AVX2 vectors.
-///
-/// # Safety
-/// The CPU has AVX2; `x` points to `len` readable values, `y` to `len` writable ones.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn axpy_avx2(s: f64, x: *const f64, y: *mut f64, len: usize) {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
-    let s = _mm256_set1_pd(s);
-    // SAFETY: `i + 4 ≤ len` values are readable at `x` and writable at `y` (the caller's contract).
-    unsafe {
-        for i in (0..len).step_by(DOT_LANES) {
-            let sum = _mm256_add_pd(_mm256_loadu_pd(y.add(i)), _mm256_mul_pd(s, _mm256_loadu_pd(x.add(i))));
-            _mm256_storeu_pd(y.add(i), sum);
-        }
-    }
-}
-
-/// `y ← y + s·x` and `z ← z + t·x`, each as [`axpy`] computes it; with AVX2 the loads of `x`
-/// are shared.
+/// `y ← y + s·x` and `z ← z + t·x`, each as [`axpy`] computes it.
 #[inline(always)]
-fn axpy2<const AVX2: bool>(s: f64, t: f64, x: &[f64], y: &mut [f64], z: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if AVX2 {
-        assert!(x.len() == y.len() && x.len() == z.len(), "updates of equal lengths");
-        let whole = x.len() / DOT_LANES * DOT_LANES;
-        // SAFETY: `AVX2` is set only by the `_avx2` entry points (`fold_columns_avx2`,
-        // `project_out[_norm]_avx2`, `bidiagonalize_avx2`), run only on CPUs with AVX2; the
-        // three slices hold `whole` values, and `y`, `z` are distinct (two `&mut`).
-        unsafe { axpy2_avx2(s, t, x.as_ptr(), y.as_mut_ptr(), z.as_mut_ptr(), whole) };
-        for ((y, z), x) in y[whole..].iter_mut().zip(&mut z[whole..]).zip(&x[whole..]) {
-            *y += s * x;
-            *z += t * x;
-        }
-        return;
-    }
-    axpy::<AVX2>(s, x, y);
-    axpy::<AVX2>(t, x, z);
-}
-
-/// `y ← y + s·x`, `z ← z + t·x` over the first `len` values (a multiple of four), with AVX2.
-///
-/// # Safety
-/// The CPU has AVX2; `x` points to `len` readable values, `y` and `z` to `len` writable ones
-/// each, not overlapping.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[inline]
-unsafe fn axpy2_avx2(s: f64, t: f64, x: *const f64, y: *mut f64, z: *mut f64, len: usize) {
-    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_storeu_pd};
-    let (s, t) = (_mm256_set1_pd(s), _mm256_set1_pd(t));
-    // SAFETY: `i + 4 ≤ len` values are readable at `x` and writable at `y` and `z` (the
-    // caller's contract).
-    unsafe {
-        for i in (0..len).step_by(DOT_LANES) {
-            let v = _mm256_loadu_pd(x.add(i));
-            _mm256_storeu_pd(y.add(i), _mm256_add_pd(_mm256_loadu_pd(y.add(i)), _mm256_mul_pd(s, v)));
-            _mm256_storeu_pd(z.add(i), _mm256_add_pd(_mm256_loadu_pd(z.add(i)), _mm256_mul_pd(t, v)));
-        }
+fn axpy2<L: Lanes>(lanes: L, s: f64, t: f64, x: &[f64], y: &mut [f64], z: &mut [f64]) {
+    assert!(x.len() == y.len() && x.len() == z.len(), "updates of equal lengths");
+    let w = whole(x.len());
+    lanes.axpy2(s, t, &x[..w], &mut y[..w], &mut z[..w]);
+    for ((y, z), x) in y[w..].iter_mut().zip(&mut z[w..]).zip(&x[w..]) {
+        *y += s * x;
+        *z += t * x;
     }
 }
 
 /// Euclidean norm of `v`, summed as [`dot`] sums (four partial sums: vectorised at the baseline
 /// width, where a running sum would not be).
 pub(crate) fn norm(v: &[f64]) -> f64 {
-    dot::<false>(v, v).sqrt()
+    dot(Baseline, v, v).sqrt()
 }
 
-/// `v ← v − (b·v)·b`: takes the component along the unit vector `b` out of `v` (one modified
-/// Gram–Schmidt update), four lanes at a time where the CPU has AVX2 (the same sums and so the
-/// same bits at every width).
-pub(crate) fn project_out(v: &mut [f64], b: &[f64], width: Width) {
-    match width {
-        Width::Baseline => project_out_at::<false>(v, b),
-        // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
-        #[cfg(target_arch = "x86_64")]
-        Width::Avx2 => unsafe { project_out_avx2(v, b) },
+/// The Gram–Schmidt update of the column selection as a kernel: `v ← v − (b·v)·b`, then the
+/// norm of the result if `with_norm`.
+struct ProjectOut<'a> {
+    v: &'a mut [f64],
+    b: &'a [f64],
+    with_norm: bool,
+}
+
+impl Kernel for ProjectOut<'_> {
+    type Output = f64;
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) -> f64 {
+        let d = dot(lanes, self.b, self.v);
+        axpy(lanes, -d, self.b, self.v);
+        if self.with_norm { dot(lanes, self.v, self.v).sqrt() } else { 0.0 }
     }
 }
 
-/// [`project_out`] at one width (`AVX2`: with AVX2 vectors).
-#[inline(always)]
-fn project_out_at<const AVX2: bool>(v: &mut [f64], b: &[f64]) {
-    let d = dot::<AVX2>(b, v);
-    axpy::<AVX2>(-d, b, v);
-}
-
-/// [`project_out_at`] compiled with AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn project_out_avx2(v: &mut [f64], b: &[f64]) {
-    project_out_at::<true>(v, b)
+/// `v ← v − (b·v)·b`: takes the component along the unit vector `b` out of `v` (one modified
+/// Gram–Schmidt update), at `width` (the same sums and so the same bits at every width).
+pub(crate) fn project_out(v: &mut [f64], b: &[f64], width: Width) {
+    width.run(ProjectOut { v, b, with_norm: false });
 }
 
 /// [`project_out`], then the Euclidean norm of the result: bit for bit [`norm`] of it (the same
 /// four partial sums), at the width of the update, while `v` is in cache.
 pub(crate) fn project_out_norm(v: &mut [f64], b: &[f64], width: Width) -> f64 {
-    match width {
-        Width::Baseline => project_out_norm_at::<false>(v, b),
-        // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
-        #[cfg(target_arch = "x86_64")]
-        Width::Avx2 => unsafe { project_out_norm_avx2(v, b) },
-    }
-}
-
-/// [`project_out_norm`] at one width (`AVX2`: with AVX2 vectors).
-#[inline(always)]
-fn project_out_norm_at<const AVX2: bool>(v: &mut [f64], b: &[f64]) -> f64 {
-    project_out_at::<AVX2>(v, b);
-    dot::<AVX2>(v, v).sqrt()
-}
-
-/// [`project_out_norm_at`] compiled with AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn project_out_norm_avx2(v: &mut [f64], b: &[f64]) -> f64 {
-    project_out_norm_at::<true>(v, b)
+    width.run(ProjectOut { v, b, with_norm: true })
 }
 
 /// The `cols` singular values (non-increasing) of `a` (a wide `a` is first reduced to its square
@@ -604,8 +429,8 @@ pub(crate) fn lstsq(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
 /// faer tridiagonalizes `a` (the kept library does the `n³` work); the largest eigenvalue of the
 /// tridiagonal `T` is then found by bisection on Sturm counts ([`eigenvalues_below`]) instead of
 /// faer's QR iteration for every eigenvalue: the yardstick of the explanation needs only this
-/// one, and the iteration for all 42 of a UR5's columns cost 0.16 M instructions, a third of the
-/// solve (bisection: about 60 halvings of `n` divisions).
+/// one, and bisection costs about 60 halvings of `n` divisions where the iteration finds all
+/// `n` (docs/benchmarks.md has the profile).
 pub(crate) fn largest_eigenvalue(a: MatRef<'_, f64>) -> Option<f64> {
     use faer::linalg::evd::tridiag;
     if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
@@ -801,24 +626,13 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    use super::{Par, Triangularizer, Width, par_for, r_factor, sequential};
+    use super::{Par, Triangularizer, Width, par_for, r_factor};
 
-    /// Inside `sequential` a large operation stays on this thread; outside it goes to rayon;
-    /// the flag comes back after nested calls and after a panic inside.
+    /// Large operations go to rayon, the small ones of a fit's iterations stay on the thread.
     #[test]
-    fn sequential_keeps_large_operations_on_the_thread_and_restores_after_nesting_and_panics() {
-        let large = || par_for(1 << 10, 1 << 10);
-        assert!(matches!(large(), Par::Rayon(_)));
-        sequential(|| {
-            assert!(matches!(large(), Par::Seq));
-            sequential(|| assert!(matches!(large(), Par::Seq)));
-            assert!(matches!(large(), Par::Seq), "still sequential after a nested call");
-        });
-        assert!(matches!(large(), Par::Rayon(_)));
-        let caught = std::panic::catch_unwind(|| sequential(|| panic!("inside")));
-        assert!(caught.is_err());
-        assert!(matches!(large(), Par::Rayon(_)), "restored after the panic");
-        assert!(matches!(par_for(10, 10), Par::Seq), "small operations are sequential anyway");
+    fn only_large_operations_are_parallel() {
+        assert!(matches!(par_for(1 << 10, 1 << 10), Par::Rayon(_)));
+        assert!(matches!(par_for(120, 42), Par::Seq));
     }
 
     /// Random blocks of `rows` rows and `cols` columns, with one exactly zero column (a

@@ -14,7 +14,7 @@ use faer::MatRef;
 
 use super::{axpy, dot, make_reflector};
 use crate::error::{Error, Result};
-use crate::kinematics::Width;
+use crate::simd::{Kernel, Lanes, Width};
 
 /// Most QR sweeps per value before the iteration counts as failed: a bidiagonal's values
 /// converge in two or three sweeps each (the Wilkinson shift converges cubically), so the cap
@@ -42,46 +42,51 @@ pub(crate) fn singular_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
         work.extend((0..m).map(|i| a[(i, j)] / largest));
     }
     let (mut d, mut e) = (vec![0.0; n], vec![0.0; n - 1]);
-    match Width::detect() {
-        Width::Baseline => bidiagonalize::<false>(&mut work, m, n, &mut d, &mut e),
-        // SAFETY: `Width::Avx2` is chosen only when the CPU reports AVX2 (`Width::detect`).
-        #[cfg(target_arch = "x86_64")]
-        Width::Avx2 => unsafe { bidiagonalize_avx2(&mut work, m, n, &mut d, &mut e) },
-    }
+    Width::detect().run(Bidiagonalize { work: &mut work, m, n, d: &mut d, e: &mut e });
     bidiagonal_values(&mut d, &mut e)?;
     let mut values: Vec<f64> = d.iter().map(|x| x.abs() * largest).collect();
     values.sort_by(|x, y| y.total_cmp(x));
     Ok(values)
 }
 
-/// [`bidiagonalize`] compiled with AVX2: the same operations, four lanes at a time.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn bidiagonalize_avx2(work: &mut [f64], m: usize, n: usize, d: &mut [f64], e: &mut [f64]) {
-    bidiagonalize::<true>(work, m, n, d, e)
+/// [`bidiagonalize`] as a kernel of one width.
+struct Bidiagonalize<'a> {
+    work: &'a mut [f64],
+    m: usize,
+    n: usize,
+    d: &'a mut [f64],
+    e: &'a mut [f64],
+}
+
+impl Kernel for Bidiagonalize<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, lanes: L) {
+        bidiagonalize(lanes, self.work, self.m, self.n, self.d, self.e);
+    }
 }
 
 /// Reduces the column-major `m × n` matrix in `work` (`m ≥ n`) to the upper bidiagonal
 /// `(d, e)` with the same singular values: for each column a reflector from the left zeroes it
 /// below the diagonal, then one from the right zeroes its row right of the superdiagonal
 /// (LAPACK's `dgebd2`). Only the bidiagonal is kept; the reflectors, which only the singular
-/// vectors would need, are dropped. `AVX2`: the dot products and updates with AVX2 vectors.
+/// vectors would need, are dropped.
 #[inline(always)]
-fn bidiagonalize<const AVX2: bool>(work: &mut [f64], m: usize, n: usize, d: &mut [f64], e: &mut [f64]) {
+fn bidiagonalize<L: Lanes>(lanes: L, work: &mut [f64], m: usize, n: usize, d: &mut [f64], e: &mut [f64]) {
     let mut row = vec![0.0; n];
     let mut image = vec![0.0; m];
     for j in 0..n {
         // From the left: column j, rows j.., onto its diagonal.
         let (left, right) = work.split_at_mut((j + 1) * m);
         let (head, v) = left[j * m + j..].split_first_mut().expect("row j of column j");
-        let tau = make_reflector::<AVX2>(head, v);
+        let tau = make_reflector(lanes, head, v);
         d[j] = *head;
         if let Some(tau) = tau {
             for col in right.chunks_exact_mut(m) {
                 let (top, below) = col[j..].split_first_mut().expect("row j of a later column");
-                let s = tau * (*top + dot::<AVX2>(v, below));
+                let s = tau * (*top + dot(lanes, v, below));
                 *top -= s;
-                axpy::<AVX2>(-s, v, below);
+                axpy(lanes, -s, v, below);
             }
         }
         if j + 1 == n {
@@ -94,7 +99,7 @@ fn bidiagonalize<const AVX2: bool>(work: &mut [f64], m: usize, n: usize, d: &mut
             *x = work[(j + 1 + k) * m + j];
         }
         let (head, tail) = u.split_first_mut().expect("a superdiagonal entry");
-        let tau = make_reflector::<AVX2>(head, tail);
+        let tau = make_reflector(lanes, head, tail);
         e[j] = *head;
         let (Some(tau), true) = (tau, j + 1 < m) else { continue };
         // The block B = rows j + 1.., columns j + 1..; B ← B − τ·(B u)·uᵀ with u = (1, tail).
@@ -103,12 +108,12 @@ fn bidiagonalize<const AVX2: bool>(work: &mut [f64], m: usize, n: usize, d: &mut
         w.copy_from_slice(&work[(j + 1) * m + j + 1..(j + 2) * m]);
         for (k, &uk) in tail.iter().enumerate() {
             let c = j + 2 + k;
-            axpy::<AVX2>(uk, &work[c * m + j + 1..(c + 1) * m], w);
+            axpy(lanes, uk, &work[c * m + j + 1..(c + 1) * m], w);
         }
         for k in 0..width {
             let c = j + 1 + k;
             let uk = if k == 0 { 1.0 } else { tail[k - 1] };
-            axpy::<AVX2>(-tau * uk, w, &mut work[c * m + j + 1..(c + 1) * m]);
+            axpy(lanes, -tau * uk, w, &mut work[c * m + j + 1..(c + 1) * m]);
         }
     }
 }
@@ -352,22 +357,12 @@ mod tests {
     #[test]
     fn every_width_gives_the_same_values() {
         let a = Mat::from_fn(44, 42, |i, j| ((i * 42 + j) as f64 * 0.37).sin() * 10f64.powi((j % 5) as i32 - 3));
-        let run = |avx2: bool| {
+        let run = |width: Width| {
             let mut work: Vec<f64> = a.col_iter().flat_map(|c| c.iter().copied().collect::<Vec<_>>()).collect();
             let (mut d, mut e) = (vec![0.0; 42], vec![0.0; 41]);
-            if avx2 {
-                #[cfg(target_arch = "x86_64")]
-                // SAFETY: run only when the CPU reports AVX2.
-                unsafe {
-                    bidiagonalize_avx2(&mut work, 44, 42, &mut d, &mut e)
-                }
-            } else {
-                bidiagonalize::<false>(&mut work, 44, 42, &mut d, &mut e);
-            }
+            width.run(Bidiagonalize { work: &mut work, m: 44, n: 42, d: &mut d, e: &mut e });
             (d, e)
         };
-        if Width::detect() != Width::Baseline {
-            assert_eq!(run(true), run(false));
-        }
+        assert_eq!(run(Width::detect()), run(Width::Baseline));
     }
 }

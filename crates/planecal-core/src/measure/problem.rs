@@ -196,7 +196,7 @@ impl ActiveColumns {
         cost: &mut f64,
     ) {
         // The robot columns are most of a row: written without per-value bounds checks (the
-        // checked form cost twice the instructions of the value itself), after one check here.
+        // checks cost more than the values themselves), after one check here.
         assert!(row < out.nrows() && self.residual < out.ncols() && self.params_end <= kinematic.len());
         let (at, cs) = (out.as_mut().row_mut(row).as_ptr_mut(), out.col_stride());
         for &(j, p, scale) in &self.robot {

@@ -6,7 +6,6 @@ mod explain;
 mod indices;
 mod length_reference;
 mod scale;
-mod side;
 
 pub use checks::{Check, GUESS_MAX_TILT_DEG, planes_meeting_point};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
@@ -213,7 +212,7 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
         .map(|c| linalg::norm(residual.col(c).try_as_col_major().expect("owned columns are contiguous").as_slice()))
         .collect();
     let mut chosen: Vec<usize> = vec![];
-    let width = crate::kinematics::Width::detect();
+    let width = crate::simd::Width::detect();
     let accept = |residual: &mut Mat<f64>,
                   basis: &mut Mat<f64>,
                   open: &mut [bool],
@@ -266,7 +265,7 @@ fn select_columns(r: MatRef<'_, f64>, preferred: &[usize], rank: usize, threshol
 /// (and the cost falls as the arm shrinks). Holds one length of the identifiable set fixed (the
 /// last chosen robot length the scale moves) and says why, so the fit never runs along it.
 /// `scale` is [`scale::scale_direction`]'s answer at `est` (it reads only the tool side). The
-/// direction's tool motion waits for the yardstick, which the side work makes (side.rs).
+/// direction's tool motion is measured against the yardstick ([`HiddenScale::measured`]).
 #[allow(clippy::too_many_arguments)]
 fn hidden_scale(
     problem: &Problem<'_>,
@@ -388,7 +387,7 @@ impl HiddenScale {
 /// # }
 /// ```
 pub fn analyze(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions) -> Result<ObservabilityReport> {
-    Ok(analyze_then(problem, est, options, |_, _| ())?.0)
+    Ok(analyze_for_fit(problem, est, options)?.0)
 }
 
 /// The identification side of the analysis: the reduction of every column at the start, the
@@ -407,20 +406,12 @@ struct Selection {
 }
 
 /// Reduces every column at `est`, scales, takes the SVD and chooses the identifiable set
-/// (`preferred` columns first); `scales_known` gets the column scales as soon as they are.
-fn select(
-    problem: &Problem<'_>,
-    est: &Estimate,
-    options: &ObserveOptions,
-    preferred: &[usize],
-    scales_known: impl FnOnce(Vec<f64>),
-) -> Result<Selection> {
+/// (`preferred` columns first).
+fn select(problem: &Problem<'_>, est: &Estimate, options: &ObserveOptions, preferred: &[usize]) -> Result<Selection> {
     let all: Vec<usize> = (0..problem.n_cols()).collect();
     let mut residuals = vec![0.0; problem.n_rows()];
     let raw = problem.reduce_with_residuals(est, &all, None, &mut residuals);
     let scales = column_scales(&raw.r, options.scaling);
-    // The yardstick needs only the scales: the side takes it beside the SVD and the selection.
-    scales_known(scales.clone());
     let r = Mat::from_fn(raw.r.nrows(), raw.r.ncols(), |i, j| raw.r[(i, j)] * scales[j]);
     let sv = linalg::svd_values(r.as_ref())?;
     let threshold = options.rank_tolerance * sv.first().copied().unwrap_or(0.0);
@@ -438,19 +429,14 @@ pub(crate) struct Start {
     pub(crate) residuals: Vec<f64>,
 }
 
-/// [`analyze`], running `then` (a fit, or nothing) on the calling thread once the identifiable set is
-/// chosen, with that set (in selection order) and what a fit from `est` can start from (none
-/// without columns), while a pool job does the side work (side.rs: the tool sample, the
-/// yardstick beside the SVD and the selection, the words of the lost directions and the
-/// identifiable set's singular values beside the fit): a fit that needs only the set runs
-/// beside the rest of its own analysis. The report is the same, to the last bit, whoever runs
-/// what; `then`'s result is returned with it (thrown away when the analysis fails).
-pub(crate) fn analyze_then<T>(
+/// [`analyze`], and what a fit that starts from `est` reuses (none without columns): the
+/// identifiable columns' reduction and the residuals there, from the analysis's one pass over
+/// the data.
+pub(crate) fn analyze_for_fit(
     problem: &Problem<'_>,
     est: &Estimate,
     options: &ObserveOptions,
-    then: impl FnOnce(&[usize], Option<Start>) -> T,
-) -> Result<(ObservabilityReport, T)> {
+) -> Result<(ObservabilityReport, Option<Start>)> {
     options.validate()?;
     checks::check_plane_guesses(problem, est)?;
     let columns = problem.layout.column_names(problem.model, problem.data);
@@ -470,8 +456,7 @@ pub(crate) fn analyze_then<T>(
             checks: checks::run(problem, est),
             length_reference: length_reference::diagnose(problem, est, &[]),
         };
-        let fitted = then(&[], None);
-        return Ok((report, fitted));
+        return Ok((report, None));
     }
     let mut preferred = vec![];
     for name in &options.prefer {
@@ -480,55 +465,41 @@ pub(crate) fn analyze_then<T>(
             None => return Err(Error::UnknownParameter(name.clone())),
         }
     }
-    // The side work (tool sample, scale direction, yardstick, words, the identifiable set's
-    // values) goes to one pool job that walks it as the inputs arrive, while this thread
-    // reduces, selects and fits (side.rs); a piece the job has not claimed when this thread
-    // needs it runs here. The results do not depend on who runs what.
     let kinds = problem.layout.column_kinds(problem.model);
-    let at = side::Inputs { problem, est, columns: &columns, kinds: &kinds };
-    let side = side::Side::default();
-    let caller = rayon::in_place_scope(|scope| {
-        scope.spawn(|_| side.work(at));
-        let _leave = side::AbandonOnExit(&side);
-        let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } =
-            select(problem, est, options, &preferred, |scales| side.put_scales(scales, at, scope))?;
-        // The words are those of the chosen set; a hidden scale may hold one more column of it.
-        side.put_chosen(r, identifiable.clone(), at, scope);
-        let (tool, scale) = side.tool(at);
-        let hidden = hidden_scale(
-            problem,
-            est,
-            tool,
-            scale.as_ref(),
-            &raw,
-            &scales,
-            threshold,
-            &mut identifiable,
-            &columns,
-            &kinds,
-        );
-        // The identifiable columns' reduction, in column order: the fit's first iteration, and
-        // the factor whose singular values are those of the identifiable columns of `r` (the
-        // same column geometry), from a k × k triangle instead of the `l × k` columns.
-        let mut ascending = identifiable.clone();
-        ascending.sort_unstable();
-        let kept = raw.restrict(&ascending);
-        let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
-        side.put_identifiable(sub, at, scope);
-        let fitted = then(&identifiable, Some(Start { factor: kept, residuals }));
-        side.finish(at);
-        Ok((sv, rank, identifiable, hidden, fitted))
-    });
-    let (sv, rank, identifiable, hidden, fitted) = caller?;
-    let s1 = sv.first().copied().unwrap_or(0.0);
-    let (sub_sv, yardstick, named) = side.into_results();
-    let mut lost = named?;
-    let sub_sv = sub_sv?;
+    let Selection { raw, residuals, scales, r, sv, threshold, rank, mut identifiable } =
+        select(problem, est, options, &preferred)?;
+    let tool = explain::ToolSample::new(problem, est);
+    let scale = scale::scale_direction(problem, est, &tool.j3, &tool.tips);
+    let yardstick = tool.yardstick(&scales);
+    // The words are those of the chosen set; a hidden scale may hold one more column of it.
+    let mut lost =
+        explain::lost_directions(problem, est, &tool, yardstick, r.as_ref(), &scales, &identifiable, &columns, &kinds)?;
+    let hidden = hidden_scale(
+        problem,
+        est,
+        &tool,
+        scale.as_ref(),
+        &raw,
+        &scales,
+        threshold,
+        &mut identifiable,
+        &columns,
+        &kinds,
+    );
     lost.extend(hidden.map(|h| h.measured(yardstick)));
+    // The identifiable columns' reduction, in column order: the fit's first iteration, and the
+    // factor whose singular values are those of the identifiable columns of `r` (the same
+    // column geometry), from a k × k triangle instead of the `l × k` columns.
+    let mut ascending = identifiable.clone();
+    ascending.sort_unstable();
+    let kept = raw.restrict(&ascending);
+    let sub = Mat::from_fn(kept.r.nrows(), ascending.len(), |i, j| kept.r[(i, j)] * scales[ascending[j]]);
+    let sub_sv = if sub.ncols() == 0 { vec![] } else { linalg::svd_values(sub.as_ref())? };
     let condition_number = match (sub_sv.first(), sub_sv.last()) {
         (Some(a), Some(b)) if *b > 0.0 => a / b,
         _ => f64::INFINITY,
     };
+    let s1 = sv.first().copied().unwrap_or(0.0);
     let smin = sv.last().copied().unwrap_or(0.0);
     let condition_number_all = if rank == sv.len() && smin > 0.0 { s1 / smin } else { f64::INFINITY };
     let length_reference = length_reference::diagnose(problem, est, &lost);
@@ -547,7 +518,7 @@ pub(crate) fn analyze_then<T>(
         checks: checks::run(problem, est),
         length_reference,
     };
-    Ok((report, fitted))
+    Ok((report, Some(Start { factor: kept, residuals })))
 }
 
 #[cfg(test)]
