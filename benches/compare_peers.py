@@ -142,9 +142,9 @@ STEADY_REPEATS = 15
 
 
 # Warm-up before a timed series: calls for at least this long (at least one). Right after the
-# set-up's burst of two-thread work this VM ran a two-thread calibration at its one-thread speed
-# for the first ~30 ms (docs/benchmarks.md, "session 6"): one warm-up call measured that transient
-# instead of the steady figure. Every contender gets the same warm-up.
+# set-up's burst of work a VM can run the first calls slower than the steady ones
+# (docs/benchmarks.md): one warm-up call would measure that transient instead of the steady
+# figure. Every contender gets the same warm-up.
 WARMUP_S = 0.2
 
 
