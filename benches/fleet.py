@@ -42,10 +42,7 @@ import tempfile
 import threading
 import time
 
-import numpy as np
-
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import compare_peers as peers  # noqa: E402  (the UR5, its planes and the touch placement)
 
 TOUCHES = 120
 FIRST_SEED = 100_000
@@ -54,6 +51,10 @@ MODES = ("one thread", "2 threads", "2 processes")
 
 def problems(pc, indices):
     """The nominal model and the data sets of problems ``indices``."""
+    # Imported here, so that the driver (``--pythons``) runs under any interpreter.
+    import compare_peers as peers  # the UR5, its planes and the touch placement
+    import numpy as np
+
     with tempfile.TemporaryDirectory() as tmp:
         nominal, actual = peers.planecal_models(pc, tmp)
     pls = peers.planes(pc)

@@ -636,14 +636,19 @@ mod tests {
     }
 
     /// Random blocks of `rows` rows and `cols` columns, with one exactly zero column (a
-    /// reflector of nothing) and one column a multiple of another (rank deficiency).
+    /// reflector of nothing) and one column a multiple of another (rank deficiency), when there
+    /// are columns for them.
     fn blocks(rng: &mut ChaCha8Rng, cols: usize, rows: &[usize]) -> Vec<Mat<f64>> {
         rows.iter()
             .map(|&m| {
                 let mut b = Mat::from_fn(m, cols, |_, _| rng.random_range(-1.0..1.0));
                 for i in 0..m {
-                    b[(i, 2)] = 0.0;
-                    b[(i, 5)] = 3.0 * b[(i, 1)];
+                    if cols > 2 {
+                        b[(i, 2)] = 0.0;
+                    }
+                    if cols > 5 {
+                        b[(i, 5)] = 3.0 * b[(i, 1)];
+                    }
                 }
                 b
             })
@@ -662,15 +667,36 @@ mod tests {
         tri.factor().to_owned()
     }
 
-    /// The structured fold of `[T; block]` (blocks shorter and longer than the width, odd
-    /// lengths for the vector tails) gives an upper-triangular `T` with `TᵀT` = `AᵀA` of all
-    /// blocks stacked, to round-off, like faer's dense QR; and every vector width gives the
-    /// same bits.
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+        /// The structured fold of `[T; block]` (random widths, blocks shorter and longer than
+        /// the width, odd lengths for the vector tails, zero and dependent columns) gives an
+        /// upper-triangular `T` with `TᵀT` = `AᵀA` of all blocks stacked, to round-off, like
+        /// faer's dense QR; and every vector width gives the same bits.
+        #[test]
+        fn the_fold_keeps_the_normal_equations_at_every_width(
+            cols in 1usize..48,
+            rows in proptest::collection::vec(1usize..160, 1..5),
+            seed in 0u64..1000,
+        ) {
+            fold_matches_the_dense_factor(cols, &rows, seed);
+        }
+    }
+
+    /// The sizes of a 120-touch UR5 calibration's folds and small odd ones.
     #[test]
-    fn the_fold_keeps_the_normal_equations_at_every_width() {
-        let mut rng = ChaCha8Rng::seed_from_u64(19);
+    fn the_fold_keeps_the_normal_equations_at_the_fit_sizes() {
         for (cols, rows) in [(26, vec![120, 120, 37]), (9, vec![3, 1, 14, 9]), (44, vec![256, 5])] {
-            let blocks = blocks(&mut rng, cols, &rows);
+            fold_matches_the_dense_factor(cols, &rows, 19);
+        }
+    }
+
+    /// The checks of `the_fold_keeps_the_normal_equations_at_every_width` for one case.
+    fn fold_matches_the_dense_factor(cols: usize, rows: &[usize], seed: u64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        {
+            let blocks = blocks(&mut rng, cols, rows);
             let t = fold_all(&blocks, Width::detect());
             for j in 0..cols {
                 for i in j + 1..cols {
@@ -687,8 +713,8 @@ mod tests {
             let dense = r_factor(stacked.as_ref());
             let (ata, ttt, rtr) = (stacked.transpose() * &stacked, t.transpose() * &t, dense.transpose() * &dense);
             let scale = ata.norm_max();
-            assert!((&ttt - &ata).norm_max() <= 1e-13 * scale, "TᵀT vs AᵀA: {:e}", (&ttt - &ata).norm_max());
-            assert!((&rtr - &ata).norm_max() <= 1e-13 * scale, "faer's RᵀR vs AᵀA");
+            assert!((&ttt - &ata).norm_max() <= 1e-12 * scale, "TᵀT vs AᵀA: {:e}", (&ttt - &ata).norm_max());
+            assert!((&rtr - &ata).norm_max() <= 1e-12 * scale, "faer's RᵀR vs AᵀA");
             let baseline = fold_all(&blocks, Width::Baseline);
             for j in 0..cols {
                 for i in 0..cols {

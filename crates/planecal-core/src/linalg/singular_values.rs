@@ -4,8 +4,9 @@
 //!
 //! Hand-written because neither kept library offers a cheap values-only path at these sizes.
 //! faer's SVD bidiagonalizes with blocked reflectors whose block factors only its singular
-//! vectors use: about 0.45 M instructions for the 42 × 42 factor of a 120-touch UR5 analysis,
-//! where the unblocked reduction here needs about a fifth. nalgebra's SVD returns wrong values
+//! vectors use, several times the work of the unblocked reduction here at the analysis's sizes
+//! (docs/benchmarks.md has the profile); and its values differ from these in the last bits,
+//! which every report prints. nalgebra's SVD returns wrong values
 //! for some inputs (nalgebra issues 983, 1172 and 1211). The values are those of faer's SVD to a
 //! few round-offs of the largest (the property tests below compare them): absolute accuracy,
 //! which is what a rank decision at a relative tolerance and a condition number need.
