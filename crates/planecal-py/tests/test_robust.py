@@ -119,6 +119,23 @@ def test_a_study_that_is_not_interrupted_is_unchanged():
     assert repr(a.table) == repr(b.table) and len(a.runs) > 0
 
 
+def test_interruptible_calls_from_another_thread_give_the_main_threads_results():
+    # Off the main thread (which alone runs signal handlers) the calls run without polling.
+    import threading
+
+    target = np.array([0.5, 0.1, 0.2])
+    on_main = (repr(pc.run_study(seeds=1, seed=5).table), pc.Model.puma560().ik(target, rng_seed=3))
+    out = []
+    worker = threading.Thread(
+        target=lambda: out.append((repr(pc.run_study(seeds=1, seed=5).table), pc.Model.puma560().ik(target, rng_seed=3)))
+    )
+    worker.start()
+    worker.join(timeout=120)
+    assert not worker.is_alive() and len(out) == 1
+    assert out[0][0] == on_main[0]
+    assert (out[0][1] is None and on_main[1] is None) or np.array_equal(out[0][1], on_main[1])
+
+
 @pytest.mark.parametrize(
     "kwargs",
     [
