@@ -80,7 +80,7 @@ pub(crate) trait Lanes: Copy {
 /// Equal lengths, a whole number of vectors: what every [`Lanes`] operation needs.
 #[inline(always)]
 fn check_lengths(len: usize, others: &[usize]) {
-    assert!(len % LANES == 0 && others.iter().all(|&o| o == len), "whole vectors of equal lengths");
+    assert!(len.is_multiple_of(LANES) && others.iter().all(|&o| o == len), "whole vectors of equal lengths");
 }
 
 /// The baseline width: plain arrays.
