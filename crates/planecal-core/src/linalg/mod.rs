@@ -1,8 +1,8 @@
-//! Dense linear algebra of the core: faer's decompositions (QR, SVD, tridiagonalisation) called
-//! with the parallelism chosen per size (small per-iteration work stays on the thread: faer's
-//! threads cost more than they save there), and the kernels faer has no form of — the
-//! structured fold of the streamed reduction, the Gram–Schmidt update of the column selection,
-//! the largest eigenvalue by bisection and (`singular_values`) singular values without vectors.
+//! Dense linear algebra of the core: faer's decompositions (QR, SVD with or without vectors,
+//! tridiagonalisation) called with the parallelism chosen per size (small per-iteration work
+//! stays on the thread: faer's threads cost more than they save there), and the kernels faer has
+//! no form of — the structured fold of the streamed reduction, the Gram–Schmidt update of the
+//! column selection and the largest eigenvalue by bisection.
 //! The fold and the update are hand-written over [`crate::simd`]'s vector operations, which
 //! give the same bits at every vector width.
 
@@ -13,8 +13,6 @@ use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
 use crate::simd::{Baseline, Kernel, LANES, Lanes, Vector, Width};
-
-mod singular_values;
 
 /// Entries from which a dense operation goes to rayon's threads: below it, faer's threads cost
 /// more than they save (the per-iteration factors of a fit are far smaller).
@@ -324,13 +322,15 @@ pub(crate) fn project_out_norm(v: &mut [f64], b: &[f64], width: Width) -> f64 {
 }
 
 /// The `cols` singular values (non-increasing) of `a` (a wide `a` is first reduced to its square
-/// factor, so the missing values are zeros). No singular vectors: the analysis reads only the
-/// values, and the vectors cost most of a small SVD (see [`singular_values`] for why the values
-/// are not faer's).
+/// factor, so the missing values are zeros), by faer's SVD without vectors: the analysis reads
+/// only the values (rank, condition numbers, indices), and the vectors cost most of a small SVD.
 pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     let (m, n) = a.shape();
     if a.col_iter().any(|c| c.iter().any(|x| !x.is_finite())) {
         return Err(Error::Numerical("the matrix to decompose contains NaN or infinite entries".into()));
+    }
+    if n == 0 {
+        return Ok(vec![]);
     }
     // Work on a square factor so there are always `n` values (the missing ones are zeros).
     let square;
@@ -340,7 +340,14 @@ pub(crate) fn svd_values(a: MatRef<'_, f64>) -> Result<Vec<f64>> {
     } else {
         a
     };
-    singular_values::singular_values(a)
+    let (m, n) = a.shape();
+    let par = par_for(m, n);
+    let no = svd::ComputeSvdVectors::No;
+    let mut s = faer::diag::Diag::<f64>::zeros(n);
+    let mut buf = MemBuffer::new(svd::svd_scratch::<f64>(m, n, no, no, par, Default::default()));
+    svd::svd(a, s.as_mut(), None, None, par, MemStack::new(&mut buf), Default::default())
+        .map_err(|e| Error::Numerical(format!("SVD did not converge: {e:?}")))?;
+    Ok(s.column_vector().iter().copied().collect())
 }
 
 /// A thin singular value decomposition `a = U·diag(s)·Vᵀ` (faer, with the parallelism chosen
