@@ -12,8 +12,6 @@ pub use logs::*;
 pub mod model_file;
 pub mod touch_program;
 pub mod urdf;
-mod urdf_read;
-mod xml_scan;
 
 pub use atomic::{same_file, write_all_atomic, write_atomic};
 pub use model_file::{
