@@ -4,8 +4,9 @@ use std::process::ExitCode;
 
 use clap::Args;
 use planecal_core::measure::{DataSet, Estimate, Layout, Problem};
-use planecal_core::observe::{ObservabilityReport, ObserveOptions, Scaling, analyze, predict_fixes};
+use planecal_core::observe::{ObservabilityReport, ObserveOptions, Scaling, analyze};
 use planecal_core::plan::PlanOptions;
+use planecal_core::plan::predict_fixes;
 use planecal_core::report::ObservationReport;
 use planecal_core::{Model, Result};
 

@@ -230,7 +230,7 @@ pub(crate) fn observe_py(
         // Priced like the CLI's: the plan's default noise model and task region.
         if report.length_reference.scale_lost {
             let plan = planecal_core::plan::PlanOptions::default();
-            observe::predict_fixes(m, d, &m.free_indices(), &mut report, &plan)?;
+            planecal_core::plan::predict_fixes(m, d, &m.free_indices(), &mut report, &plan)?;
         }
         Ok(report)
     })?;

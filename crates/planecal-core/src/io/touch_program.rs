@@ -32,9 +32,9 @@ use super::csv_records::Records;
 use super::logs::{AngleUnit, LengthUnit, LogUnits, MAX_READING_ANGLE, MAX_READING_LENGTH, PlanesFile};
 use super::{echo, input_err, read_text, write_atomic};
 use crate::error::{Error, Result};
+use crate::measure::Candidate;
 use crate::measure::PlaneEntry;
 use crate::model::{JointType, Model};
-use crate::plan::Candidate;
 
 /// The column of the 1-based target index.
 pub(crate) const TARGET_COLUMN: &str = "target";

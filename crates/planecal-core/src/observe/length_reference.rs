@@ -1,27 +1,38 @@
 //! The length reference (docs/observability.md, "Length reference"): what in the data fixes the
 //! robot's size, and — when nothing does (estimated planes on an all-revolute arm, known planes
 //! through one point) — the fixes, each with the accuracy it is predicted to give
-//! ([`predict_fixes`], through [`crate::plan::predicted_accuracy`]).
+//! (priced by `plan::predict_fixes`, which sits above this module).
 
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::{LossKind, LostDirection, ObservabilityReport};
-use crate::error::Result;
+use super::{LossKind, LostDirection};
 use crate::measure::{DataSet, Estimate, GaugeBlock, Plane, PlaneEntry, Problem};
-use crate::model::Model;
-use crate::plan::{Accuracy, PlanOptions, candidate_pool, predicted_accuracy};
 
 /// Fewest touches the predictions put on a plane or face a fix adds: below this a plane's three
 /// unknowns and the lever of its touches are poorly determined, which would misprice the fix.
 const MIN_FIX_TOUCHES: usize = 10;
-/// Candidate draws per touch a fix needs: the pool rejects unreachable and near-singular draws.
-const DRAWS_PER_TOUCH: usize = 3;
 /// Range of a suggested gauge's separation (m): a 50 mm block is the smallest common length
 /// standard, a 500 mm bar about the largest that is handled on a bench.
 const GAUGE_SEPARATION_RANGE: (f64, f64) = (0.05, 0.5);
 /// A suggested separation is rounded to this (m): gauge blocks and bars come in 10 mm steps.
 const GAUGE_SEPARATION_STEP: f64 = 0.01;
+
+/// Predicted 1σ tool-point error over the task region (m): at each task configuration the root
+/// of the trace of the predicted tool-point covariance (the RMS error length), then its mean and
+/// 95th percentile over the configurations.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Accuracy {
+    /// Mean over the task configurations (m).
+    pub mean: f64,
+    /// 95th percentile over the task configurations (m).
+    pub p95: f64,
+}
+
+impl Accuracy {
+    /// The accuracy of a design that leaves some identifiable direction undetermined.
+    pub(crate) const UNDETERMINED: Accuracy = Accuracy { mean: f64::INFINITY, p95: f64::INFINITY };
+}
 
 /// A gauge block of the data, touched on both faces: a length reference.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,7 +83,7 @@ pub struct LengthFix {
     pub gauge: Option<GaugeBlock>,
     /// Touches the prediction adds on each added plane.
     pub touches_per_plane: usize,
-    /// Predicted tool-point accuracy with the fix ([`predict_fixes`]; `None` until predicted or
+    /// Predicted tool-point accuracy with the fix (`plan::predict_fixes`; `None` until predicted or
     /// when the fix cannot be predicted, e.g. its planes are out of reach).
     pub predicted: Option<Accuracy>,
 }
@@ -296,67 +307,4 @@ fn gauge_fix(data: &DataSet, tips: &[Vector3<f64>], per_face: usize) -> Option<L
         touches_per_plane: per_face,
         predicted: None,
     })
-}
-
-/// `data` with a fix applied: its planes added (with touches drawn by the plan's candidate
-/// pool on them), its planes made known, its gauge added.
-fn apply(model: &Model, data: &DataSet, fix: &LengthFix, options: &PlanOptions) -> Result<DataSet> {
-    let mut planes = data.planes().to_vec();
-    for p in planes.iter_mut().filter(|p| fix.make_known.contains(&p.name)) {
-        p.estimated = false;
-    }
-    let n = planes.len();
-    planes.extend(fix.planes.iter().cloned());
-    let mut out = DataSet::new(data.n_joints(), planes);
-    for g in data.gauges() {
-        out.add_gauge(g.clone())?;
-    }
-    for i in 0..data.n_touches() {
-        let (s, q) = data.touch(i);
-        out.add_touch(s, q)?;
-    }
-    for i in 0..data.n_points() {
-        let (q, t) = data.point(i);
-        out.add_point(q, t)?;
-    }
-    if !fix.planes.is_empty() {
-        let draws = PlanOptions { pool: fix.touches_per_plane * DRAWS_PER_TOUCH, ..options.clone() };
-        let pool = candidate_pool(model, &fix.planes, &draws, &|| {})?;
-        let mut placed = vec![0; fix.planes.len()];
-        for c in pool {
-            if placed[c.plane] < fix.touches_per_plane {
-                placed[c.plane] += 1;
-                out.add_touch(n + c.plane, &c.joints)?;
-            }
-        }
-    }
-    if let Some(g) = &fix.gauge {
-        out.add_gauge(g.clone())?;
-    }
-    Ok(out)
-}
-
-/// Fills in the predicted accuracy of each fix of `report` (a report of `data` with the robot
-/// columns `free`): the fix applied to the data, then [`predicted_accuracy`] with the noise
-/// model and task region of `options`. A fix that cannot be predicted (its planes out of reach)
-/// keeps `None`; an error of the prediction itself is returned.
-pub fn predict_fixes(
-    model: &Model,
-    data: &DataSet,
-    free: &[usize],
-    report: &mut ObservabilityReport,
-    options: &PlanOptions,
-) -> Result<()> {
-    for fix in &mut report.length_reference.fixes {
-        let mut columns = free.to_vec();
-        if let Some(p) = &fix.parameter {
-            let k = model.param_index(p)?;
-            columns.retain(|&c| c != k);
-        }
-        fix.predicted = match apply(model, data, fix, options) {
-            Ok(fixed) => predicted_accuracy(model, &fixed, &columns, options).ok(),
-            Err(_) => None,
-        };
-    }
-    Ok(())
 }

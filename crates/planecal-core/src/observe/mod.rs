@@ -11,7 +11,7 @@ mod side;
 pub use checks::{Check, GUESS_MAX_TILT_DEG, planes_meeting_point};
 pub use explain::{LossKind, LostDirection, MOTION_TOLERANCE};
 pub use indices::Indices;
-pub use length_reference::{FixKind, GaugeReference, LengthFix, LengthReference, predict_fixes};
+pub use length_reference::{Accuracy, FixKind, GaugeReference, LengthFix, LengthReference};
 
 use faer::{Mat, MatRef};
 use serde::{Deserialize, Serialize};

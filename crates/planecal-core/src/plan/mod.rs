@@ -9,13 +9,17 @@
 
 mod exchange;
 mod layouts;
+mod length_fixes;
 mod pool;
 mod predict;
 mod spec;
 
+pub use crate::measure::Candidate;
+pub use crate::observe::Accuracy;
 pub use layouts::{LayoutCandidate, LayoutRank, load_layouts, planes_for_plan, rank_layouts};
-pub use pool::{Candidate, candidate_pool};
-pub use predict::{Accuracy, InformationRows, information_rows, predicted_accuracy, task_configurations};
+pub use length_fixes::predict_fixes;
+pub use pool::candidate_pool;
+pub use predict::{InformationRows, information_rows, predicted_accuracy, task_configurations};
 pub use spec::{Criterion, DEFAULT_TASK_SAMPLES, PlanOptions, TaskRegion};
 
 use serde::{Deserialize, Serialize};
@@ -166,7 +170,7 @@ pub fn plan(model: &Model, planes: &[PlaneEntry], options: &PlanOptions, progres
     if observability.length_reference.scale_lost {
         // The planned data lose the scale: price the fixes the report offers.
         let data = data_of(&touches, planes, model.n_joints())?;
-        crate::observe::predict_fixes(model, &data, &layout.robot, &mut observability, options)?;
+        predict_fixes(model, &data, &layout.robot, &mut observability, options)?;
     }
     let (random_accuracy, random_report) = judge(&random)?;
     Ok(Plan {

@@ -3,15 +3,13 @@
 //! model, rejecting targets outside the joint limits or within the singularity margin.
 
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::spec::PlanOptions;
 use crate::error::{Error, Result};
 use crate::ik::IkOptions;
-use crate::measure::PlaneEntry;
+use crate::measure::{Candidate, PlaneEntry};
 use crate::model::Model;
 use crate::simulate::{Patch, Sampling, patch_centre, stream_rng};
-use nalgebra::Vector3;
 
 /// First element of the pool's random streams `[POOL_STREAM, plane, candidate]`: one stream per
 /// candidate, so the pool is the same whatever the thread count and candidates can be solved
@@ -37,18 +35,6 @@ fn clear_of_limits(model: &Model, q: &[f64]) -> bool {
         let m = if j.kind == crate::model::JointType::Prismatic { LIMIT_MARGIN[1] } else { LIMIT_MARGIN[0] };
         v >= j.limits.0 + m && v <= j.limits.1 - m
     })
-}
-
-/// One candidate touch: joint targets reaching a point of a plane with the tool along `approach`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Candidate {
-    /// Index of the plane touched.
-    pub plane: usize,
-    /// Joint targets (rad, m) on the nominal model.
-    pub joints: Vec<f64>,
-    /// Unit direction the tool moves along to touch: its axis when the policy constrains it,
-    /// else the plane normal; it points into the plane.
-    pub approach: Vector3<f64>,
 }
 
 /// Draws `options.pool` candidates on every plane and keeps the reachable ones, in plane order

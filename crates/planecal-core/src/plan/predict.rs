@@ -5,36 +5,19 @@
 use nalgebra::{DMatrix, DVector};
 use rand::Rng;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::spec::{PlanOptions, TaskRegion};
 use crate::error::{Error, Result};
 use crate::ik::{self, IkOptions, IkTarget};
 use crate::measure::{DataSet, Estimate, Layout, Problem};
 use crate::model::{JointType, Model};
-use crate::observe::{ObserveOptions, analyze};
+use crate::observe::{Accuracy, ObserveOptions, analyze};
 use crate::simulate::stream_rng;
 
 /// First element of the task region's random streams.
 const TASK_STREAM: u64 = 2;
 /// The percentile reported beside the mean.
 const PERCENTILE: f64 = 0.95;
-
-/// Predicted 1σ tool-point error over the task region (m): at each task configuration the root
-/// of the trace of the predicted tool-point covariance (the RMS error length), then its mean and
-/// 95th percentile over the configurations.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Accuracy {
-    /// Mean over the task configurations (m).
-    pub mean: f64,
-    /// 95th percentile over the task configurations (m).
-    pub p95: f64,
-}
-
-impl Accuracy {
-    /// The accuracy of a design that leaves some identifiable direction undetermined.
-    pub(crate) const UNDETERMINED: Accuracy = Accuracy { mean: f64::INFINITY, p95: f64::INFINITY };
-}
 
 /// The linearised design of a set of touches on chosen columns: each row `√wᵢ·aᵢ`, the
 /// identification row divided by the touch's own standard deviation, so the information

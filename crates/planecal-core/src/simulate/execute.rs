@@ -14,9 +14,9 @@ use rand::Rng;
 use super::sample::JointNoise;
 use crate::error::{Error, Result};
 use crate::ik::{self, IkOptions, IkTarget};
+use crate::measure::Candidate;
 use crate::measure::{DataSet, PlaneEntry};
 use crate::model::Model;
-use crate::plan::Candidate;
 
 /// Smallest cosine between the approach direction and the plate normal: a move closer to
 /// parallel than about 85° slides along the plate instead of meeting it.
