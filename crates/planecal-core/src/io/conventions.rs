@@ -36,7 +36,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::logs::{AngleUnit, LengthUnit, LogUnits, PointLog, TouchLog, key_at_line};
+use super::logs::{AngleUnit, LengthUnit, LogUnits, PointLog, TouchLog};
+use super::planes::key_at_line;
 use super::{line_of_offset, read_text};
 use crate::error::{Error, Result};
 use crate::model::{JointType, Model};

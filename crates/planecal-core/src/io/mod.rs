@@ -4,12 +4,12 @@
 
 mod atomic;
 pub mod conventions;
-mod csv_records;
 pub(crate) mod exact;
-mod gauge;
 pub mod logs;
 pub use logs::*;
 pub mod model_file;
+pub mod planes;
+pub use planes::*;
 pub mod touch_program;
 pub mod urdf;
 

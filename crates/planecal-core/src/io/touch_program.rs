@@ -28,8 +28,9 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 
 use super::conventions::Conventions;
-use super::csv_records::Records;
-use super::logs::{AngleUnit, LengthUnit, LogUnits, MAX_READING_ANGLE, MAX_READING_LENGTH, PlanesFile};
+use super::logs::Records;
+use super::logs::{AngleUnit, LengthUnit, LogUnits, MAX_READING_ANGLE, MAX_READING_LENGTH};
+use super::planes::PlanesFile;
 use super::{echo, input_err, read_text, write_atomic};
 use crate::error::{Error, Result};
 use crate::measure::Candidate;

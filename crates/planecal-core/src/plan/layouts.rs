@@ -110,7 +110,7 @@ struct RawLayout {
 /// Reads a layouts file (TOML): `[[layout]]` tables, each with a `name` and `planes`, the path of
 /// a planes file (relative to the layouts file). Errors name the file, line and key.
 pub fn load_layouts(path: &std::path::Path) -> Result<Vec<LayoutCandidate>> {
-    use crate::io::logs::key_at_line;
+    use crate::io::planes::key_at_line;
     use crate::io::{MESSAGE_CHARS, cut, input_err, line_of_offset, load_planes_file, read_text};
     let text = read_text(path)?;
     let raw: RawLayouts = toml::from_str(&text).map_err(|e| {

@@ -171,7 +171,7 @@ impl PlanOptions {
     /// optional), checked by [`PlanOptions::validate`]; `source` names the text in errors, which
     /// give its line and key.
     pub fn from_toml_str(text: &str, source: impl AsRef<std::path::Path>) -> Result<PlanOptions> {
-        use crate::io::logs::key_at_line;
+        use crate::io::planes::key_at_line;
         use crate::io::{MESSAGE_CHARS, cut, input_err, line_of_offset};
         let path = source.as_ref();
         let options: PlanOptions = toml::from_str(text).map_err(|e| {

@@ -11,7 +11,7 @@ use std::collections::VecDeque;
 use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 
-use super::logs::{LogUnits, parse_units};
+use super::{LogUnits, parse_units};
 use super::{echo, input_err};
 use crate::error::{Error, Result};
 

@@ -28,56 +28,18 @@
 //!   a row is one line: a quoted line break is an error, so every error names its line.
 //! - Readings no joint can take are errors: non-finite values, angles beyond
 //!   [`MAX_READING_ANGLE`], lengths beyond [`MAX_READING_LENGTH`].
-//! - The file is read streaming (the `csv` crate, `io/csv_records.rs`); [`load_data`] puts
+//! - The file is read streaming (the `csv` crate, [`csv_records`]); [`load_data`] puts
 //!   each row straight into the data set.
 //!
 //! # Point log (CSV)
 //!
 //! The same, with the columns `x`, `y`, `z` (the measured tool point, e.g. a laser-tracker
 //! reading, in the declared length unit) instead of `plane`.
-//!
-//! # Planes file (TOML)
-//!
-//! ```toml
-//! units = { length = "mm" }         # "m" or "mm"; required
-//!
-//! [[plane]]                         # a known plane: n·x + offset = 0
-//! name = "x_wall"
-//! normal = [1, 0, 0]                # any non-zero length; the equation is normalised as a whole
-//! offset = -304.4
-//!
-//! [[plane]]                         # known, through a point
-//! name = "y_wall"
-//! normal = [0, 1, 0]
-//! point = [0, -437.91, 0]
-//!
-//! [[plane]]                         # known, through three points
-//! name = "z_table"
-//! points = [[0, 0, -4], [100, 0, -4], [0, 100, -4]]
-//!
-//! [[plane]]                         # estimated with the robot; the geometry is the initial guess
-//! name = "table"
-//! estimated = true                  # no geometry: guess = best plane through the nominal touches
-//! ```
-//!
-//! A plane is given by exactly one of `normal` + `offset`, `normal` + `point`, or `points`.
-//! An estimated plane may omit its geometry: the initial guess is then the least-squares plane
-//! through its touches computed with the model as loaded (at least three, not collinear).
-//!
-//! A `[[gauge]]` table is a gauge block: two parallel faces a known `separation` apart (in the
-//! file's unit). Its faces become two planes of the file, `<name>.a` and `<name>.b` unless
-//! `faces = ["top", "bottom"]` names them; the geometry keys, optional for an estimated block
-//! (the default), give the first face with its normal pointing out of the block:
-//!
-//! ```toml
-//! [[gauge]]
-//! name = "block"
-//! separation = 50.000
-//! tolerance = 0.002                 # optional: known to ±
-//! ```
+
+mod csv_records;
+mod data_set;
 
 use std::f64::consts::PI;
-use std::fmt::Write as _;
 use std::fs::File;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -85,13 +47,13 @@ use std::path::{Path, PathBuf};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use super::conventions::Conventions;
-use super::csv_records::Records;
-use super::exact;
-pub use super::gauge::GaugeRecord;
-use super::{MESSAGE_CHARS, cut, echo, input_err, line_of_offset, read_text};
+pub(crate) use csv_records::Records;
+pub use data_set::{LoadedData, RowOrigin, assemble, load_data, load_data_with_conventions};
+
 use crate::error::{Error, Result};
-use crate::measure::{DataSet, Plane, PlaneEntry};
+use crate::io::conventions::Conventions;
+use crate::io::planes::PlanesFile;
+use crate::io::{echo, input_err};
 use crate::model::{JointType, Model};
 
 // ---------------------------------------------------------------------------------------------
@@ -452,7 +414,7 @@ impl Table {
 }
 
 /// A log file opened for streaming.
-fn open_log(path: &Path) -> Result<BufReader<File>> {
+pub(super) fn open_log(path: &Path) -> Result<BufReader<File>> {
     /// Read buffer: large enough that reading costs little against parsing.
     const BUFFER: usize = 1 << 16;
     let file = File::open(path).map_err(|source| Error::Io { path: path.to_path_buf(), source })?;
@@ -462,7 +424,7 @@ fn open_log(path: &Path) -> Result<BufReader<File>> {
 /// Streams the touches of a touch log to `sink(plane, q, line, pose)` (`q` in SI, the model's
 /// joint order, with the `conventions` applied) and returns the notes for the user and the
 /// units the log declared.
-fn stream_touches<R: BufRead>(
+pub(super) fn stream_touches<R: BufRead>(
     source: R,
     path: &Path,
     model: &Model,
@@ -502,7 +464,7 @@ fn stream_touches<R: BufRead>(
                 format!(
                     "unknown plane `{}`{}; {} defines: {}",
                     echo(id),
-                    super::gauge::unknown_face_hint(id, &planes.gauges),
+                    crate::io::planes::gauge::unknown_face_hint(id, &planes.gauges),
                     planes.path.display(),
                     if known.is_empty() { "no planes".to_string() } else { known.join(", ") }
                 ),
@@ -524,7 +486,7 @@ fn stream_touches<R: BufRead>(
 
 /// Streams the readings of a point log to `sink(q, point, line)` (SI, with the `conventions`
 /// applied to the joints) and returns the notes and the declared units.
-fn stream_points<R: BufRead>(
+pub(super) fn stream_points<R: BufRead>(
     source: R,
     path: &Path,
     model: &Model,
@@ -728,508 +690,11 @@ fn targets<R: BufRead>(source: R, path: &Path) -> Result<Vec<TargetRecord>> {
     }
     Ok(out)
 }
-// ---------------------------------------------------------------------------------------------
-// Planes file.
-
-/// One plane of a planes file.
-#[derive(Clone, Debug, PartialEq)]
-pub struct PlaneRecord {
-    /// Name used by the `plane` column of touch logs.
-    pub name: String,
-    /// The plane (SI); for an estimated plane the initial guess, `None` to guess from the touches.
-    pub plane: Option<Plane>,
-    /// Whether the plane is estimated together with the robot.
-    pub estimated: bool,
-    /// 1-based line of its `[[plane]]` table.
-    pub line: usize,
-}
-
-/// A parsed planes file.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct PlanesFile {
-    /// The file (or the name given to the text).
-    pub path: PathBuf,
-    /// The planes, in file order, then the two faces of each gauge block.
-    pub planes: Vec<PlaneRecord>,
-    /// The gauge blocks (their faces are among [`PlanesFile::planes`]).
-    pub gauges: Vec<GaugeRecord>,
-}
-
-impl PlanesFile {
-    /// Index of the plane called `name`.
-    pub fn index(&self, name: &str) -> Option<usize> {
-        self.planes.iter().position(|p| p.name == name)
-    }
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawPlanes {
-    units: RawUnits,
-    #[serde(rename = "plane", default)]
-    planes: Vec<toml::Spanned<RawPlane>>,
-    #[serde(rename = "gauge", default)]
-    gauges: Vec<toml::Spanned<super::gauge::RawGauge>>,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawUnits {
-    length: LengthUnit,
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RawPlane {
-    name: String,
-    #[serde(default)]
-    estimated: bool,
-    #[serde(default, deserialize_with = "exact::optional")]
-    normal: Option<[f64; 3]>,
-    offset: Option<f64>,
-    #[serde(default, deserialize_with = "exact::optional")]
-    point: Option<[f64; 3]>,
-    #[serde(default, deserialize_with = "exact::optional_matrix")]
-    points: Option<[[f64; 3]; 3]>,
-}
-
-/// Loads a planes file (TOML; see the [module docs](self)).
-pub fn load_planes_file(path: &Path) -> Result<PlanesFile> {
-    let text = read_text(path)?;
-    planes_from_toml_str(&text, path)
-}
-
-/// [`load_planes_file`] from text; `source` names the text in errors.
-pub fn planes_from_toml_str(text: &str, source: impl AsRef<Path>) -> Result<PlanesFile> {
-    let path = source.as_ref();
-    let raw: RawPlanes = toml::from_str(text).map_err(|e| {
-        let line = e.span().map_or(0, |s| line_of_offset(text, s.start));
-        let msg = cut(e.message().trim(), MESSAGE_CHARS);
-        let field = if msg.contains("missing field `units`") || msg.contains("unit") && msg.contains("variant") {
-            "units".to_string()
-        } else {
-            key_at_line(text, line).map_or_else(|| "toml".into(), |k| echo(&k))
-        };
-        input_err(path, line, field, msg)
-    })?;
-    let length = raw.units.length.to_si();
-    let mut planes: Vec<PlaneRecord> = Vec::with_capacity(raw.planes.len());
-    for sp in &raw.planes {
-        let line = line_of_offset(text, sp.span().start);
-        let p = sp.get_ref();
-        let name = p.name.trim().to_string();
-        let field = |key: &str| format!("plane[{name}].{key}");
-        if name.is_empty() || name.contains([',', '"']) {
-            return Err(input_err(
-                path,
-                line,
-                "plane.name",
-                format!("plane name `{}` must be non-empty without commas or quotes", p.name),
-            ));
-        }
-        if let Some(prev) = planes.iter().find(|q| q.name == name) {
-            return Err(input_err(
-                path,
-                line,
-                field("name"),
-                format!("two planes are named `{name}` (the first on line {})", prev.line),
-            ));
-        }
-        let geometry = RawGeometry { normal: p.normal, offset: p.offset, point: p.point, points: p.points }
-            .plane(path, line, length, &field)?;
-        if geometry.is_none() && !p.estimated {
-            return Err(input_err(
-                path,
-                line,
-                field("normal"),
-                "a known plane needs its geometry: `normal` + `offset`, `normal` + `point`, or `points` (or set `estimated = true`)",
-            ));
-        }
-        planes.push(PlaneRecord { name, plane: geometry, estimated: p.estimated, line });
-    }
-    let gauges = super::gauge::parse_gauges(&raw.gauges, text, path, length, &mut planes)?;
-    if planes.is_empty() {
-        return Err(input_err(path, 0, "plane", "the planes file defines no `[[plane]]` and no `[[gauge]]`"));
-    }
-    Ok(PlanesFile { path: path.to_path_buf(), planes, gauges })
-}
-
-/// The geometry keys shared by a `[[plane]]` and a `[[gauge]]` (its first face).
-pub(super) struct RawGeometry {
-    pub(super) normal: Option<[f64; 3]>,
-    pub(super) offset: Option<f64>,
-    pub(super) point: Option<[f64; 3]>,
-    pub(super) points: Option<[[f64; 3]; 3]>,
-}
-
-impl RawGeometry {
-    /// The plane the keys give (SI; `length` is the file's unit in m), `None` without keys;
-    /// errors name `path`, `line` and `field(key)`.
-    pub(super) fn plane(
-        self,
-        path: &Path,
-        line: usize,
-        length: f64,
-        field: &dyn Fn(&str) -> String,
-    ) -> Result<Option<Plane>> {
-        let finite = |key: &str, v: &[f64]| -> Result<()> {
-            if v.iter().all(|x| x.is_finite()) {
-                Ok(())
-            } else {
-                Err(input_err(path, line, field(key), "values must be finite"))
-            }
-        };
-        let plane_err = |key: &str, e: Error| match e {
-            Error::Plane { reason, .. } => input_err(path, line, field(key), reason),
-            other => input_err(path, line, field(key), other.to_string()),
-        };
-        let geometry = match (self.normal, self.offset, self.point, self.points) {
-            (None, None, None, None) => None,
-            (Some(n), Some(d), None, None) => {
-                finite("normal", &n)?;
-                finite("offset", &[d])?;
-                Some(Plane::new(Vector3::from(n), d * length).map_err(|e| plane_err("normal", e))?)
-            }
-            (Some(n), None, Some(x), None) => {
-                finite("normal", &n)?;
-                finite("point", &x)?;
-                let n = Vector3::from(n);
-                let x = Vector3::from(x) * length;
-                let unit = Plane::new(n, 0.0).map_err(|e| plane_err("normal", e))?;
-                Some(Plane::new(unit.normal(), -unit.normal().dot(&x)).map_err(|e| plane_err("point", e))?)
-            }
-            (None, None, None, Some(pts)) => {
-                for x in &pts {
-                    finite("points", x)?;
-                }
-                let [a, b, c] = pts.map(|x| Vector3::from(x) * length);
-                Some(Plane::from_points(&a, &b, &c).map_err(|e| plane_err("points", e))?)
-            }
-            (None, Some(_), _, _) | (None, _, Some(_), _) => {
-                return Err(input_err(path, line, field("normal"), "`offset` or `point` needs `normal`"));
-            }
-            (Some(_), None, None, None) => {
-                return Err(input_err(path, line, field("offset"), "`normal` needs `offset` or `point`"));
-            }
-            _ => {
-                return Err(input_err(
-                    path,
-                    line,
-                    field("points"),
-                    "give exactly one of `normal` + `offset`, `normal` + `point`, or `points`",
-                ));
-            }
-        };
-        if let Some(g) = geometry.filter(|g| !(g.offset().abs() <= MAX_READING_LENGTH)) {
-            return Err(input_err(
-                path,
-                line,
-                field("offset"),
-                format!(
-                    "the plane lies {:.3e} m from the origin, beyond any cell (≤ {MAX_READING_LENGTH:e} m): check the units and the normal",
-                    g.offset().abs()
-                ),
-            ));
-        }
-        Ok(geometry)
-    }
-}
-
-/// The key assigned on 1-based `line` of a TOML text, if any (for parse-error messages).
-pub(crate) fn key_at_line(text: &str, line: usize) -> Option<String> {
-    let l = text.lines().nth(line.checked_sub(1)?)?;
-    let (k, _) = l.split_once('=')?;
-    let k = k.trim();
-    (!k.is_empty() && !k.starts_with('[')).then(|| k.to_string())
-}
-
-/// A planes file (in m) holding `planes` as known planes, e.g. the estimated planes after a fit.
-pub fn planes_to_toml_string(planes: &[PlaneEntry], comment: &str) -> String {
-    let mut s = String::new();
-    for l in comment.lines() {
-        let _ = writeln!(s, "# {l}");
-    }
-    let _ = writeln!(s, "units = {{ length = \"m\" }}");
-    for p in planes {
-        let n = p.plane.normal();
-        let _ = writeln!(s, "\n[[plane]]");
-        let _ = writeln!(s, "name = {}", serde_json::to_string(&p.name).expect("strings serialize"));
-        if p.estimated {
-            let _ = writeln!(s, "# estimated in the fit");
-        }
-        let _ = writeln!(s, "normal = [{:?}, {:?}, {:?}]", n.x, n.y, n.z);
-        let _ = writeln!(s, "offset = {:?}", p.plane.offset());
-    }
-    s
-}
-
-// ---------------------------------------------------------------------------------------------
-// Assembling a data set.
-
-/// Where a touch or point of a [`LoadedData`] came from.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RowOrigin {
-    /// Index into [`LoadedData::files`].
-    pub file: usize,
-    /// 1-based line.
-    pub line: usize,
-    /// The touch log's `pose` field (None for points and for logs without the column).
-    pub pose: Option<String>,
-}
-
-/// A data set assembled from logs, with the notes for the user and each row's origin.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LoadedData {
-    /// The measurements, SI.
-    pub data: DataSet,
-    /// Remarks (ignored columns, guessed planes, untouched planes, …).
-    pub notes: Vec<String>,
-    /// The log files, in the order given.
-    pub files: Vec<PathBuf>,
-    /// Origin of each touch (data-set order).
-    pub touch_origins: Vec<RowOrigin>,
-    /// Origin of each point measurement (data-set order).
-    pub point_origins: Vec<RowOrigin>,
-}
-
-impl LoadedData {
-    /// `file:line` of touch `i`.
-    pub fn touch_source(&self, i: usize) -> String {
-        let o = &self.touch_origins[i];
-        format!("{}:{}", self.files[o.file].display(), o.line)
-    }
-
-    /// `file:line` of point measurement `i`.
-    pub fn point_source(&self, i: usize) -> String {
-        let o = &self.point_origins[i];
-        format!("{}:{}", self.files[o.file].display(), o.line)
-    }
-}
-
-/// Builds a [`LoadedData`] one row at a time, so a log streams into the data set without an
-/// intermediate list. Planes without geometry get their initial guess in [`Assembler::finish`],
-/// once all their touches are in.
-struct Assembler<'m> {
-    model: &'m Model,
-    planes: PlanesFile,
-    touch_logs: usize,
-    out: LoadedData,
-}
-
-impl<'m> Assembler<'m> {
-    fn new(model: &'m Model, planes: Option<&PlanesFile>) -> Self {
-        let planes = planes.cloned().unwrap_or_default();
-        // Stands in for a plane whose guess is fitted through its touches at the end.
-        let pending = Plane::from_height_and_tilts(0.0, 0.0, 0.0);
-        let entries = planes
-            .planes
-            .iter()
-            .map(|s| PlaneEntry { name: s.name.clone(), plane: s.plane.unwrap_or(pending), estimated: s.estimated })
-            .collect();
-        let data = DataSet::new(model.n_joints(), entries);
-        let out = LoadedData { data, notes: vec![], files: vec![], touch_origins: vec![], point_origins: vec![] };
-        Assembler { model, planes, touch_logs: 0, out }
-    }
-
-    /// Registers a log file; returns its index for the rows' origins.
-    fn file(&mut self, path: &Path) -> usize {
-        self.out.files.push(path.to_path_buf());
-        self.out.files.len() - 1
-    }
-
-    fn touch(&mut self, file: usize, plane: usize, q: &[f64], line: usize, pose: Option<&str>) -> Result<()> {
-        self.out.data.add_touch(plane, q).map_err(|e| input_err(&self.out.files[file], line, "row", e.to_string()))?;
-        self.out.touch_origins.push(RowOrigin { file, line, pose: pose.map(str::to_string) });
-        Ok(())
-    }
-
-    fn point(&mut self, file: usize, q: &[f64], point: Vector3<f64>, line: usize) -> Result<()> {
-        self.out.data.add_point(q, point).map_err(|e| input_err(&self.out.files[file], line, "row", e.to_string()))?;
-        self.out.point_origins.push(RowOrigin { file, line, pose: None });
-        Ok(())
-    }
-
-    /// Tool points (with the model as loaded) of the touches on plane `s`.
-    fn tips_on(&self, s: usize) -> Result<Vec<Vector3<f64>>> {
-        let data = &self.out.data;
-        (0..data.n_touches())
-            .filter(|&i| data.touch(i).0 == s)
-            .map(|i| Ok(crate::kinematics::tool_pose(self.model, self.model.values(), data.touch(i).1)?.translation))
-            .collect()
-    }
-
-    /// Guesses the first face of each gauge block given without a pose, and checks that a
-    /// given first face points out of its block; returns which planes are done.
-    fn gauge_faces(&mut self, entries: &mut [PlaneEntry]) -> Result<Vec<bool>> {
-        let mut done = vec![false; entries.len()];
-        for g in &self.planes.gauges {
-            let [a, b] = g.faces;
-            let tips = [self.tips_on(a)?, self.tips_on(b)?];
-            match self.planes.planes[a].plane {
-                None => {
-                    let (p, rms) = super::gauge::guess_first_face(&tips, g.separation).ok_or_else(|| {
-                        input_err(
-                            &self.planes.path,
-                            g.line,
-                            format!("gauge[{}]", g.name),
-                            format!(
-                                "no pose given and none can be fitted: {} and {} touch(es) on its faces, three not collinear on one face needed; give `normal` + `offset`",
-                                tips[0].len(),
-                                tips[1].len()
-                            ),
-                        )
-                    })?;
-                    self.out.notes.push(format!(
-                        "gauge block `{}`: initial pose fitted through the touches of its faces with the model as loaded (RMS distance {:.3} mm)",
-                        g.name,
-                        rms * 1e3
-                    ));
-                    entries[a].plane = p;
-                }
-                Some(p) => {
-                    if let Some(reason) = super::gauge::check_orientation(&p, &tips[1], g.separation) {
-                        return Err(input_err(&self.planes.path, g.line, format!("gauge[{}].normal", g.name), reason));
-                    }
-                }
-            }
-            done[a] = true;
-            done[b] = true;
-        }
-        Ok(done)
-    }
-
-    fn finish(mut self) -> Result<LoadedData> {
-        let mut entries = self.out.data.planes().to_vec();
-        let done = self.gauge_faces(&mut entries)?;
-        let counts = self.out.data.touches_per_plane();
-        for (s, spec) in self.planes.planes.iter().enumerate() {
-            if spec.plane.is_none() && !done[s] {
-                let tips = self.tips_on(s)?;
-                let (p, rms) = Plane::fit(&tips).map_err(|e| {
-                    let reason = match e {
-                        Error::Plane { reason, .. } => reason,
-                        other => other.to_string(),
-                    };
-                    input_err(
-                        &self.planes.path,
-                        spec.line,
-                        format!("plane[{}]", spec.name),
-                        format!("no initial guess given and none can be fitted through its {} touch(es): {reason}; give `normal` + `offset`", tips.len()),
-                    )
-                })?;
-                self.out.notes.push(format!(
-                    "plane `{}`: initial guess fitted through its {} touches with the model as loaded (RMS distance {:.3} mm)",
-                    spec.name,
-                    tips.len(),
-                    rms * 1e3
-                ));
-                entries[s].plane = p;
-            }
-            if counts[s] == 0 && self.touch_logs > 0 {
-                self.out.notes.push(format!("plane `{}` has no touches in the logs", spec.name));
-            }
-        }
-        self.out.data.set_planes(entries)?;
-        for g in &self.planes.gauges {
-            self.out.data.add_gauge(g.block()).map_err(|e| super::gauge::at_gauge(&self.planes.path, g, e))?;
-        }
-        Ok(self.out)
-    }
-}
-
-/// Builds a [`DataSet`] for `model` from a planes file and parsed logs. Estimated planes without
-/// geometry get the least-squares plane through their touches (computed with `model`).
-pub fn assemble(
-    model: &Model,
-    planes: Option<&PlanesFile>,
-    touches: &[TouchLog],
-    points: &[PointLog],
-) -> Result<LoadedData> {
-    let mut asm = Assembler::new(model, planes);
-    asm.touch_logs = touches.len();
-    for log in touches {
-        asm.out.notes.extend(log.notes.iter().cloned());
-        let file = asm.file(&log.path);
-        for t in &log.touches {
-            asm.touch(file, t.plane, &t.q, t.line, t.pose.as_deref())?;
-        }
-    }
-    for log in points {
-        asm.out.notes.extend(log.notes.iter().cloned());
-        let file = asm.file(&log.path);
-        for p in &log.points {
-            asm.point(file, &p.q, p.point, p.line)?;
-        }
-    }
-    asm.finish()
-}
-
-/// Reads the planes file and the logs and assembles the data set: the one call a front end needs.
-/// The logs stream into the data set row by row (memory: the data set, not the files).
-///
-/// # Example
-///
-/// ```
-/// use planecal_core::{load_data, scara_rrp};
-/// # fn main() -> planecal_core::Result<()> {
-/// let dir = std::env::temp_dir().join(format!("planecal-doc-load-data-{}", std::process::id()));
-/// std::fs::create_dir_all(&dir).unwrap();
-/// let planes = dir.join("planes.toml");
-/// std::fs::write(&planes, "units = { length = \"mm\" }\n[[plane]]\nname = \"table\"\nnormal = [0, 0, 1]\noffset = -120\n").unwrap();
-/// let touches = dir.join("touches.csv");
-/// std::fs::write(&touches, "# units: angle=deg, length=mm\nplane,link1,link2,link3\ntable,10,20,30\ntable,-15,40,35\n").unwrap();
-///
-/// let loaded = load_data(&scara_rrp()?, Some(&planes), &[touches], &[])?;
-/// assert_eq!(loaded.data.n_touches(), 2);
-/// // Read in SI: the prismatic joint's 30 mm is 0.03 m, the first angle 10° in radians.
-/// let (plane, q) = loaded.data.touch(0);
-/// assert_eq!(plane, 0);
-/// assert!((q[2] - 0.03).abs() < 1e-15 && (q[0] - 10f64.to_radians()).abs() < 1e-15);
-/// # std::fs::remove_dir_all(&dir).unwrap();
-/// # Ok(())
-/// # }
-/// ```
-pub fn load_data(
-    model: &Model,
-    planes: Option<&Path>,
-    touch_logs: &[PathBuf],
-    point_logs: &[PathBuf],
-) -> Result<LoadedData> {
-    load_data_with_conventions(model, planes, touch_logs, point_logs, None)
-}
-
-/// [`load_data`] with the user's joint conventions applied to every reading as it is read,
-/// before it enters the data set (see [`super::conventions`]).
-pub fn load_data_with_conventions(
-    model: &Model,
-    planes: Option<&Path>,
-    touch_logs: &[PathBuf],
-    point_logs: &[PathBuf],
-    conventions: Option<&Conventions>,
-) -> Result<LoadedData> {
-    let planes = planes.map(load_planes_file).transpose()?;
-    let mut asm = Assembler::new(model, planes.as_ref());
-    asm.touch_logs = touch_logs.len();
-    for path in touch_logs {
-        let file = asm.file(path);
-        let (notes, _) =
-            stream_touches(open_log(path)?, path, model, planes.as_ref(), conventions, |plane, q, line, pose| {
-                asm.touch(file, plane, q, line, pose)
-            })?;
-        asm.out.notes.extend(notes);
-    }
-    for path in point_logs {
-        let file = asm.file(path);
-        let (notes, _) =
-            stream_points(open_log(path)?, path, model, conventions, |q, p, line| asm.point(file, q, p, line))?;
-        asm.out.notes.extend(notes);
-    }
-    asm.finish()
-}
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::planes::planes_from_toml_str;
     use crate::model::scara_rrp;
 
     fn planes() -> PlanesFile {

@@ -19,10 +19,10 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::Deserialize;
 
-use super::exact;
-use super::logs::{PlaneRecord, RawGeometry};
-use super::{echo, input_err};
+use super::{PlaneRecord, RawGeometry};
 use crate::error::{Error, Result};
+use crate::io::exact;
+use crate::io::{echo, input_err};
 use crate::measure::Plane;
 
 /// One `[[gauge]]` of a planes file.
@@ -54,7 +54,7 @@ impl GaugeRecord {
 
 /// The hint for a touch log's plane name `id` that no plane has: when it reads like a face of a
 /// gauge block (`<block>.a`, `<block>.b`) that the planes file lacks, it says so.
-pub(super) fn unknown_face_hint(id: &str, gauges: &[GaugeRecord]) -> String {
+pub(in crate::io) fn unknown_face_hint(id: &str, gauges: &[GaugeRecord]) -> String {
     match id.rsplit_once('.') {
         Some((block, "a" | "b")) if !gauges.iter().any(|g| g.name == block) => {
             let names: Vec<&str> = gauges.iter().map(|g| g.name.as_str()).collect();
@@ -189,7 +189,7 @@ pub(super) fn parse_gauges(
 /// the first face's touches `tips[0]` (through the second face's, turned round, when the first
 /// has too few), its normal pointing away from the second face's touches. `None` when neither
 /// face has a plane's worth of touches.
-pub(super) fn guess_first_face(tips: &[Vec<Vector3<f64>>; 2], separation: f64) -> Option<(Plane, f64)> {
+pub(in crate::io) fn guess_first_face(tips: &[Vec<Vector3<f64>>; 2], separation: f64) -> Option<(Plane, f64)> {
     let (fitted, rms, from_second) = match Plane::fit(&tips[0]) {
         Ok((p, rms)) => (p, rms, false),
         Err(_) => {
@@ -207,7 +207,7 @@ pub(super) fn guess_first_face(tips: &[Vec<Vector3<f64>>; 2], separation: f64) -
 
 /// Refuses a given first face whose normal points into the block: the second face's touches
 /// must lie behind it (negative signed distance), by about the separation.
-pub(super) fn check_orientation(first: &Plane, second_tips: &[Vector3<f64>], separation: f64) -> Option<String> {
+pub(in crate::io) fn check_orientation(first: &Plane, second_tips: &[Vector3<f64>], separation: f64) -> Option<String> {
     if second_tips.is_empty() {
         return None;
     }
@@ -222,6 +222,6 @@ pub(super) fn check_orientation(first: &Plane, second_tips: &[Vector3<f64>], sep
 }
 
 /// An error of the data set's gauge checks, as an input error at the gauge's table.
-pub(super) fn at_gauge(path: &Path, g: &GaugeRecord, e: Error) -> Error {
+pub(in crate::io) fn at_gauge(path: &Path, g: &GaugeRecord, e: Error) -> Error {
     input_err(path, g.line, format!("gauge[{}]", g.name), e.to_string())
 }
