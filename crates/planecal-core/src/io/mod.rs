@@ -1,6 +1,9 @@
-//! Files: URDF import/export ([`urdf`]), the planecal model file in TOML or JSON
-//! ([`model_file`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every
-//! writer of the crate uses, and [`write_all_atomic`] for a set of files written as one).
+//! Files, one module per format: URDF import and export ([`urdf`]: roxmltree and urdf-rs), the
+//! planecal model file in TOML or JSON ([`model_file`]), recorded logs in CSV ([`logs`]: touch,
+//! point and target logs, and the data set they make with a planes file), the planes file with
+//! its gauge blocks ([`planes`]), joint conventions ([`conventions`]), touch programs
+//! ([`touch_program`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every writer
+//! of the crate uses, and [`write_all_atomic`] for a set of files written as one).
 
 mod atomic;
 pub mod conventions;

@@ -55,8 +55,8 @@ pub fn export_urdf(
 /// A replacement of `text[start..end]` (an insertion when `start == end`).
 type Edit = (usize, usize, String);
 
-/// The model's values by name (`model.value` searches the parameters, once per lookup: a
-/// 20 000-joint export was quadratic with it).
+/// The model's values by name (`model.value` searches the parameters, once per lookup, which
+/// would make the export quadratic in the joints).
 struct ModelValues<'m>(HashMap<&'m str, f64>);
 
 impl<'m> ModelValues<'m> {
