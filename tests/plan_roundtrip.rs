@@ -7,7 +7,8 @@ mod robots;
 
 use nalgebra::Vector3;
 use planecal_core::io::conventions::{ColumnUnit, Conventions, JointConvention};
-use planecal_core::io::logs::{AngleUnit, LengthUnit, PlanesFile, planes_from_toml_str, planes_to_toml_string};
+use planecal_core::io::logs::{AngleUnit, LengthUnit};
+use planecal_core::io::planes::{PlanesFile, planes_from_toml_str, planes_to_toml_string};
 use planecal_core::io::touch_program::touch_program_from_str;
 use planecal_core::io::{ProgramUnits, read_touch_program, touch_program_to_string, write_touch_program};
 use planecal_core::measure::PlaneEntry;
