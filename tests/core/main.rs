@@ -13,6 +13,7 @@ mod gauge;
 mod identify;
 mod io;
 mod kinematics;
+mod module_cycles;
 mod observability_kinds;
 mod observe;
 mod plan;

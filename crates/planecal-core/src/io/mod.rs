@@ -1,19 +1,20 @@
-//! Files: URDF import/export ([`urdf`]), the planecal model file in TOML or JSON
-//! ([`model_file`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every
-//! writer of the crate uses, and [`write_all_atomic`] for a set of files written as one).
+//! Files, one module per format: URDF import and export ([`urdf`]: roxmltree and urdf-rs), the
+//! planecal model file in TOML or JSON ([`model_file`]), recorded logs in CSV ([`logs`]: touch,
+//! point and target logs, and the data set they make with a planes file), the planes file with
+//! its gauge blocks ([`planes`]), joint conventions ([`conventions`]), touch programs
+//! ([`touch_program`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every writer
+//! of the crate uses, and [`write_all_atomic`] for a set of files written as one).
 
 mod atomic;
 pub mod conventions;
-mod csv_records;
 pub(crate) mod exact;
-mod gauge;
 pub mod logs;
 pub use logs::*;
 pub mod model_file;
+pub mod planes;
+pub use planes::*;
 pub mod touch_program;
 pub mod urdf;
-mod urdf_read;
-mod xml_scan;
 
 pub use atomic::{same_file, write_all_atomic, write_atomic};
 pub use model_file::{
