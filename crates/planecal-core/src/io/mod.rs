@@ -10,6 +10,7 @@ mod gauge;
 pub mod logs;
 pub use logs::*;
 pub mod model_file;
+pub mod rosbag;
 pub mod touch_program;
 pub mod urdf;
 mod urdf_read;
