@@ -28,6 +28,7 @@ macro_rules! eprintln {
     ($($arg:tt)*) => { $crate::output::print_stderr(format_args!("{}\n", format_args!($($arg)*))) };
 }
 
+mod bag;
 mod calibrate;
 mod checks;
 mod compensate;
@@ -75,6 +76,8 @@ enum Command {
     /// Plan a calibration: the touches to make on the planes, the predicted accuracy beside a
     /// random selection, or a ranking of plate layouts.
     Plan(plan::PlanCmd),
+    /// ROS 2 recordings: inspect a bag, or extract its touches as a touch log.
+    Bag(bag::BagCmd),
 }
 
 fn main() -> ExitCode {
@@ -88,6 +91,7 @@ fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Compensate(a) => compensate::run(a),
         Command::Plan(a) => plan::run(a),
+        Command::Bag(a) => bag::run(a),
     };
     match result {
         Ok(code) => code,

@@ -138,6 +138,8 @@ pub struct DataArgs {
     /// docs/cli.md): q_model = sign·scale·q_log + offset, applied to every log.
     #[arg(long, value_name = "FILE", help_heading = "Data")]
     pub joints: Option<PathBuf>,
+    #[command(flatten)]
+    pub bag: crate::bag::BagArgs,
 }
 
 impl DataArgs {
@@ -147,6 +149,7 @@ impl DataArgs {
         v.extend(self.touches.iter().map(|p| ("--touches", p.as_path())));
         v.extend(self.points.iter().map(|p| ("--points", p.as_path())));
         v.extend(self.joints.as_deref().map(|p| ("--joints", p)));
+        v.extend(self.bag.bag.as_deref().map(|p| ("--bag", p)));
         v
     }
 
@@ -157,10 +160,15 @@ impl DataArgs {
 
     /// [`DataArgs::load`], and the `--joints` conventions it applied (for the report).
     pub fn load_with_conventions(&self, model: &Model) -> Result<(LoadedData, Option<Conventions>)> {
-        if self.touches.is_empty() && self.points.is_empty() {
-            return Err(planecal_core::Error::Data("no measurements: give --touches FILE and/or --points FILE".into()));
+        if self.touches.is_empty() && self.points.is_empty() && self.bag.bag.is_none() {
+            return Err(planecal_core::Error::Data(
+                "no measurements: give --touches FILE and/or --points FILE, or --bag BAG".into(),
+            ));
         }
         let conventions = self.joints.as_deref().map(|p| Conventions::load(p, model)).transpose()?;
+        if let Some(loaded) = self.bag.load(model, self.planes.as_deref(), conventions.as_ref())? {
+            return Ok((loaded, conventions));
+        }
         let loaded = load_data_with_conventions(
             model,
             self.planes.as_deref(),
