@@ -4,6 +4,7 @@
 
 mod analysis;
 mod arrays;
+mod bag;
 mod conventions;
 mod errors;
 mod measure;
@@ -43,6 +44,7 @@ fn _planecal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(plan::plan_layouts, m)?)?;
     m.add_function(wrap_pyfunction!(plan::plan_pool, m)?)?;
     m.add_function(wrap_pyfunction!(plan::predicted_accuracy, m)?)?;
+    m.add_function(wrap_pyfunction!(bag::read_bag, m)?)?;
     study::register(m)?;
     Ok(())
 }

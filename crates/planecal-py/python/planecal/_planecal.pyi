@@ -1023,3 +1023,51 @@ def predicted_accuracy(
 ) -> Accuracy:
     """The a-priori accuracy of calibrating the model's free parameters from the touches of
     ``data`` (the prediction :func:`plan` uses), over the task region."""
+
+class _BagTouch(TypedDict):
+    event: int
+    time: float
+    plane: int
+    q: list[float]
+    bound: list[float]
+    method: Literal["settled", "interpolated"]
+
+class _BagRefused(TypedDict):
+    event: int
+    time: float
+    reason: str
+
+class _BagReport(TypedDict):
+    bag: str
+    storage: Literal["mcap", "sqlite3"]
+    joint_states: str
+    touch_source: str
+    plane_source: str
+    joint_messages: int
+    events: int
+    touches: list[_BagTouch]
+    refused: list[_BagRefused]
+    notes: list[str]
+    summary: str
+
+def read_bag(
+    model: Model,
+    planes: _PathLike,
+    bag: _PathLike,
+    *,
+    touch: str,
+    joint_states: str = "/joint_states",
+    plane: Optional[str] = None,
+    conventions: Optional[JointConventions] = None,
+    max_timing_error: Optional[float] = None,
+    max_gap: Optional[float] = None,
+    max_skew: Optional[float] = None,
+) -> Tuple[DataSet, _BagReport]:
+    """Reads the touches of a ROS 2 recording (a rosbag2 folder, or one ``.mcap`` or ``.db3``
+    file) against ``model`` and the planes file: the same :class:`DataSet` a touch log gives,
+    and the extraction report (events found, touches kept with their reading method and
+    timing bound, touches refused with the reason). ``touch``: ``"topic:/planecal/touch"``,
+    ``"io:/io_states:pin=4"`` or ``"wrench:/ft_sensor/wrench:fz>15"`` (N); ``plane``:
+    ``"topic:/planecal/plane"`` or ``"gap:SECONDS"`` (default: the event's text). SI units:
+    ``max_timing_error`` in rad, times in s (since the epoch in the report). Raises
+    :class:`InputError` naming the file, topic and time of a bad recording."""
