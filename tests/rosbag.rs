@@ -22,8 +22,11 @@ fn planes() -> PathBuf {
     data("cli/planes.toml")
 }
 
-/// Per bag, the events' (time in ns, plane, joints at the event, joints at the stop).
-fn truth() -> HashMap<String, Vec<(i64, String, Vec<f64>, Vec<f64>)>> {
+/// One event of a bag: time (ns), plane, joints at the event, joints at the stop.
+type TruthRow = (i64, String, Vec<f64>, Vec<f64>);
+
+/// Per bag, its events.
+fn truth() -> HashMap<String, Vec<TruthRow>> {
     let text = std::fs::read_to_string(bag("truth.csv")).unwrap();
     let mut out: HashMap<String, Vec<_>> = HashMap::new();
     for line in text.lines().skip(1) {
@@ -59,8 +62,8 @@ fn check_against_truth(name: &str, x: &Extraction, truth_of: &str) {
         assert!((t.time - time).abs() < 1_000_000, "{name}: event {} at {} vs {time}", t.event, t.time);
         assert_eq!(&planes.planes[t.plane].name, plane, "{name}: event {}", t.event);
         let want = if matches!(t.reading.method, Method::Settled { .. }) { at_stop } else { at_event };
-        for j in 0..3 {
-            let err = (t.reading.q[j] - want[j]).abs();
+        for (j, w) in want.iter().enumerate() {
+            let err = (t.reading.q[j] - w).abs();
             // The bound covers the reading's error up to the noise of one sample (σ 2 µrad).
             assert!(
                 err <= t.reading.bound[j] + 1e-5,

@@ -337,10 +337,10 @@ pub fn extract(bag_path: &Path, model: &Model, planes: &PlanesFile, options: &Ba
                 s.push_back((t, value));
             }
             let first = *first_js.get_or_insert(t);
-            if t - first > MISSING_JOINT_AFTER {
-                if let Some(j) = series.iter().position(VecDeque::is_empty) {
-                    return Err(missing_joint(&path, js, model, j, &extra));
-                }
+            if t - first > MISSING_JOINT_AFTER
+                && let Some(j) = series.iter().position(VecDeque::is_empty)
+            {
+                return Err(missing_joint(&path, js, model, j, &extra));
             }
             resolve(&series, &mut pending, &mut resolved, false);
             let keep_from = pending.front().map_or(t, |(_, e)| e.time.min(t)) - horizon;
@@ -406,19 +406,19 @@ pub fn extract(bag_path: &Path, model: &Model, planes: &PlanesFile, options: &Ba
     if events == 0 {
         return Err(bag_err(&path, &touch_topic, None, format!("no touch events from `{}`", options.touch)));
     }
-    if let (Some((dj, tj)), ev) = (js_clock.offset, ev_clock.offset.map_or(0, |(d, _)| d)) {
-        if ((dj - ev) as f64 * 1e-9).abs() > options.max_skew {
-            return Err(bag_err(
-                &path,
-                js,
-                Some(tj),
-                format!(
-                    "clock skew of {:.3} s between the joint-state stamps and `{touch_topic}` (tolerance {} s): the robot's clock and the recorder's differ",
-                    (dj - ev) as f64 * 1e-9,
-                    options.max_skew
-                ),
-            ));
-        }
+    if let (Some((dj, tj)), ev) = (js_clock.offset, ev_clock.offset.map_or(0, |(d, _)| d))
+        && ((dj - ev) as f64 * 1e-9).abs() > options.max_skew
+    {
+        return Err(bag_err(
+            &path,
+            js,
+            Some(tj),
+            format!(
+                "clock skew of {:.3} s between the joint-state stamps and `{touch_topic}` (tolerance {} s): the robot's clock and the recorder's differ",
+                (dj - ev) as f64 * 1e-9,
+                options.max_skew
+            ),
+        ));
     }
 
     let names = assign_planes(&path, &touch_topic, planes, &options.plane, &resolved)?;
