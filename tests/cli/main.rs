@@ -4,6 +4,7 @@
 #[path = "../common/ctu.rs"]
 mod ctu;
 
+mod bag;
 mod commands;
 mod conventions;
 mod gauge;

@@ -20,6 +20,7 @@ mod plan;
 mod plan_roundtrip;
 mod recalibrate;
 mod roundtrip;
+mod rosbag;
 mod sanity;
 mod select;
 mod select_real;

@@ -1,8 +1,8 @@
 //! Files, one module per format: URDF import and export ([`urdf`]: roxmltree and urdf-rs), the
 //! planecal model file in TOML or JSON ([`model_file`]), recorded logs in CSV ([`logs`]: touch,
 //! point and target logs, and the data set they make with a planes file), the planes file with
-//! its gauge blocks ([`planes`]), joint conventions ([`conventions`]), touch programs
-//! ([`touch_program`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every writer
+//! its gauge blocks ([`planes`]), joint conventions ([`conventions`]), ROS 2 recordings ([`rosbag`]: MCAP and sqlite3 bags),
+//! touch programs ([`touch_program`]), and all-or-nothing output (`atomic`: [`write_atomic`], which every writer
 //! of the crate uses, and [`write_all_atomic`] for a set of files written as one).
 
 mod atomic;
@@ -13,6 +13,7 @@ pub use logs::*;
 pub mod model_file;
 pub mod planes;
 pub use planes::*;
+pub mod rosbag;
 pub mod touch_program;
 pub mod urdf;
 
