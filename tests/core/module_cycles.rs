@@ -182,17 +182,9 @@ fn the_edges_are_read_from_code_only() {
     assert_eq!(find_cycle(&g), None);
 }
 
-/// Edges left for the owners of the modules: `trig` takes its vector width from
-/// `kinematics::LANES` while `kinematics` calls `trig` (the width belongs in `trig`). Each must
-/// still exist, so the entry goes when the edge does.
-const KNOWN: &[(&str, &str)] = &[("trig", "kinematics")];
-
 #[test]
 fn top_level_modules_import_without_a_cycle() {
-    let mut graph = module_graph();
-    for (from, to) in KNOWN {
-        assert!(graph.get_mut(*from).is_some_and(|uses| uses.remove(*to)), "{from} → {to} is gone: drop it from KNOWN");
-    }
+    let graph = module_graph();
     assert!(graph.contains_key("io") && graph.contains_key("plan") && graph.contains_key("observe"), "{graph:?}");
     let mut left = graph.clone();
     // Report every cycle, one per run of the loop, by cutting an edge of each found.

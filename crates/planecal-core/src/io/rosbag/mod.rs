@@ -29,7 +29,8 @@ pub use reading::{Method, Reading};
 pub use sources::{Event, ForceComponent, PlaneSource, TouchSource};
 
 use super::conventions::Conventions;
-use super::logs::{AngleUnit, LengthUnit, LoadedData, LogUnits, PlanesFile, TouchLog, TouchRecord, assemble};
+use super::logs::{AngleUnit, LengthUnit, LoadedData, LogUnits, TouchLog, TouchRecord, assemble};
+use super::planes::PlanesFile;
 use crate::error::{Error, Result};
 use crate::model::{JointType, Model};
 use reading::{NoReading, Series, Settle};
