@@ -30,22 +30,7 @@ TOOL = np.array([0.01, -0.02, 0.03])  # m, in the tip link
 CONFIGURATIONS = 20
 
 
-def robots_dir() -> pathlib.Path:
-    """example-robot-data ships only data, under site-packages/cmeel.prefix/share/... ."""
-    import os
-    import site
-    import sys
-
-    candidates = []
-    if os.environ.get("EXAMPLE_ROBOT_DATA_DIR"):
-        candidates.append(pathlib.Path(os.environ["EXAMPLE_ROBOT_DATA_DIR"]))
-    candidates.append(pathlib.Path(pin.__file__).resolve().parents[4] / "share" / "example-robot-data" / "robots")
-    for sp in [*site.getsitepackages(), *sys.path]:
-        candidates.append(pathlib.Path(sp) / "cmeel.prefix" / "share" / "example-robot-data" / "robots")
-    for d in candidates:
-        if (d / "ur_description").is_dir():
-            return d
-    pytest.skip("example-robot-data is not installed (pip install example-robot-data)")
+from test_pinocchio import robots_dir  # noqa: E402  (one place that finds example-robot-data)
 
 
 def urdf_files() -> list[pathlib.Path]:
