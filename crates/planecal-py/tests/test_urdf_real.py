@@ -30,7 +30,7 @@ TOOL = np.array([0.01, -0.02, 0.03])  # m, in the tip link
 CONFIGURATIONS = 20
 
 
-from test_pinocchio import robots_dir  # noqa: E402  (one place that finds example-robot-data)
+from test_pinocchio import pin_q, robots_dir  # noqa: E402  (one place for each)
 
 
 def urdf_files() -> list[pathlib.Path]:
@@ -73,20 +73,6 @@ def longest_chain(path: pathlib.Path) -> tuple[str, str, list[Joint]]:
             if j.type in CHAIN:
                 stack.append((j.child, [*path_, j]))
     return root, best[0], best[1]
-
-
-def pin_q(pmodel, joint_names, q):
-    """Pinocchio configuration with the chain's joints set by name (others at neutral)."""
-    qp = pin.neutral(pmodel)
-    for name, v in zip(joint_names, q):
-        j = pmodel.getJointId(name)
-        assert j < pmodel.njoints, f"pinocchio has no joint {name}"
-        i, nq = pmodel.idx_qs[j], pmodel.nqs[j]
-        if nq == 1:
-            qp[i] = v
-        else:  # continuous joint: (cos, sin)
-            qp[i], qp[i + 1] = np.cos(v), np.sin(v)
-    return qp
 
 
 def assert_same_fk(ours, pmodel, base, tip, joint_names, tool, seed):
